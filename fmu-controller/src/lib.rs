@@ -1,0 +1,533 @@
+//! Model-predictive depth-and-pitch controller for the Delphin2 AUV (paper §II, SPEC §2).
+//!
+//! MPC with an embedded integrator: the prediction model is the ZOH discretisation of the
+//! linearised vehicle augmented with its outputs, so the optimiser chooses thrust *changes*
+//! ΔU over `Nc` moves to track the set-points over `Np` samples, with the penalty `r_w·‖ΔU‖²`.
+//! Thrust and thrust-rate limits are enforced by Hildreth's procedure ([`qp`]).
+//!
+//! The controller is a pure state machine. [`Controller::evaluate`] computes the command for
+//! the inputs of the current sample without changing anything that persists, so it may be
+//! called again with corrected inputs; [`Controller::commit`] makes the last evaluation the
+//! sample that happened (history, previous thrust, observer). This is what lets the FMU honour
+//! "nothing is committed before doStep" (SPEC §4).
+
+#![allow(non_snake_case)] // parameter names follow the paper and the FMU variables (Np, Nc, W, I_y, ...)
+
+pub mod feedback;
+pub mod model;
+pub mod qp;
+
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+pub use feedback::Feedback;
+use feedback::{kalman_gain, Mat6x2Gain, SignalHistory, Vec6};
+use model::{Augmented, N_AUG, N_U, N_Y};
+use qp::{Hildreth, QpReport};
+
+/// Every parameter of the controller with the defaults of SPEC §2.
+///
+/// The model parameters (`m_z` … `z_g`) are the controller's own, independent of the plant's,
+/// so that model mismatch can be studied.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ControllerParams {
+    /// Prediction horizon [samples].
+    pub Np: usize,
+    /// Control horizon [samples].
+    pub Nc: usize,
+    /// Number of leading moves of ΔU the constraints apply to (0: unconstrained).
+    pub constrained_moves: usize,
+    /// How the augmented state is built.
+    pub feedback: Feedback,
+    /// Weight on ΔU in the cost.
+    pub r_w: f64,
+    /// Sample period [s].
+    pub dt: f64,
+    pub du_min: f64,
+    pub du_max: f64,
+    pub u_min: f64,
+    pub u_max: f64,
+    /// Thrust on both thrusters before the first sample [N].
+    pub u_start: f64,
+    pub qp_max_iter: usize,
+    pub qp_tol: f64,
+    pub poly_len_z: usize,
+    pub poly_len_theta: usize,
+    pub poly_order: usize,
+    // The internal linear model.
+    pub m_z: f64,
+    pub I_y: f64,
+    pub W: f64,
+    /// Linear heave damping [N·s/m].
+    pub k_z: f64,
+    /// Linear pitch damping [N·m·s/rad].
+    pub k_q: f64,
+    pub x_Tvf: f64,
+    pub x_Tvr: f64,
+    pub z_g: f64,
+    // Kalman tuning (feedback = kalman).
+    /// Depth measurement noise the filter assumes [m].
+    pub sigma_z_model: f64,
+    /// Pitch measurement noise the filter assumes [rad].
+    pub sigma_theta_model: f64,
+    /// Variance of thrust-like disturbance increments per sample [N²].
+    pub kalman_q_force: f64,
+    /// Variance floor on every augmented state per sample.
+    pub kalman_q_state: f64,
+}
+
+impl Default for ControllerParams {
+    fn default() -> Self {
+        Self {
+            Np: 80,
+            Nc: 8,
+            constrained_moves: 8,
+            feedback: Feedback::FullState,
+            r_w: 4.0,
+            dt: 0.1,
+            du_min: -2.0,
+            du_max: 2.0,
+            u_min: 0.7,
+            u_max: 10.0,
+            u_start: 0.0,
+            qp_max_iter: 100,
+            qp_tol: 1e-8,
+            poly_len_z: 8,
+            poly_len_theta: 5,
+            poly_order: 2,
+            m_z: 167.5,
+            I_y: 70.0,
+            W: 540.0,
+            k_z: 27.1,
+            k_q: 2.3,
+            x_Tvf: 0.55,
+            x_Tvr: -0.49,
+            z_g: 0.011,
+            sigma_z_model: 1e-3,
+            sigma_theta_model: 1e-3,
+            kalman_q_force: 1e-2,
+            kalman_q_state: 1e-12,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ControllerError {
+    #[error("controller parameter `{name}` = {value} is invalid: {why}")]
+    InvalidParameter { name: &'static str, value: String, why: String },
+    #[error("controller input `{name}` = {value} is not a finite number")]
+    NonFiniteInput { name: &'static str, value: f64 },
+    #[error("nothing to commit: evaluate the sample first")]
+    NothingToCommit,
+    #[error("saved controller state does not fit these parameters: {0}")]
+    BadState(String),
+}
+
+fn invalid(name: &'static str, value: impl ToString, why: impl Into<String>) -> ControllerError {
+    ControllerError::InvalidParameter { name, value: value.to_string(), why: why.into() }
+}
+
+impl ControllerParams {
+    /// Checks every parameter; the first invalid one is named in the error.
+    pub fn validate(&self) -> Result<(), ControllerError> {
+        const MAX_HORIZON: usize = 2000;
+        if self.Np == 0 || self.Np > MAX_HORIZON {
+            return Err(invalid("Np", self.Np, format!("must be in 1..={MAX_HORIZON}")));
+        }
+        if self.Nc == 0 || self.Nc > self.Np {
+            return Err(invalid("Nc", self.Nc, format!("must be in 1..=Np (Np = {})", self.Np)));
+        }
+        if self.constrained_moves > self.Nc {
+            return Err(invalid("constrained_moves", self.constrained_moves, format!("must be <= Nc (Nc = {})", self.Nc)));
+        }
+        let positive = [("r_w", self.r_w), ("dt", self.dt), ("qp_tol", self.qp_tol), ("m_z", self.m_z), ("I_y", self.I_y)];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(invalid(name, v, "must be finite and > 0"));
+            }
+        }
+        let finite = [
+            ("du_min", self.du_min),
+            ("du_max", self.du_max),
+            ("u_min", self.u_min),
+            ("u_max", self.u_max),
+            ("u_start", self.u_start),
+            ("x_Tvf", self.x_Tvf),
+            ("x_Tvr", self.x_Tvr),
+            ("z_g", self.z_g),
+        ];
+        for (name, v) in finite {
+            if !v.is_finite() {
+                return Err(invalid(name, v, "must be finite"));
+            }
+        }
+        let non_negative = [("W", self.W), ("k_z", self.k_z), ("k_q", self.k_q), ("kalman_q_force", self.kalman_q_force)];
+        for (name, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(invalid(name, v, "must be finite and >= 0"));
+            }
+        }
+        if self.du_min > self.du_max {
+            return Err(invalid("du_min", self.du_min, format!("must be <= du_max ({})", self.du_max)));
+        }
+        if self.u_min > self.u_max {
+            return Err(invalid("u_min", self.u_min, format!("must be <= u_max ({})", self.u_max)));
+        }
+        if self.qp_max_iter == 0 {
+            return Err(invalid("qp_max_iter", self.qp_max_iter, "must be >= 1"));
+        }
+        if self.poly_order == 0 || self.poly_order > 10 {
+            return Err(invalid("poly_order", self.poly_order, "must be in 1..=10 (the filter needs a slope)"));
+        }
+        for (name, len) in [("poly_len_z", self.poly_len_z), ("poly_len_theta", self.poly_len_theta)] {
+            if len < self.poly_order + 1 || len > 1000 {
+                return Err(invalid(name, len, format!("must be in poly_order+1 ..= 1000 (poly_order = {})", self.poly_order)));
+            }
+        }
+        if self.feedback == Feedback::Kalman {
+            for (name, v) in [("sigma_z_model", self.sigma_z_model), ("sigma_theta_model", self.sigma_theta_model), ("kalman_q_state", self.kalman_q_state)] {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(invalid(name, v, "must be finite and > 0 for Kalman feedback"));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// What the controller is given at a sample instant.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ControllerInputs {
+    pub z_meas: f64,
+    pub theta_meas: f64,
+    /// Heave rate, used by full-state feedback only.
+    pub w_meas: f64,
+    /// Pitch rate, used by full-state feedback only.
+    pub q_meas: f64,
+    pub z_ref: f64,
+    pub theta_ref: f64,
+}
+
+impl Default for ControllerInputs {
+    fn default() -> Self {
+        Self { z_meas: 0.0, theta_meas: 0.0, w_meas: 0.0, q_meas: 0.0, z_ref: 1.0, theta_ref: 0.0 }
+    }
+}
+
+impl ControllerInputs {
+    pub fn validate(&self) -> Result<(), ControllerError> {
+        let all = [
+            ("z_meas", self.z_meas),
+            ("theta_meas", self.theta_meas),
+            ("w_meas", self.w_meas),
+            ("q_meas", self.q_meas),
+            ("z_ref", self.z_ref),
+            ("theta_ref", self.theta_ref),
+        ];
+        for (name, value) in all {
+            if !value.is_finite() {
+                return Err(ControllerError::NonFiniteInput { name, value });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The controller's command for the sample.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ControllerOutputs {
+    pub T_vf: f64,
+    pub T_vr: f64,
+    pub dT_vf: f64,
+    pub dT_vr: f64,
+    pub qp_iterations: usize,
+    pub active_constraints: usize,
+}
+
+/// What persists from one sample to the next; with the parameters it is the whole state of
+/// a controller instance (FMU state save/restore and serialisation use it).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ControllerMemory {
+    /// Thrust applied over the last sample [N].
+    pub u_prev: [f64; 2],
+    /// x_m(k−1) as the feedback mode built it; None before the first sample.
+    pub prev_xm: Option<[f64; 4]>,
+    /// Measured depth and pitch, newest first (polynomial feedback).
+    pub z_history: Vec<f64>,
+    pub theta_history: Vec<f64>,
+    /// Kalman prediction x̂⁻(k) (kalman feedback); None before the first sample.
+    pub x_prior: Option<[f64; 6]>,
+    /// Samples committed so far.
+    pub samples: u64,
+}
+
+/// An evaluated, not yet committed sample.
+#[derive(Debug, Clone, Copy)]
+struct Pending {
+    xm: [f64; 4],
+    y: [f64; 2],
+    x_post: [f64; 6],
+    outputs: ControllerOutputs,
+}
+
+#[derive(Debug, Clone)]
+pub struct Controller {
+    params: ControllerParams,
+    aug: Augmented,
+    /// E⁻¹ΦᵀF: the unconstrained ΔU is `g_r·r − g_x·x(k)`.
+    g_x: DMatrix<f64>,
+    /// E⁻¹ΦᵀS, with S stacking the 2×2 identity Np times (R_s = S·r).
+    g_r: DMatrix<f64>,
+    qp: Hildreth,
+    kalman: Option<Mat6x2Gain>,
+    // Committed state.
+    u_prev: [f64; 2],
+    prev_xm: Option<[f64; 4]>,
+    z_hist: SignalHistory,
+    theta_hist: SignalHistory,
+    x_prior: Option<Vec6>,
+    samples: u64,
+    pending: Option<Pending>,
+    // Scratch, sized once.
+    x_aug: DVector<f64>,
+    r: DVector<f64>,
+    du: DVector<f64>,
+    gamma: DVector<f64>,
+}
+
+impl Controller {
+    /// Builds every matrix that does not change between samples.
+    pub fn new(params: ControllerParams) -> Result<Self, ControllerError> {
+        params.validate()?;
+        let (a, b) = model::continuous(&params);
+        let (ad, bd) = model::zoh(&a, &b, params.dt);
+        let aug = Augmented::new(&ad, &bd);
+        let (f, phi) = aug.prediction(params.Np, params.Nc);
+        let nu = N_U * params.Nc;
+        let phit = phi.transpose();
+        let e = &phit * &phi + DMatrix::<f64>::identity(nu, nu) * params.r_w;
+        let e_inv = e
+            .clone()
+            .cholesky()
+            .ok_or_else(|| invalid("r_w", params.r_w, "the cost Hessian ΦᵀΦ + r_w·I is not positive definite"))?
+            .inverse();
+        let g_x = &e_inv * (&phit * &f);
+        let s = DMatrix::from_fn(N_Y * params.Np, N_Y, |i, j| if i % N_Y == j { 1.0 } else { 0.0 });
+        let g_r = &e_inv * (&phit * s);
+        let qp = Hildreth::new(&e_inv, constraint_matrix(params.Nc, params.constrained_moves), params.qp_max_iter, params.qp_tol);
+        let kalman = match params.feedback {
+            Feedback::Kalman => Some(
+                kalman_gain(
+                    &aug,
+                    [params.sigma_z_model.powi(2), params.sigma_theta_model.powi(2)],
+                    params.kalman_q_force,
+                    params.kalman_q_state,
+                )
+                .map_err(|why| invalid("kalman_q_force", params.kalman_q_force, why))?,
+            ),
+            _ => None,
+        };
+        let rows = qp.constraints();
+        Ok(Self {
+            aug,
+            g_x,
+            g_r,
+            qp,
+            kalman,
+            u_prev: [params.u_start; 2],
+            prev_xm: None,
+            z_hist: SignalHistory::new(params.poly_len_z, params.poly_order, params.dt),
+            theta_hist: SignalHistory::new(params.poly_len_theta, params.poly_order, params.dt),
+            x_prior: None,
+            samples: 0,
+            pending: None,
+            x_aug: DVector::zeros(N_AUG),
+            r: DVector::zeros(N_Y),
+            du: DVector::zeros(nu),
+            gamma: DVector::zeros(rows),
+            params,
+        })
+    }
+
+    pub fn params(&self) -> &ControllerParams {
+        &self.params
+    }
+
+    /// Samples committed so far.
+    pub fn samples(&self) -> u64 {
+        self.samples
+    }
+
+    pub fn augmented_model(&self) -> &Augmented {
+        &self.aug
+    }
+
+    /// The command for the current sample from `inputs`. Nothing persistent changes: call
+    /// [`commit`](Self::commit) once the sample is final. Allocation-free.
+    pub fn evaluate(&mut self, inputs: &ControllerInputs) -> Result<ControllerOutputs, ControllerError> {
+        inputs.validate()?;
+        let (xm, x_post) = self.feedback_state(inputs);
+        let prev = self.prev_xm.unwrap_or(xm);
+        let x = match x_post {
+            Some(x) => x,
+            None => [xm[0] - prev[0], xm[1] - prev[1], xm[2] - prev[2], xm[3] - prev[3], xm[0], xm[2]],
+        };
+        self.x_aug.as_mut_slice().copy_from_slice(&x);
+        self.r[0] = inputs.z_ref;
+        self.r[1] = inputs.theta_ref;
+        self.du.gemv(1.0, &self.g_r, &self.r, 0.0);
+        self.du.gemv(-1.0, &self.g_x, &self.x_aug, 1.0);
+        let report = self.solve_constraints();
+        let du = [self.du[0], self.du[1]];
+        let outputs = ControllerOutputs {
+            T_vf: self.u_prev[0] + du[0],
+            T_vr: self.u_prev[1] + du[1],
+            dT_vf: du[0],
+            dT_vr: du[1],
+            qp_iterations: report.sweeps,
+            active_constraints: report.active,
+        };
+        self.pending = Some(Pending { xm, y: [inputs.z_meas, inputs.theta_meas], x_post: x, outputs });
+        Ok(outputs)
+    }
+
+    /// Makes the last evaluation the sample that happened.
+    pub fn commit(&mut self) -> Result<ControllerOutputs, ControllerError> {
+        let p = self.pending.take().ok_or(ControllerError::NothingToCommit)?;
+        self.prev_xm = Some(p.xm);
+        self.z_hist.push(p.y[0]);
+        self.theta_hist.push(p.y[1]);
+        self.u_prev = [p.outputs.T_vf, p.outputs.T_vr];
+        if self.kalman.is_some() {
+            let du = nalgebra::Vector2::new(p.outputs.dT_vf, p.outputs.dT_vr);
+            self.x_prior = Some(self.aug.a * Vec6::from(p.x_post) + self.aug.b * du);
+        }
+        self.samples += 1;
+        Ok(p.outputs)
+    }
+
+    /// Evaluates and commits in one go (an in-process loop that never revises inputs).
+    pub fn sample(&mut self, inputs: &ControllerInputs) -> Result<ControllerOutputs, ControllerError> {
+        self.evaluate(inputs)?;
+        self.commit()
+    }
+
+    /// Discards an evaluation that was not committed.
+    pub fn discard(&mut self) {
+        self.pending = None;
+    }
+
+    /// x_m(k) as the feedback mode sees it, and for the Kalman mode the corrected augmented
+    /// state.
+    fn feedback_state(&self, inp: &ControllerInputs) -> ([f64; 4], Option<[f64; 6]>) {
+        let dt = self.params.dt;
+        let difference = |now: f64, before: Option<f64>| before.map_or(0.0, |b| (now - b) / dt);
+        match self.params.feedback {
+            Feedback::FullState => ([inp.z_meas, inp.w_meas, inp.theta_meas, inp.q_meas], None),
+            Feedback::Difference => {
+                let w = difference(inp.z_meas, self.z_hist.newest());
+                let q = difference(inp.theta_meas, self.theta_hist.newest());
+                ([inp.z_meas, w, inp.theta_meas, q], None)
+            }
+            Feedback::Polynomial => {
+                // Eq. 37 directly gives the augmented state; x_m is kept for the warm-up
+                // fallback to the difference derivative.
+                let z = self.z_hist.poly_state(inp.z_meas);
+                let th = self.theta_hist.poly_state(inp.theta_meas);
+                let w = difference(inp.z_meas, self.z_hist.newest());
+                let q = difference(inp.theta_meas, self.theta_hist.newest());
+                let xm = [inp.z_meas, w, inp.theta_meas, q];
+                if z.is_none() && th.is_none() {
+                    return (xm, None);
+                }
+                let prev = self.prev_xm.unwrap_or(xm);
+                let (dz, dw, zv) = z.map_or((xm[0] - prev[0], xm[1] - prev[1], xm[0]), |s| (s.delta, s.delta_rate, s.value));
+                let (dth, dq, thv) = th.map_or((xm[2] - prev[2], xm[3] - prev[3], xm[2]), |s| (s.delta, s.delta_rate, s.value));
+                (xm, Some([dz, dw, dth, dq, zv, thv]))
+            }
+            Feedback::Kalman => {
+                let l = self.kalman.as_ref().expect("Kalman gain is built for Kalman feedback");
+                let y = nalgebra::Vector2::new(inp.z_meas, inp.theta_meas);
+                let prior = self.x_prior.unwrap_or_else(|| Vec6::from([0.0, 0.0, 0.0, 0.0, y[0], y[1]]));
+                let post = prior + l * (y - self.aug.c * prior);
+                ([inp.z_meas, 0.0, inp.theta_meas, 0.0], Some(post.into()))
+            }
+        }
+    }
+
+    /// Applies the thrust and thrust-rate limits to `self.du` (holding the unconstrained
+    /// optimum) over the first `constrained_moves` moves.
+    fn solve_constraints(&mut self) -> QpReport {
+        let p = &self.params;
+        let cm = p.constrained_moves;
+        if cm == 0 {
+            return QpReport { sweeps: 0, active: 0, converged: true };
+        }
+        let block = N_U * cm;
+        for i in 0..block {
+            let j = i % N_U;
+            self.gamma[i] = p.du_max;
+            self.gamma[block + i] = -p.du_min;
+            self.gamma[2 * block + i] = p.u_max - self.u_prev[j];
+            self.gamma[3 * block + i] = self.u_prev[j] - p.u_min;
+        }
+        self.qp.solve(&mut self.du, &self.gamma)
+    }
+
+    /// The state that persists between samples.
+    pub fn memory(&self) -> ControllerMemory {
+        ControllerMemory {
+            u_prev: self.u_prev,
+            prev_xm: self.prev_xm,
+            z_history: self.z_hist.to_vec(),
+            theta_history: self.theta_hist.to_vec(),
+            x_prior: self.x_prior.map(Into::into),
+            samples: self.samples,
+        }
+    }
+
+    /// Restores what [`memory`](Self::memory) saved (from an instance with equal parameters).
+    pub fn restore(&mut self, m: &ControllerMemory) -> Result<(), ControllerError> {
+        if m.z_history.len() > self.params.poly_len_z || m.theta_history.len() > self.params.poly_len_theta {
+            return Err(ControllerError::BadState("history longer than the filter".into()));
+        }
+        if m.x_prior.is_some() != (self.kalman.is_some() && m.samples > 0) {
+            return Err(ControllerError::BadState("observer state does not match the feedback mode".into()));
+        }
+        let finite = m.u_prev.iter().chain(m.prev_xm.iter().flatten()).chain(m.z_history.iter()).chain(m.theta_history.iter()).chain(m.x_prior.iter().flatten());
+        if finite.into_iter().any(|v| !v.is_finite()) {
+            return Err(ControllerError::BadState("non-finite value".into()));
+        }
+        self.u_prev = m.u_prev;
+        self.prev_xm = m.prev_xm;
+        self.z_hist.restore(&m.z_history);
+        self.theta_hist.restore(&m.theta_history);
+        self.x_prior = m.x_prior.map(Vec6::from);
+        self.samples = m.samples;
+        self.pending = None;
+        Ok(())
+    }
+}
+
+/// M for the limits on the first `cm` moves, rows in four blocks of 2·cm:
+/// `ΔU ≤ du_max`, `−ΔU ≤ −du_min`, `u(k−1) + ΣΔU ≤ u_max`, `−u(k−1) − ΣΔU ≤ −u_min`,
+/// where the sums run over the moves up to each row's move, per thruster.
+fn constraint_matrix(nc: usize, cm: usize) -> DMatrix<f64> {
+    let nu = N_U * nc;
+    let block = N_U * cm;
+    let mut m = DMatrix::zeros(4 * block, nu);
+    for i in 0..block {
+        let (mv, j) = (i / N_U, i % N_U);
+        m[(i, i)] = 1.0;
+        m[(block + i, i)] = -1.0;
+        for l in 0..=mv {
+            m[(2 * block + i, N_U * l + j)] = 1.0;
+            m[(3 * block + i, N_U * l + j)] = -1.0;
+        }
+    }
+    m
+}
+
+#[cfg(test)]
+mod tests;

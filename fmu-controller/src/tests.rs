@@ -1,0 +1,206 @@
+use super::*;
+use fmu_plant::{Dynamics, Plant, PlantParams};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+/// Counts allocations per thread, so a test can assert that a sample allocates nothing.
+struct Counting;
+thread_local! { static ALLOCS: Cell<usize> = const { Cell::new(0) }; }
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> usize {
+    ALLOCS.with(|c| c.get())
+}
+
+fn inputs_from(o: &fmu_plant::PlantOutputs, feedback: Feedback) -> ControllerInputs {
+    let (z, th) = if feedback == Feedback::FullState { (o.z, o.theta) } else { (o.z_meas, o.theta_meas) };
+    ControllerInputs { z_meas: z, theta_meas: th, w_meas: o.w, q_meas: o.q, z_ref: 1.0, theta_ref: 0.0 }
+}
+
+/// A closed loop of `n` samples; returns the plant and the largest QP sweep count.
+fn closed_loop(feedback: Feedback, sigma: f64, n: usize) -> (Plant, Vec<[f64; 2]>) {
+    let mut plant = Plant::new(PlantParams { sigma_z: sigma, sigma_theta: sigma, ..Default::default() }).unwrap();
+    let mut ctl = Controller::new(ControllerParams { feedback, ..Default::default() }).unwrap();
+    let mut u = Vec::new();
+    for _ in 0..n {
+        let out = ctl.sample(&inputs_from(&plant.outputs(), feedback)).unwrap();
+        plant.set_input(out.T_vf, out.T_vr).unwrap();
+        plant.step(0.1).unwrap();
+        u.push([out.T_vf, out.T_vr]);
+    }
+    (plant, u)
+}
+
+#[test]
+fn discrete_model_matches_the_jacobian_of_the_plant_at_hover() {
+    // With the linear damping removed the controller's model must be exactly the ZOH of the
+    // nonlinear plant's Jacobian at the hover equilibrium (w = q = 0, where the quadratic
+    // damping has zero slope).
+    let pp = PlantParams::default();
+    let cp = ControllerParams { k_z: 0.0, k_q: 0.0, ..Default::default() };
+    let dynamics = Dynamics::new(&pp);
+    let x0 = [1.0, 0.0, 0.0, 0.0];
+    let u0 = pp.equilibrium_thrust(0.0);
+    // Central differences of |w|·w are off by exactly c_w·eps (the term is not smooth at 0),
+    // so two step sizes and a Richardson step give the one-sided-limit slope, zero.
+    let central = |j: usize, eps: f64| {
+        let (mut xp, mut xm) = (x0, x0);
+        xp[j] += eps;
+        xm[j] -= eps;
+        let (fp, fm) = (dynamics.derivative(&xp, u0), dynamics.derivative(&xm, u0));
+        [0, 1, 2, 3].map(|i| (fp[i] - fm[i]) / (2.0 * eps))
+    };
+    let eps = 1e-5;
+    let mut jac_x = model::Mat4::zeros();
+    let mut jac_u = model::Mat4x2::zeros();
+    for j in 0..4 {
+        let (coarse, fine) = (central(j, eps), central(j, eps / 2.0));
+        for i in 0..4 {
+            jac_x[(i, j)] = 2.0 * fine[i] - coarse[i];
+        }
+    }
+    for j in 0..2 {
+        let (mut up, mut um) = (u0, u0);
+        up[j] += eps;
+        um[j] -= eps;
+        let (fp, fm) = (dynamics.derivative(&x0, up), dynamics.derivative(&x0, um));
+        for i in 0..4 {
+            jac_u[(i, j)] = (fp[i] - fm[i]) / (2.0 * eps);
+        }
+    }
+    let (a, b) = model::continuous(&cp);
+    assert!((a - jac_x).abs().max() < 1e-7, "A_m {a} vs Jacobian {jac_x}");
+    assert!((b - jac_u).abs().max() < 1e-7, "B_m {b} vs Jacobian {jac_u}");
+    let (ad, bd) = model::zoh(&a, &b, cp.dt);
+    let (jd, jbd) = model::zoh(&jac_x, &jac_u, cp.dt);
+    assert!((ad - jd).abs().max() < 1e-8 && (bd - jbd).abs().max() < 1e-8);
+    // The linear damping enters as −k/m on the rate.
+    let (a_damped, _) = model::continuous(&ControllerParams::default());
+    assert!((a_damped[(1, 1)] + 27.1 / 167.5).abs() < 1e-15);
+    assert!((a_damped[(3, 3)] + 2.3 / 70.0).abs() < 1e-15);
+}
+
+#[test]
+fn noise_free_full_state_step_reaches_one_metre() {
+    let (plant, u) = closed_loop(Feedback::FullState, 0.0, 600);
+    let x = plant.state();
+    assert!((x[0] - 1.0).abs() < 1e-3, "z = {}", x[0]);
+    assert!(x[2].abs() < 1e-3, "theta = {}", x[2]);
+    // The held thrusts approach the equilibrium that balances the 5 N of buoyancy.
+    let last = u.last().unwrap();
+    let eq = PlantParams::default().equilibrium_thrust(0.0);
+    assert!((last[0] - eq[0]).abs() < 0.05 && (last[1] - eq[1]).abs() < 0.05, "{last:?} vs {eq:?}");
+    // Constraints hold on every sample.
+    let p = ControllerParams::default();
+    let mut prev = [0.0, 0.0];
+    for s in &u {
+        for j in 0..2 {
+            assert!(s[j] >= p.u_min - 1e-6 && s[j] <= p.u_max + 1e-6, "{s:?}");
+            assert!(s[j] - prev[j] <= p.du_max + 1e-6 && s[j] - prev[j] >= p.du_min - 1e-6);
+        }
+        prev = *s;
+    }
+}
+
+#[test]
+fn every_feedback_mode_settles_without_noise() {
+    for feedback in Feedback::ALL {
+        let (plant, _) = closed_loop(feedback, 0.0, 900);
+        let x = plant.state();
+        assert!((x[0] - 1.0).abs() < 5e-3 && x[2].abs() < 5e-3, "{feedback}: {x:?}");
+    }
+}
+
+#[test]
+fn evaluate_is_repeatable_and_commits_nothing() {
+    let mut ctl = Controller::new(ControllerParams { feedback: Feedback::Polynomial, ..Default::default() }).unwrap();
+    let a = ControllerInputs { z_meas: 0.1, ..Default::default() };
+    let b = ControllerInputs { z_meas: 0.3, ..Default::default() };
+    for _ in 0..4 {
+        ctl.sample(&a).unwrap();
+    }
+    let first = ctl.evaluate(&a).unwrap();
+    let other = ctl.evaluate(&b).unwrap();
+    let again = ctl.evaluate(&a).unwrap();
+    assert_ne!(first, other);
+    assert_eq!(first, again);
+    assert_eq!(ctl.samples(), 4);
+    assert_eq!(ctl.commit().unwrap(), first);
+    assert_eq!(ctl.commit(), Err(ControllerError::NothingToCommit));
+}
+
+#[test]
+fn a_sample_allocates_nothing() {
+    for feedback in Feedback::ALL {
+        let mut ctl = Controller::new(ControllerParams { feedback, ..Default::default() }).unwrap();
+        let mut inputs = ControllerInputs::default();
+        // Far from the set-point the constraints are active; near it they are not.
+        for k in 0..50 {
+            inputs.z_meas = 0.02 * k as f64;
+            let before = allocations();
+            let out = ctl.sample(&inputs).unwrap();
+            assert_eq!(allocations(), before, "{feedback}: sample {k} allocated ({out:?})");
+        }
+    }
+}
+
+#[test]
+fn constraints_are_active_on_the_dive() {
+    let mut ctl = Controller::new(ControllerParams::default()).unwrap();
+    let out = ctl.sample(&ControllerInputs::default()).unwrap();
+    assert!(out.qp_iterations > 0 && out.active_constraints > 0, "{out:?}");
+    // u_start = 0 lies below u_min, so the first move is lifted onto the lower thrust bound.
+    assert!((out.T_vf - 0.7).abs() < 1e-6 && (out.T_vr - 0.7).abs() < 1e-6, "{out:?}");
+}
+
+#[test]
+fn memory_restores_bit_for_bit() {
+    for feedback in Feedback::ALL {
+        let params = ControllerParams { feedback, ..Default::default() };
+        let mut a = Controller::new(params.clone()).unwrap();
+        let inputs = |k: usize| ControllerInputs { z_meas: 0.01 * k as f64 + 1e-4 * (k as f64).sin(), theta_meas: 1e-3 * (k as f64).cos(), ..Default::default() };
+        for k in 0..12 {
+            a.sample(&inputs(k)).unwrap();
+        }
+        let mut b = Controller::new(params).unwrap();
+        b.restore(&a.memory()).unwrap();
+        for k in 12..30 {
+            let (oa, ob) = (a.sample(&inputs(k)).unwrap(), b.sample(&inputs(k)).unwrap());
+            assert_eq!(oa.T_vf.to_bits(), ob.T_vf.to_bits(), "{feedback} at {k}");
+            assert_eq!(oa.T_vr.to_bits(), ob.T_vr.to_bits());
+        }
+    }
+}
+
+#[test]
+fn invalid_parameters_are_named() {
+    let cases: Vec<(ControllerParams, &str)> = vec![
+        (ControllerParams { Nc: 81, ..Default::default() }, "`Nc`"),
+        (ControllerParams { dt: 0.0, ..Default::default() }, "`dt`"),
+        (ControllerParams { dt: -0.1, ..Default::default() }, "`dt`"),
+        (ControllerParams { u_min: 11.0, ..Default::default() }, "`u_min`"),
+        (ControllerParams { du_min: 3.0, ..Default::default() }, "`du_min`"),
+        (ControllerParams { poly_len_theta: 2, ..Default::default() }, "`poly_len_theta`"),
+        (ControllerParams { constrained_moves: 9, ..Default::default() }, "`constrained_moves`"),
+        (ControllerParams { r_w: f64::NAN, ..Default::default() }, "`r_w`"),
+        (ControllerParams { feedback: Feedback::Kalman, sigma_z_model: 0.0, ..Default::default() }, "`sigma_z_model`"),
+    ];
+    for (p, name) in cases {
+        let e = Controller::new(p).unwrap_err().to_string();
+        assert!(e.contains(name), "expected {name} in: {e}");
+    }
+    let mut ctl = Controller::new(ControllerParams::default()).unwrap();
+    let e = ctl.evaluate(&ControllerInputs { z_meas: f64::NAN, ..Default::default() }).unwrap_err();
+    assert!(e.to_string().contains("z_meas"));
+}
+

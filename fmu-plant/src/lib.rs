@@ -1,0 +1,487 @@
+#![allow(non_snake_case)] // parameter names follow the paper and the FMU variable names (V, W, I_y, ...)
+
+//! Nonlinear depth-and-pitch dynamics of the Delphin2 hover-capable AUV (SPEC §1) and its
+//! seeded depth/pitch sensor.
+//!
+//! Axes: z positive down, pitch θ positive nose-up, thrust positive downward. The state is
+//! `[z, w, θ, q]`, the inputs are the front and rear vertical tunnel thrusters `T_vf`, `T_vr`.
+//!
+//! ```text
+//! ż = w
+//! ẇ = ((T_vf + T_vr)·cos θ + (W − B) − c_w·|w|·w) / m_z
+//! θ̇ = q
+//! q̇ = (−x_Tvf·T_vf − x_Tvr·T_vr − z_g·W·sin θ − c_q·|q|·q) / I_y
+//! ```
+//!
+//! The paper's printed eq. (27) has sign slips: as printed both the restoring moment and the
+//! quadratic damping would destabilise the vehicle. The signs above are the ones consistent
+//! with the paper's own linear model (eq. 32) and with the vehicle's public controller code.
+//!
+//! This crate is pure: no I/O, no clocks, no global state. Everything a run depends on is in
+//! [`PlantParams`] and the step sequence, so equal parameters and seed give bit-identical runs.
+
+use rand_chacha::ChaCha8Rng;
+use rand_core::SeedableRng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
+
+/// Every parameter of the plant, with the defaults of SPEC §1 (Table I of the paper).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlantParams {
+    /// Water density [kg/m³].
+    pub rho: f64,
+    /// Displaced volume [m³].
+    pub V: f64,
+    /// Heave mass including added mass [kg].
+    pub m_z: f64,
+    /// Pitch inertia including added inertia [kg·m²].
+    pub I_y: f64,
+    /// Weight [N].
+    pub W: f64,
+    /// Buoyancy [N].
+    pub B: f64,
+    /// Heave drag coefficient [-].
+    pub C_Dw: f64,
+    /// Pitch drag coefficient [-].
+    pub C_Dq: f64,
+    /// Longitudinal position of the front thruster [m] (forward positive).
+    pub x_Tvf: f64,
+    /// Longitudinal position of the rear thruster [m].
+    pub x_Tvr: f64,
+    /// Height of the centre of buoyancy above the centre of gravity [m].
+    pub z_g: f64,
+    /// Initial depth [m].
+    pub z_start: f64,
+    /// Initial heave velocity [m/s].
+    pub w_start: f64,
+    /// Initial pitch [rad].
+    pub theta_start: f64,
+    /// Initial pitch rate [rad/s].
+    pub q_start: f64,
+    /// Standard deviation of the depth sensor noise [m].
+    pub sigma_z: f64,
+    /// Standard deviation of the pitch sensor noise [rad].
+    pub sigma_theta: f64,
+    /// Seed of the sensor noise generator.
+    pub seed: u64,
+    /// Largest internal RK4 step [s].
+    pub max_step: f64,
+}
+
+#[allow(non_snake_case)]
+impl Default for PlantParams {
+    fn default() -> Self {
+        Self {
+            rho: 1000.0,
+            V: 0.08,
+            m_z: 167.5,
+            I_y: 70.0,
+            W: 540.0,
+            B: 545.0,
+            C_Dw: 3.28,
+            C_Dq: 3.0,
+            x_Tvf: 0.55,
+            x_Tvr: -0.49,
+            z_g: 0.011,
+            z_start: 0.0,
+            w_start: 0.0,
+            theta_start: 0.0,
+            q_start: 0.0,
+            sigma_z: 0.0,
+            sigma_theta: 0.0,
+            seed: 0,
+            max_step: 0.01,
+        }
+    }
+}
+
+/// A parameter set that cannot describe a vehicle, named by the offending parameter.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlantError {
+    #[error("plant parameter `{name}` = {value} is invalid: {why}")]
+    InvalidParameter { name: &'static str, value: f64, why: &'static str },
+    #[error("plant input `{name}` = {value} is not a finite number")]
+    NonFiniteInput { name: &'static str, value: f64 },
+    #[error("communication step h = {0} must be finite and > 0")]
+    InvalidStep(f64),
+    #[error("the plant state became non-finite; the step was rejected and the state kept")]
+    Diverged,
+}
+
+impl PlantParams {
+    /// Checks every parameter; the first invalid one is named in the error.
+    pub fn validate(&self) -> Result<(), PlantError> {
+        let positive = [
+            ("rho", self.rho),
+            ("V", self.V),
+            ("m_z", self.m_z),
+            ("I_y", self.I_y),
+            ("max_step", self.max_step),
+        ];
+        for (name, value) in positive {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(PlantError::InvalidParameter { name, value, why: "must be finite and > 0" });
+            }
+        }
+        let non_negative = [
+            ("W", self.W),
+            ("B", self.B),
+            ("C_Dw", self.C_Dw),
+            ("C_Dq", self.C_Dq),
+            ("sigma_z", self.sigma_z),
+            ("sigma_theta", self.sigma_theta),
+        ];
+        for (name, value) in non_negative {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(PlantError::InvalidParameter { name, value, why: "must be finite and >= 0" });
+            }
+        }
+        let finite = [
+            ("x_Tvf", self.x_Tvf),
+            ("x_Tvr", self.x_Tvr),
+            ("z_g", self.z_g),
+            ("z_start", self.z_start),
+            ("w_start", self.w_start),
+            ("theta_start", self.theta_start),
+            ("q_start", self.q_start),
+        ];
+        for (name, value) in finite {
+            if !value.is_finite() {
+                return Err(PlantError::InvalidParameter { name, value, why: "must be finite" });
+            }
+        }
+        Ok(())
+    }
+
+    /// Quadratic heave damping coefficient c_w = ½·ρ·V^(2/3)·C_Dw [N·s²/m²].
+    pub fn c_w(&self) -> f64 {
+        0.5 * self.rho * self.V.powf(2.0 / 3.0) * self.C_Dw
+    }
+
+    /// Quadratic pitch damping coefficient c_q = ½·ρ·V^(2/3)·C_Dq [N·m·s²/rad²].
+    pub fn c_q(&self) -> f64 {
+        0.5 * self.rho * self.V.powf(2.0 / 3.0) * self.C_Dq
+    }
+
+    /// The thrusts that hold the vehicle still at pitch θ: they cancel the net buoyancy
+    /// (B − W, along z) and the restoring moment −z_g·W·sin θ.
+    pub fn equilibrium_thrust(&self, theta: f64) -> [f64; 2] {
+        // (T_f + T_r)·cos θ = B − W;  x_f·T_f + x_r·T_r = −z_g·W·sin θ
+        let sum = (self.B - self.W) / theta.cos();
+        let moment = -self.z_g * self.W * theta.sin();
+        let t_f = (moment - self.x_Tvr * sum) / (self.x_Tvf - self.x_Tvr);
+        [t_f, sum - t_f]
+    }
+}
+
+/// State of the rigid body, `[z, w, θ, q]`.
+pub type State = [f64; 4];
+
+/// Precomputed right-hand side of the equations of motion.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Dynamics {
+    inv_m_z: f64,
+    inv_i_y: f64,
+    net_weight: f64,
+    c_w: f64,
+    c_q: f64,
+    x_f: f64,
+    x_r: f64,
+    restoring: f64,
+}
+
+impl Dynamics {
+    pub fn new(p: &PlantParams) -> Self {
+        Self {
+            inv_m_z: 1.0 / p.m_z,
+            inv_i_y: 1.0 / p.I_y,
+            net_weight: p.W - p.B,
+            c_w: p.c_w(),
+            c_q: p.c_q(),
+            x_f: p.x_Tvf,
+            x_r: p.x_Tvr,
+            restoring: p.z_g * p.W,
+        }
+    }
+
+    /// dx/dt at state `x` under thrusts `u = [T_vf, T_vr]`.
+    #[inline]
+    pub fn derivative(&self, x: &State, u: [f64; 2]) -> State {
+        let [_, w, theta, q] = *x;
+        let (sin, cos) = theta.sin_cos();
+        let w_dot = ((u[0] + u[1]) * cos + self.net_weight - self.c_w * w.abs() * w) * self.inv_m_z;
+        let q_dot =
+            (-self.x_f * u[0] - self.x_r * u[1] - self.restoring * sin - self.c_q * q.abs() * q) * self.inv_i_y;
+        [w, w_dot, q, q_dot]
+    }
+
+    /// One classic fourth-order Runge–Kutta step of length `h` with the input held.
+    #[inline]
+    pub fn rk4(&self, x: &State, u: [f64; 2], h: f64) -> State {
+        let add = |a: &State, k: &State, s: f64| [a[0] + s * k[0], a[1] + s * k[1], a[2] + s * k[2], a[3] + s * k[3]];
+        let k1 = self.derivative(x, u);
+        let k2 = self.derivative(&add(x, &k1, 0.5 * h), u);
+        let k3 = self.derivative(&add(x, &k2, 0.5 * h), u);
+        let k4 = self.derivative(&add(x, &k3, h), u);
+        let mut out = *x;
+        for i in 0..4 {
+            out[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        out
+    }
+}
+
+/// Number of equal RK4 sub-steps for a communication step `h`: `ceil(h / max_step)`.
+///
+/// The quotient is rounded first when it is within 1e-9 of an integer, so that a step of
+/// 0.1 s with `max_step` 0.01 s gives 10 sub-steps even though 0.1/0.01 is not exactly 10
+/// in binary floating point.
+pub fn substeps(h: f64, max_step: f64) -> u64 {
+    let ratio = h / max_step;
+    let nearest = ratio.round();
+    let n = if (ratio - nearest).abs() <= 1e-9 * nearest.max(1.0) { nearest } else { ratio.ceil() };
+    n.max(1.0) as u64
+}
+
+/// The plant's outputs at the current communication point.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PlantOutputs {
+    pub z: f64,
+    pub w: f64,
+    pub theta: f64,
+    pub q: f64,
+    pub z_meas: f64,
+    pub theta_meas: f64,
+}
+
+/// The complete, serialisable state of a plant instance: restoring it resumes the run bit
+/// for bit, noise stream included.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Plant {
+    params: PlantParams,
+    dynamics: Dynamics,
+    state: State,
+    input: [f64; 2],
+    noise: [f64; 2],
+    rng: ChaCha8Rng,
+    time: f64,
+}
+
+impl Plant {
+    /// A plant at its initial state with the first sensor noise pair drawn.
+    pub fn new(params: PlantParams) -> Result<Self, PlantError> {
+        params.validate()?;
+        let mut plant = Self {
+            dynamics: Dynamics::new(&params),
+            state: [params.z_start, params.w_start, params.theta_start, params.q_start],
+            input: [0.0, 0.0],
+            noise: [0.0, 0.0],
+            rng: ChaCha8Rng::seed_from_u64(params.seed),
+            time: 0.0,
+            params,
+        };
+        plant.draw_noise();
+        Ok(plant)
+    }
+
+    pub fn params(&self) -> &PlantParams {
+        &self.params
+    }
+
+    pub fn state(&self) -> State {
+        self.state
+    }
+
+    pub fn input(&self) -> [f64; 2] {
+        self.input
+    }
+
+    /// Simulated time since the start [s] (sum of the steps taken).
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Sets both thrusts [N]; held constant over the next step. Non-finite values are refused.
+    pub fn set_input(&mut self, t_vf: f64, t_vr: f64) -> Result<(), PlantError> {
+        if !t_vf.is_finite() {
+            return Err(PlantError::NonFiniteInput { name: "T_vf", value: t_vf });
+        }
+        if !t_vr.is_finite() {
+            return Err(PlantError::NonFiniteInput { name: "T_vr", value: t_vr });
+        }
+        self.input = [t_vf, t_vr];
+        Ok(())
+    }
+
+    /// Advances by `h` seconds in `substeps(h, max_step)` RK4 steps, then draws the sensor
+    /// noise of the new communication point (z first, then θ).
+    pub fn step(&mut self, h: f64) -> Result<(), PlantError> {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(PlantError::InvalidStep(h));
+        }
+        let n = substeps(h, self.params.max_step);
+        let dt = h / n as f64;
+        let mut x = self.state;
+        for _ in 0..n {
+            x = self.dynamics.rk4(&x, self.input, dt);
+        }
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err(PlantError::Diverged);
+        }
+        self.state = x;
+        self.time += h;
+        self.draw_noise();
+        Ok(())
+    }
+
+    pub fn outputs(&self) -> PlantOutputs {
+        let [z, w, theta, q] = self.state;
+        PlantOutputs { z, w, theta, q, z_meas: z + self.noise[0], theta_meas: theta + self.noise[1] }
+    }
+
+    fn draw_noise(&mut self) {
+        // Both normals are always drawn, even with σ = 0, so the stream position depends
+        // only on the number of communication points, never on the noise level.
+        let n_z: f64 = StandardNormal.sample(&mut self.rng);
+        let n_theta: f64 = StandardNormal.sample(&mut self.rng);
+        self.noise = [self.params.sigma_z * n_z, self.params.sigma_theta * n_theta];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn equilibrium_thrust_balances_buoyancy_and_moment() {
+        let p = PlantParams::default();
+        for theta in [0.0, 0.05, -0.1] {
+            let u = p.equilibrium_thrust(theta);
+            let d = Dynamics::new(&p).derivative(&[1.0, 0.0, theta, 0.0], u);
+            assert!(d[1].abs() < 1e-12 && d[3].abs() < 1e-12, "theta {theta}: {d:?}");
+        }
+        // At level trim the two thrusters carry the 5 N of positive buoyancy between them,
+        // split so that their moments about the centre of gravity cancel.
+        let [f, r] = p.equilibrium_thrust(0.0);
+        assert!((f + r - 5.0).abs() < 1e-12);
+        assert!((0.55 * f - 0.49 * r).abs() < 1e-12);
+        assert!((f - 5.0 * 0.49 / 1.04).abs() < 1e-12);
+    }
+
+    #[test]
+    fn held_equilibrium_stays_put() {
+        let p = PlantParams { z_start: 2.0, ..PlantParams::default() };
+        let mut plant = Plant::new(p.clone()).unwrap();
+        let [f, r] = p.equilibrium_thrust(0.0);
+        plant.set_input(f, r).unwrap();
+        for _ in 0..100 {
+            plant.step(0.1).unwrap();
+        }
+        let x = plant.state();
+        assert!((x[0] - 2.0).abs() < 1e-12 && x[1].abs() < 1e-12 && x[2].abs() < 1e-12 && x[3].abs() < 1e-12);
+    }
+
+    #[test]
+    fn without_thrust_the_vehicle_floats_up_to_terminal_velocity() {
+        let p = PlantParams::default();
+        let mut plant = Plant::new(p.clone()).unwrap();
+        for _ in 0..600 {
+            plant.step(0.1).unwrap();
+        }
+        // Terminal velocity: c_w·w² = B − W, upwards (negative z).
+        let w_term = -((p.B - p.W) / p.c_w()).sqrt();
+        assert!((plant.state()[1] - w_term).abs() < 1e-6, "{} vs {}", plant.state()[1], w_term);
+        assert!(plant.state()[0] < 0.0);
+    }
+
+    #[test]
+    fn restoring_moment_and_damping_stabilise_pitch() {
+        let mut plant = Plant::new(PlantParams { theta_start: 0.1, W: 545.0, ..Default::default() }).unwrap();
+        let mut peak_late: f64 = 0.0;
+        for k in 0..3000 {
+            plant.step(0.1).unwrap();
+            if k > 2500 {
+                peak_late = peak_late.max(plant.state()[2].abs());
+            }
+        }
+        assert!(peak_late < 0.1 * 0.5, "pitch did not decay: {peak_late}");
+    }
+
+    #[test]
+    fn rk4_is_fourth_order() {
+        // Halving the sub-step must cut the error by about 2^4 against a fine reference.
+        let d = Dynamics::new(&PlantParams::default());
+        let run = |n: usize| {
+            let mut x = [0.0, 0.3, 0.2, -0.1];
+            for _ in 0..n {
+                x = d.rk4(&x, [4.0, 1.0], 1.0 / n as f64);
+            }
+            x
+        };
+        let reference = run(4096);
+        let e1 = (run(8)[2] - reference[2]).abs();
+        let e2 = (run(16)[2] - reference[2]).abs();
+        let ratio = e1 / e2;
+        assert!(ratio > 12.0 && ratio < 20.0, "convergence ratio {ratio}");
+    }
+
+    #[test]
+    fn substeps_split_the_step() {
+        assert_eq!(substeps(0.1, 0.01), 10);
+        assert_eq!(substeps(0.3, 0.1), 3);
+        assert_eq!(substeps(0.105, 0.01), 11);
+        assert_eq!(substeps(0.001, 0.01), 1);
+    }
+
+    #[test]
+    fn rng_stream_is_stable_for_a_fixed_seed() {
+        // Pinned values: a change here means every published trajectory changes.
+        let plant = Plant::new(PlantParams { sigma_z: 1.0, sigma_theta: 1.0, seed: 42, ..Default::default() }).unwrap();
+        let o = plant.outputs();
+        let again = Plant::new(plant.params().clone()).unwrap().outputs();
+        assert_eq!(o.z_meas.to_bits(), again.z_meas.to_bits());
+        assert_eq!(format!("{:.12} {:.12}", o.z_meas, o.theta_meas), PINNED_SEED_42);
+    }
+    const PINNED_SEED_42: &str = "0.477981238351 1.334070610232";
+
+    #[test]
+    fn noise_stream_position_does_not_depend_on_sigma() {
+        let mut a = Plant::new(PlantParams { sigma_z: 1e-3, sigma_theta: 1e-3, seed: 7, ..Default::default() }).unwrap();
+        let mut b = Plant::new(PlantParams { sigma_z: 2e-3, sigma_theta: 2e-3, seed: 7, ..Default::default() }).unwrap();
+        for _ in 0..5 {
+            a.step(0.1).unwrap();
+            b.step(0.1).unwrap();
+        }
+        let (na, nb) = (a.outputs().z_meas - a.outputs().z, b.outputs().z_meas - b.outputs().z);
+        assert!((2.0 * na - nb).abs() < 1e-15);
+    }
+
+    #[test]
+    fn serialised_state_resumes_bit_for_bit() {
+        let mut a = Plant::new(PlantParams { sigma_z: 1e-3, sigma_theta: 1e-3, seed: 3, ..Default::default() }).unwrap();
+        a.set_input(3.0, 1.0).unwrap();
+        for _ in 0..10 {
+            a.step(0.1).unwrap();
+        }
+        let mut b: Plant = serde_json::from_str(&serde_json::to_string(&a).unwrap()).unwrap();
+        for _ in 0..10 {
+            a.step(0.1).unwrap();
+            b.step(0.1).unwrap();
+        }
+        assert_eq!(a.outputs().z_meas.to_bits(), b.outputs().z_meas.to_bits());
+        assert_eq!(a.state()[3].to_bits(), b.state()[3].to_bits());
+    }
+
+    #[test]
+    fn invalid_parameters_and_inputs_are_named() {
+        let e = Plant::new(PlantParams { m_z: 0.0, ..Default::default() }).unwrap_err();
+        assert!(e.to_string().contains("`m_z`"), "{e}");
+        let e = Plant::new(PlantParams { sigma_z: -1.0, ..Default::default() }).unwrap_err();
+        assert!(e.to_string().contains("`sigma_z`"), "{e}");
+        let mut p = Plant::new(PlantParams::default()).unwrap();
+        assert!(p.set_input(f64::NAN, 0.0).unwrap_err().to_string().contains("T_vf"));
+        assert!(p.step(0.0).is_err());
+        assert!(p.step(f64::NAN).is_err());
+    }
+}
