@@ -1,1 +1,21 @@
-fn main(){}
+//! Wall time of `cosim paper`'s sweep: 3 feedback modes × 11 noise levels × 5 seeds × 1200
+//! samples, in process, on all cores. Target: under 10 s (see README).
+
+use cosim::paper::{study_sigmas, STUDY_MODES, STUDY_SEEDS};
+use cosim::scenario::Scenario;
+use cosim::sweep::{run_all, Grid};
+use criterion::{criterion_group, criterion_main, Criterion};
+
+fn bench(c: &mut Criterion) {
+    let grid = Grid { feedback: STUDY_MODES.to_vec(), sigma: study_sigmas(), seeds: (0..STUDY_SEEDS).collect(), delay_steps: vec![0] };
+    let cases = grid.scenarios(&Scenario::default()).unwrap();
+    assert_eq!(cases.len(), 165);
+    let mut group = c.benchmark_group("paper");
+    group.sample_size(10);
+    group.bench_function("sweep_165_runs", |b| b.iter(|| run_all(&cases, cosim::run_in_process, &|| {}).unwrap()));
+    group.bench_function("single_run_1200_samples", |b| b.iter(|| cosim::run_in_process(&cases[60]).unwrap()));
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,1 +1,37 @@
+//! Co-simulation master for the Delphin2 depth/pitch MPC study: the closed loop of SPEC §3,
+//! scenarios, statistics, sweeps, the paper's figures, and the files they are written to.
 
+pub mod closed_loop;
+pub mod output;
+pub mod paper;
+pub mod plot;
+pub mod scenario;
+pub mod stats;
+pub mod sweep;
+
+pub use closed_loop::{run_in_process, Row, SimError};
+pub use scenario::{Scenario, ScenarioError};
+pub use stats::{summarize, Summary};
+
+/// Everything a command can fail with. Invalid input (exit status 2) is kept apart from
+/// failures while running or writing (exit status 1).
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error(transparent)]
+    Invalid(#[from] ScenarioError),
+    #[error("invalid argument: {0}")]
+    Argument(String),
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error("{path}: {why}")]
+    Io { path: String, why: String },
+}
+
+impl Error {
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            Error::Invalid(_) | Error::Argument(_) => 2,
+            Error::Sim(_) | Error::Io { .. } => 1,
+        }
+    }
+}

@@ -1,1 +1,199 @@
-fn main(){}
+//! `cosim`: run the Delphin2 depth/pitch MPC closed loop, sweep noise levels, or regenerate
+//! the paper's figures. Invalid input exits with status 2 before anything is written.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+use cosim::paper;
+use cosim::scenario::Scenario;
+use cosim::sweep::{self, Grid};
+use cosim::{output, plot, run_in_process, summarize, Error};
+use fmu_controller::Feedback;
+use indicatif::{ProgressBar, ProgressStyle};
+
+#[derive(Parser)]
+#[command(name = "cosim", version, about = "Closed-loop co-simulation of the Delphin2 depth/pitch MPC (Steenson et al.)")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// One closed-loop run: trajectory.csv, summary.json, trajectory.png.
+    Run(RunArgs),
+    /// Many runs over feedback modes, noise levels, delays and seeds: sweep.csv, sweep.png.
+    Sweep(SweepArgs),
+    /// The paper's Figs. 3–7 as PNG + CSV, and report.md.
+    Paper(PaperArgs),
+}
+
+#[derive(Args)]
+struct Common {
+    /// Scenario file (TOML) with [run], [plant] and [controller] tables; flags override it.
+    #[arg(long, value_name = "F.toml")]
+    scenario: Option<PathBuf>,
+    /// Output directory.
+    #[arg(long, value_name = "DIR", default_value = "out")]
+    out: PathBuf,
+}
+
+#[derive(Args)]
+struct RunArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Feedback mode: full-state, difference, polynomial or kalman.
+    #[arg(long, value_parser = parse_feedback)]
+    feedback: Option<Feedback>,
+    /// Measurement noise σ_n on depth [m] and pitch [rad].
+    #[arg(long)]
+    sigma: Option<f64>,
+    /// Seed of the sensor noise.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Simulated time [s].
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Samples between computing a command and applying it.
+    #[arg(long)]
+    delay_steps: Option<usize>,
+}
+
+#[derive(Args)]
+struct SweepArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Comma-separated feedback modes.
+    #[arg(long, default_value = "difference,polynomial,kalman", value_parser = sweep::parse_feedback_list)]
+    feedback: std::vec::Vec<Feedback>,
+    /// Noise levels: start:stop:step or a comma-separated list.
+    #[arg(long, default_value = "0:1e-3:1e-4", value_parser = sweep::parse_sigma_list)]
+    sigma: std::vec::Vec<f64>,
+    /// Number of seeds per case (seeds 0..N).
+    #[arg(long, default_value_t = 5)]
+    seeds: u64,
+    /// Comma-separated delays in samples.
+    #[arg(long, value_parser = sweep::parse_delay_list)]
+    delay_steps: Option<std::vec::Vec<usize>>,
+    /// Simulated time of each run [s].
+    #[arg(long)]
+    duration: Option<f64>,
+}
+
+#[derive(Args)]
+struct PaperArgs {
+    #[command(flatten)]
+    common: Common,
+}
+
+fn parse_feedback(s: &str) -> Result<Feedback, String> {
+    Feedback::from_name(s).ok_or_else(|| format!("unknown feedback mode `{s}` (expected full-state, difference, polynomial or kalman)"))
+}
+
+fn base_scenario(c: &Common) -> Result<Scenario, Error> {
+    Ok(match &c.scenario {
+        Some(path) => Scenario::from_toml_file(path)?,
+        None => Scenario::default(),
+    })
+}
+
+fn progress(len: usize, what: &str) -> ProgressBar {
+    let bar = ProgressBar::new(len as u64);
+    bar.set_style(ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} runs, {elapsed} elapsed, ETA {eta}").expect("valid template").progress_chars("=> "));
+    bar.set_message(what.to_string());
+    bar
+}
+
+fn run(args: RunArgs) -> Result<(), Error> {
+    let mut s = base_scenario(&args.common)?;
+    if let Some(f) = args.feedback {
+        s.set_feedback(f);
+    }
+    if let Some(sigma) = args.sigma {
+        s.set_sigma(sigma);
+    }
+    if let Some(seed) = args.seed {
+        s.plant.seed = seed;
+    }
+    if let Some(d) = args.duration {
+        s.run.duration = d;
+    }
+    if let Some(d) = args.delay_steps {
+        s.run.delay_steps = d;
+    }
+    s.validate()?;
+    let rows = run_in_process(&s)?;
+    let summary = summarize(&s, &rows);
+    let out = &args.common.out;
+    output::create_dir(out)?;
+    output::write_csv(&out.join("trajectory.csv"), &rows)?;
+    output::write_json(&out.join("summary.json"), &summary)?;
+    let title = format!("{} feedback, σ_n = {:e}, seed {}, delay {} samples", summary.feedback, summary.sigma_noise, summary.seed, summary.delay_steps);
+    plot::trajectory(&out.join("trajectory.png"), &title, &rows)?;
+    println!("{}", serde_json::to_string_pretty(&summary).expect("summary serialises"));
+    Ok(())
+}
+
+fn sweep_cmd(args: SweepArgs) -> Result<(), Error> {
+    let mut base = base_scenario(&args.common)?;
+    if let Some(d) = args.duration {
+        base.run.duration = d;
+    }
+    if args.seeds == 0 {
+        return Err(Error::Argument("--seeds must be at least 1".into()));
+    }
+    let grid = Grid {
+        feedback: args.feedback.clone(),
+        sigma: args.sigma.clone(),
+        seeds: (0..args.seeds).collect(),
+        delay_steps: args.delay_steps.clone().unwrap_or_else(|| vec![base.run.delay_steps]),
+    };
+    let cases = grid.scenarios(&base)?;
+    let bar = progress(cases.len(), "sweep");
+    let summaries = sweep::run_all(&cases, run_in_process, &|| bar.inc(1))?;
+    bar.finish();
+    let rows: Vec<sweep::SweepRow> = summaries.iter().map(sweep::SweepRow::from).collect();
+    let out = &args.common.out;
+    output::create_dir(out)?;
+    output::write_csv(&out.join("sweep.csv"), &rows)?;
+    let mut series = Vec::new();
+    for f in &grid.feedback {
+        for &d in &grid.delay_steps {
+            let label = if grid.delay_steps.len() > 1 { format!("{f}, delay {d}") } else { f.to_string() };
+            series.push(plot::SweepSeries { label, rows: rows.iter().filter(|r| r.feedback == f.name() && r.delay_steps == d).collect() });
+        }
+    }
+    plot::sweep(&out.join("sweep.png"), "σ of depth, pitch and Δu against measurement noise", &series)?;
+    println!("{} runs written to {}", rows.len(), out.join("sweep.csv").display());
+    Ok(())
+}
+
+fn paper_cmd(args: PaperArgs) -> Result<(), Error> {
+    let base = base_scenario(&args.common)?;
+    base.validate()?;
+    let cases = paper::STUDY_MODES.len() * paper::study_sigmas().len() * paper::STUDY_SEEDS as usize;
+    let bar = progress(cases, "paper sweep");
+    let result = paper::compute(&base, &run_in_process, "in process", &|| bar.inc(1))?;
+    bar.finish();
+    result.write(&args.common.out)?;
+    println!("{}", result.report());
+    println!("Figures, CSV and report.md written to {}", args.common.out.display());
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run(a) => run(a),
+        Command::Sweep(a) => sweep_cmd(a),
+        Command::Paper(a) => paper_cmd(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code() as u8)
+        }
+    }
+}

@@ -1,0 +1,148 @@
+//! The σ-vs-noise study: one run per (feedback, σ_n, delay, seed), in parallel on all cores.
+
+use fmu_controller::Feedback;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::scenario::Scenario;
+use crate::stats::{summarize, Summary};
+use crate::Error;
+
+/// One `sweep.csv` row.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SweepRow {
+    pub feedback: String,
+    pub sigma_noise: f64,
+    pub seed: u64,
+    pub sigma_z: f64,
+    pub sigma_theta: f64,
+    pub sigma_du: f64,
+    pub delay_steps: usize,
+}
+
+impl From<&Summary> for SweepRow {
+    fn from(s: &Summary) -> Self {
+        Self {
+            feedback: s.feedback.clone(),
+            sigma_noise: s.sigma_noise,
+            seed: s.seed,
+            sigma_z: s.sigma_z,
+            sigma_theta: s.sigma_theta,
+            sigma_du: s.sigma_du,
+            delay_steps: s.delay_steps,
+        }
+    }
+}
+
+/// The grid of a sweep around a base scenario.
+#[derive(Debug, Clone)]
+pub struct Grid {
+    pub feedback: Vec<Feedback>,
+    pub sigma: Vec<f64>,
+    pub seeds: Vec<u64>,
+    pub delay_steps: Vec<usize>,
+}
+
+impl Grid {
+    /// Every case as a scenario, validated before anything runs.
+    pub fn scenarios(&self, base: &Scenario) -> Result<Vec<Scenario>, Error> {
+        let mut out = Vec::with_capacity(self.feedback.len() * self.sigma.len() * self.seeds.len() * self.delay_steps.len());
+        for &f in &self.feedback {
+            for &sigma in &self.sigma {
+                for &d in &self.delay_steps {
+                    for &seed in &self.seeds {
+                        let mut s = base.clone();
+                        s.set_feedback(f);
+                        s.set_sigma(sigma);
+                        s.plant.seed = seed;
+                        s.run.delay_steps = d;
+                        s.validate()?;
+                        out.push(s);
+                    }
+                }
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// Runs every scenario with `run` (in process or through FMUs), in parallel, in input
+/// order; `tick` is called once per finished run (the progress bar).
+pub fn run_all<F>(scenarios: &[Scenario], run: F, tick: &(dyn Fn() + Sync)) -> Result<Vec<Summary>, Error>
+where
+    F: Fn(&Scenario) -> Result<Vec<crate::closed_loop::Row>, Error> + Sync,
+{
+    scenarios
+        .par_iter()
+        .map(|s| {
+            let rows = run(s)?;
+            tick();
+            Ok(summarize(s, &rows))
+        })
+        .collect()
+}
+
+/// Parses a σ list: `start:stop:step` (inclusive) or comma-separated values.
+pub fn parse_sigma_list(text: &str) -> Result<Vec<f64>, String> {
+    let num = |s: &str| s.trim().parse::<f64>().map_err(|_| format!("`{s}` is not a number"));
+    let values = if text.contains(':') {
+        let parts: Vec<&str> = text.split(':').collect();
+        let [start, stop, step] = parts[..] else {
+            return Err(format!("`{text}`: a range is start:stop:step"));
+        };
+        let (start, stop, step) = (num(start)?, num(stop)?, num(step)?);
+        if !(step > 0.0 && step.is_finite() && start.is_finite() && stop.is_finite() && stop >= start) {
+            return Err(format!("`{text}`: need start <= stop and step > 0"));
+        }
+        let n = ((stop - start) / step + 1e-9).floor() as usize;
+        if n > 10_000 {
+            return Err(format!("`{text}` has more than 10000 values"));
+        }
+        // Round to 12 significant digits so 3·1e-4 is the double nearest 0.0003, as typed.
+        (0..=n).map(|i| format!("{:.12e}", start + i as f64 * step).parse().expect("formatted float parses")).collect()
+    } else {
+        text.split(',').map(num).collect::<Result<Vec<_>, _>>()?
+    };
+    if let Some(bad) = values.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
+        return Err(format!("σ = {bad} must be finite and >= 0"));
+    }
+    Ok(values)
+}
+
+/// Parses a comma-separated list of feedback mode names.
+pub fn parse_feedback_list(text: &str) -> Result<Vec<Feedback>, String> {
+    text.split(',')
+        .map(|s| {
+            let s = s.trim();
+            Feedback::from_name(s).ok_or_else(|| format!("unknown feedback mode `{s}` (expected full-state, difference, polynomial or kalman)"))
+        })
+        .collect()
+}
+
+/// Parses a comma-separated list of delays in samples.
+pub fn parse_delay_list(text: &str) -> Result<Vec<usize>, String> {
+    text.split(',').map(|s| s.trim().parse::<usize>().map_err(|_| format!("delay `{s}` is not a whole number of samples"))).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sigma_ranges_are_exact_decimals() {
+        let v = parse_sigma_list("0:1e-3:1e-4").unwrap();
+        assert_eq!(v.len(), 11);
+        assert_eq!(v[3], 3e-4);
+        assert_eq!(v[10], 1e-3);
+        assert_eq!(parse_sigma_list("0,5e-4").unwrap(), vec![0.0, 5e-4]);
+        assert!(parse_sigma_list("1:0:1").is_err());
+        assert!(parse_sigma_list("-1").is_err());
+        assert!(parse_sigma_list("x").unwrap_err().contains("`x`"));
+    }
+
+    #[test]
+    fn feedback_lists() {
+        assert_eq!(parse_feedback_list("difference,polynomial").unwrap(), vec![Feedback::Difference, Feedback::Polynomial]);
+        assert!(parse_feedback_list("difference,magic").unwrap_err().contains("`magic`"));
+    }
+}

@@ -1,0 +1,141 @@
+//! Runs the real `cosim` binary and checks what it writes.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn cosim(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_cosim")).args(args).output().expect("cosim starts")
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("cosim-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn read_json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn column(csv_path: &Path, name: &str) -> Vec<f64> {
+    let mut r = csv::Reader::from_path(csv_path).unwrap();
+    let idx = r.headers().unwrap().iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"));
+    r.records().map(|rec| rec.unwrap()[idx].parse().unwrap()).collect()
+}
+
+#[test]
+fn noise_free_full_state_step_meets_the_spec() {
+    let out = temp_dir("fullstate");
+    let o = cosim(&["run", "--feedback", "full-state", "--sigma", "0", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = read_json(&out.join("summary.json"));
+    let overshoot = s["overshoot"].as_f64().unwrap();
+    let settling = s["settling_time"].as_f64().unwrap();
+    let z_final = s["z_final"].as_f64().unwrap();
+    assert!(overshoot < 0.10, "overshoot {overshoot}");
+    assert!(settling < 30.0, "settling {settling}");
+    assert!((z_final - 1.0).abs() < 1e-3, "z_final {z_final}");
+    let theta = column(&out.join("trajectory.csv"), "theta");
+    assert_eq!(theta.len(), 1201);
+    let max_theta = theta.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(max_theta < 0.02, "max |theta| {max_theta}");
+    for key in ["feedback", "sigma_noise", "seed", "duration", "sigma_z", "sigma_theta", "sigma_du", "sigma_du_front", "sigma_du_rear", "z_final", "theta_final", "overshoot", "settling_time", "max_qp_iterations"] {
+        assert!(s.get(key).is_some(), "summary.json lacks {key}");
+    }
+    let png = std::fs::read(out.join("trajectory.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    let header = std::fs::read_to_string(out.join("trajectory.csv")).unwrap().lines().next().unwrap().to_string();
+    assert_eq!(header, "t,z,w,theta,q,z_meas,theta_meas,z_ref,theta_ref,T_vf,T_vr,dT_vf,dT_vr,qp_iterations");
+}
+
+#[test]
+fn the_polynomial_filter_and_kalman_beat_difference_feedback_at_high_noise() {
+    let out = temp_dir("sweep");
+    let o = cosim(&["sweep", "--feedback", "difference,polynomial,kalman", "--sigma", "0,1e-3", "--seeds", "5", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut r = csv::Reader::from_path(out.join("sweep.csv")).unwrap();
+    let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    assert_eq!(&header[..6], ["feedback", "sigma_noise", "seed", "sigma_z", "sigma_theta", "sigma_du"]);
+    let rows: Vec<csv::StringRecord> = r.records().map(Result::unwrap).collect();
+    assert_eq!(rows.len(), 3 * 2 * 5);
+    let mean = |mode: &str, sigma: f64, col: usize| {
+        let v: Vec<f64> = rows.iter().filter(|r| &r[0] == mode && r[1].parse::<f64>().unwrap() == sigma).map(|r| r[col].parse::<f64>().unwrap()).collect();
+        assert_eq!(v.len(), 5);
+        v.iter().sum::<f64>() / 5.0
+    };
+    let (z, du) = (3, 5);
+    let erratic = mean("difference", 1e-3, z) / mean("difference", 0.0, z);
+    assert!(erratic >= 50.0, "difference σ_z only {erratic} times its noise-free value");
+    let cut_z = mean("difference", 1e-3, z) / mean("polynomial", 1e-3, z);
+    let cut_du = mean("difference", 1e-3, du) / mean("polynomial", 1e-3, du);
+    assert!(cut_z >= 3.0, "polynomial cuts σ_z only {cut_z} times");
+    assert!(cut_du >= 2.0, "polynomial cuts σ_Δu only {cut_du} times");
+    assert!(mean("kalman", 1e-3, z) < mean("polynomial", 1e-3, z));
+    assert!(mean("kalman", 1e-3, du) < mean("polynomial", 1e-3, du));
+    assert!(out.join("sweep.png").exists());
+}
+
+#[test]
+fn equal_seeds_give_identical_files_and_other_seeds_do_not() {
+    let (a, b, c) = (temp_dir("det-a"), temp_dir("det-b"), temp_dir("det-c"));
+    for (dir, seed) in [(&a, "3"), (&b, "3"), (&c, "4")] {
+        let o = cosim(&["run", "--feedback", "polynomial", "--sigma", "1e-3", "--seed", seed, "--duration", "20", "--out", dir.to_str().unwrap()]);
+        assert!(o.status.success());
+    }
+    let read = |d: &PathBuf| std::fs::read(d.join("trajectory.csv")).unwrap();
+    assert_eq!(read(&a), read(&b));
+    assert_ne!(read(&a), read(&c));
+}
+
+#[test]
+fn delay_holds_the_initial_thrust_then_applies_old_commands() {
+    let (a, b) = (temp_dir("delay-0"), temp_dir("delay-3"));
+    for (dir, d) in [(&a, "0"), (&b, "3")] {
+        assert!(cosim(&["run", "--delay-steps", d, "--duration", "10", "--out", dir.to_str().unwrap()]).status.success());
+    }
+    let (w0, w3) = (column(&a.join("trajectory.csv"), "w"), column(&b.join("trajectory.csv"), "w"));
+    // With no thrust for three samples the buoyant vehicle rises faster at first.
+    assert!(w3[3] < w0[3], "{} vs {}", w3[3], w0[3]);
+    assert!(read_json(&b.join("summary.json"))["delay_steps"] == 3);
+}
+
+#[test]
+fn invalid_input_exits_2_names_the_value_and_writes_nothing() {
+    let cases: [(&str, &str); 6] = [
+        ("[controller]\nNc = 100\n", "`Nc`"),
+        ("[controller]\ndt = 0.0\n", "`dt`"),
+        ("[controller]\nu_min = 12.0\n", "`u_min`"),
+        ("[controller]\npoly_len_z = 2\n", "`poly_len_z`"),
+        ("[controller]\nfeedback = \"observer\"\n", "observer"),
+        ("[plant\nrho = 1000\n", "cannot read scenario"),
+    ];
+    for (i, (toml, needle)) in cases.iter().enumerate() {
+        let dir = temp_dir(&format!("bad-{i}"));
+        std::fs::create_dir_all(&dir).unwrap();
+        let scenario = dir.join("s.toml");
+        std::fs::write(&scenario, toml).unwrap();
+        let out = dir.join("out");
+        for cmd in ["run", "sweep", "paper"] {
+            let o = cosim(&[cmd, "--scenario", scenario.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert_eq!(o.status.code(), Some(2), "{cmd} {toml}: {err}");
+            assert!(err.contains(needle), "{cmd}: expected {needle} in {err}");
+            assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+            assert!(!out.exists(), "{cmd} wrote output for invalid input");
+        }
+    }
+    let out = temp_dir("bad-flag");
+    for args in [
+        vec!["run", "--feedback", "magic"],
+        vec!["run", "--sigma", "-1"],
+        vec!["run", "--duration", "0"],
+        vec!["run", "--scenario", "/nonexistent/s.toml"],
+        vec!["sweep", "--sigma", "1:0:1"],
+    ] {
+        let mut a = args.clone();
+        a.extend(["--out", out.to_str().unwrap()]);
+        let o = cosim(&a);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+        assert!(!out.exists());
+    }
+}
