@@ -14,6 +14,7 @@
 #![allow(non_snake_case)] // parameter names follow the paper and the FMU variables (Np, Nc, W, I_y, ...)
 
 pub mod feedback;
+pub mod fmu;
 pub mod model;
 pub mod qp;
 

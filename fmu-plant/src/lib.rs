@@ -20,6 +20,8 @@
 //! This crate is pure: no I/O, no clocks, no global state. Everything a run depends on is in
 //! [`PlantParams`] and the step sequence, so equal parameters and seed give bit-identical runs.
 
+pub mod fmu;
+
 use rand_chacha::ChaCha8Rng;
 use rand_core::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};

@@ -1,0 +1,416 @@
+//! The C API, generic over the model: pointer and argument checks, `catch_unwind` at every
+//! entry, and the mapping of `Result`s onto `fmi2Status` with one log line per failure.
+//!
+//! Instances are tracked in a registry of live handles, so a NULL, foreign or already freed
+//! `fmi2Component` is answered with `fmi2Error` (and a line on stderr, the only channel left
+//! when there is no instance to log through) instead of undefined behaviour.
+
+use std::collections::HashSet;
+use std::ffi::{c_char, CStr, CString};
+use std::os::raw::c_void;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::{Mutex, OnceLock};
+
+use crate::description;
+use crate::instance::{Core, Instance, Stage};
+use crate::sys::{self, fmi2Boolean, fmi2Component, fmi2FMUstate, fmi2Status, fmi2ValueReference};
+use crate::Model;
+
+const OK: fmi2Status = sys::fmi2Status_fmi2OK;
+const DISCARD: fmi2Status = sys::fmi2Status_fmi2Discard;
+const ERROR: fmi2Status = sys::fmi2Status_fmi2Error;
+const FATAL: fmi2Status = sys::fmi2Status_fmi2Fatal;
+
+fn live() -> &'static Mutex<HashSet<usize>> {
+    static LIVE: OnceLock<Mutex<HashSet<usize>>> = OnceLock::new();
+    LIVE.get_or_init(|| Mutex::new(HashSet::new()))
+}
+
+fn is_live(c: fmi2Component) -> bool {
+    live().lock().map(|s| s.contains(&(c as usize))).unwrap_or(false)
+}
+
+/// Runs `body` on the instance behind `c`; a failure is logged and becomes fmi2Error (the
+/// instance enters the error state), a panic becomes fmi2Fatal.
+unsafe fn with_instance<M: Model>(c: fmi2Component, function: &str, body: impl FnOnce(&mut Instance<M>) -> Result<fmi2Status, String>) -> fmi2Status {
+    if c.is_null() {
+        eprintln!("{}: {function} called with a NULL instance", M::INFO.model_identifier);
+        return ERROR;
+    }
+    if !is_live(c) {
+        eprintln!("{}: {function} called with an instance that is not live (freed already, or not from fmi2Instantiate)", M::INFO.model_identifier);
+        return ERROR;
+    }
+    // SAFETY: `c` came from `instantiate::<M>` (it is in the registry) and is not freed.
+    let instance = unsafe { &mut *(c as *mut Instance<M>) };
+    match catch_unwind(AssertUnwindSafe(|| body(instance))) {
+        Ok(Ok(status)) => status,
+        Ok(Err(message)) => {
+            instance.error(&format!("{function}: {message}"));
+            instance.core.stage = Stage::Error;
+            ERROR
+        }
+        Err(_) => {
+            // A panic is a bug in the model; the instance cannot be trusted any more.
+            let _ = catch_unwind(AssertUnwindSafe(|| instance.log(FATAL, 0, &format!("{function}: internal error (panic); the instance is unusable"))));
+            instance.core.stage = Stage::Error;
+            FATAL
+        }
+    }
+}
+
+/// Guards a function without an instance against panics.
+fn guarded<T>(fallback: T, body: impl FnOnce() -> T) -> T {
+    catch_unwind(AssertUnwindSafe(body)).unwrap_or(fallback)
+}
+
+unsafe fn slice<'a, T>(ptr: *const T, n: usize, what: &str) -> Result<&'a [T], String> {
+    if n == 0 {
+        return Ok(&[]);
+    }
+    if ptr.is_null() {
+        return Err(format!("{what} is NULL with {n} elements"));
+    }
+    // SAFETY: the caller promises `n` valid elements behind a non-NULL pointer.
+    Ok(unsafe { std::slice::from_raw_parts(ptr, n) })
+}
+
+unsafe fn slice_mut<'a, T>(ptr: *mut T, n: usize, what: &str) -> Result<&'a mut [T], String> {
+    if n == 0 {
+        return Ok(&mut []);
+    }
+    if ptr.is_null() {
+        return Err(format!("{what} is NULL with {n} elements"));
+    }
+    // SAFETY: as above, for writing.
+    Ok(unsafe { std::slice::from_raw_parts_mut(ptr, n) })
+}
+
+unsafe fn string<'a>(ptr: *const c_char) -> Option<&'a str> {
+    if ptr.is_null() {
+        None
+    } else {
+        // SAFETY: a non-NULL fmi2String is a NUL-terminated C string.
+        unsafe { CStr::from_ptr(ptr) }.to_str().ok()
+    }
+}
+
+pub fn types_platform() -> *const c_char {
+    c"default".as_ptr()
+}
+
+pub fn version() -> *const c_char {
+    c"2.0".as_ptr()
+}
+
+pub unsafe fn instantiate<M: Model>(
+    name: sys::fmi2String,
+    kind: sys::fmi2Type,
+    guid: sys::fmi2String,
+    _resources: sys::fmi2String,
+    functions: *const sys::fmi2CallbackFunctions,
+    _visible: fmi2Boolean,
+    logging_on: fmi2Boolean,
+) -> fmi2Component {
+    guarded(std::ptr::null_mut(), || {
+        let id = M::INFO.model_identifier;
+        if functions.is_null() {
+            eprintln!("{id}: fmi2Instantiate: functions (the callback table) is NULL");
+            return std::ptr::null_mut();
+        }
+        // SAFETY: checked non-NULL; the table outlives the instance by the standard.
+        let functions = unsafe { &*functions };
+        let name_str = unsafe { string(name) }.unwrap_or("");
+        let instance = Instance::<M>::new(CString::new(name_str).unwrap_or_default(), functions, logging_on != 0);
+        let fail = |why: String| {
+            instance.error(&format!("fmi2Instantiate: {why}"));
+            std::ptr::null_mut()
+        };
+        if name_str.is_empty() {
+            return fail("instanceName is NULL or empty".into());
+        }
+        if kind != sys::fmi2Type_fmi2CoSimulation {
+            return fail(format!("fmuType {kind} requested, but {id} implements co-simulation only"));
+        }
+        let expected = description::guid::<M>();
+        match unsafe { string(guid) } {
+            Some(g) if g == expected => {}
+            other => return fail(format!("GUID {other:?} does not match this binary's {expected}; the modelDescription.xml belongs to another build")),
+        }
+        instance.trace("fmi2Instantiate");
+        let c = Box::into_raw(Box::new(instance)) as fmi2Component;
+        if let Ok(mut set) = live().lock() {
+            set.insert(c as usize);
+        }
+        c
+    })
+}
+
+pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
+    guarded((), || {
+        let removed = !c.is_null() && live().lock().map(|mut s| s.remove(&(c as usize))).unwrap_or(false);
+        if !removed {
+            let why = if c.is_null() { "a NULL instance" } else { "an instance that is not live (freed twice?)" };
+            eprintln!("{}: fmi2FreeInstance called with {why}; ignored", M::INFO.model_identifier);
+            return;
+        }
+        // SAFETY: it was live, so it is a Box<Instance<M>> from `instantiate`, freed once here.
+        let instance = unsafe { Box::from_raw(c as *mut Instance<M>) };
+        instance.trace("fmi2FreeInstance");
+    })
+}
+
+pub unsafe fn set_debug_logging<M: Model>(c: fmi2Component, on: fmi2Boolean, n: usize, categories: *const sys::fmi2String) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2SetDebugLogging", |i| {
+            let cats = slice(categories, n, "categories")?;
+            let names: Vec<&str> = cats.iter().map(|&p| string(p).ok_or("a category is NULL or not UTF-8")).collect::<Result<_, _>>()?;
+            i.set_debug_logging(on != 0, &names)?;
+            Ok(OK)
+        })
+    }
+}
+
+pub unsafe fn setup_experiment<M: Model>(c: fmi2Component, _tol_defined: fmi2Boolean, _tol: f64, start: f64, stop_defined: fmi2Boolean, stop: f64) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2SetupExperiment", |i| {
+            i.setup_experiment(start, (stop_defined != 0).then_some(stop))?;
+            Ok(OK)
+        })
+    }
+}
+
+pub unsafe fn enter_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
+    unsafe { with_instance::<M>(c, "fmi2EnterInitializationMode", |i| i.enter_initialization_mode().map(|_| OK)) }
+}
+
+pub unsafe fn exit_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
+    unsafe { with_instance::<M>(c, "fmi2ExitInitializationMode", |i| i.exit_initialization_mode().map(|_| OK)) }
+}
+
+pub unsafe fn terminate<M: Model>(c: fmi2Component) -> fmi2Status {
+    unsafe { with_instance::<M>(c, "fmi2Terminate", |i| i.terminate().map(|_| OK)) }
+}
+
+pub unsafe fn reset<M: Model>(c: fmi2Component) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2Reset", |i| {
+            i.reset();
+            Ok(OK)
+        })
+    }
+}
+
+pub unsafe fn get_real<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, values: *mut f64) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2GetReal", |i| {
+            let (vrs, out) = (slice(vr, n, "vr")?, slice_mut(values, n, "value")?);
+            for (v, o) in vrs.iter().zip(out.iter_mut()) {
+                *o = i.get_real(*v)?;
+            }
+            Ok(OK)
+        })
+    }
+}
+
+pub unsafe fn get_integer<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, values: *mut i32) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2GetInteger", |i| {
+            let (vrs, out) = (slice(vr, n, "vr")?, slice_mut(values, n, "value")?);
+            for (v, o) in vrs.iter().zip(out.iter_mut()) {
+                *o = i.get_integer(*v)?;
+            }
+            Ok(OK)
+        })
+    }
+}
+
+pub unsafe fn set_real<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, values: *const f64) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2SetReal", |i| {
+            let (vrs, vals) = (slice(vr, n, "vr")?, slice(values, n, "value")?);
+            for (v, x) in vrs.iter().zip(vals) {
+                i.set_real(*v, *x)?;
+            }
+            Ok(OK)
+        })
+    }
+}
+
+pub unsafe fn set_integer<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, values: *const i32) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2SetInteger", |i| {
+            let (vrs, vals) = (slice(vr, n, "vr")?, slice(values, n, "value")?);
+            for (v, x) in vrs.iter().zip(vals) {
+                i.set_integer(*v, *x)?;
+            }
+            Ok(OK)
+        })
+    }
+}
+
+/// Boolean and String access: the models have no such variables, so any reference is unknown.
+pub unsafe fn no_such_type<M: Model>(c: fmi2Component, function: &str, vr: *const fmi2ValueReference, n: usize) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, function, |_| {
+            let vrs = slice(vr, n, "vr")?;
+            match vrs.first() {
+                None => Ok(OK),
+                Some(v) => Err(format!("unknown value reference {v}: this FMU has no variables of that type")),
+            }
+        })
+    }
+}
+
+pub unsafe fn unsupported<M: Model>(c: fmi2Component, function: &str, why: &str) -> fmi2Status {
+    unsafe { with_instance::<M>(c, function, |_| Err(format!("not supported: {why}"))) }
+}
+
+pub unsafe fn do_step<M: Model>(c: fmi2Component, t: f64, h: f64, _no_prior: fmi2Boolean) -> fmi2Status {
+    unsafe { with_instance::<M>(c, "fmi2DoStep", |i| i.do_step(t, h).map(|_| OK)) }
+}
+
+pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2GetFMUstate", |i| {
+            if state.is_null() {
+                return Err("FMUstate is NULL".into());
+            }
+            // Reuse a state the master hands back in, as the standard allows.
+            let existing = *state;
+            if existing.is_null() {
+                *state = Box::into_raw(Box::new(i.core.clone())) as fmi2FMUstate;
+            } else {
+                *(existing as *mut Core<M>) = i.core.clone();
+            }
+            Ok(OK)
+        })
+    }
+}
+
+pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2SetFMUstate", |i| {
+            if state.is_null() {
+                return Err("FMUstate is NULL".into());
+            }
+            // SAFETY: FMU states are Box<Core<M>> made by get/deserialize of this FMU.
+            i.core = (*(state as *const Core<M>)).clone();
+            Ok(OK)
+        })
+    }
+}
+
+pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2FreeFMUstate", |_| {
+            if state.is_null() {
+                return Err("FMUstate is NULL".into());
+            }
+            if !(*state).is_null() {
+                drop(Box::from_raw(*state as *mut Core<M>));
+                *state = std::ptr::null_mut();
+            }
+            Ok(OK)
+        })
+    }
+}
+
+pub unsafe fn serialized_fmu_state_size<M: Model>(c: fmi2Component, state: fmi2FMUstate, size: *mut usize) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2SerializedFMUstateSize", |_| {
+            if state.is_null() || size.is_null() {
+                return Err("FMUstate or size is NULL".into());
+            }
+            *size = (*(state as *const Core<M>)).serialize()?.len();
+            Ok(OK)
+        })
+    }
+}
+
+pub unsafe fn serialize_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate, buffer: *mut sys::fmi2Byte, size: usize) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2SerializeFMUstate", |_| {
+            if state.is_null() {
+                return Err("FMUstate is NULL".into());
+            }
+            let bytes = (*(state as *const Core<M>)).serialize()?;
+            if bytes.len() != size {
+                return Err(format!("size = {size}, but the state serialises to {} bytes (ask fmi2SerializedFMUstateSize)", bytes.len()));
+            }
+            let out = slice_mut(buffer as *mut u8, size, "serializedState")?;
+            out.copy_from_slice(&bytes);
+            Ok(OK)
+        })
+    }
+}
+
+pub unsafe fn deserialize_fmu_state<M: Model>(c: fmi2Component, buffer: *const sys::fmi2Byte, size: usize, state: *mut fmi2FMUstate) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2DeSerializeFMUstate", |_| {
+            if state.is_null() {
+                return Err("FMUstate is NULL".into());
+            }
+            let bytes = slice(buffer as *const u8, size, "serializedState")?;
+            let core = Core::<M>::deserialize(bytes)?;
+            if !(*state).is_null() {
+                drop(Box::from_raw(*state as *mut Core<M>));
+            }
+            *state = Box::into_raw(Box::new(core)) as fmi2FMUstate;
+            Ok(OK)
+        })
+    }
+}
+
+pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, value: *mut fmi2Status) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2GetStatus", |i| {
+            if kind == sys::fmi2StatusKind_fmi2DoStepStatus && !value.is_null() {
+                // Steps are synchronous: the last one has finished with its returned status.
+                *value = if i.core.stage == Stage::Error { ERROR } else { OK };
+                return Ok(OK);
+            }
+            i.log(DISCARD, 1, &format!("fmi2GetStatus: status kind {kind} is not available (no asynchronous steps)"));
+            Ok(DISCARD)
+        })
+    }
+}
+
+pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, value: *mut f64) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2GetRealStatus", |i| {
+            if kind == sys::fmi2StatusKind_fmi2LastSuccessfulTime && !value.is_null() {
+                *value = i.core.time;
+                return Ok(OK);
+            }
+            i.log(DISCARD, 1, &format!("fmi2GetRealStatus: status kind {kind} is not available"));
+            Ok(DISCARD)
+        })
+    }
+}
+
+pub unsafe fn get_boolean_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, value: *mut fmi2Boolean) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2GetBooleanStatus", |i| {
+            if kind == sys::fmi2StatusKind_fmi2Terminated && !value.is_null() {
+                // The models never ask the master to stop.
+                *value = 0;
+                return Ok(OK);
+            }
+            i.log(DISCARD, 1, &format!("fmi2GetBooleanStatus: status kind {kind} is not available"));
+            Ok(DISCARD)
+        })
+    }
+}
+
+pub unsafe fn no_status<M: Model>(c: fmi2Component, function: &str, kind: sys::fmi2StatusKind) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, function, |i| {
+            i.log(DISCARD, 1, &format!("{function}: status kind {kind} is not available"));
+            Ok(DISCARD)
+        })
+    }
+}
+
+/// Opaque handle type, for documentation: an `fmi2Component` is a `*mut Instance<M>`.
+pub type Handle = *mut c_void;

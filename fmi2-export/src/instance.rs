@@ -1,0 +1,347 @@
+//! One FMU instance: the FMI 2.0 co-simulation state machine around a [`Model`], the value
+//! store its variables read and write, and logging through the environment's callback.
+//!
+//! Every operation returns `Result<_, String>`; the message is logged once by [`crate::api`]
+//! and turned into `fmi2Error`, after which the instance is in the error state until
+//! `fmi2Reset` or `fmi2SetFMUstate` (FMI 2.0 §2.1.5).
+
+use std::ffi::CString;
+
+use serde::{Deserialize, Serialize};
+
+use crate::sys;
+use crate::{Access, Model, Variable};
+
+/// The instance states of FMI 2.0 co-simulation (Fig. 5 of the standard).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Stage {
+    Instantiated,
+    Initialization,
+    Stepping,
+    Terminated,
+    Error,
+}
+
+impl Stage {
+    fn name(self) -> &'static str {
+        match self {
+            Stage::Instantiated => "instantiated",
+            Stage::Initialization => "initialization mode",
+            Stage::Stepping => "stepping (slave initialized)",
+            Stage::Terminated => "terminated",
+            Stage::Error => "error",
+        }
+    }
+}
+
+/// Everything an FMU state captures: restoring it resumes the run bit for bit.
+#[derive(Clone)]
+pub struct Core<M: Model> {
+    pub stage: Stage,
+    pub params: M::Params,
+    pub inputs: M::Inputs,
+    pub model: Option<M>,
+    pub time: f64,
+    pub start_time: f64,
+    /// Parameters changed since the model was built.
+    pub params_dirty: bool,
+    /// Outputs for the current inputs and time, computed on first read.
+    pub outputs: Option<M::Outputs>,
+}
+
+/// The serialised form of a [`Core`]: the model is kept as its memory and rebuilt.
+#[derive(Serialize, Deserialize)]
+#[serde(bound = "")]
+struct SavedCore<M: Model> {
+    format: String,
+    stage: Stage,
+    params: M::Params,
+    inputs: M::Inputs,
+    memory: Option<M::Memory>,
+    time: f64,
+    start_time: f64,
+}
+
+impl<M: Model> Core<M> {
+    pub fn new() -> Self {
+        Self {
+            stage: Stage::Instantiated,
+            params: M::Params::default(),
+            inputs: M::Inputs::default(),
+            model: None,
+            time: 0.0,
+            start_time: 0.0,
+            params_dirty: true,
+            outputs: None,
+        }
+    }
+
+    pub fn serialize(&self) -> Result<Vec<u8>, String> {
+        let saved = SavedCore::<M> {
+            format: format!("{}/{}", M::INFO.model_identifier, M::INFO.version),
+            stage: self.stage,
+            params: self.params.clone(),
+            inputs: self.inputs,
+            memory: self.model.as_ref().map(M::memory),
+            time: self.time,
+            start_time: self.start_time,
+        };
+        serde_json::to_vec(&saved).map_err(|e| format!("cannot serialise the FMU state: {e}"))
+    }
+
+    pub fn deserialize(bytes: &[u8]) -> Result<Self, String> {
+        let saved: SavedCore<M> = serde_json::from_slice(bytes).map_err(|e| format!("not a serialised {} state: {e}", M::INFO.model_identifier))?;
+        let expected = format!("{}/{}", M::INFO.model_identifier, M::INFO.version);
+        if saved.format != expected {
+            return Err(format!("serialised state is for `{}`, this FMU is `{expected}`", saved.format));
+        }
+        let model = match saved.memory {
+            Some(memory) => Some(M::restore(&saved.params, saved.start_time, memory)?),
+            None => None,
+        };
+        Ok(Self {
+            stage: saved.stage,
+            params_dirty: model.is_none(),
+            params: saved.params,
+            inputs: saved.inputs,
+            model,
+            time: saved.time,
+            start_time: saved.start_time,
+            outputs: None,
+        })
+    }
+}
+
+impl<M: Model> Default for Core<M> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// Log categories declared in the model description, in this order.
+pub const LOG_CATEGORIES: [(&str, &str); 3] = [
+    ("logStatusError", "Errors: misuse of the API, invalid parameters or inputs, failed steps"),
+    ("logStatusWarning", "Warnings"),
+    ("logAll", "Every call, for debugging"),
+];
+
+pub struct Instance<M: Model> {
+    pub name: CString,
+    logger: sys::fmi2CallbackLogger,
+    environment: sys::fmi2ComponentEnvironment,
+    logging_on: bool,
+    /// Which of [`LOG_CATEGORIES`] are enabled for non-error messages.
+    categories: [bool; LOG_CATEGORIES.len()],
+    pub core: Core<M>,
+}
+
+impl<M: Model> Instance<M> {
+    pub fn new(name: CString, functions: &sys::fmi2CallbackFunctions, logging_on: bool) -> Self {
+        Self {
+            name,
+            logger: functions.logger,
+            environment: functions.componentEnvironment,
+            logging_on,
+            categories: [true; LOG_CATEGORIES.len()],
+            core: Core::new(),
+        }
+    }
+
+    /// Sends one line to the environment's logger. Errors and warnings are always sent;
+    /// other messages only while debug logging is on for their category.
+    pub fn log(&self, status: sys::fmi2Status, category: usize, message: &str) {
+        let Some(logger) = self.logger else { return };
+        let is_problem = status != sys::fmi2Status_fmi2OK;
+        if !is_problem && !(self.logging_on && self.categories[category]) {
+            return;
+        }
+        let category = CString::new(LOG_CATEGORIES[category].0).expect("no NUL in category names");
+        let message = CString::new(message.replace('\0', " ")).expect("NUL bytes replaced");
+        // The logger is variadic and formats like printf: pass the text as an argument so a
+        // '%' in it is never read as a directive.
+        unsafe { logger(self.environment, self.name.as_ptr(), status, category.as_ptr(), c"%s".as_ptr(), message.as_ptr()) };
+    }
+
+    pub fn error(&self, message: &str) {
+        self.log(sys::fmi2Status_fmi2Error, 0, message);
+    }
+
+    pub fn trace(&self, message: &str) {
+        self.log(sys::fmi2Status_fmi2OK, 2, message);
+    }
+
+    pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Result<(), String> {
+        let mut enabled = [categories.is_empty(); LOG_CATEGORIES.len()];
+        for c in categories {
+            let i = LOG_CATEGORIES.iter().position(|(n, _)| n == c).ok_or_else(|| {
+                format!("unknown log category `{c}` (declared: {})", LOG_CATEGORIES.map(|c| c.0).join(", "))
+            })?;
+            enabled[i] = true;
+        }
+        self.logging_on = on;
+        self.categories = enabled;
+        Ok(())
+    }
+
+    fn require(&self, allowed: &[Stage], what: &str) -> Result<(), String> {
+        if allowed.contains(&self.core.stage) {
+            Ok(())
+        } else {
+            Err(format!("{what} is not allowed in state `{}`", self.core.stage.name()))
+        }
+    }
+
+    pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Result<(), String> {
+        self.require(&[Stage::Instantiated], "fmi2SetupExperiment")?;
+        if !start.is_finite() {
+            return Err(format!("startTime = {start} is not finite"));
+        }
+        if let Some(stop) = stop {
+            if !(stop.is_finite() && stop >= start) {
+                return Err(format!("stopTime = {stop} must be finite and >= startTime = {start}"));
+            }
+        }
+        self.core.start_time = start;
+        self.core.time = start;
+        Ok(())
+    }
+
+    /// Builds (or rebuilds) the model when parameters changed.
+    fn ensure_model(&mut self) -> Result<&mut M, String> {
+        let core = &mut self.core;
+        if core.model.is_none() || core.params_dirty {
+            core.model = Some(M::build(&core.params, core.start_time)?);
+            core.params_dirty = false;
+            core.outputs = None;
+        }
+        Ok(core.model.as_mut().expect("just built"))
+    }
+
+    pub fn enter_initialization_mode(&mut self) -> Result<(), String> {
+        self.require(&[Stage::Instantiated], "fmi2EnterInitializationMode")?;
+        self.ensure_model()?;
+        self.core.stage = Stage::Initialization;
+        Ok(())
+    }
+
+    pub fn exit_initialization_mode(&mut self) -> Result<(), String> {
+        self.require(&[Stage::Initialization], "fmi2ExitInitializationMode")?;
+        self.ensure_model()?;
+        self.core.stage = Stage::Stepping;
+        Ok(())
+    }
+
+    pub fn terminate(&mut self) -> Result<(), String> {
+        self.require(&[Stage::Stepping], "fmi2Terminate")?;
+        self.core.stage = Stage::Terminated;
+        Ok(())
+    }
+
+    /// Back to the state right after fmi2Instantiate, with default values.
+    pub fn reset(&mut self) {
+        self.core = Core::new();
+    }
+
+    pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), String> {
+        self.require(&[Stage::Stepping], "fmi2DoStep")?;
+        if !(h.is_finite() && h > 0.0) {
+            return Err(format!("communicationStepSize = {h} must be finite and > 0"));
+        }
+        let now = self.core.time;
+        if !t.is_finite() || (t - now).abs() > 1e-9 * now.abs().max(1.0) {
+            return Err(format!("currentCommunicationPoint = {t} does not continue from the last communication point {now}"));
+        }
+        let inputs = self.core.inputs;
+        let model = self.core.model.as_mut().ok_or("no model: initialisation did not complete")?;
+        model.do_step(&inputs, t, h)?;
+        self.core.time = t + h;
+        self.core.outputs = None;
+        Ok(())
+    }
+
+    fn variable(&self, vr: u32) -> Result<&'static Variable<M>, String> {
+        // Value references are dense and ordered in every model of this crate's users, but
+        // look up by value so a sparse table would still work.
+        let vars = M::variables();
+        vars.get(vr as usize)
+            .filter(|v| v.value_reference == vr)
+            .or_else(|| vars.iter().find(|v| v.value_reference == vr))
+            .ok_or_else(|| format!("unknown value reference {vr}"))
+    }
+
+    fn current_outputs(&mut self) -> Result<M::Outputs, String> {
+        if let Some(o) = self.core.outputs {
+            return Ok(o);
+        }
+        self.require(&[Stage::Initialization, Stage::Stepping, Stage::Terminated, Stage::Error], "reading an output")?;
+        let inputs = self.core.inputs;
+        let time = self.core.time;
+        let model = self.ensure_model()?;
+        let o = model.outputs(&inputs, time)?;
+        self.core.outputs = Some(o);
+        Ok(o)
+    }
+
+    pub fn get_real(&mut self, vr: u32) -> Result<f64, String> {
+        let v = self.variable(vr)?;
+        match &v.access {
+            Access::RealParameter { get, .. } => Ok(get(&self.core.params)),
+            Access::RealInput { get, .. } => Ok(get(&self.core.inputs)),
+            Access::RealOutput { get, .. } => Ok(get(&self.current_outputs()?)),
+            _ => Err(format!("`{}` (value reference {vr}) is an Integer, not a Real", v.name)),
+        }
+    }
+
+    pub fn get_integer(&mut self, vr: u32) -> Result<i32, String> {
+        let v = self.variable(vr)?;
+        match &v.access {
+            Access::IntegerParameter { get, .. } => Ok(get(&self.core.params)),
+            Access::IntegerOutput { get } => Ok(get(&self.current_outputs()?)),
+            _ => Err(format!("`{}` (value reference {vr}) is a Real, not an Integer", v.name)),
+        }
+    }
+
+    fn parameter_settable(&self, name: &str) -> Result<(), String> {
+        match self.core.stage {
+            Stage::Instantiated | Stage::Initialization => Ok(()),
+            s => Err(format!("parameter `{name}` is fixed: set it before fmi2ExitInitializationMode (state is `{}`)", s.name())),
+        }
+    }
+
+    pub fn set_real(&mut self, vr: u32, value: f64) -> Result<(), String> {
+        let v = self.variable(vr)?;
+        if !value.is_finite() {
+            return Err(format!("`{}` = {value} is not a finite number", v.name));
+        }
+        match &v.access {
+            Access::RealParameter { set, .. } => {
+                self.parameter_settable(v.name)?;
+                set(&mut self.core.params, value)?;
+                self.core.params_dirty = true;
+            }
+            Access::RealInput { set, .. } => {
+                self.require(&[Stage::Instantiated, Stage::Initialization, Stage::Stepping], "setting an input")?;
+                set(&mut self.core.inputs, value);
+            }
+            Access::RealOutput { .. } => return Err(format!("`{}` is an output and cannot be set", v.name)),
+            _ => return Err(format!("`{}` (value reference {vr}) is an Integer, not a Real", v.name)),
+        }
+        self.core.outputs = None;
+        Ok(())
+    }
+
+    pub fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), String> {
+        let v = self.variable(vr)?;
+        match &v.access {
+            Access::IntegerParameter { set, .. } => {
+                self.parameter_settable(v.name)?;
+                set(&mut self.core.params, value)?;
+                self.core.params_dirty = true;
+            }
+            Access::IntegerOutput { .. } => return Err(format!("`{}` is an output and cannot be set", v.name)),
+            _ => return Err(format!("`{}` (value reference {vr}) is a Real, not an Integer", v.name)),
+        }
+        self.core.outputs = None;
+        Ok(())
+    }
+}

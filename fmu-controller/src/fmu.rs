@@ -1,0 +1,185 @@
+//! The controller as an FMI 2.0 co-simulation model: its variables, declared once, and the
+//! sampling rule of SPEC §4. No FFI here; the `fmi-export` feature stamps out the C API.
+//!
+//! The controller samples at communication points on its grid `t0 + k·dt`. There its outputs
+//! are computed from the inputs just set (direct feedthrough) and the sample is committed by
+//! the following doStep; between grid points the outputs hold. A step that would jump over a
+//! grid point is refused, because the sample there would be lost.
+
+use fmi2_export::units::*;
+use fmi2_export::{count_output, count_parameter, real_input, real_output, real_parameter, Access, Model, ModelInfo, Variable};
+use serde::{Deserialize, Serialize};
+
+use crate::{Controller, ControllerInputs, ControllerMemory, ControllerOutputs, ControllerParams, Feedback};
+
+#[derive(Debug, Clone)]
+pub struct ControllerFmu {
+    controller: Controller,
+    start_time: f64,
+    /// The outputs of the last committed sample, held between grid points.
+    held: ControllerOutputs,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ControllerFmuMemory {
+    pub controller: ControllerMemory,
+    pub held: ControllerOutputs,
+}
+
+/// Relative tolerance on the sample grid (communication points accumulate rounding).
+const GRID_TOLERANCE: f64 = 1e-6;
+
+impl ControllerFmu {
+    /// The sample index at `time` if it lies on the grid, and the index of the next grid
+    /// point strictly after it.
+    fn grid(&self, time: f64) -> (Option<u64>, u64) {
+        let dt = self.controller.params().dt;
+        let x = (time - self.start_time) / dt;
+        let k = x.round();
+        if (x - k).abs() <= GRID_TOLERANCE && k >= 0.0 {
+            (Some(k as u64), k as u64 + 1)
+        } else {
+            (None, x.ceil().max(0.0) as u64)
+        }
+    }
+
+    fn initial_outputs(p: &ControllerParams) -> ControllerOutputs {
+        ControllerOutputs { T_vf: p.u_start, T_vr: p.u_start, dT_vf: 0.0, dT_vr: 0.0, qp_iterations: 0, active_constraints: 0 }
+    }
+}
+
+fn feedback_index(p: &ControllerParams) -> i32 {
+    p.feedback as i32
+}
+
+fn set_feedback(p: &mut ControllerParams, v: i32) -> Result<(), String> {
+    p.feedback = Feedback::from_index(v as i64).ok_or_else(|| format!("parameter `feedback` = {v} is not one of 0 (full-state), 1 (difference), 2 (polynomial), 3 (kalman)"))?;
+    Ok(())
+}
+
+static VARIABLES: [Variable<ControllerFmu>; 40] = [
+    count_parameter!(0, "Np", Np: usize, "Prediction horizon [samples]"),
+    count_parameter!(1, "Nc", Nc: usize, "Control horizon [samples], at most Np"),
+    count_parameter!(2, "constrained_moves", constrained_moves: usize, "Number of leading moves of the control horizon the thrust constraints apply to (0: unconstrained, 1: as the vehicle code)"),
+    Variable { name: "feedback", value_reference: 3, description: "How the augmented state is built: 0 full-state, 1 difference derivatives, 2 polynomial filter (paper eq. 37), 3 steady-state Kalman filter", quantity: None,
+        access: Access::IntegerParameter { get: feedback_index, set: set_feedback } },
+    real_parameter!(4, "r_w", r_w, DIMENSIONLESS, "Weight on the thrust changes in the MPC cost"),
+    real_parameter!(5, "dt", dt, TIME, "Controller sample period"),
+    real_parameter!(6, "du_min", du_min, FORCE, "Lower limit of the thrust change per sample and thruster"),
+    real_parameter!(7, "du_max", du_max, FORCE, "Upper limit of the thrust change per sample and thruster"),
+    real_parameter!(8, "u_min", u_min, FORCE, "Lower thrust limit per thruster"),
+    real_parameter!(9, "u_max", u_max, FORCE, "Upper thrust limit per thruster"),
+    real_parameter!(10, "u_start", u_start, FORCE, "Thrust on both thrusters before the first sample"),
+    count_parameter!(11, "qp_max_iter", qp_max_iter: usize, "Largest number of Hildreth dual sweeps per sample"),
+    real_parameter!(12, "qp_tol", qp_tol, DIMENSIONLESS, "Hildreth stops when the squared change of the multipliers is below this"),
+    count_parameter!(13, "poly_len_z", poly_len_z: usize, "Depth samples in the polynomial filter"),
+    count_parameter!(14, "poly_len_theta", poly_len_theta: usize, "Pitch samples in the polynomial filter"),
+    count_parameter!(15, "poly_order", poly_order: usize, "Order of the least-squares polynomial of the filter"),
+    real_parameter!(16, "m_z", m_z, MASS, "Controller model: heave mass including added mass"),
+    real_parameter!(17, "I_y", I_y, INERTIA, "Controller model: pitch moment of inertia"),
+    real_parameter!(18, "W", W, FORCE, "Controller model: weight (restoring moment z_g·W)"),
+    real_parameter!(19, "k_z", k_z, LINEAR_DAMPING, "Controller model: linear heave damping"),
+    real_parameter!(20, "k_q", k_q, ANGULAR_DAMPING, "Controller model: linear pitch damping"),
+    real_parameter!(21, "x_Tvf", x_Tvf, LENGTH, "Controller model: position of the front thruster"),
+    real_parameter!(22, "x_Tvr", x_Tvr, LENGTH, "Controller model: position of the rear thruster"),
+    real_parameter!(23, "z_g", z_g, LENGTH, "Controller model: centre of gravity below centre of buoyancy"),
+    real_parameter!(24, "sigma_z_model", sigma_z_model, DEPTH, "Kalman filter: assumed depth measurement noise (standard deviation)"),
+    real_parameter!(25, "sigma_theta_model", sigma_theta_model, ANGLE, "Kalman filter: assumed pitch measurement noise (standard deviation)"),
+    real_parameter!(26, "kalman_q_force", kalman_q_force, FORCE_VARIANCE, "Kalman filter: variance of thrust-like disturbance increments per sample"),
+    real_parameter!(27, "kalman_q_state", kalman_q_state, DIMENSIONLESS, "Kalman filter: variance floor on every augmented state per sample"),
+    real_input!(28, "z_meas", z_meas, DEPTH, "Measured depth (positive down); the true depth for full-state feedback"),
+    real_input!(29, "theta_meas", theta_meas, ANGLE, "Measured pitch (positive nose up); the true pitch for full-state feedback"),
+    real_input!(30, "w_meas", w_meas, VELOCITY, "Heave velocity, used by full-state feedback only"),
+    real_input!(31, "q_meas", q_meas, ANGULAR_VELOCITY, "Pitch rate, used by full-state feedback only"),
+    real_input!(32, "z_ref", z_ref, DEPTH, "Depth set-point"),
+    real_input!(33, "theta_ref", theta_ref, ANGLE, "Pitch set-point"),
+    real_output!(34, "T_vf", T_vf, FORCE, discrete = true, "Front thruster command (positive down)"),
+    real_output!(35, "T_vr", T_vr, FORCE, discrete = true, "Rear thruster command (positive down)"),
+    real_output!(36, "dT_vf", dT_vf, FORCE, discrete = true, "Change of the front thruster command at this sample"),
+    real_output!(37, "dT_vr", dT_vr, FORCE, discrete = true, "Change of the rear thruster command at this sample"),
+    count_output!(38, "qp_iterations", qp_iterations, "Hildreth dual sweeps at this sample (0: the unconstrained optimum was feasible)"),
+    count_output!(39, "active_constraints", active_constraints, "Constraints with a positive multiplier at this sample"),
+];
+
+impl Model for ControllerFmu {
+    type Params = ControllerParams;
+    type Inputs = ControllerInputs;
+    type Outputs = ControllerOutputs;
+    type Memory = ControllerFmuMemory;
+
+    const INFO: ModelInfo = ModelInfo {
+        model_name: "MpcDepthPitch",
+        model_identifier: "MpcDepthPitch",
+        description: "Model-predictive depth and pitch controller of the Delphin2 AUV (Steenson et al.): embedded integrator, Hildreth QP for the thrust limits, difference/polynomial/Kalman feedback",
+        author: "Delphin2 MPC reference implementation",
+        version: env!("CARGO_PKG_VERSION"),
+        can_handle_variable_communication_step_size: true,
+        outputs_depend_on_inputs: true,
+        default_start: 0.0,
+        default_stop: 120.0,
+        default_step: 0.1,
+    };
+
+    fn variables() -> &'static [Variable<Self>] {
+        &VARIABLES
+    }
+
+    fn build(params: &ControllerParams, start_time: f64) -> Result<Self, String> {
+        let controller = Controller::new(params.clone()).map_err(|e| e.to_string())?;
+        Ok(Self { controller, start_time, held: Self::initial_outputs(params) })
+    }
+
+    fn outputs(&mut self, inputs: &ControllerInputs, time: f64) -> Result<ControllerOutputs, String> {
+        match self.grid(time).0 {
+            Some(k) if k == self.controller.samples() => self.controller.evaluate(inputs).map_err(|e| e.to_string()),
+            _ => Ok(self.held),
+        }
+    }
+
+    fn do_step(&mut self, inputs: &ControllerInputs, time: f64, h: f64) -> Result<(), String> {
+        let dt = self.controller.params().dt;
+        let (here, next) = self.grid(time);
+        let next_time = self.start_time + next as f64 * dt;
+        if time + h > next_time + GRID_TOLERANCE * dt {
+            return Err(format!(
+                "a step of {h} s from t = {time} would skip the controller sample at t = {next_time} (dt = {dt} s); make the communication step at most the distance to the next sample"
+            ));
+        }
+        if let Some(k) = here {
+            if k == self.controller.samples() {
+                self.controller.evaluate(inputs).map_err(|e| e.to_string())?;
+                self.held = self.controller.commit().map_err(|e| e.to_string())?;
+            }
+        }
+        Ok(())
+    }
+
+    fn memory(&self) -> ControllerFmuMemory {
+        ControllerFmuMemory { controller: self.controller.memory(), held: self.held }
+    }
+
+    fn restore(params: &ControllerParams, start_time: f64, memory: ControllerFmuMemory) -> Result<Self, String> {
+        let mut fmu = Self::build(params, start_time)?;
+        fmu.controller.restore(&memory.controller).map_err(|e| e.to_string())?;
+        fmu.held = memory.held;
+        Ok(fmu)
+    }
+}
+
+/// `modelDescription.xml` of the controller FMU.
+pub fn model_description_xml() -> String {
+    fmi2_export::description::model_description_xml::<ControllerFmu>()
+}
+
+const DOCUMENTATION: &str = r#"<h2>Model</h2>
+<p>MPC with an embedded integrator (paper §II): the linear model A_m, B_m with linear damping k_z, k_q is discretised with a zero-order hold at dt, augmented with the outputs (eqs. 7–8), and the cost (R_s − Y)ᵀ(R_s − Y) + r_w·ΔUᵀΔU over Np samples and Nc moves is minimised. Thrust limits u_min ≤ u ≤ u_max and rate limits du_min ≤ Δu ≤ du_max on the first constrained_moves moves are enforced with Hildreth's procedure.</p>
+<p>Feedback (parameter <code>feedback</code>): 0 full state (z_meas, w_meas, theta_meas, q_meas are the true states); 1 difference derivatives of z_meas and theta_meas; 2 the paper's least-squares polynomial filter (order poly_order over poly_len_z / poly_len_theta samples, eq. 37); 3 a steady-state Kalman filter on the augmented model.</p>
+<p>Sampling: the controller samples at communication points on its grid t0 + k·dt. There the outputs are computed from the inputs set at that point (direct feedthrough; setting inputs again recomputes them) and the sample is committed by the next fmi2DoStep. Between grid points the outputs hold. A doStep that would skip a grid point is refused with fmi2Error.</p>"#;
+
+/// `documentation/index.html` of the FMU.
+pub fn documentation_html() -> String {
+    fmi2_export::description::documentation_html::<ControllerFmu>(DOCUMENTATION)
+}
+
+#[cfg(feature = "fmi-export")]
+fmi2_export::export_fmi2!(ControllerFmu);
