@@ -2,12 +2,14 @@
 //! scenarios, statistics, sweeps, the paper's figures, and the files they are written to.
 
 pub mod closed_loop;
+pub mod fmu_host;
 pub mod output;
 pub mod paper;
 pub mod plot;
 pub mod scenario;
 pub mod stats;
 pub mod sweep;
+pub mod via_fmu;
 
 pub use closed_loop::{run_in_process, Row, SimError};
 pub use scenario::{Scenario, ScenarioError};

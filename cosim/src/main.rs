@@ -8,6 +8,7 @@ use clap::{Args, Parser, Subcommand};
 use cosim::paper;
 use cosim::scenario::Scenario;
 use cosim::sweep::{self, Grid};
+use cosim::via_fmu::FmuPair;
 use cosim::{output, plot, run_in_process, summarize, Error};
 use fmu_controller::Feedback;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -37,6 +38,38 @@ struct Common {
     /// Output directory.
     #[arg(long, value_name = "DIR", default_value = "out")]
     out: PathBuf,
+    /// Run the plant and the controller as FMUs (bit-identical to the in-process run).
+    #[arg(long)]
+    via_fmu: bool,
+    /// Where Delphin2DepthPitch.fmu and MpcDepthPitch.fmu are (`cargo xtask fmus` puts them in target/fmu).
+    #[arg(long, value_name = "DIR", default_value = "target/fmu")]
+    fmu_dir: PathBuf,
+}
+
+/// How runs are executed: in process, or through the FMUs (loaded once).
+enum Runner {
+    InProcess,
+    Fmu(FmuPair),
+}
+
+impl Runner {
+    fn new(c: &Common) -> Result<Self, Error> {
+        Ok(if c.via_fmu { Runner::Fmu(FmuPair::load(&c.fmu_dir)?) } else { Runner::InProcess })
+    }
+
+    fn run(&self, s: &Scenario) -> Result<Vec<cosim::Row>, Error> {
+        match self {
+            Runner::InProcess => run_in_process(s),
+            Runner::Fmu(pair) => pair.run(s),
+        }
+    }
+
+    fn how(&self) -> &'static str {
+        match self {
+            Runner::InProcess => "in process",
+            Runner::Fmu(_) => "through the FMUs",
+        }
+    }
 }
 
 #[derive(Args)]
@@ -123,7 +156,8 @@ fn run(args: RunArgs) -> Result<(), Error> {
         s.run.delay_steps = d;
     }
     s.validate()?;
-    let rows = run_in_process(&s)?;
+    let runner = Runner::new(&args.common)?;
+    let rows = runner.run(&s)?;
     let summary = summarize(&s, &rows);
     let out = &args.common.out;
     output::create_dir(out)?;
@@ -150,8 +184,9 @@ fn sweep_cmd(args: SweepArgs) -> Result<(), Error> {
         delay_steps: args.delay_steps.clone().unwrap_or_else(|| vec![base.run.delay_steps]),
     };
     let cases = grid.scenarios(&base)?;
+    let runner = Runner::new(&args.common)?;
     let bar = progress(cases.len(), "sweep");
-    let summaries = sweep::run_all(&cases, run_in_process, &|| bar.inc(1))?;
+    let summaries = sweep::run_all(&cases, |s| runner.run(s), &|| bar.inc(1))?;
     bar.finish();
     let rows: Vec<sweep::SweepRow> = summaries.iter().map(sweep::SweepRow::from).collect();
     let out = &args.common.out;
@@ -173,8 +208,9 @@ fn paper_cmd(args: PaperArgs) -> Result<(), Error> {
     let base = base_scenario(&args.common)?;
     base.validate()?;
     let cases = paper::STUDY_MODES.len() * paper::study_sigmas().len() * paper::STUDY_SEEDS as usize;
+    let runner = Runner::new(&args.common)?;
     let bar = progress(cases, "paper sweep");
-    let result = paper::compute(&base, &run_in_process, "in process", &|| bar.inc(1))?;
+    let result = paper::compute(&base, &|s| runner.run(s), runner.how(), &|| bar.inc(1))?;
     bar.finish();
     result.write(&args.common.out)?;
     println!("{}", result.report());

@@ -156,10 +156,12 @@ impl<M: Model> Instance<M> {
             return;
         }
         let category = CString::new(LOG_CATEGORIES[category].0).expect("no NUL in category names");
-        let message = CString::new(message.replace('\0', " ")).expect("NUL bytes replaced");
-        // The logger is variadic and formats like printf: pass the text as an argument so a
-        // '%' in it is never read as a directive.
-        unsafe { logger(self.environment, self.name.as_ptr(), status, category.as_ptr(), c"%s".as_ptr(), message.as_ptr()) };
+        // The logger formats `message` like printf. The text goes in pre-formatted with '%'
+        // doubled and no variadic arguments: printf-style loggers (the C and Rust masters)
+        // print it as is, and loggers that cannot read varargs (fmpy's ctypes callback) still
+        // see the whole text.
+        let message = CString::new(message.replace('\0', " ").replace('%', "%%")).expect("NUL bytes replaced");
+        unsafe { logger(self.environment, self.name.as_ptr(), status, category.as_ptr(), message.as_ptr()) };
     }
 
     pub fn error(&self, message: &str) {

@@ -1,0 +1,228 @@
+//! The master side of FMI: load any FMI 2.0 co-simulation FMU with the `fmi` crate,
+//! instantiate it, and read and write its variables by name. This is the one place FMUs are
+//! imported; `cosim --via-fmu` and the Zenoh nodes both use it.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, OnceLock};
+
+use fmi::fmi2::import::Fmi2Import;
+use fmi::fmi2::instance::{CoSimulation, Common, InstanceCS};
+use fmi::fmi2::schema::ScalarVariableElement;
+use fmi::traits::{FmiImport, FmiInstance};
+use serde::Serialize;
+
+/// Collects what FMUs say through the logger callback (the `fmi` crate forwards it to the
+/// `log` facade with the instance name as target), so errors can quote the FMU's own words.
+struct FmuLog;
+
+fn messages() -> &'static Mutex<HashMap<String, String>> {
+    static M: OnceLock<Mutex<HashMap<String, String>>> = OnceLock::new();
+    M.get_or_init(|| Mutex::new(HashMap::new()))
+}
+
+impl log::Log for FmuLog {
+    fn enabled(&self, m: &log::Metadata) -> bool {
+        m.level() <= log::Level::Warn
+    }
+    fn log(&self, record: &log::Record) {
+        if !self.enabled(record.metadata()) {
+            return;
+        }
+        let text = record.args().to_string();
+        if std::env::var_os("COSIM_FMU_LOG").is_some() {
+            eprintln!("[{}] {}: {text}", record.target(), record.level());
+        }
+        if let Ok(mut m) = messages().lock() {
+            m.insert(record.target().to_string(), text);
+        }
+    }
+    fn flush(&self) {}
+}
+
+fn install_logger() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        if log::set_logger(&FmuLog).is_ok() {
+            log::set_max_level(log::LevelFilter::Warn);
+        }
+    });
+}
+
+fn last_message(instance: &str) -> Option<String> {
+    messages().lock().ok().and_then(|mut m| m.remove(instance))
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    Real,
+    Integer,
+}
+
+/// A value to set on an FMU variable.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Value {
+    Real(f64),
+    Integer(i64),
+}
+
+/// An unpacked FMU, shareable between threads; instantiate it as often as needed.
+pub struct FmuLibrary {
+    path: PathBuf,
+    import: Fmi2Import,
+    variables: HashMap<String, (u32, Kind)>,
+}
+
+impl FmuLibrary {
+    pub fn load(path: &Path) -> Result<Arc<Self>, String> {
+        install_logger();
+        let import: Fmi2Import = fmi::import::from_path(path).map_err(|e| format!("cannot load FMU {}: {e}", path.display()))?;
+        let md = import.model_description();
+        if md.co_simulation.is_none() {
+            return Err(format!("{} is not a co-simulation FMU", path.display()));
+        }
+        let variables = md
+            .model_variables
+            .variables
+            .iter()
+            .filter_map(|v| {
+                let kind = match v.elem {
+                    ScalarVariableElement::Real(_) => Kind::Real,
+                    ScalarVariableElement::Integer(_) => Kind::Integer,
+                    _ => return None,
+                };
+                Some((v.name.clone(), (v.value_reference, kind)))
+            })
+            .collect();
+        Ok(Arc::new(Self { path: path.to_path_buf(), import, variables }))
+    }
+
+    pub fn model_name(&self) -> &str {
+        &self.import.model_description().model_name
+    }
+
+    pub fn variable(&self, name: &str) -> Result<(u32, Kind), String> {
+        self.variables.get(name).copied().ok_or_else(|| format!("{} has no variable `{name}`", self.path.display()))
+    }
+
+    /// Names of the variables with the given causality ("input", "output", "parameter").
+    pub fn names_with_causality(&self, causality: &str) -> Vec<String> {
+        self.import
+            .model_description()
+            .model_variables
+            .variables
+            .iter()
+            .filter(|v| v.causality.to_string() == causality)
+            .map(|v| v.name.clone())
+            .collect()
+    }
+
+    /// Instantiates, sets `parameters`, and initialises at `start_time`.
+    pub fn start(self: &Arc<Self>, instance_name: &str, parameters: &[(String, Value)], start_time: f64) -> Result<FmuInstance, String> {
+        let instance = self.import.instantiate_cs(instance_name, false, false).map_err(|e| format!("{instance_name}: fmi2Instantiate failed: {e}"))?;
+        let mut fmu = FmuInstance { library: Arc::clone(self), instance, name: instance_name.to_string() };
+        for (name, value) in parameters {
+            fmu.set(name, *value)?;
+        }
+        let enter = FmiInstance::enter_initialization_mode(&mut fmu.instance, None, start_time, None);
+        fmu.check(enter, "fmi2EnterInitializationMode")?;
+        let exit = FmiInstance::exit_initialization_mode(&mut fmu.instance);
+        fmu.check(exit, "fmi2ExitInitializationMode")?;
+        Ok(fmu)
+    }
+}
+
+/// One running FMU instance.
+pub struct FmuInstance {
+    library: Arc<FmuLibrary>,
+    instance: InstanceCS,
+    name: String,
+}
+
+impl FmuInstance {
+    fn check<T, E: std::fmt::Display>(&self, r: Result<T, E>, function: &str) -> Result<T, String> {
+        r.map_err(|e| match last_message(&self.name) {
+            Some(m) => format!("{}: {function} returned {e}: {m}", self.name),
+            None => format!("{}: {function} returned {e}", self.name),
+        })
+    }
+
+    pub fn library(&self) -> &Arc<FmuLibrary> {
+        &self.library
+    }
+
+    /// Value references of `names`, resolved once (for the per-step calls).
+    pub fn references(&self, names: &[&str], kind: Kind) -> Result<Vec<u32>, String> {
+        names
+            .iter()
+            .map(|n| {
+                let (vr, k) = self.library.variable(n)?;
+                if k != kind {
+                    return Err(format!("`{n}` is {k:?}, expected {kind:?}"));
+                }
+                Ok(vr)
+            })
+            .collect()
+    }
+
+    pub fn set(&mut self, name: &str, value: Value) -> Result<(), String> {
+        let (vr, kind) = self.library.variable(name)?;
+        match (kind, value) {
+            (Kind::Real, Value::Real(v)) => {
+                let r = self.instance.set_real(&[vr], &[v]);
+                self.check(r, "fmi2SetReal").map(|_| ())
+            }
+            (Kind::Integer, Value::Integer(v)) => {
+                let v = i32::try_from(v).map_err(|_| format!("`{name}` = {v} does not fit an FMI Integer"))?;
+                let r = self.instance.set_integer(&[vr], &[v]);
+                self.check(r, "fmi2SetInteger").map(|_| ())
+            }
+            (Kind::Real, Value::Integer(v)) => {
+                let r = self.instance.set_real(&[vr], &[v as f64]);
+                self.check(r, "fmi2SetReal").map(|_| ())
+            }
+            (Kind::Integer, Value::Real(v)) => Err(format!("`{name}` is an Integer, got {v}")),
+        }
+    }
+
+    pub fn set_reals(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), String> {
+        let r = self.instance.set_real(vrs, values);
+        self.check(r, "fmi2SetReal").map(|_| ())
+    }
+
+    pub fn get_reals(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), String> {
+        let r = self.instance.get_real(vrs, values);
+        self.check(r, "fmi2GetReal").map(|_| ())
+    }
+
+    pub fn get_integers(&mut self, vrs: &[u32], values: &mut [i32]) -> Result<(), String> {
+        let r = self.instance.get_integer(vrs, values);
+        self.check(r, "fmi2GetInteger").map(|_| ())
+    }
+
+    pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), String> {
+        let r = self.instance.do_step(t, h, true);
+        self.check(r, "fmi2DoStep").map(|_| ())
+    }
+}
+
+/// The parameters of a serialisable parameter struct as FMU values, by field name: numbers
+/// become Real or Integer as the FMU declares them; the feedback mode becomes its index.
+pub fn parameters_of<T: Serialize>(params: &T, library: &FmuLibrary) -> Result<Vec<(String, Value)>, String> {
+    let json = serde_json::to_value(params).map_err(|e| e.to_string())?;
+    let object = json.as_object().ok_or("parameters are not a table")?;
+    let mut out = Vec::with_capacity(object.len());
+    for (name, value) in object {
+        let (_, kind) = library.variable(name)?;
+        let v = match (kind, value) {
+            (Kind::Real, serde_json::Value::Number(n)) => Value::Real(n.as_f64().ok_or_else(|| format!("`{name}` is not a number"))?),
+            (Kind::Integer, serde_json::Value::Number(n)) => Value::Integer(n.as_i64().ok_or_else(|| format!("`{name}` = {n} is not an integer"))?),
+            (Kind::Integer, serde_json::Value::String(s)) if name == "feedback" => {
+                Value::Integer(fmu_controller::Feedback::from_name(s).ok_or_else(|| format!("unknown feedback `{s}`"))? as i64)
+            }
+            (_, other) => return Err(format!("parameter `{name}` = {other} has no FMU representation")),
+        };
+        out.push((name.clone(), v));
+    }
+    Ok(out)
+}
