@@ -380,7 +380,7 @@ impl Controller {
         self.du.gemv(1.0, &self.g_r, &self.r, 0.0);
         self.du.gemv(-1.0, &self.g_x, &self.x_aug, 1.0);
         let report = self.solve_constraints();
-        let du = [self.du[0], self.du[1]];
+        let du = self.applied_move();
         let outputs = ControllerOutputs {
             T_vf: self.u_prev[0] + du[0],
             T_vr: self.u_prev[1] + du[1],
@@ -474,6 +474,21 @@ impl Controller {
             self.gamma[3 * block + i] = self.u_prev[j] - p.u_min;
         }
         self.qp.solve(&mut self.du, &self.gamma)
+    }
+
+    /// The first move of ΔU as applied. Hildreth's iteration stops at a tolerance, so its
+    /// answer can sit a hair (~1e-7 N) outside the limits; the thrusters are physically
+    /// limited, so the applied move is clipped onto the rate and thrust limits (thrust last).
+    fn applied_move(&self) -> [f64; 2] {
+        let p = &self.params;
+        let mut du = [self.du[0], self.du[1]];
+        if p.constrained_moves > 0 {
+            for (j, d) in du.iter_mut().enumerate() {
+                let u = (self.u_prev[j] + d.clamp(p.du_min, p.du_max)).clamp(p.u_min, p.u_max);
+                *d = u - self.u_prev[j];
+            }
+        }
+        du
     }
 
     /// The state that persists between samples.

@@ -105,8 +105,8 @@ fn noise_free_full_state_step_reaches_one_metre() {
     let mut prev = [0.0, 0.0];
     for s in &u {
         for j in 0..2 {
-            assert!(s[j] >= p.u_min - 1e-6 && s[j] <= p.u_max + 1e-6, "{s:?}");
-            assert!(s[j] - prev[j] <= p.du_max + 1e-6 && s[j] - prev[j] >= p.du_min - 1e-6);
+            assert!(s[j] >= p.u_min && s[j] <= p.u_max, "{s:?}");
+            assert!(s[j] - prev[j] <= p.du_max + 1e-12 && s[j] - prev[j] >= p.du_min - 1e-12);
         }
         prev = *s;
     }

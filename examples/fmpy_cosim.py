@@ -1,0 +1,182 @@
+#!/usr/bin/env python3
+"""Co-simulate the Delphin2 plant FMU and the MPC controller FMU with fmpy's FMU2Slave.
+
+The loop follows the step order of SPEC §3, the same as `cosim run`, so for equal parameters
+and seed the trajectory is bit-for-bit that of `cosim run` (and `cosim run --via-fmu`):
+
+  1. read the plant outputs at t
+  2. set them as controller inputs, read the thrust commands
+  3. set the (optionally delayed) commands as plant inputs
+  4. doStep the plant, then the controller
+
+    python examples/fmpy_cosim.py --feedback polynomial --sigma 1e-3 --seed 0 --out out/fmpy
+
+writes trajectory.csv (the columns of `cosim run`) and, with matplotlib installed, trajectory.png.
+"""
+
+import argparse
+import csv
+import math
+import os
+import shutil
+
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+FEEDBACK = {"full-state": 0, "difference": 1, "polynomial": 2, "kalman": 3}
+COLUMNS = ["t", "z", "w", "theta", "q", "z_meas", "theta_meas", "z_ref", "theta_ref",
+           "T_vf", "T_vr", "dT_vf", "dT_vr", "qp_iterations"]
+# The Kalman filter is told the sensor σ, with a floor that keeps its covariance positive
+# definite at σ = 0 (as `cosim` does).
+KALMAN_SIGMA_FLOOR = 1e-5
+
+
+class Unit:
+    """One FMU instance, with variables read and written by name."""
+
+    def __init__(self, path, instance_name, parameters, start_time=0.0):
+        self.description = read_model_description(path)
+        self.directory = extract(path)
+        self.variables = {v.name: v for v in self.description.modelVariables}
+        self.fmu = FMU2Slave(guid=self.description.guid,
+                             unzipDirectory=self.directory,
+                             modelIdentifier=self.description.coSimulation.modelIdentifier,
+                             instanceName=instance_name)
+        self.fmu.instantiate()
+        self.fmu.setupExperiment(startTime=start_time)
+        for name, value in parameters.items():
+            self.set(name, value)
+        self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+
+    def refs(self, names):
+        return [self.variables[n].valueReference for n in names]
+
+    def set(self, name, value):
+        v = self.variables[name]
+        if v.type == "Integer":
+            self.fmu.setInteger([v.valueReference], [int(value)])
+        else:
+            self.fmu.setReal([v.valueReference], [float(value)])
+
+    def close(self):
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+        shutil.rmtree(self.directory, ignore_errors=True)
+
+
+def cosimulate(plant_fmu, controller_fmu, feedback="polynomial", sigma=0.0, seed=0,
+               duration=120.0, dt=0.1, delay_steps=0, z_ref=1.0, theta_ref=0.0,
+               plant_parameters=None, controller_parameters=None):
+    """Runs the closed loop and returns one dict per sample, t = 0 … duration."""
+    plant = Unit(plant_fmu, "plant", {"sigma_z": sigma, "sigma_theta": sigma, "seed": seed,
+                                      **(plant_parameters or {})})
+    controller = Unit(controller_fmu, "controller", {
+        "feedback": FEEDBACK[feedback], "dt": dt,
+        "sigma_z_model": max(sigma, KALMAN_SIGMA_FLOOR),
+        "sigma_theta_model": max(sigma, KALMAN_SIGMA_FLOOR),
+        **(controller_parameters or {})})
+    try:
+        p_out = plant.refs(["z", "w", "theta", "q", "z_meas", "theta_meas"])
+        p_in = plant.refs(["T_vf", "T_vr"])
+        c_in = controller.refs(["z_meas", "theta_meas", "w_meas", "q_meas", "z_ref", "theta_ref"])
+        c_out = controller.refs(["T_vf", "T_vr", "dT_vf", "dT_vr"])
+        c_iter = controller.refs(["qp_iterations"])
+        u_start = (controller_parameters or {}).get("u_start", 0.0)
+        in_flight = []
+        rows = []
+        n = round(duration / dt)
+        for k in range(n + 1):
+            t = k * dt
+            z, w, theta, q, z_meas, theta_meas = plant.fmu.getReal(p_out)
+            if feedback == "full-state":   # full-state feedback gets the true depth and pitch
+                z_in, theta_in = z, theta
+            else:
+                z_in, theta_in = z_meas, theta_meas
+            controller.fmu.setReal(c_in, [z_in, theta_in, w, q, z_ref, theta_ref])
+            t_vf, t_vr, dt_vf, dt_vr = controller.fmu.getReal(c_out)
+            iterations = controller.fmu.getInteger(c_iter)[0]
+            rows.append(dict(zip(COLUMNS, [t, z, w, theta, q, z_meas, theta_meas, z_ref, theta_ref,
+                                           t_vf, t_vr, dt_vf, dt_vr, iterations])))
+            if k == n:
+                break
+            in_flight.append([t_vf, t_vr])
+            applied = in_flight.pop(0) if len(in_flight) > delay_steps else [u_start, u_start]
+            plant.fmu.setReal(p_in, applied)
+            plant.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=dt)
+            controller.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=dt)
+        return rows
+    finally:
+        plant.close()
+        controller.close()
+
+
+def population_std(values):
+    mean = sum(values) / len(values)
+    return math.sqrt(sum((v - mean) ** 2 for v in values) / len(values))
+
+
+def statistics(rows):
+    """σ of true depth, true pitch and Δu (both thrusters pooled) over t >= 25% of the run."""
+    n = len(rows) - 1
+    window = rows[(n + 3) // 4:]
+    return {
+        "sigma_z": population_std([r["z"] for r in window]),
+        "sigma_theta": population_std([r["theta"] for r in window]),
+        "sigma_du": population_std([x for r in window for x in (r["dT_vf"], r["dT_vr"])]),
+    }
+
+
+def main():
+    here = os.path.dirname(os.path.abspath(__file__))
+    fmu_dir = os.path.join(here, "..", "target", "fmu")
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--plant", default=os.path.join(fmu_dir, "Delphin2DepthPitch.fmu"))
+    ap.add_argument("--controller", default=os.path.join(fmu_dir, "MpcDepthPitch.fmu"))
+    ap.add_argument("--feedback", choices=sorted(FEEDBACK), default="polynomial")
+    ap.add_argument("--sigma", type=float, default=0.0)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--duration", type=float, default=120.0)
+    ap.add_argument("--delay-steps", type=int, default=0)
+    ap.add_argument("--out", default="out/fmpy")
+    args = ap.parse_args()
+
+    rows = cosimulate(args.plant, args.controller, args.feedback, args.sigma, args.seed,
+                      args.duration, delay_steps=args.delay_steps)
+    os.makedirs(args.out, exist_ok=True)
+    with open(os.path.join(args.out, "trajectory.csv"), "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=COLUMNS)
+        writer.writeheader()
+        writer.writerows({k: repr(v) for k, v in r.items()} for r in rows)
+    print(statistics(rows))
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        print("matplotlib is not installed: no plot")
+        return
+    t = [r["t"] for r in rows]
+    fig, ax = plt.subplots(4, 1, sharex=True, figsize=(9, 10))
+    ax[0].plot(t, [r["z"] for r in rows], label="z")
+    ax[0].plot(t, [r["z_ref"] for r in rows], "--", label="z_ref")
+    ax[0].set_ylabel("depth z [m]")
+    ax[1].plot(t, [math.degrees(r["theta"]) for r in rows], label="θ")
+    ax[1].set_ylabel("pitch θ [deg]")
+    ax[2].plot(t, [r["T_vf"] for r in rows], label="T_vf")
+    ax[2].plot(t, [r["T_vr"] for r in rows], label="T_vr")
+    ax[2].set_ylabel("thrust [N]")
+    ax[3].plot(t, [r["dT_vf"] for r in rows], label="ΔT_vf")
+    ax[3].plot(t, [r["dT_vr"] for r in rows], label="ΔT_vr")
+    ax[3].set_ylabel("Δu [N]")
+    ax[3].set_xlabel("t [s]")
+    for a in ax:
+        a.legend(loc="upper right")
+        a.grid(True)
+    fig.suptitle(f"{args.feedback} feedback, σ_n = {args.sigma}, seed {args.seed} (fmpy)")
+    fig.tight_layout()
+    fig.savefig(os.path.join(args.out, "trajectory.png"), dpi=100)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,93 @@
+"""The two FMUs stepped together by an fmpy master (examples/fmpy_cosim.py) against `cosim`."""
+
+import csv
+import os
+
+import numpy as np
+import pytest
+from fmpy import simulate_fmu
+
+from fmpy_cosim import COLUMNS, cosimulate, statistics
+
+MODES = ["full-state", "difference", "polynomial", "kalman"]
+
+
+def read_csv(path):
+    with open(path) as f:
+        return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+
+
+def assert_bit_identical(fmpy_rows, csv_rows, what):
+    assert len(fmpy_rows) == len(csv_rows), what
+    for k, (a, b) in enumerate(zip(fmpy_rows, csv_rows)):
+        for c in COLUMNS:
+            # Python parses Rust's shortest round-trip repr back to the same double.
+            assert float(a[c]) == b[c], f"{what}: {c} differs at sample {k}: {a[c]!r} vs {b[c]!r}"
+
+
+def test_noise_free_full_state_step_reaches_one_metre(fmus):
+    rows = cosimulate(*fmus, feedback="full-state", sigma=0.0)
+    z = np.array([r["z"] for r in rows])
+    theta = np.array([r["theta"] for r in rows])
+    assert len(rows) == 1201
+    assert abs(z[-1] - 1.0) < 1e-3
+    assert (z.max() - 1.0) / 1.0 < 0.10                       # overshoot under 10%
+    outside = np.nonzero(np.abs(z - 1.0) > 0.02)[0]
+    assert rows[outside[-1] + 1]["t"] < 30.0                  # settled in the 2% band
+    assert np.abs(theta).max() < 0.02
+
+
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("sigma", [0.0, 1e-3])
+def test_fmpy_master_equals_cosim_bit_for_bit(fmus, cosim, tmp_path, mode, sigma):
+    seed = 3
+    fmpy_rows = cosimulate(*fmus, feedback=mode, sigma=sigma, seed=seed)
+    for via in ([], ["--via-fmu"]):
+        out = tmp_path / ("fmu" if via else "in-process")
+        cosim("run", "--feedback", mode, "--sigma", repr(sigma), "--seed", str(seed), "--out", str(out), *via)
+        assert_bit_identical(fmpy_rows, read_csv(out / "trajectory.csv"), f"{mode}, σ={sigma}, {via or 'in process'}")
+
+
+def test_delayed_commands_equal_cosim_bit_for_bit(fmus, cosim, tmp_path):
+    fmpy_rows = cosimulate(*fmus, feedback="polynomial", sigma=1e-3, seed=1, duration=30.0, delay_steps=3)
+    cosim("run", "--feedback", "polynomial", "--sigma", "1e-3", "--seed", "1", "--duration", "30",
+          "--delay-steps", "3", "--out", str(tmp_path))
+    assert_bit_identical(fmpy_rows, read_csv(tmp_path / "trajectory.csv"), "delay 3")
+
+
+def test_polynomial_filter_beats_difference_feedback_through_the_fmus(fmus):
+    def mean_stats(mode, sigma):
+        stats = [statistics(cosimulate(*fmus, feedback=mode, sigma=sigma, seed=s)) for s in range(5)]
+        return {k: np.mean([st[k] for st in stats]) for k in stats[0]}
+
+    clean = mean_stats("difference", 0.0)
+    diff = mean_stats("difference", 1e-3)
+    poly = mean_stats("polynomial", 1e-3)
+    assert diff["sigma_z"] >= 50 * clean["sigma_z"], (diff, clean)
+    assert diff["sigma_z"] >= 3 * poly["sigma_z"], (diff, poly)
+    assert diff["sigma_du"] >= 2 * poly["sigma_du"], (diff, poly)
+
+
+def test_simulate_fmu_runs_the_plant_alone_with_an_input_table(fmus):
+    # Thrusts that balance the 5 N of buoyancy and the pitch moment keep the vehicle still.
+    f = 5.0 * 0.49 / 1.04
+    table = np.array([(0.0, f, 5.0 - f), (20.0, f, 5.0 - f)], dtype=[("time", float), ("T_vf", float), ("T_vr", float)])
+    result = simulate_fmu(fmus[0], start_values={"z_start": 2.0}, input=table, stop_time=20.0, output_interval=0.1)
+    assert abs(result["z"][-1] - 2.0) < 1e-9 and abs(result["theta"][-1]) < 1e-9
+    # More thrust dives the vehicle (z positive down).
+    table["T_vf"] += 2.0
+    table["T_vr"] += 2.0
+    dive = simulate_fmu(fmus[0], input=table, stop_time=20.0, output_interval=0.1)
+    assert dive["z"][-1] > 0.5 and dive["w"][-1] > 0
+
+
+def test_simulate_fmu_runs_the_controller_alone_with_a_table_of_measurements(fmus):
+    # The vehicle "sits" at 0.5 m: the controller pushes down, within its limits.
+    table = np.array([(0.0, 0.5, 0.0), (10.0, 0.5, 0.0)], dtype=[("time", float), ("z_meas", float), ("theta_meas", float)])
+    result = simulate_fmu(fmus[1], start_values={"feedback": 1}, input=table, stop_time=10.0, output_interval=0.1)
+    t_vf, t_vr = result["T_vf"], result["T_vr"]
+    for u in (t_vf, t_vr):
+        assert np.all((u >= 0.7) & (u <= 10.0)), u
+        assert np.all(np.abs(np.diff(u)) <= 2 + 1e-12)
+    assert t_vf[-1] > 5.0 and t_vr[-1] > 5.0, (t_vf[-1], t_vr[-1])
+    assert t_vr.max() == 10.0   # the thrust limit is reached and held exactly
