@@ -14,6 +14,14 @@ fn bench(c: &mut Criterion) {
     group.sample_size(10);
     group.bench_function("sweep_165_runs", |b| b.iter(|| run_all(&cases, cosim::run_in_process, &|| {}).unwrap()));
     group.bench_function("single_run_1200_samples", |b| b.iter(|| cosim::run_in_process(&cases[60]).unwrap()));
+    // The same run through the two FMUs (needs `cargo xtask fmus`).
+    let fmu_dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/fmu");
+    match cosim::via_fmu::FmuPair::load(&fmu_dir) {
+        Ok(pair) => {
+            group.bench_function("single_run_1200_samples_via_fmu", |b| b.iter(|| pair.run(&cases[60]).unwrap()));
+        }
+        Err(e) => eprintln!("skipping the FMU benchmark: {e}"),
+    }
     group.finish();
 }
 
