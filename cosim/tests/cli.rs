@@ -139,3 +139,13 @@ fn invalid_input_exits_2_names_the_value_and_writes_nothing() {
         assert!(!out.exists());
     }
 }
+
+#[test]
+fn via_fmu_without_the_fmus_is_a_clear_input_error() {
+    let out = temp_dir("no-fmu");
+    let o = cosim(&["run", "--via-fmu", "--fmu-dir", "/nonexistent/fmu", "--out", out.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("Delphin2DepthPitch.fmu not found") && err.contains("cargo xtask fmus"), "{err}");
+    assert!(!out.exists());
+}

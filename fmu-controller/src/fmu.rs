@@ -183,3 +183,29 @@ pub fn documentation_html() -> String {
 
 #[cfg(feature = "fmi-export")]
 fmi2_export::export_fmi2!(ControllerFmu);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn outputs_depend_on_every_input_and_variables_are_dense() {
+        let xml = model_description_xml();
+        // Inputs are variables 29..=34 (1-based); every output lists them.
+        assert_eq!(xml.matches("dependencies=\"29 30 31 32 33 34\"").count(), 6, "{xml}");
+        assert!(VARIABLES.iter().enumerate().all(|(i, v)| v.value_reference as usize == i));
+        assert!(xml.contains("name=\"feedback\""));
+    }
+
+    #[test]
+    fn grid_detection_tolerates_accumulated_time() {
+        let fmu = ControllerFmu::build(&ControllerParams::default(), 0.0).unwrap();
+        let mut t = 0.0;
+        for _ in 0..1200 {
+            t += 0.1;
+        }
+        assert_eq!(fmu.grid(t), (Some(1200), 1201));
+        assert_eq!(fmu.grid(0.05), (None, 1));
+        assert_eq!(fmu.grid(0.0), (Some(0), 1));
+    }
+}

@@ -133,9 +133,9 @@ fn python_venv() -> Result<PathBuf> {
 /// Every test. Everything is built in the release profile, so tests, binaries, benchmarks and
 /// FMUs share one set of artifacts instead of compiling the tree twice.
 fn test() -> Result {
-    ensure_libclang()?;
-    run(&cargo(), &["test", "--release", "--workspace", "--all-targets"])?;
+    // The FMUs first: the FMU benchmark (run once as a test) and pytest load them.
     fmus()?;
+    run(&cargo(), &["test", "--release", "--workspace", "--all-targets"])?;
     let python = python_venv()?;
     run(python.to_str().ok_or("non-UTF-8 path")?, &["-m", "pytest", "-q", "-p", "no:cacheprovider", "tests"])
 }
