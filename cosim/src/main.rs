@@ -109,6 +109,9 @@ struct SweepArgs {
     /// Comma-separated delays in samples.
     #[arg(long, value_parser = sweep::parse_delay_list)]
     delay_steps: Option<std::vec::Vec<usize>>,
+    /// Sweep with and without delay compensation (the controller told the delay).
+    #[arg(long)]
+    compensate: bool,
     /// Simulated time of each run [s].
     #[arg(long)]
     duration: Option<f64>,
@@ -182,6 +185,7 @@ fn sweep_cmd(args: SweepArgs) -> Result<(), Error> {
         sigma: args.sigma.clone(),
         seeds: (0..args.seeds).collect(),
         delay_steps: args.delay_steps.clone().unwrap_or_else(|| vec![base.run.delay_steps]),
+        compensation: if args.compensate { vec![false, true] } else { vec![base.controller.delay_compensation > 0] },
     };
     let cases = grid.scenarios(&base)?;
     let runner = Runner::new(&args.common)?;
@@ -195,8 +199,16 @@ fn sweep_cmd(args: SweepArgs) -> Result<(), Error> {
     let mut series = Vec::new();
     for f in &grid.feedback {
         for &d in &grid.delay_steps {
-            let label = if grid.delay_steps.len() > 1 { format!("{f}, delay {d}") } else { f.to_string() };
-            series.push(plot::SweepSeries { label, rows: rows.iter().filter(|r| r.feedback == f.name() && r.delay_steps == d).collect() });
+            for &c in &grid.compensation {
+                let mut label = f.to_string();
+                if grid.delay_steps.len() > 1 {
+                    label.push_str(&format!(", delay {d}"));
+                }
+                if grid.compensation.len() > 1 {
+                    label.push_str(if c { ", compensated" } else { ", uncompensated" });
+                }
+                series.push(plot::SweepSeries { label, rows: rows.iter().filter(|r| r.feedback == f.name() && r.delay_steps == d && r.compensated == c).collect() });
+            }
         }
     }
     plot::sweep(&out.join("sweep.png"), "σ of depth, pitch and Δu against measurement noise", &series)?;

@@ -60,7 +60,7 @@ pub fn compute(base: &Scenario, runner: Runner, how: &str, tick: &(dyn Fn() + Sy
         figure("fig7", Feedback::Polynomial, FIG_SIGMA, "measurement noise, polynomial filter"),
         figure("fig7_kalman", Feedback::Kalman, FIG_SIGMA, "measurement noise, steady-state Kalman filter"),
     ];
-    let grid = Grid { feedback: STUDY_MODES.to_vec(), sigma: study_sigmas(), seeds: (0..STUDY_SEEDS).collect(), delay_steps: vec![base.run.delay_steps] };
+    let grid = Grid { feedback: STUDY_MODES.to_vec(), sigma: study_sigmas(), seeds: (0..STUDY_SEEDS).collect(), delay_steps: vec![base.run.delay_steps], compensation: vec![base.controller.delay_compensation > 0] };
     let cases = grid.scenarios(base)?;
     for f in &figs {
         f.scenario.validate()?;

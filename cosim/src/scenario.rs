@@ -74,19 +74,7 @@ impl Scenario {
     }
 
     pub fn from_toml_str(text: &str) -> Result<Self, ScenarioError> {
-        toml::from_str(text).map_err(|e| {
-            // One line: "line L, column C: message", not the multi-line rendering.
-            let why = match e.span() {
-                Some(span) => {
-                    let before = &text[..span.start.min(text.len())];
-                    let line = before.matches('\n').count() + 1;
-                    let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
-                    format!("line {line}, column {column}: {}", e.message().trim())
-                }
-                None => e.message().trim().to_string(),
-            };
-            ScenarioError::Read { path: String::new(), why: why.replace('\n', " ") }
-        })
+        toml::from_str(text).map_err(|e| ScenarioError::Read { path: String::new(), why: toml_error(text, &e) })
     }
 
     /// Sets the sensor noise of both channels; the Kalman filter is told the same σ (a floor
@@ -138,6 +126,20 @@ impl Scenario {
         }
         Ok(())
     }
+}
+
+/// A TOML error on one line: "line L, column C: message", not the multi-line rendering.
+pub fn toml_error(text: &str, e: &toml::de::Error) -> String {
+    let why = match e.span() {
+        Some(span) => {
+            let before = &text[..span.start.min(text.len())];
+            let line = before.matches('\n').count() + 1;
+            let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+            format!("line {line}, column {column}: {}", e.message().trim())
+        }
+        None => e.message().trim().to_string(),
+    };
+    why.replace('\n', " ")
 }
 
 /// Smallest measurement σ the Kalman filter is built with.

@@ -24,6 +24,8 @@ pub struct Summary {
     pub seed: u64,
     pub duration: f64,
     pub delay_steps: usize,
+    /// Samples of delay the controller compensates (0: none).
+    pub delay_compensation: usize,
     pub sigma_z: f64,
     pub sigma_theta: f64,
     /// Both thrusters' Δu pooled.
@@ -70,6 +72,7 @@ pub fn summarize(s: &Scenario, rows: &[Row]) -> Summary {
         seed: s.plant.seed,
         duration: s.run.duration,
         delay_steps: s.run.delay_steps,
+        delay_compensation: s.controller.delay_compensation,
         sigma_z: population_std(w.iter().map(|r| r.z)),
         sigma_theta: population_std(w.iter().map(|r| r.theta)),
         sigma_du: population_std(w.iter().flat_map(|r| [r.dT_vf, r.dT_vr])),

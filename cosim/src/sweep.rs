@@ -18,6 +18,8 @@ pub struct SweepRow {
     pub sigma_theta: f64,
     pub sigma_du: f64,
     pub delay_steps: usize,
+    /// The controller predicted over the delay.
+    pub compensated: bool,
 }
 
 impl From<&Summary> for SweepRow {
@@ -30,6 +32,7 @@ impl From<&Summary> for SweepRow {
             sigma_theta: s.sigma_theta,
             sigma_du: s.sigma_du,
             delay_steps: s.delay_steps,
+            compensated: s.delay_compensation > 0,
         }
     }
 }
@@ -41,6 +44,8 @@ pub struct Grid {
     pub sigma: Vec<f64>,
     pub seeds: Vec<u64>,
     pub delay_steps: Vec<usize>,
+    /// With (true) and/or without (false) delay compensation.
+    pub compensation: Vec<bool>,
 }
 
 impl Grid {
@@ -50,14 +55,17 @@ impl Grid {
         for &f in &self.feedback {
             for &sigma in &self.sigma {
                 for &d in &self.delay_steps {
-                    for &seed in &self.seeds {
-                        let mut s = base.clone();
-                        s.set_feedback(f);
-                        s.set_sigma(sigma);
-                        s.plant.seed = seed;
-                        s.run.delay_steps = d;
-                        s.validate()?;
-                        out.push(s);
+                    for &compensate in &self.compensation {
+                        for &seed in &self.seeds {
+                            let mut s = base.clone();
+                            s.set_feedback(f);
+                            s.set_sigma(sigma);
+                            s.plant.seed = seed;
+                            s.run.delay_steps = d;
+                            s.controller.delay_compensation = if compensate { d } else { 0 };
+                            s.validate()?;
+                            out.push(s);
+                        }
                     }
                 }
             }

@@ -11,7 +11,7 @@ pub type Vec6 = SVector<f64, 6>;
 pub type Mat6x2Gain = SMatrix<f64, 6, 2>;
 
 /// The four feedback modes. In the FMU they are the Integer parameter `feedback` 0–3.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum Feedback {
     /// The plant's true z, w, θ, q (paper Fig. 3).
@@ -43,6 +43,23 @@ impl Feedback {
 
     pub fn from_name(s: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|f| f.name() == s)
+    }
+}
+
+/// Read by name (`"polynomial"`) or by the FMU's index (`2`).
+impl<'de> Deserialize<'de> for Feedback {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Repr {
+            Name(String),
+            Index(i64),
+        }
+        match Repr::deserialize(d)? {
+            Repr::Name(s) => Feedback::from_name(&s).ok_or_else(|| D::Error::custom(format!("unknown feedback mode `{s}` (expected full-state, difference, polynomial or kalman)"))),
+            Repr::Index(i) => Feedback::from_index(i).ok_or_else(|| D::Error::custom(format!("feedback = {i} is not one of 0 (full-state), 1 (difference), 2 (polynomial), 3 (kalman)"))),
+        }
     }
 }
 

@@ -57,7 +57,7 @@ fn set_feedback(p: &mut ControllerParams, v: i32) -> Result<(), String> {
     Ok(())
 }
 
-static VARIABLES: [Variable<ControllerFmu>; 40] = [
+static VARIABLES: [Variable<ControllerFmu>; 41] = [
     count_parameter!(0, "Np", Np: usize, "Prediction horizon [samples]"),
     count_parameter!(1, "Nc", Nc: usize, "Control horizon [samples], at most Np"),
     count_parameter!(2, "constrained_moves", constrained_moves: usize, "Number of leading moves of the control horizon the thrust constraints apply to (0: unconstrained, 1: as the vehicle code)"),
@@ -99,6 +99,7 @@ static VARIABLES: [Variable<ControllerFmu>; 40] = [
     real_output!(37, "dT_vr", dT_vr, FORCE, discrete = true, "Change of the rear thruster command at this sample"),
     count_output!(38, "qp_iterations", qp_iterations, "Hildreth dual sweeps at this sample (0: the unconstrained optimum was feasible)"),
     count_output!(39, "active_constraints", active_constraints, "Constraints with a positive multiplier at this sample"),
+    count_parameter!(40, "delay_compensation", delay_compensation: usize, "Known command delay in samples to compensate by predicting the state over the commands in flight (0: off)"),
 ];
 
 impl Model for ControllerFmu {

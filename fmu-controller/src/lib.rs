@@ -76,6 +76,9 @@ pub struct ControllerParams {
     pub kalman_q_force: f64,
     /// Variance floor on every augmented state per sample.
     pub kalman_q_state: f64,
+    /// Known command delay [samples] to compensate (0: off): the state is predicted forward
+    /// over the commands still in flight before the QP is solved.
+    pub delay_compensation: usize,
 }
 
 impl Default for ControllerParams {
@@ -109,6 +112,7 @@ impl Default for ControllerParams {
             sigma_theta_model: 1e-3,
             kalman_q_force: 1e-2,
             kalman_q_state: 1e-12,
+            delay_compensation: 0,
         }
     }
 }
@@ -174,6 +178,9 @@ impl ControllerParams {
         }
         if self.u_min > self.u_max {
             return Err(invalid("u_min", self.u_min, format!("must be <= u_max ({})", self.u_max)));
+        }
+        if self.delay_compensation > 1000 {
+            return Err(invalid("delay_compensation", self.delay_compensation, "must be <= 1000 samples"));
         }
         if self.qp_max_iter == 0 {
             return Err(invalid("qp_max_iter", self.qp_max_iter, "must be >= 1"));
@@ -261,6 +268,9 @@ pub struct ControllerMemory {
     pub x_prior: Option<[f64; 6]>,
     /// Samples committed so far.
     pub samples: u64,
+    /// Δu of the last `delay_compensation` commits, oldest first (commands still in flight).
+    #[serde(default)]
+    pub in_flight: Vec<[f64; 2]>,
 }
 
 /// An evaluated, not yet committed sample.
@@ -282,6 +292,11 @@ pub struct Controller {
     g_r: DMatrix<f64>,
     qp: Hildreth,
     kalman: Option<Mat6x2Gain>,
+    /// A^d and A^j·B (j < d) for the delay compensation over d samples.
+    delay_a: model::Mat6,
+    delay_ab: Vec<model::Mat6x2>,
+    /// Δu of the commands in flight, oldest first; `delay_compensation` long.
+    in_flight: std::collections::VecDeque<[f64; 2]>,
     // Committed state.
     u_prev: [f64; 2],
     prev_xm: Option<[f64; 4]>,
@@ -330,7 +345,19 @@ impl Controller {
             _ => None,
         };
         let rows = qp.constraints();
+        let d = params.delay_compensation;
+        let mut delay_ab = Vec::with_capacity(d);
+        let mut a_pow = model::Mat6::identity();
+        for _ in 0..d {
+            delay_ab.push(a_pow * aug.b);
+            a_pow *= aug.a;
+        }
+        let mut in_flight = std::collections::VecDeque::with_capacity(d + 1);
+        in_flight.extend(std::iter::repeat_n([0.0; 2], d));
         Ok(Self {
+            delay_a: a_pow,
+            delay_ab,
+            in_flight,
             aug,
             g_x,
             g_r,
@@ -374,7 +401,8 @@ impl Controller {
             Some(x) => x,
             None => [xm[0] - prev[0], xm[1] - prev[1], xm[2] - prev[2], xm[3] - prev[3], xm[0], xm[2]],
         };
-        self.x_aug.as_mut_slice().copy_from_slice(&x);
+        let predicted = self.predict_over_delay(&x);
+        self.x_aug.as_mut_slice().copy_from_slice(predicted.as_slice());
         self.r[0] = inputs.z_ref;
         self.r[1] = inputs.theta_ref;
         self.du.gemv(1.0, &self.g_r, &self.r, 0.0);
@@ -393,6 +421,17 @@ impl Controller {
         Ok(outputs)
     }
 
+    /// The augmented state `delay_compensation` samples ahead: x(k+d) = A^d·x(k) +
+    /// Σ A^(d−1−i)·B·Δu(k−d+i), over the moves already sent but not yet applied.
+    fn predict_over_delay(&self, x: &[f64; 6]) -> Vec6 {
+        let mut x = self.delay_a * Vec6::from(*x);
+        let d = self.delay_ab.len();
+        for (i, du) in self.in_flight.iter().enumerate() {
+            x += self.delay_ab[d - 1 - i] * nalgebra::Vector2::new(du[0], du[1]);
+        }
+        x
+    }
+
     /// Makes the last evaluation the sample that happened.
     pub fn commit(&mut self) -> Result<ControllerOutputs, ControllerError> {
         let p = self.pending.take().ok_or(ControllerError::NothingToCommit)?;
@@ -400,8 +439,17 @@ impl Controller {
         self.z_hist.push(p.y[0]);
         self.theta_hist.push(p.y[1]);
         self.u_prev = [p.outputs.T_vf, p.outputs.T_vr];
+        // The move that reaches the plant over the coming step: with a known delay, the one
+        // sent d samples ago.
+        let sent = [p.outputs.dT_vf, p.outputs.dT_vr];
+        let applied = if self.in_flight.is_empty() {
+            sent
+        } else {
+            self.in_flight.push_back(sent);
+            self.in_flight.pop_front().expect("in-flight queue is d long")
+        };
         if self.kalman.is_some() {
-            let du = nalgebra::Vector2::new(p.outputs.dT_vf, p.outputs.dT_vr);
+            let du = nalgebra::Vector2::new(applied[0], applied[1]);
             self.x_prior = Some(self.aug.a * Vec6::from(p.x_post) + self.aug.b * du);
         }
         self.samples += 1;
@@ -500,6 +548,7 @@ impl Controller {
             theta_history: self.theta_hist.to_vec(),
             x_prior: self.x_prior.map(Into::into),
             samples: self.samples,
+            in_flight: self.in_flight.iter().copied().collect(),
         }
     }
 
@@ -519,8 +568,12 @@ impl Controller {
         self.prev_xm = m.prev_xm;
         self.z_hist.restore(&m.z_history);
         self.theta_hist.restore(&m.theta_history);
+        if m.in_flight.len() != self.in_flight.len() {
+            return Err(ControllerError::BadState(format!("{} moves in flight, delay_compensation is {}", m.in_flight.len(), self.in_flight.len())));
+        }
         self.x_prior = m.x_prior.map(Vec6::from);
         self.samples = m.samples;
+        self.in_flight = m.in_flight.iter().copied().collect();
         self.pending = None;
         Ok(())
     }

@@ -204,3 +204,33 @@ fn invalid_parameters_are_named() {
     assert!(e.to_string().contains("z_meas"));
 }
 
+
+/// The closed loop with the command reaching the plant `delay` samples late.
+fn delayed_loop(delay: usize, compensate: bool, n: usize) -> Vec<f64> {
+    let mut plant = Plant::new(PlantParams::default()).unwrap();
+    let mut ctl = Controller::new(ControllerParams { delay_compensation: if compensate { delay } else { 0 }, ..Default::default() }).unwrap();
+    let mut queue = std::collections::VecDeque::new();
+    let mut z = Vec::new();
+    for _ in 0..n {
+        let o = plant.outputs();
+        z.push(o.z);
+        let out = ctl.sample(&inputs_from(&o, Feedback::FullState)).unwrap();
+        queue.push_back([out.T_vf, out.T_vr]);
+        let u = if queue.len() > delay { queue.pop_front().unwrap() } else { [0.0, 0.0] };
+        plant.set_input(u[0], u[1]).unwrap();
+        plant.step(0.1).unwrap();
+    }
+    z
+}
+
+#[test]
+fn delay_compensation_predicts_over_the_commands_in_flight() {
+    // Without delay, compensation over 0 samples changes nothing.
+    assert_eq!(delayed_loop(0, true, 300), delayed_loop(0, false, 300));
+    // With 15 samples (1.5 s) of delay the uncompensated loop still oscillates after a minute;
+    // the compensated one settles within 30 s like the undelayed loop.
+    let settled_at = |z: &[f64]| z.iter().rposition(|v| (v - 1.0).abs() > 0.02).map_or(0.0, |i| (i + 1) as f64 * 0.1);
+    let (raw, comp) = (delayed_loop(15, false, 900), delayed_loop(15, true, 900));
+    assert!(settled_at(&raw) > 60.0, "uncompensated settles at {}", settled_at(&raw));
+    assert!(settled_at(&comp) < 30.0, "compensated settles at {}", settled_at(&comp));
+}

@@ -1,0 +1,151 @@
+//! Zenoh sessions, the sample payload of SPEC §5, the start handshake, and the network
+//! conditions injected on receive.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use rand_chacha::ChaCha8Rng;
+use rand_core::{RngCore, SeedableRng};
+use serde::{Deserialize, Serialize};
+use zenoh::bytes::Encoding;
+use zenoh::qos::CongestionControl;
+use zenoh::{Config, Session, Wait};
+
+use crate::system::{Receive, System};
+
+/// One sample of a node: all its outputs at one communication point.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Payload {
+    pub t: f64,
+    pub seq: u64,
+    pub stamp_ns: u64,
+    pub values: BTreeMap<String, f64>,
+}
+
+pub fn now_ns() -> u64 {
+    SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64)
+}
+
+/// A session from a Zenoh json5 config file, or else a peer on the given loopback endpoints
+/// with multicast scouting off (nothing leaves the machine unless the config says so).
+pub fn open(config_file: Option<&Path>, listen: &[String], connect: &[String]) -> Result<Session, String> {
+    let config = match config_file {
+        Some(path) => Config::from_file(path).map_err(|e| format!("zenoh config {}: {e}", path.display()))?,
+        None => {
+            let mut c = Config::default();
+            let set = |c: &mut Config, key: &str, value: String| c.insert_json5(key, &value).map_err(|e| format!("zenoh config {key}: {e}"));
+            set(&mut c, "mode", "\"peer\"".into())?;
+            set(&mut c, "scouting/multicast/enabled", "false".into())?;
+            set(&mut c, "listen/endpoints", serde_json::to_string(listen).expect("strings serialise"))?;
+            set(&mut c, "connect/endpoints", serde_json::to_string(connect).expect("strings serialise"))?;
+            c
+        }
+    };
+    zenoh::open(config).wait().map_err(|e| format!("cannot open a Zenoh session: {e}"))
+}
+
+/// Publishes samples on a node's output key: JSON, reliable, blocking rather than dropping.
+pub struct Out {
+    publisher: zenoh::pubsub::Publisher<'static>,
+}
+
+impl Out {
+    pub fn new(session: &Session, key: String) -> Result<Self, String> {
+        let publisher = session
+            .declare_publisher(key)
+            .encoding(Encoding::APPLICATION_JSON)
+            .congestion_control(CongestionControl::Block)
+            .wait()
+            .map_err(|e| format!("cannot declare publisher: {e}"))?;
+        Ok(Self { publisher })
+    }
+
+    pub fn put(&self, p: &Payload) -> Result<(), String> {
+        let bytes = serde_json::to_vec(p).expect("payload serialises");
+        self.publisher.put(bytes).wait().map_err(|e| format!("publish failed: {e}"))
+    }
+}
+
+pub fn decode(sample: &zenoh::sample::Sample) -> Result<Payload, String> {
+    serde_json::from_slice(&sample.payload().to_bytes()).map_err(|e| format!("bad payload on {}: {e}", sample.key_expr()))
+}
+
+/// The start handshake: announce `me` on its ready key until every participant has been
+/// heard, then keep announcing for `settle` so the last ones to start hear us too.
+pub fn handshake(session: &Session, system: &System, me: &str, timeout: Duration) -> Result<(), String> {
+    let sub = session.declare_subscriber(format!("{}/*/ready", system.prefix)).wait().map_err(|e| e.to_string())?;
+    let publisher = session.declare_publisher(system.ready_key(me)).wait().map_err(|e| e.to_string())?;
+    let expected = system.participants();
+    let mut heard = std::collections::BTreeSet::new();
+    heard.insert(me.to_string());
+    let start = Instant::now();
+    let mut all_since: Option<Instant> = None;
+    loop {
+        publisher.put(me.as_bytes().to_vec()).wait().map_err(|e| e.to_string())?;
+        let until = Instant::now() + Duration::from_millis(50);
+        while let Ok(Some(s)) = sub.recv_timeout(until.saturating_duration_since(Instant::now())) {
+            if let Some(name) = s.key_expr().as_str().rsplit('/').nth(1) {
+                heard.insert(name.to_string());
+            }
+        }
+        if expected.iter().all(|p| heard.contains(p)) {
+            let since = *all_since.get_or_insert_with(Instant::now);
+            if since.elapsed() >= Duration::from_millis(300) {
+                return Ok(());
+            }
+        }
+        if start.elapsed() > timeout {
+            let missing: Vec<&String> = expected.iter().filter(|p| !heard.contains(*p)).collect();
+            return Err(format!("{me}: no contact with {missing:?} after {:.0} s; check the endpoints and credentials", timeout.as_secs_f64()));
+        }
+    }
+}
+
+/// Injected network conditions on receive: drop with probability `loss`, else release after
+/// `delay ± jitter` (seeded, so a run's drops are reproducible).
+pub struct Conditions {
+    receive: Receive,
+    rng: ChaCha8Rng,
+    held: Vec<(Instant, Payload)>,
+    pub dropped: Vec<u64>,
+}
+
+impl Conditions {
+    pub fn new(receive: &Receive, seed: u64) -> Self {
+        Self { receive: receive.clone(), rng: ChaCha8Rng::seed_from_u64(seed), held: Vec::new(), dropped: Vec::new() }
+    }
+
+    fn uniform(&mut self) -> f64 {
+        (self.rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    pub fn arrive(&mut self, p: Payload, now: Instant) {
+        if self.receive.loss > 0.0 && self.uniform() < self.receive.loss {
+            self.dropped.push(p.seq);
+            return;
+        }
+        let jitter = if self.receive.jitter > 0.0 { (2.0 * self.uniform() - 1.0) * self.receive.jitter } else { 0.0 };
+        let delay = (self.receive.delay + jitter).max(0.0);
+        self.held.push((now + Duration::from_secs_f64(delay), p));
+    }
+
+    /// Samples whose release time has come, in arrival order.
+    pub fn release(&mut self, now: Instant) -> Vec<Payload> {
+        let mut out = Vec::new();
+        self.held.retain(|(at, p)| {
+            if *at <= now {
+                out.push(p.clone());
+                false
+            } else {
+                true
+            }
+        });
+        out
+    }
+
+    /// When the next held sample is due.
+    pub fn next_release(&self) -> Option<Instant> {
+        self.held.iter().map(|(at, _)| *at).min()
+    }
+}

@@ -1,0 +1,246 @@
+//! The system file: which FMUs run as nodes, how their inputs are wired, the time mode, the
+//! network conditions, the key prefix and the Zenoh endpoints (SPEC §5).
+//!
+//! ```toml
+//! prefix = "auv/delphin2"
+//! step = 0.1
+//! duration = 120.0
+//! mode = "lockstep"            # or "realtime"
+//!
+//! [nodes.plant]
+//! fmu = "../target/fmu/Delphin2DepthPitch.fmu"
+//! listen = ["tcp/127.0.0.1:7447"]
+//! parameters = { sigma_z = 1e-3, sigma_theta = 1e-3, seed = 0 }
+//! inputs = { T_vf = "controller.T_vf", T_vr = "controller.T_vr" }
+//! receive = { delay_steps = 0 }
+//! ```
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    /// Virtual time: a node steps when the inputs for that step have arrived.
+    #[default]
+    Lockstep,
+    /// Wall-clock paced; commands applied when they arrive.
+    Realtime,
+}
+
+/// Network conditions injected on receive, at the receiving node.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Receive {
+    /// Lock-step: the input used at step k is the one published at step k − delay_steps.
+    pub delay_steps: usize,
+    /// Real-time: fixed delay added to every sample [s of wall time].
+    pub delay: f64,
+    /// Real-time: uniform jitter of ± jitter added to the delay [s].
+    pub jitter: f64,
+    /// Real-time: probability of dropping a sample.
+    pub loss: f64,
+}
+
+/// An input wired to another node's output (`"plant.z_meas"`) or held at a constant.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Wire {
+    From(String),
+    Constant(f64),
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NodeConfig {
+    /// The FMU, relative to the system file.
+    pub fmu: PathBuf,
+    #[serde(default)]
+    pub parameters: BTreeMap<String, toml::Value>,
+    #[serde(default)]
+    pub inputs: BTreeMap<String, Wire>,
+    #[serde(default)]
+    pub receive: Receive,
+    #[serde(default)]
+    pub listen: Vec<String>,
+    #[serde(default)]
+    pub connect: Vec<String>,
+    /// Real-time: how long the last command is held when commands stop [s of sim time].
+    #[serde(default = "default_hold_timeout")]
+    pub hold_timeout: f64,
+    /// Real-time: inputs applied after `hold_timeout` without commands.
+    #[serde(default)]
+    pub safe_inputs: BTreeMap<String, f64>,
+    /// Zenoh json5 config file for this node (overrides the endpoints above).
+    #[serde(default)]
+    pub zenoh_config: Option<PathBuf>,
+}
+
+fn default_hold_timeout() -> f64 {
+    0.5
+}
+
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RecorderConfig {
+    pub listen: Vec<String>,
+    pub connect: Vec<String>,
+    pub zenoh_config: Option<PathBuf>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct System {
+    #[serde(default = "default_prefix")]
+    pub prefix: String,
+    #[serde(default = "default_step")]
+    pub step: f64,
+    #[serde(default = "default_duration")]
+    pub duration: f64,
+    #[serde(default)]
+    pub mode: Mode,
+    /// Real-time: simulated seconds per wall-clock second.
+    #[serde(default = "one")]
+    pub speed: f64,
+    /// Seed of the injected jitter and loss.
+    #[serde(default)]
+    pub seed: u64,
+    /// Lock-step: how long a node waits for an input before it gives up [s].
+    #[serde(default = "default_input_timeout")]
+    pub input_timeout: f64,
+    /// The controller node predicts over the command delay of the node it drives (sets the
+    /// FMU's `delay_compensation` from that node's receive delay).
+    #[serde(default)]
+    pub compensate_delay: bool,
+    pub nodes: BTreeMap<String, NodeConfig>,
+    #[serde(default)]
+    pub recorder: RecorderConfig,
+    /// Where the file was read from; FMU paths are relative to it.
+    #[serde(skip)]
+    pub dir: PathBuf,
+}
+
+fn default_prefix() -> String {
+    "auv/delphin2".into()
+}
+fn default_step() -> f64 {
+    0.1
+}
+fn default_duration() -> f64 {
+    120.0
+}
+fn one() -> f64 {
+    1.0
+}
+fn default_input_timeout() -> f64 {
+    20.0
+}
+
+/// Names the recorder uses for the nodes of the Delphin2 loop.
+pub const PLANT: &str = "plant";
+pub const CONTROLLER: &str = "controller";
+pub const RECORDER: &str = "recorder";
+
+impl System {
+    pub fn from_file(path: &Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read system file {}: {e}", path.display()))?;
+        let mut s: System = toml::from_str(&text).map_err(|e| format!("system file {}: {}", path.display(), cosim::scenario::toml_error(&text, &e)))?;
+        s.dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        s.validate()?;
+        Ok(s)
+    }
+
+    pub fn fmu_path(&self, node: &str) -> Result<PathBuf, String> {
+        let n = self.node(node)?;
+        Ok(if n.fmu.is_absolute() { n.fmu.clone() } else { self.dir.join(&n.fmu) })
+    }
+
+    pub fn node(&self, name: &str) -> Result<&NodeConfig, String> {
+        self.nodes.get(name).ok_or_else(|| format!("the system has no node `{name}` (nodes: {})", self.nodes.keys().cloned().collect::<Vec<_>>().join(", ")))
+    }
+
+    pub fn samples(&self) -> usize {
+        (self.duration / self.step).round() as usize
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.step.is_finite() && self.step > 0.0) {
+            return Err(format!("`step` = {} must be finite and > 0", self.step));
+        }
+        let ratio = self.duration / self.step;
+        if !(self.duration.is_finite() && self.duration > 0.0) || (ratio - ratio.round()).abs() > 1e-9 * ratio.max(1.0) {
+            return Err(format!("`duration` = {} must be > 0 and a whole number of steps of {}", self.duration, self.step));
+        }
+        if !(self.speed.is_finite() && self.speed > 0.0) {
+            return Err(format!("`speed` = {} must be finite and > 0", self.speed));
+        }
+        if self.prefix.is_empty() || self.prefix.contains(['*', '$', '?', '#']) || self.prefix.starts_with('/') || self.prefix.ends_with('/') {
+            return Err(format!("`prefix` = {:?} is not a plain key expression", self.prefix));
+        }
+        if self.nodes.is_empty() {
+            return Err("the system has no [nodes]".into());
+        }
+        for (name, n) in &self.nodes {
+            if name == RECORDER || name.contains(['/', '*', '.']) {
+                return Err(format!("node name `{name}` is reserved or not a plain key chunk"));
+            }
+            for (input, wire) in &n.inputs {
+                if let Wire::From(src) = wire {
+                    let (node, _) = src.split_once('.').ok_or_else(|| format!("nodes.{name}.inputs.{input} = {src:?}: expected \"node.output\""))?;
+                    self.node(node).map_err(|e| format!("nodes.{name}.inputs.{input}: {e}"))?;
+                }
+            }
+            let r = &n.receive;
+            for (what, v) in [("delay", r.delay), ("jitter", r.jitter)] {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(format!("nodes.{name}.receive.{what} = {v} must be finite and >= 0"));
+                }
+            }
+            if !(0.0..1.0).contains(&r.loss) {
+                return Err(format!("nodes.{name}.receive.loss = {} must be in [0, 1)", r.loss));
+            }
+            if self.mode == Mode::Lockstep && (r.loss > 0.0 || r.delay > 0.0 || r.jitter > 0.0) {
+                return Err(format!("nodes.{name}.receive: lock-step takes `delay_steps`; delay, jitter and loss are real-time conditions"));
+            }
+            if !(n.hold_timeout.is_finite() && n.hold_timeout > 0.0) {
+                return Err(format!("nodes.{name}.hold_timeout = {} must be finite and > 0", n.hold_timeout));
+            }
+        }
+        Ok(())
+    }
+
+    /// The nodes whose outputs `node` reads, with the outputs read.
+    pub fn sources(&self, node: &str) -> Result<BTreeMap<String, Vec<(String, String)>>, String> {
+        let mut out: BTreeMap<String, Vec<(String, String)>> = BTreeMap::new();
+        for (input, wire) in &self.node(node)?.inputs {
+            if let Wire::From(src) = wire {
+                let (src_node, output) = src.split_once('.').expect("validated");
+                out.entry(src_node.to_string()).or_default().push((input.clone(), output.to_string()));
+            }
+        }
+        Ok(out)
+    }
+
+    /// Every participant of the start handshake: the nodes and the recorder.
+    pub fn participants(&self) -> Vec<String> {
+        self.nodes.keys().cloned().chain(std::iter::once(RECORDER.to_string())).collect()
+    }
+
+    pub fn output_key(&self, node: &str) -> String {
+        format!("{}/{node}/out", self.prefix)
+    }
+
+    pub fn ready_key(&self, node: &str) -> String {
+        format!("{}/{node}/ready", self.prefix)
+    }
+
+    /// The samples of delay on the command path into `node` (for delay compensation).
+    pub fn delay_into(&self, node: &str) -> usize {
+        self.nodes.get(node).map_or(0, |n| match self.mode {
+            Mode::Lockstep => n.receive.delay_steps,
+            Mode::Realtime => (n.receive.delay * self.speed / self.step).round() as usize,
+        })
+    }
+}
