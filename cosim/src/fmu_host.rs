@@ -117,6 +117,13 @@ impl FmuLibrary {
             .collect()
     }
 
+    /// Whether any output depends on an input at the same communication point, from
+    /// ModelStructure/Outputs. (`fmi-schema` reads an absent and an empty `dependencies`
+    /// alike, as "none"; an FMU that relies on absent meaning "all" should list them.)
+    pub fn has_feedthrough(&self) -> bool {
+        self.import.model_description().model_structure.outputs.unknowns.iter().any(|u| !u.dependencies.is_empty())
+    }
+
     /// Instantiates, sets `parameters`, and initialises at `start_time`.
     pub fn start(self: &Arc<Self>, instance_name: &str, parameters: &[(String, Value)], start_time: f64) -> Result<FmuInstance, String> {
         let instance = self.import.instantiate_cs(instance_name, false, false).map_err(|e| format!("{instance_name}: fmi2Instantiate failed: {e}"))?;

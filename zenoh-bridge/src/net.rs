@@ -37,7 +37,10 @@ pub fn open(config_file: Option<&Path>, listen: &[String], connect: &[String]) -
             let set = |c: &mut Config, key: &str, value: String| c.insert_json5(key, &value).map_err(|e| format!("zenoh config {key}: {e}"));
             set(&mut c, "mode", "\"peer\"".into())?;
             set(&mut c, "scouting/multicast/enabled", "false".into())?;
-            set(&mut c, "listen/endpoints", serde_json::to_string(listen).expect("strings serialise"))?;
+            // Peers do not route for each other: every peer listens (on a free loopback port if
+            // none is given) so that gossip can connect the peers of a system directly.
+            let listen: Vec<String> = if listen.is_empty() { vec!["tcp/127.0.0.1:0".into()] } else { listen.to_vec() };
+            set(&mut c, "listen/endpoints", serde_json::to_string(&listen).expect("strings serialise"))?;
             set(&mut c, "connect/endpoints", serde_json::to_string(connect).expect("strings serialise"))?;
             c
         }
@@ -107,7 +110,7 @@ pub fn handshake(session: &Session, system: &System, me: &str, timeout: Duration
 pub struct Conditions {
     receive: Receive,
     rng: ChaCha8Rng,
-    held: Vec<(Instant, Payload)>,
+    held: Vec<(Instant, String, Payload)>,
     pub dropped: Vec<u64>,
 }
 
@@ -120,22 +123,22 @@ impl Conditions {
         (self.rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64
     }
 
-    pub fn arrive(&mut self, p: Payload, now: Instant) {
+    pub fn arrive(&mut self, source: String, p: Payload, now: Instant) {
         if self.receive.loss > 0.0 && self.uniform() < self.receive.loss {
             self.dropped.push(p.seq);
             return;
         }
         let jitter = if self.receive.jitter > 0.0 { (2.0 * self.uniform() - 1.0) * self.receive.jitter } else { 0.0 };
         let delay = (self.receive.delay + jitter).max(0.0);
-        self.held.push((now + Duration::from_secs_f64(delay), p));
+        self.held.push((now + Duration::from_secs_f64(delay), source, p));
     }
 
     /// Samples whose release time has come, in arrival order.
-    pub fn release(&mut self, now: Instant) -> Vec<Payload> {
+    pub fn release(&mut self, now: Instant) -> Vec<(String, Payload)> {
         let mut out = Vec::new();
-        self.held.retain(|(at, p)| {
+        self.held.retain(|(at, source, p)| {
             if *at <= now {
-                out.push(p.clone());
+                out.push((source.clone(), p.clone()));
                 false
             } else {
                 true
@@ -146,6 +149,6 @@ impl Conditions {
 
     /// When the next held sample is due.
     pub fn next_release(&self) -> Option<Instant> {
-        self.held.iter().map(|(at, _)| *at).min()
+        self.held.iter().map(|(at, _, _)| *at).min()
     }
 }

@@ -211,18 +211,6 @@ impl System {
         Ok(())
     }
 
-    /// The nodes whose outputs `node` reads, with the outputs read.
-    pub fn sources(&self, node: &str) -> Result<BTreeMap<String, Vec<(String, String)>>, String> {
-        let mut out: BTreeMap<String, Vec<(String, String)>> = BTreeMap::new();
-        for (input, wire) in &self.node(node)?.inputs {
-            if let Wire::From(src) = wire {
-                let (src_node, output) = src.split_once('.').expect("validated");
-                out.entry(src_node.to_string()).or_default().push((input.clone(), output.to_string()));
-            }
-        }
-        Ok(out)
-    }
-
     /// Every participant of the start handshake: the nodes and the recorder.
     pub fn participants(&self) -> Vec<String> {
         self.nodes.keys().cloned().chain(std::iter::once(RECORDER.to_string())).collect()
@@ -243,4 +231,26 @@ impl System {
             Mode::Realtime => (n.receive.delay * self.speed / self.step).round() as usize,
         })
     }
+}
+
+/// Adds `offset` to the port of every tcp/udp/tls endpoint of the system.
+pub fn shift_ports(s: &mut System, offset: u16) -> Result<(), String> {
+    let shift = |ep: &mut String| -> Result<(), String> {
+        if let Some((head, port)) = ep.rsplit_once(':') {
+            if let Ok(p) = port.parse::<u16>() {
+                let shifted = p.checked_add(offset).ok_or_else(|| format!("port {p} + {offset} overflows"))?;
+                *ep = format!("{head}:{shifted}");
+            }
+        }
+        Ok(())
+    };
+    for n in s.nodes.values_mut() {
+        for ep in n.listen.iter_mut().chain(n.connect.iter_mut()) {
+            shift(ep)?;
+        }
+    }
+    for ep in s.recorder.listen.iter_mut().chain(s.recorder.connect.iter_mut()) {
+        shift(ep)?;
+    }
+    Ok(())
 }

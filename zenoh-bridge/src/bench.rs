@@ -1,0 +1,112 @@
+//! `zenoh-bridge bench`: the closed loop's round trip on loopback against a bare Zenoh
+//! ping-pong measured in the same run, and a 1 kHz real-time loop held for 10 s.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+use zenoh::Wait;
+
+use crate::system::{Mode, System, CONTROLLER, PLANT};
+
+#[derive(Debug, Serialize)]
+struct Bench {
+    ping_pong_rtt_median_s: f64,
+    ping_pong_rtt_p99_s: f64,
+    closed_loop_round_trip_median_s: f64,
+    closed_loop_round_trip_p99_s: f64,
+    ratio_median: f64,
+    realtime_1khz_p99_latency_s: f64,
+    realtime_1khz_p50_latency_s: f64,
+    realtime_1khz_missed_deadlines: u64,
+    realtime_1khz_ticks: u64,
+    realtime_1khz_lost: u64,
+}
+
+fn quantile(mut v: Vec<f64>, q: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v.get(((v.len().max(1) - 1) as f64 * q).round() as usize).copied().unwrap_or(f64::NAN)
+}
+
+/// Two peer sessions over loopback TCP; 2000 round trips of a 200-byte payload.
+fn ping_pong(port: u16) -> Result<Vec<f64>, String> {
+    let a = crate::net::open(None, &[format!("tcp/127.0.0.1:{port}")], &[])?;
+    let b = crate::net::open(None, &[], &[format!("tcp/127.0.0.1:{port}")])?;
+    let ping_pub = a.declare_publisher("bench/ping").wait().map_err(|e| e.to_string())?;
+    let pong_sub = a.declare_subscriber("bench/pong").wait().map_err(|e| e.to_string())?;
+    let pong_pub = b.declare_publisher("bench/pong").wait().map_err(|e| e.to_string())?;
+    let _echo = b
+        .declare_subscriber("bench/ping")
+        .callback(move |s| {
+            let _ = pong_pub.put(s.payload().clone()).wait();
+        })
+        .wait()
+        .map_err(|e| e.to_string())?;
+    std::thread::sleep(Duration::from_millis(500));
+    let payload = vec![b'x'; 200];
+    let mut rtts = Vec::new();
+    for i in 0..2200 {
+        let start = Instant::now();
+        ping_pub.put(payload.clone()).wait().map_err(|e| e.to_string())?;
+        match pong_sub.recv_timeout(Duration::from_secs(2)).map_err(|e| e.to_string())? {
+            Some(_) if i >= 200 => rtts.push(start.elapsed().as_secs_f64()),
+            Some(_) => {}
+            None => return Err("ping-pong: no answer within 2 s".into()),
+        }
+    }
+    Ok(rtts)
+}
+
+pub fn bench(system: &System, dir: &Path) -> Result<(), String> {
+    cosim::output::create_dir(dir).map_err(|e| e.to_string())?;
+    let base_port = system.nodes.values().flat_map(|n| n.listen.iter()).find_map(|ep| ep.rsplit_once(':')?.1.parse::<u16>().ok()).unwrap_or(7447);
+    let pp = ping_pong(base_port + 900)?;
+
+    // The closed loop in lock-step: the plant's sample k+1 follows its sample k by one round
+    // trip plant → controller → plant plus the two FMU steps.
+    let mut ls = system.clone();
+    ls.mode = Mode::Lockstep;
+    ls.duration = 60.0;
+    let r = crate::run::run(&ls, &dir.join("lockstep"))?;
+    let _ = r;
+    let samples = std::fs::read_to_string(dir.join("lockstep/samples.csv")).map_err(|e| e.to_string())?;
+    let mut plant_stamps: Vec<(u64, u64)> = samples
+        .lines()
+        .skip(1)
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f.first() == Some(&PLANT)).then(|| Some((f[1].parse().ok()?, f[3].parse().ok()?))).flatten()
+        })
+        .collect();
+    plant_stamps.sort();
+    let loop_rtt: Vec<f64> = plant_stamps.windows(2).skip(10).map(|w| (w[1].1.saturating_sub(w[0].1)) as f64 * 1e-9).collect();
+
+    // 1 kHz in real time for 10 s.
+    let mut rt = system.clone();
+    rt.mode = Mode::Realtime;
+    rt.step = 0.001;
+    rt.speed = 1.0;
+    rt.duration = 10.0;
+    if let Some(c) = rt.nodes.get_mut(CONTROLLER) {
+        c.parameters.insert("dt".into(), toml::Value::Float(0.001));
+    }
+    crate::system::shift_ports(&mut rt, 50)?;
+    let fast = crate::run::run(&rt, &dir.join("realtime-1khz"))?;
+
+    let b = Bench {
+        ping_pong_rtt_median_s: quantile(pp.clone(), 0.5),
+        ping_pong_rtt_p99_s: quantile(pp, 0.99),
+        closed_loop_round_trip_median_s: quantile(loop_rtt.clone(), 0.5),
+        closed_loop_round_trip_p99_s: quantile(loop_rtt.clone(), 0.99),
+        ratio_median: quantile(loop_rtt, 0.5) / 1.0,
+        realtime_1khz_p99_latency_s: fast.latency.p99,
+        realtime_1khz_p50_latency_s: fast.latency.p50,
+        realtime_1khz_missed_deadlines: fast.latency.missed_deadlines,
+        realtime_1khz_ticks: fast.latency.samples,
+        realtime_1khz_lost: fast.latency.lost,
+    };
+    let b = Bench { ratio_median: b.closed_loop_round_trip_median_s / b.ping_pong_rtt_median_s, ..b };
+    cosim::output::write_json(&dir.join("bench.json"), &b).map_err(|e| e.to_string())?;
+    println!("{}", serde_json::to_string_pretty(&b).expect("serialises"));
+    Ok(())
+}

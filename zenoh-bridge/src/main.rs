@@ -1,0 +1,191 @@
+//! `zenoh-bridge`: FMI 2.0 co-simulation FMUs as Zenoh nodes, each in its own process.
+//!
+//! ```text
+//! zenoh-bridge node   --system S.toml --node NAME [--config zenoh.json5] [--join]
+//! zenoh-bridge run    --system S.toml [--mode lockstep|realtime] [--speed X] [--duration T] [--out DIR]
+//! zenoh-bridge router [--config zenoh.json5] [--listen ENDPOINT]
+//! zenoh-bridge study  --system S.toml --latency LIST --sigma LIST --seeds N --out DIR
+//! zenoh-bridge bench  --system S.toml --out DIR
+//! ```
+
+mod bench;
+mod net;
+mod node;
+mod run;
+mod study;
+mod system;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+use zenoh::Wait;
+
+use crate::system::{Mode, System};
+
+#[derive(Parser)]
+#[command(name = "zenoh-bridge", version, about = "FMI 2.0 co-simulation FMUs as Zenoh nodes in separate processes")]
+struct Cli {
+    #[command(subcommand)]
+    command: Cmd,
+}
+
+#[derive(Args, Clone)]
+struct Overrides {
+    /// The system file (TOML).
+    #[arg(long, value_name = "S.toml")]
+    system: PathBuf,
+    /// lockstep (virtual time, deterministic) or realtime (wall clock).
+    #[arg(long, value_parser = parse_mode)]
+    mode: Option<Mode>,
+    /// Real time: simulated seconds per wall-clock second.
+    #[arg(long)]
+    speed: Option<f64>,
+    /// Simulated time [s].
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Add this to every endpoint's port (several systems side by side on one machine).
+    #[arg(long, default_value_t = 0)]
+    port_offset: u16,
+}
+
+impl Overrides {
+    fn load(&self) -> Result<System, String> {
+        let mut s = System::from_file(&self.system)?;
+        if let Some(m) = self.mode {
+            s.mode = m;
+        }
+        if let Some(x) = self.speed {
+            s.speed = x;
+        }
+        if let Some(d) = self.duration {
+            s.duration = d;
+        }
+        system::shift_ports(&mut s, self.port_offset)?;
+        s.validate()?;
+        Ok(s)
+    }
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run one node of the system in this process.
+    Node {
+        #[arg(long, value_name = "S.toml")]
+        system: PathBuf,
+        #[arg(long)]
+        node: String,
+        /// A Zenoh json5 config for this node (router or peer mode, TLS, authentication).
+        #[arg(long, value_name = "zenoh.json5")]
+        config: Option<PathBuf>,
+        /// Join a running system (no start handshake).
+        #[arg(long)]
+        join: bool,
+        /// Write what the node saw (latencies, drops, log) to this JSON file.
+        #[arg(long)]
+        report: Option<PathBuf>,
+    },
+    /// Start every node as its own process on loopback, record, and write the run's files.
+    Run {
+        #[command(flatten)]
+        system: Overrides,
+        #[arg(long, default_value = "out/zenoh")]
+        out: PathBuf,
+    },
+    /// A Zenoh router, for set-ups across hosts.
+    Router {
+        #[arg(long, value_name = "zenoh.json5")]
+        config: Option<PathBuf>,
+        #[arg(long, default_value = "tcp/127.0.0.1:7447")]
+        listen: Vec<String>,
+        /// Stop after this many seconds (default: run until killed).
+        #[arg(long)]
+        duration: Option<f64>,
+    },
+    /// Real multi-process runs over latency × noise, with and without delay compensation.
+    Study {
+        #[command(flatten)]
+        system: Overrides,
+        /// Command latencies [s of simulated time], comma-separated.
+        #[arg(long, value_delimiter = ',')]
+        latency: Vec<f64>,
+        /// Noise levels σ_n: start:stop:step or comma-separated.
+        #[arg(long, value_parser = cosim::sweep::parse_sigma_list)]
+        sigma: std::vec::Vec<f64>,
+        #[arg(long, default_value_t = 1)]
+        seeds: u64,
+        #[arg(long, default_value = "out/study")]
+        out: PathBuf,
+    },
+    /// Loopback round trip of the closed loop against a bare Zenoh ping-pong, and a 1 kHz loop.
+    Bench {
+        #[command(flatten)]
+        system: Overrides,
+        #[arg(long, default_value = "out/bench")]
+        out: PathBuf,
+    },
+}
+
+fn parse_mode(s: &str) -> Result<Mode, String> {
+    match s {
+        "lockstep" => Ok(Mode::Lockstep),
+        "realtime" => Ok(Mode::Realtime),
+        _ => Err(format!("unknown mode `{s}` (expected lockstep or realtime)")),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Cmd::Node { system, node, config, join, report } => (|| {
+            let s = System::from_file(&system)?;
+            let options = node::NodeOptions { join, zenoh_config: config };
+            let r = node::Node::new(s, &node, &options)?.run(&options);
+            if let (Some(path), Ok(r)) = (&report, &r) {
+                cosim::output::write_json(path, r).map_err(|e| e.to_string())?;
+            }
+            r.map(|_| ())
+        })(),
+        Cmd::Run { system, out } => system.load().and_then(|s| {
+            let r = run::run(&s, &out)?;
+            println!("{}", serde_json::to_string_pretty(&r.summary).expect("serialises"));
+            println!("{}", serde_json::to_string_pretty(&r.latency).expect("serialises"));
+            Ok(())
+        }),
+        Cmd::Router { config, listen, duration } => (|| {
+            let config = match config {
+                Some(path) => zenoh::Config::from_file(&path).map_err(|e| format!("zenoh config {}: {e}", path.display()))?,
+                None => {
+                    let mut c = zenoh::Config::default();
+                    c.insert_json5("mode", "\"router\"").map_err(|e| e.to_string())?;
+                    c.insert_json5("scouting/multicast/enabled", "false").map_err(|e| e.to_string())?;
+                    c.insert_json5("listen/endpoints", &serde_json::to_string(&listen).expect("serialises")).map_err(|e| e.to_string())?;
+                    c
+                }
+            };
+            let session = zenoh::open(config).wait().map_err(|e| format!("cannot start the router: {e}"))?;
+            eprintln!("zenoh-bridge router {} is up", session.zid());
+            let until = duration.map(|d| std::time::Instant::now() + std::time::Duration::from_secs_f64(d));
+            while until.is_none_or(|u| std::time::Instant::now() < u) {
+                std::thread::sleep(std::time::Duration::from_millis(100));
+            }
+            Ok(())
+        })(),
+        Cmd::Study { system, latency, sigma, seeds, out } => system.load().and_then(|s| {
+            if latency.is_empty() || latency.iter().any(|l| !(l.is_finite() && *l >= 0.0)) {
+                return Err("--latency needs finite values >= 0".into());
+            }
+            let rows = study::study(&s, &latency, &sigma, seeds, &out)?;
+            println!("{} runs written to {}", rows.len(), out.join("study.csv").display());
+            Ok(())
+        }),
+        Cmd::Bench { system, out } => system.load().and_then(|s| bench::bench(&s, &out)),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(if e.starts_with("system file") || e.starts_with("cannot read system") { 2 } else { 1 })
+        }
+    }
+}

@@ -1,0 +1,261 @@
+//! `zenoh-bridge run`: every node of a system as its own process on loopback, a recorder
+//! that keeps every sample with its sequence number, and the files of `cosim run` plus
+//! `latency.json`.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use cosim::closed_loop::Row;
+use cosim::output;
+use cosim::scenario::Scenario;
+use serde::Serialize;
+use zenoh::Wait;
+
+use crate::net::{self, Payload};
+use crate::node::NodeReport;
+use crate::system::{Mode, System, Wire, CONTROLLER, PLANT, RECORDER};
+
+/// One recorded sample.
+#[derive(Debug, Clone, Serialize)]
+pub struct Recorded {
+    pub node: String,
+    pub seq: u64,
+    pub t: f64,
+    pub stamp_ns: u64,
+    pub received_ns: u64,
+}
+
+/// `latency.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Latency {
+    pub mode: Mode,
+    pub speed: f64,
+    /// Sensor-to-actuation latency [s]: from the plant's publication of a sample to the
+    /// arrival (after the injected conditions) of the command computed from it.
+    pub p50: f64,
+    pub p90: f64,
+    pub p99: f64,
+    pub max: f64,
+    /// Plant samples that expected a command.
+    pub samples: u64,
+    /// Of those, never answered.
+    pub lost: u64,
+    /// Answered too late for the step after the sample.
+    pub late: u64,
+    /// Commands dropped by the injected loss.
+    pub dropped: u64,
+    /// Plant ticks that started more than a period late.
+    pub missed_deadlines: u64,
+}
+
+pub struct RunResult {
+    pub summary: cosim::Summary,
+    pub latency: Latency,
+}
+
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let i = ((sorted.len() - 1) as f64 * q).round() as usize;
+    sorted[i]
+}
+
+/// The scenario a system amounts to, for the statistics of `summary.json`.
+pub fn scenario_of(system: &System) -> Result<Scenario, String> {
+    let mut s = Scenario::default();
+    let table = |node: &str| system.nodes.get(node).map(|n| toml::Value::Table(n.parameters.clone().into_iter().collect()));
+    if let Some(t) = table(PLANT) {
+        s.plant = t.try_into().map_err(|e| format!("nodes.plant.parameters: {e}"))?;
+    }
+    if let Some(t) = table(CONTROLLER) {
+        s.controller = t.try_into().map_err(|e| format!("nodes.controller.parameters: {e}"))?;
+        for (input, target) in [("z_ref", &mut s.run.z_ref), ("theta_ref", &mut s.run.theta_ref)] {
+            if let Some(Wire::Constant(c)) = system.nodes[CONTROLLER].inputs.get(input) {
+                *target = *c;
+            }
+        }
+    }
+    s.controller.dt = system.step;
+    s.run.duration = system.duration;
+    s.run.delay_steps = system.delay_into(PLANT);
+    if system.compensate_delay {
+        s.controller.delay_compensation = system.delay_into(PLANT);
+    }
+    Ok(s)
+}
+
+/// The system as the children will read it: overrides applied, paths absolute.
+fn write_effective(system: &System, dir: &Path) -> Result<PathBuf, String> {
+    let mut s = system.clone();
+    for name in system.nodes.keys() {
+        let path = system.fmu_path(name)?;
+        let absolute = std::path::absolute(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+        s.nodes.get_mut(name).expect("exists").fmu = absolute;
+        if let Some(c) = &system.nodes[name].zenoh_config {
+            let c = if c.is_absolute() { c.clone() } else { system.dir.join(c) };
+            s.nodes.get_mut(name).expect("exists").zenoh_config = Some(std::path::absolute(&c).map_err(|e| e.to_string())?);
+        }
+    }
+    let path = dir.join("system.toml");
+    let text = toml::to_string(&s).map_err(|e| format!("cannot write the effective system: {e}"))?;
+    output::write_bytes(&path, text.as_bytes()).map_err(|e| e.to_string())?;
+    Ok(path)
+}
+
+fn spawn(system_file: &Path, node: &str, dir: &Path) -> Result<Child, String> {
+    let log = std::fs::File::create(dir.join(format!("{node}.log"))).map_err(|e| e.to_string())?;
+    Command::new(std::env::current_exe().map_err(|e| e.to_string())?)
+        .args(["node", "--system"])
+        .arg(system_file)
+        .args(["--node", node, "--report"])
+        .arg(dir.join(format!("{node}.report.json")))
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(log)
+        .spawn()
+        .map_err(|e| format!("cannot start node {node}: {e}"))
+}
+
+/// Runs the system, every node its own process, and writes the run's files into `dir`.
+pub fn run(system: &System, dir: &Path) -> Result<RunResult, String> {
+    let scenario = scenario_of(system)?;
+    output::create_dir(dir).map_err(|e| e.to_string())?;
+    let system_file = write_effective(system, dir)?;
+
+    // The recorder subscribes before the handshake, so it sees every sample.
+    let rec = &system.recorder;
+    let session = net::open(rec.zenoh_config.as_deref(), &rec.listen, &rec.connect)?;
+    let subscriber = session.declare_subscriber(format!("{}/*/out", system.prefix)).wait().map_err(|e| e.to_string())?;
+    let mut children = Vec::new();
+    for name in system.nodes.keys() {
+        children.push((name.clone(), spawn(&system_file, name, dir)?));
+    }
+    std::fs::write(dir.join("pids.json"), serde_json::to_vec(&children.iter().map(|(n, c)| (n.clone(), c.id())).collect::<Vec<_>>()).expect("serialises")).map_err(|e| e.to_string())?;
+    let handshake = net::handshake(&session, system, RECORDER, Duration::from_secs_f64(system.input_timeout));
+    let stop = Arc::new(AtomicBool::new(false));
+    let recorder = {
+        let stop = Arc::clone(&stop);
+        std::thread::spawn(move || {
+            let mut samples: Vec<(String, Payload, u64)> = Vec::new();
+            let mut errors = Vec::new();
+            while !stop.load(Ordering::Relaxed) {
+                match subscriber.recv_timeout(Duration::from_millis(50)) {
+                    Ok(Some(s)) => {
+                        let node = s.key_expr().as_str().rsplit('/').nth(1).unwrap_or_default().to_string();
+                        match net::decode(&s) {
+                            Ok(p) => samples.push((node, p, net::now_ns())),
+                            Err(e) => errors.push(e),
+                        }
+                    }
+                    Ok(None) => {}
+                    Err(_) => break,
+                }
+            }
+            (samples, errors)
+        })
+    };
+    // Wait for the nodes; in real time a node that was killed is reported, not fatal, as long
+    // as the plant finishes.
+    let mut failures = Vec::new();
+    let plant_seen = handshake.is_ok();
+    for (name, mut child) in children {
+        let status = child.wait().map_err(|e| e.to_string())?;
+        if !status.success() {
+            failures.push((name, status));
+        }
+    }
+    let linger = Instant::now() + Duration::from_millis(300);
+    while Instant::now() < linger {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    stop.store(true, Ordering::Relaxed);
+    let (samples, decode_errors) = recorder.join().map_err(|_| "the recorder panicked".to_string())?;
+    let _ = session.close().wait();
+    let log_tail = |name: &str| std::fs::read_to_string(dir.join(format!("{name}.log"))).unwrap_or_default().lines().rev().take(3).collect::<Vec<_>>().join(" | ");
+    if let Err(e) = handshake {
+        return Err(format!("{e}; node logs: {}", system.nodes.keys().map(|n| format!("{n}: {}", log_tail(n))).collect::<Vec<_>>().join("; ")));
+    }
+    let _ = plant_seen;
+    for (name, status) in &failures {
+        if system.mode == Mode::Lockstep || name == PLANT {
+            return Err(format!("node {name} failed ({status}): {}", log_tail(name)));
+        }
+    }
+    if let Some(e) = decode_errors.first() {
+        return Err(format!("recorder: {e}"));
+    }
+
+    // Every sample with its sequence number.
+    let recorded: Vec<Recorded> = samples.iter().map(|(n, p, r)| Recorded { node: n.clone(), seq: p.seq, t: p.t, stamp_ns: p.stamp_ns, received_ns: *r }).collect();
+    output::write_csv(&dir.join("samples.csv"), &recorded).map_err(|e| e.to_string())?;
+
+    let n = system.samples() as u64;
+    let find = |node: &str, seq: u64| samples.iter().rev().find(|(nn, p, _)| nn == node && p.seq == seq).map(|(_, p, _)| p);
+    let mut rows = Vec::with_capacity(n as usize + 1);
+    let mut missing_controller = 0;
+    for k in 0..=n {
+        let plant = find(PLANT, k).ok_or_else(|| format!("the recorder has no plant sample {k}: a gap in the record"))?;
+        let v = |p: &Payload, key: &str| p.values.get(key).copied().unwrap_or(f64::NAN);
+        let c = find(CONTROLLER, k);
+        if c.is_none() {
+            missing_controller += 1;
+        }
+        let cv = |key: &str| c.map_or(f64::NAN, |c| v(c, key));
+        rows.push(Row {
+            t: k as f64 * system.step,
+            z: v(plant, "z"),
+            w: v(plant, "w"),
+            theta: v(plant, "theta"),
+            q: v(plant, "q"),
+            z_meas: v(plant, "z_meas"),
+            theta_meas: v(plant, "theta_meas"),
+            z_ref: scenario.run.z_ref,
+            theta_ref: scenario.run.theta_ref,
+            T_vf: cv("T_vf"),
+            T_vr: cv("T_vr"),
+            dT_vf: cv("dT_vf"),
+            dT_vr: cv("dT_vr"),
+            qp_iterations: c.map_or(0, |c| v(c, "qp_iterations") as usize),
+        });
+    }
+    if system.mode == Mode::Lockstep && missing_controller > 0 {
+        return Err(format!("the recorder misses {missing_controller} controller samples in a lock-step run"));
+    }
+    // Samples without a command (real time) are left out of the statistics, not filled.
+    let answered: Vec<Row> = rows.iter().copied().filter(|r| r.dT_vf.is_finite()).collect();
+    let summary = cosim::summarize(&scenario, if missing_controller > 0 { &answered } else { &rows });
+
+    let report: NodeReport = read_report(&dir.join(format!("{PLANT}.report.json"))).unwrap_or_default();
+    let mut lat: Vec<f64> = report.answered.iter().map(|(_, l)| *l).collect();
+    if lat.is_empty() {
+        // Lock-step nodes do not time themselves: from the record, the plant's publication of
+        // sample k to the controller's publication of the command for it.
+        lat = (0..n).filter_map(|k| Some((find(CONTROLLER, k)?.stamp_ns.saturating_sub(find(PLANT, k)?.stamp_ns)) as f64 * 1e-9)).collect();
+    }
+    lat.sort_by(f64::total_cmp);
+    let latency = Latency {
+        mode: system.mode,
+        speed: system.speed,
+        p50: percentile(&lat, 0.5),
+        p90: percentile(&lat, 0.9),
+        p99: percentile(&lat, 0.99),
+        max: lat.last().copied().unwrap_or(f64::NAN),
+        samples: n,
+        lost: if system.mode == Mode::Lockstep { 0 } else { report.lost },
+        late: report.late,
+        dropped: report.dropped.len() as u64,
+        missed_deadlines: report.missed_deadlines,
+    };
+    output::write_csv(&dir.join("trajectory.csv"), &rows).map_err(|e| e.to_string())?;
+    output::write_json(&dir.join("summary.json"), &summary).map_err(|e| e.to_string())?;
+    output::write_json(&dir.join("latency.json"), &latency).map_err(|e| e.to_string())?;
+    Ok(RunResult { summary, latency })
+}
+
+fn read_report(path: &Path) -> Option<NodeReport> {
+    serde_json::from_slice(&std::fs::read(path).ok()?).ok()
+}

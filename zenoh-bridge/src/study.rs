@@ -1,0 +1,144 @@
+//! `zenoh-bridge study`: real multi-process runs over a grid of latency and noise, with and
+//! without delay compensation; `study.csv` and a heat map of σ_z and σ_Δu.
+
+use std::path::Path;
+
+use cosim::output;
+use plotters::prelude::*;
+use serde::Serialize;
+
+use crate::system::{Mode, System, CONTROLLER, PLANT};
+
+#[derive(Debug, Clone, Serialize)]
+pub struct StudyRow {
+    pub latency: f64,
+    pub delay_steps: usize,
+    pub sigma_noise: f64,
+    pub seed: u64,
+    pub compensated: bool,
+    pub sigma_z: f64,
+    pub sigma_theta: f64,
+    pub sigma_du: f64,
+    pub lost: u64,
+}
+
+/// The system for one case: plant sensor σ and seed, command latency on the plant's
+/// receive side, the controller told the σ (Kalman) and, if asked, the delay.
+fn case(base: &System, latency: f64, sigma: f64, seed: u64, compensate: bool, index: usize) -> Result<System, String> {
+    let mut s = base.clone();
+    s.compensate_delay = compensate;
+    let plant = s.nodes.get_mut(PLANT).ok_or("the study needs a `plant` node")?;
+    plant.parameters.insert("sigma_z".into(), toml::Value::Float(sigma));
+    plant.parameters.insert("sigma_theta".into(), toml::Value::Float(sigma));
+    plant.parameters.insert("seed".into(), toml::Value::Integer(seed as i64));
+    match s.mode {
+        Mode::Lockstep => plant.receive.delay_steps = (latency / s.step).round() as usize,
+        Mode::Realtime => plant.receive.delay = latency / s.speed,
+    }
+    let floor = cosim::scenario::KALMAN_SIGMA_FLOOR;
+    let controller = s.nodes.get_mut(CONTROLLER).ok_or("the study needs a `controller` node")?;
+    controller.parameters.insert("sigma_z_model".into(), toml::Value::Float(sigma.max(floor)));
+    controller.parameters.insert("sigma_theta_model".into(), toml::Value::Float(sigma.max(floor)));
+    // A fresh port per run, so a run never meets the sockets of the previous one.
+    crate::system::shift_ports(&mut s, index as u16 % 500)?;
+    s.validate()?;
+    Ok(s)
+}
+
+pub fn study(base: &System, latencies: &[f64], sigmas: &[f64], seeds: u64, dir: &Path) -> Result<Vec<StudyRow>, String> {
+    output::create_dir(dir).map_err(|e| e.to_string())?;
+    let mut cases = Vec::new();
+    for &latency in latencies {
+        for &sigma in sigmas {
+            for compensate in [false, true] {
+                for seed in 0..seeds {
+                    cases.push((latency, sigma, seed, compensate));
+                }
+            }
+        }
+    }
+    for (i, &(l, s, seed, c)) in cases.iter().enumerate() {
+        case(base, l, s, seed, c, i)?; // validate every case before running any
+    }
+    let mut rows = Vec::new();
+    for (i, &(latency, sigma, seed, compensate)) in cases.iter().enumerate() {
+        let s = case(base, latency, sigma, seed, compensate, i)?;
+        let run_dir = dir.join(format!("run-{i:03}"));
+        eprintln!("study {}/{}: latency {latency} s, σ_n {sigma}, seed {seed}, compensation {compensate}", i + 1, cases.len());
+        let r = crate::run::run(&s, &run_dir)?;
+        rows.push(StudyRow {
+            latency,
+            delay_steps: s.delay_into(PLANT),
+            sigma_noise: sigma,
+            seed,
+            compensated: compensate,
+            sigma_z: r.summary.sigma_z,
+            sigma_theta: r.summary.sigma_theta,
+            sigma_du: r.summary.sigma_du,
+            lost: r.latency.lost,
+        });
+    }
+    output::write_csv(&dir.join("study.csv"), &rows).map_err(|e| e.to_string())?;
+    heatmap(&dir.join("study.png"), &rows, latencies, sigmas)?;
+    Ok(rows)
+}
+
+fn mean(rows: &[StudyRow], latency: f64, sigma: f64, compensated: bool, metric: fn(&StudyRow) -> f64) -> f64 {
+    let v: Vec<f64> = rows.iter().filter(|r| r.latency == latency && r.sigma_noise == sigma && r.compensated == compensated).map(metric).collect();
+    v.iter().sum::<f64>() / v.len().max(1) as f64
+}
+
+/// Four panels (σ_z, σ_Δu) × (without, with compensation): cells coloured by log10 of the
+/// mean over seeds, value written in each.
+fn heatmap(path: &Path, rows: &[StudyRow], latencies: &[f64], sigmas: &[f64]) -> Result<(), String> {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
+    });
+    let draw = |tmp: &Path| -> Result<(), cosim::Error> {
+        let inner = || -> Result<(), Box<dyn std::error::Error>> {
+            let root = BitMapBackend::new(tmp, (1200, 900)).into_drawing_area();
+            root.fill(&WHITE)?;
+            let (head, body) = root.split_vertically(50);
+            head.titled("Latency and noise study (mean of seeds, log colour scale)", ("sans-serif", 24))?;
+            let panels = body.split_evenly((2, 2));
+            let metrics: [(&str, fn(&StudyRow) -> f64); 2] = [("σ_z [m]", |r| r.sigma_z), ("σ_Δu [N]", |r| r.sigma_du)];
+            for (i, area) in panels.iter().enumerate() {
+                let (name, metric) = metrics[i / 2];
+                let compensated = i % 2 == 1;
+                let values: Vec<f64> = latencies.iter().flat_map(|&l| sigmas.iter().map(move |&s| (l, s))).map(|(l, s)| mean(rows, l, s, compensated, metric)).collect();
+                let logs: Vec<f64> = values.iter().map(|v| v.max(1e-12).log10()).collect();
+                let (lo, hi) = logs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(*v), b.max(*v)));
+                let mut chart = ChartBuilder::on(area)
+                    .caption(format!("{name}, {}", if compensated { "with delay compensation" } else { "without compensation" }), ("sans-serif", 18))
+                    .margin(12)
+                    .x_label_area_size(40)
+                    .y_label_area_size(60)
+                    .build_cartesian_2d(0..latencies.len(), 0..sigmas.len())?;
+                chart
+                    .configure_mesh()
+                    .disable_mesh()
+                    .x_labels(latencies.len() + 1)
+                    .y_labels(sigmas.len() + 1)
+                    .x_label_formatter(&|x| latencies.get(*x).map_or(String::new(), |l| format!("{l} s")))
+                    .y_label_formatter(&|y| sigmas.get(*y).map_or(String::new(), |s| format!("{s:.0e}")))
+                    .x_desc("command latency")
+                    .y_desc("σ_n")
+                    .draw()?;
+                for (li, _) in latencies.iter().enumerate() {
+                    for (si, _) in sigmas.iter().enumerate() {
+                        let k = li * sigmas.len() + si;
+                        let f = if hi > lo { (logs[k] - lo) / (hi - lo) } else { 0.5 };
+                        let color = RGBColor((40.0 + 200.0 * f) as u8, (90.0 + 60.0 * (1.0 - f)) as u8, (220.0 - 180.0 * f) as u8);
+                        chart.draw_series(std::iter::once(Rectangle::new([(li, si), (li + 1, si + 1)], color.filled())))?;
+                        chart.draw_series(std::iter::once(Text::new(format!("{:.2e}", values[k]), (li, si), ("sans-serif", 16).into_font().color(&WHITE))))?;
+                    }
+                }
+            }
+            root.present()?;
+            Ok(())
+        };
+        inner().map_err(|e| cosim::Error::Io { path: path.display().to_string(), why: e.to_string() })
+    };
+    output::write_with(path, draw).map_err(|e| e.to_string())
+}
