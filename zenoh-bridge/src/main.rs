@@ -62,7 +62,7 @@ impl Overrides {
             s.duration = d;
         }
         system::shift_ports(&mut s, self.port_offset)?;
-        s.validate()?;
+        s.validate().map_err(|e| format!("invalid system: {e}"))?;
         Ok(s)
     }
 }
@@ -139,6 +139,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Cmd::Node { system, node, config, join, report } => (|| {
             let s = System::from_file(&system)?;
+            s.validate().map_err(|e| format!("invalid system: {e}"))?;
             let options = node::NodeOptions { join, zenoh_config: config };
             let r = node::Node::new(s, &node, &options)?.run(&options);
             if let (Some(path), Ok(r)) = (&report, &r) {
@@ -185,7 +186,7 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::from(if e.starts_with("system file") || e.starts_with("cannot read system") { 2 } else { 1 })
+            ExitCode::from(if e.starts_with("invalid system") || e.starts_with("cannot read system") { 2 } else { 1 })
         }
     }
 }

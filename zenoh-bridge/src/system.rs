@@ -144,11 +144,11 @@ pub const CONTROLLER: &str = "controller";
 pub const RECORDER: &str = "recorder";
 
 impl System {
+    /// Reads a system file; call [`validate`](Self::validate) once any overrides are applied.
     pub fn from_file(path: &Path) -> Result<Self, String> {
         let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read system file {}: {e}", path.display()))?;
-        let mut s: System = toml::from_str(&text).map_err(|e| format!("system file {}: {}", path.display(), cosim::scenario::toml_error(&text, &e)))?;
+        let mut s: System = toml::from_str(&text).map_err(|e| format!("invalid system file {}: {}", path.display(), cosim::scenario::toml_error(&text, &e)))?;
         s.dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        s.validate()?;
         Ok(s)
     }
 

@@ -1,0 +1,194 @@
+//! Real processes on loopback: `zenoh-bridge run` and `node` against `cosim run`, faults,
+//! injected loss, authentication. Each test has its own ports; they run one at a time so
+//! the real-time ones have the machine to themselves.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+static SERIAL: Mutex<()> = Mutex::new(());
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+}
+
+fn bridge() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_zenoh-bridge"))
+}
+
+fn cosim() -> Command {
+    Command::new(Path::new(env!("CARGO_BIN_EXE_zenoh-bridge")).with_file_name("cosim"))
+}
+
+fn ok(o: Output) -> Output {
+    assert!(o.status.success(), "exit {:?}\nstdout: {}\nstderr: {}", o.status, String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    o
+}
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("zb-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The example system with `edit` applied to its text, written next to the example so its
+/// FMU paths still resolve.
+fn system(name: &str, edit: impl Fn(String) -> String) -> PathBuf {
+    assert!(root().join("target/fmu/Delphin2DepthPitch.fmu").exists(), "run `cargo xtask fmus` first (cargo xtask test does)");
+    let text = std::fs::read_to_string(root().join("examples/closed_loop.toml")).unwrap();
+    let path = root().join(format!("examples/.test-{}-{name}.toml", std::process::id()));
+    std::fs::write(&path, edit(text)).unwrap();
+    path
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))).unwrap()
+}
+
+#[test]
+fn lockstep_equals_cosim_bit_for_bit_with_and_without_delay() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    for (delay, offset) in [(0, 10), (3, 11)] {
+        let sys = system(&format!("lockstep-{delay}"), |t| t.replace("delay_steps = 0 }", &format!("delay_steps = {delay} }}")));
+        let (z, c) = (temp(&format!("z{delay}")), temp(&format!("c{delay}")));
+        ok(bridge().args(["run", "--system", sys.to_str().unwrap(), "--port-offset", &offset.to_string(), "--out", z.to_str().unwrap()]).output().unwrap());
+        ok(cosim().args(["run", "--feedback", "polynomial", "--sigma", "1e-3", "--seed", "0", "--delay-steps", &delay.to_string(), "--out", c.to_str().unwrap()]).output().unwrap());
+        let (a, b) = (std::fs::read(z.join("trajectory.csv")).unwrap(), std::fs::read(c.join("trajectory.csv")).unwrap());
+        assert!(a == b, "delay {delay}: the Zenoh lock-step trajectory differs from cosim run");
+        let (sa, sb) = (json(&z.join("summary.json")), json(&c.join("summary.json")));
+        assert_eq!(sa, sb);
+        let lat = json(&z.join("latency.json"));
+        assert_eq!(lat["lost"], 0);
+        assert_eq!(lat["samples"], 1200);
+        // Every sample of both nodes is in the record with its sequence number.
+        let samples = std::fs::read_to_string(z.join("samples.csv")).unwrap();
+        assert_eq!(samples.lines().filter(|l| l.starts_with("plant,")).count(), 1201);
+        assert_eq!(samples.lines().filter(|l| l.starts_with("controller,")).count(), 1201);
+        std::fs::remove_file(sys).unwrap();
+    }
+}
+
+#[test]
+fn realtime_at_speed_10_loses_nothing_and_reports_latency() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let sys = system("realtime", |t| t);
+    let out = temp("rt");
+    let start = Instant::now();
+    ok(bridge().args(["run", "--system", sys.to_str().unwrap(), "--mode", "realtime", "--speed", "10", "--duration", "30", "--port-offset", "12", "--out", out.to_str().unwrap()]).output().unwrap());
+    // Paced by the wall clock: 30 s at speed 10 take at least 3 s.
+    assert!(start.elapsed() >= Duration::from_secs(3));
+    let lat = json(&out.join("latency.json"));
+    assert_eq!(lat["lost"], 0, "{lat}");
+    assert_eq!(lat["samples"], 300);
+    for k in ["p50", "p90", "p99", "max"] {
+        let v = lat[k].as_f64().unwrap();
+        assert!(v > 0.0 && v < 0.05, "{k} = {v}");
+    }
+    let s = json(&out.join("summary.json"));
+    assert!(s["z_final"].as_f64().unwrap() > 0.8, "{s}");
+    std::fs::remove_file(sys).unwrap();
+}
+
+#[test]
+fn injected_loss_is_counted_exactly() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let sys = system("loss", |t| t.replace("receive = { delay_steps = 0 }", "receive = { loss = 0.05 }"));
+    let out = temp("loss");
+    ok(bridge().args(["run", "--system", sys.to_str().unwrap(), "--mode", "realtime", "--speed", "10", "--duration", "40", "--port-offset", "13", "--out", out.to_str().unwrap()]).output().unwrap());
+    let lat = json(&out.join("latency.json"));
+    let (lost, dropped) = (lat["lost"].as_u64().unwrap(), lat["dropped"].as_u64().unwrap());
+    assert!(dropped > 5, "5% of 400 commands should drop some: {lat}");
+    assert_eq!(lost, dropped, "{lat}");
+    // The recorder saw every command the controller sent (the loss is at the plant).
+    let samples = std::fs::read_to_string(out.join("samples.csv")).unwrap();
+    assert_eq!(samples.lines().filter(|l| l.starts_with("controller,")).count(), 401);
+    std::fs::remove_file(sys).unwrap();
+}
+
+#[test]
+fn a_killed_controller_makes_the_plant_hold_then_go_safe_and_a_restarted_one_takes_over() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let sys = system("kill", |t| t);
+    let out = temp("kill");
+    let mut run = bridge()
+        .args(["run", "--system", sys.to_str().unwrap(), "--mode", "realtime", "--speed", "5", "--duration", "50", "--port-offset", "14", "--out", out.to_str().unwrap()])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let pids = out.join("pids.json");
+    let t0 = Instant::now();
+    while !pids.exists() && t0.elapsed() < Duration::from_secs(10) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_secs(2)); // 10 s of simulated time
+    let ids: Vec<(String, u32)> = serde_json::from_str(&std::fs::read_to_string(&pids).unwrap()).unwrap();
+    let controller = ids.iter().find(|(n, _)| n == "controller").unwrap().1;
+    ok(Command::new("kill").args(["-9", &controller.to_string()]).output().unwrap());
+    std::thread::sleep(Duration::from_secs(2)); // 10 s without commands
+    let mut again = bridge().args(["node", "--system", out.join("system.toml").to_str().unwrap(), "--node", "controller", "--join"]).stderr(std::process::Stdio::piped()).spawn().unwrap();
+    let status = run.wait().unwrap();
+    let _ = again.wait();
+    let mut err = String::new();
+    std::io::Read::read_to_string(run.stderr.as_mut().unwrap(), &mut err).unwrap();
+    assert!(status.success(), "{err}");
+    let log = std::fs::read_to_string(out.join("plant.log")).unwrap();
+    assert!(log.contains("applying the safe inputs T_vf = 0, T_vr = 0"), "{log}");
+    assert!(log.contains("commands are back"), "{log}");
+    let lat = json(&out.join("latency.json"));
+    assert!(lat["lost"].as_u64().unwrap() >= 30, "{lat}");
+    // The restarted controller answered the end of the run.
+    let samples = std::fs::read_to_string(out.join("samples.csv")).unwrap();
+    assert!(samples.lines().any(|l| l.starts_with("controller,500,")), "no controller sample at the end");
+    std::fs::remove_file(sys).unwrap();
+}
+
+#[test]
+fn wrong_credentials_are_refused() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = temp("auth");
+    std::fs::write(dir.join("credentials.txt"), "auv:secret\n").unwrap();
+    let port = 7447 + 15;
+    std::fs::write(
+        dir.join("router.json5"),
+        format!(r#"{{ mode: "router", listen: {{ endpoints: ["tcp/127.0.0.1:{port}"] }}, scouting: {{ multicast: {{ enabled: false }} }},
+            transport: {{ auth: {{ usrpwd: {{ user: "router", password: "routerpw", dictionary_file: "{}" }} }} }} }}"#, dir.join("credentials.txt").display()),
+    )
+    .unwrap();
+    for pw in ["secret", "wrong"] {
+        std::fs::write(
+            dir.join(format!("{pw}.json5")),
+            format!(r#"{{ mode: "client", connect: {{ endpoints: ["tcp/127.0.0.1:{port}"] }}, scouting: {{ multicast: {{ enabled: false }} }},
+                transport: {{ auth: {{ usrpwd: {{ user: "auv", password: "{pw}" }} }} }} }}"#),
+        )
+        .unwrap();
+    }
+    let mut router = bridge().args(["router", "--config", dir.join("router.json5").to_str().unwrap(), "--duration", "20"]).stderr(std::process::Stdio::null()).spawn().unwrap();
+    std::thread::sleep(Duration::from_millis(700));
+    let sys = system("auth", |t| t.replace("input_timeout = 20.0", "input_timeout = 2.0"));
+    let attempt = |pw: &str| bridge().args(["node", "--system", sys.to_str().unwrap(), "--node", "controller", "--config", dir.join(format!("{pw}.json5")).to_str().unwrap()]).output().unwrap();
+    let good = String::from_utf8_lossy(&attempt("secret").stderr).to_string();
+    let bad = String::from_utf8_lossy(&attempt("wrong").stderr).to_string();
+    router.kill().unwrap();
+    let _ = router.wait();
+    std::fs::remove_file(sys).unwrap();
+    // The right password gets a session (and then waits in vain for the other nodes); the
+    // wrong one does not get in at all.
+    assert!(good.contains("no contact with") && !good.contains("cannot open"), "{good}");
+    assert!(bad.contains("cannot open a Zenoh session"), "{bad}");
+}
+
+#[test]
+fn a_bad_system_file_is_a_clear_error() {
+    let sys = system("bad", |t| t.replace("step = 0.1", "step = -0.1"));
+    let o = bridge().args(["run", "--system", sys.to_str().unwrap()]).output().unwrap();
+    std::fs::remove_file(&sys).unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("`step` = -0.1"));
+    let sys = system("bad-wire", |t| t.replace("\"controller.T_vf\"", "\"autopilot.T_vf\""));
+    let o = bridge().args(["run", "--system", sys.to_str().unwrap()]).output().unwrap();
+    std::fs::remove_file(&sys).unwrap();
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no node `autopilot`"), "{}", String::from_utf8_lossy(&o.stderr));
+}
