@@ -56,6 +56,9 @@ impl Grid {
             for &sigma in &self.sigma {
                 for &d in &self.delay_steps {
                     for &compensate in &self.compensation {
+                        if compensate && d == 0 && self.compensation.contains(&false) {
+                            continue; // nothing to compensate: the same run as without
+                        }
                         for &seed in &self.seeds {
                             let mut s = base.clone();
                             s.set_feedback(f);

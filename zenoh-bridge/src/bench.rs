@@ -28,33 +28,52 @@ fn quantile(mut v: Vec<f64>, q: f64) -> f64 {
     v.get(((v.len().max(1) - 1) as f64 * q).round() as usize).copied().unwrap_or(f64::NAN)
 }
 
-/// Two peer sessions over loopback TCP; 2000 round trips of a 200-byte payload.
-fn ping_pong(port: u16) -> Result<Vec<f64>, String> {
-    let a = crate::net::open(None, &[format!("tcp/127.0.0.1:{port}")], &[])?;
-    let b = crate::net::open(None, &[], &[format!("tcp/127.0.0.1:{port}")])?;
-    let ping_pub = a.declare_publisher("bench/ping").wait().map_err(|e| e.to_string())?;
-    let pong_sub = a.declare_subscriber("bench/pong").wait().map_err(|e| e.to_string())?;
-    let pong_pub = b.declare_publisher("bench/pong").wait().map_err(|e| e.to_string())?;
-    let _echo = b
+/// Echoes `bench/ping` on `bench/pong` from its callback, as Zenoh's z_pong does; the
+/// other end of the bare ping-pong, in a process of its own.
+pub fn pong(listen: &str, seconds: f64) -> Result<(), String> {
+    let session = crate::net::open(None, &[listen.to_string()], &[])?;
+    let publisher = session.declare_publisher("bench/pong").congestion_control(zenoh::qos::CongestionControl::Block).wait().map_err(|e| e.to_string())?;
+    let _echo = session
         .declare_subscriber("bench/ping")
         .callback(move |s| {
-            let _ = pong_pub.put(s.payload().clone()).wait();
+            let _ = publisher.put(s.payload().clone()).wait();
         })
         .wait()
         .map_err(|e| e.to_string())?;
+    std::thread::sleep(Duration::from_secs_f64(seconds));
+    Ok(())
+}
+
+/// A bare Zenoh ping-pong across two processes on loopback TCP: 2000 round trips of a
+/// payload the size of a plant sample, answered from the pong's callback.
+fn ping_pong(port: u16) -> Result<Vec<f64>, String> {
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let mut pong = std::process::Command::new(std::env::current_exe().map_err(|e| e.to_string())?)
+        .args(["pong", "--listen", &endpoint, "--seconds", "30"])
+        .spawn()
+        .map_err(|e| e.to_string())?;
     std::thread::sleep(Duration::from_millis(500));
-    let payload = vec![b'x'; 200];
-    let mut rtts = Vec::new();
-    for i in 0..2200 {
-        let start = Instant::now();
-        ping_pub.put(payload.clone()).wait().map_err(|e| e.to_string())?;
-        match pong_sub.recv_timeout(Duration::from_secs(2)).map_err(|e| e.to_string())? {
-            Some(_) if i >= 200 => rtts.push(start.elapsed().as_secs_f64()),
-            Some(_) => {}
-            None => return Err("ping-pong: no answer within 2 s".into()),
+    let result = (|| {
+        let a = crate::net::open(None, &[], &[endpoint.clone()])?;
+        let ping_pub = a.declare_publisher("bench/ping").congestion_control(zenoh::qos::CongestionControl::Block).wait().map_err(|e| e.to_string())?;
+        let pong_sub = a.declare_subscriber("bench/pong").wait().map_err(|e| e.to_string())?;
+        std::thread::sleep(Duration::from_millis(500));
+        let payload = vec![b'x'; 200];
+        let mut rtts = Vec::new();
+        for i in 0..2200 {
+            let start = Instant::now();
+            ping_pub.put(payload.clone()).wait().map_err(|e| e.to_string())?;
+            match pong_sub.recv_timeout(Duration::from_secs(2)).map_err(|e| e.to_string())? {
+                Some(_) if i >= 200 => rtts.push(start.elapsed().as_secs_f64()),
+                Some(_) => {}
+                None => return Err("ping-pong: no answer within 2 s".to_string()),
+            }
         }
-    }
-    Ok(rtts)
+        Ok(rtts)
+    })();
+    let _ = pong.kill();
+    let _ = pong.wait();
+    result
 }
 
 pub fn bench(system: &System, dir: &Path) -> Result<(), String> {

@@ -117,6 +117,14 @@ enum Cmd {
         #[arg(long, default_value = "out/study")]
         out: PathBuf,
     },
+    /// The echoing end of the benchmark's ping-pong (used by `bench`).
+    #[command(hide = true)]
+    Pong {
+        #[arg(long)]
+        listen: String,
+        #[arg(long, default_value_t = 30.0)]
+        seconds: f64,
+    },
     /// Loopback round trip of the closed loop against a bare Zenoh ping-pong, and a 1 kHz loop.
     Bench {
         #[command(flatten)]
@@ -181,6 +189,7 @@ fn main() -> ExitCode {
             Ok(())
         }),
         Cmd::Bench { system, out } => system.load().and_then(|s| bench::bench(&s, &out)),
+        Cmd::Pong { listen, seconds } => bench::pong(&listen, seconds),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

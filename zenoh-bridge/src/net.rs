@@ -70,8 +70,8 @@ impl Out {
     }
 }
 
-pub fn decode(sample: &zenoh::sample::Sample) -> Result<Payload, String> {
-    serde_json::from_slice(&sample.payload().to_bytes()).map_err(|e| format!("bad payload on {}: {e}", sample.key_expr()))
+pub fn decode(bytes: &[u8]) -> Result<Payload, String> {
+    serde_json::from_slice(bytes).map_err(|e| format!("bad payload: {e}"))
 }
 
 /// The start handshake: announce `me` on its ready key until every participant has been

@@ -62,7 +62,10 @@ pub struct Node {
     integer_outputs: (Vec<String>, Vec<u32>),
     session: zenoh::Session,
     out: Out,
-    subscriber: zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
+    /// Samples of the wired sources, by source name (one subscriber per source key, so a
+    /// node never receives its own samples or those it does not read).
+    inbox: std::sync::mpsc::Receiver<(String, Vec<u8>)>,
+    _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
     report: NodeReport,
 }
 
@@ -106,7 +109,19 @@ impl Node {
         let feedthrough = library.has_feedthrough();
         let zenoh_config = options.zenoh_config.clone().or(config.zenoh_config.clone().map(|p| if p.is_absolute() { p } else { system.dir.join(p) }));
         let session = net::open(zenoh_config.as_deref(), &config.listen, &config.connect)?;
-        let subscriber = session.declare_subscriber(format!("{}/*/out", system.prefix)).wait().map_err(|e| format!("cannot subscribe: {e}"))?;
+        let (tx, inbox) = std::sync::mpsc::channel();
+        let mut subscribers = Vec::new();
+        for source in from.keys() {
+            let (tx, source_name) = (tx.clone(), source.clone());
+            let sub = session
+                .declare_subscriber(system.output_key(source))
+                .callback(move |sample| {
+                    let _ = tx.send((source_name.clone(), sample.payload().to_bytes().into_owned()));
+                })
+                .wait()
+                .map_err(|e| format!("cannot subscribe to {source}: {e}"))?;
+            subscribers.push(sub);
+        }
         let out = Out::new(&session, system.output_key(name))?;
         Ok(Self {
             name: name.to_string(),
@@ -120,7 +135,8 @@ impl Node {
             integer_outputs,
             session,
             out,
-            subscriber,
+            inbox,
+            _subscribers: subscribers,
         })
     }
 
@@ -170,16 +186,14 @@ impl Node {
 
     /// The next sample from a wired source, with its source's name.
     fn receive(&mut self, timeout: Duration) -> Result<Option<(String, Payload)>, String> {
-        let deadline = Instant::now() + timeout;
-        loop {
-            let left = deadline.saturating_duration_since(Instant::now());
-            let Some(sample) = self.subscriber.recv_timeout(left).map_err(|e| format!("subscriber closed: {e}"))? else { return Ok(None) };
-            let source = sample.key_expr().as_str().rsplit('/').nth(1).unwrap_or_default().to_string();
-            if source == self.name || !self.wiring.from.contains_key(&source) {
-                continue;
+        match self.inbox.recv_timeout(timeout) {
+            Ok((source, bytes)) => {
+                self.report.received += 1;
+                let p = net::decode(&bytes).map_err(|e| format!("bad sample from {source}: {e}"))?;
+                Ok(Some((source, p)))
             }
-            self.report.received += 1;
-            return Ok(Some((source, net::decode(&sample)?)));
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => Ok(None),
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => Err("the subscribers are gone".into()),
         }
     }
 

@@ -146,9 +146,9 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, String> {
                 match subscriber.recv_timeout(Duration::from_millis(50)) {
                     Ok(Some(s)) => {
                         let node = s.key_expr().as_str().rsplit('/').nth(1).unwrap_or_default().to_string();
-                        match net::decode(&s) {
+                        match net::decode(&s.payload().to_bytes()) {
                             Ok(p) => samples.push((node, p, net::now_ns())),
-                            Err(e) => errors.push(e),
+                            Err(e) => errors.push(format!("{}: {e}", s.key_expr())),
                         }
                     }
                     Ok(None) => {}

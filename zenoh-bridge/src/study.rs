@@ -5,6 +5,7 @@ use std::path::Path;
 
 use cosim::output;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use serde::Serialize;
 
 use crate::system::{Mode, System, CONTROLLER, PLANT};
@@ -114,24 +115,31 @@ fn heatmap(path: &Path, rows: &[StudyRow], latencies: &[f64], sigmas: &[f64]) ->
                     .margin(12)
                     .x_label_area_size(40)
                     .y_label_area_size(60)
-                    .build_cartesian_2d(0..latencies.len(), 0..sigmas.len())?;
+                    .build_cartesian_2d((0..latencies.len()).into_segmented(), (0..sigmas.len()).into_segmented())?;
+                let label = |v: &SegmentValue<usize>, names: &[String]| match v {
+                    SegmentValue::CenterOf(i) => names.get(*i).cloned().unwrap_or_default(),
+                    _ => String::new(),
+                };
+                let x_names: Vec<String> = latencies.iter().map(|l| format!("{l} s")).collect();
+                let y_names: Vec<String> = sigmas.iter().map(|s| format!("{s:.0e}")).collect();
                 chart
                     .configure_mesh()
                     .disable_mesh()
-                    .x_labels(latencies.len() + 1)
-                    .y_labels(sigmas.len() + 1)
-                    .x_label_formatter(&|x| latencies.get(*x).map_or(String::new(), |l| format!("{l} s")))
-                    .y_label_formatter(&|y| sigmas.get(*y).map_or(String::new(), |s| format!("{s:.0e}")))
-                    .x_desc("command latency")
+                    .x_label_formatter(&|v| label(v, &x_names))
+                    .y_label_formatter(&|v| label(v, &y_names))
+                    .x_desc("command latency (simulated time)")
                     .y_desc("σ_n")
+                    .label_style(("sans-serif", 14))
                     .draw()?;
-                for (li, _) in latencies.iter().enumerate() {
-                    for (si, _) in sigmas.iter().enumerate() {
+                for li in 0..latencies.len() {
+                    for si in 0..sigmas.len() {
                         let k = li * sigmas.len() + si;
                         let f = if hi > lo { (logs[k] - lo) / (hi - lo) } else { 0.5 };
                         let color = RGBColor((40.0 + 200.0 * f) as u8, (90.0 + 60.0 * (1.0 - f)) as u8, (220.0 - 180.0 * f) as u8);
-                        chart.draw_series(std::iter::once(Rectangle::new([(li, si), (li + 1, si + 1)], color.filled())))?;
-                        chart.draw_series(std::iter::once(Text::new(format!("{:.2e}", values[k]), (li, si), ("sans-serif", 16).into_font().color(&WHITE))))?;
+                        let (x0, y0, x1, y1) = (SegmentValue::Exact(li), SegmentValue::Exact(si), SegmentValue::Exact(li + 1), SegmentValue::Exact(si + 1));
+                        chart.draw_series(std::iter::once(Rectangle::new([(x0, y0), (x1, y1)], color.filled())))?;
+                        let text = Text::new(format!("{:.2e}", values[k]), (SegmentValue::CenterOf(li), SegmentValue::CenterOf(si)), ("sans-serif", 16).into_font().color(&WHITE).pos(Pos::new(HPos::Center, VPos::Center)));
+                        chart.draw_series(std::iter::once(text))?;
                     }
                 }
             }

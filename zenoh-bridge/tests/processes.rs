@@ -192,3 +192,34 @@ fn a_bad_system_file_is_a_clear_error() {
     std::fs::remove_file(&sys).unwrap();
     assert!(String::from_utf8_lossy(&o.stderr).contains("no node `autopilot`"), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+#[test]
+fn the_study_shows_latency_degrading_control_and_compensation_recovering_it() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let sys = system("study", |t| t);
+    let out = temp("study");
+    ok(bridge().args(["study", "--system", sys.to_str().unwrap(), "--latency", "0,1.5", "--sigma", "0", "--seeds", "1", "--port-offset", "16", "--out", out.to_str().unwrap()]).output().unwrap());
+    std::fs::remove_file(sys).unwrap();
+    let mut r = csv_rows(&out.join("study.csv"));
+    r.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let sigma_z = |latency: f64, comp: bool| r.iter().find(|x| x.0 == latency && x.1 == comp).unwrap().2;
+    // 1.5 s of command latency (15 samples) wrecks the uncompensated loop; predicting over
+    // the commands in flight brings it most of the way back.
+    assert!(sigma_z(1.5, false) > 100.0 * sigma_z(0.0, false), "{r:?}");
+    assert!(sigma_z(1.5, true) < 0.1 * sigma_z(1.5, false), "{r:?}");
+    assert_eq!(sigma_z(0.0, true), sigma_z(0.0, false));
+    assert!(out.join("study.png").exists());
+}
+
+/// (latency, compensated, sigma_z) of each study.csv row.
+fn csv_rows(path: &Path) -> Vec<(f64, bool, f64)> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let (l, c, z) = (col("latency"), col("compensated"), col("sigma_z"));
+    lines.map(|line| {
+        let f: Vec<&str> = line.split(',').collect();
+        (f[l].parse().unwrap(), f[c] == "true", f[z].parse().unwrap())
+    }).collect()
+}
