@@ -86,8 +86,7 @@ pub fn bench(system: &System, dir: &Path) -> Result<(), String> {
     let mut ls = system.clone();
     ls.mode = Mode::Lockstep;
     ls.duration = 60.0;
-    let r = crate::run::run(&ls, &dir.join("lockstep"))?;
-    let _ = r;
+    crate::run::run(&ls, &dir.join("lockstep"))?;
     let samples = std::fs::read_to_string(dir.join("lockstep/samples.csv")).map_err(|e| e.to_string())?;
     let mut plant_stamps: Vec<(u64, u64)> = samples
         .lines()
@@ -112,19 +111,19 @@ pub fn bench(system: &System, dir: &Path) -> Result<(), String> {
     crate::system::shift_ports(&mut rt, 50)?;
     let fast = crate::run::run(&rt, &dir.join("realtime-1khz"))?;
 
+    let (pp_median, loop_median) = (quantile(pp.clone(), 0.5), quantile(loop_rtt.clone(), 0.5));
     let b = Bench {
-        ping_pong_rtt_median_s: quantile(pp.clone(), 0.5),
+        ping_pong_rtt_median_s: pp_median,
         ping_pong_rtt_p99_s: quantile(pp, 0.99),
-        closed_loop_round_trip_median_s: quantile(loop_rtt.clone(), 0.5),
-        closed_loop_round_trip_p99_s: quantile(loop_rtt.clone(), 0.99),
-        ratio_median: quantile(loop_rtt, 0.5) / 1.0,
+        closed_loop_round_trip_median_s: loop_median,
+        closed_loop_round_trip_p99_s: quantile(loop_rtt, 0.99),
+        ratio_median: loop_median / pp_median,
         realtime_1khz_p99_latency_s: fast.latency.p99,
         realtime_1khz_p50_latency_s: fast.latency.p50,
         realtime_1khz_missed_deadlines: fast.latency.missed_deadlines,
         realtime_1khz_ticks: fast.latency.samples,
         realtime_1khz_lost: fast.latency.lost,
     };
-    let b = Bench { ratio_median: b.closed_loop_round_trip_median_s / b.ping_pong_rtt_median_s, ..b };
     cosim::output::write_json(&dir.join("bench.json"), &b).map_err(|e| e.to_string())?;
     println!("{}", serde_json::to_string_pretty(&b).expect("serialises"));
     Ok(())

@@ -161,7 +161,6 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, String> {
     // Wait for the nodes; in real time a node that was killed is reported, not fatal, as long
     // as the plant finishes.
     let mut failures = Vec::new();
-    let plant_seen = handshake.is_ok();
     for (name, mut child) in children {
         let status = child.wait().map_err(|e| e.to_string())?;
         if !status.success() {
@@ -179,7 +178,6 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, String> {
     if let Err(e) = handshake {
         return Err(format!("{e}; node logs: {}", system.nodes.keys().map(|n| format!("{n}: {}", log_tail(n))).collect::<Vec<_>>().join("; ")));
     }
-    let _ = plant_seen;
     for (name, status) in &failures {
         if system.mode == Mode::Lockstep || name == PLANT {
             return Err(format!("node {name} failed ({status}): {}", log_tail(name)));

@@ -115,7 +115,7 @@ fn heatmap(path: &Path, rows: &[StudyRow], latencies: &[f64], sigmas: &[f64]) ->
                     .margin(12)
                     .x_label_area_size(40)
                     .y_label_area_size(60)
-                    .build_cartesian_2d((0..latencies.len()).into_segmented(), (0..sigmas.len()).into_segmented())?;
+                    .build_cartesian_2d((0..latencies.len() - 1).into_segmented(), (0..sigmas.len() - 1).into_segmented())?;
                 let label = |v: &SegmentValue<usize>, names: &[String]| match v {
                     SegmentValue::CenterOf(i) => names.get(*i).cloned().unwrap_or_default(),
                     _ => String::new(),
