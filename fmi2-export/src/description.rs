@@ -189,9 +189,10 @@ fn escape(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
-/// `documentation/index.html`: the model's own text (`intro_html`, trusted HTML) followed by a
-/// table of every variable, generated from the same declarations as the XML.
-pub fn documentation_html<M: Model>(intro_html: &str) -> String {
+/// `documentation/index.html`: the model's own text (`ModelInfo::documentation_html`) followed
+/// by a table of every variable, generated from the same declarations as the XML.
+pub fn documentation_html<M: Model>() -> String {
+    let intro_html = M::INFO.documentation_html;
     let info = M::INFO;
     let params = M::Params::default();
     let inputs = M::Inputs::default();

@@ -87,6 +87,8 @@ pub struct ModelInfo {
     pub default_start: f64,
     pub default_stop: f64,
     pub default_step: f64,
+    /// The model's own section of `documentation/index.html` (trusted HTML).
+    pub documentation_html: &'static str,
 }
 
 /// A model behind an FMU. Pure: no FFI, no I/O.

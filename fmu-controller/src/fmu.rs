@@ -119,6 +119,7 @@ impl Model for ControllerFmu {
         default_start: 0.0,
         default_stop: 120.0,
         default_step: 0.1,
+        documentation_html: DOCUMENTATION,
     };
 
     fn variables() -> &'static [Variable<Self>] {
@@ -167,20 +168,11 @@ impl Model for ControllerFmu {
     }
 }
 
-/// `modelDescription.xml` of the controller FMU.
-pub fn model_description_xml() -> String {
-    fmi2_export::description::model_description_xml::<ControllerFmu>()
-}
-
+/// The model section of `documentation/index.html` (the variable table is generated).
 const DOCUMENTATION: &str = r#"<h2>Model</h2>
 <p>MPC with an embedded integrator (paper §II): the linear model A_m, B_m with linear damping k_z, k_q is discretised with a zero-order hold at dt, augmented with the outputs (eqs. 7–8), and the cost (R_s − Y)ᵀ(R_s − Y) + r_w·ΔUᵀΔU over Np samples and Nc moves is minimised. Thrust limits u_min ≤ u ≤ u_max and rate limits du_min ≤ Δu ≤ du_max on the first constrained_moves moves are enforced with Hildreth's procedure.</p>
 <p>Feedback (parameter <code>feedback</code>): 0 full state (z_meas, w_meas, theta_meas, q_meas are the true states); 1 difference derivatives of z_meas and theta_meas; 2 the paper's least-squares polynomial filter (order poly_order over poly_len_z / poly_len_theta samples, eq. 37); 3 a steady-state Kalman filter on the augmented model.</p>
 <p>Sampling: the controller samples at communication points on its grid t0 + k·dt. There the outputs are computed from the inputs set at that point (direct feedthrough; setting inputs again recomputes them) and the sample is committed by the next fmi2DoStep. Between grid points the outputs hold. A doStep that would skip a grid point is refused with fmi2Error.</p>"#;
-
-/// `documentation/index.html` of the FMU.
-pub fn documentation_html() -> String {
-    fmi2_export::description::documentation_html::<ControllerFmu>(DOCUMENTATION)
-}
 
 #[cfg(feature = "fmi-export")]
 fmi2_export::export_fmi2!(ControllerFmu);
@@ -191,7 +183,7 @@ mod tests {
 
     #[test]
     fn outputs_depend_on_every_input_and_variables_are_dense() {
-        let xml = model_description_xml();
+        let xml = fmi2_export::description::model_description_xml::<ControllerFmu>();
         // Inputs are variables 29..=34 (1-based); every output lists them.
         assert_eq!(xml.matches("dependencies=\"29 30 31 32 33 34\"").count(), 6, "{xml}");
         assert!(VARIABLES.iter().enumerate().all(|(i, v)| v.value_reference as usize == i));

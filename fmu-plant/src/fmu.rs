@@ -65,6 +65,7 @@ impl Model for PlantFmu {
         default_start: 0.0,
         default_stop: 120.0,
         default_step: 0.1,
+        documentation_html: DOCUMENTATION,
     };
 
     fn variables() -> &'static [Variable<Self>] {
@@ -99,11 +100,7 @@ impl Model for PlantFmu {
     }
 }
 
-/// `modelDescription.xml` of the plant FMU.
-pub fn model_description_xml() -> String {
-    fmi2_export::description::model_description_xml::<PlantFmu>()
-}
-
+/// The model section of `documentation/index.html` (the variable table is generated).
 const DOCUMENTATION: &str = r#"<h2>Model</h2>
 <p>States x = [z, w, θ, q]: depth (positive down), heave velocity, pitch (positive nose up), pitch rate. Inputs: front and rear vertical tunnel thrusters T_vf, T_vr (positive down).</p>
 <pre>
@@ -116,11 +113,6 @@ c_w = ½·ρ·V^(2/3)·C_Dw,   c_q = ½·ρ·V^(2/3)·C_Dq
 <p>The printed eq. (27) of the paper (L. V. Steenson et al., <i>Effect of measurement noise on the performance of a depth and pitch controller using MPC</i>) has sign slips that would make the restoring moment and the damping destabilising; the signs above agree with the paper's linear model (32) and the vehicle's public controller code. z_g = 0.011 m is taken from that code. Integration: classic RK4, a communication step h split into ceil(h/max_step) equal sub-steps.</p>
 <p>Sensor: z_meas = z + n_z, θ_meas = θ + n_θ, Gaussian with standard deviations sigma_z and sigma_theta. A pair (z first) is drawn from one ChaCha8 generator seeded with <code>seed</code> at initialisation and at every communication point, so equal parameters, seed and step sequence give bit-identical outputs. The outputs do not depend on the inputs at the same communication point.</p>"#;
 
-/// `documentation/index.html` of the FMU.
-pub fn documentation_html() -> String {
-    fmi2_export::description::documentation_html::<PlantFmu>(DOCUMENTATION)
-}
-
 #[cfg(feature = "fmi-export")]
 fmi2_export::export_fmi2!(PlantFmu);
 
@@ -130,7 +122,7 @@ mod tests {
 
     #[test]
     fn model_description_declares_every_variable_with_unit_and_no_feedthrough() {
-        let xml = model_description_xml();
+        let xml = fmi2_export::description::model_description_xml::<PlantFmu>();
         for v in VARIABLES.iter() {
             assert!(xml.contains(&format!("name=\"{}\"", v.name)), "{} missing", v.name);
         }

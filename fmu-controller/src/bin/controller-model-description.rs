@@ -2,8 +2,8 @@
 //! page (used by `cargo xtask fmus` to package the FMU).
 fn main() {
     if std::env::args().any(|a| a == "--html") {
-        print!("{}", fmu_controller::fmu::documentation_html());
+        print!("{}", fmi2_export::description::documentation_html::<fmu_controller::fmu::ControllerFmu>());
     } else {
-        print!("{}", fmu_controller::fmu::model_description_xml());
+        print!("{}", fmi2_export::description::model_description_xml::<fmu_controller::fmu::ControllerFmu>());
     }
 }

@@ -2,8 +2,8 @@
 //! (used by `cargo xtask fmus` to package the FMU).
 fn main() {
     if std::env::args().any(|a| a == "--html") {
-        print!("{}", fmu_plant::fmu::documentation_html());
+        print!("{}", fmi2_export::description::documentation_html::<fmu_plant::fmu::PlantFmu>());
     } else {
-        print!("{}", fmu_plant::fmu::model_description_xml());
+        print!("{}", fmi2_export::description::model_description_xml::<fmu_plant::fmu::PlantFmu>());
     }
 }
