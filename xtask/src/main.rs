@@ -48,7 +48,10 @@ fn ensure_libclang() -> Result {
         let Ok(entries) = std::fs::read_dir(dir) else { return false };
         entries.flatten().any(|e| {
             let name = e.file_name().to_string_lossy().into_owned();
-            name.starts_with("libclang") && name.contains(".so") || (name.starts_with("llvm-") && e.path().join("lib/libclang.so").exists())
+            // libclang.so, libclang-14.so.1, llvm-14/lib/libclang.so; not libclang-cpp (a
+            // different library that some images ship without libclang itself).
+            let is_libclang = name.starts_with("libclang") && !name.starts_with("libclang-cpp") && name.contains(".so");
+            is_libclang || (name.starts_with("llvm-") && e.path().join("lib/libclang.so").exists())
         })
     });
     if found { Ok(()) } else { apt_install(&["libclang-dev"]) }
