@@ -424,6 +424,9 @@ impl Controller {
     /// The augmented state `delay_compensation` samples ahead: x(k+d) = A^d·x(k) +
     /// Σ A^(d−1−i)·B·Δu(k−d+i), over the moves already sent but not yet applied.
     fn predict_over_delay(&self, x: &[f64; 6]) -> Vec6 {
+        if self.in_flight.is_empty() {
+            return Vec6::from(*x); // no delay to compensate: A^0 = I
+        }
         let mut x = self.delay_a * Vec6::from(*x);
         let d = self.delay_ab.len();
         for (i, du) in self.in_flight.iter().enumerate() {
