@@ -7,7 +7,6 @@
 
 use std::collections::HashSet;
 use std::ffi::{c_char, CStr, CString};
-use std::os::raw::c_void;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::{Mutex, OnceLock};
 
@@ -411,6 +410,3 @@ pub unsafe fn no_status<M: Model>(c: fmi2Component, function: &str, kind: sys::f
         })
     }
 }
-
-/// Opaque handle type, for documentation: an `fmi2Component` is a `*mut Instance<M>`.
-pub type Handle = *mut c_void;

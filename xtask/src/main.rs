@@ -33,10 +33,15 @@ fn output(program: &str, args: &[&str]) -> Result<Vec<u8>> {
 
 fn apt_install(packages: &[&str]) -> Result {
     eprintln!("xtask: installing {} with apt-get", packages.join(" "));
-    run("apt-get", &["update", "-qq"])?;
+    let apt = |args: &[&str]| -> Result {
+        // No questions: CI has no terminal.
+        let status = Command::new("apt-get").args(args).env("DEBIAN_FRONTEND", "noninteractive").status().map_err(|e| format!("cannot start apt-get: {e}"))?;
+        if status.success() { Ok(()) } else { Err(format!("`apt-get {}` failed with {status}; install {} by hand", args.join(" "), packages.join(" "))) }
+    };
+    apt(&["update", "-qq"])?;
     let mut args = vec!["install", "-y", "-qq", "--no-install-recommends"];
     args.extend_from_slice(packages);
-    run("apt-get", &args)
+    apt(&args)
 }
 
 /// bindgen (through `fmi-sys`) needs libclang at build time.
