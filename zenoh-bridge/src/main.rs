@@ -157,7 +157,9 @@ fn main() -> ExitCode {
         })(),
         Cmd::Run { system, out } => system.load().and_then(|s| {
             let r = run::run(&s, &out)?;
-            println!("{}", serde_json::to_string_pretty(&r.summary).expect("serialises"));
+            if let Some(summary) = &r.summary {
+                println!("{}", serde_json::to_string_pretty(summary).expect("serialises"));
+            }
             println!("{}", serde_json::to_string_pretty(&r.latency).expect("serialises"));
             Ok(())
         }),

@@ -52,7 +52,8 @@ pub struct Latency {
 }
 
 pub struct RunResult {
-    pub summary: cosim::Summary,
+    /// The statistics of `summary.json`, for a system with a `plant` and a `controller`.
+    pub summary: Option<cosim::Summary>,
     pub latency: Latency,
 }
 
@@ -122,7 +123,9 @@ fn spawn(system_file: &Path, node: &str, dir: &Path) -> Result<Child, String> {
 
 /// Runs the system, every node its own process, and writes the run's files into `dir`.
 pub fn run(system: &System, dir: &Path) -> Result<RunResult, String> {
-    let scenario = scenario_of(system)?;
+    // The Delphin2 loop gets the files of `cosim run`; any other system its per-node records.
+    let delphin = system.nodes.contains_key(PLANT) && system.nodes.contains_key(CONTROLLER);
+    let scenario = if delphin { Some(scenario_of(system)?) } else { None };
     output::create_dir(dir).map_err(|e| e.to_string())?;
     let system_file = write_effective(system, dir)?;
 
@@ -191,8 +194,62 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, String> {
     let recorded: Vec<Recorded> = samples.iter().map(|(n, p, r)| Recorded { node: n.clone(), seq: p.seq, t: p.t, stamp_ns: p.stamp_ns, received_ns: *r }).collect();
     output::write_csv(&dir.join("samples.csv"), &recorded).map_err(|e| e.to_string())?;
 
+    write_node_records(&samples, system, dir)?;
     let n = system.samples() as u64;
     let find = |node: &str, seq: u64| samples.iter().rev().find(|(nn, p, _)| nn == node && p.seq == seq).map(|(_, p, _)| p);
+    let summary = match &scenario {
+        Some(scenario) => Some(delphin_files(system, scenario, &find, dir)?),
+        None => None,
+    };
+
+    let report: NodeReport = read_report(&dir.join(format!("{PLANT}.report.json"))).unwrap_or_default();
+    let mut lat: Vec<f64> = report.answered.iter().map(|(_, l)| *l).collect();
+    if lat.is_empty() {
+        // Lock-step nodes do not time themselves: from the record, the plant's publication of
+        // sample k to the controller's publication of the command for it.
+        lat = (0..n).filter_map(|k| Some((find(CONTROLLER, k)?.stamp_ns.saturating_sub(find(PLANT, k)?.stamp_ns)) as f64 * 1e-9)).collect();
+    }
+    lat.sort_by(f64::total_cmp);
+    let latency = Latency {
+        mode: system.mode,
+        speed: system.speed,
+        p50: percentile(&lat, 0.5),
+        p90: percentile(&lat, 0.9),
+        p99: percentile(&lat, 0.99),
+        max: lat.last().copied().unwrap_or(f64::NAN),
+        samples: n,
+        lost: if system.mode == Mode::Lockstep { 0 } else { report.lost },
+        late: report.late,
+        dropped: report.dropped.len() as u64,
+        missed_deadlines: report.missed_deadlines,
+    };
+    output::write_json(&dir.join("latency.json"), &latency).map_err(|e| e.to_string())?;
+    Ok(RunResult { summary, latency })
+}
+
+/// `<node>.csv` for every node: seq, t, stamps and every output it published, one row a sample.
+fn write_node_records(samples: &[(String, Payload, u64)], system: &System, dir: &Path) -> Result<(), String> {
+    for node in system.nodes.keys() {
+        let mine: Vec<&(String, Payload, u64)> = samples.iter().filter(|(n, _, _)| n == node).collect();
+        let names: Vec<String> = mine.first().map(|(_, p, _)| p.values.keys().cloned().collect()).unwrap_or_default();
+        let mut w = csv::Writer::from_writer(Vec::new());
+        let mut header = vec!["seq".to_string(), "t".into(), "stamp_ns".into(), "received_ns".into()];
+        header.extend(names.iter().cloned());
+        w.write_record(&header).map_err(|e| e.to_string())?;
+        for (_, p, received) in &mine {
+            let mut record = vec![p.seq.to_string(), p.t.to_string(), p.stamp_ns.to_string(), received.to_string()];
+            record.extend(names.iter().map(|k| p.values.get(k).map_or(String::new(), |v| v.to_string())));
+            w.write_record(&record).map_err(|e| e.to_string())?;
+        }
+        let bytes = w.into_inner().map_err(|e| e.to_string())?;
+        output::write_bytes(&dir.join(format!("{node}.csv")), &bytes).map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
+/// `trajectory.csv` and `summary.json` in the formats of `cosim run`.
+fn delphin_files<'a>(system: &System, scenario: &Scenario, find: &dyn Fn(&str, u64) -> Option<&'a Payload>, dir: &Path) -> Result<cosim::Summary, String> {
+    let n = system.samples() as u64;
     let mut rows = Vec::with_capacity(n as usize + 1);
     let mut missing_controller = 0;
     for k in 0..=n {
@@ -225,33 +282,10 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, String> {
     }
     // Samples without a command (real time) are left out of the statistics, not filled.
     let answered: Vec<Row> = rows.iter().copied().filter(|r| r.dT_vf.is_finite()).collect();
-    let summary = cosim::summarize(&scenario, if missing_controller > 0 { &answered } else { &rows });
-
-    let report: NodeReport = read_report(&dir.join(format!("{PLANT}.report.json"))).unwrap_or_default();
-    let mut lat: Vec<f64> = report.answered.iter().map(|(_, l)| *l).collect();
-    if lat.is_empty() {
-        // Lock-step nodes do not time themselves: from the record, the plant's publication of
-        // sample k to the controller's publication of the command for it.
-        lat = (0..n).filter_map(|k| Some((find(CONTROLLER, k)?.stamp_ns.saturating_sub(find(PLANT, k)?.stamp_ns)) as f64 * 1e-9)).collect();
-    }
-    lat.sort_by(f64::total_cmp);
-    let latency = Latency {
-        mode: system.mode,
-        speed: system.speed,
-        p50: percentile(&lat, 0.5),
-        p90: percentile(&lat, 0.9),
-        p99: percentile(&lat, 0.99),
-        max: lat.last().copied().unwrap_or(f64::NAN),
-        samples: n,
-        lost: if system.mode == Mode::Lockstep { 0 } else { report.lost },
-        late: report.late,
-        dropped: report.dropped.len() as u64,
-        missed_deadlines: report.missed_deadlines,
-    };
+    let summary = cosim::summarize(scenario, if missing_controller > 0 { &answered } else { &rows });
     output::write_csv(&dir.join("trajectory.csv"), &rows).map_err(|e| e.to_string())?;
     output::write_json(&dir.join("summary.json"), &summary).map_err(|e| e.to_string())?;
-    output::write_json(&dir.join("latency.json"), &latency).map_err(|e| e.to_string())?;
-    Ok(RunResult { summary, latency })
+    Ok(summary)
 }
 
 fn read_report(path: &Path) -> Option<NodeReport> {

@@ -67,15 +67,16 @@ pub fn study(base: &System, latencies: &[f64], sigmas: &[f64], seeds: u64, dir: 
         let run_dir = dir.join(format!("run-{i:03}"));
         eprintln!("study {}/{}: latency {latency} s, σ_n {sigma}, seed {seed}, compensation {compensate}", i + 1, cases.len());
         let r = crate::run::run(&s, &run_dir)?;
+        let summary = r.summary.ok_or("the study needs the plant and controller nodes")?;
         rows.push(StudyRow {
             latency,
             delay_steps: s.delay_into(PLANT),
             sigma_noise: sigma,
             seed,
             compensated: compensate,
-            sigma_z: r.summary.sigma_z,
-            sigma_theta: r.summary.sigma_theta,
-            sigma_du: r.summary.sigma_du,
+            sigma_z: summary.sigma_z,
+            sigma_theta: summary.sigma_theta,
+            sigma_du: summary.sigma_du,
             lost: r.latency.lost,
         });
     }

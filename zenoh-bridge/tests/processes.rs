@@ -223,3 +223,25 @@ fn csv_rows(path: &Path) -> Vec<(f64, bool, f64)> {
         (f[l].parse().unwrap(), f[c] == "true", f[z].parse().unwrap())
     }).collect()
 }
+
+#[test]
+fn any_fmu_can_be_a_node_and_is_recorded_by_name() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    // One node, not the Delphin2 loop: the plant FMU under another name, thrusts held constant.
+    let sys = root().join(format!("examples/.test-{}-single.toml", std::process::id()));
+    std::fs::write(
+        &sys,
+        "prefix = \"lab/single\"\nstep = 0.1\nduration = 10.0\n\
+         [nodes.vehicle]\nfmu = \"../target/fmu/Delphin2DepthPitch.fmu\"\nlisten = [\"tcp/127.0.0.1:7464\"]\n\
+         inputs = { T_vf = 3.0, T_vr = 2.0 }\n[recorder]\nconnect = [\"tcp/127.0.0.1:7464\"]\n",
+    )
+    .unwrap();
+    let out = temp("single");
+    ok(bridge().args(["run", "--system", sys.to_str().unwrap(), "--out", out.to_str().unwrap()]).output().unwrap());
+    std::fs::remove_file(sys).unwrap();
+    let text = std::fs::read_to_string(out.join("vehicle.csv")).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next().unwrap(), "seq,t,stamp_ns,received_ns,q,theta,theta_meas,w,z,z_meas");
+    assert_eq!(lines.count(), 101);
+    assert!(!out.join("trajectory.csv").exists());
+}
