@@ -186,7 +186,24 @@ impl Node {
 
     /// The next sample from a wired source, with its source's name.
     fn receive(&mut self, timeout: Duration) -> Result<Option<(String, Payload)>, String> {
-        match self.inbox.recv_timeout(timeout) {
+        // In lock-step the answer usually comes within a couple of hundred microseconds:
+        // poll briefly before sleeping, which saves the wake-up of a blocked thread per hop.
+        // (Not in real time, where the nodes mostly wait for the clock.)
+        let spin = if self.system.mode == Mode::Lockstep { SPIN.min(timeout) } else { Duration::ZERO };
+        let spin_until = Instant::now() + spin;
+        let mut next = None;
+        while Instant::now() < spin_until {
+            if let Ok(m) = self.inbox.try_recv() {
+                next = Some(m);
+                break;
+            }
+            std::thread::yield_now();
+        }
+        let got = match next {
+            Some(m) => Ok(m),
+            None => self.inbox.recv_timeout(timeout.saturating_sub(spin)),
+        };
+        match got {
             Ok((source, bytes)) => {
                 self.report.received += 1;
                 let p = net::decode(&bytes).map_err(|e| format!("bad sample from {source}: {e}"))?;
@@ -414,6 +431,9 @@ impl Node {
         }
     }
 }
+
+/// How long `receive` polls before it blocks.
+const SPIN: Duration = Duration::from_micros(300);
 
 fn hash(s: &str) -> u64 {
     s.bytes().fold(0xcbf29ce484222325, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3))
