@@ -24,11 +24,28 @@ fn register_fonts() {
     });
 }
 
-fn plot_err(path: &Path) -> impl Fn(String) -> Error + '_ {
-    move |why| Error::Io { path: path.display().to_string(), why: format!("cannot draw: {why}") }
-}
+pub type DrawResult = Result<(), Box<dyn std::error::Error>>;
 
-type DrawResult = Result<(), Box<dyn std::error::Error>>;
+/// The drawing area below a figure's title.
+pub type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
+
+/// A PNG figure of `size` pixels with a bold `title` on top: `body` draws into the area below.
+/// Fonts are registered once; the file is written whole or not at all.
+pub fn figure(path: &Path, size: (u32, u32), title: &str, body: impl FnOnce(&Area) -> DrawResult) -> Result<(), Error> {
+    register_fonts();
+    crate::output::write_with(path, |tmp| {
+        let draw = || -> DrawResult {
+            let root = BitMapBackend::new(tmp, size).into_drawing_area();
+            root.fill(&WHITE)?;
+            let (head, rest) = root.split_vertically(50);
+            head.titled(title, (FONT, 24).into_font().style(FontStyle::Bold))?;
+            body(&rest)?;
+            root.present()?;
+            Ok(())
+        };
+        draw().map_err(|e| Error::Io { path: path.display().to_string(), why: format!("cannot draw: {e}") })
+    })
+}
 
 /// A line to draw in a panel.
 struct Line<'a> {
@@ -52,7 +69,7 @@ fn y_range(lines: &[Line], min_span: f64) -> std::ops::Range<f64> {
     (mid - half)..(mid + half)
 }
 
-fn panel(area: &DrawingArea<BitMapBackend, plotters::coord::Shift>, title: &str, x_desc: &str, y_desc: &str, x: std::ops::Range<f64>, lines: &[Line], min_span: f64) -> DrawResult {
+fn panel(area: &Area, title: &str, x_desc: &str, y_desc: &str, x: std::ops::Range<f64>, lines: &[Line], min_span: f64) -> DrawResult {
     let mut chart = ChartBuilder::on(area)
         .caption(title, (FONT, 20))
         .margin(12)
@@ -81,41 +98,31 @@ fn panel(area: &DrawingArea<BitMapBackend, plotters::coord::Shift>, title: &str,
 
 /// Depth, pitch, thrust and thrust change against time, with the set-points dashed.
 pub fn trajectory(path: &Path, title: &str, rows: &[Row]) -> Result<(), Error> {
-    register_fonts();
-    let draw = |tmp: &Path| -> Result<(), Error> {
-        let inner = || -> DrawResult {
-            let root = BitMapBackend::new(tmp, (1100, 1300)).into_drawing_area();
-            root.fill(&WHITE)?;
-            let (head, body) = root.split_vertically(50);
-            head.titled(title, (FONT, 24).into_font().style(FontStyle::Bold))?;
-            let areas = body.split_evenly((4, 1));
-            let t_end = rows.last().map_or(1.0, |r| r.t).max(1e-9);
-            let x = 0.0..t_end;
-            let series = |f: fn(&Row) -> f64| rows.iter().map(|r| (r.t, f(r))).collect::<Vec<_>>();
-            let deg = 180.0 / std::f64::consts::PI;
-            let line = |label, color, dashed, points| Line { label, color, dashed, points };
-            panel(&areas[0], "Depth", "t [s]", "z [m] (positive down)", x.clone(), &[
-                line("z", COLORS[0], false, series(|r| r.z)),
-                line("z_ref", REF_COLOR, true, series(|r| r.z_ref)),
-            ], 0.1)?;
-            panel(&areas[1], "Pitch", "t [s]", "θ [deg] (nose up)", x.clone(), &[
-                line("θ", COLORS[1], false, rows.iter().map(|r| (r.t, r.theta * deg)).collect()),
-                line("θ_ref", REF_COLOR, true, rows.iter().map(|r| (r.t, r.theta_ref * deg)).collect()),
-            ], 0.1)?;
-            panel(&areas[2], "Thrust u", "t [s]", "u [N] (positive down)", x.clone(), &[
-                line("T_vf (front)", COLORS[0], false, series(|r| r.T_vf)),
-                line("T_vr (rear)", COLORS[2], false, series(|r| r.T_vr)),
-            ], 1.0)?;
-            panel(&areas[3], "Thrust change Δu per sample", "t [s]", "Δu [N]", x, &[
-                line("ΔT_vf", COLORS[0], false, series(|r| r.dT_vf)),
-                line("ΔT_vr", COLORS[2], false, series(|r| r.dT_vr)),
-            ], 0.1)?;
-            root.present()?;
-            Ok(())
-        };
-        inner().map_err(|e| plot_err(path)(e.to_string()))
-    };
-    crate::output::write_with(path, draw)
+    figure(path, (1100, 1300), title, |body| {
+        let areas = body.split_evenly((4, 1));
+        let t_end = rows.last().map_or(1.0, |r| r.t).max(1e-9);
+        let x = 0.0..t_end;
+        let series = |f: fn(&Row) -> f64| rows.iter().map(|r| (r.t, f(r))).collect::<Vec<_>>();
+        let deg = 180.0 / std::f64::consts::PI;
+        let line = |label, color, dashed, points| Line { label, color, dashed, points };
+        panel(&areas[0], "Depth", "t [s]", "z [m] (positive down)", x.clone(), &[
+            line("z", COLORS[0], false, series(|r| r.z)),
+            line("z_ref", REF_COLOR, true, series(|r| r.z_ref)),
+        ], 0.1)?;
+        panel(&areas[1], "Pitch", "t [s]", "θ [deg] (nose up)", x.clone(), &[
+            line("θ", COLORS[1], false, rows.iter().map(|r| (r.t, r.theta * deg)).collect()),
+            line("θ_ref", REF_COLOR, true, rows.iter().map(|r| (r.t, r.theta_ref * deg)).collect()),
+        ], 0.1)?;
+        panel(&areas[2], "Thrust u", "t [s]", "u [N] (positive down)", x.clone(), &[
+            line("T_vf (front)", COLORS[0], false, series(|r| r.T_vf)),
+            line("T_vr (rear)", COLORS[2], false, series(|r| r.T_vr)),
+        ], 1.0)?;
+        panel(&areas[3], "Thrust change Δu per sample", "t [s]", "Δu [N]", x, &[
+            line("ΔT_vf", COLORS[0], false, series(|r| r.dT_vf)),
+            line("ΔT_vr", COLORS[2], false, series(|r| r.dT_vr)),
+        ], 0.1)?;
+        Ok(())
+    })
 }
 
 /// One series of a sweep plot: the mean over seeds per σ_n, with every seed as a dot.
@@ -126,57 +133,47 @@ pub struct SweepSeries<'a> {
 
 /// σ_z, σ_θ and σ_Δu against σ_n on log y axes.
 pub fn sweep(path: &Path, title: &str, series: &[SweepSeries]) -> Result<(), Error> {
-    register_fonts();
-    let draw = |tmp: &Path| -> Result<(), Error> {
-        let inner = || -> DrawResult {
-            let root = BitMapBackend::new(tmp, (1100, 1200)).into_drawing_area();
-            root.fill(&WHITE)?;
-            let (head, body) = root.split_vertically(50);
-            head.titled(title, (FONT, 24).into_font().style(FontStyle::Bold))?;
-            let areas = body.split_evenly((3, 1));
-            let metrics: [(&str, &str, fn(&SweepRow) -> f64); 3] = [
-                ("Depth", "σ_z [m]", |r| r.sigma_z),
-                ("Pitch", "σ_θ [rad]", |r| r.sigma_theta),
-                ("Thrust change", "σ_Δu [N]", |r| r.sigma_du),
-            ];
-            let all = || series.iter().flat_map(|s| s.rows.iter());
-            let x_max = all().map(|r| r.sigma_noise).fold(0.0f64, f64::max).max(1e-12) * 1e3;
-            for (area, (name, y_desc, metric)) in areas.iter().zip(metrics) {
-                let positive = || all().map(|r| metric(r)).filter(|v| *v > 0.0 && v.is_finite());
-                let lo = positive().fold(f64::INFINITY, f64::min);
-                let hi = positive().fold(0.0f64, f64::max);
-                let (lo, hi) = if lo.is_finite() { (lo / 2.0, hi * 2.0) } else { (1e-9, 1.0) };
-                let mut chart = ChartBuilder::on(area)
-                    .caption(format!("{name}: final 75% of each run"), (FONT, 20))
-                    .margin(12)
-                    .x_label_area_size(38)
-                    .y_label_area_size(80)
-                    .build_cartesian_2d(-0.02 * x_max..x_max * 1.02, (lo..hi).log_scale())?;
-                chart.configure_mesh().x_desc("σ_n, measurement noise [×10⁻³]").y_desc(y_desc).label_style((FONT, 14)).axis_desc_style((FONT, 15)).y_label_formatter(&|v| format!("{v:.0e}")).draw()?;
-                for (i, s) in series.iter().enumerate() {
-                    let color = COLORS[i % COLORS.len()];
-                    let mut by_sigma: Vec<(f64, Vec<f64>)> = Vec::new();
-                    for r in &s.rows {
-                        let v = metric(r);
-                        match by_sigma.iter_mut().find(|(x, _)| *x == r.sigma_noise) {
-                            Some((_, vs)) => vs.push(v),
-                            None => by_sigma.push((r.sigma_noise, vec![v])),
-                        }
+    figure(path, (1100, 1200), title, |body| {
+        let areas = body.split_evenly((3, 1));
+        let metrics: [(&str, &str, fn(&SweepRow) -> f64); 3] = [
+            ("Depth", "σ_z [m]", |r| r.sigma_z),
+            ("Pitch", "σ_θ [rad]", |r| r.sigma_theta),
+            ("Thrust change", "σ_Δu [N]", |r| r.sigma_du),
+        ];
+        let all = || series.iter().flat_map(|s| s.rows.iter());
+        let x_max = all().map(|r| r.sigma_noise).fold(0.0f64, f64::max).max(1e-12) * 1e3;
+        for (area, (name, y_desc, metric)) in areas.iter().zip(metrics) {
+            let positive = || all().map(|r| metric(r)).filter(|v| *v > 0.0 && v.is_finite());
+            let lo = positive().fold(f64::INFINITY, f64::min);
+            let hi = positive().fold(0.0f64, f64::max);
+            let (lo, hi) = if lo.is_finite() { (lo / 2.0, hi * 2.0) } else { (1e-9, 1.0) };
+            let mut chart = ChartBuilder::on(area)
+                .caption(format!("{name}: final 75% of each run"), (FONT, 20))
+                .margin(12)
+                .x_label_area_size(38)
+                .y_label_area_size(80)
+                .build_cartesian_2d(-0.02 * x_max..x_max * 1.02, (lo..hi).log_scale())?;
+            chart.configure_mesh().x_desc("σ_n, measurement noise [×10⁻³]").y_desc(y_desc).label_style((FONT, 14)).axis_desc_style((FONT, 15)).y_label_formatter(&|v| format!("{v:.0e}")).draw()?;
+            for (i, s) in series.iter().enumerate() {
+                let color = COLORS[i % COLORS.len()];
+                let mut by_sigma: Vec<(f64, Vec<f64>)> = Vec::new();
+                for r in &s.rows {
+                    let v = metric(r);
+                    match by_sigma.iter_mut().find(|(x, _)| *x == r.sigma_noise) {
+                        Some((_, vs)) => vs.push(v),
+                        None => by_sigma.push((r.sigma_noise, vec![v])),
                     }
-                    by_sigma.sort_by(|a, b| a.0.total_cmp(&b.0));
-                    let mean: Vec<(f64, f64)> = by_sigma.iter().map(|(x, vs)| (x * 1e3, (vs.iter().sum::<f64>() / vs.len() as f64).max(lo))).collect();
-                    chart
-                        .draw_series(LineSeries::new(mean.iter().copied(), color.stroke_width(2)))?
-                        .label(format!("{} (mean of seeds)", s.label))
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(2)));
-                    chart.draw_series(s.rows.iter().map(|r| Circle::new((r.sigma_noise * 1e3, metric(r).max(lo)), 3, color.mix(0.6).filled())))?;
                 }
-                chart.configure_series_labels().label_font((FONT, 14)).background_style(WHITE.mix(0.85)).border_style(BLACK).position(SeriesLabelPosition::LowerRight).draw()?;
+                by_sigma.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let mean: Vec<(f64, f64)> = by_sigma.iter().map(|(x, vs)| (x * 1e3, (vs.iter().sum::<f64>() / vs.len() as f64).max(lo))).collect();
+                chart
+                    .draw_series(LineSeries::new(mean.iter().copied(), color.stroke_width(2)))?
+                    .label(format!("{} (mean of seeds)", s.label))
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(2)));
+                chart.draw_series(s.rows.iter().map(|r| Circle::new((r.sigma_noise * 1e3, metric(r).max(lo)), 3, color.mix(0.6).filled())))?;
             }
-            root.present()?;
-            Ok(())
-        };
-        inner().map_err(|e| plot_err(path)(e.to_string()))
-    };
-    crate::output::write_with(path, draw)
+            chart.configure_series_labels().label_font((FONT, 14)).background_style(WHITE.mix(0.85)).border_style(BLACK).position(SeriesLabelPosition::LowerRight).draw()?;
+        }
+        Ok(())
+    })
 }

@@ -93,61 +93,49 @@ fn mean(rows: &[StudyRow], latency: f64, sigma: f64, compensated: bool, metric: 
 /// Four panels (σ_z, σ_Δu) × (without, with compensation): cells coloured by log10 of the
 /// mean over seeds, value written in each.
 fn heatmap(path: &Path, rows: &[StudyRow], latencies: &[f64], sigmas: &[f64]) -> Result<(), String> {
-    static ONCE: std::sync::Once = std::sync::Once::new();
-    ONCE.call_once(|| {
-        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
-    });
-    let draw = |tmp: &Path| -> Result<(), cosim::Error> {
-        let inner = || -> Result<(), Box<dyn std::error::Error>> {
-            let root = BitMapBackend::new(tmp, (1200, 900)).into_drawing_area();
-            root.fill(&WHITE)?;
-            let (head, body) = root.split_vertically(50);
-            head.titled("Latency and noise study (mean of seeds, log colour scale)", ("sans-serif", 24))?;
-            let panels = body.split_evenly((2, 2));
-            let metrics: [(&str, fn(&StudyRow) -> f64); 2] = [("σ_z [m]", |r| r.sigma_z), ("σ_Δu [N]", |r| r.sigma_du)];
-            for (i, area) in panels.iter().enumerate() {
-                let (name, metric) = metrics[i / 2];
-                let compensated = i % 2 == 1;
-                let values: Vec<f64> = latencies.iter().flat_map(|&l| sigmas.iter().map(move |&s| (l, s))).map(|(l, s)| mean(rows, l, s, compensated, metric)).collect();
-                let logs: Vec<f64> = values.iter().map(|v| v.max(1e-12).log10()).collect();
-                let (lo, hi) = logs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(*v), b.max(*v)));
-                let mut chart = ChartBuilder::on(area)
-                    .caption(format!("{name}, {}", if compensated { "with delay compensation" } else { "without compensation" }), ("sans-serif", 18))
-                    .margin(12)
-                    .x_label_area_size(40)
-                    .y_label_area_size(60)
-                    .build_cartesian_2d((0..latencies.len() - 1).into_segmented(), (0..sigmas.len() - 1).into_segmented())?;
-                let label = |v: &SegmentValue<usize>, names: &[String]| match v {
-                    SegmentValue::CenterOf(i) => names.get(*i).cloned().unwrap_or_default(),
-                    _ => String::new(),
-                };
-                let x_names: Vec<String> = latencies.iter().map(|l| format!("{l} s")).collect();
-                let y_names: Vec<String> = sigmas.iter().map(|s| format!("{s:.0e}")).collect();
-                chart
-                    .configure_mesh()
-                    .disable_mesh()
-                    .x_label_formatter(&|v| label(v, &x_names))
-                    .y_label_formatter(&|v| label(v, &y_names))
-                    .x_desc("command latency (simulated time)")
-                    .y_desc("σ_n")
-                    .label_style(("sans-serif", 14))
-                    .draw()?;
-                for li in 0..latencies.len() {
-                    for si in 0..sigmas.len() {
-                        let k = li * sigmas.len() + si;
-                        let f = if hi > lo { (logs[k] - lo) / (hi - lo) } else { 0.5 };
-                        let color = RGBColor((40.0 + 200.0 * f) as u8, (90.0 + 60.0 * (1.0 - f)) as u8, (220.0 - 180.0 * f) as u8);
-                        let (x0, y0, x1, y1) = (SegmentValue::Exact(li), SegmentValue::Exact(si), SegmentValue::Exact(li + 1), SegmentValue::Exact(si + 1));
-                        chart.draw_series(std::iter::once(Rectangle::new([(x0, y0), (x1, y1)], color.filled())))?;
-                        let text = Text::new(format!("{:.2e}", values[k]), (SegmentValue::CenterOf(li), SegmentValue::CenterOf(si)), ("sans-serif", 16).into_font().color(&WHITE).pos(Pos::new(HPos::Center, VPos::Center)));
-                        chart.draw_series(std::iter::once(text))?;
-                    }
+    cosim::plot::figure(path, (1200, 900), "Latency and noise study (mean of seeds, log colour scale)", |body| {
+        let panels = body.split_evenly((2, 2));
+        let metrics: [(&str, fn(&StudyRow) -> f64); 2] = [("σ_z [m]", |r| r.sigma_z), ("σ_Δu [N]", |r| r.sigma_du)];
+        for (i, area) in panels.iter().enumerate() {
+            let (name, metric) = metrics[i / 2];
+            let compensated = i % 2 == 1;
+            let values: Vec<f64> = latencies.iter().flat_map(|&l| sigmas.iter().map(move |&s| (l, s))).map(|(l, s)| mean(rows, l, s, compensated, metric)).collect();
+            let logs: Vec<f64> = values.iter().map(|v| v.max(1e-12).log10()).collect();
+            let (lo, hi) = logs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(*v), b.max(*v)));
+            let mut chart = ChartBuilder::on(area)
+                .caption(format!("{name}, {}", if compensated { "with delay compensation" } else { "without compensation" }), ("sans-serif", 18))
+                .margin(12)
+                .x_label_area_size(40)
+                .y_label_area_size(60)
+                .build_cartesian_2d((0..latencies.len() - 1).into_segmented(), (0..sigmas.len() - 1).into_segmented())?;
+            let label = |v: &SegmentValue<usize>, names: &[String]| match v {
+                SegmentValue::CenterOf(i) => names.get(*i).cloned().unwrap_or_default(),
+                _ => String::new(),
+            };
+            let x_names: Vec<String> = latencies.iter().map(|l| format!("{l} s")).collect();
+            let y_names: Vec<String> = sigmas.iter().map(|s| format!("{s:.0e}")).collect();
+            chart
+                .configure_mesh()
+                .disable_mesh()
+                .x_label_formatter(&|v| label(v, &x_names))
+                .y_label_formatter(&|v| label(v, &y_names))
+                .x_desc("command latency (simulated time)")
+                .y_desc("σ_n")
+                .label_style(("sans-serif", 14))
+                .draw()?;
+            for li in 0..latencies.len() {
+                for si in 0..sigmas.len() {
+                    let k = li * sigmas.len() + si;
+                    let f = if hi > lo { (logs[k] - lo) / (hi - lo) } else { 0.5 };
+                    let color = RGBColor((40.0 + 200.0 * f) as u8, (90.0 + 60.0 * (1.0 - f)) as u8, (220.0 - 180.0 * f) as u8);
+                    let (x0, y0, x1, y1) = (SegmentValue::Exact(li), SegmentValue::Exact(si), SegmentValue::Exact(li + 1), SegmentValue::Exact(si + 1));
+                    chart.draw_series(std::iter::once(Rectangle::new([(x0, y0), (x1, y1)], color.filled())))?;
+                    let text = Text::new(format!("{:.2e}", values[k]), (SegmentValue::CenterOf(li), SegmentValue::CenterOf(si)), ("sans-serif", 16).into_font().color(&WHITE).pos(Pos::new(HPos::Center, VPos::Center)));
+                    chart.draw_series(std::iter::once(text))?;
                 }
             }
-            root.present()?;
-            Ok(())
-        };
-        inner().map_err(|e| cosim::Error::Io { path: path.display().to_string(), why: e.to_string() })
-    };
-    output::write_with(path, draw).map_err(|e| e.to_string())
+        }
+        Ok(())
+    })
+    .map_err(|e| e.to_string())
 }
