@@ -213,6 +213,17 @@ impl FmuInstance {
     }
 }
 
+/// A parameter given by name rather than number: the controller's `feedback` mode
+/// (`"polynomial"`) is the FMU's Integer index.
+pub fn named_value(parameter: &str, text: &str) -> Result<Value, String> {
+    match parameter {
+        "feedback" => fmu_controller::Feedback::from_name(text)
+            .map(|f| Value::Integer(f as i64))
+            .ok_or_else(|| format!("unknown feedback mode `{text}` (expected full-state, difference, polynomial or kalman)")),
+        _ => Err(format!("parameter `{parameter}` = {text:?} is not a number")),
+    }
+}
+
 /// The parameters of a serialisable parameter struct as FMU values, by field name: numbers
 /// become Real or Integer as the FMU declares them; the feedback mode becomes its index.
 pub fn parameters_of<T: Serialize>(params: &T, library: &FmuLibrary) -> Result<Vec<(String, Value)>, String> {
@@ -224,9 +235,7 @@ pub fn parameters_of<T: Serialize>(params: &T, library: &FmuLibrary) -> Result<V
         let v = match (kind, value) {
             (Kind::Real, serde_json::Value::Number(n)) => Value::Real(n.as_f64().ok_or_else(|| format!("`{name}` is not a number"))?),
             (Kind::Integer, serde_json::Value::Number(n)) => Value::Integer(n.as_i64().ok_or_else(|| format!("`{name}` = {n} is not an integer"))?),
-            (Kind::Integer, serde_json::Value::String(s)) if name == "feedback" => {
-                Value::Integer(fmu_controller::Feedback::from_name(s).ok_or_else(|| format!("unknown feedback `{s}`"))? as i64)
-            }
+            (Kind::Integer, serde_json::Value::String(s)) => named_value(name, s)?,
             (_, other) => return Err(format!("parameter `{name}` = {other} has no FMU representation")),
         };
         out.push((name.clone(), v));

@@ -446,7 +446,7 @@ fn toml_value(name: &str, v: &toml::Value) -> Result<Value, String> {
         toml::Value::Integer(i) => Ok(Value::Integer(*i)),
         toml::Value::Float(f) => Ok(Value::Real(*f)),
         toml::Value::Boolean(b) => Ok(Value::Integer(*b as i64)),
-        toml::Value::String(s) if name == "feedback" => fmu_controller::Feedback::from_name(s).map(|f| Value::Integer(f as i64)).ok_or_else(|| format!("unknown feedback mode `{s}`")),
+        toml::Value::String(s) => cosim::fmu_host::named_value(name, s),
         other => Err(format!("parameter `{name}` = {other} is not a number")),
     }
 }
