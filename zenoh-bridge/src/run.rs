@@ -196,7 +196,9 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, String> {
 
     write_node_records(&samples, system, dir)?;
     let n = system.samples() as u64;
-    let find = |node: &str, seq: u64| samples.iter().rev().find(|(nn, p, _)| nn == node && p.seq == seq).map(|(_, p, _)| p);
+    // Index the record once: (node, seq) → the last sample with that number.
+    let index: std::collections::HashMap<(&str, u64), &Payload> = samples.iter().map(|(n, p, _)| ((n.as_str(), p.seq), p)).collect();
+    let find = |node: &str, seq: u64| index.get(&(node, seq)).copied();
     let summary = match &scenario {
         Some(scenario) => Some(delphin_files(system, scenario, &find, dir)?),
         None => None,
