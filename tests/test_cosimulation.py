@@ -86,8 +86,85 @@ def test_simulate_fmu_runs_the_controller_alone_with_a_table_of_measurements(fmu
     table = np.array([(0.0, 0.5, 0.0), (10.0, 0.5, 0.0)], dtype=[("time", float), ("z_meas", float), ("theta_meas", float)])
     result = simulate_fmu(fmus[1], start_values={"feedback": 1}, input=table, stop_time=10.0, output_interval=0.1)
     t_vf, t_vr = result["T_vf"], result["T_vr"]
+    # simulate_fmu records the outputs after each doStep, before it sets the next sample's
+    # inputs, so it sees the held command: u_start = 0 first, then each sample's command.
+    assert t_vf[0] == 0.0 and t_vr[0] == 0.0
+    t_vf, t_vr = t_vf[1:], t_vr[1:]
     for u in (t_vf, t_vr):
         assert np.all((u >= 0.7) & (u <= 10.0)), u
         assert np.all(np.abs(np.diff(u)) <= 2 + 1e-12)
     assert t_vf[-1] > 5.0 and t_vr[-1] > 5.0, (t_vf[-1], t_vr[-1])
     assert t_vr.max() == 10.0   # the thrust limit is reached and held exactly
+
+
+GOLDEN = os.path.join(os.path.dirname(__file__), "golden")
+
+
+def golden_cases():
+    """tests/golden/cases.txt: (file, cosim subcommand, {flag: value})."""
+    cases = []
+    with open(os.path.join(GOLDEN, "cases.txt")) as f:
+        for line in f:
+            if line.strip() and not line.startswith("#"):
+                name, command = line.split(":", 1)
+                words = command.split()
+                flags, i = {}, 1
+                while i < len(words):               # --flag value or --flag=value
+                    key, _, value = words[i].lstrip("-").partition("=")
+                    if not value:
+                        i += 1
+                        value = words[i]
+                    flags[key] = value
+                    i += 1
+                cases.append((name.strip(), words[0], flags))
+    return cases
+
+
+def drive_plant(plant_fmu, table, sigma, seed, duration, dt=0.1):
+    """The plant FMU alone in fmpy, each table row held until the next (as `cosim plant`)."""
+    from fmpy_cosim import Unit
+    plant = Unit(plant_fmu, "plant", {"sigma_z": sigma, "sigma_theta": sigma, "seed": seed})
+    try:
+        outs = plant.refs(["z", "w", "theta", "q", "z_meas", "theta_meas"])
+        ins = plant.refs(["T_vf", "T_vr"])
+        rows = []
+        for k in range(round(duration / dt) + 1):
+            t = k * dt
+            u = [r for r in table if r["t"] <= t + 1e-9][-1]
+            values = plant.fmu.getReal(outs)
+            rows.append(dict(zip(["t", "T_vf", "T_vr", "z", "w", "theta", "q", "z_meas", "theta_meas"],
+                                 [t, u["T_vf"], u["T_vr"], *values])))
+            if k == round(duration / dt):
+                break
+            plant.fmu.setReal(ins, [u["T_vf"], u["T_vr"]])
+            plant.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=dt)
+        return rows
+    finally:
+        plant.close()
+
+
+@pytest.mark.parametrize("name,command,flags", golden_cases(), ids=[c[0] for c in golden_cases()])
+def test_fmpy_reproduces_the_golden_files(fmus, name, command, flags):
+    golden = read_csv(os.path.join(GOLDEN, name))
+    if command == "plant":
+        table = read_csv(os.path.join(os.path.dirname(GOLDEN), "..", flags["thrust"]))
+        rows = drive_plant(fmus[0], table, float(flags["sigma"]), int(flags["seed"]), float(flags["duration"]))
+    else:
+        rows = cosimulate(*fmus, feedback=flags["feedback"], sigma=float(flags["sigma"]),
+                          seed=int(flags.get("seed", 0)))
+    assert len(rows) == len(golden), name
+    for k, (a, b) in enumerate(zip(rows, golden)):
+        for c, v in b.items():
+            assert float(a[c]) == v, f"{name}: {c} differs at sample {k}: {a[c]!r} vs {v!r}"
+
+
+def test_the_fmus_ship_the_golden_files_as_their_reference(fmus):
+    import zipfile
+    shipped = {fmus[0]: ["thrust_table.csv", "plant_thrust_table.csv"],
+               fmus[1]: ["full_state_noise_free.csv", "polynomial_sigma_1e-3_seed_0.csv"]}
+    for fmu, names in shipped.items():
+        with zipfile.ZipFile(fmu) as z:
+            assert "extra/reference/README.txt" in z.namelist()
+            for n in names:
+                with open(os.path.join(GOLDEN, n), "rb") as f:
+                    assert z.read("extra/reference/" + n) == f.read(), (fmu, n)

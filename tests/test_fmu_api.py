@@ -142,7 +142,32 @@ def test_a_step_that_skips_a_controller_sample_is_refused(fmus, log):
     s.set(z_meas=0.9)
     assert s.get("T_vf") == first            # held between grid points
     s.fmu.doStep(0.05, 0.05)
-    assert s.get("T_vf") != first            # new sample at t = 0.1
+    assert s.get("T_vf") == first            # at t = 0.1, held until an input is set there
+    s.set(z_meas=0.9)
+    assert s.get("T_vf") != first            # then the solve of the new sample
+    s.close()
+
+
+def test_the_controller_holds_its_committed_command_until_new_inputs_arrive(fmus, log):
+    """The rule a Jacobi master (step, read, set) relies on: the outputs read before the new
+    sample's inputs are set are the command committed at the last sample, and doStep commits
+    exactly the solve that was read after the inputs were set."""
+    s = Slave(fmus[1], log)
+    s.fmu.setupExperiment(startTime=0.0)
+    s.fmu.setInteger([s.vr["feedback"]], [0])
+    s.fmu.enterInitializationMode()
+    s.set(z_meas=0.3)                        # inputs set in initialisation mode, as libcosim does
+    assert s.get("T_vf", "T_vr") == [0.0, 0.0]
+    s.fmu.exitInitializationMode()
+    assert s.get("T_vf", "T_vr") == [0.0, 0.0]     # u_start until a sample is committed
+    s.fmu.doStep(0.0, 0.1)                   # commits the solve from z_meas = 0.3
+    held = s.get("T_vf", "T_vr", "dT_vf", "dT_vr")
+    assert held[0] >= 0.7 and held[1] >= 0.7 # the first sample lifts u onto u_min
+    s.set(z_meas=0.6)
+    solved = s.get("T_vf", "T_vr")
+    assert solved != held[:2]
+    s.fmu.doStep(0.1, 0.1)
+    assert s.get("T_vf", "T_vr") == solved   # the committed command is the solve read at 0.1
     s.close()
 
 
@@ -277,5 +302,5 @@ def test_wrong_guid_is_refused(fmus, log):
     cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
     with pytest.raises(Exception):
         fmu.instantiate(callbacks=cb)
-    assert any("does not match" in m for m in log.errors())
+    assert any("GUID {00000000-0000-0000-0000-000000000000} does not match" in m for m in log.errors()), log.errors()
     shutil.rmtree(d, ignore_errors=True)

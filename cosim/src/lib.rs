@@ -3,6 +3,7 @@
 
 pub mod closed_loop;
 pub mod fmu_host;
+pub mod open_loop;
 pub mod output;
 pub mod paper;
 pub mod plot;

@@ -9,7 +9,7 @@ use cosim::paper;
 use cosim::scenario::Scenario;
 use cosim::sweep::{self, Grid};
 use cosim::via_fmu::FmuPair;
-use cosim::{output, plot, run_in_process, summarize, Error};
+use cosim::{open_loop, output, plot, run_in_process, summarize, Error};
 use fmu_controller::Feedback;
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -28,6 +28,9 @@ enum Command {
     Sweep(SweepArgs),
     /// The paper's Figs. 3–7 as PNG + CSV, and report.md.
     Paper(PaperArgs),
+    /// The plant alone under a thrust table (CSV `t, T_vf, T_vr`, each row held until the
+    /// next): plant.csv with the applied thrusts and the outputs at every sample.
+    Plant(PlantArgs),
 }
 
 #[derive(Args)]
@@ -113,6 +116,24 @@ struct SweepArgs {
     #[arg(long)]
     compensate: bool,
     /// Simulated time of each run [s].
+    #[arg(long)]
+    duration: Option<f64>,
+}
+
+#[derive(Args)]
+struct PlantArgs {
+    #[command(flatten)]
+    common: Common,
+    /// The thrust table (CSV with the columns t, T_vf, T_vr; the first row at t = 0).
+    #[arg(long, value_name = "F.csv")]
+    thrust: PathBuf,
+    /// Measurement noise σ_n on depth [m] and pitch [rad].
+    #[arg(long)]
+    sigma: Option<f64>,
+    /// Seed of the sensor noise.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Simulated time [s].
     #[arg(long)]
     duration: Option<f64>,
 }
@@ -216,6 +237,30 @@ fn sweep_cmd(args: SweepArgs) -> Result<(), Error> {
     Ok(())
 }
 
+fn plant_cmd(args: PlantArgs) -> Result<(), Error> {
+    let mut s = base_scenario(&args.common)?;
+    if let Some(sigma) = args.sigma {
+        s.set_sigma(sigma);
+    }
+    if let Some(seed) = args.seed {
+        s.plant.seed = seed;
+    }
+    if let Some(d) = args.duration {
+        s.run.duration = d;
+    }
+    s.validate()?;
+    let table = open_loop::read_thrust_table(&args.thrust)?;
+    let rows = match Runner::new(&args.common)? {
+        Runner::InProcess => open_loop::drive_in_process(&s, &table)?,
+        Runner::Fmu(pair) => pair.drive_plant(&s, &table)?,
+    };
+    let out = &args.common.out;
+    output::create_dir(out)?;
+    output::write_csv(&out.join("plant.csv"), &rows)?;
+    println!("{} samples written to {}", rows.len(), out.join("plant.csv").display());
+    Ok(())
+}
+
 fn paper_cmd(args: PaperArgs) -> Result<(), Error> {
     let base = base_scenario(&args.common)?;
     base.validate()?;
@@ -236,6 +281,7 @@ fn main() -> ExitCode {
         Command::Run(a) => run(a),
         Command::Sweep(a) => sweep_cmd(a),
         Command::Paper(a) => paper_cmd(a),
+        Command::Plant(a) => plant_cmd(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

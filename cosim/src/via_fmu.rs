@@ -10,6 +10,7 @@ use fmu_plant::PlantOutputs;
 
 use crate::closed_loop::{self, ControllerUnit, PlantUnit, Row};
 use crate::fmu_host::{parameters_of, FmuInstance, FmuLibrary, Kind};
+use crate::open_loop::{self, PlantRow, ThrustPoint};
 use crate::scenario::Scenario;
 use crate::Error;
 
@@ -47,6 +48,15 @@ impl FmuPair {
         let mut plant = FmuPlant::new(self.plant.start(&format!("plant-{n}"), &plant_params, 0.0).map_err(sim)?).map_err(sim)?;
         let mut controller = FmuController::new(self.controller.start(&format!("controller-{n}"), &controller_params, 0.0).map_err(sim)?).map_err(sim)?;
         Ok(closed_loop::run(s, &mut plant, &mut controller)?)
+    }
+
+    /// The plant FMU alone under a thrust table (see [`crate::open_loop`]).
+    pub fn drive_plant(&self, s: &Scenario, table: &[ThrustPoint]) -> Result<Vec<PlantRow>, Error> {
+        s.validate()?;
+        let sim = |message: String| Error::Sim(closed_loop::SimError { unit: "fmu", t: 0.0, message });
+        let params = parameters_of(&s.plant, &self.plant).map_err(sim)?;
+        let mut plant = FmuPlant::new(self.plant.start("plant-open-loop", &params, 0.0).map_err(sim)?).map_err(sim)?;
+        Ok(open_loop::drive(s, &mut plant, table)?)
     }
 }
 

@@ -42,6 +42,7 @@ unsafe fn with_instance<M: Model>(c: fmi2Component, function: &str, body: impl F
     }
     // SAFETY: `c` came from `instantiate::<M>` (it is in the registry) and is not freed.
     let instance = unsafe { &mut *(c as *mut Instance<M>) };
+    instance.trace(function);
     match catch_unwind(AssertUnwindSafe(|| body(instance))) {
         Ok(Ok(status)) => status,
         Ok(Err(message)) => {
@@ -134,7 +135,8 @@ pub unsafe fn instantiate<M: Model>(
         let expected = description::guid::<M>();
         match unsafe { string(guid) } {
             Some(g) if g == expected => {}
-            other => return fail(format!("GUID {other:?} does not match this binary's {expected}; the modelDescription.xml belongs to another build")),
+            Some(g) => return fail(format!("GUID {g} does not match this binary's {expected}; the modelDescription.xml belongs to another build")),
+            None => return fail(format!("the GUID is NULL or not UTF-8; this binary's is {expected}")),
         }
         instance.trace("fmi2Instantiate");
         let c = Box::into_raw(Box::new(instance)) as fmi2Component;

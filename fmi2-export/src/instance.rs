@@ -47,6 +47,9 @@ pub struct Core<M: Model> {
     pub params_dirty: bool,
     /// Outputs for the current inputs and time, computed on first read.
     pub outputs: Option<M::Outputs>,
+    /// An input was set at the current communication point in step mode (see
+    /// [`Model::outputs`]).
+    pub inputs_set: bool,
 }
 
 /// The serialised form of a [`Core`]: the model is kept as its memory and rebuilt.
@@ -60,6 +63,8 @@ struct SavedCore<M: Model> {
     memory: Option<M::Memory>,
     time: f64,
     start_time: f64,
+    #[serde(default)]
+    inputs_set: bool,
 }
 
 impl<M: Model> Core<M> {
@@ -73,6 +78,7 @@ impl<M: Model> Core<M> {
             start_time: 0.0,
             params_dirty: true,
             outputs: None,
+            inputs_set: false,
         }
     }
 
@@ -85,6 +91,7 @@ impl<M: Model> Core<M> {
             memory: self.model.as_ref().map(M::memory),
             time: self.time,
             start_time: self.start_time,
+            inputs_set: self.inputs_set,
         };
         serde_json::to_vec(&saved).map_err(|e| format!("cannot serialise the FMU state: {e}"))
     }
@@ -108,6 +115,7 @@ impl<M: Model> Core<M> {
             time: saved.time,
             start_time: saved.start_time,
             outputs: None,
+            inputs_set: saved.inputs_set,
         })
     }
 }
@@ -122,7 +130,7 @@ impl<M: Model> Default for Core<M> {
 pub const LOG_CATEGORIES: [(&str, &str); 3] = [
     ("logStatusError", "Errors: misuse of the API, invalid parameters or inputs, failed steps"),
     ("logStatusWarning", "Warnings"),
-    ("logAll", "Every call, for debugging"),
+    ("logAll", "Every call on an instance (its function name), for debugging"),
 ];
 
 pub struct Instance<M: Model> {
@@ -230,6 +238,10 @@ impl<M: Model> Instance<M> {
         self.require(&[Stage::Initialization], "fmi2ExitInitializationMode")?;
         self.ensure_model()?;
         self.core.stage = Stage::Stepping;
+        // Inputs set during initialisation are not the first sample's: the first outputs
+        // read in step mode hold the start values until the master sets inputs again.
+        self.core.inputs_set = false;
+        self.core.outputs = None;
         Ok(())
     }
 
@@ -258,6 +270,7 @@ impl<M: Model> Instance<M> {
         model.do_step(&inputs, t, h)?;
         self.core.time = t + h;
         self.core.outputs = None;
+        self.core.inputs_set = false;
         Ok(())
     }
 
@@ -277,9 +290,9 @@ impl<M: Model> Instance<M> {
         }
         self.require(&[Stage::Initialization, Stage::Stepping, Stage::Terminated, Stage::Error], "reading an output")?;
         let inputs = self.core.inputs;
-        let time = self.core.time;
+        let (time, inputs_set) = (self.core.time, self.core.inputs_set);
         let model = self.ensure_model()?;
-        let o = model.outputs(&inputs, time)?;
+        let o = model.outputs(&inputs, time, inputs_set)?;
         self.core.outputs = Some(o);
         Ok(o)
     }
@@ -324,6 +337,7 @@ impl<M: Model> Instance<M> {
             Access::RealInput { set, .. } => {
                 self.require(&[Stage::Instantiated, Stage::Initialization, Stage::Stepping], "setting an input")?;
                 set(&mut self.core.inputs, value);
+                self.core.inputs_set |= self.core.stage == Stage::Stepping;
             }
             Access::RealOutput { .. } => return Err(format!("`{}` is an output and cannot be set", v.name)),
             _ => return Err(format!("`{}` (value reference {vr}) is an Integer, not a Real", v.name)),

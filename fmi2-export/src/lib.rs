@@ -108,7 +108,13 @@ pub trait Model: Sized + Clone + 'static {
     fn build(params: &Self::Params, start_time: f64) -> Result<Self, String>;
 
     /// The outputs at communication point `time` for `inputs` (evaluated, not committed).
-    fn outputs(&mut self, inputs: &Self::Inputs, time: f64) -> Result<Self::Outputs, String>;
+    ///
+    /// `inputs_set` is true once the master has set an input at this communication point in
+    /// step mode; it is false right after initialisation and after every doStep. A sampled
+    /// model with feedthrough uses it to hold its last committed outputs until the inputs of
+    /// the new sample are there, so a master that reads before it writes (Jacobi) never sees
+    /// outputs computed from an earlier sample's inputs.
+    fn outputs(&mut self, inputs: &Self::Inputs, time: f64, inputs_set: bool) -> Result<Self::Outputs, String>;
 
     /// Advances from `time` by `h` with `inputs`. Must leave the model unchanged on error.
     fn do_step(&mut self, inputs: &Self::Inputs, time: f64, h: f64) -> Result<(), String>;

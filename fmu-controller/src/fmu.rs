@@ -1,10 +1,15 @@
 //! The controller as an FMI 2.0 co-simulation model: its variables, declared once, and the
 //! sampling rule of SPEC §4. No FFI here; the `fmi-export` feature stamps out the C API.
 //!
-//! The controller samples at communication points on its grid `t0 + k·dt`. There its outputs
-//! are computed from the inputs just set (direct feedthrough) and the sample is committed by
-//! the following doStep; between grid points the outputs hold. A step that would jump over a
-//! grid point is refused, because the sample there would be lost.
+//! The controller samples at communication points on its grid `t0 + k·dt`. At a grid point
+//! its outputs are the command of the sample it will commit: until an input is set there they
+//! hold the last committed command (the zero-order hold of a digital controller; `u_start`
+//! before the first sample, and inputs set during initialisation do not count); once inputs
+//! are set there, they are the solve from those inputs, and the following doStep commits
+//! exactly that solve. So a Gauss–Seidel master (set, read, step) gets the solve at once, and a
+//! Jacobi master (step, read, set) flies each command one sample later, never a command computed
+//! from an earlier sample's inputs. Between grid points the outputs hold. A step that would jump
+//! over a grid point is refused, because the sample there would be lost.
 
 use fmi2_export::units::*;
 use fmi2_export::{count_output, count_parameter, real_input, real_output, real_parameter, Access, Model, ModelInfo, Variable};
@@ -131,9 +136,9 @@ impl Model for ControllerFmu {
         Ok(Self { controller, start_time, held: Self::initial_outputs(params) })
     }
 
-    fn outputs(&mut self, inputs: &ControllerInputs, time: f64) -> Result<ControllerOutputs, String> {
+    fn outputs(&mut self, inputs: &ControllerInputs, time: f64, inputs_set: bool) -> Result<ControllerOutputs, String> {
         match self.grid(time).0 {
-            Some(k) if k == self.controller.samples() => self.controller.evaluate(inputs).map_err(|e| e.to_string()),
+            Some(k) if inputs_set && k == self.controller.samples() => self.controller.evaluate(inputs).map_err(|e| e.to_string()),
             _ => Ok(self.held),
         }
     }
@@ -172,7 +177,8 @@ impl Model for ControllerFmu {
 const DOCUMENTATION: &str = r#"<h2>Model</h2>
 <p>MPC with an embedded integrator (paper §II): the linear model A_m, B_m with linear damping k_z, k_q is discretised with a zero-order hold at dt, augmented with the outputs (eqs. 7–8), and the cost (R_s − Y)ᵀ(R_s − Y) + r_w·ΔUᵀΔU over Np samples and Nc moves is minimised. Thrust limits u_min ≤ u ≤ u_max and rate limits du_min ≤ Δu ≤ du_max on the first constrained_moves moves are enforced with Hildreth's procedure.</p>
 <p>Feedback (parameter <code>feedback</code>): 0 full state (z_meas, w_meas, theta_meas, q_meas are the true states); 1 difference derivatives of z_meas and theta_meas; 2 the paper's least-squares polynomial filter (order poly_order over poly_len_z / poly_len_theta samples, eq. 37); 3 a steady-state Kalman filter on the augmented model.</p>
-<p>Sampling: the controller samples at communication points on its grid t0 + k·dt. There the outputs are computed from the inputs set at that point (direct feedthrough; setting inputs again recomputes them) and the sample is committed by the next fmi2DoStep. Between grid points the outputs hold. A doStep that would skip a grid point is refused with fmi2Error.</p>"#;
+<p>Sampling: the controller samples at communication points on its grid t0 + k·dt. At a grid point its outputs are the command of the sample it will commit. Until an input is set at that point (in step mode) they hold the last committed command, the zero-order hold of a digital controller: u_start before the first sample, and inputs set during initialisation mode do not count. Once an input is set there, the outputs are the solve from the inputs then current (direct feedthrough; setting inputs again recomputes them), and the next fmi2DoStep commits exactly that solve. If no input was set, fmi2DoStep commits the solve from the inputs it has. Between grid points the outputs hold. A doStep that would skip a grid point is refused with fmi2Error.</p>
+<p>What a master gets: a Gauss–Seidel master (read the plant, set the controller's inputs, read its outputs, step both) flies each command in the sample it was computed for. A Jacobi master (step every FMU, then read all outputs and set all inputs; libcosim's fixed-step algorithm) reads the controller before its inputs of the new sample are set, so it flies the held command of the previous sample: the loop has exactly one sample of command delay, and never flies a command computed from stale inputs.</p>"#;
 
 #[cfg(feature = "fmi-export")]
 fmi2_export::export_fmi2!(ControllerFmu);

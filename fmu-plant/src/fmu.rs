@@ -76,7 +76,7 @@ impl Model for PlantFmu {
         Plant::new(params.clone()).map(PlantFmu).map_err(|e| e.to_string())
     }
 
-    fn outputs(&mut self, _inputs: &PlantInputs, _time: f64) -> Result<PlantOutputs, String> {
+    fn outputs(&mut self, _inputs: &PlantInputs, _time: f64, _inputs_set: bool) -> Result<PlantOutputs, String> {
         Ok(self.0.outputs())
     }
 

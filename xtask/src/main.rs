@@ -4,6 +4,7 @@
 //! - `cargo xtask fmus`  — package `target/fmu/Delphin2DepthPitch.fmu` and `MpcDepthPitch.fmu`
 //! - `cargo xtask test`  — every test: Rust (unit, integration, benches as tests) and pytest/fmpy
 //! - `cargo xtask paper` — package the FMUs and regenerate the paper's figures through them
+//! - `cargo xtask golden` — rewrite tests/golden/ from the in-process runs (deliberately)
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -73,11 +74,27 @@ struct Fmu {
     identifier: &'static str,
     library: &'static str,
     describer: &'static str,
+    /// Golden files of tests/golden/ shipped as the model's own reference under
+    /// `extra/reference/`, with what produced them.
+    references: &'static [&'static str],
+    reference_readme: &'static str,
 }
 
 const FMUS: [Fmu; 2] = [
-    Fmu { identifier: "Delphin2DepthPitch", library: "libfmu_plant.so", describer: "plant-model-description" },
-    Fmu { identifier: "MpcDepthPitch", library: "libfmu_controller.so", describer: "controller-model-description" },
+    Fmu {
+        identifier: "Delphin2DepthPitch",
+        library: "libfmu_plant.so",
+        describer: "plant-model-description",
+        references: &["thrust_table.csv", "plant_thrust_table.csv"],
+        reference_readme: "Reference results of Delphin2DepthPitch.\n\nplant_thrust_table.csv: the plant alone, default parameters, sigma_z = sigma_theta = 1e-3, seed = 0,\nstepped every 0.1 s from 0 to 60 s with the thrusts of thrust_table.csv (each row held until the next).\nColumns: t, the thrusts applied over the step from t, and the outputs at t. Floats are written in the\nshortest form that reads back to the same bits: a master that reproduces this file exactly runs the FMU\nas its authors do.\n",
+    },
+    Fmu {
+        identifier: "MpcDepthPitch",
+        library: "libfmu_controller.so",
+        describer: "controller-model-description",
+        references: &["full_state_noise_free.csv", "polynomial_sigma_1e-3_seed_0.csv"],
+        reference_readme: "Reference results of MpcDepthPitch in closed loop with Delphin2DepthPitch (default parameters, 0.1 s,\n0 to 120 s, depth step to z_ref = 1 m, theta_ref = 0), Gauss-Seidel order: read the plant, set the\ncontroller's inputs, read its command, set it on the plant, step the plant, step the controller.\n\nfull_state_noise_free.csv: feedback = 0 (full state: the true z, w, theta, q), no measurement noise.\npolynomial_sigma_1e-3_seed_0.csv: feedback = 2 (polynomial filter on z_meas, theta_meas), plant\nsigma_z = sigma_theta = 1e-3, seed = 0.\n\nColumns: t, plant outputs at t, set-points, the controller's command computed at t (T_vf, T_vr, dT_vf,\ndT_vr) and qp_iterations. Floats are written in the shortest form that reads back to the same bits.\nA Jacobi master (every FMU steps, then outputs are passed on) gives the same loop with one sample of\ncommand delay instead.\n",
+    },
 ];
 
 fn package(fmu: &Fmu) -> Result<PathBuf> {
@@ -90,31 +107,131 @@ fn package(fmu: &Fmu) -> Result<PathBuf> {
     let dir = root().join("target/fmu");
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let path = dir.join(format!("{}.fmu", fmu.identifier));
-    let tmp = dir.join(format!(".{}.fmu.partial", fmu.identifier));
+    let mut entries: Vec<(String, Vec<u8>)> = vec![
+        ("modelDescription.xml".into(), xml),
+        (format!("binaries/linux64/{}.so", fmu.identifier), library),
+        ("documentation/index.html".into(), html),
+        ("extra/reference/README.txt".into(), fmu.reference_readme.as_bytes().to_vec()),
+    ];
+    for name in fmu.references {
+        let golden = root().join("tests/golden").join(name);
+        let bytes = std::fs::read(&golden).map_err(|e| format!("{}: {e}", golden.display()))?;
+        entries.push((format!("extra/reference/{name}"), bytes));
+    }
+    write_zip(&path, entries)?;
+    Ok(path)
+}
+
+/// Writes a zip archive to a temporary name beside `path`, then renames it into place.
+fn write_zip(path: &Path, entries: Vec<(String, Vec<u8>)>) -> Result {
+    let name = path.file_name().and_then(|n| n.to_str()).ok_or("non-UTF-8 path")?;
+    let tmp = path.with_file_name(format!(".{name}.partial"));
     let file = std::fs::File::create(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
     let mut zip = zip::ZipWriter::new(file);
     let options = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated).unix_permissions(0o644);
-    let entries: [(String, &[u8]); 3] = [
-        ("modelDescription.xml".into(), &xml),
-        (format!("binaries/linux64/{}.so", fmu.identifier), &library),
-        ("documentation/index.html".into(), &html),
-    ];
     for (name, bytes) in entries {
         zip.start_file(name.as_str(), options).map_err(|e| e.to_string())?;
-        zip.write_all(bytes).map_err(|e| e.to_string())?;
+        zip.write_all(&bytes).map_err(|e| e.to_string())?;
     }
     zip.finish().map_err(|e| e.to_string())?;
-    std::fs::rename(&tmp, &path).map_err(|e| format!("{}: {e}", path.display()))?;
+    std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))?;
     eprintln!("xtask: wrote {}", path.display());
-    Ok(path)
+    Ok(())
 }
 
 fn fmus() -> Result {
     build_fmu_crates()?;
+    let mut packaged = Vec::new();
     for fmu in &FMUS {
-        package(fmu)?;
+        packaged.push(package(fmu)?);
     }
-    Ok(())
+    ssp(&packaged)
+}
+
+/// The closed loop as wired in the SSP system: (from component, connector, to component,
+/// connector). The paper scenario feeds the controller the measured depth and pitch; the rates
+/// are the true ones (only full-state feedback uses them).
+const SSP_CONNECTIONS: [(&str, &str, &str, &str); 6] = [
+    ("plant", "z_meas", "controller", "z_meas"),
+    ("plant", "theta_meas", "controller", "theta_meas"),
+    ("plant", "w", "controller", "w_meas"),
+    ("plant", "q", "controller", "q_meas"),
+    ("controller", "T_vf", "plant", "T_vf"),
+    ("controller", "T_vr", "plant", "T_vr"),
+];
+
+/// The paper's Fig. 7 scenario as each component's parameter set: (component, name, SSV type,
+/// value). The set-points are controller inputs that nothing is connected to.
+const SSP_PARAMETERS: [(&str, &str, &str, &str); 8] = [
+    ("plant", "sigma_z", "Real", "0.001"),
+    ("plant", "sigma_theta", "Real", "0.001"),
+    ("plant", "seed", "Integer", "0"),
+    ("controller", "feedback", "Integer", "2"),
+    ("controller", "sigma_z_model", "Real", "0.001"),
+    ("controller", "sigma_theta_model", "Real", "0.001"),
+    ("controller", "z_ref", "Real", "1"),
+    ("controller", "theta_ref", "Real", "0"),
+];
+
+/// `SystemStructure.ssd` (SSP 1.0) of the closed loop, with libcosim's fixed-step annotation
+/// (libcosim matches the prefixes `ssd:`, `ssc:`, `ssv:`, `osp:` literally).
+fn system_structure() -> String {
+    let components = [("plant", FMUS[0].identifier), ("controller", FMUS[1].identifier)];
+    let mut xml = String::from(concat!(
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n",
+        "<ssd:SystemStructureDescription name=\"DepthPitchLoop\" version=\"1.0\"\n",
+        "    xmlns:ssd=\"http://ssp-standard.org/SSP1/SystemStructureDescription\"\n",
+        "    xmlns:ssc=\"http://ssp-standard.org/SSP1/SystemStructureCommon\"\n",
+        "    xmlns:ssv=\"http://ssp-standard.org/SSP1/SystemStructureParameterValues\"\n",
+        "    xmlns:osp=\"http://opensimulationplatform.com/SSP/OSPAnnotations\">\n",
+        "  <ssd:System name=\"DepthPitchLoop\" description=\"Delphin2 depth/pitch plant and MPC controller in closed loop; parameters of the paper's Fig. 7 (polynomial feedback, sigma_n = 1e-3, seed 0)\">\n",
+        "    <ssd:Elements>\n",
+    ));
+    for (name, identifier) in components {
+        xml.push_str(&format!("      <ssd:Component name=\"{name}\" type=\"application/x-fmu-sharedlibrary\" source=\"resources/{identifier}.fmu\">\n        <ssd:Connectors>\n"));
+        for (from, out, to, input) in SSP_CONNECTIONS {
+            if from == name {
+                xml.push_str(&format!("          <ssd:Connector name=\"{out}\" kind=\"output\"><ssc:Real/></ssd:Connector>\n"));
+            }
+            if to == name {
+                xml.push_str(&format!("          <ssd:Connector name=\"{input}\" kind=\"input\"><ssc:Real/></ssd:Connector>\n"));
+            }
+        }
+        xml.push_str("        </ssd:Connectors>\n        <ssd:ParameterBindings>\n          <ssd:ParameterBinding>\n            <ssd:ParameterValues>\n              <ssv:ParameterSet version=\"1.0\" name=\"paper-fig7\">\n                <ssv:Parameters>\n");
+        for (component, parameter, kind, value) in SSP_PARAMETERS {
+            if component == name {
+                xml.push_str(&format!("                  <ssv:Parameter name=\"{parameter}\"><ssv:{kind} value=\"{value}\"/></ssv:Parameter>\n"));
+            }
+        }
+        xml.push_str("                </ssv:Parameters>\n              </ssv:ParameterSet>\n            </ssd:ParameterValues>\n          </ssd:ParameterBinding>\n        </ssd:ParameterBindings>\n      </ssd:Component>\n");
+    }
+    xml.push_str("    </ssd:Elements>\n    <ssd:Connections>\n");
+    for (from, out, to, input) in SSP_CONNECTIONS {
+        xml.push_str(&format!("      <ssd:Connection startElement=\"{from}\" startConnector=\"{out}\" endElement=\"{to}\" endConnector=\"{input}\"/>\n"));
+    }
+    xml.push_str(concat!(
+        "    </ssd:Connections>\n",
+        "  </ssd:System>\n",
+        "  <ssd:DefaultExperiment startTime=\"0\" stopTime=\"120\">\n",
+        "    <ssd:Annotations>\n",
+        "      <ssc:Annotation type=\"com.opensimulationplatform\">\n",
+        "        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize=\"0.1\"/></osp:Algorithm>\n",
+        "      </ssc:Annotation>\n",
+        "    </ssd:Annotations>\n",
+        "  </ssd:DefaultExperiment>\n",
+        "</ssd:SystemStructureDescription>\n",
+    ));
+    xml
+}
+
+/// `target/fmu/DepthPitchLoop.ssp`: the SSD at the root, both FMUs under resources/.
+fn ssp(fmus: &[PathBuf]) -> Result {
+    let mut entries: Vec<(String, Vec<u8>)> = vec![("SystemStructure.ssd".into(), system_structure().into_bytes())];
+    for path in fmus {
+        let name = path.file_name().and_then(|n| n.to_str()).ok_or("non-UTF-8 path")?;
+        entries.push((format!("resources/{name}"), std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?));
+    }
+    write_zip(&root().join("target/fmu/DepthPitchLoop.ssp"), entries)
 }
 
 /// A venv under target/ with the pinned packages of tests/requirements.txt.
@@ -157,8 +274,35 @@ fn paper(args: &[String]) -> Result {
     run(&cargo(), &cosim)
 }
 
+/// Rewrites the golden files of tests/golden/cases.txt from the in-process runs. Only for a
+/// deliberate change of behaviour: the commit that does it says why.
+fn golden() -> Result {
+    run(&cargo(), &["build", "--release", "-p", "cosim"])?;
+    let dir = root().join("tests/golden");
+    let cases = std::fs::read_to_string(dir.join("cases.txt")).map_err(|e| format!("tests/golden/cases.txt: {e}"))?;
+    let scratch = root().join("target/golden");
+    let cosim = root().join("target/release/cosim");
+    let cosim = cosim.to_str().ok_or("non-UTF-8 path")?;
+    for line in cases.lines().filter(|l| !l.trim().is_empty() && !l.starts_with('#')) {
+        let (file, command) = line.split_once(':').ok_or_else(|| format!("tests/golden/cases.txt: `{line}` is not `file: command`"))?;
+        let mut args: Vec<&str> = command.split_whitespace().collect();
+        let written = match args.first() {
+            Some(&"run") => "trajectory.csv",
+            Some(&"plant") => "plant.csv",
+            _ => return Err(format!("tests/golden/cases.txt: `{line}`: only `run` and `plant` write golden files")),
+        };
+        let out = scratch.join(file.trim());
+        let out_str = out.to_str().ok_or("non-UTF-8 path")?.to_string();
+        args.extend(["--out", &out_str]);
+        output(cosim, &args)?;
+        std::fs::copy(out.join(written), dir.join(file.trim())).map_err(|e| format!("{}: {e}", file.trim()))?;
+        eprintln!("xtask: wrote tests/golden/{}", file.trim());
+    }
+    Ok(())
+}
+
 fn usage() -> String {
-    "usage: cargo xtask <task>\n\n  fmus                 package target/fmu/Delphin2DepthPitch.fmu and MpcDepthPitch.fmu\n  test                 run every test (what CI runs)\n  paper [--out DIR]    package the FMUs and reproduce the paper through them (default out/paper)\n".into()
+    "usage: cargo xtask <task>\n\n  fmus                 package target/fmu/Delphin2DepthPitch.fmu and MpcDepthPitch.fmu\n  test                 run every test (what CI runs)\n  paper [--out DIR]    package the FMUs and reproduce the paper through them (default out/paper)\n  golden               rewrite tests/golden/ from the in-process runs (a deliberate change only)\n".into()
 }
 
 fn main() -> ExitCode {
@@ -167,6 +311,7 @@ fn main() -> ExitCode {
         Some("fmus") => fmus(),
         Some("test") => test(),
         Some("paper") => paper(&args[1..]),
+        Some("golden") => golden(),
         _ => Err(usage()),
     };
     match result {

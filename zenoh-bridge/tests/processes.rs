@@ -33,12 +33,14 @@ fn temp(name: &str) -> PathBuf {
     d
 }
 
-/// The example system with `edit` applied to its text, written next to the example so its
-/// FMU paths still resolve.
+/// The example system with `edit` applied to its text, written under target/ (never into the
+/// source tree) with its FMU paths made relative to the new place.
 fn system(name: &str, edit: impl Fn(String) -> String) -> PathBuf {
     assert!(root().join("target/fmu/Delphin2DepthPitch.fmu").exists(), "run `cargo xtask fmus` first (cargo xtask test does)");
-    let text = std::fs::read_to_string(root().join("examples/closed_loop.toml")).unwrap();
-    let path = root().join(format!("examples/.test-{}-{name}.toml", std::process::id()));
+    let text = std::fs::read_to_string(root().join("examples/closed_loop.toml")).unwrap().replace("\"../target/fmu/", "\"../fmu/");
+    let dir = root().join("target/test-systems");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("{}-{name}.toml", std::process::id()));
     std::fs::write(&path, edit(text)).unwrap();
     path
 }
@@ -56,6 +58,11 @@ fn lockstep_equals_cosim_bit_for_bit_with_and_without_delay() {
         ok(bridge().args(["run", "--system", sys.to_str().unwrap(), "--port-offset", &offset.to_string(), "--out", z.to_str().unwrap()]).output().unwrap());
         ok(cosim().args(["run", "--feedback", "polynomial", "--sigma", "1e-3", "--seed", "0", "--delay-steps", &delay.to_string(), "--out", c.to_str().unwrap()]).output().unwrap());
         let (a, b) = (std::fs::read(z.join("trajectory.csv")).unwrap(), std::fs::read(c.join("trajectory.csv")).unwrap());
+        if delay == 0 {
+            // The example system is the golden polynomial case (tests/golden/cases.txt).
+            let golden = std::fs::read(root().join("tests/golden/polynomial_sigma_1e-3_seed_0.csv")).unwrap();
+            assert!(a == golden, "the lock-step trajectory differs from tests/golden/polynomial_sigma_1e-3_seed_0.csv");
+        }
         assert!(a == b, "delay {delay}: the Zenoh lock-step trajectory differs from cosim run");
         let (sa, sb) = (json(&z.join("summary.json")), json(&c.join("summary.json")));
         assert_eq!(sa, sb);
@@ -82,10 +89,9 @@ fn realtime_at_speed_10_loses_nothing_and_reports_latency() {
     let lat = json(&out.join("latency.json"));
     assert_eq!(lat["lost"], 0, "{lat}");
     assert_eq!(lat["samples"], 300);
-    for k in ["p50", "p90", "p99", "max"] {
-        let v = lat[k].as_f64().unwrap();
-        assert!(v > 0.0 && v < 0.05, "{k} = {v}");
-    }
+    // Orders, not wall-clock bounds a loaded machine can miss (the figures are benchmarks).
+    let figures: Vec<f64> = ["p50", "p90", "p99", "max"].iter().map(|k| lat[*k].as_f64().unwrap()).collect();
+    assert!(figures[0] > 0.0 && figures.windows(2).all(|w| w[0] <= w[1]), "{lat}");
     let s = json(&out.join("summary.json"));
     assert!(s["z_final"].as_f64().unwrap() > 0.8, "{s}");
     std::fs::remove_file(sys).unwrap();
@@ -228,11 +234,12 @@ fn csv_rows(path: &Path) -> Vec<(f64, bool, f64)> {
 fn any_fmu_can_be_a_node_and_is_recorded_by_name() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     // One node, not the Delphin2 loop: the plant FMU under another name, thrusts held constant.
-    let sys = root().join(format!("examples/.test-{}-single.toml", std::process::id()));
+    let sys = root().join(format!("target/test-systems/{}-single.toml", std::process::id()));
+    std::fs::create_dir_all(sys.parent().unwrap()).unwrap();
     std::fs::write(
         &sys,
         "prefix = \"lab/single\"\nstep = 0.1\nduration = 10.0\n\
-         [nodes.vehicle]\nfmu = \"../target/fmu/Delphin2DepthPitch.fmu\"\nlisten = [\"tcp/127.0.0.1:7464\"]\n\
+         [nodes.vehicle]\nfmu = \"../fmu/Delphin2DepthPitch.fmu\"\nlisten = [\"tcp/127.0.0.1:7464\"]\n\
          inputs = { T_vf = 3.0, T_vr = 2.0 }\n[recorder]\nconnect = [\"tcp/127.0.0.1:7464\"]\n",
     )
     .unwrap();

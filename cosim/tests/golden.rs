@@ -1,0 +1,102 @@
+//! The golden files (tests/golden/): every path through the real `cosim` binary, in process
+//! and through the FMUs, must reproduce them byte for byte. `cargo xtask golden` rewrites them
+//! deliberately; a change here that nobody meant is a regression.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("cosim lives in the workspace").to_path_buf()
+}
+
+fn golden(name: &str) -> String {
+    let path = root().join("tests/golden").join(name);
+    std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// Runs `cosim` with `args` (plus `--out DIR`, and `--via-fmu` when asked) and returns the
+/// text of `file` in DIR.
+fn cosim_output(args: &[&str], via_fmu: bool, file: &str) -> String {
+    let tag = format!("{}-{}", args.join("_").replace(['/', '.'], "_"), via_fmu);
+    let out = std::env::temp_dir().join(format!("cosim-golden-{}-{tag}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_cosim"));
+    cmd.current_dir(root()).args(args).arg("--out").arg(&out);
+    if via_fmu {
+        cmd.arg("--via-fmu");
+    }
+    let o = cmd.output().expect("cosim starts");
+    assert!(o.status.success(), "cosim {args:?} (via_fmu = {via_fmu}): {}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(out.join(file)).expect("cosim wrote its file");
+    let _ = std::fs::remove_dir_all(&out);
+    text
+}
+
+fn assert_same(what: &str, actual: &str, expected: &str) {
+    if actual != expected {
+        let line = actual.lines().zip(expected.lines()).position(|(a, e)| a != e);
+        match line {
+            Some(i) => panic!(
+                "{what} differs from its golden file at line {}:\n  got      {}\n  expected {}",
+                i + 1,
+                actual.lines().nth(i).unwrap_or(""),
+                expected.lines().nth(i).unwrap_or("")
+            ),
+            None => panic!("{what} differs from its golden file in length: {} against {} lines", actual.lines().count(), expected.lines().count()),
+        }
+    }
+}
+
+/// The cases of tests/golden/cases.txt: golden file name and the `cosim` arguments.
+fn cases() -> Vec<(String, Vec<String>)> {
+    golden("cases.txt")
+        .lines()
+        .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
+        .map(|l| {
+            let (file, command) = l.split_once(':').expect("`file: command`");
+            (file.trim().to_string(), command.split_whitespace().map(String::from).collect())
+        })
+        .collect()
+}
+
+/// The file a `cosim` subcommand writes its samples to.
+fn written_file(args: &[String]) -> &'static str {
+    match args[0].as_str() {
+        "run" => "trajectory.csv",
+        "plant" => "plant.csv",
+        other => panic!("no golden output for `cosim {other}`"),
+    }
+}
+
+#[test]
+fn every_golden_file_in_process_and_through_the_fmus() {
+    let cases = cases();
+    assert_eq!(cases.len(), 3, "the plant alone and two closed loops");
+    for (file, args) in &cases {
+        let expected = golden(file);
+        let samples = if args[0] == "plant" { 601 } else { 1201 };
+        assert_eq!(expected.lines().count(), samples + 1, "{file}: header + {samples} samples");
+        let written = written_file(args);
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        for via_fmu in [false, true] {
+            let actual = cosim_output(&args, via_fmu, written);
+            assert_same(&format!("{file} (via_fmu = {via_fmu})"), &actual, &expected);
+        }
+    }
+}
+
+#[test]
+fn a_bad_thrust_table_is_refused_and_nothing_is_written() {
+    let dir = std::env::temp_dir().join(format!("cosim-golden-bad-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let table = dir.join("table.csv");
+    std::fs::write(&table, "t,T_vf,T_vr\n0,1,1\n5,2,2\n5,3,3\n").unwrap();
+    let out = dir.join("out");
+    let o = Command::new(env!("CARGO_BIN_EXE_cosim")).args(["plant", "--thrust"]).arg(&table).arg("--out").arg(&out).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("row 3: t = 5 does not increase"), "{err}");
+    assert!(!out.exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
