@@ -304,3 +304,85 @@ def test_wrong_guid_is_refused(fmus, log):
         fmu.instantiate(callbacks=cb)
     assert any("GUID {00000000-0000-0000-0000-000000000000} does not match" in m for m in log.errors()), log.errors()
     shutil.rmtree(d, ignore_errors=True)
+
+
+# Hostile input: each case found by a random walk of FMI calls; each must fail clearly, fast,
+# and leave the instance's last good state.
+
+def test_a_huge_step_is_refused_at_once(fmus, log):
+    s = Slave(fmus[0], log).start()
+    for h in (1e300, 1e5):
+        expect_error(lambda: s.fmu.doStep(0.0, h), log, "sub-steps", "1000000")
+        s.fmu.reset()
+        s.start()
+    s.close()
+
+
+@pytest.mark.parametrize("params,needle", [({"max_step": 1e-300}, "`max_step`"), ({"sigma_z": 1e308}, "`sigma_z`"),
+                                           ({"C_Dw": 1e307}, "`C_Dw`")])
+def test_plant_parameters_that_would_hang_or_overflow_are_refused(fmus, log, params, needle):
+    s = Slave(fmus[0], log)
+    s.fmu.setupExperiment(startTime=0.0)
+    s.fmu.setReal([s.vr[k] for k in params], list(params.values()))
+    expect_error(s.fmu.enterInitializationMode, log, needle)
+    s.close()
+
+
+def test_an_edited_serialised_state_is_validated(fmus, log):
+    import json
+    s = Slave(fmus[0], log).start()
+    s.fmu.doStep(0.0, 0.1)
+    state = s.fmu.getFMUstate()
+    blob = json.loads(bytes(s.fmu.serializeFMUstate(state)))
+    for edit in ({"max_step": -1.0}, {"m_z": -167.5}, {"rho": -1000.0}):
+        bad = json.loads(json.dumps(blob))
+        bad["params"].update(edit)
+        bad["memory"]["params"].update(edit)
+        expect_error(lambda: s.fmu.deSerializeFMUstate(json.dumps(bad).encode()), log, f"`{next(iter(edit))}`")
+    s.fmu.freeFMUstate(state)
+    s.close()
+
+
+def test_the_controller_never_commits_a_non_finite_command(fmus, log):
+    s = Slave(fmus[1], log).start()
+    s.set(theta_meas=1e308, q_meas=-1e308)
+    expect_error(lambda: s.get("T_vf", "T_vr"), log, "theta_meas", "outside")
+    s.fmu.reset()
+    s.start()
+    s.set(z_meas=0.0)
+    assert all(math.isfinite(v) for v in s.get("T_vf", "T_vr", "dT_vf", "dT_vr"))
+    s.close()
+
+
+def test_a_foreign_fmu_state_is_refused(fmus, log):
+    plant, ctl = Slave(fmus[0], log, "p").start(), Slave(fmus[1], log, "c").start()
+    state = plant.fmu.getFMUstate()
+    expect_error(lambda: ctl.fmu.setFMUstate(state), log, "FMUstate was not made by this FMU")
+    plant.fmu.freeFMUstate(state)
+    plant.close()
+    ctl.close()
+
+
+def test_the_largest_horizons_are_refused_with_the_bound(fmus, log):
+    s = Slave(fmus[1], log)
+    s.fmu.setupExperiment(startTime=0.0)
+    s.fmu.setInteger([s.vr["Np"], s.vr["Nc"]], [2000, 2000])
+    expect_error(s.fmu.enterInitializationMode, log, "`Np`", "500")
+    s.close()
+
+
+def test_a_state_captured_in_the_error_state_round_trips(fmus, log):
+    s = Slave(fmus[1], log)
+    s.fmu.setupExperiment(startTime=0.0)
+    s.fmu.setInteger([s.vr["Nc"], s.vr["constrained_moves"]], [6, 8])
+    expect_error(s.fmu.enterInitializationMode, log, "constrained_moves")
+    state = s.fmu.getFMUstate()
+    blob = s.fmu.serializeFMUstate(state)
+    again = s.fmu.deSerializeFMUstate(blob)      # every state the FMU hands out comes back
+    s.fmu.setFMUstate(again)
+    s.fmu.reset()                                # and the instance is usable after a reset
+    s.start()
+    assert s.get("T_vf") == [0.0]
+    s.fmu.freeFMUstate(state)
+    s.fmu.freeFMUstate(again)
+    s.close()

@@ -29,6 +29,33 @@ fn is_live(c: fmi2Component) -> bool {
     live().lock().map(|s| s.contains(&(c as usize))).unwrap_or(false)
 }
 
+/// The FMU states this library handed out and has not freed. A state pointer from another
+/// FMU (or a freed one) is refused instead of being reinterpreted as ours.
+fn live_states() -> &'static Mutex<HashSet<usize>> {
+    static LIVE: OnceLock<Mutex<HashSet<usize>>> = OnceLock::new();
+    LIVE.get_or_init(|| Mutex::new(HashSet::new()))
+}
+
+fn check_state(state: fmi2FMUstate) -> Result<(), String> {
+    if state.is_null() {
+        return Err("FMUstate is NULL".into());
+    }
+    if live_states().lock().map(|s| s.contains(&(state as usize))).unwrap_or(false) {
+        Ok(())
+    } else {
+        Err("FMUstate was not made by this FMU's fmi2GetFMUstate or fmi2DeSerializeFMUstate, or is freed".into())
+    }
+}
+
+/// Hands out a new FMU state.
+fn register_state<M: Model>(core: Core<M>) -> fmi2FMUstate {
+    let state = Box::into_raw(Box::new(core)) as fmi2FMUstate;
+    if let Ok(mut s) = live_states().lock() {
+        s.insert(state as usize);
+    }
+    state
+}
+
 /// Runs `body` on the instance behind `c`; a failure is logged and becomes fmi2Error (the
 /// instance enters the error state), a panic becomes fmi2Fatal.
 unsafe fn with_instance<M: Model>(c: fmi2Component, function: &str, body: impl FnOnce(&mut Instance<M>) -> Result<fmi2Status, String>) -> fmi2Status {
@@ -275,13 +302,15 @@ pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate
     unsafe {
         with_instance::<M>(c, "fmi2GetFMUstate", |i| {
             if state.is_null() {
-                return Err("FMUstate is NULL".into());
+                return Err("the FMUstate argument is NULL".into());
             }
             // Reuse a state the master hands back in, as the standard allows.
             let existing = *state;
             if existing.is_null() {
-                *state = Box::into_raw(Box::new(i.core.clone())) as fmi2FMUstate;
+                *state = register_state(i.core.clone());
             } else {
+                check_state(existing)?;
+                // SAFETY: a live state of this library is a Box<Core<M>> (one model per library).
                 *(existing as *mut Core<M>) = i.core.clone();
             }
             Ok(OK)
@@ -292,10 +321,8 @@ pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate
 pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2SetFMUstate", |i| {
-            if state.is_null() {
-                return Err("FMUstate is NULL".into());
-            }
-            // SAFETY: FMU states are Box<Core<M>> made by get/deserialize of this FMU.
+            check_state(state)?;
+            // SAFETY: live states are Box<Core<M>> made by get/deserialize of this FMU.
             i.core = (*(state as *const Core<M>)).clone();
             Ok(OK)
         })
@@ -306,9 +333,14 @@ pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstat
     unsafe {
         with_instance::<M>(c, "fmi2FreeFMUstate", |_| {
             if state.is_null() {
-                return Err("FMUstate is NULL".into());
+                return Err("the FMUstate argument is NULL".into());
             }
             if !(*state).is_null() {
+                check_state(*state)?;
+                if let Ok(mut s) = live_states().lock() {
+                    s.remove(&(*state as usize));
+                }
+                // SAFETY: it was live, so it is ours and freed once here.
                 drop(Box::from_raw(*state as *mut Core<M>));
                 *state = std::ptr::null_mut();
             }
@@ -320,9 +352,10 @@ pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstat
 pub unsafe fn serialized_fmu_state_size<M: Model>(c: fmi2Component, state: fmi2FMUstate, size: *mut usize) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2SerializedFMUstateSize", |_| {
-            if state.is_null() || size.is_null() {
-                return Err("FMUstate or size is NULL".into());
+            if size.is_null() {
+                return Err("size is NULL".into());
             }
+            check_state(state)?;
             *size = (*(state as *const Core<M>)).serialize()?.len();
             Ok(OK)
         })
@@ -332,9 +365,7 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(c: fmi2Component, state: fmi2F
 pub unsafe fn serialize_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate, buffer: *mut sys::fmi2Byte, size: usize) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2SerializeFMUstate", |_| {
-            if state.is_null() {
-                return Err("FMUstate is NULL".into());
-            }
+            check_state(state)?;
             let bytes = (*(state as *const Core<M>)).serialize()?;
             if bytes.len() != size {
                 return Err(format!("size = {size}, but the state serialises to {} bytes (ask fmi2SerializedFMUstateSize)", bytes.len()));
@@ -354,10 +385,14 @@ pub unsafe fn deserialize_fmu_state<M: Model>(c: fmi2Component, buffer: *const s
             }
             let bytes = slice(buffer as *const u8, size, "serializedState")?;
             let core = Core::<M>::deserialize(bytes)?;
-            if !(*state).is_null() {
-                drop(Box::from_raw(*state as *mut Core<M>));
+            let existing = *state;
+            if !existing.is_null() && check_state(existing).is_ok() {
+                // SAFETY: a live state of this library; reused like fmi2GetFMUstate does.
+                *(existing as *mut Core<M>) = core;
+            } else {
+                // A NULL (or anything not ours, which is left untouched): a new state.
+                *state = register_state(core);
             }
-            *state = Box::into_raw(Box::new(core)) as fmi2FMUstate;
             Ok(OK)
         })
     }

@@ -88,7 +88,10 @@ impl<M: Model> Core<M> {
             stage: self.stage,
             params: self.params.clone(),
             inputs: self.inputs,
-            memory: self.model.as_ref().map(M::memory),
+            // With parameters changed since the model was built (possible before initialisation
+            // completes, and in the error state after a failed build) the live instance would
+            // rebuild its model from the parameters before using it, so the state keeps none.
+            memory: if self.params_dirty { None } else { self.model.as_ref().map(M::memory) },
             time: self.time,
             start_time: self.start_time,
             inputs_set: self.inputs_set,
@@ -102,8 +105,22 @@ impl<M: Model> Core<M> {
         if saved.format != expected {
             return Err(format!("serialised state is for `{}`, this FMU is `{expected}`", saved.format));
         }
+        if !(saved.time.is_finite() && saved.start_time.is_finite() && saved.time >= saved.start_time) {
+            return Err(format!("serialised state has time {} and start time {}", saved.time, saved.start_time));
+        }
+        for v in M::variables() {
+            if let crate::Access::RealInput { get, .. } = &v.access {
+                let value = get(&saved.inputs);
+                if !value.is_finite() {
+                    return Err(format!("serialised input `{}` = {value} is not finite", v.name));
+                }
+            }
+        }
+        let needs_model = matches!(saved.stage, Stage::Stepping | Stage::Terminated);
         let model = match saved.memory {
+            // Restoring validates the parameters like the API does and rebuilds derived data.
             Some(memory) => Some(M::restore(&saved.params, saved.start_time, memory)?),
+            None if needs_model => return Err(format!("serialised state in stage {:?} has no model memory", saved.stage)),
             None => None,
         };
         Ok(Self {

@@ -168,6 +168,10 @@ impl Model for ControllerFmu {
     fn restore(params: &ControllerParams, start_time: f64, memory: ControllerFmuMemory) -> Result<Self, String> {
         let mut fmu = Self::build(params, start_time)?;
         fmu.controller.restore(&memory.controller).map_err(|e| e.to_string())?;
+        let h = memory.held;
+        if [h.T_vf, h.T_vr, h.dT_vf, h.dT_vr].iter().any(|v| !v.is_finite()) {
+            return Err(format!("saved controller state holds a non-finite command {h:?}"));
+        }
         fmu.held = memory.held;
         Ok(fmu)
     }

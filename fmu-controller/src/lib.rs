@@ -123,6 +123,10 @@ pub enum ControllerError {
     InvalidParameter { name: &'static str, value: String, why: String },
     #[error("controller input `{name}` = {value} is not a finite number")]
     NonFiniteInput { name: &'static str, value: f64 },
+    #[error("controller input `{name}` = {value} is outside ±1e6 (not a measurement of this vehicle)")]
+    InputOutOfRange { name: &'static str, value: f64 },
+    #[error("the sample from these inputs is not finite ({0}); nothing was committed")]
+    NonFiniteResult(&'static str),
     #[error("nothing to commit: evaluate the sample first")]
     NothingToCommit,
     #[error("saved controller state does not fit these parameters: {0}")]
@@ -133,15 +137,29 @@ fn invalid(name: &'static str, value: impl ToString, why: impl Into<String>) -> 
     ControllerError::InvalidParameter { name, value: value.to_string(), why: why.into() }
 }
 
+/// Largest magnitude of a value in restored memory (inputs are at most [`MAX_INPUT`]; thrusts,
+/// rates and observer states built from them stay far below this).
+const MAX_RESTORED: f64 = 1e12;
+
+/// Bounds that exist only to keep every call bounded in time (about a second at most on a
+/// small machine): the prediction and control horizons (initialisation is cubic in Nc and
+/// linear in Np) and Hildreth's sweeps per sample.
+pub const MAX_NP: usize = 500;
+pub const MAX_NC: usize = 50;
+pub const MAX_QP_ITER: usize = 1000;
+/// Largest magnitude of an input (depth in m, pitch in rad, rates, set-points). Far beyond
+/// any vehicle, and small enough that every difference, filter sum and observer update built
+/// from inputs stays finite.
+pub const MAX_INPUT: f64 = 1e6;
+
 impl ControllerParams {
     /// Checks every parameter; the first invalid one is named in the error.
     pub fn validate(&self) -> Result<(), ControllerError> {
-        const MAX_HORIZON: usize = 2000;
-        if self.Np == 0 || self.Np > MAX_HORIZON {
-            return Err(invalid("Np", self.Np, format!("must be in 1..={MAX_HORIZON}")));
+        if self.Np == 0 || self.Np > MAX_NP {
+            return Err(invalid("Np", self.Np, format!("must be in 1..={MAX_NP} (the bound keeps initialisation under a second)")));
         }
-        if self.Nc == 0 || self.Nc > self.Np {
-            return Err(invalid("Nc", self.Nc, format!("must be in 1..=Np (Np = {})", self.Np)));
+        if self.Nc == 0 || self.Nc > self.Np || self.Nc > MAX_NC {
+            return Err(invalid("Nc", self.Nc, format!("must be in 1..=min(Np, {MAX_NC}) (Np = {}; the bound keeps a constrained sample under a second)", self.Np)));
         }
         if self.constrained_moves > self.Nc {
             return Err(invalid("constrained_moves", self.constrained_moves, format!("must be <= Nc (Nc = {})", self.Nc)));
@@ -163,8 +181,8 @@ impl ControllerParams {
             ("z_g", self.z_g),
         ];
         for (name, v) in finite {
-            if !v.is_finite() {
-                return Err(invalid(name, v, "must be finite"));
+            if !(v.is_finite() && v.abs() <= MAX_INPUT) {
+                return Err(invalid(name, v, "must be finite and within ±1e6"));
             }
         }
         let non_negative = [("W", self.W), ("k_z", self.k_z), ("k_q", self.k_q), ("kalman_q_force", self.kalman_q_force)];
@@ -182,8 +200,8 @@ impl ControllerParams {
         if self.delay_compensation > 1000 {
             return Err(invalid("delay_compensation", self.delay_compensation, "must be <= 1000 samples"));
         }
-        if self.qp_max_iter == 0 {
-            return Err(invalid("qp_max_iter", self.qp_max_iter, "must be >= 1"));
+        if self.qp_max_iter == 0 || self.qp_max_iter > MAX_QP_ITER {
+            return Err(invalid("qp_max_iter", self.qp_max_iter, format!("must be in 1..={MAX_QP_ITER} (the bound keeps one sample under a second)")));
         }
         if self.poly_order == 0 || self.poly_order > 10 {
             return Err(invalid("poly_order", self.poly_order, "must be in 1..=10 (the filter needs a slope)"));
@@ -236,6 +254,9 @@ impl ControllerInputs {
         for (name, value) in all {
             if !value.is_finite() {
                 return Err(ControllerError::NonFiniteInput { name, value });
+            }
+            if value.abs() > MAX_INPUT {
+                return Err(ControllerError::InputOutOfRange { name, value });
             }
         }
         Ok(())
@@ -331,6 +352,11 @@ impl Controller {
         let g_x = &e_inv * (&phit * &f);
         let s = DMatrix::from_fn(N_Y * params.Np, N_Y, |i, j| if i % N_Y == j { 1.0 } else { 0.0 });
         let g_r = &e_inv * (&phit * s);
+        // Extreme but finite parameters (a mass of 1e-300, dt = 1e300) can overflow the
+        // prediction model; refuse them here rather than compute NaN commands later.
+        if !(aug.a.iter().chain(aug.b.iter()).chain(g_x.iter()).chain(g_r.iter()).all(|v| v.is_finite())) {
+            return Err(invalid("dt", params.dt, "with these model parameters (m_z, I_y, k_z, k_q, W, z_g, r_w) the prediction model is not finite"));
+        }
         let qp = Hildreth::new(&e_inv, constraint_matrix(params.Nc, params.constrained_moves), params.qp_max_iter, params.qp_tol);
         let kalman = match params.feedback {
             Feedback::Kalman => Some(
@@ -417,6 +443,10 @@ impl Controller {
             qp_iterations: report.sweeps,
             active_constraints: report.active,
         };
+        let command = [outputs.T_vf, outputs.T_vr, outputs.dT_vf, outputs.dT_vr];
+        if command.iter().chain(&xm).chain(&x).any(|v| !v.is_finite()) {
+            return Err(ControllerError::NonFiniteResult("command or state estimate"));
+        }
         self.pending = Some(Pending { xm, y: [inputs.z_meas, inputs.theta_meas], x_post: x, outputs });
         Ok(outputs)
     }
@@ -437,23 +467,26 @@ impl Controller {
 
     /// Makes the last evaluation the sample that happened.
     pub fn commit(&mut self) -> Result<ControllerOutputs, ControllerError> {
-        let p = self.pending.take().ok_or(ControllerError::NothingToCommit)?;
+        let p = self.pending.ok_or(ControllerError::NothingToCommit)?;
+        let sent = [p.outputs.dT_vf, p.outputs.dT_vr];
+        // The move that reaches the plant over the coming step: with a known delay, the one
+        // sent d samples ago.
+        let applied = self.in_flight.front().copied().unwrap_or(sent);
+        let x_prior = self.kalman.as_ref().map(|_| self.aug.a * Vec6::from(p.x_post) + self.aug.b * nalgebra::Vector2::new(applied[0], applied[1]));
+        if x_prior.is_some_and(|x| x.iter().any(|v| !v.is_finite())) {
+            return Err(ControllerError::NonFiniteResult("observer prediction"));
+        }
+        self.pending = None;
         self.prev_xm = Some(p.xm);
         self.z_hist.push(p.y[0]);
         self.theta_hist.push(p.y[1]);
         self.u_prev = [p.outputs.T_vf, p.outputs.T_vr];
-        // The move that reaches the plant over the coming step: with a known delay, the one
-        // sent d samples ago.
-        let sent = [p.outputs.dT_vf, p.outputs.dT_vr];
-        let applied = if self.in_flight.is_empty() {
-            sent
-        } else {
+        if !self.in_flight.is_empty() {
             self.in_flight.push_back(sent);
-            self.in_flight.pop_front().expect("in-flight queue is d long")
-        };
-        if self.kalman.is_some() {
-            let du = nalgebra::Vector2::new(applied[0], applied[1]);
-            self.x_prior = Some(self.aug.a * Vec6::from(p.x_post) + self.aug.b * du);
+            self.in_flight.pop_front();
+        }
+        if x_prior.is_some() {
+            self.x_prior = x_prior;
         }
         self.samples += 1;
         Ok(p.outputs)
@@ -563,17 +596,18 @@ impl Controller {
         if m.x_prior.is_some() != (self.kalman.is_some() && m.samples > 0) {
             return Err(ControllerError::BadState("observer state does not match the feedback mode".into()));
         }
-        let finite = m.u_prev.iter().chain(m.prev_xm.iter().flatten()).chain(m.z_history.iter()).chain(m.theta_history.iter()).chain(m.x_prior.iter().flatten());
-        if finite.into_iter().any(|v| !v.is_finite()) {
-            return Err(ControllerError::BadState("non-finite value".into()));
+        if m.in_flight.len() != self.in_flight.len() {
+            return Err(ControllerError::BadState(format!("{} moves in flight, delay_compensation is {}", m.in_flight.len(), self.in_flight.len())));
         }
+        let values = m.u_prev.iter().chain(m.prev_xm.iter().flatten()).chain(&m.z_history).chain(&m.theta_history).chain(m.x_prior.iter().flatten()).chain(m.in_flight.iter().flatten());
+        if let Some(v) = values.into_iter().find(|v| !v.is_finite() || v.abs() > MAX_RESTORED) {
+            return Err(ControllerError::BadState(format!("value {v} is not finite or beyond ±{MAX_RESTORED:e}")));
+        }
+        // Every check is done: nothing is changed unless the whole memory fits.
         self.u_prev = m.u_prev;
         self.prev_xm = m.prev_xm;
         self.z_hist.restore(&m.z_history);
         self.theta_hist.restore(&m.theta_history);
-        if m.in_flight.len() != self.in_flight.len() {
-            return Err(ControllerError::BadState(format!("{} moves in flight, delay_compensation is {}", m.in_flight.len(), self.in_flight.len())));
-        }
         self.x_prior = m.x_prior.map(Vec6::from);
         self.samples = m.samples;
         self.in_flight = m.in_flight.iter().copied().collect();

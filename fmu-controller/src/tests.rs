@@ -234,3 +234,51 @@ fn delay_compensation_predicts_over_the_commands_in_flight() {
     assert!(settled_at(&raw) > 60.0, "uncompensated settles at {}", settled_at(&raw));
     assert!(settled_at(&comp) < 30.0, "compensated settles at {}", settled_at(&comp));
 }
+
+#[test]
+fn inputs_beyond_the_bound_are_refused_and_nothing_non_finite_is_committed() {
+    for feedback in Feedback::ALL {
+        let mut ctl = Controller::new(ControllerParams { feedback, ..Default::default() }).unwrap();
+        let before = ctl.memory();
+        let huge = ControllerInputs { theta_meas: 1e308, q_meas: -1e308, ..Default::default() };
+        assert!(matches!(ctl.evaluate(&huge), Err(ControllerError::InputOutOfRange { name: "theta_meas", .. })));
+        assert!(ctl.commit().is_err(), "a refused evaluation leaves nothing to commit");
+        assert_eq!(ctl.memory(), before);
+        // Inputs at the bound, then back to zero: every command stays finite.
+        let edge = ControllerInputs { z_meas: MAX_INPUT, theta_meas: -MAX_INPUT, w_meas: MAX_INPUT, q_meas: -MAX_INPUT, ..Default::default() };
+        for inputs in [edge, ControllerInputs::default(), edge, ControllerInputs::default()] {
+            let o = ctl.sample(&inputs).unwrap();
+            assert!([o.T_vf, o.T_vr, o.dT_vf, o.dT_vr].iter().all(|v| v.is_finite()), "{feedback:?}: {o:?}");
+        }
+    }
+}
+
+#[test]
+fn a_mismatched_restore_changes_nothing() {
+    let params = ControllerParams { feedback: Feedback::Polynomial, delay_compensation: 2, ..Default::default() };
+    let mut ctl = Controller::new(params.clone()).unwrap();
+    for k in 0..5 {
+        ctl.sample(&ControllerInputs { z_meas: 0.1 * k as f64, ..Default::default() }).unwrap();
+    }
+    let before = ctl.memory();
+    let mut other = Controller::new(ControllerParams { delay_compensation: 0, ..params }).unwrap();
+    other.sample(&ControllerInputs { z_meas: 0.7, ..Default::default() }).unwrap();
+    let mut wrong = other.memory();
+    wrong.u_prev = [9.0, 9.0];
+    assert!(matches!(ctl.restore(&wrong), Err(ControllerError::BadState(_))));
+    assert_eq!(ctl.memory(), before, "a refused restore must leave the memory as it was");
+}
+
+#[test]
+fn horizon_and_sweep_bounds_are_named() {
+    for (p, name) in [
+        (ControllerParams { Np: MAX_NP + 1, ..Default::default() }, "Np"),
+        (ControllerParams { Np: 200, Nc: MAX_NC + 1, constrained_moves: 1, ..Default::default() }, "Nc"),
+        (ControllerParams { qp_max_iter: MAX_QP_ITER + 1, ..Default::default() }, "qp_max_iter"),
+    ] {
+        match p.validate() {
+            Err(ControllerError::InvalidParameter { name: n, .. }) => assert_eq!(n, name),
+            other => panic!("{name}: {other:?}"),
+        }
+    }
+}

@@ -96,7 +96,7 @@ impl Model for PlantFmu {
         if memory.params() != params {
             return Err("saved plant state was made with other parameters".into());
         }
-        Ok(PlantFmu(memory))
+        Plant::restored(memory).map(PlantFmu).map_err(|e| e.to_string())
     }
 }
 

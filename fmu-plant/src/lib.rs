@@ -27,6 +27,16 @@ use rand_core::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
+/// Smallest and largest accepted `max_step` [s].
+pub const MIN_MAX_STEP: f64 = 1e-6;
+pub const MAX_MAX_STEP: f64 = 10.0;
+/// Largest accepted sensor noise σ [m or rad]: far beyond any sensor, and small enough that
+/// the measurement of a finite state is finite.
+pub const MAX_SIGMA: f64 = 1000.0;
+/// Largest number of RK4 sub-steps in one communication step. It keeps one `step` call
+/// bounded in time (10⁶ sub-steps take well under a second); a longer step is refused.
+pub const MAX_SUBSTEPS: u64 = 1_000_000;
+
 /// Every parameter of the plant, with the defaults of SPEC §1 (Table I of the paper).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -109,18 +119,16 @@ pub enum PlantError {
     InvalidStep(f64),
     #[error("the plant state became non-finite; the step was rejected and the state kept")]
     Diverged,
+    #[error("a step of h = {h} s needs {needed} sub-steps of at most max_step = {max_step} s; at most {MAX_SUBSTEPS} are allowed per step (it keeps one call bounded): make the step shorter or max_step larger")]
+    StepTooLong { h: f64, max_step: f64, needed: f64 },
+    #[error("saved plant state is invalid: {0}")]
+    BadState(String),
 }
 
 impl PlantParams {
     /// Checks every parameter; the first invalid one is named in the error.
     pub fn validate(&self) -> Result<(), PlantError> {
-        let positive = [
-            ("rho", self.rho),
-            ("V", self.V),
-            ("m_z", self.m_z),
-            ("I_y", self.I_y),
-            ("max_step", self.max_step),
-        ];
+        let positive = [("rho", self.rho), ("V", self.V), ("m_z", self.m_z), ("I_y", self.I_y)];
         for (name, value) in positive {
             if !(value.is_finite() && value > 0.0) {
                 return Err(PlantError::InvalidParameter { name, value, why: "must be finite and > 0" });
@@ -139,6 +147,18 @@ impl PlantParams {
                 return Err(PlantError::InvalidParameter { name, value, why: "must be finite and >= 0" });
             }
         }
+        if !(self.max_step.is_finite() && (MIN_MAX_STEP..=MAX_MAX_STEP).contains(&self.max_step)) {
+            return Err(PlantError::InvalidParameter {
+                name: "max_step",
+                value: self.max_step,
+                why: "must be in 1e-6 ..= 10 s (smaller sub-steps add no accuracy and would make a step take unbounded time)",
+            });
+        }
+        for (name, value) in [("sigma_z", self.sigma_z), ("sigma_theta", self.sigma_theta)] {
+            if value > MAX_SIGMA {
+                return Err(PlantError::InvalidParameter { name, value, why: "must be <= 1000 (so that the measurement stays finite)" });
+            }
+        }
         let finite = [
             ("x_Tvf", self.x_Tvf),
             ("x_Tvr", self.x_Tvr),
@@ -151,6 +171,21 @@ impl PlantParams {
         for (name, value) in finite {
             if !value.is_finite() {
                 return Err(PlantError::InvalidParameter { name, value, why: "must be finite" });
+            }
+        }
+        // The coefficients the equations of motion use must be finite too (a drag coefficient
+        // of 1e307 overflows c_w, a mass of 1e-320 overflows 1/m_z).
+        let derived = [
+            ("C_Dw", self.C_Dw, self.c_w()),
+            ("C_Dq", self.C_Dq, self.c_q()),
+            ("m_z", self.m_z, 1.0 / self.m_z),
+            ("I_y", self.I_y, 1.0 / self.I_y),
+            ("z_g", self.z_g, self.z_g * self.W),
+            ("W", self.W, self.W - self.B),
+        ];
+        for (name, value, coefficient) in derived {
+            if !coefficient.is_finite() {
+                return Err(PlantError::InvalidParameter { name, value, why: "gives a non-finite coefficient of the equations of motion" });
             }
         }
         Ok(())
@@ -239,11 +274,11 @@ impl Dynamics {
 /// The quotient is rounded first when it is within 1e-9 of an integer, so that a step of
 /// 0.1 s with `max_step` 0.01 s gives 10 sub-steps even though 0.1/0.01 is not exactly 10
 /// in binary floating point.
-pub fn substeps(h: f64, max_step: f64) -> u64 {
+pub fn substeps(h: f64, max_step: f64) -> f64 {
     let ratio = h / max_step;
     let nearest = ratio.round();
     let n = if (ratio - nearest).abs() <= 1e-9 * nearest.max(1.0) { nearest } else { ratio.ceil() };
-    n.max(1.0) as u64
+    n.max(1.0)
 }
 
 /// The plant's outputs at the current communication point.
@@ -323,18 +358,42 @@ impl Plant {
             return Err(PlantError::InvalidStep(h));
         }
         let n = substeps(h, self.params.max_step);
-        let dt = h / n as f64;
+        if !(n <= MAX_SUBSTEPS as f64) {
+            return Err(PlantError::StepTooLong { h, max_step: self.params.max_step, needed: n });
+        }
+        let dt = h / n;
         let mut x = self.state;
-        for _ in 0..n {
+        for _ in 0..n as u64 {
             x = self.dynamics.rk4(&x, self.input, dt);
         }
-        if x.iter().any(|v| !v.is_finite()) {
+        // Nothing is committed unless the new state and its measurement are finite.
+        let mut rng = self.rng.clone();
+        let noise = self.params.noise(&mut rng);
+        if x.iter().any(|v| !v.is_finite()) || !(x[0] + noise[0]).is_finite() || !(x[2] + noise[1]).is_finite() || !(self.time + h).is_finite() {
             return Err(PlantError::Diverged);
         }
         self.state = x;
         self.time += h;
-        self.draw_noise();
+        self.rng = rng;
+        self.noise = noise;
         Ok(())
+    }
+
+    /// A plant from saved memory, checked like a new one: the parameters are validated, the
+    /// derived dynamics rebuilt from them (never trusted from the saved bytes), and every
+    /// saved value must be finite.
+    pub fn restored(saved: Plant) -> Result<Self, PlantError> {
+        saved.params.validate()?;
+        let values = saved.state.iter().chain(&saved.input).chain(&saved.noise).chain([&saved.time]);
+        if let Some(v) = values.into_iter().find(|v| !v.is_finite()) {
+            return Err(PlantError::BadState(format!("non-finite value {v}")));
+        }
+        for (name, noise, sigma) in [("depth", saved.noise[0], saved.params.sigma_z), ("pitch", saved.noise[1], saved.params.sigma_theta)] {
+            if sigma == 0.0 && noise != 0.0 {
+                return Err(PlantError::BadState(format!("{name} noise {noise} with sigma 0")));
+            }
+        }
+        Ok(Self { dynamics: Dynamics::new(&saved.params), ..saved })
     }
 
     pub fn outputs(&self) -> PlantOutputs {
@@ -343,11 +402,18 @@ impl Plant {
     }
 
     fn draw_noise(&mut self) {
+        self.noise = self.params.noise(&mut self.rng);
+    }
+}
+
+impl PlantParams {
+    /// The sensor noise of one communication point, depth first.
+    fn noise(&self, rng: &mut ChaCha8Rng) -> [f64; 2] {
         // Both normals are always drawn, even with σ = 0, so the stream position depends
         // only on the number of communication points, never on the noise level.
-        let n_z: f64 = StandardNormal.sample(&mut self.rng);
-        let n_theta: f64 = StandardNormal.sample(&mut self.rng);
-        self.noise = [self.params.sigma_z * n_z, self.params.sigma_theta * n_theta];
+        let n_z: f64 = StandardNormal.sample(rng);
+        let n_theta: f64 = StandardNormal.sample(rng);
+        [self.sigma_z * n_z, self.sigma_theta * n_theta]
     }
 }
 
@@ -430,10 +496,10 @@ mod tests {
 
     #[test]
     fn substeps_split_the_step() {
-        assert_eq!(substeps(0.1, 0.01), 10);
-        assert_eq!(substeps(0.3, 0.1), 3);
-        assert_eq!(substeps(0.105, 0.01), 11);
-        assert_eq!(substeps(0.001, 0.01), 1);
+        assert_eq!(substeps(0.1, 0.01), 10.0);
+        assert_eq!(substeps(0.3, 0.1), 3.0);
+        assert_eq!(substeps(0.105, 0.01), 11.0);
+        assert_eq!(substeps(0.001, 0.01), 1.0);
     }
 
     #[test]
@@ -485,5 +551,56 @@ mod tests {
         assert!(p.set_input(f64::NAN, 0.0).unwrap_err().to_string().contains("T_vf"));
         assert!(p.step(0.0).is_err());
         assert!(p.step(f64::NAN).is_err());
+    }
+
+    #[test]
+    fn a_step_beyond_the_sub_step_bound_is_refused_and_changes_nothing() {
+        let mut plant = Plant::new(PlantParams::default()).unwrap();
+        let before = plant.clone();
+        for h in [1e300, 1e5, f64::MAX] {
+            assert!(matches!(plant.step(h), Err(PlantError::StepTooLong { .. })), "h = {h}");
+            assert_eq!(plant, before);
+        }
+        // The largest step allowed at the default max_step is 10⁴ s.
+        assert!(plant.step(1e4).is_ok());
+    }
+
+    #[test]
+    fn max_step_and_sigma_have_bounds() {
+        for max_step in [1e-300, 1e-7, 0.0, -1.0, 11.0, f64::NAN] {
+            let p = PlantParams { max_step, ..PlantParams::default() };
+            assert!(matches!(p.validate(), Err(PlantError::InvalidParameter { name: "max_step", .. })), "{max_step}");
+        }
+        assert!(PlantParams { max_step: 1e-6, ..PlantParams::default() }.validate().is_ok());
+        let p = PlantParams { sigma_z: 1e308, ..PlantParams::default() };
+        assert!(matches!(p.validate(), Err(PlantError::InvalidParameter { name: "sigma_z", .. })));
+        // At the largest σ the measurement of a finite state stays finite.
+        let mut plant = Plant::new(PlantParams { sigma_z: MAX_SIGMA, sigma_theta: MAX_SIGMA, ..PlantParams::default() }).unwrap();
+        for _ in 0..100 {
+            plant.step(0.1).unwrap();
+            let o = plant.outputs();
+            assert!(o.z_meas.is_finite() && o.theta_meas.is_finite());
+        }
+    }
+
+    #[test]
+    fn a_restored_plant_is_validated_and_its_dynamics_rebuilt() {
+        let mut plant = Plant::new(PlantParams::default()).unwrap();
+        plant.step(0.1).unwrap();
+        let good = plant.clone();
+        assert_eq!(Plant::restored(good.clone()).unwrap(), good);
+        let mut bad = good.clone();
+        bad.params.max_step = -1.0;
+        assert!(Plant::restored(bad).is_err());
+        let mut bad = good.clone();
+        bad.params.m_z = -167.5;
+        assert!(Plant::restored(bad).is_err());
+        let mut bad = good.clone();
+        bad.state[1] = f64::INFINITY;
+        assert!(Plant::restored(bad).is_err());
+        // Derived coefficients are rebuilt from the parameters, not taken from the bytes.
+        let mut tampered = good.clone();
+        tampered.dynamics.c_w *= -1e6;
+        assert_eq!(Plant::restored(tampered).unwrap(), good);
     }
 }

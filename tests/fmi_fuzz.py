@@ -1,0 +1,404 @@
+#!/usr/bin/env python3
+"""A seeded random walk of FMI 2.0 calls over both FMUs, straight through ctypes (no FMI
+library in between), checking what the FMUs promise under hostile input:
+
+- every status is one of fmi2OK, fmi2Warning, fmi2Discard, fmi2Error — never fmi2Fatal
+  (a panic) and never a crash;
+- a call that must fail (wrong state, unknown value reference, wrong type, NaN/Inf input, bad
+  step, foreign or freed FMU state, truncated serialised state, wrong GUID) fails, and says why
+  through the logger;
+- every Real read with fmi2OK is finite;
+- an FMU state taken, serialised and restored continues bit for bit;
+- the whole walk replays bit for bit (the digest of every status and value read).
+
+    python tests/fmi_fuzz.py --seed 7 --calls 100000 [--trace]
+
+prints `calls=N digest=HEX` and exits 0, or prints the broken promise with the last calls and
+exits 1. `--trace` prints every call as it is made (to find the call a crash follows).
+"""
+
+import argparse
+import collections
+import ctypes as C
+import hashlib
+import math
+import os
+import random
+import shutil
+import struct
+import sys
+import tempfile
+import zipfile
+import xml.etree.ElementTree as ET
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+FMU_DIR = os.path.join(ROOT, "target", "fmu")
+OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
+INSTANTIATED, INIT, STEPPING, TERMINATED, FAILED = "instantiated", "init", "stepping", "terminated", "error"
+
+LOGGER = C.CFUNCTYPE(None, C.c_void_p, C.c_char_p, C.c_int, C.c_char_p, C.c_char_p)
+ALLOC = C.CFUNCTYPE(C.c_void_p, C.c_size_t, C.c_size_t)
+FREE = C.CFUNCTYPE(None, C.c_void_p)
+STEP_FINISHED = C.CFUNCTYPE(None, C.c_void_p, C.c_int)
+
+
+class Callbacks(C.Structure):
+    _fields_ = [("logger", LOGGER), ("allocateMemory", ALLOC), ("freeMemory", FREE),
+                ("stepFinished", STEP_FINISHED), ("componentEnvironment", C.c_void_p)]
+
+
+class Broken(Exception):
+    """A promise the FMU did not keep."""
+
+
+class Fmu:
+    """One FMU's shared library, its variables, and the C functions with their types."""
+
+    def __init__(self, path, workdir):
+        d = os.path.join(workdir, os.path.basename(path))
+        with zipfile.ZipFile(path) as z:
+            z.extractall(d)
+        md = ET.parse(os.path.join(d, "modelDescription.xml")).getroot()
+        self.identifier = md.find("CoSimulation").get("modelIdentifier")
+        self.guid = md.get("guid").encode()
+        self.variables = {}
+        for v in md.find("ModelVariables"):
+            kind = "Real" if v.find("Real") is not None else "Integer"
+            self.variables[v.get("name")] = (int(v.get("valueReference")), kind, v.get("causality"))
+        self.lib = C.CDLL(os.path.join(d, "binaries", "linux64", self.identifier + ".so"))
+        p, vp, i, d_, u, s = C.POINTER, C.c_void_p, C.c_int, C.c_double, C.c_uint, C.c_size_t
+        sig = {
+            "fmi2Instantiate": (vp, [C.c_char_p, i, C.c_char_p, C.c_char_p, p(Callbacks), i, i]),
+            "fmi2FreeInstance": (None, [vp]),
+            "fmi2SetupExperiment": (i, [vp, i, d_, d_, i, d_]),
+            "fmi2EnterInitializationMode": (i, [vp]), "fmi2ExitInitializationMode": (i, [vp]),
+            "fmi2Terminate": (i, [vp]), "fmi2Reset": (i, [vp]),
+            "fmi2GetReal": (i, [vp, p(u), s, p(d_)]), "fmi2SetReal": (i, [vp, p(u), s, p(d_)]),
+            "fmi2GetInteger": (i, [vp, p(u), s, p(i)]), "fmi2SetInteger": (i, [vp, p(u), s, p(i)]),
+            "fmi2DoStep": (i, [vp, d_, d_, i]),
+            "fmi2GetFMUstate": (i, [vp, p(vp)]), "fmi2SetFMUstate": (i, [vp, vp]),
+            "fmi2FreeFMUstate": (i, [vp, p(vp)]),
+            "fmi2SerializedFMUstateSize": (i, [vp, vp, p(s)]),
+            "fmi2SerializeFMUstate": (i, [vp, vp, C.c_char_p, s]),
+            "fmi2DeSerializeFMUstate": (i, [vp, C.c_char_p, s, p(vp)]),
+        }
+        for name, (restype, argtypes) in sig.items():
+            f = getattr(self.lib, name)
+            f.restype, f.argtypes = restype, argtypes
+            setattr(self, name[4:], f)
+
+    def refs(self, causality=None, kind=None):
+        return [vr for vr, k, c in self.variables.values()
+                if (causality is None or c == causality) and (kind is None or k == kind)]
+
+
+class Instance:
+    """A live instance and the walk's model of where it stands."""
+
+    def __init__(self, fmu, handle, callbacks):
+        self.fmu, self.handle, self.callbacks = fmu, handle, callbacks
+        self.stage, self.time, self.params_bad = INSTANTIATED, 0.0, False
+        self.states = []    # FMU states this instance handed out and not freed
+
+
+class Walk:
+    def __init__(self, seed, trace=False):
+        self.rng = random.Random(seed)
+        self.trace = trace
+        self.workdir = tempfile.mkdtemp(prefix="fmi-fuzz-")
+        self.fmus = [Fmu(os.path.join(FMU_DIR, n + ".fmu"), self.workdir)
+                     for n in ("Delphin2DepthPitch", "MpcDepthPitch")]
+        self.instances = []
+        self.log = []
+        self.digest = hashlib.sha256()
+        self.recent = collections.deque(maxlen=25)
+        self.calls = 0
+        self.counts = collections.Counter()
+        self._logger = LOGGER(self._log)
+        self._alloc = ALLOC(lambda n, size: C.cast(C.create_string_buffer(max(1, n * size)), C.c_void_p).value)
+        self._free = FREE(lambda p: None)
+
+    def _log(self, env, name, status, category, message):
+        self.log.append((status, message.decode(errors="replace")))
+
+    def close(self):
+        for inst in list(self.instances):
+            self.free(inst)
+        shutil.rmtree(self.workdir, ignore_errors=True)
+
+    # -- one call, with the promises every call keeps ------------------------------------
+    def call(self, inst, name, *args, must_fail=False, logs=True):
+        self.calls += 1
+        self.counts[name] += 1
+        what = f"{inst.fmu.identifier if inst else '-'}.{name}{tuple(round(a, 6) if isinstance(a, float) else a for a in args if not isinstance(a, (C._Pointer, C.Array, bytes)) and not hasattr(a, '_type_'))}"
+        self.recent.append(what)
+        if self.trace:
+            print(what, flush=True)
+        before = len(self.log)
+        status = getattr(inst.fmu, name)(inst.handle, *args) if inst else None
+        if status not in (OK, WARNING, DISCARD, ERROR):
+            raise Broken(f"{what} returned status {status} (fmi2Fatal is a panic)")
+        if must_fail and status < DISCARD:
+            raise Broken(f"{what} must fail but returned {status}")
+        if status >= DISCARD and logs and len(self.log) == before:
+            raise Broken(f"{what} failed with {status} but logged nothing")
+        if status >= DISCARD:
+            inst.stage = FAILED
+        self.digest.update(f"{name}:{status};".encode())
+        return status
+
+    # -- the walk -------------------------------------------------------------------------
+    def instantiate(self, fmu, guid=None, must_fail=False):
+        cb = Callbacks(self._logger, self._alloc, self._free, STEP_FINISHED(0), None)
+        self.calls += 1
+        self.counts["Instantiate"] += 1
+        before = len(self.log)
+        handle = fmu.Instantiate(b"fuzz", 1, guid or fmu.guid, b"", C.byref(cb), 0, self.rng.random() < 0.2)
+        if must_fail:
+            if handle:
+                raise Broken(f"{fmu.identifier}.fmi2Instantiate with GUID {guid} must fail")
+            if len(self.log) == before:
+                raise Broken(f"{fmu.identifier}.fmi2Instantiate with GUID {guid} logged nothing")
+            return None
+        if not handle:
+            raise Broken(f"{fmu.identifier}.fmi2Instantiate failed: {self.log[before:]}")
+        inst = Instance(fmu, handle, cb)
+        self.instances.append(inst)
+        return inst
+
+    def free(self, inst):
+        for s in inst.states:
+            self.call(inst, "FreeFMUstate", C.byref(s))
+        inst.states = []
+        self.calls += 1
+        inst.fmu.FreeInstance(inst.handle)
+        self.instances.remove(inst)
+        if self.rng.random() < 0.1:
+            inst.fmu.FreeInstance(inst.handle)   # twice: harmless, by promise
+
+    def real_values(self, n):
+        pool = [0.0, 0.5, 1.0, -1.0, 3.0, 10.0, 1e-3, 1e6, -1e6, 1e308, -1e308, 2.0, 0.1]
+        return [self.rng.choice(pool) * (1 if self.rng.random() < 0.5 else self.rng.random()) for _ in range(n)]
+
+    def get_reals(self, inst, vrs):
+        out = (C.c_double * len(vrs))()
+        status = self.call(inst, "GetReal", (C.c_uint * len(vrs))(*vrs), len(vrs), out,
+                           must_fail=inst.stage == INSTANTIATED and any(self.is_output(inst, v) for v in vrs))
+        if status == OK:
+            for vr, v in zip(vrs, out):
+                if not math.isfinite(v):
+                    raise Broken(f"{inst.fmu.identifier}: value reference {vr} read as {v} with fmi2OK")
+                self.digest.update(struct.pack("<d", v))
+        return status, list(out)
+
+    def is_output(self, inst, vr):
+        return any(v[0] == vr and v[2] == "output" for v in inst.fmu.variables.values())
+
+    def set_reals(self, inst, vrs, values):
+        bad = any(not math.isfinite(v) for v in values)
+        params = any(inst.fmu.variables[n][2] == "parameter" for n in inst.fmu.variables
+                     if inst.fmu.variables[n][0] in vrs and inst.fmu.variables[n][1] == "Real")
+        outputs = any(self.is_output(inst, vr) for vr in vrs)
+        fixed = params and inst.stage in (STEPPING, TERMINATED)
+        return self.call(inst, "SetReal", (C.c_uint * len(vrs))(*vrs), len(vrs), (C.c_double * len(vrs))(*values),
+                         must_fail=bad or fixed or outputs)
+
+    def step(self, inst, h, t=None):
+        t = inst.time if t is None else t
+        dt = self.parameter(inst, "dt") if inst.fmu.identifier == "MpcDepthPitch" else None
+        must_fail = inst.stage != STEPPING or not (math.isfinite(h) and h > 0) or abs(t - inst.time) > 1e-9 * max(1, abs(inst.time))
+        if inst.fmu.identifier == "Delphin2DepthPitch":
+            must_fail |= h > 1e6 * self.parameter(inst, "max_step") * 1.000001   # 10⁶ sub-steps
+        elif dt > 0:   # (a dt <= 0 was refused when the model was built)
+            k = math.floor(inst.time / dt + 1e-6)
+            must_fail |= inst.time + h > (k + 1) * dt + 1e-6 * dt             # skips a sample
+        status = self.call(inst, "DoStep", t, h, 1, must_fail=must_fail)
+        if status == OK:
+            inst.time = t + h
+        return status
+
+    def parameter(self, inst, name):
+        """A Real parameter's value, read past the walk (not a call of the walk)."""
+        out = (C.c_double * 1)()
+        inst.fmu.GetReal(inst.handle, (C.c_uint * 1)(inst.fmu.variables[name][0]), 1, out)
+        return out[0]
+
+    def episode_action(self, inst):
+        """One call that moves an instance on, or misuses it."""
+        r = self.rng.random()
+        f = inst.fmu
+        if inst.stage == INSTANTIATED:
+            if r < 0.3:
+                return self.call(inst, "SetupExperiment", 0, 0.0, 0.0, 0, 0.0)
+            if r < 0.6:
+                names = [n for n, v in f.variables.items() if v[2] == "parameter"]
+                name = self.rng.choice(names)
+                vr, kind, _ = f.variables[name]
+                if kind == "Integer":
+                    value = self.rng.choice([0, 1, 2, 3, 5, 8, 80, -1, 7, 600, 2**31 - 1])
+                    return self.call(inst, "SetInteger", (C.c_uint * 1)(vr), 1, (C.c_int * 1)(value))
+                return self.set_reals(inst, [vr], self.real_values(1))
+            status = self.call(inst, "EnterInitializationMode")
+            if status == OK:
+                inst.stage = INIT
+            return status
+        if inst.stage == INIT:
+            if r < 0.3:
+                vrs = f.refs("input", "Real")
+                return self.set_reals(inst, vrs, [self.rng.uniform(-1, 2) for _ in vrs])
+            status = self.call(inst, "ExitInitializationMode")
+            if status == OK:
+                inst.stage = STEPPING
+            return status
+        if inst.stage == STEPPING:
+            if r < 0.35:
+                vrs = f.refs("input", "Real")
+                values = [self.rng.uniform(-1, 2) for _ in vrs] if self.rng.random() < 0.8 else self.real_values(len(vrs))
+                return self.set_reals(inst, vrs, values)
+            if r < 0.6:
+                return self.get_reals(inst, f.refs("output", "Real"))[0]
+            if r < 0.9:
+                return self.step(inst, self.rng.choice([0.1, 0.1, 0.1, 0.05, 0.025]))
+            if r < 0.95:
+                return self.state_round_trip(inst)
+            status = self.call(inst, "Terminate")
+            if status == OK:
+                inst.stage = TERMINATED
+            return status
+        # Terminated or failed: read what may be read, or start over.
+        if r < 0.3:
+            return self.get_reals(inst, f.refs("output", "Real"))[0]
+        status = self.call(inst, "Reset")
+        if status == OK:
+            inst.stage, inst.time = INSTANTIATED, 0.0
+        return status
+
+    def misuse(self, inst):
+        """A call that must fail (or may, and must then say why)."""
+        f = inst.fmu
+        r = self.rng.randrange(12)
+        if r == 0:
+            return self.step(inst, self.rng.choice([0.0, -0.1, math.nan, math.inf, 1e300, 1e5]))
+        if r == 1:
+            return self.call(inst, "DoStep", inst.time + self.rng.choice([1.0, -0.5, math.nan]), 0.1, 1, must_fail=True)
+        if r == 2:
+            out = (C.c_double * 1)()
+            return self.call(inst, "GetReal", (C.c_uint * 1)(9999), 1, out, must_fail=True)
+        if r == 3:   # an Integer read through GetReal
+            ints = f.refs(kind="Integer")
+            return self.call(inst, "GetReal", (C.c_uint * 1)(ints[0]), 1, (C.c_double * 1)(), must_fail=True)
+        if r == 4:
+            vrs = f.refs("input", "Real")
+            return self.set_reals(inst, vrs[:1], [self.rng.choice([math.nan, math.inf, -math.inf])])
+        if r == 5:
+            outs = f.refs("output", "Real")
+            return self.set_reals(inst, outs[:1], [1.0])
+        if 6 <= r <= 8:   # a transition, perhaps from the wrong state
+            name, allowed, after = [("EnterInitializationMode", INSTANTIATED, INIT), ("ExitInitializationMode", INIT, STEPPING),
+                                    ("Terminate", STEPPING, TERMINATED)][r - 6]
+            status = self.call(inst, name, must_fail=inst.stage != allowed)
+            if status == OK:
+                inst.stage = after
+            return status
+        if r == 9:   # an FMU state of the other FMU, or a pointer that was never a state
+            others = [s for i in self.instances if i.fmu is not f for s in i.states]
+            foreign = others[0] if others else C.c_void_p(id(self) | 0x10)
+            return self.call(inst, "SetFMUstate", foreign, must_fail=True)
+        if r == 10:  # a truncated or garbled serialised state
+            blob = self.serialise(inst)
+            if blob is None:
+                return None
+            cut = blob[: self.rng.randrange(len(blob))] if self.rng.random() < 0.7 else b"\x00garbage" + blob
+            state = C.c_void_p()
+            status = self.call(inst, "DeSerializeFMUstate", cut, len(cut), C.byref(state), must_fail=True)
+            return status
+        other = self.fmus[0] if f is self.fmus[1] else self.fmus[1]
+        return self.instantiate(f, guid=other.guid, must_fail=True)
+
+    def serialise(self, inst):
+        state = C.c_void_p()
+        if self.call(inst, "GetFMUstate", C.byref(state)) != OK:
+            return None
+        inst.states.append(state)
+        size = C.c_size_t()
+        if self.call(inst, "SerializedFMUstateSize", state, C.byref(size)) != OK:
+            raise Broken(f"{inst.fmu.identifier}: a state it handed out has no size")
+        buf = C.create_string_buffer(size.value)
+        if self.call(inst, "SerializeFMUstate", state, buf, size.value) != OK:
+            raise Broken(f"{inst.fmu.identifier}: a state it handed out does not serialise")
+        return buf.raw
+
+    def state_round_trip(self, inst):
+        """Take a state, run on, restore the deserialised copy, run the same calls again: the
+        outputs must repeat bit for bit. Every state an FMU hands out must come back."""
+        blob = self.serialise(inst)
+        if blob is None:
+            return None
+        restored = C.c_void_p()
+        if self.call(inst, "DeSerializeFMUstate", blob, len(blob), C.byref(restored)) != OK:
+            raise Broken(f"{inst.fmu.identifier}: its own serialised state (stage {inst.stage}) is refused: {self.log[-1:]}\n{blob[:2000]!r}")
+        inst.states.append(restored)
+        stage, time = inst.stage, inst.time
+        plan = [(self.rng.uniform(-1, 2), self.rng.choice([0.1, 0.05])) for _ in range(self.rng.randrange(1, 6))]
+
+        def run():
+            seen = []
+            for value, h in plan:
+                if inst.stage != STEPPING:
+                    break
+                vrs = inst.fmu.refs("input", "Real")
+                self.set_reals(inst, vrs, [value] * len(vrs))
+                seen.append(self.get_reals(inst, inst.fmu.refs("output", "Real")))
+                seen.append(self.step(inst, h))
+            return seen
+
+        first = run()
+        if self.call(inst, "SetFMUstate", restored) != OK:
+            raise Broken(f"{inst.fmu.identifier}: its own deserialised state cannot be set")
+        inst.stage, inst.time = stage, time
+        second = run()
+        if first != second:
+            raise Broken(f"{inst.fmu.identifier}: a restored state does not repeat its run: {first} vs {second}")
+        return OK
+
+    def run(self, calls):
+        while self.calls < calls:
+            if len(self.instances) < 2 or (len(self.instances) < 4 and self.rng.random() < 0.01):
+                self.instantiate(self.rng.choice(self.fmus))
+                continue
+            inst = self.rng.choice(self.instances)
+            r = self.rng.random()
+            if r < 0.004:
+                self.free(inst)
+            elif r < 0.06:
+                self.misuse(inst)
+            else:
+                self.episode_action(inst)
+            if len(inst.states) > 6 and inst in self.instances:
+                s = inst.states.pop(0)
+                self.call(inst, "FreeFMUstate", C.byref(s))
+        return self.digest.hexdigest()
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--calls", type=int, default=100_000)
+    ap.add_argument("--trace", action="store_true")
+    a = ap.parse_args()
+    walk = Walk(a.seed, a.trace)
+    try:
+        digest = walk.run(a.calls)
+    except Broken as e:
+        print(f"BROKEN (seed {a.seed}, after {walk.calls} calls): {e}")
+        print("last calls:\n  " + "\n  ".join(walk.recent))
+        print(f"replay: python tests/fmi_fuzz.py --seed {a.seed} --calls {walk.calls} --trace")
+        return 1
+    finally:
+        walk.close()
+    print(f"calls={walk.calls} digest={digest} " + " ".join(f"{k}={v}" for k, v in sorted(walk.counts.items())))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
