@@ -168,3 +168,13 @@ def test_the_fmus_ship_the_golden_files_as_their_reference(fmus):
             for n in names:
                 with open(os.path.join(GOLDEN, n), "rb") as f:
                     assert z.read("extra/reference/" + n) == f.read(), (fmu, n)
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_the_active_set_solver_through_fmpy_equals_cosim_bit_for_bit(fmus, cosim, tmp_path, mode):
+    rows = cosimulate(*fmus, feedback=mode, sigma=1e-3, seed=2, controller_parameters={"qp_solver": 1})
+    for via in ([], ["--via-fmu"]):
+        out = tmp_path / ("fmu" if via else "in-process")
+        cosim("run", "--feedback", mode, "--sigma", "1e-3", "--seed", "2", "--qp-solver", "active-set",
+              "--out", str(out), *via)
+        assert_bit_identical(rows, read_csv(out / "trajectory.csv"), f"active set, {mode}, {via or 'in process'}")

@@ -386,3 +386,22 @@ def test_a_state_captured_in_the_error_state_round_trips(fmus, log):
     s.fmu.freeFMUstate(state)
     s.fmu.freeFMUstate(again)
     s.close()
+
+
+def test_hildreth_stopping_at_its_limit_is_visible_and_warned_once(fmus, log):
+    plant = Slave(fmus[0], log, "plant").start(sigma_z=1e-3, sigma_theta=1e-3, seed=0)
+    ctl = Slave(fmus[1], log, "controller").start(feedback=1, qp_max_iter=2)
+    unconverged = 0
+    for k in range(300):
+        z, w, theta, q, zm, thm = plant.get("z", "w", "theta", "q", "z_meas", "theta_meas")
+        ctl.set(z_meas=zm, theta_meas=thm, w_meas=w, q_meas=q)
+        u = ctl.get("T_vf", "T_vr")
+        unconverged += ctl.fmu.getInteger([ctl.vr["qp_converged"]])[0] == 0
+        plant.set(T_vf=u[0], T_vr=u[1])
+        plant.fmu.doStep(k * 0.1, 0.1)
+        ctl.fmu.doStep(k * 0.1, 0.1)
+    warnings = [m for s, _, m in log.messages if s == 1]
+    assert unconverged > 10, unconverged
+    assert len(warnings) == 1 and "iteration limit (qp_max_iter = 2)" in warnings[0], warnings
+    plant.close()
+    ctl.close()

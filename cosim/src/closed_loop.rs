@@ -103,6 +103,14 @@ pub struct Row {
     pub dT_vf: f64,
     pub dT_vr: f64,
     pub qp_iterations: usize,
+    /// Whether the QP met its stopping rule; not a column of trajectory.csv (its count is in
+    /// summary.json), so the file format stays as it is.
+    #[serde(skip_serializing, default = "converged")]
+    pub qp_converged: bool,
+}
+
+fn converged() -> bool {
+    true
 }
 
 /// Builds the in-process units of a scenario.
@@ -148,6 +156,7 @@ pub fn run(
             dT_vf: c.dT_vf,
             dT_vr: c.dT_vr,
             qp_iterations: c.qp_iterations,
+            qp_converged: c.qp_converged,
         });
         if k == n {
             break;

@@ -220,6 +220,9 @@ pub fn named_value(parameter: &str, text: &str) -> Result<Value, String> {
         "feedback" => fmu_controller::Feedback::from_name(text)
             .map(|f| Value::Integer(f as i64))
             .ok_or_else(|| format!("unknown feedback mode `{text}` (expected full-state, difference, polynomial or kalman)")),
+        "qp_solver" => fmu_controller::QpSolver::from_name(text)
+            .map(|q| Value::Integer(q as i64))
+            .ok_or_else(|| format!("unknown QP solver `{text}` (expected hildreth or active-set)")),
         _ => Err(format!("parameter `{parameter}` = {text:?} is not a number")),
     }
 }

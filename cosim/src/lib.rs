@@ -1,6 +1,7 @@
 //! Co-simulation master for the Delphin2 depth/pitch MPC study: the closed loop of SPEC §3,
 //! scenarios, statistics, sweeps, the paper's figures, and the files they are written to.
 
+pub mod bench;
 pub mod closed_loop;
 pub mod fmu_host;
 pub mod open_loop;

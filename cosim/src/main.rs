@@ -10,7 +10,7 @@ use cosim::scenario::Scenario;
 use cosim::sweep::{self, Grid};
 use cosim::via_fmu::FmuPair;
 use cosim::{open_loop, output, plot, run_in_process, summarize, Error};
-use fmu_controller::Feedback;
+use fmu_controller::{Feedback, QpSolver};
 use indicatif::{ProgressBar, ProgressStyle};
 
 #[derive(Parser)]
@@ -31,6 +31,22 @@ enum Command {
     /// The plant alone under a thrust table (CSV `t, T_vf, T_vr`, each row held until the
     /// next): plant.csv with the applied thrusts and the outputs at every sample.
     Plant(PlantArgs),
+    /// One controller sample timed on recorded closed-loop inputs, every feedback mode at
+    /// σ_n = 0 and 1e-3, both QP solvers: bench.json (a benchmark, not a test).
+    Bench(BenchArgs),
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    /// Scenario file (TOML); its controller parameters are the ones timed.
+    #[arg(long, value_name = "F.toml")]
+    scenario: Option<PathBuf>,
+    /// Output directory.
+    #[arg(long, value_name = "DIR", default_value = "out/bench")]
+    out: PathBuf,
+    /// Replays of the 1000 recorded samples per case and solver.
+    #[arg(long, default_value_t = 5)]
+    passes: usize,
 }
 
 #[derive(Args)]
@@ -47,6 +63,9 @@ struct Common {
     /// Where Delphin2DepthPitch.fmu and MpcDepthPitch.fmu are (`cargo xtask fmus` puts them in target/fmu).
     #[arg(long, value_name = "DIR", default_value = "target/fmu")]
     fmu_dir: PathBuf,
+    /// QP solver for the thrust limits: hildreth (the paper's) or active-set (exact).
+    #[arg(long, value_parser = parse_qp_solver)]
+    qp_solver: Option<QpSolver>,
 }
 
 /// How runs are executed: in process, or through the FMUs (loaded once).
@@ -148,11 +167,19 @@ fn parse_feedback(s: &str) -> Result<Feedback, String> {
     Feedback::from_name(s).ok_or_else(|| format!("unknown feedback mode `{s}` (expected full-state, difference, polynomial or kalman)"))
 }
 
+fn parse_qp_solver(s: &str) -> Result<QpSolver, String> {
+    QpSolver::from_name(s).ok_or_else(|| format!("unknown QP solver `{s}` (expected hildreth or active-set)"))
+}
+
 fn base_scenario(c: &Common) -> Result<Scenario, Error> {
-    Ok(match &c.scenario {
+    let mut s = match &c.scenario {
         Some(path) => Scenario::from_toml_file(path)?,
         None => Scenario::default(),
-    })
+    };
+    if let Some(q) = c.qp_solver {
+        s.controller.qp_solver = q;
+    }
+    Ok(s)
 }
 
 fn progress(len: usize, what: &str) -> ProgressBar {
@@ -261,6 +288,31 @@ fn plant_cmd(args: PlantArgs) -> Result<(), Error> {
     Ok(())
 }
 
+fn bench_cmd(args: BenchArgs) -> Result<(), Error> {
+    let base = match &args.scenario {
+        Some(path) => Scenario::from_toml_file(path)?,
+        None => Scenario::default(),
+    };
+    base.validate()?;
+    if args.passes == 0 {
+        return Err(Error::Argument("--passes must be at least 1".into()));
+    }
+    let report = cosim::bench::run(&base, args.passes)?;
+    output::create_dir(&args.out)?;
+    output::write_json(&args.out.join("bench.json"), &report)?;
+    println!("{:<11} {:>5} {:>10} {:>8} {:>8} {:>8} {:>6}", "mode", "σ_n", "solver", "median", "p90", "p99", "active");
+    for (mode, by_sigma) in &report {
+        for (sigma, cell) in by_sigma {
+            for solver in QpSolver::ALL {
+                let f = &cell[solver.name()];
+                println!("{mode:<11} {sigma:>5} {:>10} {:>6.2}µs {:>6.2}µs {:>6.2}µs {:>6}", solver.name(), f["median_us"].as_f64().unwrap_or(0.0), f["p90_us"].as_f64().unwrap_or(0.0), f["p99_us"].as_f64().unwrap_or(0.0), f["max_active"]);
+            }
+        }
+    }
+    println!("written to {}", args.out.join("bench.json").display());
+    Ok(())
+}
+
 fn paper_cmd(args: PaperArgs) -> Result<(), Error> {
     let base = base_scenario(&args.common)?;
     base.validate()?;
@@ -282,6 +334,7 @@ fn main() -> ExitCode {
         Command::Sweep(a) => sweep_cmd(a),
         Command::Paper(a) => paper_cmd(a),
         Command::Plant(a) => plant_cmd(a),
+        Command::Bench(a) => bench_cmd(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -39,6 +39,9 @@ pub struct Summary {
     /// First time after which z stays within 2% of the step of the set-point; None if never.
     pub settling_time: Option<f64>,
     pub max_qp_iterations: usize,
+    /// The QP solver, and the samples where it stopped at its iteration limit.
+    pub qp_solver: String,
+    pub qp_unconverged: usize,
 }
 
 /// Rows inside the statistics window, t ≥ 0.25·duration (by index, so no rounding of t).
@@ -83,6 +86,8 @@ pub fn summarize(s: &Scenario, rows: &[Row]) -> Summary {
         overshoot,
         settling_time,
         max_qp_iterations: rows.iter().map(|r| r.qp_iterations).max().unwrap_or(0),
+        qp_solver: s.controller.qp_solver.name().to_string(),
+        qp_unconverged: rows.iter().filter(|r| !r.qp_converged).count(),
     }
 }
 
@@ -116,6 +121,6 @@ mod tests {
     }
 
     fn zero_row() -> Row {
-        Row { t: 0.0, z: 0.0, w: 0.0, theta: 0.0, q: 0.0, z_meas: 0.0, theta_meas: 0.0, z_ref: 1.0, theta_ref: 0.0, T_vf: 0.0, T_vr: 0.0, dT_vf: 0.0, dT_vr: 0.0, qp_iterations: 0 }
+        Row { t: 0.0, z: 0.0, w: 0.0, theta: 0.0, q: 0.0, z_meas: 0.0, theta_meas: 0.0, z_ref: 1.0, theta_ref: 0.0, T_vf: 0.0, T_vr: 0.0, dT_vf: 0.0, dT_vr: 0.0, qp_iterations: 0, qp_converged: true }
     }
 }

@@ -64,7 +64,7 @@ const PLANT_OUTPUTS: [&str; 6] = ["z", "w", "theta", "q", "z_meas", "theta_meas"
 const PLANT_INPUTS: [&str; 2] = ["T_vf", "T_vr"];
 const CONTROLLER_INPUTS: [&str; 6] = ["z_meas", "theta_meas", "w_meas", "q_meas", "z_ref", "theta_ref"];
 const CONTROLLER_REAL_OUTPUTS: [&str; 4] = ["T_vf", "T_vr", "dT_vf", "dT_vr"];
-const CONTROLLER_INTEGER_OUTPUTS: [&str; 2] = ["qp_iterations", "active_constraints"];
+const CONTROLLER_INTEGER_OUTPUTS: [&str; 3] = ["qp_iterations", "active_constraints", "qp_converged"];
 
 pub struct FmuPlant {
     fmu: FmuInstance,
@@ -115,10 +115,10 @@ impl ControllerUnit for FmuController {
         self.fmu.set_reals(&self.inputs, &[i.z_meas, i.theta_meas, i.w_meas, i.q_meas, i.z_ref, i.theta_ref])
     }
     fn outputs(&mut self) -> Result<ControllerOutputs, String> {
-        let (mut r, mut n) = ([0.0; 4], [0i32; 2]);
+        let (mut r, mut n) = ([0.0; 4], [0i32; 3]);
         self.fmu.get_reals(&self.real_outputs, &mut r)?;
         self.fmu.get_integers(&self.integer_outputs, &mut n)?;
-        Ok(ControllerOutputs { T_vf: r[0], T_vr: r[1], dT_vf: r[2], dT_vr: r[3], qp_iterations: n[0].max(0) as usize, active_constraints: n[1].max(0) as usize })
+        Ok(ControllerOutputs { T_vf: r[0], T_vr: r[1], dT_vf: r[2], dT_vr: r[3], qp_iterations: n[0].max(0) as usize, active_constraints: n[1].max(0) as usize, qp_converged: n[2] != 0 })
     }
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), String> {
         self.fmu.do_step(t, h)

@@ -285,6 +285,9 @@ impl<M: Model> Instance<M> {
         let inputs = self.core.inputs;
         let model = self.core.model.as_mut().ok_or("no model: initialisation did not complete")?;
         model.do_step(&inputs, t, h)?;
+        if let Some(warning) = model.warning() {
+            self.log(sys::fmi2Status_fmi2Warning, 1, &format!("fmi2DoStep: {warning}"));
+        }
         self.core.time = t + h;
         self.core.outputs = None;
         self.core.inputs_set = false;

@@ -119,6 +119,11 @@ pub trait Model: Sized + Clone + 'static {
     /// Advances from `time` by `h` with `inputs`. Must leave the model unchanged on error.
     fn do_step(&mut self, inputs: &Self::Inputs, time: f64, h: f64) -> Result<(), String>;
 
+    /// A warning from the last step, logged once through the environment's logger.
+    fn warning(&mut self) -> Option<String> {
+        None
+    }
+
     fn memory(&self) -> Self::Memory;
 
     /// Rebuilds a model from its parameters and saved memory.

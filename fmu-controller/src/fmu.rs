@@ -15,7 +15,7 @@ use fmi2_export::units::*;
 use fmi2_export::{count_output, count_parameter, real_input, real_output, real_parameter, Access, Model, ModelInfo, Variable};
 use serde::{Deserialize, Serialize};
 
-use crate::{Controller, ControllerInputs, ControllerMemory, ControllerOutputs, ControllerParams, Feedback};
+use crate::{Controller, ControllerInputs, ControllerMemory, ControllerOutputs, ControllerParams, Feedback, QpSolver};
 
 #[derive(Debug, Clone)]
 pub struct ControllerFmu {
@@ -23,6 +23,9 @@ pub struct ControllerFmu {
     start_time: f64,
     /// The outputs of the last committed sample, held between grid points.
     held: ControllerOutputs,
+    /// Whether this run has warned about a QP stopped at its iteration limit (once a run).
+    warned: bool,
+    warning: Option<String>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -49,7 +52,7 @@ impl ControllerFmu {
     }
 
     fn initial_outputs(p: &ControllerParams) -> ControllerOutputs {
-        ControllerOutputs { T_vf: p.u_start, T_vr: p.u_start, dT_vf: 0.0, dT_vr: 0.0, qp_iterations: 0, active_constraints: 0 }
+        ControllerOutputs { T_vf: p.u_start, T_vr: p.u_start, dT_vf: 0.0, dT_vr: 0.0, qp_iterations: 0, active_constraints: 0, qp_converged: true }
     }
 }
 
@@ -62,7 +65,7 @@ fn set_feedback(p: &mut ControllerParams, v: i32) -> Result<(), String> {
     Ok(())
 }
 
-static VARIABLES: [Variable<ControllerFmu>; 41] = [
+static VARIABLES: [Variable<ControllerFmu>; 43] = [
     count_parameter!(0, "Np", Np: usize, "Prediction horizon [samples]"),
     count_parameter!(1, "Nc", Nc: usize, "Control horizon [samples], at most Np"),
     count_parameter!(2, "constrained_moves", constrained_moves: usize, "Number of leading moves of the control horizon the thrust constraints apply to (0: unconstrained, 1: as the vehicle code)"),
@@ -105,7 +108,20 @@ static VARIABLES: [Variable<ControllerFmu>; 41] = [
     count_output!(38, "qp_iterations", qp_iterations, "Hildreth dual sweeps at this sample (0: the unconstrained optimum was feasible)"),
     count_output!(39, "active_constraints", active_constraints, "Constraints with a positive multiplier at this sample"),
     count_parameter!(40, "delay_compensation", delay_compensation: usize, "Known command delay in samples to compensate by predicting the state over the commands in flight (0: off)"),
+    Variable { name: "qp_solver", value_reference: 41, description: "QP solver for the thrust limits: 0 Hildreth (the paper's, stops at qp_tol), 1 exact dual active set (Goldfarb–Idnani, warm-started from the last sample's active set)", quantity: None,
+        access: Access::IntegerParameter { get: qp_solver_index, set: set_qp_solver } },
+    Variable { name: "qp_converged", value_reference: 42, description: "1 when the QP met its stopping rule at this sample, 0 when it stopped at its iteration limit (the command is then the best iterate, clipped onto the limits)", quantity: None,
+        access: Access::IntegerOutput { get: |o| i32::from(o.qp_converged) } },
 ];
+
+fn qp_solver_index(p: &ControllerParams) -> i32 {
+    p.qp_solver as i32
+}
+
+fn set_qp_solver(p: &mut ControllerParams, v: i32) -> Result<(), String> {
+    p.qp_solver = QpSolver::from_index(v as i64).ok_or_else(|| format!("parameter `qp_solver` = {v} is not one of 0 (hildreth), 1 (active-set)"))?;
+    Ok(())
+}
 
 impl Model for ControllerFmu {
     type Params = ControllerParams;
@@ -133,7 +149,7 @@ impl Model for ControllerFmu {
 
     fn build(params: &ControllerParams, start_time: f64) -> Result<Self, String> {
         let controller = Controller::new(params.clone()).map_err(|e| e.to_string())?;
-        Ok(Self { controller, start_time, held: Self::initial_outputs(params) })
+        Ok(Self { controller, start_time, held: Self::initial_outputs(params), warned: false, warning: None })
     }
 
     fn outputs(&mut self, inputs: &ControllerInputs, time: f64, inputs_set: bool) -> Result<ControllerOutputs, String> {
@@ -156,9 +172,20 @@ impl Model for ControllerFmu {
             if k == self.controller.samples() {
                 self.controller.evaluate(inputs).map_err(|e| e.to_string())?;
                 self.held = self.controller.commit().map_err(|e| e.to_string())?;
+                if !self.held.qp_converged && !self.warned {
+                    self.warned = true;
+                    self.warning = Some(format!(
+                        "the QP stopped at its iteration limit (qp_max_iter = {}) at t = {time}; the command is its best iterate clipped onto the limits (qp_converged = 0 marks each such sample; this is said once a run)",
+                        self.controller.params().qp_max_iter
+                    ));
+                }
             }
         }
         Ok(())
+    }
+
+    fn warning(&mut self) -> Option<String> {
+        self.warning.take()
     }
 
     fn memory(&self) -> ControllerFmuMemory {
@@ -195,7 +222,7 @@ mod tests {
     fn outputs_depend_on_every_input_and_variables_are_dense() {
         let xml = fmi2_export::description::model_description_xml::<ControllerFmu>();
         // Inputs are variables 29..=34 (1-based); every output lists them.
-        assert_eq!(xml.matches("dependencies=\"29 30 31 32 33 34\"").count(), 6, "{xml}");
+        assert_eq!(xml.matches("dependencies=\"29 30 31 32 33 34\"").count(), 7, "{xml}");
         assert!(VARIABLES.iter().enumerate().all(|(i, v)| v.value_reference as usize == i));
         assert!(xml.contains("name=\"feedback\""));
     }

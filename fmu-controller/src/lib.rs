@@ -13,6 +13,7 @@
 
 #![allow(non_snake_case)] // parameter names follow the paper and the FMU variables (Np, Nc, W, I_y, ...)
 
+pub mod active_set;
 pub mod feedback;
 pub mod fmu;
 pub mod model;
@@ -24,7 +25,9 @@ use serde::{Deserialize, Serialize};
 pub use feedback::Feedback;
 use feedback::{kalman_gain, Mat6x2Gain, SignalHistory, Vec6};
 use model::{Augmented, N_AUG, N_U, N_Y};
+use active_set::ActiveSet;
 use qp::{Hildreth, QpReport};
+pub use qp::QpSolver;
 
 /// Every parameter of the controller with the defaults of SPEC §2.
 ///
@@ -79,6 +82,8 @@ pub struct ControllerParams {
     /// Known command delay [samples] to compensate (0: off): the state is predicted forward
     /// over the commands still in flight before the QP is solved.
     pub delay_compensation: usize,
+    /// Which QP solver enforces the limits (Hildreth, the paper's, by default).
+    pub qp_solver: QpSolver,
 }
 
 impl Default for ControllerParams {
@@ -113,6 +118,7 @@ impl Default for ControllerParams {
             kalman_q_force: 1e-2,
             kalman_q_state: 1e-12,
             delay_compensation: 0,
+            qp_solver: QpSolver::Hildreth,
         }
     }
 }
@@ -272,6 +278,14 @@ pub struct ControllerOutputs {
     pub dT_vr: f64,
     pub qp_iterations: usize,
     pub active_constraints: usize,
+    /// False when the QP stopped at its iteration limit (Hildreth's `qp_max_iter`) or found
+    /// the limits inconsistent; the command is then the best iterate, clipped onto the limits.
+    #[serde(default = "yes")]
+    pub qp_converged: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 /// What persists from one sample to the next; with the parameters it is the whole state of
@@ -292,6 +306,9 @@ pub struct ControllerMemory {
     /// Δu of the last `delay_compensation` commits, oldest first (commands still in flight).
     #[serde(default)]
     pub in_flight: Vec<[f64; 2]>,
+    /// The active set of the last committed sample (the active-set solver's warm start).
+    #[serde(default)]
+    pub qp_active: Vec<usize>,
 }
 
 /// An evaluated, not yet committed sample.
@@ -303,6 +320,13 @@ struct Pending {
     outputs: ControllerOutputs,
 }
 
+/// The QP solver a controller was built with.
+#[derive(Debug, Clone)]
+enum Qp {
+    Hildreth(Hildreth),
+    ActiveSet(Box<ActiveSet>),
+}
+
 #[derive(Debug, Clone)]
 pub struct Controller {
     params: ControllerParams,
@@ -311,7 +335,7 @@ pub struct Controller {
     g_x: DMatrix<f64>,
     /// E⁻¹ΦᵀS, with S stacking the 2×2 identity Np times (R_s = S·r).
     g_r: DMatrix<f64>,
-    qp: Hildreth,
+    qp: Qp,
     kalman: Option<Mat6x2Gain>,
     /// A^d and A^j·B (j < d) for the delay compensation over d samples.
     delay_a: model::Mat6,
@@ -357,7 +381,14 @@ impl Controller {
         if !(aug.a.iter().chain(aug.b.iter()).chain(g_x.iter()).chain(g_r.iter()).all(|v| v.is_finite())) {
             return Err(invalid("dt", params.dt, "with these model parameters (m_z, I_y, k_z, k_q, W, z_g, r_w) the prediction model is not finite"));
         }
-        let qp = Hildreth::new(&e_inv, constraint_matrix(params.Nc, params.constrained_moves), params.qp_max_iter, params.qp_tol);
+        let m = constraint_matrix(params.Nc, params.constrained_moves);
+        let qp = match params.qp_solver {
+            QpSolver::Hildreth => Qp::Hildreth(Hildreth::new(&e_inv, m, params.qp_max_iter, params.qp_tol)),
+            // At most one add or drop per constraint and variable per pass, with margin.
+            QpSolver::ActiveSet => Qp::ActiveSet(Box::new(
+                ActiveSet::new(&e, &m, 4 * (m.nrows() + nu)).ok_or_else(|| invalid("r_w", params.r_w, "the cost Hessian ΦᵀΦ + r_w·I is not positive definite"))?,
+            )),
+        };
         let kalman = match params.feedback {
             Feedback::Kalman => Some(
                 kalman_gain(
@@ -370,7 +401,10 @@ impl Controller {
             ),
             _ => None,
         };
-        let rows = qp.constraints();
+        let rows = match &qp {
+            Qp::Hildreth(h) => h.constraints(),
+            Qp::ActiveSet(a) => a.constraints(),
+        };
         let d = params.delay_compensation;
         let mut delay_ab = Vec::with_capacity(d);
         let mut a_pow = model::Mat6::identity();
@@ -442,6 +476,7 @@ impl Controller {
             dT_vr: du[1],
             qp_iterations: report.sweeps,
             active_constraints: report.active,
+            qp_converged: report.converged,
         };
         let command = [outputs.T_vf, outputs.T_vr, outputs.dT_vf, outputs.dT_vr];
         if command.iter().chain(&xm).chain(&x).any(|v| !v.is_finite()) {
@@ -487,6 +522,9 @@ impl Controller {
         }
         if x_prior.is_some() {
             self.x_prior = x_prior;
+        }
+        if let Qp::ActiveSet(a) = &mut self.qp {
+            a.commit();
         }
         self.samples += 1;
         Ok(p.outputs)
@@ -557,7 +595,10 @@ impl Controller {
             self.gamma[2 * block + i] = p.u_max - self.u_prev[j];
             self.gamma[3 * block + i] = self.u_prev[j] - p.u_min;
         }
-        self.qp.solve(&mut self.du, &self.gamma)
+        match &mut self.qp {
+            Qp::Hildreth(h) => h.solve(&mut self.du, &self.gamma),
+            Qp::ActiveSet(a) => a.solve(self.du.as_mut_slice(), self.gamma.as_slice()),
+        }
     }
 
     /// The first move of ΔU as applied. Hildreth's iteration stops at a tolerance, so its
@@ -585,6 +626,10 @@ impl Controller {
             x_prior: self.x_prior.map(Into::into),
             samples: self.samples,
             in_flight: self.in_flight.iter().copied().collect(),
+            qp_active: match &self.qp {
+                Qp::ActiveSet(a) => a.warm_start().to_vec(),
+                Qp::Hildreth(_) => Vec::new(),
+            },
         }
     }
 
@@ -603,7 +648,18 @@ impl Controller {
         if let Some(v) = values.into_iter().find(|v| !v.is_finite() || v.abs() > MAX_RESTORED) {
             return Err(ControllerError::BadState(format!("value {v} is not finite or beyond ±{MAX_RESTORED:e}")));
         }
+        match &mut self.qp {
+            Qp::ActiveSet(a) => {
+                let mut check = a.clone();
+                check.set_warm_start(&m.qp_active).map_err(ControllerError::BadState)?;
+            }
+            Qp::Hildreth(_) if !m.qp_active.is_empty() => return Err(ControllerError::BadState("an active set for the Hildreth solver".into())),
+            Qp::Hildreth(_) => {}
+        }
         // Every check is done: nothing is changed unless the whole memory fits.
+        if let Qp::ActiveSet(a) = &mut self.qp {
+            a.set_warm_start(&m.qp_active).map_err(ControllerError::BadState)?;
+        }
         self.u_prev = m.u_prev;
         self.prev_xm = m.prev_xm;
         self.z_hist.restore(&m.z_history);

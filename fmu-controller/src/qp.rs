@@ -12,6 +12,7 @@
 //! allocates nothing.
 
 use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone)]
 pub struct Hildreth {
@@ -32,12 +33,49 @@ pub struct Hildreth {
 /// What a solve did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct QpReport {
-    /// Dual sweeps taken (0 when the unconstrained optimum was feasible).
+    /// Hildreth: dual sweeps taken; active set: constraints added and dropped (0 when the
+    /// unconstrained optimum was feasible).
     pub sweeps: usize,
     /// Constraints with a positive multiplier.
     pub active: usize,
     /// False when the sweep limit was reached before the tolerance.
     pub converged: bool,
+}
+
+/// Which QP solver enforces the limits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum QpSolver {
+    /// Hildreth's dual coordinate descent, the paper's method (stops at a tolerance).
+    #[default]
+    Hildreth = 0,
+    /// The exact dual active-set method of Goldfarb and Idnani ([`crate::active_set`]).
+    ActiveSet = 1,
+}
+
+impl QpSolver {
+    pub const ALL: [QpSolver; 2] = [QpSolver::Hildreth, QpSolver::ActiveSet];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            QpSolver::Hildreth => "hildreth",
+            QpSolver::ActiveSet => "active-set",
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|q| q.name() == s)
+    }
+
+    pub fn from_index(i: i64) -> Option<Self> {
+        Self::ALL.into_iter().find(|q| *q as i64 == i)
+    }
+}
+
+impl std::fmt::Display for QpSolver {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 impl Hildreth {

@@ -141,15 +141,15 @@ fn evaluate_is_repeatable_and_commits_nothing() {
 
 #[test]
 fn a_sample_allocates_nothing() {
-    for feedback in Feedback::ALL {
-        let mut ctl = Controller::new(ControllerParams { feedback, ..Default::default() }).unwrap();
+    for (feedback, qp_solver) in Feedback::ALL.into_iter().flat_map(|f| QpSolver::ALL.map(|q| (f, q))) {
+        let mut ctl = Controller::new(ControllerParams { feedback, qp_solver, ..Default::default() }).unwrap();
         let mut inputs = ControllerInputs::default();
         // Far from the set-point the constraints are active; near it they are not.
         for k in 0..50 {
             inputs.z_meas = 0.02 * k as f64;
             let before = allocations();
             let out = ctl.sample(&inputs).unwrap();
-            assert_eq!(allocations(), before, "{feedback}: sample {k} allocated ({out:?})");
+            assert_eq!(allocations(), before, "{feedback}, {qp_solver}: sample {k} allocated ({out:?})");
         }
     }
 }
@@ -280,5 +280,110 @@ fn horizon_and_sweep_bounds_are_named() {
             Err(ControllerError::InvalidParameter { name: n, .. }) => assert_eq!(n, name),
             other => panic!("{name}: {other:?}"),
         }
+    }
+}
+
+/// The QPs of a noisy closed loop (difference feedback, σ_n = 1e-3, the regime where most
+/// samples have active constraints): E, M and per sample (x*, γ).
+fn recorded_noisy_qps(samples: usize) -> (DMatrix<f64>, DMatrix<f64>, Vec<(DVector<f64>, DVector<f64>)>) {
+    let params = ControllerParams { feedback: Feedback::Difference, ..Default::default() };
+    let mut ctl = Controller::new(params.clone()).unwrap();
+    let (_, phi) = ctl.augmented_model().prediction(params.Np, params.Nc);
+    let nu = N_U * params.Nc;
+    let e = phi.transpose() * &phi + DMatrix::<f64>::identity(nu, nu) * params.r_w;
+    let m = constraint_matrix(params.Nc, params.constrained_moves);
+    let mut plant = Plant::new(PlantParams { sigma_z: 1e-3, sigma_theta: 1e-3, ..Default::default() }).unwrap();
+    let mut qps = Vec::new();
+    for _ in 0..samples {
+        let out = ctl.evaluate(&inputs_from(&plant.outputs(), Feedback::Difference)).unwrap();
+        let x_star = &ctl.g_r * &ctl.r - &ctl.g_x * &ctl.x_aug;
+        qps.push((x_star, ctl.gamma.clone()));
+        ctl.commit().unwrap();
+        plant.set_input(out.T_vf, out.T_vr).unwrap();
+        plant.step(0.1).unwrap();
+    }
+    (e, m, qps)
+}
+
+/// Checks the KKT conditions at (x, λ); returns the largest violation of each.
+fn kkt(e: &DMatrix<f64>, m: &DMatrix<f64>, x_star: &DVector<f64>, gamma: &DVector<f64>, x: &DVector<f64>, lambda: &DVector<f64>) -> [f64; 3] {
+    let f = -(e * x_star);
+    let slack = gamma - m * x;
+    let primal = slack.iter().fold(0.0f64, |a, &s| a.max(-s));
+    let complementarity = lambda.iter().zip(slack.iter()).fold(0.0f64, |a, (l, s)| a.max((l * s).abs()));
+    let stationarity = (e * x + f + m.transpose() * lambda).amax();
+    assert!(lambda.iter().all(|&l| l >= 0.0), "dual feasibility");
+    [primal, complementarity, stationarity]
+}
+
+#[test]
+fn both_solvers_meet_the_kkt_conditions_on_noisy_closed_loop_qps() {
+    let (e, m, qps) = recorded_noisy_qps(400);
+    let e_inv = e.clone().try_inverse().unwrap();
+    let mut exact = ActiveSet::new(&e, &m, 1000).unwrap();
+    let mut hildreth = Hildreth::new(&e_inv, m.clone(), 100, 1e-8);
+    let (mut constrained, mut worst_hildreth, mut worst_gap) = (0, [0.0f64; 3], 0.0f64);
+    for (x_star, gamma) in &qps {
+        let mut x = x_star.clone();
+        let report = exact.solve(x.as_mut_slice(), gamma.as_slice());
+        exact.commit();
+        assert!(report.converged);
+        let lambda = DVector::from_row_slice(exact.multipliers());
+        let [p, c, s] = kkt(&e, &m, x_star, gamma, &x, &lambda);
+        assert!(p <= 1e-9 && c <= 1e-9 && s <= 1e-9, "active set: primal {p:e}, complementarity {c:e}, stationarity {s:e}");
+        // An independent certificate: the equality-constrained optimum on the active rows,
+        // from a dense LU of the KKT system, is the same point.
+        let act: Vec<usize> = (0..m.nrows()).filter(|&i| lambda[i] > 0.0).collect();
+        if !act.is_empty() {
+            constrained += 1;
+            let (n, q) = (e.nrows(), act.len());
+            let mut k = DMatrix::zeros(n + q, n + q);
+            let mut rhs = DVector::zeros(n + q);
+            k.view_mut((0, 0), (n, n)).copy_from(&e);
+            rhs.rows_mut(0, n).copy_from(&(&e * x_star));
+            for (j, &i) in act.iter().enumerate() {
+                for c in 0..n {
+                    k[(n + j, c)] = m[(i, c)];
+                    k[(c, n + j)] = m[(i, c)];
+                }
+                rhs[n + j] = gamma[i];
+            }
+            let sol = k.lu().solve(&rhs).expect("the active rows are independent");
+            let gap = (sol.rows(0, n) - &x).amax();
+            assert!(gap <= 1e-9, "active set differs from the reference optimum by {gap:e}");
+        }
+        let mut xh = x_star.clone();
+        hildreth.solve(&mut xh, gamma);
+        let lh = hildreth.multipliers().clone();
+        let kh = kkt(&e, &m, x_star, gamma, &xh, &lh);
+        for i in 0..3 {
+            worst_hildreth[i] = worst_hildreth[i].max(kh[i]);
+        }
+        worst_gap = worst_gap.max((&xh - &x).amax());
+    }
+    assert!(constrained > 300, "only {constrained} of 400 noisy QPs had active constraints");
+    // Hildreth stops at ‖Δλ‖² < 1e-8 or 100 sweeps: close to, not at, the optimum.
+    assert!(worst_hildreth[0] < 1e-3 && worst_gap < 1e-2, "Hildreth: KKT {worst_hildreth:?}, gap {worst_gap:e}");
+}
+
+#[test]
+fn the_active_set_controller_is_bit_identical_after_a_restore() {
+    let params = ControllerParams { feedback: Feedback::Difference, qp_solver: QpSolver::ActiveSet, ..Default::default() };
+    let mut plant = Plant::new(PlantParams { sigma_z: 1e-3, sigma_theta: 1e-3, ..Default::default() }).unwrap();
+    let mut ctl = Controller::new(params.clone()).unwrap();
+    for _ in 0..50 {
+        let o = ctl.sample(&inputs_from(&plant.outputs(), Feedback::Difference)).unwrap();
+        plant.set_input(o.T_vf, o.T_vr).unwrap();
+        plant.step(0.1).unwrap();
+    }
+    assert!(!ctl.memory().qp_active.is_empty(), "the warm start is part of the memory");
+    let mut copy = Controller::new(params).unwrap();
+    copy.restore(&ctl.memory()).unwrap();
+    for _ in 0..50 {
+        let inputs = inputs_from(&plant.outputs(), Feedback::Difference);
+        let (a, b) = (ctl.sample(&inputs).unwrap(), copy.sample(&inputs).unwrap());
+        assert_eq!(a, b);
+        plant.set_input(a.T_vf, a.T_vr).unwrap();
+        plant.step(0.1).unwrap();
     }
 }

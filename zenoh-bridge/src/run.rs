@@ -277,6 +277,7 @@ fn delphin_files<'a>(system: &System, scenario: &Scenario, find: &dyn Fn(&str, u
             dT_vf: cv("dT_vf"),
             dT_vr: cv("dT_vr"),
             qp_iterations: c.map_or(0, |c| v(c, "qp_iterations") as usize),
+            qp_converged: c.is_none_or(|c| v(c, "qp_converged") != 0.0),
         });
     }
     if system.mode == Mode::Lockstep && missing_controller > 0 {

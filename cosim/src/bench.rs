@@ -1,0 +1,128 @@
+//! `cosim bench`: one controller sample (feedback + QP) timed on the regime that costs.
+//!
+//! For every feedback mode at σ_n = 0 and 1e-3, the controller inputs of 1000 consecutive
+//! samples of a closed loop (seed 0, Hildreth) are recorded once, then replayed through
+//! `Controller::evaluate` + `commit` with each QP solver, timing every sample. The replay feeds
+//! both solvers the same inputs, so their figures compare the same QPs.
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use fmu_controller::{Controller, ControllerInputs, Feedback, QpSolver};
+use serde::Serialize;
+
+use crate::closed_loop::{in_process_units, wire, ControllerUnit, PlantUnit};
+use crate::scenario::Scenario;
+use crate::Error;
+
+/// Samples recorded per case.
+pub const SAMPLES: usize = 1000;
+/// The noise levels, keyed as in bench.json.
+pub const SIGMAS: [(&str, f64); 2] = [("0", 0.0), ("1e-3", 1e-3)];
+
+/// Timings of one solver on one case.
+#[derive(Debug, Clone, Serialize)]
+pub struct Figures {
+    pub median_us: f64,
+    pub p90_us: f64,
+    pub p99_us: f64,
+    pub max_us: f64,
+    /// Most constraints active at once.
+    pub max_active: usize,
+    /// Samples with any active constraint.
+    pub constrained_samples: usize,
+    /// Samples where the QP stopped at its iteration limit.
+    pub unconverged: usize,
+}
+
+/// mode → σ_n key → solver (or "max_command_difference_N") → figures.
+pub type Report = BTreeMap<String, BTreeMap<String, BTreeMap<String, serde_json::Value>>>;
+
+/// The controller inputs of the first `SAMPLES` samples of the base scenario's closed loop.
+fn record(base: &Scenario, feedback: Feedback, sigma: f64) -> Result<Vec<ControllerInputs>, Error> {
+    let mut s = base.clone();
+    s.set_feedback(feedback);
+    s.set_sigma(sigma);
+    s.plant.seed = 0;
+    s.controller.qp_solver = QpSolver::Hildreth;
+    s.validate()?;
+    let (mut plant, mut controller) = in_process_units(&s)?;
+    let dt = s.controller.dt;
+    let mut inputs = Vec::with_capacity(SAMPLES);
+    let sim = |e: String| Error::Argument(format!("bench recording: {e}"));
+    for k in 0..SAMPLES {
+        let i = wire(&plant.outputs().map_err(sim)?, feedback, s.run.z_ref, s.run.theta_ref);
+        controller.set_inputs(&i).map_err(sim)?;
+        let c = controller.outputs().map_err(sim)?;
+        plant.set_input([c.T_vf, c.T_vr]).map_err(sim)?;
+        plant.do_step(k as f64 * dt, dt).map_err(sim)?;
+        controller.do_step(k as f64 * dt, dt).map_err(sim)?;
+        inputs.push(i);
+    }
+    Ok(inputs)
+}
+
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    let i = ((sorted.len() - 1) as f64 * p).round() as usize;
+    sorted[i]
+}
+
+/// Replays `inputs` `passes` times through a fresh controller with `solver`.
+fn replay(base: &Scenario, feedback: Feedback, sigma: f64, solver: QpSolver, inputs: &[ControllerInputs], passes: usize) -> Result<(Figures, Vec<[f64; 2]>), Error> {
+    let mut params = base.controller.clone();
+    params.feedback = feedback;
+    params.qp_solver = solver;
+    let mut s = base.clone();
+    s.set_sigma(sigma);
+    params.sigma_z_model = s.controller.sigma_z_model;
+    params.sigma_theta_model = s.controller.sigma_theta_model;
+    let mut times = Vec::with_capacity(inputs.len() * passes);
+    let mut commands = Vec::with_capacity(inputs.len());
+    let (mut max_active, mut constrained, mut unconverged) = (0, 0, 0);
+    for pass in 0..passes {
+        let mut c = Controller::new(params.clone()).map_err(|e| Error::Argument(e.to_string()))?;
+        for i in inputs {
+            let start = Instant::now();
+            let o = c.evaluate(i).and_then(|_| c.commit()).map_err(|e| Error::Argument(e.to_string()))?;
+            times.push(start.elapsed().as_secs_f64() * 1e6);
+            if pass == 0 {
+                commands.push([o.T_vf, o.T_vr]);
+                max_active = max_active.max(o.active_constraints);
+                constrained += usize::from(o.active_constraints > 0);
+                unconverged += usize::from(!o.qp_converged);
+            }
+        }
+    }
+    times.sort_by(f64::total_cmp);
+    let figures = Figures {
+        median_us: percentile(&times, 0.5),
+        p90_us: percentile(&times, 0.9),
+        p99_us: percentile(&times, 0.99),
+        max_us: *times.last().unwrap_or(&0.0),
+        max_active,
+        constrained_samples: constrained,
+        unconverged,
+    };
+    Ok((figures, commands))
+}
+
+/// The whole table, `passes` replays per case.
+pub fn run(base: &Scenario, passes: usize) -> Result<Report, Error> {
+    let mut report = Report::new();
+    for feedback in [Feedback::Difference, Feedback::Polynomial, Feedback::Kalman, Feedback::FullState] {
+        let by_sigma = report.entry(feedback.name().to_string()).or_default();
+        for (key, sigma) in SIGMAS {
+            let inputs = record(base, feedback, sigma)?;
+            let cell = by_sigma.entry(key.to_string()).or_default();
+            let mut commands = Vec::new();
+            for solver in QpSolver::ALL {
+                let (figures, c) = replay(base, feedback, sigma, solver, &inputs, passes)?;
+                cell.insert(solver.name().to_string(), serde_json::to_value(figures).expect("figures serialise"));
+                commands.push(c);
+            }
+            let gap = commands[0].iter().zip(&commands[1]).map(|(a, b)| (a[0] - b[0]).abs().max((a[1] - b[1]).abs())).fold(0.0, f64::max);
+            cell.insert("max_command_difference_N".into(), serde_json::json!(gap));
+        }
+    }
+    Ok(report)
+}
