@@ -31,7 +31,7 @@ fn quantile(mut v: Vec<f64>, q: f64) -> f64 {
 /// Echoes `bench/ping` on `bench/pong` from its callback, as Zenoh's z_pong does; the
 /// other end of the bare ping-pong, in a process of its own.
 pub fn pong(listen: &str, seconds: f64) -> Result<(), String> {
-    let session = crate::net::open(None, &[listen.to_string()], &[])?;
+    let session = crate::net::open(crate::net::Endpoints::Peer { listen: &[listen.to_string()], connect: &[] })?;
     let publisher = session.declare_publisher("bench/pong").congestion_control(zenoh::qos::CongestionControl::Block).wait().map_err(|e| e.to_string())?;
     let _echo = session
         .declare_subscriber("bench/ping")
@@ -54,7 +54,7 @@ fn ping_pong(port: u16) -> Result<Vec<f64>, String> {
         .map_err(|e| e.to_string())?;
     std::thread::sleep(Duration::from_millis(500));
     let result = (|| {
-        let a = crate::net::open(None, &[], &[endpoint.clone()])?;
+        let a = crate::net::open(crate::net::Endpoints::Peer { listen: &[], connect: std::slice::from_ref(&endpoint) })?;
         let ping_pub = a.declare_publisher("bench/ping").congestion_control(zenoh::qos::CongestionControl::Block).wait().map_err(|e| e.to_string())?;
         let pong_sub = a.declare_subscriber("bench/pong").wait().map_err(|e| e.to_string())?;
         std::thread::sleep(Duration::from_millis(500));

@@ -1,9 +1,10 @@
 //! `zenoh-bridge`: FMI 2.0 co-simulation FMUs as Zenoh nodes, each in its own process.
 //!
 //! ```text
-//! zenoh-bridge node   --system S.toml --node NAME [--config zenoh.json5] [--join]
+//! zenoh-bridge node   --system S.toml --node NAME [--config zenoh.json5] [--join] [--mode …] [--speed X] [--duration T] [--port-offset N]
+//! zenoh-bridge record --system S.toml --out DIR [--config zenoh.json5] [--mode …] [--speed X] [--duration T] [--port-offset N]
 //! zenoh-bridge run    --system S.toml [--mode lockstep|realtime] [--speed X] [--duration T] [--out DIR]
-//! zenoh-bridge router [--config zenoh.json5] [--listen ENDPOINT]
+//! zenoh-bridge router [--config zenoh.json5] [--listen ENDPOINT] (default tcp/0.0.0.0:7447)
 //! zenoh-bridge study  --system S.toml --latency LIST --sigma LIST --seeds N --out DIR
 //! zenoh-bridge bench  --system S.toml --out DIR
 //! ```
@@ -69,10 +70,10 @@ impl Overrides {
 
 #[derive(Subcommand)]
 enum Cmd {
-    /// Run one node of the system in this process.
+    /// Run one node of the system in this process (on any host).
     Node {
-        #[arg(long, value_name = "S.toml")]
-        system: PathBuf,
+        #[command(flatten)]
+        system: Overrides,
         #[arg(long)]
         node: String,
         /// A Zenoh json5 config for this node (router or peer mode, TLS, authentication).
@@ -85,6 +86,17 @@ enum Cmd {
         #[arg(long)]
         report: Option<PathBuf>,
     },
+    /// The recorder alone (on any host): joins the start handshake, records every sample and
+    /// writes the files `run` writes.
+    Record {
+        #[command(flatten)]
+        system: Overrides,
+        /// A Zenoh json5 config for the recorder.
+        #[arg(long, value_name = "zenoh.json5")]
+        config: Option<PathBuf>,
+        #[arg(long, default_value = "out/zenoh")]
+        out: PathBuf,
+    },
     /// Start every node as its own process on loopback, record, and write the run's files.
     Run {
         #[command(flatten)]
@@ -96,7 +108,9 @@ enum Cmd {
     Router {
         #[arg(long, value_name = "zenoh.json5")]
         config: Option<PathBuf>,
-        #[arg(long, default_value = "tcp/127.0.0.1:7447")]
+        /// Endpoints to listen on; `tcp/0.0.0.0:7447` listens on every address of this host
+        /// (the default), `tcp/127.0.0.1:7447` on loopback only.
+        #[arg(long, default_value = "tcp/0.0.0.0:7447")]
         listen: Vec<String>,
         /// Stop after this many seconds (default: run until killed).
         #[arg(long)]
@@ -146,8 +160,8 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Cmd::Node { system, node, config, join, report } => (|| {
-            let s = System::from_file(&system)?;
-            s.validate().map_err(|e| format!("invalid system: {e}"))?;
+            let s = system.load()?;
+            eprintln!("[{node}] {}", s.describe());
             let options = node::NodeOptions { join, zenoh_config: config };
             let r = node::Node::new(s, &node, &options)?.run(&options);
             if let (Some(path), Ok(r)) = (&report, &r) {
@@ -157,6 +171,14 @@ fn main() -> ExitCode {
         })(),
         Cmd::Run { system, out } => system.load().and_then(|s| {
             let r = run::run(&s, &out)?;
+            if let Some(summary) = &r.summary {
+                println!("{}", serde_json::to_string_pretty(summary).expect("serialises"));
+            }
+            println!("{}", serde_json::to_string_pretty(&r.latency).expect("serialises"));
+            Ok(())
+        }),
+        Cmd::Record { system, config, out } => system.load().and_then(|s| {
+            let r = run::record(&s, config.as_deref(), &out)?;
             if let Some(summary) = &r.summary {
                 println!("{}", serde_json::to_string_pretty(summary).expect("serialises"));
             }

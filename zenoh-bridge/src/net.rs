@@ -27,14 +27,56 @@ pub fn now_ns() -> u64 {
     SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64)
 }
 
-/// A session from a Zenoh json5 config file, or else a peer on the given loopback endpoints
-/// with multicast scouting off (nothing leaves the machine unless the config says so).
-pub fn open(config_file: Option<&Path>, listen: &[String], connect: &[String]) -> Result<Session, String> {
-    let config = match config_file {
-        Some(path) => Config::from_file(path).map_err(|e| format!("zenoh config {}: {e}", path.display()))?,
-        None => {
+/// Where a session's endpoints come from.
+pub enum Endpoints<'a> {
+    /// A Zenoh json5 config file (router or client mode, TLS, authentication).
+    File(&'a Path),
+    /// A client of the system's router.
+    Router(&'a str),
+    /// A peer with these listen and connect endpoints.
+    Peer { listen: &'a [String], connect: &'a [String] },
+}
+
+/// Whether an endpoint (`tcp/HOST:PORT`) names a loopback host.
+pub fn is_loopback(endpoint: &str) -> bool {
+    let host = endpoint.split_once('/').map_or(endpoint, |(_, rest)| rest);
+    let host = host.rsplit_once(':').map_or(host, |(h, _)| h).trim_start_matches('[').trim_end_matches(']');
+    host == "localhost" || host.parse::<std::net::IpAddr>().is_ok_and(|ip| ip.is_loopback())
+}
+
+/// Checks that a peer can be reached by the peers it connects to: a peer that connects to
+/// another host but listens only on loopback gossips an address nobody there can reach.
+pub fn check_peer(who: &str, listen: &[String], connect: &[String]) -> Result<(), String> {
+    let remote: Vec<&String> = connect.iter().filter(|e| !is_loopback(e)).collect();
+    if !remote.is_empty() && listen.iter().all(|e| is_loopback(e)) {
+        return Err(format!(
+            "{who} connects to {} on another host but listens only on loopback{}: the other peers would be told an address they cannot reach; \
+             set its `listen` to a routable address (e.g. [\"tcp/0.0.0.0:7448\"] or this host's address) or give the system a `router`",
+            remote.iter().map(|e| e.as_str()).collect::<Vec<_>>().join(", "),
+            if listen.is_empty() { " (none set: a free loopback port)" } else { "" }
+        ));
+    }
+    Ok(())
+}
+
+/// Opens a session. With no config file, multicast scouting is off: nothing leaves the machine
+/// unless an endpoint says so.
+pub fn open(endpoints: Endpoints) -> Result<Session, String> {
+    let set = |c: &mut Config, key: &str, value: String| c.insert_json5(key, &value).map_err(|e| format!("zenoh config {key}: {e}"));
+    let config = match endpoints {
+        Endpoints::File(path) => Config::from_file(path).map_err(|e| format!("zenoh config {}: {e}", path.display()))?,
+        Endpoints::Router(router) => {
             let mut c = Config::default();
-            let set = |c: &mut Config, key: &str, value: String| c.insert_json5(key, &value).map_err(|e| format!("zenoh config {key}: {e}"));
+            set(&mut c, "mode", "\"client\"".into())?;
+            set(&mut c, "scouting/multicast/enabled", "false".into())?;
+            set(&mut c, "connect/endpoints", serde_json::to_string(&[router]).expect("strings serialise"))?;
+            // Keep trying while the router is away (it may start later or restart).
+            set(&mut c, "connect/timeout_ms", "-1".into())?;
+            set(&mut c, "connect/exit_on_failure", "false".into())?;
+            c
+        }
+        Endpoints::Peer { listen, connect } => {
+            let mut c = Config::default();
             set(&mut c, "mode", "\"peer\"".into())?;
             set(&mut c, "scouting/multicast/enabled", "false".into())?;
             // Peers do not route for each other: every peer listens (on a free loopback port if

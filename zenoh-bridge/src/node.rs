@@ -26,7 +26,7 @@ pub struct NodeOptions {
 }
 
 /// What a node saw, written as JSON for `zenoh-bridge run`.
-#[derive(Debug, Default, Serialize, Deserialize)]
+#[derive(Debug, Default, Clone, Serialize, Deserialize)]
 pub struct NodeReport {
     pub node: String,
     pub published: u64,
@@ -64,7 +64,9 @@ pub struct Node {
     out: Out,
     /// Samples of the wired sources, by source name (one subscriber per source key, so a
     /// node never receives its own samples or those it does not read).
-    inbox: std::sync::mpsc::Receiver<(String, Vec<u8>)>,
+    inbox: std::sync::mpsc::Receiver<(String, Vec<u8>, u64)>,
+    /// When the last sample `receive` returned arrived [ns, this host's clock].
+    arrived_ns: u64,
     _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
     report: NodeReport,
 }
@@ -107,8 +109,8 @@ impl Node {
             slot.1.push(vr);
         }
         let feedthrough = library.has_feedthrough();
-        let zenoh_config = options.zenoh_config.clone().or(config.zenoh_config.clone().map(|p| if p.is_absolute() { p } else { system.dir.join(p) }));
-        let session = net::open(zenoh_config.as_deref(), &config.listen, &config.connect)?;
+        let zenoh_config = options.zenoh_config.clone().or(system.zenoh_config(name));
+        let session = net::open(system.endpoints(name, zenoh_config.as_deref())?)?;
         let (tx, inbox) = std::sync::mpsc::channel();
         let mut subscribers = Vec::new();
         for source in from.keys() {
@@ -116,7 +118,8 @@ impl Node {
             let sub = session
                 .declare_subscriber(system.output_key(source))
                 .callback(move |sample| {
-                    let _ = tx.send((source_name.clone(), sample.payload().to_bytes().into_owned()));
+                    // Stamped on arrival, before the node gets to read it.
+                    let _ = tx.send((source_name.clone(), sample.payload().to_bytes().into_owned(), net::now_ns()));
                 })
                 .wait()
                 .map_err(|e| format!("cannot subscribe to {source}: {e}"))?;
@@ -136,6 +139,7 @@ impl Node {
             session,
             out,
             inbox,
+            arrived_ns: 0,
             _subscribers: subscribers,
         })
     }
@@ -149,6 +153,15 @@ impl Node {
         let mut fmu = self.library.start(&self.name, &self.parameters, start_time)?;
         for (input, value) in &self.wiring.constants {
             fmu.set(input, Value::Real(*value))?;
+        }
+        // A sampled FMU (one with a `dt` parameter, the controller) must sample at the
+        // system's step, or lock-step would ask it to skip samples or step between them.
+        if let Ok((vr, Kind::Real)) = self.library.variable("dt") {
+            let mut dt = [0.0];
+            fmu.get_reals(&[vr], &mut dt)?;
+            if (dt[0] - self.system.step).abs() > 1e-9 * self.system.step {
+                return Err(format!("{}: the FMU's `dt` = {} s does not match the system's `step` = {} s; set both (parameters = {{ dt = {} }})", self.name, dt[0], self.system.step, self.system.step));
+            }
         }
         Ok(fmu)
     }
@@ -204,8 +217,9 @@ impl Node {
             None => self.inbox.recv_timeout(timeout.saturating_sub(spin)),
         };
         match got {
-            Ok((source, bytes)) => {
+            Ok((source, bytes, arrived_ns)) => {
                 self.report.received += 1;
+                self.arrived_ns = arrived_ns;
                 let p = net::decode(&bytes).map_err(|e| format!("bad sample from {source}: {e}"))?;
                 Ok(Some((source, p)))
             }
@@ -225,6 +239,15 @@ impl Node {
             Mode::Realtime => self.realtime_clocked(),
         };
         let report = std::mem::take(&mut self.report);
+        // The report goes to the recorder too (it may run on another host), once the run ended.
+        if let Ok(bytes) = serde_json::to_vec(&report) {
+            if let Ok(p) = self.session.declare_publisher(self.system.report_key(&self.name)).congestion_control(zenoh::qos::CongestionControl::Block).wait() {
+                for _ in 0..3 {
+                    let _ = p.put(bytes.clone()).wait();
+                    std::thread::sleep(Duration::from_millis(100));
+                }
+            }
+        }
         let _ = self.session.close().wait();
         result.map(|_| report)
     }
@@ -237,10 +260,12 @@ impl Node {
         let mut fmu = self.start_fmu(0.0)?;
         let mut pending: BTreeMap<(String, u64), Payload> = BTreeMap::new();
         let sources: Vec<String> = self.wiring.from.keys().cloned().collect();
+        // This node's publication stamps, to time the answers on its own clock.
+        let mut stamps: Vec<u64> = Vec::with_capacity(n as usize + 1);
         for k in 0..=n {
             let t = k as f64 * dt;
             if !self.feedthrough {
-                self.publish(&mut fmu, k, t)?;
+                stamps.push(self.publish(&mut fmu, k, t)?);
                 if k == n {
                     break;
                 }
@@ -257,6 +282,11 @@ impl Node {
                         }
                         match self.receive(timeout)? {
                             Some((s, p)) if p.seq >= need => {
+                                if let Some(&stamp) = stamps.get(p.seq as usize) {
+                                    if self.report.answered.last().is_none_or(|(seq, _)| *seq < p.seq) {
+                                        self.report.answered.push((p.seq, self.arrived_ns.saturating_sub(stamp) as f64 * 1e-9));
+                                    }
+                                }
                                 pending.insert((s, p.seq), p);
                             }
                             Some(_) => {}
@@ -286,18 +316,35 @@ impl Node {
         let mut conditions = Conditions::new(&config.receive, self.system.seed ^ hash(&self.name));
         let mut fmu = self.start_fmu(0.0)?;
         let period = Duration::from_secs_f64(dt / speed);
-        let start = Instant::now();
         let mut stamps: Vec<u64> = Vec::with_capacity(n as usize + 1);
         let mut answered = vec![false; n as usize + 1];
         let mut newest: BTreeMap<String, Payload> = BTreeMap::new();
         let mut fresh: BTreeMap<String, bool> = BTreeMap::new();
-        let mut last_answer_t = 0.0;
+        // The clock starts once sample 0 has been answered, so a slow start (sessions still
+        // meeting after the handshake) never trips the fail-safe.
+        stamps.push(self.publish(&mut fmu, 0, 0.0)?);
+        if !self.wiring.from.is_empty() {
+            let timeout = Duration::from_secs_f64(self.system.input_timeout);
+            let waited = Instant::now();
+            loop {
+                match self.receive(timeout.saturating_sub(waited.elapsed()))? {
+                    Some((source, p)) if p.seq == 0 => {
+                        self.take_answer(source, p, 0, &stamps, &mut answered, &mut newest, &mut fresh);
+                        break;
+                    }
+                    Some(_) => {}
+                    None => return Err(format!("no answer to sample 0 within {:.0} s: is every node up?", timeout.as_secs_f64())),
+                }
+            }
+        }
+        let start = Instant::now();
+        let mut last_answer = Instant::now();
         let mut holding_safe = false;
         for k in 0..=n {
             let t = k as f64 * dt;
             let deadline = start + period * k as u32;
-            // Wait for the tick, taking in what arrives meanwhile.
-            loop {
+            // Wait for the tick, taking in what arrives meanwhile (sample 0 is out already).
+            while k > 0 {
                 let now = Instant::now();
                 for (source, p) in conditions.release(now) {
                     self.take_answer(source, p, k, &stamps, &mut answered, &mut newest, &mut fresh);
@@ -310,10 +357,12 @@ impl Node {
                     conditions.arrive(source, p, Instant::now());
                 }
             }
-            if deadline.elapsed() > period {
-                self.report.missed_deadlines += 1;
+            if k > 0 {
+                if deadline.elapsed() > period {
+                    self.report.missed_deadlines += 1;
+                }
+                stamps.push(self.publish(&mut fmu, k, t)?);
             }
-            stamps.push(self.publish(&mut fmu, k, t)?);
             if k == n {
                 break;
             }
@@ -326,18 +375,18 @@ impl Node {
             }
             fresh.values_mut().for_each(|f| *f = false);
             if any {
-                last_answer_t = t;
+                last_answer = Instant::now();
                 if holding_safe {
                     holding_safe = false;
                     self.log(t, "commands are back: applying them again".into());
                 }
-            } else if !holding_safe && t - last_answer_t >= config.hold_timeout && !config.safe_inputs.is_empty() {
+            } else if !holding_safe && last_answer.elapsed().as_secs_f64() >= config.hold_timeout && !config.safe_inputs.is_empty() {
                 holding_safe = true;
                 for (input, v) in &config.safe_inputs {
                     fmu.set(input, Value::Real(*v))?;
                 }
                 let what: Vec<String> = config.safe_inputs.iter().map(|(k, v)| format!("{k} = {v}")).collect();
-                self.log(t, format!("no command for {:.2} s (hold_timeout {} s): applying the safe inputs {}", t - last_answer_t, config.hold_timeout, what.join(", ")));
+                self.log(t, format!("no command for {:.2} s of wall time (hold_timeout {} s): applying the safe inputs {}", last_answer.elapsed().as_secs_f64(), config.hold_timeout, what.join(", ")));
             }
             fmu.do_step(t, dt)?;
         }

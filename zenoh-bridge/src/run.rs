@@ -4,8 +4,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
 use cosim::closed_loop::Row;
@@ -49,6 +48,12 @@ pub struct Latency {
     pub dropped: u64,
     /// Plant ticks that started more than a period late.
     pub missed_deadlines: u64,
+    /// Samples the recorder never received, per node (a dead node, a router restart).
+    pub missing_samples: BTreeMap<String, u64>,
+    /// The same as ranges of sequence numbers.
+    pub gaps: Vec<Gap>,
+    /// Nodes whose end-of-run report never reached the recorder (killed, or cut off).
+    pub reports_missing: Vec<String>,
 }
 
 pub struct RunResult {
@@ -123,44 +128,16 @@ fn spawn(system_file: &Path, node: &str, dir: &Path) -> Result<Child, String> {
 
 /// Runs the system, every node its own process, and writes the run's files into `dir`.
 pub fn run(system: &System, dir: &Path) -> Result<RunResult, String> {
-    // The Delphin2 loop gets the files of `cosim run`; any other system its per-node records.
-    let delphin = system.nodes.contains_key(PLANT) && system.nodes.contains_key(CONTROLLER);
-    let scenario = if delphin { Some(scenario_of(system)?) } else { None };
     output::create_dir(dir).map_err(|e| e.to_string())?;
     let system_file = write_effective(system, dir)?;
-
-    // The recorder subscribes before the handshake, so it sees every sample.
-    let rec = &system.recorder;
-    let session = net::open(rec.zenoh_config.as_deref(), &rec.listen, &rec.connect)?;
-    let subscriber = session.declare_subscriber(format!("{}/*/out", system.prefix)).wait().map_err(|e| e.to_string())?;
+    // The recorder subscribes before the nodes start, so it sees every sample.
+    let recorder = Recorder::open(system, system.zenoh_config(RECORDER).as_deref())?;
     let mut children = Vec::new();
     for name in system.nodes.keys() {
         children.push((name.clone(), spawn(&system_file, name, dir)?));
     }
     std::fs::write(dir.join("pids.json"), serde_json::to_vec(&children.iter().map(|(n, c)| (n.clone(), c.id())).collect::<Vec<_>>()).expect("serialises")).map_err(|e| e.to_string())?;
-    let handshake = net::handshake(&session, system, RECORDER, Duration::from_secs_f64(system.input_timeout));
-    let stop = Arc::new(AtomicBool::new(false));
-    let recorder = {
-        let stop = Arc::clone(&stop);
-        std::thread::spawn(move || {
-            let mut samples: Vec<(String, Payload, u64)> = Vec::new();
-            let mut errors = Vec::new();
-            while !stop.load(Ordering::Relaxed) {
-                match subscriber.recv_timeout(Duration::from_millis(50)) {
-                    Ok(Some(s)) => {
-                        let node = s.key_expr().as_str().rsplit('/').nth(1).unwrap_or_default().to_string();
-                        match net::decode(&s.payload().to_bytes()) {
-                            Ok(p) => samples.push((node, p, net::now_ns())),
-                            Err(e) => errors.push(format!("{}: {e}", s.key_expr())),
-                        }
-                    }
-                    Ok(None) => {}
-                    Err(_) => break,
-                }
-            }
-            (samples, errors)
-        })
-    };
+    let handshake = recorder.handshake(system);
     // Wait for the nodes; in real time a node that was killed is reported, not fatal, as long
     // as the plant finishes.
     let mut failures = Vec::new();
@@ -170,13 +147,7 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, String> {
             failures.push((name, status));
         }
     }
-    let linger = Instant::now() + Duration::from_millis(300);
-    while Instant::now() < linger {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    stop.store(true, Ordering::Relaxed);
-    let (samples, decode_errors) = recorder.join().map_err(|_| "the recorder panicked".to_string())?;
-    let _ = session.close().wait();
+    let mut record = recorder.collect(system, Duration::from_millis(500));
     let log_tail = |name: &str| std::fs::read_to_string(dir.join(format!("{name}.log"))).unwrap_or_default().lines().rev().take(3).collect::<Vec<_>>().join(" | ");
     if let Err(e) = handshake {
         return Err(format!("{e}; node logs: {}", system.nodes.keys().map(|n| format!("{n}: {}", log_tail(n))).collect::<Vec<_>>().join("; ")));
@@ -186,32 +157,180 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, String> {
             return Err(format!("node {name} failed ({status}): {}", log_tail(name)));
         }
     }
-    if let Some(e) = decode_errors.first() {
-        return Err(format!("recorder: {e}"));
+    // A report that did not come over the network is read from the node's file.
+    for name in system.nodes.keys() {
+        if !record.reports.contains_key(name) {
+            if let Some(r) = read_report(&dir.join(format!("{name}.report.json"))) {
+                record.reports.insert(name.clone(), r);
+            }
+        }
+    }
+    write_files(system, &record, dir)
+}
+
+/// `zenoh-bridge record`: the recorder alone, on any host: it joins the start handshake,
+/// records until every node has reported (or nothing arrived for `input_timeout`), and
+/// writes the files `run` writes.
+pub fn record(system: &System, config: Option<&Path>, dir: &Path) -> Result<RunResult, String> {
+    output::create_dir(dir).map_err(|e| e.to_string())?;
+    write_effective(system, dir)?;
+    let recorder = Recorder::open(system, config.map(Path::to_path_buf).or(system.zenoh_config(RECORDER)).as_deref())?;
+    eprintln!("[recorder] {}", system.describe());
+    recorder.handshake(system)?;
+    eprintln!("[recorder] every node is up: recording");
+    let record = recorder.collect(system, Duration::from_secs_f64(system.input_timeout));
+    write_files(system, &record, dir)
+}
+
+/// Everything the recorder took in.
+#[derive(Default)]
+pub struct Record {
+    /// (node, sample, arrival stamp [ns]) in arrival order.
+    pub samples: Vec<(String, Payload, u64)>,
+    pub reports: BTreeMap<String, NodeReport>,
+    pub errors: Vec<String>,
+}
+
+enum Event {
+    Sample(String, Payload, u64),
+    Report(String, NodeReport),
+    Bad(String),
+}
+
+/// A Zenoh session subscribed to every node's samples and end-of-run report.
+pub struct Recorder {
+    session: zenoh::Session,
+    events: std::sync::mpsc::Receiver<Event>,
+    _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
+}
+
+impl Recorder {
+    pub fn open(system: &System, config: Option<&Path>) -> Result<Self, String> {
+        let session = net::open(system.endpoints(RECORDER, config)?)?;
+        let (tx, events) = std::sync::mpsc::channel();
+        let node_of = |key: &str| key.rsplit('/').nth(1).unwrap_or_default().to_string();
+        let samples = {
+            let tx = tx.clone();
+            session
+                .declare_subscriber(format!("{}/*/out", system.prefix))
+                .callback(move |s| {
+                    let node = node_of(s.key_expr().as_str());
+                    let _ = tx.send(match net::decode(&s.payload().to_bytes()) {
+                        Ok(p) => Event::Sample(node, p, net::now_ns()),
+                        Err(e) => Event::Bad(format!("{}: {e}", s.key_expr())),
+                    });
+                })
+                .wait()
+                .map_err(|e| e.to_string())?
+        };
+        let reports = session
+            .declare_subscriber(format!("{}/*/report", system.prefix))
+            .callback(move |s| {
+                let node = node_of(s.key_expr().as_str());
+                if let Ok(r) = serde_json::from_slice::<NodeReport>(&s.payload().to_bytes()) {
+                    let _ = tx.send(Event::Report(node, r));
+                }
+            })
+            .wait()
+            .map_err(|e| e.to_string())?;
+        Ok(Self { session, events, _subscribers: vec![samples, reports] })
     }
 
+    pub fn handshake(&self, system: &System) -> Result<(), String> {
+        net::handshake(&self.session, system, RECORDER, Duration::from_secs_f64(system.input_timeout))
+    }
+
+    /// Takes in events until every node has reported and `linger` passed, or nothing arrived
+    /// for `idle`.
+    pub fn collect(self, system: &System, idle: Duration) -> Record {
+        let mut record = Record::default();
+        let mut all_reported: Option<Instant> = None;
+        let linger = Duration::from_millis(300);
+        loop {
+            let wait = match all_reported {
+                Some(at) => linger.saturating_sub(at.elapsed()),
+                None => idle,
+            };
+            match self.events.recv_timeout(wait) {
+                Ok(Event::Sample(node, p, at)) => record.samples.push((node, p, at)),
+                Ok(Event::Report(node, r)) => {
+                    record.reports.insert(node, r);
+                }
+                Ok(Event::Bad(e)) => record.errors.push(e),
+                Err(_) if all_reported.is_some() => break,
+                Err(_) => {
+                    let missing: Vec<&String> = system.nodes.keys().filter(|n| !record.reports.contains_key(*n)).collect();
+                    eprintln!("[recorder] nothing arrived for {:.1} s: stopping (no end-of-run report from {missing:?})", idle.as_secs_f64());
+                    break;
+                }
+            }
+            if all_reported.is_none() && system.nodes.keys().all(|n| record.reports.contains_key(n)) {
+                all_reported = Some(Instant::now());
+            }
+        }
+        let _ = self.session.close().wait();
+        record
+    }
+}
+
+/// A run of missing sequence numbers in a node's record.
+#[derive(Debug, Clone, Serialize)]
+pub struct Gap {
+    pub node: String,
+    pub first: u64,
+    pub last: u64,
+}
+
+/// The missing samples of every node, as ranges.
+fn gaps(system: &System, record: &Record) -> Vec<Gap> {
+    let n = system.samples() as u64;
+    let mut out = Vec::new();
+    for node in system.nodes.keys() {
+        let seen: std::collections::BTreeSet<u64> = record.samples.iter().filter(|(m, _, _)| m == node).map(|(_, p, _)| p.seq).collect();
+        let mut k = 0;
+        while k <= n {
+            if seen.contains(&k) {
+                k += 1;
+                continue;
+            }
+            let first = k;
+            while k <= n && !seen.contains(&k) {
+                k += 1;
+            }
+            out.push(Gap { node: node.clone(), first, last: k - 1 });
+        }
+    }
+    out
+}
+
+/// The files of a run from what the recorder took in.
+fn write_files(system: &System, record: &Record, dir: &Path) -> Result<RunResult, String> {
+    if let Some(e) = record.errors.first() {
+        return Err(format!("recorder: {e}"));
+    }
+    let samples = &record.samples;
     // Every sample with its sequence number.
     let recorded: Vec<Recorded> = samples.iter().map(|(n, p, r)| Recorded { node: n.clone(), seq: p.seq, t: p.t, stamp_ns: p.stamp_ns, received_ns: *r }).collect();
     output::write_csv(&dir.join("samples.csv"), &recorded).map_err(|e| e.to_string())?;
-
-    write_node_records(&samples, system, dir)?;
+    write_node_records(samples, system, dir)?;
+    let gaps = gaps(system, record);
+    for g in &gaps {
+        eprintln!("[recorder] gap: {} samples {}..={} are missing from the record", g.node, g.first, g.last);
+    }
     let n = system.samples() as u64;
     // Index the record once: (node, seq) → the last sample with that number.
     let index: std::collections::HashMap<(&str, u64), &Payload> = samples.iter().map(|(n, p, _)| ((n.as_str(), p.seq), p)).collect();
     let find = |node: &str, seq: u64| index.get(&(node, seq)).copied();
-    let summary = match &scenario {
-        Some(scenario) => Some(delphin_files(system, scenario, &find, dir)?),
-        None => None,
-    };
+    // The Delphin2 loop gets the files of `cosim run`; any other system its per-node records.
+    let delphin = system.nodes.contains_key(PLANT) && system.nodes.contains_key(CONTROLLER);
+    let summary = if delphin { Some(delphin_files(system, &scenario_of(system)?, &find, dir)?) } else { None };
 
-    let report: NodeReport = read_report(&dir.join(format!("{PLANT}.report.json"))).unwrap_or_default();
+    // Latency on one clock, the plant's: from its publication of sample k to the arrival of
+    // the command computed from it (its own report), so it holds across hosts.
+    let report = record.reports.get(PLANT).cloned().unwrap_or_default();
     let mut lat: Vec<f64> = report.answered.iter().map(|(_, l)| *l).collect();
-    if lat.is_empty() {
-        // Lock-step nodes do not time themselves: from the record, the plant's publication of
-        // sample k to the controller's publication of the command for it.
-        lat = (0..n).filter_map(|k| Some((find(CONTROLLER, k)?.stamp_ns.saturating_sub(find(PLANT, k)?.stamp_ns)) as f64 * 1e-9)).collect();
-    }
     lat.sort_by(f64::total_cmp);
+    let missing = |node: &str| gaps.iter().filter(|g| g.node == node).map(|g| g.last - g.first + 1).sum::<u64>();
     let latency = Latency {
         mode: system.mode,
         speed: system.speed,
@@ -224,6 +343,9 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, String> {
         late: report.late,
         dropped: report.dropped.len() as u64,
         missed_deadlines: report.missed_deadlines,
+        missing_samples: system.nodes.keys().map(|k| (k.clone(), missing(k))).collect(),
+        gaps,
+        reports_missing: system.nodes.keys().filter(|k| !record.reports.contains_key(*k)).cloned().collect(),
     };
     output::write_json(&dir.join("latency.json"), &latency).map_err(|e| e.to_string())?;
     Ok(RunResult { summary, latency })
@@ -255,7 +377,8 @@ fn delphin_files<'a>(system: &System, scenario: &Scenario, find: &dyn Fn(&str, u
     let mut rows = Vec::with_capacity(n as usize + 1);
     let mut missing_controller = 0;
     for k in 0..=n {
-        let plant = find(PLANT, k).ok_or_else(|| format!("the recorder has no plant sample {k}: a gap in the record"))?;
+        // A gap (a sample the recorder never got) stays a gap: no row, never a guess.
+        let Some(plant) = find(PLANT, k) else { continue };
         let v = |p: &Payload, key: &str| p.values.get(key).copied().unwrap_or(f64::NAN);
         let c = find(CONTROLLER, k);
         if c.is_none() {
@@ -280,9 +403,7 @@ fn delphin_files<'a>(system: &System, scenario: &Scenario, find: &dyn Fn(&str, u
             qp_converged: c.is_none_or(|c| v(c, "qp_converged") != 0.0),
         });
     }
-    if system.mode == Mode::Lockstep && missing_controller > 0 {
-        return Err(format!("the recorder misses {missing_controller} controller samples in a lock-step run"));
-    }
+
     // Samples without a command (real time) are left out of the statistics, not filled.
     let answered: Vec<Row> = rows.iter().copied().filter(|r| r.dT_vf.is_finite()).collect();
     let summary = cosim::summarize(scenario, if missing_controller > 0 { &answered } else { &rows });

@@ -67,7 +67,7 @@ pub struct NodeConfig {
     pub listen: Vec<String>,
     #[serde(default)]
     pub connect: Vec<String>,
-    /// Real-time: how long the last command is held when commands stop [s of sim time].
+    /// Real-time: how long the last command is held when commands stop [s of wall time].
     #[serde(default = "default_hold_timeout")]
     pub hold_timeout: f64,
     /// Real-time: inputs applied after `hold_timeout` without commands.
@@ -114,6 +114,10 @@ pub struct System {
     /// FMU's `delay_compensation` from that node's receive delay).
     #[serde(default)]
     pub compensate_delay: bool,
+    /// A Zenoh router every node and the recorder connect to as clients (`"tcp/HOST:7447"`);
+    /// then their own `listen`/`connect` are not used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub router: Option<String>,
     pub nodes: BTreeMap<String, NodeConfig>,
     #[serde(default)]
     pub recorder: RecorderConfig,
@@ -182,6 +186,17 @@ impl System {
         if self.nodes.is_empty() {
             return Err("the system has no [nodes]".into());
         }
+        if let Some(router) = &self.router {
+            if !router.contains('/') {
+                return Err(format!("`router` = {router:?}: expected an endpoint like \"tcp/HOST:7447\""));
+            }
+            let peers = self.nodes.iter().map(|(n, c)| (n.as_str(), &c.listen, &c.connect)).chain(std::iter::once((RECORDER, &self.recorder.listen, &self.recorder.connect)));
+            for (name, listen, connect) in peers {
+                if !listen.is_empty() || !connect.is_empty() {
+                    return Err(format!("{name}: with `router` every node and the recorder are its clients; drop their `listen` and `connect`"));
+                }
+            }
+        }
         for (name, n) in &self.nodes {
             if name == RECORDER || name.contains(['/', '*', '.']) {
                 return Err(format!("node name `{name}` is reserved or not a plain key chunk"));
@@ -220,6 +235,10 @@ impl System {
         format!("{}/{node}/out", self.prefix)
     }
 
+    pub fn report_key(&self, node: &str) -> String {
+        format!("{}/{node}/report", self.prefix)
+    }
+
     pub fn ready_key(&self, node: &str) -> String {
         format!("{}/{node}/ready", self.prefix)
     }
@@ -230,6 +249,41 @@ impl System {
             Mode::Lockstep => n.receive.delay_steps,
             Mode::Realtime => (n.receive.delay * self.speed / self.step).round() as usize,
         })
+    }
+}
+
+impl System {
+    /// The endpoints of a node's (or the recorder's) session: its json5 file if it names one
+    /// (or `config` given on the command line), else the system's router, else its own
+    /// listen/connect as a peer (refused when a peer would span hosts on loopback).
+    pub fn endpoints<'a>(&'a self, who: &str, config: Option<&'a Path>) -> Result<crate::net::Endpoints<'a>, String> {
+        use crate::net::Endpoints;
+        if let Some(c) = config {
+            return Ok(Endpoints::File(c));
+        }
+        let (listen, connect) = if who == RECORDER { (&self.recorder.listen, &self.recorder.connect) } else { (&self.node(who)?.listen, &self.node(who)?.connect) };
+        match &self.router {
+            Some(r) => Ok(Endpoints::Router(r)),
+            None => {
+                crate::net::check_peer(who, listen, connect)?;
+                Ok(Endpoints::Peer { listen, connect })
+            }
+        }
+    }
+
+    /// A node's (or the recorder's) json5 file from the system file, relative to it.
+    pub fn zenoh_config(&self, who: &str) -> Option<PathBuf> {
+        let c = if who == RECORDER { self.recorder.zenoh_config.clone() } else { self.nodes.get(who)?.zenoh_config.clone() }?;
+        Some(if c.is_absolute() { c } else { self.dir.join(c) })
+    }
+
+    /// One line saying what a process will run, for its log.
+    pub fn describe(&self) -> String {
+        let net = match &self.router {
+            Some(r) => format!("clients of the router {r}"),
+            None => "peers".into(),
+        };
+        format!("{:?}, step {} s, duration {} s, speed {}, prefix {}, nodes {}, {net}", self.mode, self.step, self.duration, self.speed, self.prefix, self.nodes.keys().cloned().collect::<Vec<_>>().join(", "))
     }
 }
 
@@ -249,7 +303,7 @@ pub fn shift_ports(s: &mut System, offset: u16) -> Result<(), String> {
             shift(ep)?;
         }
     }
-    for ep in s.recorder.listen.iter_mut().chain(s.recorder.connect.iter_mut()) {
+    for ep in s.recorder.listen.iter_mut().chain(s.recorder.connect.iter_mut()).chain(s.router.iter_mut()) {
         shift(ep)?;
     }
     Ok(())
