@@ -194,3 +194,28 @@ impl Conditions {
         self.held.iter().map(|(at, _, _)| *at).min()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn loopback_endpoints_are_recognised() {
+        for e in ["tcp/127.0.0.1:7447", "tcp/localhost:1", "tcp/[::1]:7447", "udp/127.3.4.5:9"] {
+            assert!(is_loopback(e), "{e}");
+        }
+        for e in ["tcp/10.200.0.1:7447", "tcp/0.0.0.0:7447", "tcp/vehicle.local:7447"] {
+            assert!(!is_loopback(e), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_peer_spanning_hosts_must_listen_on_a_routable_address() {
+        let remote = vec!["tcp/10.200.0.2:7447".to_string()];
+        let e = check_peer("controller", &[], &remote).unwrap_err();
+        assert!(e.contains("listens only on loopback") && e.contains("router"), "{e}");
+        assert!(check_peer("controller", &["tcp/127.0.0.1:7448".into()], &remote).is_err());
+        assert!(check_peer("controller", &["tcp/0.0.0.0:7448".into()], &remote).is_ok());
+        assert!(check_peer("controller", &[], &["tcp/127.0.0.1:7447".into()]).is_ok());
+    }
+}

@@ -308,3 +308,38 @@ pub fn shift_ports(s: &mut System, offset: u16) -> Result<(), String> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn system(extra: &str) -> Result<System, String> {
+        let text = format!("{extra}\n[nodes.plant]\nfmu = \"p.fmu\"\nlisten = [\"tcp/127.0.0.1:7447\"]\n");
+        let s: System = toml::from_str(&text).map_err(|e| e.to_string())?;
+        s.validate().map(|_| s)
+    }
+
+    #[test]
+    fn a_router_makes_every_node_its_client() {
+        let e = system("router = \"tcp/10.200.0.1:7447\"").unwrap_err();
+        assert!(e.contains("drop their `listen` and `connect`"), "{e}");
+        assert!(system("router = \"10.200.0.1\"").unwrap_err().contains("expected an endpoint"));
+        assert!(system("").is_ok());
+    }
+
+    #[test]
+    fn port_offsets_shift_the_router_too() {
+        let mut s: System = toml::from_str("router = \"tcp/10.200.0.1:7447\"\n[nodes.plant]\nfmu = \"p.fmu\"\n").unwrap();
+        shift_ports(&mut s, 3).unwrap();
+        assert_eq!(s.router.as_deref(), Some("tcp/10.200.0.1:7450"));
+    }
+
+    #[test]
+    fn lock_step_refuses_real_time_conditions() {
+        let e = system("").and_then(|mut s| {
+            s.nodes.get_mut("plant").unwrap().receive.loss = 0.1;
+            s.validate().map(|_| s)
+        });
+        assert!(e.unwrap_err().contains("real-time conditions"));
+    }
+}
