@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Co-simulate the Delphin2 plant FMU and the MPC controller FMU with fmpy's FMU2Slave.
 
-The loop follows the step order of SPEC §3, the same as `cosim run`, so for equal parameters
+The loop follows the step order of docs/model.md §3, the same as `cosim run`, so for equal parameters
 and seed the trajectory is bit-for-bit that of `cosim run` (and `cosim run --via-fmu`):
 
   1. read the plant outputs at t

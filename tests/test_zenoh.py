@@ -1,4 +1,4 @@
-"""A zenoh-python subscriber reads the samples of a real-time run (SPEC §5 payload)."""
+"""A zenoh-python subscriber reads the samples of a real-time run (docs/model.md §5 payload)."""
 
 import json
 import os

@@ -7,7 +7,13 @@ use cosim::sweep::{run_all, Grid};
 use criterion::{criterion_group, criterion_main, Criterion};
 
 fn bench(c: &mut Criterion) {
-    let grid = Grid { feedback: STUDY_MODES.to_vec(), sigma: study_sigmas(), seeds: (0..STUDY_SEEDS).collect(), delay_steps: vec![0], compensation: vec![false] };
+    let grid = Grid {
+        feedback: STUDY_MODES.to_vec(),
+        sigma: study_sigmas(),
+        seeds: (0..STUDY_SEEDS).collect(),
+        delay_steps: vec![0],
+        compensation: vec![false],
+    };
     let cases = grid.scenarios(&Scenario::default()).unwrap();
     assert_eq!(cases.len(), 165);
     let mut group = c.benchmark_group("paper");

@@ -68,7 +68,14 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
 }
 
 /// Replays `inputs` `passes` times through a fresh controller with `solver`.
-fn replay(base: &Scenario, feedback: Feedback, sigma: f64, solver: QpSolver, inputs: &[ControllerInputs], passes: usize) -> Result<(Figures, Vec<[f64; 2]>), Error> {
+fn replay(
+    base: &Scenario,
+    feedback: Feedback,
+    sigma: f64,
+    solver: QpSolver,
+    inputs: &[ControllerInputs],
+    passes: usize,
+) -> Result<(Figures, Vec<[f64; 2]>), Error> {
     let mut params = base.controller.clone();
     params.feedback = feedback;
     params.qp_solver = solver;
@@ -120,7 +127,11 @@ pub fn run(base: &Scenario, passes: usize) -> Result<Report, Error> {
                 cell.insert(solver.name().to_string(), serde_json::to_value(figures).expect("figures serialise"));
                 commands.push(c);
             }
-            let gap = commands[0].iter().zip(&commands[1]).map(|(a, b)| (a[0] - b[0]).abs().max((a[1] - b[1]).abs())).fold(0.0, f64::max);
+            let gap = commands[0]
+                .iter()
+                .zip(&commands[1])
+                .map(|(a, b)| (a[0] - b[0]).abs().max((a[1] - b[1]).abs()))
+                .fold(0.0, f64::max);
             cell.insert("max_command_difference_N".into(), serde_json::json!(gap));
         }
     }

@@ -1,4 +1,4 @@
-//! The closed loop of SPEC §3, in its one and only step order, over any pair of units that
+//! The closed loop of docs/model.md §3, in its one and only step order, over any pair of units that
 //! speak the FMI co-simulation vocabulary (outputs, inputs, doStep). The in-process units live
 //! here; the FMU-backed ones (`--via-fmu`) implement the same traits.
 
@@ -118,16 +118,12 @@ pub fn in_process_units(s: &Scenario) -> Result<(InProcessPlant, InProcessContro
     Ok((InProcessPlant(Plant::new(s.plant.clone())?), InProcessController::new(Controller::new(s.controller.clone())?)))
 }
 
-/// Runs `samples` steps of `dt` in the order of SPEC §3 and returns `samples + 1` rows (the
+/// Runs `samples` steps of `dt` in the order of docs/model.md §3 and returns `samples + 1` rows (the
 /// last is read at t = duration, with the controller evaluated but not stepped).
 ///
 /// 1. read plant outputs at t;  2. set controller inputs, read its command;
 /// 3. set the (possibly delayed) command on the plant;  4. doStep plant, then controller.
-pub fn run(
-    s: &Scenario,
-    plant: &mut dyn PlantUnit,
-    controller: &mut dyn ControllerUnit,
-) -> Result<Vec<Row>, SimError> {
+pub fn run(s: &Scenario, plant: &mut dyn PlantUnit, controller: &mut dyn ControllerUnit) -> Result<Vec<Row>, SimError> {
     let dt = s.controller.dt;
     let n = s.samples();
     let d = s.run.delay_steps;
@@ -162,7 +158,8 @@ pub fn run(
             break;
         }
         in_flight.push_back([c.T_vf, c.T_vr]);
-        let applied = if in_flight.len() > d { in_flight.pop_front().expect("non-empty") } else { [s.controller.u_start; 2] };
+        let applied =
+            if in_flight.len() > d { in_flight.pop_front().expect("non-empty") } else { [s.controller.u_start; 2] };
         plant.set_input(applied).map_err(plant_err)?;
         plant.do_step(t, dt).map_err(plant_err)?;
         controller.do_step(t, dt).map_err(ctl_err)?;

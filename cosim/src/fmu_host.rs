@@ -76,7 +76,8 @@ pub struct FmuLibrary {
 impl FmuLibrary {
     pub fn load(path: &Path) -> Result<Arc<Self>, String> {
         install_logger();
-        let import: Fmi2Import = fmi::import::from_path(path).map_err(|e| format!("cannot load FMU {}: {e}", path.display()))?;
+        let import: Fmi2Import =
+            fmi::import::from_path(path).map_err(|e| format!("cannot load FMU {}: {e}", path.display()))?;
         let md = import.model_description();
         if md.co_simulation.is_none() {
             return Err(format!("{} is not a co-simulation FMU", path.display()));
@@ -125,8 +126,16 @@ impl FmuLibrary {
     }
 
     /// Instantiates, sets `parameters`, and initialises at `start_time`.
-    pub fn start(self: &Arc<Self>, instance_name: &str, parameters: &[(String, Value)], start_time: f64) -> Result<FmuInstance, String> {
-        let instance = self.import.instantiate_cs(instance_name, false, false).map_err(|e| format!("{instance_name}: fmi2Instantiate failed: {e}"))?;
+    pub fn start(
+        self: &Arc<Self>,
+        instance_name: &str,
+        parameters: &[(String, Value)],
+        start_time: f64,
+    ) -> Result<FmuInstance, String> {
+        let instance = self
+            .import
+            .instantiate_cs(instance_name, false, false)
+            .map_err(|e| format!("{instance_name}: fmi2Instantiate failed: {e}"))?;
         let mut fmu = FmuInstance { library: Arc::clone(self), instance, name: instance_name.to_string() };
         for (name, value) in parameters {
             fmu.set(name, *value)?;
@@ -217,9 +226,9 @@ impl FmuInstance {
 /// (`"polynomial"`) is the FMU's Integer index.
 pub fn named_value(parameter: &str, text: &str) -> Result<Value, String> {
     match parameter {
-        "feedback" => fmu_controller::Feedback::from_name(text)
-            .map(|f| Value::Integer(f as i64))
-            .ok_or_else(|| format!("unknown feedback mode `{text}` (expected full-state, difference, polynomial or kalman)")),
+        "feedback" => fmu_controller::Feedback::from_name(text).map(|f| Value::Integer(f as i64)).ok_or_else(|| {
+            format!("unknown feedback mode `{text}` (expected full-state, difference, polynomial or kalman)")
+        }),
         "qp_solver" => fmu_controller::QpSolver::from_name(text)
             .map(|q| Value::Integer(q as i64))
             .ok_or_else(|| format!("unknown QP solver `{text}` (expected hildreth or active-set)")),
@@ -236,8 +245,12 @@ pub fn parameters_of<T: Serialize>(params: &T, library: &FmuLibrary) -> Result<V
     for (name, value) in object {
         let (_, kind) = library.variable(name)?;
         let v = match (kind, value) {
-            (Kind::Real, serde_json::Value::Number(n)) => Value::Real(n.as_f64().ok_or_else(|| format!("`{name}` is not a number"))?),
-            (Kind::Integer, serde_json::Value::Number(n)) => Value::Integer(n.as_i64().ok_or_else(|| format!("`{name}` = {n} is not an integer"))?),
+            (Kind::Real, serde_json::Value::Number(n)) => {
+                Value::Real(n.as_f64().ok_or_else(|| format!("`{name}` is not a number"))?)
+            }
+            (Kind::Integer, serde_json::Value::Number(n)) => {
+                Value::Integer(n.as_i64().ok_or_else(|| format!("`{name}` = {n} is not an integer"))?)
+            }
             (Kind::Integer, serde_json::Value::String(s)) => named_value(name, s)?,
             (_, other) => return Err(format!("parameter `{name}` = {other} has no FMU representation")),
         };

@@ -1,4 +1,4 @@
-//! Co-simulation master for the Delphin2 depth/pitch MPC study: the closed loop of SPEC §3,
+//! Co-simulation master for the Delphin2 depth/pitch MPC study: the closed loop of docs/model.md §3,
 //! scenarios, statistics, sweeps, the paper's figures, and the files they are written to.
 
 pub mod bench;

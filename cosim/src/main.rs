@@ -14,7 +14,11 @@ use fmu_controller::{Feedback, QpSolver};
 use indicatif::{ProgressBar, ProgressStyle};
 
 #[derive(Parser)]
-#[command(name = "cosim", version, about = "Closed-loop co-simulation of the Delphin2 depth/pitch MPC (Steenson et al.)")]
+#[command(
+    name = "cosim",
+    version,
+    about = "Closed-loop co-simulation of the Delphin2 depth/pitch MPC (Steenson et al.)"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -164,7 +168,8 @@ struct PaperArgs {
 }
 
 fn parse_feedback(s: &str) -> Result<Feedback, String> {
-    Feedback::from_name(s).ok_or_else(|| format!("unknown feedback mode `{s}` (expected full-state, difference, polynomial or kalman)"))
+    Feedback::from_name(s)
+        .ok_or_else(|| format!("unknown feedback mode `{s}` (expected full-state, difference, polynomial or kalman)"))
 }
 
 fn parse_qp_solver(s: &str) -> Result<QpSolver, String> {
@@ -184,7 +189,11 @@ fn base_scenario(c: &Common) -> Result<Scenario, Error> {
 
 fn progress(len: usize, what: &str) -> ProgressBar {
     let bar = ProgressBar::new(len as u64);
-    bar.set_style(ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} runs, {elapsed} elapsed, ETA {eta}").expect("valid template").progress_chars("=> "));
+    bar.set_style(
+        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} runs, {elapsed} elapsed, ETA {eta}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
     bar.set_message(what.to_string());
     bar
 }
@@ -214,7 +223,10 @@ fn run(args: RunArgs) -> Result<(), Error> {
     output::create_dir(out)?;
     output::write_csv(&out.join("trajectory.csv"), &rows)?;
     output::write_json(&out.join("summary.json"), &summary)?;
-    let title = format!("{} feedback, σ_n = {:e}, seed {}, delay {} samples", summary.feedback, summary.sigma_noise, summary.seed, summary.delay_steps);
+    let title = format!(
+        "{} feedback, σ_n = {:e}, seed {}, delay {} samples",
+        summary.feedback, summary.sigma_noise, summary.seed, summary.delay_steps
+    );
     plot::trajectory(&out.join("trajectory.png"), &title, &rows)?;
     println!("{}", serde_json::to_string_pretty(&summary).expect("summary serialises"));
     Ok(())
@@ -255,7 +267,13 @@ fn sweep_cmd(args: SweepArgs) -> Result<(), Error> {
                 if grid.compensation.len() > 1 {
                     label.push_str(if c { ", compensated" } else { ", uncompensated" });
                 }
-                series.push(plot::SweepSeries { label, rows: rows.iter().filter(|r| r.feedback == f.name() && r.delay_steps == d && r.compensated == c).collect() });
+                series.push(plot::SweepSeries {
+                    label,
+                    rows: rows
+                        .iter()
+                        .filter(|r| r.feedback == f.name() && r.delay_steps == d && r.compensated == c)
+                        .collect(),
+                });
             }
         }
     }
@@ -305,7 +323,14 @@ fn bench_cmd(args: BenchArgs) -> Result<(), Error> {
         for (sigma, cell) in by_sigma {
             for solver in QpSolver::ALL {
                 let f = &cell[solver.name()];
-                println!("{mode:<11} {sigma:>5} {:>10} {:>6.2}µs {:>6.2}µs {:>6.2}µs {:>6}", solver.name(), f["median_us"].as_f64().unwrap_or(0.0), f["p90_us"].as_f64().unwrap_or(0.0), f["p99_us"].as_f64().unwrap_or(0.0), f["max_active"]);
+                println!(
+                    "{mode:<11} {sigma:>5} {:>10} {:>6.2}µs {:>6.2}µs {:>6.2}µs {:>6}",
+                    solver.name(),
+                    f["median_us"].as_f64().unwrap_or(0.0),
+                    f["p90_us"].as_f64().unwrap_or(0.0),
+                    f["p99_us"].as_f64().unwrap_or(0.0),
+                    f["max_active"]
+                );
             }
         }
     }

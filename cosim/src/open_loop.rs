@@ -78,7 +78,17 @@ pub fn drive(s: &Scenario, plant: &mut dyn PlantUnit, table: &[ThrustPoint]) -> 
         let err = |message: String| SimError { unit: "plant", t, message };
         let u = thrust_at(table, t);
         let o = plant.outputs().map_err(err)?;
-        rows.push(PlantRow { t, T_vf: u[0], T_vr: u[1], z: o.z, w: o.w, theta: o.theta, q: o.q, z_meas: o.z_meas, theta_meas: o.theta_meas });
+        rows.push(PlantRow {
+            t,
+            T_vf: u[0],
+            T_vr: u[1],
+            z: o.z,
+            w: o.w,
+            theta: o.theta,
+            q: o.q,
+            z_meas: o.z_meas,
+            theta_meas: o.theta_meas,
+        });
         if k == n {
             break;
         }

@@ -39,7 +39,8 @@ pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), Error> {
 }
 
 pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), Error> {
-    let mut text = serde_json::to_string_pretty(value).map_err(|e| Error::Io { path: path.display().to_string(), why: e.to_string() })?;
+    let mut text = serde_json::to_string_pretty(value)
+        .map_err(|e| Error::Io { path: path.display().to_string(), why: e.to_string() })?;
     text.push('\n');
     write_bytes(path, text.as_bytes())
 }

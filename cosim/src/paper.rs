@@ -60,7 +60,13 @@ pub fn compute(base: &Scenario, runner: Runner, how: &str, tick: &(dyn Fn() + Sy
         figure("fig7", Feedback::Polynomial, FIG_SIGMA, "measurement noise, polynomial filter"),
         figure("fig7_kalman", Feedback::Kalman, FIG_SIGMA, "measurement noise, steady-state Kalman filter"),
     ];
-    let grid = Grid { feedback: STUDY_MODES.to_vec(), sigma: study_sigmas(), seeds: (0..STUDY_SEEDS).collect(), delay_steps: vec![base.run.delay_steps], compensation: vec![base.controller.delay_compensation > 0] };
+    let grid = Grid {
+        feedback: STUDY_MODES.to_vec(),
+        sigma: study_sigmas(),
+        seeds: (0..STUDY_SEEDS).collect(),
+        delay_steps: vec![base.run.delay_steps],
+        compensation: vec![base.controller.delay_compensation > 0],
+    };
     let cases = grid.scenarios(base)?;
     for f in &figs {
         f.scenario.validate()?;
@@ -94,13 +100,28 @@ impl Paper {
             plot::trajectory(&dir.join(format!("{}.png", f.name)), &f.title, rows)?;
         }
         let series = |modes: &[Feedback]| -> Vec<SweepSeries> {
-            modes.iter().map(|m| SweepSeries { label: m.name().to_string(), rows: self.sweep.iter().filter(|r| r.feedback == m.name()).collect() }).collect()
+            modes
+                .iter()
+                .map(|m| SweepSeries {
+                    label: m.name().to_string(),
+                    rows: self.sweep.iter().filter(|r| r.feedback == m.name()).collect(),
+                })
+                .collect()
         };
-        let fig5: Vec<SweepRow> = self.sweep.iter().filter(|r| r.feedback == Feedback::Difference.name()).cloned().collect();
+        let fig5: Vec<SweepRow> =
+            self.sweep.iter().filter(|r| r.feedback == Feedback::Difference.name()).cloned().collect();
         output::write_csv(&dir.join("fig5.csv"), &fig5)?;
-        plot::sweep(&dir.join("fig5.png"), "fig5: σ of depth, pitch and Δu against measurement noise (difference feedback)", &series(&[Feedback::Difference]))?;
+        plot::sweep(
+            &dir.join("fig5.png"),
+            "fig5: σ of depth, pitch and Δu against measurement noise (difference feedback)",
+            &series(&[Feedback::Difference]),
+        )?;
         output::write_csv(&dir.join("fig6.csv"), &self.sweep)?;
-        plot::sweep(&dir.join("fig6.png"), "fig6: difference feedback against the polynomial filter (and Kalman)", &series(&STUDY_MODES))?;
+        plot::sweep(
+            &dir.join("fig6.png"),
+            "fig6: difference feedback against the polynomial filter (and Kalman)",
+            &series(&STUDY_MODES),
+        )?;
         output::write_bytes(&dir.join("report.md"), self.report().as_bytes())
     }
 
@@ -113,28 +134,60 @@ impl Paper {
         let _ = writeln!(r, "|---|---|---|---|---|---|---|---|---|---|---|");
         for (f, _, s) in &self.figures {
             let settle = s.settling_time.map_or("never".to_string(), |t| format!("{t:.1}"));
-            let _ = writeln!(r, "| {} | {} | {:e} | {:.5} | {:.2e} | {:.2}% | {} | {:.3e} | {:.3e} | {:.3e} | {} |", f.name, s.feedback, s.sigma_noise, s.z_final, s.theta_final, 100.0 * s.overshoot, settle, s.sigma_z, s.sigma_theta, s.sigma_du, s.max_qp_iterations);
+            let _ = writeln!(
+                r,
+                "| {} | {} | {:e} | {:.5} | {:.2e} | {:.2}% | {} | {:.3e} | {:.3e} | {:.3e} | {} |",
+                f.name,
+                s.feedback,
+                s.sigma_noise,
+                s.z_final,
+                s.theta_final,
+                100.0 * s.overshoot,
+                settle,
+                s.sigma_z,
+                s.sigma_theta,
+                s.sigma_du,
+                s.max_qp_iterations
+            );
         }
         let _ = writeln!(r, "\n## σ against measurement noise (Figs. 5, 6), mean of seeds 0–{}\n", STUDY_SEEDS - 1);
-        let metrics: [(&str, fn(&SweepRow) -> f64); 3] = [("σ_z [m]", |r| r.sigma_z), ("σ_θ [rad]", |r| r.sigma_theta), ("σ_Δu [N]", |r| r.sigma_du)];
+        let metrics: [(&str, crate::sweep::Metric); 3] =
+            [("σ_z [m]", |r| r.sigma_z), ("σ_θ [rad]", |r| r.sigma_theta), ("σ_Δu [N]", |r| r.sigma_du)];
         for (name, metric) in metrics {
             let _ = writeln!(r, "### {name}\n");
             let _ = writeln!(r, "| σ_n | {} |", STUDY_MODES.map(|m| m.name()).join(" | "));
             let _ = writeln!(r, "|---|{}", "---|".repeat(STUDY_MODES.len()));
             for sigma in study_sigmas() {
-                let cells: Vec<String> = STUDY_MODES.iter().map(|&m| format!("{:.3e}", mean_of(&self.sweep, m, sigma, metric))).collect();
+                let cells: Vec<String> =
+                    STUDY_MODES.iter().map(|&m| format!("{:.3e}", mean_of(&self.sweep, m, sigma, metric))).collect();
                 let _ = writeln!(r, "| {sigma:.1e} | {} |", cells.join(" | "));
             }
             let _ = writeln!(r);
         }
         let m = |mode, sigma, metric: fn(&SweepRow) -> f64| mean_of(&self.sweep, mode, sigma, metric);
-        let (z, du): (fn(&SweepRow) -> f64, fn(&SweepRow) -> f64) = (|r| r.sigma_z, |r| r.sigma_du);
+        let (z, du): (crate::sweep::Metric, crate::sweep::Metric) = (|r| r.sigma_z, |r| r.sigma_du);
         let (d, p, k) = (Feedback::Difference, Feedback::Polynomial, Feedback::Kalman);
         let _ = writeln!(r, "## At σ_n = 1e-3\n");
-        let _ = writeln!(r, "- Difference feedback is erratic: σ_z = {:.3e} m, {:.0} times its noise-free value ({:.3e} m).", m(d, FIG_SIGMA, z), m(d, FIG_SIGMA, z) / m(d, 0.0, z), m(d, 0.0, z));
-        let _ = writeln!(r, "- The polynomial filter cuts σ_z {:.1} times and σ_Δu {:.1} times against difference feedback.", m(d, FIG_SIGMA, z) / m(p, FIG_SIGMA, z), m(d, FIG_SIGMA, du) / m(p, FIG_SIGMA, du));
+        let _ = writeln!(
+            r,
+            "- Difference feedback is erratic: σ_z = {:.3e} m, {:.0} times its noise-free value ({:.3e} m).",
+            m(d, FIG_SIGMA, z),
+            m(d, FIG_SIGMA, z) / m(d, 0.0, z),
+            m(d, 0.0, z)
+        );
+        let _ = writeln!(
+            r,
+            "- The polynomial filter cuts σ_z {:.1} times and σ_Δu {:.1} times against difference feedback.",
+            m(d, FIG_SIGMA, z) / m(p, FIG_SIGMA, z),
+            m(d, FIG_SIGMA, du) / m(p, FIG_SIGMA, du)
+        );
         let _ = writeln!(r, "- The Kalman filter: σ_z {:.3e} m ({:.1} times below difference, {:.2} times below polynomial), σ_Δu {:.3e} N ({:.1} times below difference, {:.2} times below polynomial).", m(k, FIG_SIGMA, z), m(d, FIG_SIGMA, z) / m(k, FIG_SIGMA, z), m(p, FIG_SIGMA, z) / m(k, FIG_SIGMA, z), m(k, FIG_SIGMA, du), m(d, FIG_SIGMA, du) / m(k, FIG_SIGMA, du), m(p, FIG_SIGMA, du) / m(k, FIG_SIGMA, du));
-        let _ = writeln!(r, "\nThe sweep ({} runs) took {:.2} s of wall time on this machine.", self.sweep.len(), self.sweep_seconds);
+        let _ = writeln!(
+            r,
+            "\nThe sweep ({} runs) took {:.2} s of wall time on this machine.",
+            self.sweep.len(),
+            self.sweep_seconds
+        );
         r
     }
 }

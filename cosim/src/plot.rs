@@ -12,7 +12,8 @@ use crate::sweep::SweepRow;
 use crate::Error;
 
 const FONT: &str = "sans-serif";
-const COLORS: [RGBColor; 4] = [RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44), RGBColor(148, 103, 189)];
+const COLORS: [RGBColor; 4] =
+    [RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44), RGBColor(148, 103, 189)];
 const REF_COLOR: RGBColor = RGBColor(90, 90, 90);
 
 fn register_fonts() {
@@ -69,14 +70,29 @@ fn y_range(lines: &[Line], min_span: f64) -> std::ops::Range<f64> {
     (mid - half)..(mid + half)
 }
 
-fn panel(area: &Area, title: &str, x_desc: &str, y_desc: &str, x: std::ops::Range<f64>, lines: &[Line], min_span: f64) -> DrawResult {
+fn panel(
+    area: &Area,
+    title: &str,
+    x_desc: &str,
+    y_desc: &str,
+    x: std::ops::Range<f64>,
+    lines: &[Line],
+    min_span: f64,
+) -> DrawResult {
     let mut chart = ChartBuilder::on(area)
         .caption(title, (FONT, 20))
         .margin(12)
         .x_label_area_size(38)
         .y_label_area_size(70)
         .build_cartesian_2d(x, y_range(lines, min_span))?;
-    chart.configure_mesh().x_desc(x_desc).y_desc(y_desc).label_style((FONT, 14)).axis_desc_style((FONT, 15)).light_line_style(WHITE.mix(0.0)).draw()?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style((FONT, 14))
+        .axis_desc_style((FONT, 15))
+        .light_line_style(WHITE.mix(0.0))
+        .draw()?;
     for l in lines {
         let style = ShapeStyle::from(&l.color).stroke_width(2);
         let color = l.color;
@@ -92,7 +108,13 @@ fn panel(area: &Area, title: &str, x_desc: &str, y_desc: &str, x: std::ops::Rang
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(2)));
         }
     }
-    chart.configure_series_labels().label_font((FONT, 14)).background_style(WHITE.mix(0.85)).border_style(BLACK).position(SeriesLabelPosition::UpperRight).draw()?;
+    chart
+        .configure_series_labels()
+        .label_font((FONT, 14))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()?;
     Ok(())
 }
 
@@ -105,22 +127,51 @@ pub fn trajectory(path: &Path, title: &str, rows: &[Row]) -> Result<(), Error> {
         let series = |f: fn(&Row) -> f64| rows.iter().map(|r| (r.t, f(r))).collect::<Vec<_>>();
         let deg = 180.0 / std::f64::consts::PI;
         let line = |label, color, dashed, points| Line { label, color, dashed, points };
-        panel(&areas[0], "Depth", "t [s]", "z [m] (positive down)", x.clone(), &[
-            line("z", COLORS[0], false, series(|r| r.z)),
-            line("z_ref", REF_COLOR, true, series(|r| r.z_ref)),
-        ], 0.1)?;
-        panel(&areas[1], "Pitch", "t [s]", "θ [deg] (nose up)", x.clone(), &[
-            line("θ", COLORS[1], false, rows.iter().map(|r| (r.t, r.theta * deg)).collect()),
-            line("θ_ref", REF_COLOR, true, rows.iter().map(|r| (r.t, r.theta_ref * deg)).collect()),
-        ], 0.1)?;
-        panel(&areas[2], "Thrust u", "t [s]", "u [N] (positive down)", x.clone(), &[
-            line("T_vf (front)", COLORS[0], false, series(|r| r.T_vf)),
-            line("T_vr (rear)", COLORS[2], false, series(|r| r.T_vr)),
-        ], 1.0)?;
-        panel(&areas[3], "Thrust change Δu per sample", "t [s]", "Δu [N]", x, &[
-            line("ΔT_vf", COLORS[0], false, series(|r| r.dT_vf)),
-            line("ΔT_vr", COLORS[2], false, series(|r| r.dT_vr)),
-        ], 0.1)?;
+        panel(
+            &areas[0],
+            "Depth",
+            "t [s]",
+            "z [m] (positive down)",
+            x.clone(),
+            &[line("z", COLORS[0], false, series(|r| r.z)), line("z_ref", REF_COLOR, true, series(|r| r.z_ref))],
+            0.1,
+        )?;
+        panel(
+            &areas[1],
+            "Pitch",
+            "t [s]",
+            "θ [deg] (nose up)",
+            x.clone(),
+            &[
+                line("θ", COLORS[1], false, rows.iter().map(|r| (r.t, r.theta * deg)).collect()),
+                line("θ_ref", REF_COLOR, true, rows.iter().map(|r| (r.t, r.theta_ref * deg)).collect()),
+            ],
+            0.1,
+        )?;
+        panel(
+            &areas[2],
+            "Thrust u",
+            "t [s]",
+            "u [N] (positive down)",
+            x.clone(),
+            &[
+                line("T_vf (front)", COLORS[0], false, series(|r| r.T_vf)),
+                line("T_vr (rear)", COLORS[2], false, series(|r| r.T_vr)),
+            ],
+            1.0,
+        )?;
+        panel(
+            &areas[3],
+            "Thrust change Δu per sample",
+            "t [s]",
+            "Δu [N]",
+            x,
+            &[
+                line("ΔT_vf", COLORS[0], false, series(|r| r.dT_vf)),
+                line("ΔT_vr", COLORS[2], false, series(|r| r.dT_vr)),
+            ],
+            0.1,
+        )?;
         Ok(())
     })
 }
@@ -135,7 +186,7 @@ pub struct SweepSeries<'a> {
 pub fn sweep(path: &Path, title: &str, series: &[SweepSeries]) -> Result<(), Error> {
     figure(path, (1100, 1200), title, |body| {
         let areas = body.split_evenly((3, 1));
-        let metrics: [(&str, &str, fn(&SweepRow) -> f64); 3] = [
+        let metrics: [(&str, &str, crate::sweep::Metric); 3] = [
             ("Depth", "σ_z [m]", |r| r.sigma_z),
             ("Pitch", "σ_θ [rad]", |r| r.sigma_theta),
             ("Thrust change", "σ_Δu [N]", |r| r.sigma_du),
@@ -153,7 +204,14 @@ pub fn sweep(path: &Path, title: &str, series: &[SweepSeries]) -> Result<(), Err
                 .x_label_area_size(38)
                 .y_label_area_size(80)
                 .build_cartesian_2d(-0.02 * x_max..x_max * 1.02, (lo..hi).log_scale())?;
-            chart.configure_mesh().x_desc("σ_n, measurement noise [×10⁻³]").y_desc(y_desc).label_style((FONT, 14)).axis_desc_style((FONT, 15)).y_label_formatter(&|v| format!("{v:.0e}")).draw()?;
+            chart
+                .configure_mesh()
+                .x_desc("σ_n, measurement noise [×10⁻³]")
+                .y_desc(y_desc)
+                .label_style((FONT, 14))
+                .axis_desc_style((FONT, 15))
+                .y_label_formatter(&|v| format!("{v:.0e}"))
+                .draw()?;
             for (i, s) in series.iter().enumerate() {
                 let color = COLORS[i % COLORS.len()];
                 let mut by_sigma: Vec<(f64, Vec<f64>)> = Vec::new();
@@ -165,14 +223,27 @@ pub fn sweep(path: &Path, title: &str, series: &[SweepSeries]) -> Result<(), Err
                     }
                 }
                 by_sigma.sort_by(|a, b| a.0.total_cmp(&b.0));
-                let mean: Vec<(f64, f64)> = by_sigma.iter().map(|(x, vs)| (x * 1e3, (vs.iter().sum::<f64>() / vs.len() as f64).max(lo))).collect();
+                let mean: Vec<(f64, f64)> = by_sigma
+                    .iter()
+                    .map(|(x, vs)| (x * 1e3, (vs.iter().sum::<f64>() / vs.len() as f64).max(lo)))
+                    .collect();
                 chart
                     .draw_series(LineSeries::new(mean.iter().copied(), color.stroke_width(2)))?
                     .label(format!("{} (mean of seeds)", s.label))
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(2)));
-                chart.draw_series(s.rows.iter().map(|r| Circle::new((r.sigma_noise * 1e3, metric(r).max(lo)), 3, color.mix(0.6).filled())))?;
+                chart.draw_series(
+                    s.rows
+                        .iter()
+                        .map(|r| Circle::new((r.sigma_noise * 1e3, metric(r).max(lo)), 3, color.mix(0.6).filled())),
+                )?;
             }
-            chart.configure_series_labels().label_font((FONT, 14)).background_style(WHITE.mix(0.85)).border_style(BLACK).position(SeriesLabelPosition::LowerRight).draw()?;
+            chart
+                .configure_series_labels()
+                .label_font((FONT, 14))
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .position(SeriesLabelPosition::LowerRight)
+                .draw()?;
         }
         Ok(())
     })

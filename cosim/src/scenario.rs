@@ -105,13 +105,18 @@ impl Scenario {
         self.plant.validate()?;
         self.controller.validate()?;
         let r = &self.run;
-        let run_err = |name, value: f64, why: &str| ScenarioError::Run { name, value: value.to_string(), why: why.into() };
+        let run_err =
+            |name, value: f64, why: &str| ScenarioError::Run { name, value: value.to_string(), why: why.into() };
         if !(r.duration.is_finite() && r.duration > 0.0) {
             return Err(run_err("duration", r.duration, "must be finite and > 0"));
         }
         let ratio = r.duration / self.controller.dt;
         if (ratio - ratio.round()).abs() > 1e-9 * ratio.max(1.0) {
-            return Err(run_err("duration", r.duration, &format!("must be a whole number of samples of dt = {}", self.controller.dt)));
+            return Err(run_err(
+                "duration",
+                r.duration,
+                &format!("must be a whole number of samples of dt = {}", self.controller.dt),
+            ));
         }
         if ratio.round() as usize > MAX_SAMPLES {
             return Err(run_err("duration", r.duration, &format!("gives more than {MAX_SAMPLES} samples")));
@@ -122,7 +127,11 @@ impl Scenario {
             }
         }
         if r.delay_steps > 100_000 {
-            return Err(ScenarioError::Run { name: "delay_steps", value: r.delay_steps.to_string(), why: "must be <= 100000".into() });
+            return Err(ScenarioError::Run {
+                name: "delay_steps",
+                value: r.delay_steps.to_string(),
+                why: "must be <= 100000".into(),
+            });
         }
         Ok(())
     }
@@ -151,7 +160,8 @@ mod tests {
 
     #[test]
     fn toml_overrides_defaults_and_rejects_unknown_keys() {
-        let s = Scenario::from_toml_str("[plant]\nsigma_z = 2e-4\n[controller]\nfeedback = \"kalman\"\nNp = 40\n").unwrap();
+        let s =
+            Scenario::from_toml_str("[plant]\nsigma_z = 2e-4\n[controller]\nfeedback = \"kalman\"\nNp = 40\n").unwrap();
         assert_eq!(s.plant.sigma_z, 2e-4);
         assert_eq!(s.controller.Np, 40);
         assert_eq!(s.controller.feedback, Feedback::Kalman);

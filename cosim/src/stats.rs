@@ -1,4 +1,4 @@
-//! The study's statistics (SPEC §3): population standard deviations over the final 75% of a
+//! The study's statistics (docs/model.md §3): population standard deviations over the final 75% of a
 //! run, and the step-response figures of `summary.json`.
 
 use serde::{Deserialize, Serialize};
@@ -47,7 +47,7 @@ pub struct Summary {
 /// Rows inside the statistics window, t ≥ 0.25·duration (by index, so no rounding of t).
 pub fn window(rows: &[Row]) -> &[Row] {
     let n = rows.len().saturating_sub(1);
-    let first = (n + 3) / 4; // ceil(n / 4): the first k with 4k ≥ n
+    let first = n.div_ceil(4); // the first k with 4k ≥ n
     &rows[first.min(rows.len())..]
 }
 
@@ -121,6 +121,22 @@ mod tests {
     }
 
     fn zero_row() -> Row {
-        Row { t: 0.0, z: 0.0, w: 0.0, theta: 0.0, q: 0.0, z_meas: 0.0, theta_meas: 0.0, z_ref: 1.0, theta_ref: 0.0, T_vf: 0.0, T_vr: 0.0, dT_vf: 0.0, dT_vr: 0.0, qp_iterations: 0, qp_converged: true }
+        Row {
+            t: 0.0,
+            z: 0.0,
+            w: 0.0,
+            theta: 0.0,
+            q: 0.0,
+            z_meas: 0.0,
+            theta_meas: 0.0,
+            z_ref: 1.0,
+            theta_ref: 0.0,
+            T_vf: 0.0,
+            T_vr: 0.0,
+            dT_vf: 0.0,
+            dT_vr: 0.0,
+            qp_iterations: 0,
+            qp_converged: true,
+        }
     }
 }

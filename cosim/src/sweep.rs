@@ -9,6 +9,9 @@ use crate::stats::{summarize, Summary};
 use crate::Error;
 
 /// One `sweep.csv` row.
+/// A statistic read off a sweep row (for tables and plots).
+pub type Metric = fn(&SweepRow) -> f64;
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SweepRow {
     pub feedback: String,
@@ -51,7 +54,8 @@ pub struct Grid {
 impl Grid {
     /// Every case as a scenario, validated before anything runs.
     pub fn scenarios(&self, base: &Scenario) -> Result<Vec<Scenario>, Error> {
-        let mut out = Vec::with_capacity(self.feedback.len() * self.sigma.len() * self.seeds.len() * self.delay_steps.len());
+        let mut out =
+            Vec::with_capacity(self.feedback.len() * self.sigma.len() * self.seeds.len() * self.delay_steps.len());
         for &f in &self.feedback {
             for &sigma in &self.sigma {
                 for &d in &self.delay_steps {
@@ -125,14 +129,18 @@ pub fn parse_feedback_list(text: &str) -> Result<Vec<Feedback>, String> {
     text.split(',')
         .map(|s| {
             let s = s.trim();
-            Feedback::from_name(s).ok_or_else(|| format!("unknown feedback mode `{s}` (expected full-state, difference, polynomial or kalman)"))
+            Feedback::from_name(s).ok_or_else(|| {
+                format!("unknown feedback mode `{s}` (expected full-state, difference, polynomial or kalman)")
+            })
         })
         .collect()
 }
 
 /// Parses a comma-separated list of delays in samples.
 pub fn parse_delay_list(text: &str) -> Result<Vec<usize>, String> {
-    text.split(',').map(|s| s.trim().parse::<usize>().map_err(|_| format!("delay `{s}` is not a whole number of samples"))).collect()
+    text.split(',')
+        .map(|s| s.trim().parse::<usize>().map_err(|_| format!("delay `{s}` is not a whole number of samples")))
+        .collect()
 }
 
 #[cfg(test)]
@@ -153,7 +161,10 @@ mod tests {
 
     #[test]
     fn feedback_lists() {
-        assert_eq!(parse_feedback_list("difference,polynomial").unwrap(), vec![Feedback::Difference, Feedback::Polynomial]);
+        assert_eq!(
+            parse_feedback_list("difference,polynomial").unwrap(),
+            vec![Feedback::Difference, Feedback::Polynomial]
+        );
         assert!(parse_feedback_list("difference,magic").unwrap_err().contains("`magic`"));
     }
 }

@@ -30,7 +30,10 @@ impl FmuPair {
         let load = |name: &str| {
             let path = dir.join(name);
             if !path.exists() {
-                return Err(Error::Argument(format!("{} not found (package the FMUs with `cargo xtask fmus`, or give --fmu-dir)", path.display())));
+                return Err(Error::Argument(format!(
+                    "{} not found (package the FMUs with `cargo xtask fmus`, or give --fmu-dir)",
+                    path.display()
+                )));
             }
             FmuLibrary::load(&path).map_err(|why| Error::Io { path: path.display().to_string(), why })
         };
@@ -45,8 +48,12 @@ impl FmuPair {
         let sim = |message: String| Error::Sim(closed_loop::SimError { unit: "fmu", t: 0.0, message });
         let plant_params = parameters_of(&s.plant, &self.plant).map_err(sim)?;
         let controller_params = parameters_of(&s.controller, &self.controller).map_err(sim)?;
-        let mut plant = FmuPlant::new(self.plant.start(&format!("plant-{n}"), &plant_params, 0.0).map_err(sim)?).map_err(sim)?;
-        let mut controller = FmuController::new(self.controller.start(&format!("controller-{n}"), &controller_params, 0.0).map_err(sim)?).map_err(sim)?;
+        let mut plant =
+            FmuPlant::new(self.plant.start(&format!("plant-{n}"), &plant_params, 0.0).map_err(sim)?).map_err(sim)?;
+        let mut controller = FmuController::new(
+            self.controller.start(&format!("controller-{n}"), &controller_params, 0.0).map_err(sim)?,
+        )
+        .map_err(sim)?;
         Ok(closed_loop::run(s, &mut plant, &mut controller)?)
     }
 
@@ -74,7 +81,11 @@ pub struct FmuPlant {
 
 impl FmuPlant {
     pub fn new(fmu: FmuInstance) -> Result<Self, String> {
-        Ok(Self { outputs: fmu.references(&PLANT_OUTPUTS, Kind::Real)?, inputs: fmu.references(&PLANT_INPUTS, Kind::Real)?, fmu })
+        Ok(Self {
+            outputs: fmu.references(&PLANT_OUTPUTS, Kind::Real)?,
+            inputs: fmu.references(&PLANT_INPUTS, Kind::Real)?,
+            fmu,
+        })
     }
 }
 
@@ -118,7 +129,15 @@ impl ControllerUnit for FmuController {
         let (mut r, mut n) = ([0.0; 4], [0i32; 3]);
         self.fmu.get_reals(&self.real_outputs, &mut r)?;
         self.fmu.get_integers(&self.integer_outputs, &mut n)?;
-        Ok(ControllerOutputs { T_vf: r[0], T_vr: r[1], dT_vf: r[2], dT_vr: r[3], qp_iterations: n[0].max(0) as usize, active_constraints: n[1].max(0) as usize, qp_converged: n[2] != 0 })
+        Ok(ControllerOutputs {
+            T_vf: r[0],
+            T_vr: r[1],
+            dT_vf: r[2],
+            dT_vr: r[3],
+            qp_iterations: n[0].max(0) as usize,
+            active_constraints: n[1].max(0) as usize,
+            qp_converged: n[2] != 0,
+        })
     }
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), String> {
         self.fmu.do_step(t, h)

@@ -39,7 +39,22 @@ fn noise_free_full_state_step_meets_the_spec() {
     assert_eq!(theta.len(), 1201);
     let max_theta = theta.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     assert!(max_theta < 0.02, "max |theta| {max_theta}");
-    for key in ["feedback", "sigma_noise", "seed", "duration", "sigma_z", "sigma_theta", "sigma_du", "sigma_du_front", "sigma_du_rear", "z_final", "theta_final", "overshoot", "settling_time", "max_qp_iterations"] {
+    for key in [
+        "feedback",
+        "sigma_noise",
+        "seed",
+        "duration",
+        "sigma_z",
+        "sigma_theta",
+        "sigma_du",
+        "sigma_du_front",
+        "sigma_du_rear",
+        "z_final",
+        "theta_final",
+        "overshoot",
+        "settling_time",
+        "max_qp_iterations",
+    ] {
         assert!(s.get(key).is_some(), "summary.json lacks {key}");
     }
     let png = std::fs::read(out.join("trajectory.png")).unwrap();
@@ -51,7 +66,17 @@ fn noise_free_full_state_step_meets_the_spec() {
 #[test]
 fn the_polynomial_filter_and_kalman_beat_difference_feedback_at_high_noise() {
     let out = temp_dir("sweep");
-    let o = cosim(&["sweep", "--feedback", "difference,polynomial,kalman", "--sigma", "0,1e-3", "--seeds", "5", "--out", out.to_str().unwrap()]);
+    let o = cosim(&[
+        "sweep",
+        "--feedback",
+        "difference,polynomial,kalman",
+        "--sigma",
+        "0,1e-3",
+        "--seeds",
+        "5",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let mut r = csv::Reader::from_path(out.join("sweep.csv")).unwrap();
     let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
@@ -59,7 +84,11 @@ fn the_polynomial_filter_and_kalman_beat_difference_feedback_at_high_noise() {
     let rows: Vec<csv::StringRecord> = r.records().map(Result::unwrap).collect();
     assert_eq!(rows.len(), 3 * 2 * 5);
     let mean = |mode: &str, sigma: f64, col: usize| {
-        let v: Vec<f64> = rows.iter().filter(|r| &r[0] == mode && r[1].parse::<f64>().unwrap() == sigma).map(|r| r[col].parse::<f64>().unwrap()).collect();
+        let v: Vec<f64> = rows
+            .iter()
+            .filter(|r| &r[0] == mode && r[1].parse::<f64>().unwrap() == sigma)
+            .map(|r| r[col].parse::<f64>().unwrap())
+            .collect();
         assert_eq!(v.len(), 5);
         v.iter().sum::<f64>() / 5.0
     };
@@ -79,7 +108,19 @@ fn the_polynomial_filter_and_kalman_beat_difference_feedback_at_high_noise() {
 fn equal_seeds_give_identical_files_and_other_seeds_do_not() {
     let (a, b, c) = (temp_dir("det-a"), temp_dir("det-b"), temp_dir("det-c"));
     for (dir, seed) in [(&a, "3"), (&b, "3"), (&c, "4")] {
-        let o = cosim(&["run", "--feedback", "polynomial", "--sigma", "1e-3", "--seed", seed, "--duration", "20", "--out", dir.to_str().unwrap()]);
+        let o = cosim(&[
+            "run",
+            "--feedback",
+            "polynomial",
+            "--sigma",
+            "1e-3",
+            "--seed",
+            seed,
+            "--duration",
+            "20",
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
         assert!(o.status.success());
     }
     let read = |d: &PathBuf| std::fs::read(d.join("trajectory.csv")).unwrap();
@@ -91,7 +132,9 @@ fn equal_seeds_give_identical_files_and_other_seeds_do_not() {
 fn delay_holds_the_initial_thrust_then_applies_old_commands() {
     let (a, b) = (temp_dir("delay-0"), temp_dir("delay-3"));
     for (dir, d) in [(&a, "0"), (&b, "3")] {
-        assert!(cosim(&["run", "--delay-steps", d, "--duration", "10", "--out", dir.to_str().unwrap()]).status.success());
+        assert!(cosim(&["run", "--delay-steps", d, "--duration", "10", "--out", dir.to_str().unwrap()])
+            .status
+            .success());
     }
     let (w0, w3) = (column(&a.join("trajectory.csv"), "w"), column(&b.join("trajectory.csv"), "w"));
     // With no thrust for three samples the buoyant vehicle rises faster at first.

@@ -42,7 +42,11 @@ fn assert_same(what: &str, actual: &str, expected: &str) {
                 actual.lines().nth(i).unwrap_or(""),
                 expected.lines().nth(i).unwrap_or("")
             ),
-            None => panic!("{what} differs from its golden file in length: {} against {} lines", actual.lines().count(), expected.lines().count()),
+            None => panic!(
+                "{what} differs from its golden file in length: {} against {} lines",
+                actual.lines().count(),
+                expected.lines().count()
+            ),
         }
     }
 }
@@ -93,7 +97,13 @@ fn a_bad_thrust_table_is_refused_and_nothing_is_written() {
     let table = dir.join("table.csv");
     std::fs::write(&table, "t,T_vf,T_vr\n0,1,1\n5,2,2\n5,3,3\n").unwrap();
     let out = dir.join("out");
-    let o = Command::new(env!("CARGO_BIN_EXE_cosim")).args(["plant", "--thrust"]).arg(&table).arg("--out").arg(&out).output().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_cosim"))
+        .args(["plant", "--thrust"])
+        .arg(&table)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("row 3: t = 5 does not increase"), "{err}");

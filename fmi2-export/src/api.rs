@@ -58,13 +58,20 @@ fn register_state<M: Model>(core: Core<M>) -> fmi2FMUstate {
 
 /// Runs `body` on the instance behind `c`; a failure is logged and becomes fmi2Error (the
 /// instance enters the error state), a panic becomes fmi2Fatal.
-unsafe fn with_instance<M: Model>(c: fmi2Component, function: &str, body: impl FnOnce(&mut Instance<M>) -> Result<fmi2Status, String>) -> fmi2Status {
+unsafe fn with_instance<M: Model>(
+    c: fmi2Component,
+    function: &str,
+    body: impl FnOnce(&mut Instance<M>) -> Result<fmi2Status, String>,
+) -> fmi2Status {
     if c.is_null() {
         eprintln!("{}: {function} called with a NULL instance", M::INFO.model_identifier);
         return ERROR;
     }
     if !is_live(c) {
-        eprintln!("{}: {function} called with an instance that is not live (freed already, or not from fmi2Instantiate)", M::INFO.model_identifier);
+        eprintln!(
+            "{}: {function} called with an instance that is not live (freed already, or not from fmi2Instantiate)",
+            M::INFO.model_identifier
+        );
         return ERROR;
     }
     // SAFETY: `c` came from `instantiate::<M>` (it is in the registry) and is not freed.
@@ -79,7 +86,9 @@ unsafe fn with_instance<M: Model>(c: fmi2Component, function: &str, body: impl F
         }
         Err(_) => {
             // A panic is a bug in the model; the instance cannot be trusted any more.
-            let _ = catch_unwind(AssertUnwindSafe(|| instance.log(FATAL, 0, &format!("{function}: internal error (panic); the instance is unusable"))));
+            let _ = catch_unwind(AssertUnwindSafe(|| {
+                instance.log(FATAL, 0, &format!("{function}: internal error (panic); the instance is unusable"))
+            }));
             instance.core.stage = Stage::Error;
             FATAL
         }
@@ -130,6 +139,13 @@ pub fn version() -> *const c_char {
     c"2.0".as_ptr()
 }
 
+/// The body of the C entry point for `instantiate`.
+///
+/// # Safety
+///
+/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
+/// this library returned (checked against the registry of live instances), and every other
+/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn instantiate<M: Model>(
     name: sys::fmi2String,
     kind: sys::fmi2Type,
@@ -162,7 +178,11 @@ pub unsafe fn instantiate<M: Model>(
         let expected = description::guid::<M>();
         match unsafe { string(guid) } {
             Some(g) if g == expected => {}
-            Some(g) => return fail(format!("GUID {g} does not match this binary's {expected}; the modelDescription.xml belongs to another build")),
+            Some(g) => {
+                return fail(format!(
+                "GUID {g} does not match this binary's {expected}; the modelDescription.xml belongs to another build"
+            ))
+            }
             None => return fail(format!("the GUID is NULL or not UTF-8; this binary's is {expected}")),
         }
         instance.trace("fmi2Instantiate");
@@ -174,6 +194,13 @@ pub unsafe fn instantiate<M: Model>(
     })
 }
 
+/// The body of the C entry point for `free_instance`.
+///
+/// # Safety
+///
+/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
+/// this library returned (checked against the registry of live instances), and every other
+/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
     guarded((), || {
         let removed = !c.is_null() && live().lock().map(|mut s| s.remove(&(c as usize))).unwrap_or(false);
@@ -188,18 +215,45 @@ pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
     })
 }
 
-pub unsafe fn set_debug_logging<M: Model>(c: fmi2Component, on: fmi2Boolean, n: usize, categories: *const sys::fmi2String) -> fmi2Status {
+/// The body of the C entry point for `set_debug_logging`.
+///
+/// # Safety
+///
+/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
+/// this library returned (checked against the registry of live instances), and every other
+/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+pub unsafe fn set_debug_logging<M: Model>(
+    c: fmi2Component,
+    on: fmi2Boolean,
+    n: usize,
+    categories: *const sys::fmi2String,
+) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2SetDebugLogging", |i| {
             let cats = slice(categories, n, "categories")?;
-            let names: Vec<&str> = cats.iter().map(|&p| string(p).ok_or("a category is NULL or not UTF-8")).collect::<Result<_, _>>()?;
+            let names: Vec<&str> =
+                cats.iter().map(|&p| string(p).ok_or("a category is NULL or not UTF-8")).collect::<Result<_, _>>()?;
             i.set_debug_logging(on != 0, &names)?;
             Ok(OK)
         })
     }
 }
 
-pub unsafe fn setup_experiment<M: Model>(c: fmi2Component, _tol_defined: fmi2Boolean, _tol: f64, start: f64, stop_defined: fmi2Boolean, stop: f64) -> fmi2Status {
+/// The body of the C entry point for `setup_experiment`.
+///
+/// # Safety
+///
+/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
+/// this library returned (checked against the registry of live instances), and every other
+/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+pub unsafe fn setup_experiment<M: Model>(
+    c: fmi2Component,
+    _tol_defined: fmi2Boolean,
+    _tol: f64,
+    start: f64,
+    stop_defined: fmi2Boolean,
+    stop: f64,
+) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2SetupExperiment", |i| {
             i.setup_experiment(start, (stop_defined != 0).then_some(stop))?;
@@ -208,18 +262,46 @@ pub unsafe fn setup_experiment<M: Model>(c: fmi2Component, _tol_defined: fmi2Boo
     }
 }
 
+/// The body of the C entry point for `enter_initialization_mode`.
+///
+/// # Safety
+///
+/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
+/// this library returned (checked against the registry of live instances), and every other
+/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn enter_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
     unsafe { with_instance::<M>(c, "fmi2EnterInitializationMode", |i| i.enter_initialization_mode().map(|_| OK)) }
 }
 
+/// The body of the C entry point for `exit_initialization_mode`.
+///
+/// # Safety
+///
+/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
+/// this library returned (checked against the registry of live instances), and every other
+/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn exit_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
     unsafe { with_instance::<M>(c, "fmi2ExitInitializationMode", |i| i.exit_initialization_mode().map(|_| OK)) }
 }
 
+/// The body of the C entry point for `terminate`.
+///
+/// # Safety
+///
+/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
+/// this library returned (checked against the registry of live instances), and every other
+/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn terminate<M: Model>(c: fmi2Component) -> fmi2Status {
     unsafe { with_instance::<M>(c, "fmi2Terminate", |i| i.terminate().map(|_| OK)) }
 }
 
+/// The body of the C entry point for `reset`.
+///
+/// # Safety
+///
+/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
+/// this library returned (checked against the registry of live instances), and every other
+/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn reset<M: Model>(c: fmi2Component) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2Reset", |i| {
@@ -229,7 +311,19 @@ pub unsafe fn reset<M: Model>(c: fmi2Component) -> fmi2Status {
     }
 }
 
-pub unsafe fn get_real<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, values: *mut f64) -> fmi2Status {
+/// The body of the C entry point for `get_real`.
+///
+/// # Safety
+///
+/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
+/// this library returned (checked against the registry of live instances), and every other
+/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+pub unsafe fn get_real<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    values: *mut f64,
+) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2GetReal", |i| {
             let (vrs, out) = (slice(vr, n, "vr")?, slice_mut(values, n, "value")?);
@@ -241,7 +335,19 @@ pub unsafe fn get_real<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference
     }
 }
 
-pub unsafe fn get_integer<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, values: *mut i32) -> fmi2Status {
+/// The body of the C entry point for `get_integer`.
+///
+/// # Safety
+///
+/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
+/// this library returned (checked against the registry of live instances), and every other
+/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+pub unsafe fn get_integer<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    values: *mut i32,
+) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2GetInteger", |i| {
             let (vrs, out) = (slice(vr, n, "vr")?, slice_mut(values, n, "value")?);
@@ -253,7 +359,19 @@ pub unsafe fn get_integer<M: Model>(c: fmi2Component, vr: *const fmi2ValueRefere
     }
 }
 
-pub unsafe fn set_real<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, values: *const f64) -> fmi2Status {
+/// The body of the C entry point for `set_real`.
+///
+/// # Safety
+///
+/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
+/// this library returned (checked against the registry of live instances), and every other
+/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+pub unsafe fn set_real<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    values: *const f64,
+) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2SetReal", |i| {
             let (vrs, vals) = (slice(vr, n, "vr")?, slice(values, n, "value")?);
@@ -265,7 +383,19 @@ pub unsafe fn set_real<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference
     }
 }
 
-pub unsafe fn set_integer<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, values: *const i32) -> fmi2Status {
+/// The body of the C entry point for `set_integer`.
+///
+/// # Safety
+///
+/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
+/// this library returned (checked against the registry of live instances), and every other
+/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+pub unsafe fn set_integer<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    values: *const i32,
+) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2SetInteger", |i| {
             let (vrs, vals) = (slice(vr, n, "vr")?, slice(values, n, "value")?);
@@ -278,7 +408,18 @@ pub unsafe fn set_integer<M: Model>(c: fmi2Component, vr: *const fmi2ValueRefere
 }
 
 /// Boolean and String access: the models have no such variables, so any reference is unknown.
-pub unsafe fn no_such_type<M: Model>(c: fmi2Component, function: &str, vr: *const fmi2ValueReference, n: usize) -> fmi2Status {
+///
+/// # Safety
+///
+/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
+/// this library returned (checked against the registry of live instances), and every other
+/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+pub unsafe fn no_such_type<M: Model>(
+    c: fmi2Component,
+    function: &str,
+    vr: *const fmi2ValueReference,
+    n: usize,
+) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, function, |_| {
             let vrs = slice(vr, n, "vr")?;
@@ -290,14 +431,35 @@ pub unsafe fn no_such_type<M: Model>(c: fmi2Component, function: &str, vr: *cons
     }
 }
 
+/// The body of the C entry point for `unsupported`.
+///
+/// # Safety
+///
+/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
+/// this library returned (checked against the registry of live instances), and every other
+/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn unsupported<M: Model>(c: fmi2Component, function: &str, why: &str) -> fmi2Status {
     unsafe { with_instance::<M>(c, function, |_| Err(format!("not supported: {why}"))) }
 }
 
+/// The body of the C entry point for `do_step`.
+///
+/// # Safety
+///
+/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
+/// this library returned (checked against the registry of live instances), and every other
+/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn do_step<M: Model>(c: fmi2Component, t: f64, h: f64, _no_prior: fmi2Boolean) -> fmi2Status {
     unsafe { with_instance::<M>(c, "fmi2DoStep", |i| i.do_step(t, h).map(|_| OK)) }
 }
 
+/// The body of the C entry point for `get_fmu_state`.
+///
+/// # Safety
+///
+/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
+/// this library returned (checked against the registry of live instances), and every other
+/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2GetFMUstate", |i| {
@@ -318,6 +480,13 @@ pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate
     }
 }
 
+/// The body of the C entry point for `set_fmu_state`.
+///
+/// # Safety
+///
+/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
+/// this library returned (checked against the registry of live instances), and every other
+/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2SetFMUstate", |i| {
@@ -329,6 +498,13 @@ pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> 
     }
 }
 
+/// The body of the C entry point for `free_fmu_state`.
+///
+/// # Safety
+///
+/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
+/// this library returned (checked against the registry of live instances), and every other
+/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2FreeFMUstate", |_| {
@@ -349,7 +525,18 @@ pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstat
     }
 }
 
-pub unsafe fn serialized_fmu_state_size<M: Model>(c: fmi2Component, state: fmi2FMUstate, size: *mut usize) -> fmi2Status {
+/// The body of the C entry point for `serialized_fmu_state_size`.
+///
+/// # Safety
+///
+/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
+/// this library returned (checked against the registry of live instances), and every other
+/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+pub unsafe fn serialized_fmu_state_size<M: Model>(
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    size: *mut usize,
+) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2SerializedFMUstateSize", |_| {
             if size.is_null() {
@@ -362,13 +549,28 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(c: fmi2Component, state: fmi2F
     }
 }
 
-pub unsafe fn serialize_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate, buffer: *mut sys::fmi2Byte, size: usize) -> fmi2Status {
+/// The body of the C entry point for `serialize_fmu_state`.
+///
+/// # Safety
+///
+/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
+/// this library returned (checked against the registry of live instances), and every other
+/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+pub unsafe fn serialize_fmu_state<M: Model>(
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    buffer: *mut sys::fmi2Byte,
+    size: usize,
+) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2SerializeFMUstate", |_| {
             check_state(state)?;
             let bytes = (*(state as *const Core<M>)).serialize()?;
             if bytes.len() != size {
-                return Err(format!("size = {size}, but the state serialises to {} bytes (ask fmi2SerializedFMUstateSize)", bytes.len()));
+                return Err(format!(
+                    "size = {size}, but the state serialises to {} bytes (ask fmi2SerializedFMUstateSize)",
+                    bytes.len()
+                ));
             }
             let out = slice_mut(buffer as *mut u8, size, "serializedState")?;
             out.copy_from_slice(&bytes);
@@ -377,7 +579,19 @@ pub unsafe fn serialize_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstat
     }
 }
 
-pub unsafe fn deserialize_fmu_state<M: Model>(c: fmi2Component, buffer: *const sys::fmi2Byte, size: usize, state: *mut fmi2FMUstate) -> fmi2Status {
+/// The body of the C entry point for `deserialize_fmu_state`.
+///
+/// # Safety
+///
+/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
+/// this library returned (checked against the registry of live instances), and every other
+/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+pub unsafe fn deserialize_fmu_state<M: Model>(
+    c: fmi2Component,
+    buffer: *const sys::fmi2Byte,
+    size: usize,
+    state: *mut fmi2FMUstate,
+) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2DeSerializeFMUstate", |_| {
             if state.is_null() {
@@ -398,6 +612,13 @@ pub unsafe fn deserialize_fmu_state<M: Model>(c: fmi2Component, buffer: *const s
     }
 }
 
+/// The body of the C entry point for `get_status`.
+///
+/// # Safety
+///
+/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
+/// this library returned (checked against the registry of live instances), and every other
+/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, value: *mut fmi2Status) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2GetStatus", |i| {
@@ -412,6 +633,13 @@ pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, 
     }
 }
 
+/// The body of the C entry point for `get_real_status`.
+///
+/// # Safety
+///
+/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
+/// this library returned (checked against the registry of live instances), and every other
+/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, value: *mut f64) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2GetRealStatus", |i| {
@@ -425,7 +653,18 @@ pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusK
     }
 }
 
-pub unsafe fn get_boolean_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, value: *mut fmi2Boolean) -> fmi2Status {
+/// The body of the C entry point for `get_boolean_status`.
+///
+/// # Safety
+///
+/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
+/// this library returned (checked against the registry of live instances), and every other
+/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+pub unsafe fn get_boolean_status<M: Model>(
+    c: fmi2Component,
+    kind: sys::fmi2StatusKind,
+    value: *mut fmi2Boolean,
+) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2GetBooleanStatus", |i| {
             if kind == sys::fmi2StatusKind_fmi2Terminated && !value.is_null() {
@@ -439,6 +678,13 @@ pub unsafe fn get_boolean_status<M: Model>(c: fmi2Component, kind: sys::fmi2Stat
     }
 }
 
+/// The body of the C entry point for `no_status`.
+///
+/// # Safety
+///
+/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
+/// this library returned (checked against the registry of live instances), and every other
+/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn no_status<M: Model>(c: fmi2Component, function: &str, kind: sys::fmi2StatusKind) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, function, |i| {

@@ -32,7 +32,14 @@ pub fn guid<M: Model>() -> String {
     // Two FNV-1a passes with different offsets give 128 bits.
     let fnv = |offset: u64| text.bytes().fold(offset, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3));
     let (a, b) = (fnv(0xcbf29ce484222325), fnv(0x84222325cbf29ce4));
-    format!("{{{:08x}-{:04x}-{:04x}-{:04x}-{:012x}}}", a >> 32, (a >> 16) & 0xffff, a & 0xffff, b >> 48, b & 0xffff_ffff_ffff)
+    format!(
+        "{{{:08x}-{:04x}-{:04x}-{:04x}-{:012x}}}",
+        a >> 32,
+        (a >> 16) & 0xffff,
+        a & 0xffff,
+        b >> 48,
+        b & 0xffff_ffff_ffff
+    )
 }
 
 fn quantities<M: Model>() -> Vec<&'static Quantity> {
@@ -54,8 +61,22 @@ fn unit_definitions(qs: &[&'static Quantity]) -> schema::UnitDefinitions {
             .values()
             .map(|u| schema::Fmi2Unit {
                 name: u.name.to_string(),
-                base_unit: Some(schema::BaseUnit { kg: nz(u.kg), m: nz(u.m), s: nz(u.s), rad: nz(u.rad), ..Default::default() }),
-                display_unit: u.display.iter().map(|(name, factor)| schema::DisplayUnit { name: name.to_string(), factor: Some(*factor), ..Default::default() }).collect(),
+                base_unit: Some(schema::BaseUnit {
+                    kg: nz(u.kg),
+                    m: nz(u.m),
+                    s: nz(u.s),
+                    rad: nz(u.rad),
+                    ..Default::default()
+                }),
+                display_unit: u
+                    .display
+                    .iter()
+                    .map(|(name, factor)| schema::DisplayUnit {
+                        name: name.to_string(),
+                        factor: Some(*factor),
+                        ..Default::default()
+                    })
+                    .collect(),
             })
             .collect(),
     }
@@ -84,11 +105,22 @@ fn scalar_variable<M: Model>(v: &crate::Variable<M>) -> schema::ScalarVariable {
     let params = M::Params::default();
     let inputs = M::Inputs::default();
     let declared_type = v.quantity.map(|q| q.type_name.to_string());
-    let real = |start: Option<f64>| schema::ScalarVariableElement::Real(schema::Real { declared_type: declared_type.clone(), start, ..Default::default() });
-    let integer = |start: Option<i32>| schema::ScalarVariableElement::Integer(schema::Integer { declared_type: None, start });
+    let real = |start: Option<f64>| {
+        schema::ScalarVariableElement::Real(schema::Real {
+            declared_type: declared_type.clone(),
+            start,
+            ..Default::default()
+        })
+    };
+    let integer =
+        |start: Option<i32>| schema::ScalarVariableElement::Integer(schema::Integer { declared_type: None, start });
     let (causality, variability, initial, elem) = match &v.access {
-        Access::RealParameter { get, .. } => (Causality::Parameter, Variability::Fixed, Some(Initial::Exact), real(Some(get(&params)))),
-        Access::IntegerParameter { get, .. } => (Causality::Parameter, Variability::Fixed, Some(Initial::Exact), integer(Some(get(&params)))),
+        Access::RealParameter { get, .. } => {
+            (Causality::Parameter, Variability::Fixed, Some(Initial::Exact), real(Some(get(&params))))
+        }
+        Access::IntegerParameter { get, .. } => {
+            (Causality::Parameter, Variability::Fixed, Some(Initial::Exact), integer(Some(get(&params))))
+        }
         Access::RealInput { get, .. } => (Causality::Input, Variability::Continuous, None, real(Some(get(&inputs)))),
         Access::RealOutput { discrete, .. } => (
             Causality::Output,
@@ -96,7 +128,9 @@ fn scalar_variable<M: Model>(v: &crate::Variable<M>) -> schema::ScalarVariable {
             Some(Initial::Calculated),
             real(None),
         ),
-        Access::IntegerOutput { .. } => (Causality::Output, Variability::Discrete, Some(Initial::Calculated), integer(None)),
+        Access::IntegerOutput { .. } => {
+            (Causality::Output, Variability::Discrete, Some(Initial::Calculated), integer(None))
+        }
     };
     schema::ScalarVariable {
         name: v.name.to_string(),
@@ -115,10 +149,24 @@ pub fn model_description_xml<M: Model>() -> String {
     let vars = M::variables();
     // ModelStructure indices are 1-based positions in ModelVariables.
     let index_of = |i: usize| (i + 1) as u32;
-    let inputs: Vec<u32> = vars.iter().enumerate().filter(|(_, v)| matches!(v.access, Access::RealInput { .. })).map(|(i, _)| index_of(i)).collect();
-    let outputs: Vec<u32> = vars.iter().enumerate().filter(|(_, v)| matches!(v.access, Access::RealOutput { .. } | Access::IntegerOutput { .. })).map(|(i, _)| index_of(i)).collect();
+    let inputs: Vec<u32> = vars
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| matches!(v.access, Access::RealInput { .. }))
+        .map(|(i, _)| index_of(i))
+        .collect();
+    let outputs: Vec<u32> = vars
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| matches!(v.access, Access::RealOutput { .. } | Access::IntegerOutput { .. }))
+        .map(|(i, _)| index_of(i))
+        .collect();
     let output_deps = if info.outputs_depend_on_inputs { inputs.clone() } else { Vec::new() };
-    let unknown = |index: u32, deps: &[u32]| schema::Fmi2VariableDependency { index, dependencies: deps.to_vec(), dependencies_kind: Vec::new() };
+    let unknown = |index: u32, deps: &[u32]| schema::Fmi2VariableDependency {
+        index,
+        dependencies: deps.to_vec(),
+        dependencies_kind: Vec::new(),
+    };
 
     let md = schema::Fmi2ModelDescription {
         fmi_version: "2.0".into(),
@@ -145,7 +193,13 @@ pub fn model_description_xml<M: Model>() -> String {
             ..Default::default()
         }),
         log_categories: Some(schema::LogCategories {
-            categories: LOG_CATEGORIES.iter().map(|(name, description)| schema::Category { name: name.to_string(), description: Some(description.to_string()) }).collect(),
+            categories: LOG_CATEGORIES
+                .iter()
+                .map(|(name, description)| schema::Category {
+                    name: name.to_string(),
+                    description: Some(description.to_string()),
+                })
+                .collect(),
         }),
         default_experiment: Some(schema::DefaultExperiment {
             start_time: Some(info.default_start),

@@ -100,7 +100,8 @@ impl<M: Model> Core<M> {
     }
 
     pub fn deserialize(bytes: &[u8]) -> Result<Self, String> {
-        let saved: SavedCore<M> = serde_json::from_slice(bytes).map_err(|e| format!("not a serialised {} state: {e}", M::INFO.model_identifier))?;
+        let saved: SavedCore<M> = serde_json::from_slice(bytes)
+            .map_err(|e| format!("not a serialised {} state: {e}", M::INFO.model_identifier))?;
         let expected = format!("{}/{}", M::INFO.model_identifier, M::INFO.version);
         if saved.format != expected {
             return Err(format!("serialised state is for `{}`, this FMU is `{expected}`", saved.format));
@@ -120,7 +121,9 @@ impl<M: Model> Core<M> {
         let model = match saved.memory {
             // Restoring validates the parameters like the API does and rebuilds derived data.
             Some(memory) => Some(M::restore(&saved.params, saved.start_time, memory)?),
-            None if needs_model => return Err(format!("serialised state in stage {:?} has no model memory", saved.stage)),
+            None if needs_model => {
+                return Err(format!("serialised state in stage {:?} has no model memory", saved.stage))
+            }
             None => None,
         };
         Ok(Self {
@@ -177,7 +180,7 @@ impl<M: Model> Instance<M> {
     pub fn log(&self, status: sys::fmi2Status, category: usize, message: &str) {
         let Some(logger) = self.logger else { return };
         let is_problem = status != sys::fmi2Status_fmi2OK;
-        if !is_problem && !(self.logging_on && self.categories[category]) {
+        if !(is_problem || self.logging_on && self.categories[category]) {
             return;
         }
         let category = CString::new(LOG_CATEGORIES[category].0).expect("no NUL in category names");
@@ -280,7 +283,9 @@ impl<M: Model> Instance<M> {
         }
         let now = self.core.time;
         if !t.is_finite() || (t - now).abs() > 1e-9 * now.abs().max(1.0) {
-            return Err(format!("currentCommunicationPoint = {t} does not continue from the last communication point {now}"));
+            return Err(format!(
+                "currentCommunicationPoint = {t} does not continue from the last communication point {now}"
+            ));
         }
         let inputs = self.core.inputs;
         let model = self.core.model.as_mut().ok_or("no model: initialisation did not complete")?;
@@ -339,7 +344,10 @@ impl<M: Model> Instance<M> {
     fn parameter_settable(&self, name: &str) -> Result<(), String> {
         match self.core.stage {
             Stage::Instantiated | Stage::Initialization => Ok(()),
-            s => Err(format!("parameter `{name}` is fixed: set it before fmi2ExitInitializationMode (state is `{}`)", s.name())),
+            s => Err(format!(
+                "parameter `{name}` is fixed: set it before fmi2ExitInitializationMode (state is `{}`)",
+                s.name()
+            )),
         }
     }
 

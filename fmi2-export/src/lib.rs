@@ -48,12 +48,26 @@ pub struct Quantity {
 /// `M::Inputs` (continuous, settable at any time), outputs in `M::Outputs` (computed by the
 /// model). Start values come from the `Default` of the structs, through the same getters.
 pub enum Access<M: Model> {
-    RealParameter { get: fn(&M::Params) -> f64, set: fn(&mut M::Params, f64) -> Result<(), String> },
-    IntegerParameter { get: fn(&M::Params) -> i32, set: fn(&mut M::Params, i32) -> Result<(), String> },
-    RealInput { get: fn(&M::Inputs) -> f64, set: fn(&mut M::Inputs, f64) },
+    RealParameter {
+        get: fn(&M::Params) -> f64,
+        set: fn(&mut M::Params, f64) -> Result<(), String>,
+    },
+    IntegerParameter {
+        get: fn(&M::Params) -> i32,
+        set: fn(&mut M::Params, i32) -> Result<(), String>,
+    },
+    RealInput {
+        get: fn(&M::Inputs) -> f64,
+        set: fn(&mut M::Inputs, f64),
+    },
     /// `discrete`: changes only at communication points where the model samples.
-    RealOutput { get: fn(&M::Outputs) -> f64, discrete: bool },
-    IntegerOutput { get: fn(&M::Outputs) -> i32 },
+    RealOutput {
+        get: fn(&M::Outputs) -> f64,
+        discrete: bool,
+    },
+    IntegerOutput {
+        get: fn(&M::Outputs) -> i32,
+    },
 }
 
 /// One variable of a model, declared once.
@@ -157,13 +171,26 @@ macro_rules! export_fmi2 {
             const _: fmi2GetVersionTYPE = Some(fmi2GetVersion);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetDebugLogging(c: fmi2Component, on: fmi2Boolean, n: usize, cats: *const fmi2String) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2SetDebugLogging(
+                c: fmi2Component,
+                on: fmi2Boolean,
+                n: usize,
+                cats: *const fmi2String,
+            ) -> fmi2Status {
                 unsafe { $crate::api::set_debug_logging::<M>(c, on, n, cats) }
             }
             const _: fmi2SetDebugLoggingTYPE = Some(fmi2SetDebugLogging);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2Instantiate(name: fmi2String, kind: fmi2Type, guid: fmi2String, resources: fmi2String, functions: *const fmi2CallbackFunctions, visible: fmi2Boolean, logging_on: fmi2Boolean) -> fmi2Component {
+            pub unsafe extern "C" fn fmi2Instantiate(
+                name: fmi2String,
+                kind: fmi2Type,
+                guid: fmi2String,
+                resources: fmi2String,
+                functions: *const fmi2CallbackFunctions,
+                visible: fmi2Boolean,
+                logging_on: fmi2Boolean,
+            ) -> fmi2Component {
                 unsafe { $crate::api::instantiate::<M>(name, kind, guid, resources, functions, visible, logging_on) }
             }
             const _: fmi2InstantiateTYPE = Some(fmi2Instantiate);
@@ -175,7 +202,14 @@ macro_rules! export_fmi2 {
             const _: fmi2FreeInstanceTYPE = Some(fmi2FreeInstance);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetupExperiment(c: fmi2Component, tol_defined: fmi2Boolean, tol: fmi2Real, start: fmi2Real, stop_defined: fmi2Boolean, stop: fmi2Real) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2SetupExperiment(
+                c: fmi2Component,
+                tol_defined: fmi2Boolean,
+                tol: fmi2Real,
+                start: fmi2Real,
+                stop_defined: fmi2Boolean,
+                stop: fmi2Real,
+            ) -> fmi2Status {
                 unsafe { $crate::api::setup_experiment::<M>(c, tol_defined, tol, start, stop_defined, stop) }
             }
             const _: fmi2SetupExperimentTYPE = Some(fmi2SetupExperiment);
@@ -205,49 +239,89 @@ macro_rules! export_fmi2 {
             const _: fmi2ResetTYPE = Some(fmi2Reset);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetReal(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *mut fmi2Real) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2GetReal(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *mut fmi2Real,
+            ) -> fmi2Status {
                 unsafe { $crate::api::get_real::<M>(c, vr, n, v) }
             }
             const _: fmi2GetRealTYPE = Some(fmi2GetReal);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetInteger(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *mut fmi2Integer) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2GetInteger(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *mut fmi2Integer,
+            ) -> fmi2Status {
                 unsafe { $crate::api::get_integer::<M>(c, vr, n, v) }
             }
             const _: fmi2GetIntegerTYPE = Some(fmi2GetInteger);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetBoolean(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, _v: *mut fmi2Boolean) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2GetBoolean(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                _v: *mut fmi2Boolean,
+            ) -> fmi2Status {
                 unsafe { $crate::api::no_such_type::<M>(c, "fmi2GetBoolean", vr, n) }
             }
             const _: fmi2GetBooleanTYPE = Some(fmi2GetBoolean);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetString(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, _v: *mut fmi2String) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2GetString(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                _v: *mut fmi2String,
+            ) -> fmi2Status {
                 unsafe { $crate::api::no_such_type::<M>(c, "fmi2GetString", vr, n) }
             }
             const _: fmi2GetStringTYPE = Some(fmi2GetString);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetReal(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *const fmi2Real) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2SetReal(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *const fmi2Real,
+            ) -> fmi2Status {
                 unsafe { $crate::api::set_real::<M>(c, vr, n, v) }
             }
             const _: fmi2SetRealTYPE = Some(fmi2SetReal);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetInteger(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *const fmi2Integer) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2SetInteger(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *const fmi2Integer,
+            ) -> fmi2Status {
                 unsafe { $crate::api::set_integer::<M>(c, vr, n, v) }
             }
             const _: fmi2SetIntegerTYPE = Some(fmi2SetInteger);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetBoolean(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, _v: *const fmi2Boolean) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2SetBoolean(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                _v: *const fmi2Boolean,
+            ) -> fmi2Status {
                 unsafe { $crate::api::no_such_type::<M>(c, "fmi2SetBoolean", vr, n) }
             }
             const _: fmi2SetBooleanTYPE = Some(fmi2SetBoolean);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetString(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, _v: *const fmi2String) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2SetString(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                _v: *const fmi2String,
+            ) -> fmi2Status {
                 unsafe { $crate::api::no_such_type::<M>(c, "fmi2SetString", vr, n) }
             }
             const _: fmi2SetStringTYPE = Some(fmi2SetString);
@@ -271,79 +345,154 @@ macro_rules! export_fmi2 {
             const _: fmi2FreeFMUstateTYPE = Some(fmi2FreeFMUstate);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SerializedFMUstateSize(c: fmi2Component, s: fmi2FMUstate, size: *mut usize) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
+                c: fmi2Component,
+                s: fmi2FMUstate,
+                size: *mut usize,
+            ) -> fmi2Status {
                 unsafe { $crate::api::serialized_fmu_state_size::<M>(c, s, size) }
             }
             const _: fmi2SerializedFMUstateSizeTYPE = Some(fmi2SerializedFMUstateSize);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SerializeFMUstate(c: fmi2Component, s: fmi2FMUstate, buf: *mut fmi2Byte, size: usize) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2SerializeFMUstate(
+                c: fmi2Component,
+                s: fmi2FMUstate,
+                buf: *mut fmi2Byte,
+                size: usize,
+            ) -> fmi2Status {
                 unsafe { $crate::api::serialize_fmu_state::<M>(c, s, buf, size) }
             }
             const _: fmi2SerializeFMUstateTYPE = Some(fmi2SerializeFMUstate);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2DeSerializeFMUstate(c: fmi2Component, buf: *const fmi2Byte, size: usize, s: *mut fmi2FMUstate) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
+                c: fmi2Component,
+                buf: *const fmi2Byte,
+                size: usize,
+                s: *mut fmi2FMUstate,
+            ) -> fmi2Status {
                 unsafe { $crate::api::deserialize_fmu_state::<M>(c, buf, size, s) }
             }
             const _: fmi2DeSerializeFMUstateTYPE = Some(fmi2DeSerializeFMUstate);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetDirectionalDerivative(c: fmi2Component, _u: *const fmi2ValueReference, _nu: usize, _k: *const fmi2ValueReference, _nk: usize, _dk: *const fmi2Real, _du: *mut fmi2Real) -> fmi2Status {
-                unsafe { $crate::api::unsupported::<M>(c, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative is false") }
+            pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
+                c: fmi2Component,
+                _u: *const fmi2ValueReference,
+                _nu: usize,
+                _k: *const fmi2ValueReference,
+                _nk: usize,
+                _dk: *const fmi2Real,
+                _du: *mut fmi2Real,
+            ) -> fmi2Status {
+                unsafe {
+                    $crate::api::unsupported::<M>(
+                        c,
+                        "fmi2GetDirectionalDerivative",
+                        "providesDirectionalDerivative is false",
+                    )
+                }
             }
             const _: fmi2GetDirectionalDerivativeTYPE = Some(fmi2GetDirectionalDerivative);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetRealInputDerivatives(c: fmi2Component, _vr: *const fmi2ValueReference, _n: usize, _order: *const fmi2Integer, _v: *const fmi2Real) -> fmi2Status {
-                unsafe { $crate::api::unsupported::<M>(c, "fmi2SetRealInputDerivatives", "canInterpolateInputs is false") }
+            pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
+                c: fmi2Component,
+                _vr: *const fmi2ValueReference,
+                _n: usize,
+                _order: *const fmi2Integer,
+                _v: *const fmi2Real,
+            ) -> fmi2Status {
+                unsafe {
+                    $crate::api::unsupported::<M>(c, "fmi2SetRealInputDerivatives", "canInterpolateInputs is false")
+                }
             }
             const _: fmi2SetRealInputDerivativesTYPE = Some(fmi2SetRealInputDerivatives);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(c: fmi2Component, _vr: *const fmi2ValueReference, _n: usize, _order: *const fmi2Integer, _v: *mut fmi2Real) -> fmi2Status {
-                unsafe { $crate::api::unsupported::<M>(c, "fmi2GetRealOutputDerivatives", "maxOutputDerivativeOrder is 0") }
+            pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
+                c: fmi2Component,
+                _vr: *const fmi2ValueReference,
+                _n: usize,
+                _order: *const fmi2Integer,
+                _v: *mut fmi2Real,
+            ) -> fmi2Status {
+                unsafe {
+                    $crate::api::unsupported::<M>(c, "fmi2GetRealOutputDerivatives", "maxOutputDerivativeOrder is 0")
+                }
             }
             const _: fmi2GetRealOutputDerivativesTYPE = Some(fmi2GetRealOutputDerivatives);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2DoStep(c: fmi2Component, t: fmi2Real, h: fmi2Real, no_prior: fmi2Boolean) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2DoStep(
+                c: fmi2Component,
+                t: fmi2Real,
+                h: fmi2Real,
+                no_prior: fmi2Boolean,
+            ) -> fmi2Status {
                 unsafe { $crate::api::do_step::<M>(c, t, h, no_prior) }
             }
             const _: fmi2DoStepTYPE = Some(fmi2DoStep);
 
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
-                unsafe { $crate::api::unsupported::<M>(c, "fmi2CancelStep", "fmi2DoStep never returns fmi2Pending, so there is no step to cancel") }
+                unsafe {
+                    $crate::api::unsupported::<M>(
+                        c,
+                        "fmi2CancelStep",
+                        "fmi2DoStep never returns fmi2Pending, so there is no step to cancel",
+                    )
+                }
             }
             const _: fmi2CancelStepTYPE = Some(fmi2CancelStep);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, kind: fmi2StatusKind, v: *mut fmi2Status) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2GetStatus(
+                c: fmi2Component,
+                kind: fmi2StatusKind,
+                v: *mut fmi2Status,
+            ) -> fmi2Status {
                 unsafe { $crate::api::get_status::<M>(c, kind, v) }
             }
             const _: fmi2GetStatusTYPE = Some(fmi2GetStatus);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetRealStatus(c: fmi2Component, kind: fmi2StatusKind, v: *mut fmi2Real) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2GetRealStatus(
+                c: fmi2Component,
+                kind: fmi2StatusKind,
+                v: *mut fmi2Real,
+            ) -> fmi2Status {
                 unsafe { $crate::api::get_real_status::<M>(c, kind, v) }
             }
             const _: fmi2GetRealStatusTYPE = Some(fmi2GetRealStatus);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetIntegerStatus(c: fmi2Component, kind: fmi2StatusKind, _v: *mut fmi2Integer) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2GetIntegerStatus(
+                c: fmi2Component,
+                kind: fmi2StatusKind,
+                _v: *mut fmi2Integer,
+            ) -> fmi2Status {
                 unsafe { $crate::api::no_status::<M>(c, "fmi2GetIntegerStatus", kind) }
             }
             const _: fmi2GetIntegerStatusTYPE = Some(fmi2GetIntegerStatus);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetBooleanStatus(c: fmi2Component, kind: fmi2StatusKind, v: *mut fmi2Boolean) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2GetBooleanStatus(
+                c: fmi2Component,
+                kind: fmi2StatusKind,
+                v: *mut fmi2Boolean,
+            ) -> fmi2Status {
                 unsafe { $crate::api::get_boolean_status::<M>(c, kind, v) }
             }
             const _: fmi2GetBooleanStatusTYPE = Some(fmi2GetBooleanStatus);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetStringStatus(c: fmi2Component, kind: fmi2StatusKind, _v: *mut fmi2String) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2GetStringStatus(
+                c: fmi2Component,
+                kind: fmi2StatusKind,
+                _v: *mut fmi2String,
+            ) -> fmi2Status {
                 unsafe { $crate::api::no_status::<M>(c, "fmi2GetStringStatus", kind) }
             }
             const _: fmi2GetStringStatusTYPE = Some(fmi2GetStringStatus);
@@ -362,7 +511,8 @@ pub mod units {
     pub const M: Unit = unit("m", 0, 1, 0, 0);
     pub const M_PER_S: Unit = unit("m/s", 0, 1, -1, 0);
     pub const RAD: Unit = Unit { display: Some(("deg", 180.0 / std::f64::consts::PI)), ..unit("rad", 0, 0, 0, 1) };
-    pub const RAD_PER_S: Unit = Unit { display: Some(("deg/s", 180.0 / std::f64::consts::PI)), ..unit("rad/s", 0, 0, -1, 1) };
+    pub const RAD_PER_S: Unit =
+        Unit { display: Some(("deg/s", 180.0 / std::f64::consts::PI)), ..unit("rad/s", 0, 0, -1, 1) };
     pub const N: Unit = unit("N", 1, 1, -2, 0);
     pub const N2: Unit = unit("N2", 2, 2, -4, 0);
     pub const KG: Unit = unit("kg", 1, 0, 0, 0);
@@ -390,8 +540,10 @@ pub mod units {
     pub static DENSITY: Quantity = q("Density", "Density", KG_PER_M3, false);
     pub static VOLUME: Quantity = q("Volume", "Volume", M3, false);
     pub static TIME: Quantity = q("Time", "Time", S, false);
-    pub static LINEAR_DAMPING: Quantity = q("TranslationalDampingConstant", "TranslationalDampingConstant", N_S_PER_M, false);
-    pub static ANGULAR_DAMPING: Quantity = q("RotationalDampingConstant", "RotationalDampingConstant", N_M_S_PER_RAD, false);
+    pub static LINEAR_DAMPING: Quantity =
+        q("TranslationalDampingConstant", "TranslationalDampingConstant", N_S_PER_M, false);
+    pub static ANGULAR_DAMPING: Quantity =
+        q("RotationalDampingConstant", "RotationalDampingConstant", N_M_S_PER_RAD, false);
     pub static DIMENSIONLESS: Quantity = q("Dimensionless", "Dimensionless", ONE, false);
 }
 
@@ -420,8 +572,13 @@ macro_rules! count_parameter {
 #[macro_export]
 macro_rules! real_input {
     ($vr:expr, $name:literal, $field:ident, $q:expr, $desc:literal) => {
-        $crate::Variable { name: $name, value_reference: $vr, description: $desc, quantity: Some(&$q),
-            access: $crate::Access::RealInput { get: |i| i.$field, set: |i, v| i.$field = v } }
+        $crate::Variable {
+            name: $name,
+            value_reference: $vr,
+            description: $desc,
+            quantity: Some(&$q),
+            access: $crate::Access::RealInput { get: |i| i.$field, set: |i, v| i.$field = v },
+        }
     };
 }
 
@@ -429,8 +586,13 @@ macro_rules! real_input {
 #[macro_export]
 macro_rules! real_output {
     ($vr:expr, $name:literal, $field:ident, $q:expr, discrete = $d:expr, $desc:literal) => {
-        $crate::Variable { name: $name, value_reference: $vr, description: $desc, quantity: Some(&$q),
-            access: $crate::Access::RealOutput { get: |o| o.$field, discrete: $d } }
+        $crate::Variable {
+            name: $name,
+            value_reference: $vr,
+            description: $desc,
+            quantity: Some(&$q),
+            access: $crate::Access::RealOutput { get: |o| o.$field, discrete: $d },
+        }
     };
 }
 
@@ -438,7 +600,12 @@ macro_rules! real_output {
 #[macro_export]
 macro_rules! count_output {
     ($vr:expr, $name:literal, $field:ident, $desc:literal) => {
-        $crate::Variable { name: $name, value_reference: $vr, description: $desc, quantity: None,
-            access: $crate::Access::IntegerOutput { get: |o| i32::try_from(o.$field).unwrap_or(i32::MAX) } }
+        $crate::Variable {
+            name: $name,
+            value_reference: $vr,
+            description: $desc,
+            quantity: None,
+            access: $crate::Access::IntegerOutput { get: |o| i32::try_from(o.$field).unwrap_or(i32::MAX) },
+        }
     };
 }

@@ -10,7 +10,14 @@ use fmu_plant::{Plant, PlantParams};
 fn flown(feedback: Feedback, settle: usize) -> (Controller, ControllerInputs) {
     let mut plant = Plant::new(PlantParams::default()).unwrap();
     let mut ctl = Controller::new(ControllerParams { feedback, ..Default::default() }).unwrap();
-    let inputs = |o: fmu_plant::PlantOutputs| ControllerInputs { z_meas: o.z_meas, theta_meas: o.theta_meas, w_meas: o.w, q_meas: o.q, z_ref: 1.0, theta_ref: 0.0 };
+    let inputs = |o: fmu_plant::PlantOutputs| ControllerInputs {
+        z_meas: o.z_meas,
+        theta_meas: o.theta_meas,
+        w_meas: o.w,
+        q_meas: o.q,
+        z_ref: 1.0,
+        theta_ref: 0.0,
+    };
     for _ in 0..settle {
         let u = ctl.sample(&inputs(plant.outputs())).unwrap();
         plant.set_input(u.T_vf, u.T_vr).unwrap();
@@ -26,12 +33,16 @@ fn bench(c: &mut Criterion) {
         let (mut ctl, inputs) = flown(feedback, 0);
         let out = ctl.evaluate(&inputs).unwrap();
         assert!(out.active_constraints > 0);
-        group.bench_function(format!("{feedback}/constraints_active"), |b| b.iter(|| ctl.evaluate(std::hint::black_box(&inputs)).unwrap()));
+        group.bench_function(format!("{feedback}/constraints_active"), |b| {
+            b.iter(|| ctl.evaluate(std::hint::black_box(&inputs)).unwrap())
+        });
         // Hovering at the set-point nothing binds.
         let (mut ctl, inputs) = flown(feedback, 600);
         let out = ctl.evaluate(&inputs).unwrap();
         assert_eq!(out.active_constraints, 0);
-        group.bench_function(format!("{feedback}/constraints_inactive"), |b| b.iter(|| ctl.evaluate(std::hint::black_box(&inputs)).unwrap()));
+        group.bench_function(format!("{feedback}/constraints_inactive"), |b| {
+            b.iter(|| ctl.evaluate(std::hint::black_box(&inputs)).unwrap())
+        });
     }
     group.finish();
 }

@@ -19,6 +19,9 @@
 //! active ones (the first move's rate and thrust rows are parallel) is handled by the method's
 //! partial step. Everything is sized once; a solve allocates nothing.
 
+// Index loops mirror the triangular algebra (R, J by columns) more plainly than iterators.
+#![allow(clippy::needless_range_loop)]
+
 use nalgebra::DMatrix;
 
 use crate::qp::QpReport;
@@ -148,7 +151,8 @@ impl ActiveSet {
         let range = self.start[p]..self.start[p + 1];
         for c in 0..n {
             let col = &self.j[c * n..(c + 1) * n];
-            self.d[c] = -self.cols[range.clone()].iter().zip(&self.vals[range.clone()]).map(|(&k, a)| a * col[k]).sum::<f64>();
+            self.d[c] =
+                -self.cols[range.clone()].iter().zip(&self.vals[range.clone()]).map(|(&k, a)| a * col[k]).sum::<f64>();
         }
     }
 
@@ -403,7 +407,15 @@ mod tests {
     }
 
     /// The KKT conditions of min ½xᵀEx + fᵀx, Mx ≤ γ at (x, λ), to `tol`.
-    pub fn assert_kkt(e: &DMatrix<f64>, f: &DVector<f64>, m: &DMatrix<f64>, gamma: &DVector<f64>, x: &DVector<f64>, lambda: &DVector<f64>, tol: f64) {
+    pub fn assert_kkt(
+        e: &DMatrix<f64>,
+        f: &DVector<f64>,
+        m: &DMatrix<f64>,
+        gamma: &DVector<f64>,
+        x: &DVector<f64>,
+        lambda: &DVector<f64>,
+        tol: f64,
+    ) {
         let slack = gamma - m * x;
         assert!(slack.iter().all(|&s| s > -tol), "primal feasibility: {}", slack.min());
         assert!(lambda.iter().all(|&l| l >= 0.0), "dual feasibility");

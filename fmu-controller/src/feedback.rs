@@ -1,5 +1,5 @@
 //! How the augmented state `x(k) = [Δz, Δw, Δθ, Δq, z, θ]` is built from what the controller
-//! is given (SPEC §2, "Feedback modes"): full state, two-sample difference derivatives, the
+//! is given (docs/model.md §2, "Feedback modes"): full state, two-sample difference derivatives, the
 //! paper's least-squares polynomial filter (eq. 37), or a steady-state Kalman filter.
 
 use nalgebra::{DMatrix, SMatrix, SVector};
@@ -57,8 +57,16 @@ impl<'de> Deserialize<'de> for Feedback {
             Index(i64),
         }
         match Repr::deserialize(d)? {
-            Repr::Name(s) => Feedback::from_name(&s).ok_or_else(|| D::Error::custom(format!("unknown feedback mode `{s}` (expected full-state, difference, polynomial or kalman)"))),
-            Repr::Index(i) => Feedback::from_index(i).ok_or_else(|| D::Error::custom(format!("feedback = {i} is not one of 0 (full-state), 1 (difference), 2 (polynomial), 3 (kalman)"))),
+            Repr::Name(s) => Feedback::from_name(&s).ok_or_else(|| {
+                D::Error::custom(format!(
+                    "unknown feedback mode `{s}` (expected full-state, difference, polynomial or kalman)"
+                ))
+            }),
+            Repr::Index(i) => Feedback::from_index(i).ok_or_else(|| {
+                D::Error::custom(format!(
+                    "feedback = {i} is not one of 0 (full-state), 1 (difference), 2 (polynomial), 3 (kalman)"
+                ))
+            }),
         }
     }
 }

@@ -1,5 +1,5 @@
 //! The controller as an FMI 2.0 co-simulation model: its variables, declared once, and the
-//! sampling rule of SPEC §4. No FFI here; the `fmi-export` feature stamps out the C API.
+//! sampling rule of docs/model.md §4. No FFI here; the `fmi-export` feature stamps out the C API.
 //!
 //! The controller samples at communication points on its grid `t0 + k·dt`. At a grid point
 //! its outputs are the command of the sample it will commit: until an input is set there they
@@ -12,7 +12,9 @@
 //! over a grid point is refused, because the sample there would be lost.
 
 use fmi2_export::units::*;
-use fmi2_export::{count_output, count_parameter, real_input, real_output, real_parameter, Access, Model, ModelInfo, Variable};
+use fmi2_export::{
+    count_output, count_parameter, real_input, real_output, real_parameter, Access, Model, ModelInfo, Variable,
+};
 use serde::{Deserialize, Serialize};
 
 use crate::{Controller, ControllerInputs, ControllerMemory, ControllerOutputs, ControllerParams, Feedback, QpSolver};
@@ -52,7 +54,15 @@ impl ControllerFmu {
     }
 
     fn initial_outputs(p: &ControllerParams) -> ControllerOutputs {
-        ControllerOutputs { T_vf: p.u_start, T_vr: p.u_start, dT_vf: 0.0, dT_vr: 0.0, qp_iterations: 0, active_constraints: 0, qp_converged: true }
+        ControllerOutputs {
+            T_vf: p.u_start,
+            T_vr: p.u_start,
+            dT_vf: 0.0,
+            dT_vr: 0.0,
+            qp_iterations: 0,
+            active_constraints: 0,
+            qp_converged: true,
+        }
     }
 }
 
@@ -61,7 +71,9 @@ fn feedback_index(p: &ControllerParams) -> i32 {
 }
 
 fn set_feedback(p: &mut ControllerParams, v: i32) -> Result<(), String> {
-    p.feedback = Feedback::from_index(v as i64).ok_or_else(|| format!("parameter `feedback` = {v} is not one of 0 (full-state), 1 (difference), 2 (polynomial), 3 (kalman)"))?;
+    p.feedback = Feedback::from_index(v as i64).ok_or_else(|| {
+        format!("parameter `feedback` = {v} is not one of 0 (full-state), 1 (difference), 2 (polynomial), 3 (kalman)")
+    })?;
     Ok(())
 }
 
@@ -119,7 +131,8 @@ fn qp_solver_index(p: &ControllerParams) -> i32 {
 }
 
 fn set_qp_solver(p: &mut ControllerParams, v: i32) -> Result<(), String> {
-    p.qp_solver = QpSolver::from_index(v as i64).ok_or_else(|| format!("parameter `qp_solver` = {v} is not one of 0 (hildreth), 1 (active-set)"))?;
+    p.qp_solver = QpSolver::from_index(v as i64)
+        .ok_or_else(|| format!("parameter `qp_solver` = {v} is not one of 0 (hildreth), 1 (active-set)"))?;
     Ok(())
 }
 
@@ -154,7 +167,9 @@ impl Model for ControllerFmu {
 
     fn outputs(&mut self, inputs: &ControllerInputs, time: f64, inputs_set: bool) -> Result<ControllerOutputs, String> {
         match self.grid(time).0 {
-            Some(k) if inputs_set && k == self.controller.samples() => self.controller.evaluate(inputs).map_err(|e| e.to_string()),
+            Some(k) if inputs_set && k == self.controller.samples() => {
+                self.controller.evaluate(inputs).map_err(|e| e.to_string())
+            }
             _ => Ok(self.held),
         }
     }

@@ -1,4 +1,4 @@
-//! Model-predictive depth-and-pitch controller for the Delphin2 AUV (paper §II, SPEC §2).
+//! Model-predictive depth-and-pitch controller for the Delphin2 AUV (paper §II, docs/model.md §2).
 //!
 //! MPC with an embedded integrator: the prediction model is the ZOH discretisation of the
 //! linearised vehicle augmented with its outputs, so the optimiser chooses thrust *changes*
@@ -9,7 +9,7 @@
 //! the inputs of the current sample without changing anything that persists, so it may be
 //! called again with corrected inputs; [`Controller::commit`] makes the last evaluation the
 //! sample that happened (history, previous thrust, observer). This is what lets the FMU honour
-//! "nothing is committed before doStep" (SPEC §4).
+//! "nothing is committed before doStep" (docs/model.md §4).
 
 #![allow(non_snake_case)] // parameter names follow the paper and the FMU variables (Np, Nc, W, I_y, ...)
 
@@ -22,14 +22,14 @@ pub mod qp;
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
+use active_set::ActiveSet;
 pub use feedback::Feedback;
 use feedback::{kalman_gain, Mat6x2Gain, SignalHistory, Vec6};
 use model::{Augmented, N_AUG, N_U, N_Y};
-use active_set::ActiveSet;
-use qp::{Hildreth, QpReport};
 pub use qp::QpSolver;
+use qp::{Hildreth, QpReport};
 
-/// Every parameter of the controller with the defaults of SPEC §2.
+/// Every parameter of the controller with the defaults of docs/model.md §2.
 ///
 /// The model parameters (`m_z` … `z_g`) are the controller's own, independent of the plant's,
 /// so that model mismatch can be studied.
@@ -162,15 +162,31 @@ impl ControllerParams {
     /// Checks every parameter; the first invalid one is named in the error.
     pub fn validate(&self) -> Result<(), ControllerError> {
         if self.Np == 0 || self.Np > MAX_NP {
-            return Err(invalid("Np", self.Np, format!("must be in 1..={MAX_NP} (the bound keeps initialisation under a second)")));
+            return Err(invalid(
+                "Np",
+                self.Np,
+                format!("must be in 1..={MAX_NP} (the bound keeps initialisation under a second)"),
+            ));
         }
         if self.Nc == 0 || self.Nc > self.Np || self.Nc > MAX_NC {
-            return Err(invalid("Nc", self.Nc, format!("must be in 1..=min(Np, {MAX_NC}) (Np = {}; the bound keeps a constrained sample under a second)", self.Np)));
+            return Err(invalid(
+                "Nc",
+                self.Nc,
+                format!(
+                    "must be in 1..=min(Np, {MAX_NC}) (Np = {}; the bound keeps a constrained sample under a second)",
+                    self.Np
+                ),
+            ));
         }
         if self.constrained_moves > self.Nc {
-            return Err(invalid("constrained_moves", self.constrained_moves, format!("must be <= Nc (Nc = {})", self.Nc)));
+            return Err(invalid(
+                "constrained_moves",
+                self.constrained_moves,
+                format!("must be <= Nc (Nc = {})", self.Nc),
+            ));
         }
-        let positive = [("r_w", self.r_w), ("dt", self.dt), ("qp_tol", self.qp_tol), ("m_z", self.m_z), ("I_y", self.I_y)];
+        let positive =
+            [("r_w", self.r_w), ("dt", self.dt), ("qp_tol", self.qp_tol), ("m_z", self.m_z), ("I_y", self.I_y)];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
                 return Err(invalid(name, v, "must be finite and > 0"));
@@ -191,7 +207,8 @@ impl ControllerParams {
                 return Err(invalid(name, v, "must be finite and within ±1e6"));
             }
         }
-        let non_negative = [("W", self.W), ("k_z", self.k_z), ("k_q", self.k_q), ("kalman_q_force", self.kalman_q_force)];
+        let non_negative =
+            [("W", self.W), ("k_z", self.k_z), ("k_q", self.k_q), ("kalman_q_force", self.kalman_q_force)];
         for (name, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(invalid(name, v, "must be finite and >= 0"));
@@ -207,18 +224,30 @@ impl ControllerParams {
             return Err(invalid("delay_compensation", self.delay_compensation, "must be <= 1000 samples"));
         }
         if self.qp_max_iter == 0 || self.qp_max_iter > MAX_QP_ITER {
-            return Err(invalid("qp_max_iter", self.qp_max_iter, format!("must be in 1..={MAX_QP_ITER} (the bound keeps one sample under a second)")));
+            return Err(invalid(
+                "qp_max_iter",
+                self.qp_max_iter,
+                format!("must be in 1..={MAX_QP_ITER} (the bound keeps one sample under a second)"),
+            ));
         }
         if self.poly_order == 0 || self.poly_order > 10 {
             return Err(invalid("poly_order", self.poly_order, "must be in 1..=10 (the filter needs a slope)"));
         }
         for (name, len) in [("poly_len_z", self.poly_len_z), ("poly_len_theta", self.poly_len_theta)] {
             if len < self.poly_order + 1 || len > 1000 {
-                return Err(invalid(name, len, format!("must be in poly_order+1 ..= 1000 (poly_order = {})", self.poly_order)));
+                return Err(invalid(
+                    name,
+                    len,
+                    format!("must be in poly_order+1 ..= 1000 (poly_order = {})", self.poly_order),
+                ));
             }
         }
         if self.feedback == Feedback::Kalman {
-            for (name, v) in [("sigma_z_model", self.sigma_z_model), ("sigma_theta_model", self.sigma_theta_model), ("kalman_q_state", self.kalman_q_state)] {
+            for (name, v) in [
+                ("sigma_z_model", self.sigma_z_model),
+                ("sigma_theta_model", self.sigma_theta_model),
+                ("kalman_q_state", self.kalman_q_state),
+            ] {
                 if !(v.is_finite() && v > 0.0) {
                     return Err(invalid(name, v, "must be finite and > 0 for Kalman feedback"));
                 }
@@ -323,7 +352,7 @@ struct Pending {
 /// The QP solver a controller was built with.
 #[derive(Debug, Clone)]
 enum Qp {
-    Hildreth(Hildreth),
+    Hildreth(Box<Hildreth>),
     ActiveSet(Box<ActiveSet>),
 }
 
@@ -379,15 +408,21 @@ impl Controller {
         // Extreme but finite parameters (a mass of 1e-300, dt = 1e300) can overflow the
         // prediction model; refuse them here rather than compute NaN commands later.
         if !(aug.a.iter().chain(aug.b.iter()).chain(g_x.iter()).chain(g_r.iter()).all(|v| v.is_finite())) {
-            return Err(invalid("dt", params.dt, "with these model parameters (m_z, I_y, k_z, k_q, W, z_g, r_w) the prediction model is not finite"));
+            return Err(invalid(
+                "dt",
+                params.dt,
+                "with these model parameters (m_z, I_y, k_z, k_q, W, z_g, r_w) the prediction model is not finite",
+            ));
         }
         let m = constraint_matrix(params.Nc, params.constrained_moves);
         let qp = match params.qp_solver {
-            QpSolver::Hildreth => Qp::Hildreth(Hildreth::new(&e_inv, m, params.qp_max_iter, params.qp_tol)),
+            QpSolver::Hildreth => Qp::Hildreth(Box::new(Hildreth::new(&e_inv, m, params.qp_max_iter, params.qp_tol))),
             // At most one add or drop per constraint and variable per pass, with margin.
-            QpSolver::ActiveSet => Qp::ActiveSet(Box::new(
-                ActiveSet::new(&e, &m, 4 * (m.nrows() + nu)).ok_or_else(|| invalid("r_w", params.r_w, "the cost Hessian ΦᵀΦ + r_w·I is not positive definite"))?,
-            )),
+            QpSolver::ActiveSet => {
+                Qp::ActiveSet(Box::new(ActiveSet::new(&e, &m, 4 * (m.nrows() + nu)).ok_or_else(|| {
+                    invalid("r_w", params.r_w, "the cost Hessian ΦᵀΦ + r_w·I is not positive definite")
+                })?))
+            }
         };
         let kalman = match params.feedback {
             Feedback::Kalman => Some(
@@ -507,7 +542,10 @@ impl Controller {
         // The move that reaches the plant over the coming step: with a known delay, the one
         // sent d samples ago.
         let applied = self.in_flight.front().copied().unwrap_or(sent);
-        let x_prior = self.kalman.as_ref().map(|_| self.aug.a * Vec6::from(p.x_post) + self.aug.b * nalgebra::Vector2::new(applied[0], applied[1]));
+        let x_prior = self
+            .kalman
+            .as_ref()
+            .map(|_| self.aug.a * Vec6::from(p.x_post) + self.aug.b * nalgebra::Vector2::new(applied[0], applied[1]));
         if x_prior.is_some_and(|x| x.iter().any(|v| !v.is_finite())) {
             return Err(ControllerError::NonFiniteResult("observer prediction"));
         }
@@ -565,8 +603,10 @@ impl Controller {
                     return (xm, None);
                 }
                 let prev = self.prev_xm.unwrap_or(xm);
-                let (dz, dw, zv) = z.map_or((xm[0] - prev[0], xm[1] - prev[1], xm[0]), |s| (s.delta, s.delta_rate, s.value));
-                let (dth, dq, thv) = th.map_or((xm[2] - prev[2], xm[3] - prev[3], xm[2]), |s| (s.delta, s.delta_rate, s.value));
+                let (dz, dw, zv) =
+                    z.map_or((xm[0] - prev[0], xm[1] - prev[1], xm[0]), |s| (s.delta, s.delta_rate, s.value));
+                let (dth, dq, thv) =
+                    th.map_or((xm[2] - prev[2], xm[3] - prev[3], xm[2]), |s| (s.delta, s.delta_rate, s.value));
                 (xm, Some([dz, dw, dth, dq, zv, thv]))
             }
             Feedback::Kalman => {
@@ -642,9 +682,20 @@ impl Controller {
             return Err(ControllerError::BadState("observer state does not match the feedback mode".into()));
         }
         if m.in_flight.len() != self.in_flight.len() {
-            return Err(ControllerError::BadState(format!("{} moves in flight, delay_compensation is {}", m.in_flight.len(), self.in_flight.len())));
+            return Err(ControllerError::BadState(format!(
+                "{} moves in flight, delay_compensation is {}",
+                m.in_flight.len(),
+                self.in_flight.len()
+            )));
         }
-        let values = m.u_prev.iter().chain(m.prev_xm.iter().flatten()).chain(&m.z_history).chain(&m.theta_history).chain(m.x_prior.iter().flatten()).chain(m.in_flight.iter().flatten());
+        let values = m
+            .u_prev
+            .iter()
+            .chain(m.prev_xm.iter().flatten())
+            .chain(&m.z_history)
+            .chain(&m.theta_history)
+            .chain(m.x_prior.iter().flatten())
+            .chain(m.in_flight.iter().flatten());
         if let Some(v) = values.into_iter().find(|v| !v.is_finite() || v.abs() > MAX_RESTORED) {
             return Err(ControllerError::BadState(format!("value {v} is not finite or beyond ±{MAX_RESTORED:e}")));
         }
@@ -653,7 +704,9 @@ impl Controller {
                 let mut check = a.clone();
                 check.set_warm_start(&m.qp_active).map_err(ControllerError::BadState)?;
             }
-            Qp::Hildreth(_) if !m.qp_active.is_empty() => return Err(ControllerError::BadState("an active set for the Hildreth solver".into())),
+            Qp::Hildreth(_) if !m.qp_active.is_empty() => {
+                return Err(ControllerError::BadState("an active set for the Hildreth solver".into()))
+            }
             Qp::Hildreth(_) => {}
         }
         // Every check is done: nothing is changed unless the whole memory fits.

@@ -1,4 +1,4 @@
-//! The controller's internal linear model (paper eq. 32 with the signs of SPEC §2), its
+//! The controller's internal linear model (paper eq. 32 with the signs of docs/model.md §2), its
 //! zero-order-hold discretisation, the augmented model with embedded integrator (eqs. 7–8) and
 //! the prediction matrices F and Φ (eqs. 16–17).
 
@@ -134,8 +134,8 @@ mod tests {
         let (f, phi) = aug.prediction(np, nc);
         let x0 = nalgebra::SVector::<f64, 6>::from_column_slice(&[0.01, 0.02, -0.01, 0.0, 0.5, 0.02]);
         let du: Vec<f64> = (0..N_U * nc).map(|i| (i as f64 * 0.7).sin()).collect();
-        let y = &f * nalgebra::DVector::from_column_slice(x0.as_slice())
-            + &phi * nalgebra::DVector::from_column_slice(&du);
+        let y =
+            &f * nalgebra::DVector::from_column_slice(x0.as_slice()) + &phi * nalgebra::DVector::from_column_slice(&du);
         let mut x = x0;
         for k in 0..np {
             let u = if k < nc { nalgebra::Vector2::new(du[2 * k], du[2 * k + 1]) } else { nalgebra::Vector2::zeros() };

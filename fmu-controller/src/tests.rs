@@ -168,7 +168,11 @@ fn memory_restores_bit_for_bit() {
     for feedback in Feedback::ALL {
         let params = ControllerParams { feedback, ..Default::default() };
         let mut a = Controller::new(params.clone()).unwrap();
-        let inputs = |k: usize| ControllerInputs { z_meas: 0.01 * k as f64 + 1e-4 * (k as f64).sin(), theta_meas: 1e-3 * (k as f64).cos(), ..Default::default() };
+        let inputs = |k: usize| ControllerInputs {
+            z_meas: 0.01 * k as f64 + 1e-4 * (k as f64).sin(),
+            theta_meas: 1e-3 * (k as f64).cos(),
+            ..Default::default()
+        };
         for k in 0..12 {
             a.sample(&inputs(k)).unwrap();
         }
@@ -204,11 +208,14 @@ fn invalid_parameters_are_named() {
     assert!(e.to_string().contains("z_meas"));
 }
 
-
 /// The closed loop with the command reaching the plant `delay` samples late.
 fn delayed_loop(delay: usize, compensate: bool, n: usize) -> Vec<f64> {
     let mut plant = Plant::new(PlantParams::default()).unwrap();
-    let mut ctl = Controller::new(ControllerParams { delay_compensation: if compensate { delay } else { 0 }, ..Default::default() }).unwrap();
+    let mut ctl = Controller::new(ControllerParams {
+        delay_compensation: if compensate { delay } else { 0 },
+        ..Default::default()
+    })
+    .unwrap();
     let mut queue = std::collections::VecDeque::new();
     let mut z = Vec::new();
     for _ in 0..n {
@@ -245,7 +252,13 @@ fn inputs_beyond_the_bound_are_refused_and_nothing_non_finite_is_committed() {
         assert!(ctl.commit().is_err(), "a refused evaluation leaves nothing to commit");
         assert_eq!(ctl.memory(), before);
         // Inputs at the bound, then back to zero: every command stays finite.
-        let edge = ControllerInputs { z_meas: MAX_INPUT, theta_meas: -MAX_INPUT, w_meas: MAX_INPUT, q_meas: -MAX_INPUT, ..Default::default() };
+        let edge = ControllerInputs {
+            z_meas: MAX_INPUT,
+            theta_meas: -MAX_INPUT,
+            w_meas: MAX_INPUT,
+            q_meas: -MAX_INPUT,
+            ..Default::default()
+        };
         for inputs in [edge, ControllerInputs::default(), edge, ControllerInputs::default()] {
             let o = ctl.sample(&inputs).unwrap();
             assert!([o.T_vf, o.T_vr, o.dT_vf, o.dT_vr].iter().all(|v| v.is_finite()), "{feedback:?}: {o:?}");
@@ -285,7 +298,9 @@ fn horizon_and_sweep_bounds_are_named() {
 
 /// The QPs of a noisy closed loop (difference feedback, σ_n = 1e-3, the regime where most
 /// samples have active constraints): E, M and per sample (x*, γ).
-fn recorded_noisy_qps(samples: usize) -> (DMatrix<f64>, DMatrix<f64>, Vec<(DVector<f64>, DVector<f64>)>) {
+type RecordedQps = (DMatrix<f64>, DMatrix<f64>, Vec<(DVector<f64>, DVector<f64>)>);
+
+fn recorded_noisy_qps(samples: usize) -> RecordedQps {
     let params = ControllerParams { feedback: Feedback::Difference, ..Default::default() };
     let mut ctl = Controller::new(params.clone()).unwrap();
     let (_, phi) = ctl.augmented_model().prediction(params.Np, params.Nc);
@@ -306,7 +321,14 @@ fn recorded_noisy_qps(samples: usize) -> (DMatrix<f64>, DMatrix<f64>, Vec<(DVect
 }
 
 /// Checks the KKT conditions at (x, λ); returns the largest violation of each.
-fn kkt(e: &DMatrix<f64>, m: &DMatrix<f64>, x_star: &DVector<f64>, gamma: &DVector<f64>, x: &DVector<f64>, lambda: &DVector<f64>) -> [f64; 3] {
+fn kkt(
+    e: &DMatrix<f64>,
+    m: &DMatrix<f64>,
+    x_star: &DVector<f64>,
+    gamma: &DVector<f64>,
+    x: &DVector<f64>,
+    lambda: &DVector<f64>,
+) -> [f64; 3] {
     let f = -(e * x_star);
     let slack = gamma - m * x;
     let primal = slack.iter().fold(0.0f64, |a, &s| a.max(-s));
@@ -330,7 +352,10 @@ fn both_solvers_meet_the_kkt_conditions_on_noisy_closed_loop_qps() {
         assert!(report.converged);
         let lambda = DVector::from_row_slice(exact.multipliers());
         let [p, c, s] = kkt(&e, &m, x_star, gamma, &x, &lambda);
-        assert!(p <= 1e-9 && c <= 1e-9 && s <= 1e-9, "active set: primal {p:e}, complementarity {c:e}, stationarity {s:e}");
+        assert!(
+            p <= 1e-9 && c <= 1e-9 && s <= 1e-9,
+            "active set: primal {p:e}, complementarity {c:e}, stationarity {s:e}"
+        );
         // An independent certificate: the equality-constrained optimum on the active rows,
         // from a dense LU of the KKT system, is the same point.
         let act: Vec<usize> = (0..m.nrows()).filter(|&i| lambda[i] > 0.0).collect();
@@ -368,7 +393,8 @@ fn both_solvers_meet_the_kkt_conditions_on_noisy_closed_loop_qps() {
 
 #[test]
 fn the_active_set_controller_is_bit_identical_after_a_restore() {
-    let params = ControllerParams { feedback: Feedback::Difference, qp_solver: QpSolver::ActiveSet, ..Default::default() };
+    let params =
+        ControllerParams { feedback: Feedback::Difference, qp_solver: QpSolver::ActiveSet, ..Default::default() };
     let mut plant = Plant::new(PlantParams { sigma_z: 1e-3, sigma_theta: 1e-3, ..Default::default() }).unwrap();
     let mut ctl = Controller::new(params.clone()).unwrap();
     for _ in 0..50 {

@@ -27,8 +27,20 @@ static VARIABLES: [Variable<PlantFmu>; 27] = [
     real_parameter!(5, "B", B, FORCE, "Buoyancy (the vehicle is positively buoyant when B > W)"),
     real_parameter!(6, "C_Dw", C_Dw, DIMENSIONLESS, "Heave drag coefficient"),
     real_parameter!(7, "C_Dq", C_Dq, DIMENSIONLESS, "Pitch drag coefficient"),
-    real_parameter!(8, "x_Tvf", x_Tvf, LENGTH, "Longitudinal position of the front vertical thruster (forward positive)"),
-    real_parameter!(9, "x_Tvr", x_Tvr, LENGTH, "Longitudinal position of the rear vertical thruster (forward positive)"),
+    real_parameter!(
+        8,
+        "x_Tvf",
+        x_Tvf,
+        LENGTH,
+        "Longitudinal position of the front vertical thruster (forward positive)"
+    ),
+    real_parameter!(
+        9,
+        "x_Tvr",
+        x_Tvr,
+        LENGTH,
+        "Longitudinal position of the rear vertical thruster (forward positive)"
+    ),
     real_parameter!(10, "z_g", z_g, LENGTH, "Distance of the centre of gravity below the centre of buoyancy"),
     real_parameter!(11, "z_start", z_start, DEPTH, "Initial depth (positive down)"),
     real_parameter!(12, "w_start", w_start, VELOCITY, "Initial heave velocity (positive down)"),
@@ -37,15 +49,35 @@ static VARIABLES: [Variable<PlantFmu>; 27] = [
     real_parameter!(15, "sigma_z", sigma_z, DEPTH, "Standard deviation of the Gaussian depth sensor noise"),
     real_parameter!(16, "sigma_theta", sigma_theta, ANGLE, "Standard deviation of the Gaussian pitch sensor noise"),
     count_parameter!(17, "seed", seed: u64, "Seed of the sensor noise generator (ChaCha8)"),
-    real_parameter!(18, "max_step", max_step, TIME, "Largest internal RK4 step; a communication step is split into ceil(h/max_step) equal sub-steps"),
+    real_parameter!(
+        18,
+        "max_step",
+        max_step,
+        TIME,
+        "Largest internal RK4 step; a communication step is split into ceil(h/max_step) equal sub-steps"
+    ),
     real_input!(19, "T_vf", T_vf, FORCE, "Front vertical tunnel thruster force (positive down)"),
     real_input!(20, "T_vr", T_vr, FORCE, "Rear vertical tunnel thruster force (positive down)"),
     real_output!(21, "z", z, DEPTH, discrete = false, "True depth (positive down)"),
     real_output!(22, "w", w, VELOCITY, discrete = false, "True heave velocity (positive down)"),
     real_output!(23, "theta", theta, ANGLE, discrete = false, "True pitch (positive nose up)"),
     real_output!(24, "q", q, ANGULAR_VELOCITY, discrete = false, "True pitch rate"),
-    real_output!(25, "z_meas", z_meas, DEPTH, discrete = false, "Measured depth: true depth plus sensor noise drawn at this communication point"),
-    real_output!(26, "theta_meas", theta_meas, ANGLE, discrete = false, "Measured pitch: true pitch plus sensor noise drawn at this communication point"),
+    real_output!(
+        25,
+        "z_meas",
+        z_meas,
+        DEPTH,
+        discrete = false,
+        "Measured depth: true depth plus sensor noise drawn at this communication point"
+    ),
+    real_output!(
+        26,
+        "theta_meas",
+        theta_meas,
+        ANGLE,
+        discrete = false,
+        "Measured pitch: true pitch plus sensor noise drawn at this communication point"
+    ),
 ];
 
 impl Model for PlantFmu {

@@ -1,6 +1,6 @@
 #![allow(non_snake_case)] // parameter names follow the paper and the FMU variable names (V, W, I_y, ...)
 
-//! Nonlinear depth-and-pitch dynamics of the Delphin2 hover-capable AUV (SPEC §1) and its
+//! Nonlinear depth-and-pitch dynamics of the Delphin2 hover-capable AUV (docs/model.md §1) and its
 //! seeded depth/pitch sensor.
 //!
 //! Axes: z positive down, pitch θ positive nose-up, thrust positive downward. The state is
@@ -37,7 +37,7 @@ pub const MAX_SIGMA: f64 = 1000.0;
 /// bounded in time (10⁶ sub-steps take well under a second); a longer step is refused.
 pub const MAX_SUBSTEPS: u64 = 1_000_000;
 
-/// Every parameter of the plant, with the defaults of SPEC §1 (Table I of the paper).
+/// Every parameter of the plant, with the defaults of docs/model.md §1 (Table I of the paper).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PlantParams {
@@ -156,7 +156,11 @@ impl PlantParams {
         }
         for (name, value) in [("sigma_z", self.sigma_z), ("sigma_theta", self.sigma_theta)] {
             if value > MAX_SIGMA {
-                return Err(PlantError::InvalidParameter { name, value, why: "must be <= 1000 (so that the measurement stays finite)" });
+                return Err(PlantError::InvalidParameter {
+                    name,
+                    value,
+                    why: "must be <= 1000 (so that the measurement stays finite)",
+                });
             }
         }
         let finite = [
@@ -185,7 +189,11 @@ impl PlantParams {
         ];
         for (name, value, coefficient) in derived {
             if !coefficient.is_finite() {
-                return Err(PlantError::InvalidParameter { name, value, why: "gives a non-finite coefficient of the equations of motion" });
+                return Err(PlantError::InvalidParameter {
+                    name,
+                    value,
+                    why: "gives a non-finite coefficient of the equations of motion",
+                });
             }
         }
         Ok(())
@@ -248,8 +256,7 @@ impl Dynamics {
         let [_, w, theta, q] = *x;
         let (sin, cos) = theta.sin_cos();
         let w_dot = ((u[0] + u[1]) * cos + self.net_weight - self.c_w * w.abs() * w) * self.inv_m_z;
-        let q_dot =
-            (-self.x_f * u[0] - self.x_r * u[1] - self.restoring * sin - self.c_q * q.abs() * q) * self.inv_i_y;
+        let q_dot = (-self.x_f * u[0] - self.x_r * u[1] - self.restoring * sin - self.c_q * q.abs() * q) * self.inv_i_y;
         [w, w_dot, q, q_dot]
     }
 
@@ -358,7 +365,8 @@ impl Plant {
             return Err(PlantError::InvalidStep(h));
         }
         let n = substeps(h, self.params.max_step);
-        if !(n <= MAX_SUBSTEPS as f64) {
+        // (n is finite and >= 1 here: h and max_step are finite and positive.)
+        if n > MAX_SUBSTEPS as f64 {
             return Err(PlantError::StepTooLong { h, max_step: self.params.max_step, needed: n });
         }
         let dt = h / n;
@@ -369,7 +377,11 @@ impl Plant {
         // Nothing is committed unless the new state and its measurement are finite.
         let mut rng = self.rng.clone();
         let noise = self.params.noise(&mut rng);
-        if x.iter().any(|v| !v.is_finite()) || !(x[0] + noise[0]).is_finite() || !(x[2] + noise[1]).is_finite() || !(self.time + h).is_finite() {
+        if x.iter().any(|v| !v.is_finite())
+            || !(x[0] + noise[0]).is_finite()
+            || !(x[2] + noise[1]).is_finite()
+            || !(self.time + h).is_finite()
+        {
             return Err(PlantError::Diverged);
         }
         self.state = x;
@@ -388,7 +400,9 @@ impl Plant {
         if let Some(v) = values.into_iter().find(|v| !v.is_finite()) {
             return Err(PlantError::BadState(format!("non-finite value {v}")));
         }
-        for (name, noise, sigma) in [("depth", saved.noise[0], saved.params.sigma_z), ("pitch", saved.noise[1], saved.params.sigma_theta)] {
+        for (name, noise, sigma) in
+            [("depth", saved.noise[0], saved.params.sigma_z), ("pitch", saved.noise[1], saved.params.sigma_theta)]
+        {
             if sigma == 0.0 && noise != 0.0 {
                 return Err(PlantError::BadState(format!("{name} noise {noise} with sigma 0")));
             }
@@ -515,8 +529,10 @@ mod tests {
 
     #[test]
     fn noise_stream_position_does_not_depend_on_sigma() {
-        let mut a = Plant::new(PlantParams { sigma_z: 1e-3, sigma_theta: 1e-3, seed: 7, ..Default::default() }).unwrap();
-        let mut b = Plant::new(PlantParams { sigma_z: 2e-3, sigma_theta: 2e-3, seed: 7, ..Default::default() }).unwrap();
+        let mut a =
+            Plant::new(PlantParams { sigma_z: 1e-3, sigma_theta: 1e-3, seed: 7, ..Default::default() }).unwrap();
+        let mut b =
+            Plant::new(PlantParams { sigma_z: 2e-3, sigma_theta: 2e-3, seed: 7, ..Default::default() }).unwrap();
         for _ in 0..5 {
             a.step(0.1).unwrap();
             b.step(0.1).unwrap();
@@ -527,7 +543,8 @@ mod tests {
 
     #[test]
     fn serialised_state_resumes_bit_for_bit() {
-        let mut a = Plant::new(PlantParams { sigma_z: 1e-3, sigma_theta: 1e-3, seed: 3, ..Default::default() }).unwrap();
+        let mut a =
+            Plant::new(PlantParams { sigma_z: 1e-3, sigma_theta: 1e-3, seed: 3, ..Default::default() }).unwrap();
         a.set_input(3.0, 1.0).unwrap();
         for _ in 0..10 {
             a.step(0.1).unwrap();
@@ -575,7 +592,8 @@ mod tests {
         let p = PlantParams { sigma_z: 1e308, ..PlantParams::default() };
         assert!(matches!(p.validate(), Err(PlantError::InvalidParameter { name: "sigma_z", .. })));
         // At the largest σ the measurement of a finite state stays finite.
-        let mut plant = Plant::new(PlantParams { sigma_z: MAX_SIGMA, sigma_theta: MAX_SIGMA, ..PlantParams::default() }).unwrap();
+        let mut plant =
+            Plant::new(PlantParams { sigma_z: MAX_SIGMA, sigma_theta: MAX_SIGMA, ..PlantParams::default() }).unwrap();
         for _ in 0..100 {
             plant.step(0.1).unwrap();
             let o = plant.outputs();

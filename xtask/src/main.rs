@@ -5,6 +5,7 @@
 //! - `cargo xtask test`  — every test: Rust (unit, integration, benches as tests) and pytest/fmpy
 //! - `cargo xtask paper` — package the FMUs and regenerate the paper's figures through them
 //! - `cargo xtask golden` — rewrite tests/golden/ from the in-process runs (deliberately)
+//! - `cargo xtask lint`  — rustfmt and clippy, as `cargo xtask test` runs them first
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -23,21 +24,45 @@ fn cargo() -> String {
 /// Runs a command in the workspace root, echoing it; fails on a non-zero exit.
 fn run(program: &str, args: &[&str]) -> Result {
     eprintln!("+ {program} {}", args.join(" "));
-    let status = Command::new(program).args(args).current_dir(root()).status().map_err(|e| format!("cannot start {program}: {e}"))?;
-    if status.success() { Ok(()) } else { Err(format!("`{program} {}` failed with {status}", args.join(" "))) }
+    let status = Command::new(program)
+        .args(args)
+        .current_dir(root())
+        .status()
+        .map_err(|e| format!("cannot start {program}: {e}"))?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(format!("`{program} {}` failed with {status}", args.join(" ")))
+    }
 }
 
 fn output(program: &str, args: &[&str]) -> Result<Vec<u8>> {
-    let out = Command::new(program).args(args).current_dir(root()).output().map_err(|e| format!("cannot start {program}: {e}"))?;
-    if out.status.success() { Ok(out.stdout) } else { Err(format!("`{program} {}` failed: {}", args.join(" "), String::from_utf8_lossy(&out.stderr))) }
+    let out = Command::new(program)
+        .args(args)
+        .current_dir(root())
+        .output()
+        .map_err(|e| format!("cannot start {program}: {e}"))?;
+    if out.status.success() {
+        Ok(out.stdout)
+    } else {
+        Err(format!("`{program} {}` failed: {}", args.join(" "), String::from_utf8_lossy(&out.stderr)))
+    }
 }
 
 fn apt_install(packages: &[&str]) -> Result {
     eprintln!("xtask: installing {} with apt-get", packages.join(" "));
     let apt = |args: &[&str]| -> Result {
         // No questions: CI has no terminal.
-        let status = Command::new("apt-get").args(args).env("DEBIAN_FRONTEND", "noninteractive").status().map_err(|e| format!("cannot start apt-get: {e}"))?;
-        if status.success() { Ok(()) } else { Err(format!("`apt-get {}` failed with {status}; install {} by hand", args.join(" "), packages.join(" "))) }
+        let status = Command::new("apt-get")
+            .args(args)
+            .env("DEBIAN_FRONTEND", "noninteractive")
+            .status()
+            .map_err(|e| format!("cannot start apt-get: {e}"))?;
+        if status.success() {
+            Ok(())
+        } else {
+            Err(format!("`apt-get {}` failed with {status}; install {} by hand", args.join(" "), packages.join(" ")))
+        }
     };
     apt(&["update", "-qq"])?;
     let mut args = vec!["install", "-y", "-qq", "--no-install-recommends"];
@@ -50,24 +75,42 @@ fn ensure_libclang() -> Result {
     if std::env::var_os("LIBCLANG_PATH").is_some() {
         return Ok(());
     }
-    let found = ["/usr/lib", "/usr/lib/x86_64-linux-gnu", "/usr/lib/aarch64-linux-gnu", "/usr/local/lib"].iter().any(|dir| {
-        let Ok(entries) = std::fs::read_dir(dir) else { return false };
-        entries.flatten().any(|e| {
-            let name = e.file_name().to_string_lossy().into_owned();
-            // libclang.so, libclang-14.so.1, llvm-14/lib/libclang.so; not libclang-cpp (a
-            // different library that some images ship without libclang itself).
-            let is_libclang = name.starts_with("libclang") && !name.starts_with("libclang-cpp") && name.contains(".so");
-            is_libclang || (name.starts_with("llvm-") && e.path().join("lib/libclang.so").exists())
-        })
-    });
-    if found { Ok(()) } else { apt_install(&["libclang-dev"]) }
+    let found =
+        ["/usr/lib", "/usr/lib/x86_64-linux-gnu", "/usr/lib/aarch64-linux-gnu", "/usr/local/lib"].iter().any(|dir| {
+            let Ok(entries) = std::fs::read_dir(dir) else { return false };
+            entries.flatten().any(|e| {
+                let name = e.file_name().to_string_lossy().into_owned();
+                // libclang.so, libclang-14.so.1, llvm-14/lib/libclang.so; not libclang-cpp (a
+                // different library that some images ship without libclang itself).
+                let is_libclang =
+                    name.starts_with("libclang") && !name.starts_with("libclang-cpp") && name.contains(".so");
+                is_libclang || (name.starts_with("llvm-") && e.path().join("lib/libclang.so").exists())
+            })
+        });
+    if found {
+        Ok(())
+    } else {
+        apt_install(&["libclang-dev"])
+    }
 }
 
 /// The release build of everything the FMUs need: the two shared libraries with their C API,
 /// and the small programs that print their model descriptions.
 fn build_fmu_crates() -> Result {
     ensure_libclang()?;
-    run(&cargo(), &["build", "--release", "-p", "fmu-plant", "-p", "fmu-controller", "--features", "fmu-plant/fmi-export,fmu-controller/fmi-export"])
+    run(
+        &cargo(),
+        &[
+            "build",
+            "--release",
+            "-p",
+            "fmu-plant",
+            "-p",
+            "fmu-controller",
+            "--features",
+            "fmu-plant/fmi-export,fmu-controller/fmi-export",
+        ],
+    )
 }
 
 struct Fmu {
@@ -128,7 +171,9 @@ fn write_zip(path: &Path, entries: Vec<(String, Vec<u8>)>) -> Result {
     let tmp = path.with_file_name(format!(".{name}.partial"));
     let file = std::fs::File::create(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
     let mut zip = zip::ZipWriter::new(file);
-    let options = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated).unix_permissions(0o644);
+    let options = zip::write::SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Deflated)
+        .unix_permissions(0o644);
     for (name, bytes) in entries {
         zip.start_file(name.as_str(), options).map_err(|e| e.to_string())?;
         zip.write_all(&bytes).map_err(|e| e.to_string())?;
@@ -191,10 +236,14 @@ fn system_structure() -> String {
         xml.push_str(&format!("      <ssd:Component name=\"{name}\" type=\"application/x-fmu-sharedlibrary\" source=\"resources/{identifier}.fmu\">\n        <ssd:Connectors>\n"));
         for (from, out, to, input) in SSP_CONNECTIONS {
             if from == name {
-                xml.push_str(&format!("          <ssd:Connector name=\"{out}\" kind=\"output\"><ssc:Real/></ssd:Connector>\n"));
+                xml.push_str(&format!(
+                    "          <ssd:Connector name=\"{out}\" kind=\"output\"><ssc:Real/></ssd:Connector>\n"
+                ));
             }
             if to == name {
-                xml.push_str(&format!("          <ssd:Connector name=\"{input}\" kind=\"input\"><ssc:Real/></ssd:Connector>\n"));
+                xml.push_str(&format!(
+                    "          <ssd:Connector name=\"{input}\" kind=\"input\"><ssc:Real/></ssd:Connector>\n"
+                ));
             }
         }
         xml.push_str("        </ssd:Connectors>\n        <ssd:ParameterBindings>\n          <ssd:ParameterBinding>\n            <ssd:ParameterValues>\n              <ssv:ParameterSet version=\"1.0\" name=\"paper-fig7\">\n                <ssv:Parameters>\n");
@@ -229,7 +278,8 @@ fn ssp(fmus: &[PathBuf]) -> Result {
     let mut entries: Vec<(String, Vec<u8>)> = vec![("SystemStructure.ssd".into(), system_structure().into_bytes())];
     for path in fmus {
         let name = path.file_name().and_then(|n| n.to_str()).ok_or("non-UTF-8 path")?;
-        entries.push((format!("resources/{name}"), std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?));
+        entries
+            .push((format!("resources/{name}"), std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?));
     }
     write_zip(&root().join("target/fmu/DepthPitchLoop.ssp"), entries)
 }
@@ -239,7 +289,8 @@ fn python_venv() -> Result<PathBuf> {
     let venv = root().join("target/venv");
     let python = venv.join("bin/python");
     let stamp = venv.join(".requirements");
-    let requirements = std::fs::read_to_string(root().join("tests/requirements.txt")).map_err(|e| format!("tests/requirements.txt: {e}"))?;
+    let requirements = std::fs::read_to_string(root().join("tests/requirements.txt"))
+        .map_err(|e| format!("tests/requirements.txt: {e}"))?;
     if python.exists() && std::fs::read_to_string(&stamp).ok().as_deref() == Some(requirements.as_str()) {
         return Ok(python);
     }
@@ -250,14 +301,30 @@ fn python_venv() -> Result<PathBuf> {
         run("python3", &["-m", "venv", "--clear", venv_str])?;
     }
     let python_str = python.to_str().ok_or("non-UTF-8 path")?;
-    run(python_str, &["-m", "pip", "install", "--quiet", "--disable-pip-version-check", "-r", "tests/requirements.txt"])?;
+    run(
+        python_str,
+        &["-m", "pip", "install", "--quiet", "--disable-pip-version-check", "-r", "tests/requirements.txt"],
+    )?;
     std::fs::write(&stamp, requirements).map_err(|e| e.to_string())?;
     Ok(python)
+}
+
+/// `cargo fmt --check` and clippy with warnings as errors, over every target.
+fn lint() -> Result {
+    ensure_libclang()?;
+    // A minimal toolchain profile has neither; rustup brings them.
+    let has = |tool: &str| Command::new(cargo()).args([tool, "--version"]).output().is_ok_and(|o| o.status.success());
+    if !has("fmt") || !has("clippy") {
+        run("rustup", &["component", "add", "rustfmt", "clippy"])?;
+    }
+    run(&cargo(), &["fmt", "--all", "--", "--check"]).map_err(|e| format!("{e}: run `cargo fmt --all`"))?;
+    run(&cargo(), &["clippy", "--release", "--workspace", "--all-targets", "--", "-D", "warnings"])
 }
 
 /// Every test. Everything is built in the release profile, so tests, binaries, benchmarks and
 /// FMUs share one set of artifacts instead of compiling the tree twice.
 fn test() -> Result {
+    lint()?;
     // The FMUs first: the FMU benchmark (run once as a test) and pytest load them.
     fmus()?;
     run(&cargo(), &["test", "--release", "--workspace", "--all-targets"])?;
@@ -269,7 +336,8 @@ fn test() -> Result {
 fn paper(args: &[String]) -> Result {
     fmus()?;
     let mut cosim = vec!["run", "--release", "--quiet", "-p", "cosim", "--", "paper", "--via-fmu"];
-    let out = args.iter().position(|a| a == "--out").and_then(|i| args.get(i + 1)).map(String::as_str).unwrap_or("out/paper");
+    let out =
+        args.iter().position(|a| a == "--out").and_then(|i| args.get(i + 1)).map(String::as_str).unwrap_or("out/paper");
     cosim.extend(["--out", out]);
     run(&cargo(), &cosim)
 }
@@ -284,7 +352,8 @@ fn golden() -> Result {
     let cosim = root().join("target/release/cosim");
     let cosim = cosim.to_str().ok_or("non-UTF-8 path")?;
     for line in cases.lines().filter(|l| !l.trim().is_empty() && !l.starts_with('#')) {
-        let (file, command) = line.split_once(':').ok_or_else(|| format!("tests/golden/cases.txt: `{line}` is not `file: command`"))?;
+        let (file, command) =
+            line.split_once(':').ok_or_else(|| format!("tests/golden/cases.txt: `{line}` is not `file: command`"))?;
         let mut args: Vec<&str> = command.split_whitespace().collect();
         let written = match args.first() {
             Some(&"run") => "trajectory.csv",
@@ -302,7 +371,7 @@ fn golden() -> Result {
 }
 
 fn usage() -> String {
-    "usage: cargo xtask <task>\n\n  fmus                 package target/fmu/Delphin2DepthPitch.fmu and MpcDepthPitch.fmu\n  test                 run every test (what CI runs)\n  paper [--out DIR]    package the FMUs and reproduce the paper through them (default out/paper)\n  golden               rewrite tests/golden/ from the in-process runs (a deliberate change only)\n".into()
+    "usage: cargo xtask <task>\n\n  fmus                 package target/fmu/Delphin2DepthPitch.fmu and MpcDepthPitch.fmu\n  test                 run every test (what CI runs)\n  paper [--out DIR]    package the FMUs and reproduce the paper through them (default out/paper)\n  golden               rewrite tests/golden/ from the in-process runs (a deliberate change only)\n  lint                 cargo fmt --check and clippy -D warnings (cargo xtask test runs it first)\n".into()
 }
 
 fn main() -> ExitCode {
@@ -312,6 +381,7 @@ fn main() -> ExitCode {
         Some("test") => test(),
         Some("paper") => paper(&args[1..]),
         Some("golden") => golden(),
+        Some("lint") => lint(),
         _ => Err(usage()),
     };
     match result {

@@ -32,7 +32,11 @@ fn quantile(mut v: Vec<f64>, q: f64) -> f64 {
 /// other end of the bare ping-pong, in a process of its own.
 pub fn pong(listen: &str, seconds: f64) -> Result<(), String> {
     let session = crate::net::open(crate::net::Endpoints::Peer { listen: &[listen.to_string()], connect: &[] })?;
-    let publisher = session.declare_publisher("bench/pong").congestion_control(zenoh::qos::CongestionControl::Block).wait().map_err(|e| e.to_string())?;
+    let publisher = session
+        .declare_publisher("bench/pong")
+        .congestion_control(zenoh::qos::CongestionControl::Block)
+        .wait()
+        .map_err(|e| e.to_string())?;
     let _echo = session
         .declare_subscriber("bench/ping")
         .callback(move |s| {
@@ -54,8 +58,13 @@ fn ping_pong(port: u16) -> Result<Vec<f64>, String> {
         .map_err(|e| e.to_string())?;
     std::thread::sleep(Duration::from_millis(500));
     let result = (|| {
-        let a = crate::net::open(crate::net::Endpoints::Peer { listen: &[], connect: std::slice::from_ref(&endpoint) })?;
-        let ping_pub = a.declare_publisher("bench/ping").congestion_control(zenoh::qos::CongestionControl::Block).wait().map_err(|e| e.to_string())?;
+        let a =
+            crate::net::open(crate::net::Endpoints::Peer { listen: &[], connect: std::slice::from_ref(&endpoint) })?;
+        let ping_pub = a
+            .declare_publisher("bench/ping")
+            .congestion_control(zenoh::qos::CongestionControl::Block)
+            .wait()
+            .map_err(|e| e.to_string())?;
         let pong_sub = a.declare_subscriber("bench/pong").wait().map_err(|e| e.to_string())?;
         std::thread::sleep(Duration::from_millis(500));
         let payload = vec![b'x'; 200];
@@ -78,7 +87,12 @@ fn ping_pong(port: u16) -> Result<Vec<f64>, String> {
 
 pub fn bench(system: &System, dir: &Path) -> Result<(), String> {
     cosim::output::create_dir(dir).map_err(|e| e.to_string())?;
-    let base_port = system.nodes.values().flat_map(|n| n.listen.iter()).find_map(|ep| ep.rsplit_once(':')?.1.parse::<u16>().ok()).unwrap_or(7447);
+    let base_port = system
+        .nodes
+        .values()
+        .flat_map(|n| n.listen.iter())
+        .find_map(|ep| ep.rsplit_once(':')?.1.parse::<u16>().ok())
+        .unwrap_or(7447);
     let pp = ping_pong(base_port + 900)?;
 
     // The closed loop in lock-step: the plant's sample k+1 follows its sample k by one round
@@ -97,7 +111,8 @@ pub fn bench(system: &System, dir: &Path) -> Result<(), String> {
         })
         .collect();
     plant_stamps.sort();
-    let loop_rtt: Vec<f64> = plant_stamps.windows(2).skip(10).map(|w| (w[1].1.saturating_sub(w[0].1)) as f64 * 1e-9).collect();
+    let loop_rtt: Vec<f64> =
+        plant_stamps.windows(2).skip(10).map(|w| (w[1].1.saturating_sub(w[0].1)) as f64 * 1e-9).collect();
 
     // 1 kHz in real time for 10 s.
     let mut rt = system.clone();

@@ -187,12 +187,15 @@ fn main() -> ExitCode {
         }),
         Cmd::Router { config, listen, duration } => (|| {
             let config = match config {
-                Some(path) => zenoh::Config::from_file(&path).map_err(|e| format!("zenoh config {}: {e}", path.display()))?,
+                Some(path) => {
+                    zenoh::Config::from_file(&path).map_err(|e| format!("zenoh config {}: {e}", path.display()))?
+                }
                 None => {
                     let mut c = zenoh::Config::default();
                     c.insert_json5("mode", "\"router\"").map_err(|e| e.to_string())?;
                     c.insert_json5("scouting/multicast/enabled", "false").map_err(|e| e.to_string())?;
-                    c.insert_json5("listen/endpoints", &serde_json::to_string(&listen).expect("serialises")).map_err(|e| e.to_string())?;
+                    c.insert_json5("listen/endpoints", &serde_json::to_string(&listen).expect("serialises"))
+                        .map_err(|e| e.to_string())?;
                     c
                 }
             };

@@ -1,4 +1,4 @@
-//! Zenoh sessions, the sample payload of SPEC §5, the start handshake, and the network
+//! Zenoh sessions, the sample payload of docs/model.md §5, the start handshake, and the network
 //! conditions injected on receive.
 
 use std::collections::BTreeMap;
@@ -62,9 +62,13 @@ pub fn check_peer(who: &str, listen: &[String], connect: &[String]) -> Result<()
 /// Opens a session. With no config file, multicast scouting is off: nothing leaves the machine
 /// unless an endpoint says so.
 pub fn open(endpoints: Endpoints) -> Result<Session, String> {
-    let set = |c: &mut Config, key: &str, value: String| c.insert_json5(key, &value).map_err(|e| format!("zenoh config {key}: {e}"));
+    let set = |c: &mut Config, key: &str, value: String| {
+        c.insert_json5(key, &value).map_err(|e| format!("zenoh config {key}: {e}"))
+    };
     let config = match endpoints {
-        Endpoints::File(path) => Config::from_file(path).map_err(|e| format!("zenoh config {}: {e}", path.display()))?,
+        Endpoints::File(path) => {
+            Config::from_file(path).map_err(|e| format!("zenoh config {}: {e}", path.display()))?
+        }
         Endpoints::Router(router) => {
             let mut c = Config::default();
             set(&mut c, "mode", "\"client\"".into())?;
@@ -142,7 +146,10 @@ pub fn handshake(session: &Session, system: &System, me: &str, timeout: Duration
         }
         if start.elapsed() > timeout {
             let missing: Vec<&String> = expected.iter().filter(|p| !heard.contains(*p)).collect();
-            return Err(format!("{me}: no contact with {missing:?} after {:.0} s; check the endpoints and credentials", timeout.as_secs_f64()));
+            return Err(format!(
+                "{me}: no contact with {missing:?} after {:.0} s; check the endpoints and credentials",
+                timeout.as_secs_f64()
+            ));
         }
     }
 }

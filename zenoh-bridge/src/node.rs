@@ -4,7 +4,7 @@
 //! Whether a node publishes before or after it reads its inputs follows the FMU's model
 //! structure: without direct feedthrough (the plant) it publishes first and then waits for
 //! its inputs; with feedthrough (the controller) it reads its inputs, then publishes. That is
-//! the Gauss–Seidel order of SPEC §3, so a lock-step run equals the in-process one.
+//! the Gauss–Seidel order of docs/model.md §3, so a lock-step run equals the in-process one.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -81,7 +81,15 @@ impl Node {
         }
         if system.compensate_delay && library.variable("delay_compensation").is_ok() {
             // Predict over the delay of the command path into the nodes this one drives.
-            let d = system.nodes.iter().filter(|(_, n)| n.inputs.values().any(|w| matches!(w, Wire::From(s) if s.starts_with(&format!("{name}."))))).map(|(n, _)| system.delay_into(n)).max().unwrap_or(0);
+            let d = system
+                .nodes
+                .iter()
+                .filter(|(_, n)| {
+                    n.inputs.values().any(|w| matches!(w, Wire::From(s) if s.starts_with(&format!("{name}."))))
+                })
+                .map(|(n, _)| system.delay_into(n))
+                .max()
+                .unwrap_or(0);
             parameters.retain(|(k, _)| k != "delay_compensation");
             parameters.push(("delay_compensation".into(), Value::Integer(d as i64)));
         }
@@ -241,7 +249,12 @@ impl Node {
         let report = std::mem::take(&mut self.report);
         // The report goes to the recorder too (it may run on another host), once the run ended.
         if let Ok(bytes) = serde_json::to_vec(&report) {
-            if let Ok(p) = self.session.declare_publisher(self.system.report_key(&self.name)).congestion_control(zenoh::qos::CongestionControl::Block).wait() {
+            if let Ok(p) = self
+                .session
+                .declare_publisher(self.system.report_key(&self.name))
+                .congestion_control(zenoh::qos::CongestionControl::Block)
+                .wait()
+            {
                 for _ in 0..3 {
                     let _ = p.put(bytes.clone()).wait();
                     std::thread::sleep(Duration::from_millis(100));
@@ -278,19 +291,29 @@ impl Node {
                             break p;
                         }
                         if let Some(later) = pending.keys().find(|(s, seq)| s == source && *seq > need) {
-                            return Err(format!("sample {need} of {source} never arrived (sample {} did): lost", later.1));
+                            return Err(format!(
+                                "sample {need} of {source} never arrived (sample {} did): lost",
+                                later.1
+                            ));
                         }
                         match self.receive(timeout)? {
                             Some((s, p)) if p.seq >= need => {
                                 if let Some(&stamp) = stamps.get(p.seq as usize) {
                                     if self.report.answered.last().is_none_or(|(seq, _)| *seq < p.seq) {
-                                        self.report.answered.push((p.seq, self.arrived_ns.saturating_sub(stamp) as f64 * 1e-9));
+                                        self.report
+                                            .answered
+                                            .push((p.seq, self.arrived_ns.saturating_sub(stamp) as f64 * 1e-9));
                                     }
                                 }
                                 pending.insert((s, p.seq), p);
                             }
                             Some(_) => {}
-                            None => return Err(format!("no sample {need} from {source} within {:.0} s", timeout.as_secs_f64())),
+                            None => {
+                                return Err(format!(
+                                    "no sample {need} from {source} within {:.0} s",
+                                    timeout.as_secs_f64()
+                                ))
+                            }
                         }
                     };
                     self.apply(&mut fmu, source, &p)?;
@@ -333,7 +356,12 @@ impl Node {
                         break;
                     }
                     Some(_) => {}
-                    None => return Err(format!("no answer to sample 0 within {:.0} s: is every node up?", timeout.as_secs_f64())),
+                    None => {
+                        return Err(format!(
+                            "no answer to sample 0 within {:.0} s: is every node up?",
+                            timeout.as_secs_f64()
+                        ))
+                    }
                 }
             }
         }
@@ -344,20 +372,20 @@ impl Node {
             let t = k as f64 * dt;
             let deadline = start + period * k as u32;
             // Wait for the tick, taking in what arrives meanwhile (sample 0 is out already).
-            while k > 0 {
-                let now = Instant::now();
-                for (source, p) in conditions.release(now) {
-                    self.take_answer(source, p, k, &stamps, &mut answered, &mut newest, &mut fresh);
-                }
-                if now >= deadline {
-                    break;
-                }
-                let until = conditions.next_release().map_or(deadline, |r| r.min(deadline));
-                if let Some((source, p)) = self.receive(until.saturating_duration_since(now))? {
-                    conditions.arrive(source, p, Instant::now());
-                }
-            }
             if k > 0 {
+                loop {
+                    let now = Instant::now();
+                    for (source, p) in conditions.release(now) {
+                        self.take_answer(source, p, k, &stamps, &mut answered, &mut newest, &mut fresh);
+                    }
+                    if now >= deadline {
+                        break;
+                    }
+                    let until = conditions.next_release().map_or(deadline, |r| r.min(deadline));
+                    if let Some((source, p)) = self.receive(until.saturating_duration_since(now))? {
+                        conditions.arrive(source, p, Instant::now());
+                    }
+                }
                 if deadline.elapsed() > period {
                     self.report.missed_deadlines += 1;
                 }
@@ -380,13 +408,24 @@ impl Node {
                     holding_safe = false;
                     self.log(t, "commands are back: applying them again".into());
                 }
-            } else if !holding_safe && last_answer.elapsed().as_secs_f64() >= config.hold_timeout && !config.safe_inputs.is_empty() {
+            } else if !holding_safe
+                && last_answer.elapsed().as_secs_f64() >= config.hold_timeout
+                && !config.safe_inputs.is_empty()
+            {
                 holding_safe = true;
                 for (input, v) in &config.safe_inputs {
                     fmu.set(input, Value::Real(*v))?;
                 }
                 let what: Vec<String> = config.safe_inputs.iter().map(|(k, v)| format!("{k} = {v}")).collect();
-                self.log(t, format!("no command for {:.2} s of wall time (hold_timeout {} s): applying the safe inputs {}", last_answer.elapsed().as_secs_f64(), config.hold_timeout, what.join(", ")));
+                self.log(
+                    t,
+                    format!(
+                        "no command for {:.2} s of wall time (hold_timeout {} s): applying the safe inputs {}",
+                        last_answer.elapsed().as_secs_f64(),
+                        config.hold_timeout,
+                        what.join(", ")
+                    ),
+                );
             }
             fmu.do_step(t, dt)?;
         }
@@ -410,7 +449,16 @@ impl Node {
     /// samples (same sequence number), its latency from that publication and whether it came
     /// in time for the step after it; the newest sample of each source is kept to apply.
     #[allow(clippy::too_many_arguments)]
-    fn take_answer(&mut self, source: String, p: Payload, k: u64, stamps: &[u64], answered: &mut [bool], newest: &mut BTreeMap<String, Payload>, fresh: &mut BTreeMap<String, bool>) {
+    fn take_answer(
+        &mut self,
+        source: String,
+        p: Payload,
+        k: u64,
+        stamps: &[u64],
+        answered: &mut [bool],
+        newest: &mut BTreeMap<String, Payload>,
+        fresh: &mut BTreeMap<String, bool>,
+    ) {
         let seq = p.seq as usize;
         if let (Some(&stamp), Some(done)) = (stamps.get(seq), answered.get_mut(seq)) {
             if !*done {

@@ -2,9 +2,9 @@
 //! that keeps every sample with its sequence number, and the files of `cosim run` plus
 //! `latency.json`.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
 use cosim::closed_loop::Row;
@@ -73,7 +73,8 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
 /// The scenario a system amounts to, for the statistics of `summary.json`.
 pub fn scenario_of(system: &System) -> Result<Scenario, String> {
     let mut s = Scenario::default();
-    let table = |node: &str| system.nodes.get(node).map(|n| toml::Value::Table(n.parameters.clone().into_iter().collect()));
+    let table =
+        |node: &str| system.nodes.get(node).map(|n| toml::Value::Table(n.parameters.clone().into_iter().collect()));
     if let Some(t) = table(PLANT) {
         s.plant = t.try_into().map_err(|e| format!("nodes.plant.parameters: {e}"))?;
     }
@@ -103,7 +104,8 @@ fn write_effective(system: &System, dir: &Path) -> Result<PathBuf, String> {
         s.nodes.get_mut(name).expect("exists").fmu = absolute;
         if let Some(c) = &system.nodes[name].zenoh_config {
             let c = if c.is_absolute() { c.clone() } else { system.dir.join(c) };
-            s.nodes.get_mut(name).expect("exists").zenoh_config = Some(std::path::absolute(&c).map_err(|e| e.to_string())?);
+            s.nodes.get_mut(name).expect("exists").zenoh_config =
+                Some(std::path::absolute(&c).map_err(|e| e.to_string())?);
         }
     }
     let path = dir.join("system.toml");
@@ -136,7 +138,11 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, String> {
     for name in system.nodes.keys() {
         children.push((name.clone(), spawn(&system_file, name, dir)?));
     }
-    std::fs::write(dir.join("pids.json"), serde_json::to_vec(&children.iter().map(|(n, c)| (n.clone(), c.id())).collect::<Vec<_>>()).expect("serialises")).map_err(|e| e.to_string())?;
+    std::fs::write(
+        dir.join("pids.json"),
+        serde_json::to_vec(&children.iter().map(|(n, c)| (n.clone(), c.id())).collect::<Vec<_>>()).expect("serialises"),
+    )
+    .map_err(|e| e.to_string())?;
     let handshake = recorder.handshake(system);
     // Wait for the nodes; in real time a node that was killed is reported, not fatal, as long
     // as the plant finishes.
@@ -148,9 +154,20 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, String> {
         }
     }
     let mut record = recorder.collect(system, Duration::from_millis(500));
-    let log_tail = |name: &str| std::fs::read_to_string(dir.join(format!("{name}.log"))).unwrap_or_default().lines().rev().take(3).collect::<Vec<_>>().join(" | ");
+    let log_tail = |name: &str| {
+        std::fs::read_to_string(dir.join(format!("{name}.log")))
+            .unwrap_or_default()
+            .lines()
+            .rev()
+            .take(3)
+            .collect::<Vec<_>>()
+            .join(" | ")
+    };
     if let Err(e) = handshake {
-        return Err(format!("{e}; node logs: {}", system.nodes.keys().map(|n| format!("{n}: {}", log_tail(n))).collect::<Vec<_>>().join("; ")));
+        return Err(format!(
+            "{e}; node logs: {}",
+            system.nodes.keys().map(|n| format!("{n}: {}", log_tail(n))).collect::<Vec<_>>().join("; ")
+        ));
     }
     for (name, status) in &failures {
         if system.mode == Mode::Lockstep || name == PLANT {
@@ -259,8 +276,12 @@ impl Recorder {
                 Ok(Event::Bad(e)) => record.errors.push(e),
                 Err(_) if all_reported.is_some() => break,
                 Err(_) => {
-                    let missing: Vec<&String> = system.nodes.keys().filter(|n| !record.reports.contains_key(*n)).collect();
-                    eprintln!("[recorder] nothing arrived for {:.1} s: stopping (no end-of-run report from {missing:?})", idle.as_secs_f64());
+                    let missing: Vec<&String> =
+                        system.nodes.keys().filter(|n| !record.reports.contains_key(*n)).collect();
+                    eprintln!(
+                        "[recorder] nothing arrived for {:.1} s: stopping (no end-of-run report from {missing:?})",
+                        idle.as_secs_f64()
+                    );
                     break;
                 }
             }
@@ -286,7 +307,8 @@ fn gaps(system: &System, record: &Record) -> Vec<Gap> {
     let n = system.samples() as u64;
     let mut out = Vec::new();
     for node in system.nodes.keys() {
-        let seen: std::collections::BTreeSet<u64> = record.samples.iter().filter(|(m, _, _)| m == node).map(|(_, p, _)| p.seq).collect();
+        let seen: std::collections::BTreeSet<u64> =
+            record.samples.iter().filter(|(m, _, _)| m == node).map(|(_, p, _)| p.seq).collect();
         let mut k = 0;
         while k <= n {
             if seen.contains(&k) {
@@ -310,7 +332,10 @@ fn write_files(system: &System, record: &Record, dir: &Path) -> Result<RunResult
     }
     let samples = &record.samples;
     // Every sample with its sequence number.
-    let recorded: Vec<Recorded> = samples.iter().map(|(n, p, r)| Recorded { node: n.clone(), seq: p.seq, t: p.t, stamp_ns: p.stamp_ns, received_ns: *r }).collect();
+    let recorded: Vec<Recorded> = samples
+        .iter()
+        .map(|(n, p, r)| Recorded { node: n.clone(), seq: p.seq, t: p.t, stamp_ns: p.stamp_ns, received_ns: *r })
+        .collect();
     output::write_csv(&dir.join("samples.csv"), &recorded).map_err(|e| e.to_string())?;
     write_node_records(samples, system, dir)?;
     let gaps = gaps(system, record);
@@ -319,7 +344,8 @@ fn write_files(system: &System, record: &Record, dir: &Path) -> Result<RunResult
     }
     let n = system.samples() as u64;
     // Index the record once: (node, seq) → the last sample with that number.
-    let index: std::collections::HashMap<(&str, u64), &Payload> = samples.iter().map(|(n, p, _)| ((n.as_str(), p.seq), p)).collect();
+    let index: std::collections::HashMap<(&str, u64), &Payload> =
+        samples.iter().map(|(n, p, _)| ((n.as_str(), p.seq), p)).collect();
     let find = |node: &str, seq: u64| index.get(&(node, seq)).copied();
     // The Delphin2 loop gets the files of `cosim run`; any other system its per-node records.
     let delphin = system.nodes.contains_key(PLANT) && system.nodes.contains_key(CONTROLLER);
@@ -372,7 +398,12 @@ fn write_node_records(samples: &[(String, Payload, u64)], system: &System, dir: 
 }
 
 /// `trajectory.csv` and `summary.json` in the formats of `cosim run`.
-fn delphin_files<'a>(system: &System, scenario: &Scenario, find: &dyn Fn(&str, u64) -> Option<&'a Payload>, dir: &Path) -> Result<cosim::Summary, String> {
+fn delphin_files<'a>(
+    system: &System,
+    scenario: &Scenario,
+    find: &dyn Fn(&str, u64) -> Option<&'a Payload>,
+    dir: &Path,
+) -> Result<cosim::Summary, String> {
     let n = system.samples() as u64;
     let mut rows = Vec::with_capacity(n as usize + 1);
     let mut missing_controller = 0;

@@ -46,7 +46,13 @@ fn case(base: &System, latency: f64, sigma: f64, seed: u64, compensate: bool, in
     Ok(s)
 }
 
-pub fn study(base: &System, latencies: &[f64], sigmas: &[f64], seeds: u64, dir: &Path) -> Result<Vec<StudyRow>, String> {
+pub fn study(
+    base: &System,
+    latencies: &[f64],
+    sigmas: &[f64],
+    seeds: u64,
+    dir: &Path,
+) -> Result<Vec<StudyRow>, String> {
     output::create_dir(dir).map_err(|e| e.to_string())?;
     let mut cases = Vec::new();
     for &latency in latencies {
@@ -65,7 +71,11 @@ pub fn study(base: &System, latencies: &[f64], sigmas: &[f64], seeds: u64, dir: 
     for (i, &(latency, sigma, seed, compensate)) in cases.iter().enumerate() {
         let s = case(base, latency, sigma, seed, compensate, i)?;
         let run_dir = dir.join(format!("run-{i:03}"));
-        eprintln!("study {}/{}: latency {latency} s, σ_n {sigma}, seed {seed}, compensation {compensate}", i + 1, cases.len());
+        eprintln!(
+            "study {}/{}: latency {latency} s, σ_n {sigma}, seed {seed}, compensation {compensate}",
+            i + 1,
+            cases.len()
+        );
         let r = crate::run::run(&s, &run_dir)?;
         let summary = r.summary.ok_or("the study needs the plant and controller nodes")?;
         rows.push(StudyRow {
@@ -86,28 +96,44 @@ pub fn study(base: &System, latencies: &[f64], sigmas: &[f64], seeds: u64, dir: 
 }
 
 fn mean(rows: &[StudyRow], latency: f64, sigma: f64, compensated: bool, metric: fn(&StudyRow) -> f64) -> f64 {
-    let v: Vec<f64> = rows.iter().filter(|r| r.latency == latency && r.sigma_noise == sigma && r.compensated == compensated).map(metric).collect();
+    let v: Vec<f64> = rows
+        .iter()
+        .filter(|r| r.latency == latency && r.sigma_noise == sigma && r.compensated == compensated)
+        .map(metric)
+        .collect();
     v.iter().sum::<f64>() / v.len().max(1) as f64
 }
+
+type StudyMetric = fn(&StudyRow) -> f64;
 
 /// Four panels (σ_z, σ_Δu) × (without, with compensation): cells coloured by log10 of the
 /// mean over seeds, value written in each.
 fn heatmap(path: &Path, rows: &[StudyRow], latencies: &[f64], sigmas: &[f64]) -> Result<(), String> {
     cosim::plot::figure(path, (1200, 900), "Latency and noise study (mean of seeds, log colour scale)", |body| {
         let panels = body.split_evenly((2, 2));
-        let metrics: [(&str, fn(&StudyRow) -> f64); 2] = [("σ_z [m]", |r| r.sigma_z), ("σ_Δu [N]", |r| r.sigma_du)];
+        let metrics: [(&str, StudyMetric); 2] = [("σ_z [m]", |r| r.sigma_z), ("σ_Δu [N]", |r| r.sigma_du)];
         for (i, area) in panels.iter().enumerate() {
             let (name, metric) = metrics[i / 2];
             let compensated = i % 2 == 1;
-            let values: Vec<f64> = latencies.iter().flat_map(|&l| sigmas.iter().map(move |&s| (l, s))).map(|(l, s)| mean(rows, l, s, compensated, metric)).collect();
+            let values: Vec<f64> = latencies
+                .iter()
+                .flat_map(|&l| sigmas.iter().map(move |&s| (l, s)))
+                .map(|(l, s)| mean(rows, l, s, compensated, metric))
+                .collect();
             let logs: Vec<f64> = values.iter().map(|v| v.max(1e-12).log10()).collect();
             let (lo, hi) = logs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(*v), b.max(*v)));
             let mut chart = ChartBuilder::on(area)
-                .caption(format!("{name}, {}", if compensated { "with delay compensation" } else { "without compensation" }), ("sans-serif", 18))
+                .caption(
+                    format!("{name}, {}", if compensated { "with delay compensation" } else { "without compensation" }),
+                    ("sans-serif", 18),
+                )
                 .margin(12)
                 .x_label_area_size(40)
                 .y_label_area_size(60)
-                .build_cartesian_2d((0..latencies.len() - 1).into_segmented(), (0..sigmas.len() - 1).into_segmented())?;
+                .build_cartesian_2d(
+                    (0..latencies.len() - 1).into_segmented(),
+                    (0..sigmas.len() - 1).into_segmented(),
+                )?;
             let label = |v: &SegmentValue<usize>, names: &[String]| match v {
                 SegmentValue::CenterOf(i) => names.get(*i).cloned().unwrap_or_default(),
                 _ => String::new(),
@@ -127,10 +153,20 @@ fn heatmap(path: &Path, rows: &[StudyRow], latencies: &[f64], sigmas: &[f64]) ->
                 for si in 0..sigmas.len() {
                     let k = li * sigmas.len() + si;
                     let f = if hi > lo { (logs[k] - lo) / (hi - lo) } else { 0.5 };
-                    let color = RGBColor((40.0 + 200.0 * f) as u8, (90.0 + 60.0 * (1.0 - f)) as u8, (220.0 - 180.0 * f) as u8);
-                    let (x0, y0, x1, y1) = (SegmentValue::Exact(li), SegmentValue::Exact(si), SegmentValue::Exact(li + 1), SegmentValue::Exact(si + 1));
+                    let color =
+                        RGBColor((40.0 + 200.0 * f) as u8, (90.0 + 60.0 * (1.0 - f)) as u8, (220.0 - 180.0 * f) as u8);
+                    let (x0, y0, x1, y1) = (
+                        SegmentValue::Exact(li),
+                        SegmentValue::Exact(si),
+                        SegmentValue::Exact(li + 1),
+                        SegmentValue::Exact(si + 1),
+                    );
                     chart.draw_series(std::iter::once(Rectangle::new([(x0, y0), (x1, y1)], color.filled())))?;
-                    let text = Text::new(format!("{:.2e}", values[k]), (SegmentValue::CenterOf(li), SegmentValue::CenterOf(si)), ("sans-serif", 16).into_font().color(&WHITE).pos(Pos::new(HPos::Center, VPos::Center)));
+                    let text = Text::new(
+                        format!("{:.2e}", values[k]),
+                        (SegmentValue::CenterOf(li), SegmentValue::CenterOf(si)),
+                        ("sans-serif", 16).into_font().color(&WHITE).pos(Pos::new(HPos::Center, VPos::Center)),
+                    );
                     chart.draw_series(std::iter::once(text))?;
                 }
             }

@@ -1,5 +1,5 @@
 //! The system file: which FMUs run as nodes, how their inputs are wired, the time mode, the
-//! network conditions, the key prefix and the Zenoh endpoints (SPEC §5).
+//! network conditions, the key prefix and the Zenoh endpoints (docs/model.md §5).
 //!
 //! ```toml
 //! prefix = "auv/delphin2"
@@ -150,8 +150,11 @@ pub const RECORDER: &str = "recorder";
 impl System {
     /// Reads a system file; call [`validate`](Self::validate) once any overrides are applied.
     pub fn from_file(path: &Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read system file {}: {e}", path.display()))?;
-        let mut s: System = toml::from_str(&text).map_err(|e| format!("invalid system file {}: {}", path.display(), cosim::scenario::toml_error(&text, &e)))?;
+        let text =
+            std::fs::read_to_string(path).map_err(|e| format!("cannot read system file {}: {e}", path.display()))?;
+        let mut s: System = toml::from_str(&text).map_err(|e| {
+            format!("invalid system file {}: {}", path.display(), cosim::scenario::toml_error(&text, &e))
+        })?;
         s.dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Ok(s)
     }
@@ -162,7 +165,12 @@ impl System {
     }
 
     pub fn node(&self, name: &str) -> Result<&NodeConfig, String> {
-        self.nodes.get(name).ok_or_else(|| format!("the system has no node `{name}` (nodes: {})", self.nodes.keys().cloned().collect::<Vec<_>>().join(", ")))
+        self.nodes.get(name).ok_or_else(|| {
+            format!(
+                "the system has no node `{name}` (nodes: {})",
+                self.nodes.keys().cloned().collect::<Vec<_>>().join(", ")
+            )
+        })
     }
 
     pub fn samples(&self) -> usize {
@@ -174,13 +182,21 @@ impl System {
             return Err(format!("`step` = {} must be finite and > 0", self.step));
         }
         let ratio = self.duration / self.step;
-        if !(self.duration.is_finite() && self.duration > 0.0) || (ratio - ratio.round()).abs() > 1e-9 * ratio.max(1.0) {
-            return Err(format!("`duration` = {} must be > 0 and a whole number of steps of {}", self.duration, self.step));
+        if !(self.duration.is_finite() && self.duration > 0.0) || (ratio - ratio.round()).abs() > 1e-9 * ratio.max(1.0)
+        {
+            return Err(format!(
+                "`duration` = {} must be > 0 and a whole number of steps of {}",
+                self.duration, self.step
+            ));
         }
         if !(self.speed.is_finite() && self.speed > 0.0) {
             return Err(format!("`speed` = {} must be finite and > 0", self.speed));
         }
-        if self.prefix.is_empty() || self.prefix.contains(['*', '$', '?', '#']) || self.prefix.starts_with('/') || self.prefix.ends_with('/') {
+        if self.prefix.is_empty()
+            || self.prefix.contains(['*', '$', '?', '#'])
+            || self.prefix.starts_with('/')
+            || self.prefix.ends_with('/')
+        {
             return Err(format!("`prefix` = {:?} is not a plain key expression", self.prefix));
         }
         if self.nodes.is_empty() {
@@ -190,7 +206,11 @@ impl System {
             if !router.contains('/') {
                 return Err(format!("`router` = {router:?}: expected an endpoint like \"tcp/HOST:7447\""));
             }
-            let peers = self.nodes.iter().map(|(n, c)| (n.as_str(), &c.listen, &c.connect)).chain(std::iter::once((RECORDER, &self.recorder.listen, &self.recorder.connect)));
+            let peers = self.nodes.iter().map(|(n, c)| (n.as_str(), &c.listen, &c.connect)).chain(std::iter::once((
+                RECORDER,
+                &self.recorder.listen,
+                &self.recorder.connect,
+            )));
             for (name, listen, connect) in peers {
                 if !listen.is_empty() || !connect.is_empty() {
                     return Err(format!("{name}: with `router` every node and the recorder are its clients; drop their `listen` and `connect`"));
@@ -203,7 +223,9 @@ impl System {
             }
             for (input, wire) in &n.inputs {
                 if let Wire::From(src) = wire {
-                    let (node, _) = src.split_once('.').ok_or_else(|| format!("nodes.{name}.inputs.{input} = {src:?}: expected \"node.output\""))?;
+                    let (node, _) = src
+                        .split_once('.')
+                        .ok_or_else(|| format!("nodes.{name}.inputs.{input} = {src:?}: expected \"node.output\""))?;
                     self.node(node).map_err(|e| format!("nodes.{name}.inputs.{input}: {e}"))?;
                 }
             }
@@ -261,7 +283,11 @@ impl System {
         if let Some(c) = config {
             return Ok(Endpoints::File(c));
         }
-        let (listen, connect) = if who == RECORDER { (&self.recorder.listen, &self.recorder.connect) } else { (&self.node(who)?.listen, &self.node(who)?.connect) };
+        let (listen, connect) = if who == RECORDER {
+            (&self.recorder.listen, &self.recorder.connect)
+        } else {
+            (&self.node(who)?.listen, &self.node(who)?.connect)
+        };
         match &self.router {
             Some(r) => Ok(Endpoints::Router(r)),
             None => {
@@ -273,7 +299,11 @@ impl System {
 
     /// A node's (or the recorder's) json5 file from the system file, relative to it.
     pub fn zenoh_config(&self, who: &str) -> Option<PathBuf> {
-        let c = if who == RECORDER { self.recorder.zenoh_config.clone() } else { self.nodes.get(who)?.zenoh_config.clone() }?;
+        let c = if who == RECORDER {
+            self.recorder.zenoh_config.clone()
+        } else {
+            self.nodes.get(who)?.zenoh_config.clone()
+        }?;
         Some(if c.is_absolute() { c } else { self.dir.join(c) })
     }
 
@@ -283,7 +313,15 @@ impl System {
             Some(r) => format!("clients of the router {r}"),
             None => "peers".into(),
         };
-        format!("{:?}, step {} s, duration {} s, speed {}, prefix {}, nodes {}, {net}", self.mode, self.step, self.duration, self.speed, self.prefix, self.nodes.keys().cloned().collect::<Vec<_>>().join(", "))
+        format!(
+            "{:?}, step {} s, duration {} s, speed {}, prefix {}, nodes {}, {net}",
+            self.mode,
+            self.step,
+            self.duration,
+            self.speed,
+            self.prefix,
+            self.nodes.keys().cloned().collect::<Vec<_>>().join(", ")
+        )
     }
 }
 
@@ -329,7 +367,8 @@ mod tests {
 
     #[test]
     fn port_offsets_shift_the_router_too() {
-        let mut s: System = toml::from_str("router = \"tcp/10.200.0.1:7447\"\n[nodes.plant]\nfmu = \"p.fmu\"\n").unwrap();
+        let mut s: System =
+            toml::from_str("router = \"tcp/10.200.0.1:7447\"\n[nodes.plant]\nfmu = \"p.fmu\"\n").unwrap();
         shift_ports(&mut s, 3).unwrap();
         assert_eq!(s.router.as_deref(), Some("tcp/10.200.0.1:7450"));
     }

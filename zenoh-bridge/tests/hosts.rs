@@ -12,7 +12,8 @@ use std::time::{Duration, Instant};
 
 static SERIAL: Mutex<()> = Mutex::new(());
 
-const HOSTS: [(&str, &str); 4] = [("router", "10.200.0.1"), ("plant", "10.200.0.2"), ("controller", "10.200.0.3"), ("recorder", "10.200.0.4")];
+const HOSTS: [(&str, &str); 4] =
+    [("router", "10.200.0.1"), ("plant", "10.200.0.2"), ("controller", "10.200.0.3"), ("recorder", "10.200.0.4")];
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
@@ -138,7 +139,10 @@ fn json(path: &Path) -> serde_json::Value {
 }
 
 fn system() -> String {
-    assert!(root().join("target/fmu/Delphin2DepthPitch.fmu").exists(), "run `cargo xtask fmus` first (cargo xtask test does)");
+    assert!(
+        root().join("target/fmu/Delphin2DepthPitch.fmu").exists(),
+        "run `cargo xtask fmus` first (cargo xtask test does)"
+    );
     root().join("examples/hosts/system.toml").to_str().unwrap().to_string()
 }
 
@@ -155,10 +159,17 @@ fn lockstep_across_four_hosts_equals_the_golden_run() {
     hosts.start("controller", &["node", "--system", &sys, "--node", "controller"], &out.join("controller.log"));
     for host in ["plant", "controller", "recorder"] {
         let status = hosts.wait(host, Duration::from_secs(90));
-        assert!(status.success(), "{host} exited {status}: {}", std::fs::read_to_string(out.join(format!("{host}.log"))).unwrap_or_default());
+        assert!(
+            status.success(),
+            "{host} exited {status}: {}",
+            std::fs::read_to_string(out.join(format!("{host}.log"))).unwrap_or_default()
+        );
     }
     let golden = std::fs::read(root().join("tests/golden/polynomial_sigma_1e-3_seed_0.csv")).unwrap();
-    assert!(std::fs::read(o.join("trajectory.csv")).unwrap() == golden, "the trajectory across hosts differs from the golden file");
+    assert!(
+        std::fs::read(o.join("trajectory.csv")).unwrap() == golden,
+        "the trajectory across hosts differs from the golden file"
+    );
     let lat = json(&o.join("latency.json"));
     assert_eq!(lat["samples"], 1200);
     assert_eq!(lat["lost"], 0);
@@ -214,7 +225,11 @@ fn real_time_across_hosts_survives_a_dead_link_a_killed_controller_and_a_router_
     hosts.start("router", &router, &out.join("router-2.log"));
     for host in ["plant", "controller", "recorder"] {
         let status = hosts.wait(host, Duration::from_secs(60));
-        assert!(status.success(), "{host} exited {status}: {}", std::fs::read_to_string(out.join(format!("{host}.log"))).unwrap_or_default());
+        assert!(
+            status.success(),
+            "{host} exited {status}: {}",
+            std::fs::read_to_string(out.join(format!("{host}.log"))).unwrap_or_default()
+        );
     }
     let plant_log = std::fs::read_to_string(out.join("plant.log")).unwrap();
     assert!(plant_log.contains("applying the safe inputs"), "{plant_log}");
@@ -235,5 +250,4 @@ fn real_time_across_hosts_survives_a_dead_link_a_killed_controller_and_a_router_
         "faults across namespaces: lost {lost}, late {}, missing plant {} controller {controller_missing}, gaps {}, p50 {:.2} ms, p99 {:.2} ms",
         lat["late"], lat["missing_samples"]["plant"], lat["gaps"], lat["p50"].as_f64().unwrap() * 1e3, lat["p99"].as_f64().unwrap() * 1e3
     );
-
 }

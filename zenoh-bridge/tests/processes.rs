@@ -22,7 +22,13 @@ fn cosim() -> Command {
 }
 
 fn ok(o: Output) -> Output {
-    assert!(o.status.success(), "exit {:?}\nstdout: {}\nstderr: {}", o.status, String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "exit {:?}\nstdout: {}\nstderr: {}",
+        o.status,
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
     o
 }
 
@@ -36,8 +42,13 @@ fn temp(name: &str) -> PathBuf {
 /// The example system with `edit` applied to its text, written under target/ (never into the
 /// source tree) with its FMU paths made relative to the new place.
 fn system(name: &str, edit: impl Fn(String) -> String) -> PathBuf {
-    assert!(root().join("target/fmu/Delphin2DepthPitch.fmu").exists(), "run `cargo xtask fmus` first (cargo xtask test does)");
-    let text = std::fs::read_to_string(root().join("examples/closed_loop.toml")).unwrap().replace("\"../target/fmu/", "\"../fmu/");
+    assert!(
+        root().join("target/fmu/Delphin2DepthPitch.fmu").exists(),
+        "run `cargo xtask fmus` first (cargo xtask test does)"
+    );
+    let text = std::fs::read_to_string(root().join("examples/closed_loop.toml"))
+        .unwrap()
+        .replace("\"../target/fmu/", "\"../fmu/");
     let dir = root().join("target/test-systems");
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join(format!("{}-{name}.toml", std::process::id()));
@@ -53,11 +64,40 @@ fn json(path: &Path) -> serde_json::Value {
 fn lockstep_equals_cosim_bit_for_bit_with_and_without_delay() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     for (delay, offset) in [(0, 10), (3, 11)] {
-        let sys = system(&format!("lockstep-{delay}"), |t| t.replace("delay_steps = 0 }", &format!("delay_steps = {delay} }}")));
+        let sys = system(&format!("lockstep-{delay}"), |t| {
+            t.replace("delay_steps = 0 }", &format!("delay_steps = {delay} }}"))
+        });
         let (z, c) = (temp(&format!("z{delay}")), temp(&format!("c{delay}")));
-        ok(bridge().args(["run", "--system", sys.to_str().unwrap(), "--port-offset", &offset.to_string(), "--out", z.to_str().unwrap()]).output().unwrap());
-        ok(cosim().args(["run", "--feedback", "polynomial", "--sigma", "1e-3", "--seed", "0", "--delay-steps", &delay.to_string(), "--out", c.to_str().unwrap()]).output().unwrap());
-        let (a, b) = (std::fs::read(z.join("trajectory.csv")).unwrap(), std::fs::read(c.join("trajectory.csv")).unwrap());
+        ok(bridge()
+            .args([
+                "run",
+                "--system",
+                sys.to_str().unwrap(),
+                "--port-offset",
+                &offset.to_string(),
+                "--out",
+                z.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap());
+        ok(cosim()
+            .args([
+                "run",
+                "--feedback",
+                "polynomial",
+                "--sigma",
+                "1e-3",
+                "--seed",
+                "0",
+                "--delay-steps",
+                &delay.to_string(),
+                "--out",
+                c.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap());
+        let (a, b) =
+            (std::fs::read(z.join("trajectory.csv")).unwrap(), std::fs::read(c.join("trajectory.csv")).unwrap());
         if delay == 0 {
             // The example system is the golden polynomial case (tests/golden/cases.txt).
             let golden = std::fs::read(root().join("tests/golden/polynomial_sigma_1e-3_seed_0.csv")).unwrap();
@@ -83,7 +123,24 @@ fn realtime_at_speed_10_loses_nothing_and_reports_latency() {
     let sys = system("realtime", |t| t);
     let out = temp("rt");
     let start = Instant::now();
-    ok(bridge().args(["run", "--system", sys.to_str().unwrap(), "--mode", "realtime", "--speed", "10", "--duration", "30", "--port-offset", "12", "--out", out.to_str().unwrap()]).output().unwrap());
+    ok(bridge()
+        .args([
+            "run",
+            "--system",
+            sys.to_str().unwrap(),
+            "--mode",
+            "realtime",
+            "--speed",
+            "10",
+            "--duration",
+            "30",
+            "--port-offset",
+            "12",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap());
     // Paced by the wall clock: 30 s at speed 10 take at least 3 s.
     assert!(start.elapsed() >= Duration::from_secs(3));
     let lat = json(&out.join("latency.json"));
@@ -102,7 +159,24 @@ fn injected_loss_is_counted_exactly() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let sys = system("loss", |t| t.replace("receive = { delay_steps = 0 }", "receive = { loss = 0.05 }"));
     let out = temp("loss");
-    ok(bridge().args(["run", "--system", sys.to_str().unwrap(), "--mode", "realtime", "--speed", "10", "--duration", "40", "--port-offset", "13", "--out", out.to_str().unwrap()]).output().unwrap());
+    ok(bridge()
+        .args([
+            "run",
+            "--system",
+            sys.to_str().unwrap(),
+            "--mode",
+            "realtime",
+            "--speed",
+            "10",
+            "--duration",
+            "40",
+            "--port-offset",
+            "13",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap());
     let lat = json(&out.join("latency.json"));
     let (lost, dropped) = (lat["lost"].as_u64().unwrap(), lat["dropped"].as_u64().unwrap());
     assert!(dropped > 5, "5% of 400 commands should drop some: {lat}");
@@ -119,7 +193,21 @@ fn a_killed_controller_makes_the_plant_hold_then_go_safe_and_a_restarted_one_tak
     let sys = system("kill", |t| t);
     let out = temp("kill");
     let mut run = bridge()
-        .args(["run", "--system", sys.to_str().unwrap(), "--mode", "realtime", "--speed", "5", "--duration", "50", "--port-offset", "14", "--out", out.to_str().unwrap()])
+        .args([
+            "run",
+            "--system",
+            sys.to_str().unwrap(),
+            "--mode",
+            "realtime",
+            "--speed",
+            "5",
+            "--duration",
+            "50",
+            "--port-offset",
+            "14",
+            "--out",
+            out.to_str().unwrap(),
+        ])
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -134,7 +222,11 @@ fn a_killed_controller_makes_the_plant_hold_then_go_safe_and_a_restarted_one_tak
     let controller = ids.iter().find(|(n, _)| n == "controller").unwrap().1;
     ok(Command::new("kill").args(["-9", &controller.to_string()]).output().unwrap());
     std::thread::sleep(Duration::from_secs(2)); // 10 s without commands
-    let mut again = bridge().args(["node", "--system", out.join("system.toml").to_str().unwrap(), "--node", "controller", "--join"]).stderr(std::process::Stdio::piped()).spawn().unwrap();
+    let mut again = bridge()
+        .args(["node", "--system", out.join("system.toml").to_str().unwrap(), "--node", "controller", "--join"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
     let status = run.wait().unwrap();
     let _ = again.wait();
     let mut err = String::new();
@@ -171,10 +263,27 @@ fn wrong_credentials_are_refused() {
         )
         .unwrap();
     }
-    let mut router = bridge().args(["router", "--config", dir.join("router.json5").to_str().unwrap(), "--duration", "20"]).stderr(std::process::Stdio::null()).spawn().unwrap();
+    let mut router = bridge()
+        .args(["router", "--config", dir.join("router.json5").to_str().unwrap(), "--duration", "20"])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
     std::thread::sleep(Duration::from_millis(700));
     let sys = system("auth", |t| t.replace("input_timeout = 20.0", "input_timeout = 2.0"));
-    let attempt = |pw: &str| bridge().args(["node", "--system", sys.to_str().unwrap(), "--node", "controller", "--config", dir.join(format!("{pw}.json5")).to_str().unwrap()]).output().unwrap();
+    let attempt = |pw: &str| {
+        bridge()
+            .args([
+                "node",
+                "--system",
+                sys.to_str().unwrap(),
+                "--node",
+                "controller",
+                "--config",
+                dir.join(format!("{pw}.json5")).to_str().unwrap(),
+            ])
+            .output()
+            .unwrap()
+    };
     let good = String::from_utf8_lossy(&attempt("secret").stderr).to_string();
     let bad = String::from_utf8_lossy(&attempt("wrong").stderr).to_string();
     router.kill().unwrap();
@@ -196,7 +305,11 @@ fn a_bad_system_file_is_a_clear_error() {
     let sys = system("bad-wire", |t| t.replace("\"controller.T_vf\"", "\"autopilot.T_vf\""));
     let o = bridge().args(["run", "--system", sys.to_str().unwrap()]).output().unwrap();
     std::fs::remove_file(&sys).unwrap();
-    assert!(String::from_utf8_lossy(&o.stderr).contains("no node `autopilot`"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("no node `autopilot`"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
 }
 
 #[test]
@@ -204,7 +317,24 @@ fn the_study_shows_latency_degrading_control_and_compensation_recovering_it() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let sys = system("study", |t| t);
     let out = temp("study");
-    ok(bridge().args(["study", "--system", sys.to_str().unwrap(), "--latency", "0,1.5", "--sigma", "0", "--seeds", "1", "--port-offset", "16", "--out", out.to_str().unwrap()]).output().unwrap());
+    ok(bridge()
+        .args([
+            "study",
+            "--system",
+            sys.to_str().unwrap(),
+            "--latency",
+            "0,1.5",
+            "--sigma",
+            "0",
+            "--seeds",
+            "1",
+            "--port-offset",
+            "16",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap());
     std::fs::remove_file(sys).unwrap();
     let mut r = csv_rows(&out.join("study.csv"));
     r.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
@@ -224,10 +354,12 @@ fn csv_rows(path: &Path) -> Vec<(f64, bool, f64)> {
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
     let (l, c, z) = (col("latency"), col("compensated"), col("sigma_z"));
-    lines.map(|line| {
-        let f: Vec<&str> = line.split(',').collect();
-        (f[l].parse().unwrap(), f[c] == "true", f[z].parse().unwrap())
-    }).collect()
+    lines
+        .map(|line| {
+            let f: Vec<&str> = line.split(',').collect();
+            (f[l].parse().unwrap(), f[c] == "true", f[z].parse().unwrap())
+        })
+        .collect()
 }
 
 #[test]
