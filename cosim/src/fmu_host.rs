@@ -71,6 +71,52 @@ pub struct FmuLibrary {
     path: PathBuf,
     import: Fmi2Import,
     variables: HashMap<String, (u32, Kind)>,
+    feedthrough: bool,
+}
+
+/// The modelDescription.xml of an FMU archive.
+fn model_description_text(path: &Path) -> Result<String, String> {
+    let file = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut zip = zip::ZipArchive::new(file).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut entry = zip.by_name("modelDescription.xml").map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut text = String::new();
+    std::io::Read::read_to_string(&mut entry, &mut text).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(text)
+}
+
+/// Whether an `<Unknown>` of `<ModelStructure><Outputs>` lists dependencies or has no
+/// `dependencies` attribute at all (which means every input).
+fn outputs_depend_on_inputs(xml: &str) -> bool {
+    let Some(start) = xml.find("<Outputs>") else { return false };
+    let end = xml[start..].find("</Outputs>").map_or(xml.len(), |e| start + e);
+    xml[start..end].split("<Unknown").skip(1).any(|tag| {
+        let tag = &tag[..tag.find('>').unwrap_or(tag.len())];
+        match tag.find("dependencies=") {
+            None => true,
+            Some(i) => {
+                let quoted = &tag[i + "dependencies=".len()..];
+                let close = quoted[1..].find(&quoted[..1]).unwrap_or(0);
+                !quoted[1..1 + close].trim().is_empty()
+            }
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::outputs_depend_on_inputs;
+
+    #[test]
+    fn an_absent_dependencies_attribute_means_every_input() {
+        let md = |unknowns: &str| {
+            format!("<fmiModelDescription><ModelStructure><Outputs>{unknowns}</Outputs></ModelStructure></fmiModelDescription>")
+        };
+        assert!(!outputs_depend_on_inputs(&md(r#"<Unknown index="3" dependencies=""/>"#)));
+        assert!(outputs_depend_on_inputs(&md(r#"<Unknown index="3"/>"#)));
+        assert!(outputs_depend_on_inputs(&md(r#"<Unknown index="3" dependencies="1 2"/>"#)));
+        assert!(outputs_depend_on_inputs(&md(r#"<Unknown index="2" dependencies=''/><Unknown index="3" />"#)));
+        assert!(!outputs_depend_on_inputs("<fmiModelDescription/>"));
+    }
 }
 
 impl FmuLibrary {
@@ -95,7 +141,11 @@ impl FmuLibrary {
                 Some((v.name.clone(), (v.value_reference, kind)))
             })
             .collect();
-        Ok(Arc::new(Self { path: path.to_path_buf(), import, variables }))
+        // `fmi-schema` reads an absent and an empty `dependencies` alike, so the attribute is
+        // looked up in the XML itself.
+        let xml = model_description_text(path)?;
+        let feedthrough = outputs_depend_on_inputs(&xml);
+        Ok(Arc::new(Self { path: path.to_path_buf(), import, variables, feedthrough }))
     }
 
     pub fn model_name(&self) -> &str {
@@ -119,10 +169,10 @@ impl FmuLibrary {
     }
 
     /// Whether any output depends on an input at the same communication point, from
-    /// ModelStructure/Outputs. (`fmi-schema` reads an absent and an empty `dependencies`
-    /// alike, as "none"; an FMU that relies on absent meaning "all" should list them.)
+    /// ModelStructure/Outputs. An output without a `dependencies` attribute depends on every
+    /// input (FMI 2.0 §2.2.8); `dependencies=""` means none.
     pub fn has_feedthrough(&self) -> bool {
-        self.import.model_description().model_structure.outputs.unknowns.iter().any(|u| !u.dependencies.is_empty())
+        self.feedthrough
     }
 
     /// Instantiates, sets `parameters`, and initialises at `start_time`.

@@ -256,27 +256,7 @@ fn sweep_cmd(args: SweepArgs) -> Result<(), Error> {
     let out = &args.common.out;
     output::create_dir(out)?;
     output::write_csv(&out.join("sweep.csv"), &rows)?;
-    let mut series = Vec::new();
-    for f in &grid.feedback {
-        for &d in &grid.delay_steps {
-            for &c in &grid.compensation {
-                let mut label = f.to_string();
-                if grid.delay_steps.len() > 1 {
-                    label.push_str(&format!(", delay {d}"));
-                }
-                if grid.compensation.len() > 1 {
-                    label.push_str(if c { ", compensated" } else { ", uncompensated" });
-                }
-                series.push(plot::SweepSeries {
-                    label,
-                    rows: rows
-                        .iter()
-                        .filter(|r| r.feedback == f.name() && r.delay_steps == d && r.compensated == c)
-                        .collect(),
-                });
-            }
-        }
-    }
+    let series = sweep::series(&grid, &rows);
     plot::sweep(&out.join("sweep.png"), "σ of depth, pitch and Δu against measurement noise", &series)?;
     println!("{} runs written to {}", rows.len(), out.join("sweep.csv").display());
     Ok(())

@@ -126,6 +126,15 @@ impl Scenario {
                 return Err(run_err(name, v, "must be finite"));
             }
         }
+        // The FMU's `seed` is an fmi2Integer: a larger seed would work in process and fail
+        // through the FMU, so every path refuses it alike.
+        if self.plant.seed > i32::MAX as u64 {
+            return Err(ScenarioError::Run {
+                name: "seed",
+                value: self.plant.seed.to_string(),
+                why: format!("must be <= {} (the FMU's seed is a 32-bit Integer)", i32::MAX),
+            });
+        }
         if r.delay_steps > 100_000 {
             return Err(ScenarioError::Run {
                 name: "delay_steps",

@@ -168,3 +168,60 @@ mod tests {
         assert!(parse_feedback_list("difference,magic").unwrap_err().contains("`magic`"));
     }
 }
+
+/// The plotted series of a sweep: one per feedback mode, delay and compensation that has rows.
+/// (At delay 0 there is nothing to compensate, so "compensated" has no rows there and no
+/// legend entry.)
+pub fn series<'a>(grid: &Grid, rows: &'a [SweepRow]) -> Vec<crate::plot::SweepSeries<'a>> {
+    let mut series = Vec::new();
+    for f in &grid.feedback {
+        for &d in &grid.delay_steps {
+            for &c in &grid.compensation {
+                let mut label = f.to_string();
+                if grid.delay_steps.len() > 1 {
+                    label.push_str(&format!(", delay {d}"));
+                }
+                if grid.compensation.len() > 1 {
+                    label.push_str(if c { ", compensated" } else { ", uncompensated" });
+                }
+                let mine: Vec<&SweepRow> = rows
+                    .iter()
+                    .filter(|r| r.feedback == f.name() && r.delay_steps == d && r.compensated == c)
+                    .collect();
+                if !mine.is_empty() {
+                    series.push(crate::plot::SweepSeries { label, rows: mine });
+                }
+            }
+        }
+    }
+    series
+}
+
+#[cfg(test)]
+mod series_tests {
+    use super::*;
+    use crate::scenario::Scenario;
+
+    #[test]
+    fn a_compensated_sweep_draws_no_empty_series() {
+        let grid = Grid {
+            feedback: vec![Feedback::Polynomial],
+            sigma: vec![0.0],
+            seeds: vec![0],
+            delay_steps: vec![0, 2],
+            compensation: vec![false, true],
+        };
+        let mut base = Scenario::default();
+        base.run.duration = 1.0;
+        let cases = grid.scenarios(&base).unwrap();
+        let summaries = run_all(&cases, crate::run_in_process, &|| {}).unwrap();
+        let rows: Vec<SweepRow> = summaries.iter().map(SweepRow::from).collect();
+        let series = series(&grid, &rows);
+        assert!(
+            series.iter().all(|s| !s.rows.is_empty()),
+            "{:?}",
+            series.iter().map(|s| (&s.label, s.rows.len())).collect::<Vec<_>>()
+        );
+        assert_eq!(series.len(), 3, "delay 0 once, delay 2 with and without compensation");
+    }
+}

@@ -192,3 +192,31 @@ fn via_fmu_without_the_fmus_is_a_clear_input_error() {
     assert!(err.contains("Delphin2DepthPitch.fmu not found") && err.contains("cargo xtask fmus"), "{err}");
     assert!(!out.exists());
 }
+
+#[test]
+fn the_report_states_the_scenario_that_ran() {
+    let dir = temp_dir("report-scenario");
+    std::fs::create_dir_all(&dir).unwrap();
+    let scenario = dir.join("short.toml");
+    std::fs::write(&scenario, "[run]\nduration = 12.0\n[controller]\nNp = 40\nNc = 4\nconstrained_moves = 4\n")
+        .unwrap();
+    let out = dir.join("paper");
+    let o = cosim(&["paper", "--scenario", scenario.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("Np = 40, Nc = 4, r_w = 4, dt = 0.1 s, 12 s runs"), "{}", &report[..400.min(report.len())]);
+    assert!(report.contains("over t ≥ 3 s"));
+}
+
+#[test]
+fn a_seed_the_fmu_cannot_take_is_refused_on_every_path() {
+    for via in [&[][..], &["--via-fmu"][..]] {
+        let out = temp_dir("bigseed");
+        let mut args = vec!["run", "--seed", "3000000000", "--duration", "1", "--out", out.to_str().unwrap()];
+        args.extend_from_slice(via);
+        let o = cosim(&args);
+        assert_eq!(o.status.code(), Some(2), "{via:?}: {}", String::from_utf8_lossy(&o.stderr));
+        assert!(String::from_utf8_lossy(&o.stderr).contains("`seed`"), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(!out.exists());
+    }
+}

@@ -232,8 +232,8 @@ fn delayed_loop(delay: usize, compensate: bool, n: usize) -> Vec<f64> {
 
 #[test]
 fn delay_compensation_predicts_over_the_commands_in_flight() {
-    // Without delay, compensation over 0 samples changes nothing.
-    assert_eq!(delayed_loop(0, true, 300), delayed_loop(0, false, 300));
+    // One sample of delay: compensation acts (the prediction changes the commands).
+    assert_ne!(delayed_loop(1, true, 300), delayed_loop(1, false, 300));
     // With 15 samples (1.5 s) of delay the uncompensated loop still oscillates after a minute;
     // the compensated one settles within 30 s like the undelayed loop.
     let settled_at = |z: &[f64]| z.iter().rposition(|v| (v - 1.0).abs() > 0.02).map_or(0.0, |i| (i + 1) as f64 * 0.1);

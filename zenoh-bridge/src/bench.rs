@@ -102,12 +102,17 @@ pub fn bench(system: &System, dir: &Path) -> Result<(), String> {
     ls.duration = 60.0;
     crate::run::run(&ls, &dir.join("lockstep"))?;
     let samples = std::fs::read_to_string(dir.join("lockstep/samples.csv")).map_err(|e| e.to_string())?;
-    let mut plant_stamps: Vec<(u64, u64)> = samples
-        .lines()
-        .skip(1)
+    // By column name, so a new column in samples.csv cannot shift what is read.
+    let mut lines = samples.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).ok_or(format!("samples.csv has no `{name}` column"));
+    let (node, seq, stamp) = (col("node")?, col("seq")?, col("stamp_ns")?);
+    let mut plant_stamps: Vec<(u64, u64)> = lines
         .filter_map(|l| {
             let f: Vec<&str> = l.split(',').collect();
-            (f.first() == Some(&PLANT)).then(|| Some((f[1].parse().ok()?, f[3].parse().ok()?))).flatten()
+            (f.get(node) == Some(&PLANT))
+                .then(|| Some((f.get(seq)?.parse().ok()?, f.get(stamp)?.parse().ok()?)))
+                .flatten()
         })
         .collect();
     plant_stamps.sort();

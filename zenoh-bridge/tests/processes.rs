@@ -343,7 +343,14 @@ fn the_study_shows_latency_degrading_control_and_compensation_recovering_it() {
     // the commands in flight brings it most of the way back.
     assert!(sigma_z(1.5, false) > 100.0 * sigma_z(0.0, false), "{r:?}");
     assert!(sigma_z(1.5, true) < 0.1 * sigma_z(1.5, false), "{r:?}");
-    assert_eq!(sigma_z(0.0, true), sigma_z(0.0, false));
+    // Without latency the study's run is the in-process run of the same scenario.
+    let c = temp("study-cosim");
+    ok(cosim()
+        .args(["run", "--feedback", "polynomial", "--sigma", "0", "--seed", "0", "--out", c.to_str().unwrap()])
+        .output()
+        .unwrap());
+    let in_process = json(&c.join("summary.json"))["sigma_z"].as_f64().unwrap();
+    assert_eq!(sigma_z(0.0, false), in_process, "{r:?}");
     assert!(out.join("study.png").exists());
 }
 
