@@ -102,23 +102,6 @@ fn outputs_depend_on_inputs(xml: &str) -> bool {
     })
 }
 
-#[cfg(test)]
-mod tests {
-    use super::outputs_depend_on_inputs;
-
-    #[test]
-    fn an_absent_dependencies_attribute_means_every_input() {
-        let md = |unknowns: &str| {
-            format!("<fmiModelDescription><ModelStructure><Outputs>{unknowns}</Outputs></ModelStructure></fmiModelDescription>")
-        };
-        assert!(!outputs_depend_on_inputs(&md(r#"<Unknown index="3" dependencies=""/>"#)));
-        assert!(outputs_depend_on_inputs(&md(r#"<Unknown index="3"/>"#)));
-        assert!(outputs_depend_on_inputs(&md(r#"<Unknown index="3" dependencies="1 2"/>"#)));
-        assert!(outputs_depend_on_inputs(&md(r#"<Unknown index="2" dependencies=''/><Unknown index="3" />"#)));
-        assert!(!outputs_depend_on_inputs("<fmiModelDescription/>"));
-    }
-}
-
 impl FmuLibrary {
     pub fn load(path: &Path) -> Result<Arc<Self>, String> {
         install_logger();
@@ -307,4 +290,21 @@ pub fn parameters_of<T: Serialize>(params: &T, library: &FmuLibrary) -> Result<V
         out.push((name.clone(), v));
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::outputs_depend_on_inputs;
+
+    #[test]
+    fn an_absent_dependencies_attribute_means_every_input() {
+        let md = |unknowns: &str| {
+            format!("<fmiModelDescription><ModelStructure><Outputs>{unknowns}</Outputs></ModelStructure></fmiModelDescription>")
+        };
+        assert!(!outputs_depend_on_inputs(&md(r#"<Unknown index="3" dependencies=""/>"#)));
+        assert!(outputs_depend_on_inputs(&md(r#"<Unknown index="3"/>"#)));
+        assert!(outputs_depend_on_inputs(&md(r#"<Unknown index="3" dependencies="1 2"/>"#)));
+        assert!(outputs_depend_on_inputs(&md(r#"<Unknown index="2" dependencies=''/><Unknown index="3" />"#)));
+        assert!(!outputs_depend_on_inputs("<fmiModelDescription/>"));
+    }
 }
