@@ -9,6 +9,7 @@ pub mod output;
 pub mod paper;
 pub mod plot;
 pub mod scenario;
+pub mod shard;
 pub mod stats;
 pub mod sweep;
 pub mod via_fmu;

@@ -9,7 +9,7 @@ use cosim::paper;
 use cosim::scenario::Scenario;
 use cosim::sweep::{self, Grid};
 use cosim::via_fmu::FmuPair;
-use cosim::{open_loop, output, plot, run_in_process, summarize, Error};
+use cosim::{open_loop, output, plot, run_in_process, shard, summarize, Error};
 use fmu_controller::{Feedback, QpSolver};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -35,6 +35,9 @@ enum Command {
     /// The plant alone under a thrust table (CSV `t, T_vf, T_vr`, each row held until the
     /// next): plant.csv with the applied thrusts and the outputs at every sample.
     Plant(PlantArgs),
+    /// The shards of a sweep (`sweep --shard I/N`) into the sweep.csv and sweep.png of the
+    /// whole grid, byte for byte those of a single run.
+    Merge(MergeArgs),
     /// One controller sample timed on recorded closed-loop inputs, every feedback mode at
     /// σ_n = 0 and 1e-3, both QP solvers: bench.json (a benchmark, not a test).
     Bench(BenchArgs),
@@ -141,6 +144,23 @@ struct SweepArgs {
     /// Simulated time of each run [s].
     #[arg(long)]
     duration: Option<f64>,
+    /// Run only slice I of N (0-based, balanced by estimated cost): sweep.csv gets a `cell`
+    /// column and shard.json says what `cosim merge` needs.
+    #[arg(long, value_name = "I/N")]
+    shard: Option<cosim::shard::Shard>,
+    /// Continue from the rows already in DIR/sweep.journal (after a kill or power loss).
+    #[arg(long)]
+    resume: bool,
+}
+
+#[derive(Args)]
+struct MergeArgs {
+    /// The shards' output directories.
+    #[arg(required = true)]
+    dirs: Vec<PathBuf>,
+    /// Where sweep.csv and sweep.png of the whole grid go.
+    #[arg(long, value_name = "DIR", default_value = "out")]
+    out: PathBuf,
 }
 
 #[derive(Args)]
@@ -187,15 +207,44 @@ fn base_scenario(c: &Common) -> Result<Scenario, Error> {
     Ok(s)
 }
 
-fn progress(len: usize, what: &str) -> ProgressBar {
-    let bar = ProgressBar::new(len as u64);
+/// A progress bar with an ETA on a terminal; on a pipe (a batch job's log), one line at every
+/// tenth of the runs instead.
+struct Progress {
+    bar: ProgressBar,
+    what: String,
+    len: usize,
+    done: std::sync::atomic::AtomicUsize,
+    pipe: bool,
+    start: std::time::Instant,
+}
+
+impl Progress {
+    fn inc(&self) {
+        self.bar.inc(1);
+        let k = self.done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        if self.pipe && (k * 10 / self.len.max(1) > (k - 1) * 10 / self.len.max(1) || k == self.len) {
+            let elapsed = self.start.elapsed().as_secs_f64();
+            let eta = elapsed / k as f64 * (self.len - k) as f64;
+            eprintln!("{}: {k}/{} runs, {elapsed:.0} s elapsed, ETA {eta:.0} s", self.what, self.len);
+        }
+    }
+
+    fn finish(&self) {
+        self.bar.finish();
+    }
+}
+
+fn progress(len: usize, what: &str) -> Progress {
+    use std::io::IsTerminal;
+    let pipe = !std::io::stderr().is_terminal();
+    let bar = if pipe { ProgressBar::hidden() } else { ProgressBar::new(len as u64) };
     bar.set_style(
         ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} runs, {elapsed} elapsed, ETA {eta}")
             .expect("valid template")
             .progress_chars("=> "),
     );
     bar.set_message(what.to_string());
-    bar
+    Progress { bar, what: what.to_string(), len, done: 0.into(), pipe, start: std::time::Instant::now() }
 }
 
 fn run(args: RunArgs) -> Result<(), Error> {
@@ -247,19 +296,93 @@ fn sweep_cmd(args: SweepArgs) -> Result<(), Error> {
         delay_steps: args.delay_steps.clone().unwrap_or_else(|| vec![base.run.delay_steps]),
         compensation: if args.compensate { vec![false, true] } else { vec![base.controller.delay_compensation > 0] },
     };
-    let cases = grid.scenarios(&base)?;
-    let runner = Runner::new(&args.common)?;
-    let bar = progress(cases.len(), "sweep");
-    let summaries = sweep::run_all(&cases, |s| runner.run(s), &|| bar.inc(1))?;
-    bar.finish();
-    let rows: Vec<sweep::SweepRow> = summaries.iter().map(sweep::SweepRow::from).collect();
+    let sweep_grid = sweep::SweepGrid { base, grid };
+    let cases = sweep_grid.cases()?;
+    let hash = shard::grid_hash(&sweep::descriptions(&cases));
+    let mine: Vec<usize> = match args.shard {
+        Some(sh) => {
+            let slice = shard::deal(&cases.iter().map(sweep::cost).collect::<Vec<_>>(), sh.count);
+            (0..cases.len()).filter(|&c| slice[c] == sh.index).collect()
+        }
+        None => (0..cases.len()).collect(),
+    };
     let out = &args.common.out;
     output::create_dir(out)?;
-    output::write_csv(&out.join("sweep.csv"), &rows)?;
-    let series = sweep::series(&grid, &rows);
+    let (journal, done) =
+        shard::Journal::open::<sweep::SweepRow>(&out.join("sweep.journal"), &hash, args.shard, args.resume)?;
+    let have: std::collections::BTreeSet<usize> = done.iter().map(|(c, _)| *c).collect();
+    let todo: Vec<usize> = mine.iter().copied().filter(|c| !have.contains(c)).collect();
+    if args.resume {
+        eprintln!(
+            "resuming: {} of {} runs are in the journal, {} to go",
+            mine.len() - todo.len(),
+            mine.len(),
+            todo.len()
+        );
+    }
+    let runner = Runner::new(&args.common)?;
+    let bar = progress(todo.len(), "sweep");
+    let finished = sweep::run_cells(&cases, &todo, |s| runner.run(s), &|c, row| journal.append(c, row), &|| bar.inc())?;
+    bar.finish();
+    let mut rows: std::collections::BTreeMap<usize, sweep::SweepRow> = done.into_iter().collect();
+    rows.extend(finished);
+    let rows: Vec<(usize, sweep::SweepRow)> = mine.iter().map(|c| (*c, rows[c].clone())).collect();
+    match args.shard {
+        Some(sh) => {
+            sweep::write_shard_csv(&out.join("sweep.csv"), &rows)?;
+            let info = shard::ShardInfo {
+                grid_hash: hash,
+                shard: sh,
+                cells: cases.len(),
+                shard_cells: mine,
+                grid: sweep_grid,
+            };
+            output::write_json(&out.join("shard.json"), &info)?;
+            println!(
+                "shard {sh}: {} runs written to {} (merge the shards with `cosim merge`)",
+                rows.len(),
+                out.join("sweep.csv").display()
+            );
+        }
+        None => {
+            let rows: Vec<sweep::SweepRow> = rows.into_iter().map(|(_, r)| r).collect();
+            write_sweep(out, &sweep_grid.grid, &rows)?;
+        }
+    }
+    Ok(())
+}
+
+/// sweep.csv and sweep.png of a whole grid.
+fn write_sweep(out: &std::path::Path, grid: &Grid, rows: &[sweep::SweepRow]) -> Result<(), Error> {
+    output::write_csv(&out.join("sweep.csv"), rows)?;
+    let series = sweep::series(grid, rows);
     plot::sweep(&out.join("sweep.png"), "σ of depth, pitch and Δu against measurement noise", &series)?;
     println!("{} runs written to {}", rows.len(), out.join("sweep.csv").display());
     Ok(())
+}
+
+fn merge_cmd(args: MergeArgs) -> Result<(), Error> {
+    let (sweep_grid, rows) = shard::merge::<sweep::SweepGrid, sweep::SweepRow>(
+        &args.dirs,
+        |d| sweep::read_shard_csv(&d.join("sweep.csv")),
+        |g, c| g.cases().ok().and_then(|cases| cases.get(c).map(sweep::label)).unwrap_or_default(),
+    )?;
+    // The grid rebuilt from the shards' description must be the one they ran.
+    let cases = sweep_grid.cases()?;
+    let hash = shard::grid_hash(&sweep::descriptions(&cases));
+    let stated: shard::ShardInfo<serde_json::Value> = serde_json::from_str(
+        &std::fs::read_to_string(args.dirs[0].join("shard.json"))
+            .map_err(|e| Error::Io { path: args.dirs[0].display().to_string(), why: e.to_string() })?,
+    )
+    .map_err(|e| Error::Argument(e.to_string()))?;
+    if hash != stated.grid_hash {
+        return Err(Error::Argument(format!(
+            "the shards' grid rebuilds to hash {hash}, not the {} they ran (another version of cosim?)",
+            stated.grid_hash
+        )));
+    }
+    output::create_dir(&args.out)?;
+    write_sweep(&args.out, &sweep_grid.grid, &rows)
 }
 
 fn plant_cmd(args: PlantArgs) -> Result<(), Error> {
@@ -324,7 +447,7 @@ fn paper_cmd(args: PaperArgs) -> Result<(), Error> {
     let cases = paper::STUDY_MODES.len() * paper::study_sigmas().len() * paper::STUDY_SEEDS as usize;
     let runner = Runner::new(&args.common)?;
     let bar = progress(cases, "paper sweep");
-    let result = paper::compute(&base, &|s| runner.run(s), runner.how(), &|| bar.inc(1))?;
+    let result = paper::compute(&base, &|s| runner.run(s), runner.how(), &|| bar.inc())?;
     bar.finish();
     result.write(&args.common.out)?;
     println!("{}", result.report());
@@ -340,6 +463,7 @@ fn main() -> ExitCode {
         Command::Paper(a) => paper_cmd(a),
         Command::Plant(a) => plant_cmd(a),
         Command::Bench(a) => bench_cmd(a),
+        Command::Merge(a) => merge_cmd(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -8,10 +8,10 @@ use crate::scenario::Scenario;
 use crate::stats::{summarize, Summary};
 use crate::Error;
 
-/// One `sweep.csv` row.
 /// A statistic read off a sweep row (for tables and plots).
 pub type Metric = fn(&SweepRow) -> f64;
 
+/// One `sweep.csv` row.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SweepRow {
     pub feedback: String,
@@ -41,7 +41,7 @@ impl From<&Summary> for SweepRow {
 }
 
 /// The grid of a sweep around a base scenario.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Grid {
     pub feedback: Vec<Feedback>,
     pub sigma: Vec<f64>,
@@ -95,6 +95,112 @@ where
             Ok(summarize(s, &rows))
         })
         .collect()
+}
+
+/// A sweep as a shard describes it: the base scenario and the grid around it.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SweepGrid {
+    pub base: Scenario,
+    pub grid: Grid,
+}
+
+impl SweepGrid {
+    pub fn cases(&self) -> Result<Vec<Scenario>, Error> {
+        self.grid.scenarios(&self.base)
+    }
+}
+
+/// The full description of each cell (for the grid hash).
+pub fn descriptions(cases: &[Scenario]) -> Vec<String> {
+    cases.iter().map(|s| toml::to_string(s).expect("scenarios serialise")).collect()
+}
+
+/// A cell in words, for errors.
+pub fn label(s: &Scenario) -> String {
+    format!(
+        "{}, σ_n = {:e}, seed {}, delay {}{}",
+        s.controller.feedback,
+        s.sigma_noise(),
+        s.plant.seed,
+        s.run.delay_steps,
+        if s.controller.delay_compensation > 0 { ", compensated" } else { "" }
+    )
+}
+
+/// The estimated cost of a run, for balanced shards: its samples, weighted by how hard its
+/// QPs are (noisy difference feedback keeps the constraints active; see `cosim bench`).
+pub fn cost(s: &Scenario) -> f64 {
+    let noisy = s.sigma_noise() > 0.0;
+    let weight = match s.controller.feedback {
+        Feedback::Difference if noisy => 20.0,
+        Feedback::Polynomial if noisy => 3.0,
+        _ => 1.0,
+    };
+    s.samples() as f64 * weight
+}
+
+/// Runs the `cells` of `cases` in parallel; `done` gets each finished cell's row as it
+/// finishes (the journal), `tick` counts it.
+pub fn run_cells<F>(
+    cases: &[Scenario],
+    cells: &[usize],
+    run: F,
+    done: &(dyn Fn(usize, &SweepRow) -> Result<(), Error> + Sync),
+    tick: &(dyn Fn() + Sync),
+) -> Result<Vec<(usize, SweepRow)>, Error>
+where
+    F: Fn(&Scenario) -> Result<Vec<crate::closed_loop::Row>, Error> + Sync,
+{
+    cells
+        .par_iter()
+        .map(|&c| {
+            let rows = run(&cases[c])?;
+            let row = SweepRow::from(&summarize(&cases[c], &rows));
+            done(c, &row)?;
+            tick();
+            Ok((c, row))
+        })
+        .collect()
+}
+
+/// `sweep.csv` of a shard: the columns of `sweep.csv` and the cell's grid index last.
+pub fn write_shard_csv(path: &std::path::Path, rows: &[(usize, SweepRow)]) -> Result<(), Error> {
+    let io = |e: String| Error::Io { path: path.display().to_string(), why: e };
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for (_, r) in rows {
+        w.serialize(r).map_err(|e| io(e.to_string()))?;
+    }
+    let text = String::from_utf8(w.into_inner().map_err(|e| io(e.to_string()))?).map_err(|e| io(e.to_string()))?;
+    let mut out = String::with_capacity(text.len() + 8 * rows.len());
+    let mut lines = text.lines();
+    if let Some(header) = lines.next() {
+        out.push_str(header);
+        out.push_str(",cell\n");
+    }
+    for (line, (cell, _)) in lines.zip(rows) {
+        out.push_str(&format!("{line},{cell}\n"));
+    }
+    crate::output::write_bytes(path, out.as_bytes())
+}
+
+/// Reads a shard's `sweep.csv` back: (cell, row).
+pub fn read_shard_csv(path: &std::path::Path) -> Result<Vec<(usize, SweepRow)>, Error> {
+    let bad = |e: String| Error::Argument(format!("{}: {e}", path.display()));
+    let mut r = csv::Reader::from_path(path).map_err(|e| bad(e.to_string()))?;
+    let headers = r.headers().map_err(|e| bad(e.to_string()))?.clone();
+    if headers.iter().last() != Some("cell") {
+        return Err(bad("not a shard's sweep.csv (no `cell` column)".into()));
+    }
+    let row_headers: csv::StringRecord = headers.iter().take(headers.len() - 1).collect();
+    let mut out = Vec::new();
+    for (i, record) in r.records().enumerate() {
+        let record = record.map_err(|e| bad(e.to_string()))?;
+        let cell: usize = record[record.len() - 1].parse().map_err(|_| bad(format!("row {}: bad cell", i + 1)))?;
+        let fields: csv::StringRecord = record.iter().take(record.len() - 1).collect();
+        let row: SweepRow = fields.deserialize(Some(&row_headers)).map_err(|e| bad(format!("row {}: {e}", i + 1)))?;
+        out.push((cell, row));
+    }
+    Ok(out)
 }
 
 /// Parses a σ list: `start:stop:step` (inclusive) or comma-separated values.
