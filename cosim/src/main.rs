@@ -298,14 +298,8 @@ fn sweep_cmd(args: SweepArgs) -> Result<(), Error> {
     };
     let sweep_grid = sweep::SweepGrid { base, grid };
     let cases = sweep_grid.cases()?;
-    let hash = shard::grid_hash(&sweep::descriptions(&cases));
-    let mine: Vec<usize> = match args.shard {
-        Some(sh) => {
-            let slice = shard::deal(&cases.iter().map(sweep::cost).collect::<Vec<_>>(), sh.count);
-            (0..cases.len()).filter(|&c| slice[c] == sh.index).collect()
-        }
-        None => (0..cases.len()).collect(),
-    };
+    let hash = sweep_grid.hash(&cases);
+    let mine = shard::cells_of(&cases.iter().map(sweep::cost).collect::<Vec<_>>(), args.shard);
     let out = &args.common.out;
     output::create_dir(out)?;
     let (journal, done) =
@@ -329,7 +323,7 @@ fn sweep_cmd(args: SweepArgs) -> Result<(), Error> {
     let rows: Vec<(usize, sweep::SweepRow)> = mine.iter().map(|c| (*c, rows[c].clone())).collect();
     match args.shard {
         Some(sh) => {
-            sweep::write_shard_csv(&out.join("sweep.csv"), &rows)?;
+            shard::write_rows_with_cell(&out.join("sweep.csv"), &rows)?;
             let info = shard::ShardInfo {
                 grid_hash: hash,
                 shard: sh,
@@ -364,12 +358,12 @@ fn write_sweep(out: &std::path::Path, grid: &Grid, rows: &[sweep::SweepRow]) -> 
 fn merge_cmd(args: MergeArgs) -> Result<(), Error> {
     let (sweep_grid, rows) = shard::merge::<sweep::SweepGrid, sweep::SweepRow>(
         &args.dirs,
-        |d| sweep::read_shard_csv(&d.join("sweep.csv")),
+        |d| shard::read_rows_with_cell(&d.join("sweep.csv")),
         |g, c| g.cases().ok().and_then(|cases| cases.get(c).map(sweep::label)).unwrap_or_default(),
     )?;
     // The grid rebuilt from the shards' description must be the one they ran.
     let cases = sweep_grid.cases()?;
-    let hash = shard::grid_hash(&sweep::descriptions(&cases));
+    let hash = sweep_grid.hash(&cases);
     let stated: shard::ShardInfo<serde_json::Value> = serde_json::from_str(
         &std::fs::read_to_string(args.dirs[0].join("shard.json"))
             .map_err(|e| Error::Io { path: args.dirs[0].display().to_string(), why: e.to_string() })?,

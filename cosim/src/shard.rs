@@ -247,6 +247,57 @@ pub fn merge<G: DeserializeOwned + Clone, T>(
     Ok((first.grid.clone(), rows.into_iter().map(|r| r.expect("checked")).collect()))
 }
 
+/// A shard's rows as CSV: the columns of the whole grid's file and the cell's grid index last.
+pub fn write_rows_with_cell<T: Serialize>(path: &Path, rows: &[(usize, T)]) -> Result<(), Error> {
+    let io = |e: String| Error::Io { path: path.display().to_string(), why: e };
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for (_, r) in rows {
+        w.serialize(r).map_err(|e| io(e.to_string()))?;
+    }
+    let text = String::from_utf8(w.into_inner().map_err(|e| io(e.to_string()))?).map_err(|e| io(e.to_string()))?;
+    let mut out = String::with_capacity(text.len() + 8 * rows.len());
+    let mut lines = text.lines();
+    if let Some(header) = lines.next() {
+        out.push_str(header);
+        out.push_str(",cell\n");
+    }
+    for (line, (cell, _)) in lines.zip(rows) {
+        out.push_str(&format!("{line},{cell}\n"));
+    }
+    crate::output::write_bytes(path, out.as_bytes())
+}
+
+/// Reads what [`write_rows_with_cell`] wrote: (cell, row).
+pub fn read_rows_with_cell<T: DeserializeOwned>(path: &Path) -> Result<Vec<(usize, T)>, Error> {
+    let bad = |e: String| Error::Argument(format!("{}: {e}", path.display()));
+    let mut r = csv::Reader::from_path(path).map_err(|e| bad(e.to_string()))?;
+    let headers = r.headers().map_err(|e| bad(e.to_string()))?.clone();
+    if headers.iter().last() != Some("cell") {
+        return Err(bad("not a shard's file (no `cell` column)".into()));
+    }
+    let row_headers: csv::StringRecord = headers.iter().take(headers.len() - 1).collect();
+    let mut out = Vec::new();
+    for (i, record) in r.records().enumerate() {
+        let record = record.map_err(|e| bad(e.to_string()))?;
+        let cell: usize = record[record.len() - 1].parse().map_err(|_| bad(format!("row {}: bad cell", i + 1)))?;
+        let fields: csv::StringRecord = record.iter().take(record.len() - 1).collect();
+        let row: T = fields.deserialize(Some(&row_headers)).map_err(|e| bad(format!("row {}: {e}", i + 1)))?;
+        out.push((cell, row));
+    }
+    Ok(out)
+}
+
+/// The cells of `costs` that slice `shard` runs (all of them without a shard).
+pub fn cells_of(costs: &[f64], shard: Option<Shard>) -> Vec<usize> {
+    match shard {
+        Some(sh) => {
+            let slice = deal(costs, sh.count);
+            (0..costs.len()).filter(|&c| slice[c] == sh.index).collect()
+        }
+        None => (0..costs.len()).collect(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -110,9 +110,25 @@ impl SweepGrid {
     }
 }
 
-/// The full description of each cell (for the grid hash).
-pub fn descriptions(cases: &[Scenario]) -> Vec<String> {
-    cases.iter().map(|s| toml::to_string(s).expect("scenarios serialise")).collect()
+impl SweepGrid {
+    /// The grid's hash: the base scenario in full, then what each cell changes in it (the
+    /// cells are built from the two, so this names them as well as their full text would,
+    /// at a fraction of the cost for 10⁵ cells).
+    pub fn hash(&self, cases: &[Scenario]) -> String {
+        let mut cells = vec![toml::to_string(&self.base).expect("scenarios serialise")];
+        cells.extend(cases.iter().map(|s| {
+            format!(
+                "{:?} {:?} {:?} {} {} {}",
+                s.controller.feedback,
+                s.plant.sigma_z,
+                s.plant.sigma_theta,
+                s.plant.seed,
+                s.run.delay_steps,
+                s.controller.delay_compensation
+            )
+        }));
+        crate::shard::grid_hash(&cells)
+    }
 }
 
 /// A cell in words, for errors.
@@ -161,46 +177,6 @@ where
             Ok((c, row))
         })
         .collect()
-}
-
-/// `sweep.csv` of a shard: the columns of `sweep.csv` and the cell's grid index last.
-pub fn write_shard_csv(path: &std::path::Path, rows: &[(usize, SweepRow)]) -> Result<(), Error> {
-    let io = |e: String| Error::Io { path: path.display().to_string(), why: e };
-    let mut w = csv::Writer::from_writer(Vec::new());
-    for (_, r) in rows {
-        w.serialize(r).map_err(|e| io(e.to_string()))?;
-    }
-    let text = String::from_utf8(w.into_inner().map_err(|e| io(e.to_string()))?).map_err(|e| io(e.to_string()))?;
-    let mut out = String::with_capacity(text.len() + 8 * rows.len());
-    let mut lines = text.lines();
-    if let Some(header) = lines.next() {
-        out.push_str(header);
-        out.push_str(",cell\n");
-    }
-    for (line, (cell, _)) in lines.zip(rows) {
-        out.push_str(&format!("{line},{cell}\n"));
-    }
-    crate::output::write_bytes(path, out.as_bytes())
-}
-
-/// Reads a shard's `sweep.csv` back: (cell, row).
-pub fn read_shard_csv(path: &std::path::Path) -> Result<Vec<(usize, SweepRow)>, Error> {
-    let bad = |e: String| Error::Argument(format!("{}: {e}", path.display()));
-    let mut r = csv::Reader::from_path(path).map_err(|e| bad(e.to_string()))?;
-    let headers = r.headers().map_err(|e| bad(e.to_string()))?.clone();
-    if headers.iter().last() != Some("cell") {
-        return Err(bad("not a shard's sweep.csv (no `cell` column)".into()));
-    }
-    let row_headers: csv::StringRecord = headers.iter().take(headers.len() - 1).collect();
-    let mut out = Vec::new();
-    for (i, record) in r.records().enumerate() {
-        let record = record.map_err(|e| bad(e.to_string()))?;
-        let cell: usize = record[record.len() - 1].parse().map_err(|_| bad(format!("row {}: bad cell", i + 1)))?;
-        let fields: csv::StringRecord = record.iter().take(record.len() - 1).collect();
-        let row: SweepRow = fields.deserialize(Some(&row_headers)).map_err(|e| bad(format!("row {}: {e}", i + 1)))?;
-        out.push((cell, row));
-    }
-    Ok(out)
 }
 
 /// Parses a σ list: `start:stop:step` (inclusive) or comma-separated values.

@@ -5,7 +5,9 @@
 //! zenoh-bridge record --system S.toml --out DIR [--config zenoh.json5] [--mode …] [--speed X] [--duration T] [--port-offset N]
 //! zenoh-bridge run    --system S.toml [--mode lockstep|realtime] [--speed X] [--duration T] [--out DIR]
 //! zenoh-bridge router [--config zenoh.json5] [--listen ENDPOINT] (default tcp/0.0.0.0:7447)
-//! zenoh-bridge study  --system S.toml --latency LIST --sigma LIST --seeds N --out DIR
+//! zenoh-bridge study  --system S.toml --latency LIST --sigma LIST --seeds N [--jitter LIST --loss LIST --mode realtime]
+//!                     [--shard I/N] [--resume] --out DIR
+//! zenoh-bridge merge  DIR… --out DIR
 //! zenoh-bridge bench  --system S.toml --out DIR
 //! ```
 
@@ -128,6 +130,27 @@ enum Cmd {
         sigma: std::vec::Vec<f64>,
         #[arg(long, default_value_t = 1)]
         seeds: u64,
+        /// Real time: injected jitter [s of simulated time], comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "0")]
+        jitter: Vec<f64>,
+        /// Real time: injected loss probabilities, comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "0")]
+        loss: Vec<f64>,
+        /// Run only slice I of N (0-based): study.csv gets a `cell` column, shard.json what
+        /// `zenoh-bridge merge` needs.
+        #[arg(long, value_name = "I/N")]
+        shard: Option<cosim::shard::Shard>,
+        /// Continue from the runs already in OUT/study.journal.
+        #[arg(long)]
+        resume: bool,
+        #[arg(long, default_value = "out/study")]
+        out: PathBuf,
+    },
+    /// The shards of a study (`study --shard I/N`) into the study.csv and study.png of the
+    /// whole grid, byte for byte those of a single study.
+    Merge {
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
         #[arg(long, default_value = "out/study")]
         out: PathBuf,
     },
@@ -207,14 +230,34 @@ fn main() -> ExitCode {
             }
             Ok(())
         })(),
-        Cmd::Study { system, latency, sigma, seeds, out } => system.load().and_then(|s| {
-            if latency.is_empty() || latency.iter().any(|l| !(l.is_finite() && *l >= 0.0)) {
-                return Err("--latency needs finite values >= 0".into());
+        Cmd::Study { system, latency, sigma, seeds, jitter, loss, shard, resume, out } => system.load().and_then(|s| {
+            for (flag, values) in [("--latency", &latency), ("--jitter", &jitter)] {
+                if values.is_empty() || values.iter().any(|l| !(l.is_finite() && *l >= 0.0)) {
+                    return Err(format!("invalid system: {flag} needs finite values >= 0"));
+                }
             }
-            let rows = study::study(&s, &latency, &sigma, seeds, &out)?;
-            println!("{} runs written to {}", rows.len(), out.join("study.csv").display());
+            if loss.is_empty() || loss.iter().any(|l| !(0.0..1.0).contains(l)) {
+                return Err("invalid system: --loss needs values in [0, 1)".into());
+            }
+            if seeds == 0 {
+                return Err("invalid system: --seeds must be at least 1".into());
+            }
+            let text = toml::to_string(&s).map_err(|e| e.to_string())?;
+            let grid = study::StudyGrid {
+                system: text,
+                latencies: latency,
+                jitters: jitter,
+                losses: loss,
+                sigmas: sigma,
+                seeds,
+            };
+            let ran = study::study(&s, &grid, shard, resume, &out)?;
+            println!("{ran} runs done; written to {}", out.join("study.csv").display());
             Ok(())
         }),
+        Cmd::Merge { dirs, out } => {
+            study::merge(&dirs, &out).map(|n| println!("{n} runs written to {}", out.join("study.csv").display()))
+        }
         Cmd::Bench { system, out } => system.load().and_then(|s| bench::bench(&s, &out)),
         Cmd::Pong { listen, seconds } => bench::pong(&listen, seconds),
     };

@@ -391,3 +391,92 @@ fn any_fmu_can_be_a_node_and_is_recorded_by_name() {
     assert_eq!(lines.count(), 101);
     assert!(!out.join("trajectory.csv").exists());
 }
+
+#[test]
+fn a_sharded_study_merges_into_the_single_one_and_a_finished_one_resumes_to_itself() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let sys = system("shards", |t| t);
+    let dir = temp("study-shards");
+    let study = |out: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "study",
+            "--system",
+            sys.to_str().unwrap(),
+            "--latency",
+            "0,0.5",
+            "--sigma",
+            "1e-3",
+            "--seeds",
+            "1",
+            "--duration",
+            "10",
+            "--port-offset",
+            "17",
+        ];
+        args.extend(extra);
+        args.extend(["--out", out.to_str().unwrap()]);
+        ok(bridge().args(&args).output().unwrap())
+    };
+    let single = dir.join("single");
+    study(&single, &[]);
+    let shards = [dir.join("s0"), dir.join("s1")];
+    study(&shards[0], &["--shard", "0/2"]);
+    study(&shards[1], &["--shard", "1/2"]);
+    let merged = dir.join("merged");
+    ok(bridge()
+        .args(["merge", shards[0].to_str().unwrap(), shards[1].to_str().unwrap(), "--out", merged.to_str().unwrap()])
+        .output()
+        .unwrap());
+    for f in ["study.csv", "study.png"] {
+        assert!(std::fs::read(merged.join(f)).unwrap() == std::fs::read(single.join(f)).unwrap(), "{f} differs");
+    }
+    // A finished study resumed runs nothing and writes the same files.
+    let before = std::fs::read(single.join("study.csv")).unwrap();
+    let o = study(&single, &["--resume"]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("0 runs done"), "{}", String::from_utf8_lossy(&o.stdout));
+    assert_eq!(std::fs::read(single.join("study.csv")).unwrap(), before);
+    // One shard alone is not the study.
+    let o = bridge()
+        .args(["merge", shards[0].to_str().unwrap(), "--out", dir.join("partial").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("cells are missing"));
+    std::fs::remove_file(sys).unwrap();
+}
+
+#[test]
+fn a_real_time_study_has_jitter_and_loss_axes() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let sys = system("rt-study", |t| t);
+    let out = temp("rt-study");
+    ok(bridge()
+        .args(["study", "--system", sys.to_str().unwrap(), "--mode", "realtime", "--speed", "10", "--duration", "10"])
+        .args([
+            "--latency",
+            "0",
+            "--jitter",
+            "0,0.2",
+            "--loss",
+            "0.1",
+            "--sigma",
+            "0",
+            "--seeds",
+            "1",
+            "--port-offset",
+            "18",
+        ])
+        .args(["--out", out.to_str().unwrap()])
+        .output()
+        .unwrap());
+    std::fs::remove_file(sys).unwrap();
+    let text = std::fs::read_to_string(out.join("study.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 4, "2 jitters × 1 loss × 2 compensation");
+    let jitters: std::collections::BTreeSet<&str> = rows.iter().map(|r| r[col("jitter")]).collect();
+    assert_eq!(jitters.into_iter().collect::<Vec<_>>(), ["0.0", "0.2"]);
+    assert!(rows.iter().all(|r| r[col("loss")] == "0.1" && r[col("lost")].parse::<u64>().unwrap() > 0), "{text}");
+    assert!(out.join("study.png").exists());
+}
