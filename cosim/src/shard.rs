@@ -272,7 +272,7 @@ pub fn read_rows_with_cell<T: DeserializeOwned>(path: &Path) -> Result<Vec<(usiz
     let bad = |e: String| Error::Argument(format!("{}: {e}", path.display()));
     let mut r = csv::Reader::from_path(path).map_err(|e| bad(e.to_string()))?;
     let headers = r.headers().map_err(|e| bad(e.to_string()))?.clone();
-    if headers.iter().last() != Some("cell") {
+    if headers.iter().next_back() != Some("cell") {
         return Err(bad("not a shard's file (no `cell` column)".into()));
     }
     let row_headers: csv::StringRecord = headers.iter().take(headers.len() - 1).collect();
