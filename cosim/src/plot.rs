@@ -82,6 +82,8 @@ fn panel(
     let mut chart = ChartBuilder::on(area)
         .caption(title, (FONT, 20))
         .margin(12)
+        // Room for the last time label, which is centred on the panel's right edge.
+        .margin_right(30)
         .x_label_area_size(38)
         .y_label_area_size(70)
         .build_cartesian_2d(x, y_range(lines, min_span))?;
@@ -102,8 +104,10 @@ fn panel(
                 .label(l.label)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(2)));
         } else {
+            // Segment by segment: a 2-pixel polyline joins its segments with mitres, and on a
+            // noisy signal (a sharp turn every sample) the mitres spike far outside the panel.
             chart
-                .draw_series(LineSeries::new(l.points.iter().copied(), style))?
+                .draw_series(l.points.windows(2).map(|w| PathElement::new(vec![w[0], w[1]], style)))?
                 .label(l.label)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(2)));
         }
