@@ -11,7 +11,8 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::{Mutex, OnceLock};
 
 use crate::description;
-use crate::instance::{Core, Instance, Stage};
+use crate::instance::{Core, Instance};
+use crate::state::{Function, Stage};
 use crate::sys::{self, fmi2Boolean, fmi2Component, fmi2FMUstate, fmi2Status, fmi2ValueReference};
 use crate::Model;
 
@@ -60,34 +61,37 @@ fn register_state<M: Model>(core: Core<M>) -> fmi2FMUstate {
 /// instance enters the error state), a panic becomes fmi2Fatal.
 unsafe fn with_instance<M: Model>(
     c: fmi2Component,
-    function: &str,
+    function: Function,
     body: impl FnOnce(&mut Instance<M>) -> Result<fmi2Status, String>,
 ) -> fmi2Status {
+    let function_name = function.name();
     if c.is_null() {
-        eprintln!("{}: {function} called with a NULL instance", M::INFO.model_identifier);
+        eprintln!("{}: {function_name} called with a NULL instance", M::INFO.model_identifier);
         return ERROR;
     }
     if !is_live(c) {
         eprintln!(
-            "{}: {function} called with an instance that is not live (freed already, or not from fmi2Instantiate)",
+            "{}: {function_name} called with an instance that is not live (freed already, or not from fmi2Instantiate)",
             M::INFO.model_identifier
         );
         return ERROR;
     }
     // SAFETY: `c` came from `instantiate::<M>` (it is in the registry) and is not freed.
     let instance = unsafe { &mut *(c as *mut Instance<M>) };
-    instance.trace(function);
-    match catch_unwind(AssertUnwindSafe(|| body(instance))) {
+    instance.trace(function_name);
+    // The one check of the state machine, for every function (state.rs).
+    let checked = |instance: &mut Instance<M>| function.check(instance.core.stage).and_then(|_| body(instance));
+    match catch_unwind(AssertUnwindSafe(|| checked(instance))) {
         Ok(Ok(status)) => status,
         Ok(Err(message)) => {
-            instance.error(&format!("{function}: {message}"));
+            instance.error(&format!("{function_name}: {message}"));
             instance.core.stage = Stage::Error;
             ERROR
         }
         Err(_) => {
             // A panic is a bug in the model; the instance cannot be trusted any more.
             let _ = catch_unwind(AssertUnwindSafe(|| {
-                instance.log(FATAL, 0, &format!("{function}: internal error (panic); the instance is unusable"))
+                instance.log(FATAL, 0, &format!("{function_name}: internal error (panic); the instance is unusable"))
             }));
             instance.core.stage = Stage::Error;
             FATAL
@@ -229,7 +233,7 @@ pub unsafe fn set_debug_logging<M: Model>(
     categories: *const sys::fmi2String,
 ) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, "fmi2SetDebugLogging", |i| {
+        with_instance::<M>(c, Function::SetDebugLogging, |i| {
             let cats = slice(categories, n, "categories")?;
             let names: Vec<&str> =
                 cats.iter().map(|&p| string(p).ok_or("a category is NULL or not UTF-8")).collect::<Result<_, _>>()?;
@@ -255,7 +259,7 @@ pub unsafe fn setup_experiment<M: Model>(
     stop: f64,
 ) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, "fmi2SetupExperiment", |i| {
+        with_instance::<M>(c, Function::SetupExperiment, |i| {
             i.setup_experiment(start, (stop_defined != 0).then_some(stop))?;
             Ok(OK)
         })
@@ -270,7 +274,7 @@ pub unsafe fn setup_experiment<M: Model>(
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn enter_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
-    unsafe { with_instance::<M>(c, "fmi2EnterInitializationMode", |i| i.enter_initialization_mode().map(|_| OK)) }
+    unsafe { with_instance::<M>(c, Function::EnterInitializationMode, |i| i.enter_initialization_mode().map(|_| OK)) }
 }
 
 /// The body of the C entry point for `exit_initialization_mode`.
@@ -281,7 +285,7 @@ pub unsafe fn enter_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Statu
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn exit_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
-    unsafe { with_instance::<M>(c, "fmi2ExitInitializationMode", |i| i.exit_initialization_mode().map(|_| OK)) }
+    unsafe { with_instance::<M>(c, Function::ExitInitializationMode, |i| i.exit_initialization_mode().map(|_| OK)) }
 }
 
 /// The body of the C entry point for `terminate`.
@@ -292,7 +296,7 @@ pub unsafe fn exit_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn terminate<M: Model>(c: fmi2Component) -> fmi2Status {
-    unsafe { with_instance::<M>(c, "fmi2Terminate", |i| i.terminate().map(|_| OK)) }
+    unsafe { with_instance::<M>(c, Function::Terminate, |i| i.terminate().map(|_| OK)) }
 }
 
 /// The body of the C entry point for `reset`.
@@ -304,7 +308,7 @@ pub unsafe fn terminate<M: Model>(c: fmi2Component) -> fmi2Status {
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn reset<M: Model>(c: fmi2Component) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, "fmi2Reset", |i| {
+        with_instance::<M>(c, Function::Reset, |i| {
             i.reset();
             Ok(OK)
         })
@@ -325,7 +329,7 @@ pub unsafe fn get_real<M: Model>(
     values: *mut f64,
 ) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, "fmi2GetReal", |i| {
+        with_instance::<M>(c, Function::GetReal, |i| {
             let (vrs, out) = (slice(vr, n, "vr")?, slice_mut(values, n, "value")?);
             for (v, o) in vrs.iter().zip(out.iter_mut()) {
                 *o = i.get_real(*v)?;
@@ -349,7 +353,7 @@ pub unsafe fn get_integer<M: Model>(
     values: *mut i32,
 ) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, "fmi2GetInteger", |i| {
+        with_instance::<M>(c, Function::GetInteger, |i| {
             let (vrs, out) = (slice(vr, n, "vr")?, slice_mut(values, n, "value")?);
             for (v, o) in vrs.iter().zip(out.iter_mut()) {
                 *o = i.get_integer(*v)?;
@@ -373,7 +377,7 @@ pub unsafe fn set_real<M: Model>(
     values: *const f64,
 ) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, "fmi2SetReal", |i| {
+        with_instance::<M>(c, Function::SetReal, |i| {
             let (vrs, vals) = (slice(vr, n, "vr")?, slice(values, n, "value")?);
             for (v, x) in vrs.iter().zip(vals) {
                 i.set_real(*v, *x)?;
@@ -397,7 +401,7 @@ pub unsafe fn set_integer<M: Model>(
     values: *const i32,
 ) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, "fmi2SetInteger", |i| {
+        with_instance::<M>(c, Function::SetInteger, |i| {
             let (vrs, vals) = (slice(vr, n, "vr")?, slice(values, n, "value")?);
             for (v, x) in vrs.iter().zip(vals) {
                 i.set_integer(*v, *x)?;
@@ -416,12 +420,12 @@ pub unsafe fn set_integer<M: Model>(
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn no_such_type<M: Model>(
     c: fmi2Component,
-    function: &str,
+    function: &'static str,
     vr: *const fmi2ValueReference,
     n: usize,
 ) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, function, |_| {
+        with_instance::<M>(c, Function::Other(function), |_| {
             let vrs = slice(vr, n, "vr")?;
             match vrs.first() {
                 None => Ok(OK),
@@ -438,8 +442,8 @@ pub unsafe fn no_such_type<M: Model>(
 /// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
-pub unsafe fn unsupported<M: Model>(c: fmi2Component, function: &str, why: &str) -> fmi2Status {
-    unsafe { with_instance::<M>(c, function, |_| Err(format!("not supported: {why}"))) }
+pub unsafe fn unsupported<M: Model>(c: fmi2Component, function: &'static str, why: &str) -> fmi2Status {
+    unsafe { with_instance::<M>(c, Function::Other(function), |_| Err(format!("not supported: {why}"))) }
 }
 
 /// The body of the C entry point for `do_step`.
@@ -450,7 +454,7 @@ pub unsafe fn unsupported<M: Model>(c: fmi2Component, function: &str, why: &str)
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn do_step<M: Model>(c: fmi2Component, t: f64, h: f64, _no_prior: fmi2Boolean) -> fmi2Status {
-    unsafe { with_instance::<M>(c, "fmi2DoStep", |i| i.do_step(t, h).map(|_| OK)) }
+    unsafe { with_instance::<M>(c, Function::DoStep, |i| i.do_step(t, h).map(|_| OK)) }
 }
 
 /// The body of the C entry point for `get_fmu_state`.
@@ -462,7 +466,7 @@ pub unsafe fn do_step<M: Model>(c: fmi2Component, t: f64, h: f64, _no_prior: fmi
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, "fmi2GetFMUstate", |i| {
+        with_instance::<M>(c, Function::GetFMUstate, |i| {
             if state.is_null() {
                 return Err("the FMUstate argument is NULL".into());
             }
@@ -489,7 +493,7 @@ pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, "fmi2SetFMUstate", |i| {
+        with_instance::<M>(c, Function::SetFMUstate, |i| {
             check_state(state)?;
             // SAFETY: live states are Box<Core<M>> made by get/deserialize of this FMU.
             i.core = (*(state as *const Core<M>)).clone();
@@ -507,7 +511,7 @@ pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> 
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, "fmi2FreeFMUstate", |_| {
+        with_instance::<M>(c, Function::FreeFMUstate, |_| {
             if state.is_null() {
                 return Err("the FMUstate argument is NULL".into());
             }
@@ -538,7 +542,7 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
     size: *mut usize,
 ) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, "fmi2SerializedFMUstateSize", |_| {
+        with_instance::<M>(c, Function::SerializedFMUstateSize, |_| {
             if size.is_null() {
                 return Err("size is NULL".into());
             }
@@ -563,7 +567,7 @@ pub unsafe fn serialize_fmu_state<M: Model>(
     size: usize,
 ) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, "fmi2SerializeFMUstate", |_| {
+        with_instance::<M>(c, Function::SerializeFMUstate, |_| {
             check_state(state)?;
             let bytes = (*(state as *const Core<M>)).serialize()?;
             if bytes.len() != size {
@@ -593,7 +597,7 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, "fmi2DeSerializeFMUstate", |_| {
+        with_instance::<M>(c, Function::DeSerializeFMUstate, |_| {
             if state.is_null() {
                 return Err("FMUstate is NULL".into());
             }
@@ -621,7 +625,7 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, value: *mut fmi2Status) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, "fmi2GetStatus", |i| {
+        with_instance::<M>(c, Function::GetStatus, |i| {
             if kind == sys::fmi2StatusKind_fmi2DoStepStatus && !value.is_null() {
                 // Steps are synchronous: the last one has finished with its returned status.
                 *value = if i.core.stage == Stage::Error { ERROR } else { OK };
@@ -642,7 +646,7 @@ pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, 
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, value: *mut f64) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, "fmi2GetRealStatus", |i| {
+        with_instance::<M>(c, Function::GetRealStatus, |i| {
             if kind == sys::fmi2StatusKind_fmi2LastSuccessfulTime && !value.is_null() {
                 *value = i.core.time;
                 return Ok(OK);
@@ -666,7 +670,7 @@ pub unsafe fn get_boolean_status<M: Model>(
     value: *mut fmi2Boolean,
 ) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, "fmi2GetBooleanStatus", |i| {
+        with_instance::<M>(c, Function::GetBooleanStatus, |i| {
             if kind == sys::fmi2StatusKind_fmi2Terminated && !value.is_null() {
                 // The models never ask the master to stop.
                 *value = 0;
@@ -685,9 +689,9 @@ pub unsafe fn get_boolean_status<M: Model>(
 /// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
-pub unsafe fn no_status<M: Model>(c: fmi2Component, function: &str, kind: sys::fmi2StatusKind) -> fmi2Status {
+pub unsafe fn no_status<M: Model>(c: fmi2Component, function: &'static str, kind: sys::fmi2StatusKind) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, function, |i| {
+        with_instance::<M>(c, Function::Other(function), |i| {
             i.log(DISCARD, 1, &format!("{function}: status kind {kind} is not available"));
             Ok(DISCARD)
         })

@@ -12,27 +12,7 @@ use serde::{Deserialize, Serialize};
 use crate::sys;
 use crate::{Access, Model, Variable};
 
-/// The instance states of FMI 2.0 co-simulation (Fig. 5 of the standard).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Stage {
-    Instantiated,
-    Initialization,
-    Stepping,
-    Terminated,
-    Error,
-}
-
-impl Stage {
-    fn name(self) -> &'static str {
-        match self {
-            Stage::Instantiated => "instantiated",
-            Stage::Initialization => "initialization mode",
-            Stage::Stepping => "stepping (slave initialized)",
-            Stage::Terminated => "terminated",
-            Stage::Error => "error",
-        }
-    }
-}
+pub use crate::state::Stage;
 
 /// Everything an FMU state captures: restoring it resumes the run bit for bit.
 #[derive(Clone)]
@@ -213,16 +193,7 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
-    fn require(&self, allowed: &[Stage], what: &str) -> Result<(), String> {
-        if allowed.contains(&self.core.stage) {
-            Ok(())
-        } else {
-            Err(format!("{what} is not allowed in state `{}`", self.core.stage.name()))
-        }
-    }
-
     pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Result<(), String> {
-        self.require(&[Stage::Instantiated], "fmi2SetupExperiment")?;
         if !start.is_finite() {
             return Err(format!("startTime = {start} is not finite"));
         }
@@ -248,14 +219,12 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn enter_initialization_mode(&mut self) -> Result<(), String> {
-        self.require(&[Stage::Instantiated], "fmi2EnterInitializationMode")?;
         self.ensure_model()?;
         self.core.stage = Stage::Initialization;
         Ok(())
     }
 
     pub fn exit_initialization_mode(&mut self) -> Result<(), String> {
-        self.require(&[Stage::Initialization], "fmi2ExitInitializationMode")?;
         self.ensure_model()?;
         self.core.stage = Stage::Stepping;
         // Inputs set during initialisation are not the first sample's: the first outputs
@@ -266,7 +235,6 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn terminate(&mut self) -> Result<(), String> {
-        self.require(&[Stage::Stepping], "fmi2Terminate")?;
         self.core.stage = Stage::Terminated;
         Ok(())
     }
@@ -277,7 +245,6 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), String> {
-        self.require(&[Stage::Stepping], "fmi2DoStep")?;
         if !(h.is_finite() && h > 0.0) {
             return Err(format!("communicationStepSize = {h} must be finite and > 0"));
         }
@@ -313,7 +280,12 @@ impl<M: Model> Instance<M> {
         if let Some(o) = self.core.outputs {
             return Ok(o);
         }
-        self.require(&[Stage::Initialization, Stage::Stepping, Stage::Terminated, Stage::Error], "reading an output")?;
+        // Outputs exist once the model is built (a rule of the variable, not the function).
+        if self.core.stage == Stage::Instantiated {
+            return Err(
+                "reading an output is not allowed in state `instantiated` (enter initialisation mode first)".into()
+            );
+        }
         let inputs = self.core.inputs;
         let (time, inputs_set) = (self.core.time, self.core.inputs_set);
         let model = self.ensure_model()?;
@@ -363,7 +335,6 @@ impl<M: Model> Instance<M> {
                 self.core.params_dirty = true;
             }
             Access::RealInput { set, .. } => {
-                self.require(&[Stage::Instantiated, Stage::Initialization, Stage::Stepping], "setting an input")?;
                 set(&mut self.core.inputs, value);
                 self.core.inputs_set |= self.core.stage == Stage::Stepping;
             }

@@ -14,6 +14,7 @@
 pub mod api;
 pub mod description;
 pub mod instance;
+pub mod state;
 
 pub use fmi_sys::fmi2 as sys;
 use serde::de::DeserializeOwned;
