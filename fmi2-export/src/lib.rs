@@ -15,6 +15,8 @@ pub mod api;
 pub mod description;
 pub mod instance;
 pub mod state;
+#[cfg(test)]
+mod tests;
 
 pub use fmi_sys::fmi2 as sys;
 use serde::de::DeserializeOwned;

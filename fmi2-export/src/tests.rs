@@ -1,0 +1,200 @@
+//! The export layer on a tiny model of its own, through the C entry points' bodies (`api::*`)
+//! as a master would call them: the state table, misuse, the instance and state registries,
+//! state round trips.
+
+use std::ffi::CString;
+use std::ptr::{null, null_mut};
+
+use serde::{Deserialize, Serialize};
+
+use crate::units::DIMENSIONLESS;
+use crate::{api, sys, Access, Model, ModelInfo, Variable};
+
+/// ẋ = k·u, y = x: an integrator with one parameter, one input and one output.
+#[derive(Debug, Clone)]
+struct Integrator {
+    x: f64,
+    k: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct Params {
+    k: f64,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params { k: 2.0 }
+    }
+}
+
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
+struct Inputs {
+    u: f64,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Outputs {
+    y: f64,
+}
+
+static VARIABLES: [Variable<Integrator>; 3] = [
+    crate::real_parameter!(0, "k", k, DIMENSIONLESS, "Gain"),
+    crate::real_input!(1, "u", u, DIMENSIONLESS, "Input"),
+    crate::real_output!(2, "y", y, DIMENSIONLESS, discrete = false, "The integral of k·u"),
+];
+
+impl Model for Integrator {
+    type Params = Params;
+    type Inputs = Inputs;
+    type Outputs = Outputs;
+    type Memory = f64;
+    const INFO: ModelInfo = ModelInfo {
+        model_name: "Integrator",
+        model_identifier: "Integrator",
+        description: "test model",
+        author: "tests",
+        version: "1",
+        can_handle_variable_communication_step_size: true,
+        outputs_depend_on_inputs: false,
+        default_start: 0.0,
+        default_stop: 1.0,
+        default_step: 0.1,
+        documentation_html: "",
+    };
+    fn variables() -> &'static [Variable<Self>] {
+        &VARIABLES
+    }
+    fn build(p: &Params, _start: f64) -> Result<Self, String> {
+        if p.k.abs() > 10.0 {
+            return Err(format!("parameter `k` = {} must be within ±10", p.k));
+        }
+        Ok(Integrator { x: 0.0, k: p.k })
+    }
+    fn outputs(&mut self, _: &Inputs, _: f64, _: bool) -> Result<Outputs, String> {
+        Ok(Outputs { y: self.x })
+    }
+    fn do_step(&mut self, i: &Inputs, _: f64, h: f64) -> Result<(), String> {
+        self.x += self.k * i.u * h;
+        Ok(())
+    }
+    fn memory(&self) -> f64 {
+        self.x
+    }
+    fn restore(p: &Params, s: f64, x: f64) -> Result<Self, String> {
+        Self::build(p, s).map(|m| Integrator { x, ..m })
+    }
+}
+
+type M = Integrator;
+const OK: sys::fmi2Status = sys::fmi2Status_fmi2OK;
+const ERROR: sys::fmi2Status = sys::fmi2Status_fmi2Error;
+
+fn callbacks() -> sys::fmi2CallbackFunctions {
+    sys::fmi2CallbackFunctions {
+        logger: None,
+        allocateMemory: None,
+        freeMemory: None,
+        stepFinished: None,
+        componentEnvironment: null_mut(),
+    }
+}
+
+fn instantiate(cb: &sys::fmi2CallbackFunctions) -> sys::fmi2Component {
+    let name = CString::new("i").unwrap();
+    let guid = CString::new(crate::description::guid::<M>()).unwrap();
+    unsafe { api::instantiate::<M>(name.as_ptr(), sys::fmi2Type_fmi2CoSimulation, guid.as_ptr(), null(), cb, 0, 0) }
+}
+
+fn get(c: sys::fmi2Component, vr: u32) -> (sys::fmi2Status, f64) {
+    let mut v = [f64::NAN];
+    let s = unsafe { api::get_real::<M>(c, &vr, 1, v.as_mut_ptr()) };
+    (s, v[0])
+}
+
+fn set(c: sys::fmi2Component, vr: u32, v: f64) -> sys::fmi2Status {
+    unsafe { api::set_real::<M>(c, &vr, 1, &v) }
+}
+
+fn start(c: sys::fmi2Component) {
+    unsafe {
+        assert_eq!(api::setup_experiment::<M>(c, 0, 0.0, 0.0, 0, 0.0), OK);
+        assert_eq!(api::enter_initialization_mode::<M>(c), OK);
+        assert_eq!(api::exit_initialization_mode::<M>(c), OK);
+    }
+}
+
+#[test]
+fn calls_out_of_order_are_errors_and_reset_recovers() {
+    let cb = callbacks();
+    let c = instantiate(&cb);
+    assert!(!c.is_null());
+    unsafe {
+        assert_eq!(api::do_step::<M>(c, 0.0, 0.1, 1), ERROR, "doStep before initialisation");
+        assert_eq!(api::do_step::<M>(c, 0.0, 0.1, 1), ERROR, "still in the error state");
+        assert_eq!(api::reset::<M>(c), OK);
+        start(c);
+        assert_eq!(api::enter_initialization_mode::<M>(c), ERROR, "twice");
+        assert_eq!(api::reset::<M>(c), OK);
+        start(c);
+        assert_eq!(set(c, 0, 3.0), ERROR, "a parameter after initialisation");
+        assert_eq!(api::reset::<M>(c), OK);
+        start(c);
+        assert_eq!(set(c, 1, f64::NAN), ERROR, "a NaN input");
+        assert_eq!(api::reset::<M>(c), OK);
+        start(c);
+        assert_eq!(get(c, 9).0, ERROR, "an unknown value reference");
+        api::free_instance::<M>(c);
+        api::free_instance::<M>(c); // twice: harmless
+        assert_eq!(api::do_step::<M>(c, 0.0, 0.1, 1), ERROR, "a freed instance");
+        assert_eq!(api::do_step::<M>(null_mut(), 0.0, 0.1, 1), ERROR, "NULL");
+    }
+}
+
+#[test]
+fn invalid_parameters_fail_where_the_model_is_built() {
+    let cb = callbacks();
+    let c = instantiate(&cb);
+    unsafe {
+        assert_eq!(set(c, 0, 11.0), OK, "set while instantiated; checked at the build");
+        assert_eq!(api::setup_experiment::<M>(c, 0, 0.0, 0.0, 0, 0.0), OK);
+        assert_eq!(api::enter_initialization_mode::<M>(c), ERROR);
+        api::free_instance::<M>(c);
+    }
+}
+
+#[test]
+fn states_round_trip_and_foreign_states_are_refused() {
+    let cb = callbacks();
+    let (a, b) = (instantiate(&cb), instantiate(&cb));
+    start(a);
+    start(b);
+    unsafe {
+        assert_eq!(set(a, 1, 1.0), OK);
+        assert_eq!(api::do_step::<M>(a, 0.0, 0.5, 1), OK);
+        let mut state: sys::fmi2FMUstate = null_mut();
+        assert_eq!(api::get_fmu_state::<M>(a, &mut state), OK);
+        assert_eq!(api::do_step::<M>(a, 0.5, 0.5, 1), OK);
+        assert_eq!(get(a, 2), (OK, 2.0));
+        // Restored into another instance: it continues from x = 1 at t = 0.5.
+        assert_eq!(api::set_fmu_state::<M>(b, state), OK);
+        assert_eq!(get(b, 2), (OK, 1.0));
+        let mut size = 0usize;
+        assert_eq!(api::serialized_fmu_state_size::<M>(b, state, &mut size), OK);
+        let mut bytes = vec![0 as sys::fmi2Byte; size];
+        assert_eq!(api::serialize_fmu_state::<M>(b, state, bytes.as_mut_ptr(), size), OK);
+        let mut copy: sys::fmi2FMUstate = null_mut();
+        assert_eq!(api::deserialize_fmu_state::<M>(b, bytes.as_ptr(), size, &mut copy), OK);
+        assert_eq!(api::set_fmu_state::<M>(a, copy), OK);
+        assert_eq!(get(a, 2), (OK, 1.0));
+        // A pointer that is not a live state of this library.
+        let mut fake = 0u64;
+        assert_eq!(api::set_fmu_state::<M>(a, &mut fake as *mut u64 as sys::fmi2FMUstate), ERROR);
+        assert_eq!(api::free_fmu_state::<M>(b, &mut state), OK);
+        assert!(state.is_null());
+        assert_eq!(api::reset::<M>(b), OK);
+        assert_eq!(api::free_fmu_state::<M>(b, &mut copy), OK);
+        api::free_instance::<M>(a);
+        api::free_instance::<M>(b);
+    }
+}
