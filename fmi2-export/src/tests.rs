@@ -8,7 +8,7 @@ use std::ptr::{null, null_mut};
 use serde::{Deserialize, Serialize};
 
 use crate::units::DIMENSIONLESS;
-use crate::{api, sys, Access, Model, ModelInfo, Variable};
+use crate::{api, sys, Model, ModelInfo, Variable};
 
 /// ẋ = k·u, y = x: an integrator with one parameter, one input and one output.
 #[derive(Debug, Clone)]
