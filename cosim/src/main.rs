@@ -108,15 +108,8 @@ struct RunArgs {
     /// Feedback mode: full-state, difference, polynomial or kalman.
     #[arg(long, value_parser = parse_feedback)]
     feedback: Option<Feedback>,
-    /// Measurement noise σ_n on depth [m] and pitch [rad].
-    #[arg(long)]
-    sigma: Option<f64>,
-    /// Seed of the sensor noise.
-    #[arg(long)]
-    seed: Option<u64>,
-    /// Simulated time [s].
-    #[arg(long)]
-    duration: Option<f64>,
+    #[command(flatten)]
+    one: OneRun,
     /// Samples between computing a command and applying it.
     #[arg(long)]
     delay_steps: Option<usize>,
@@ -170,6 +163,13 @@ struct PlantArgs {
     /// The thrust table (CSV with the columns t, T_vf, T_vr; the first row at t = 0).
     #[arg(long, value_name = "F.csv")]
     thrust: PathBuf,
+    #[command(flatten)]
+    one: OneRun,
+}
+
+/// The flags of one run that override its scenario.
+#[derive(Args)]
+struct OneRun {
     /// Measurement noise σ_n on depth [m] and pitch [rad].
     #[arg(long)]
     sigma: Option<f64>,
@@ -179,6 +179,20 @@ struct PlantArgs {
     /// Simulated time [s].
     #[arg(long)]
     duration: Option<f64>,
+}
+
+impl OneRun {
+    fn apply(&self, s: &mut Scenario) {
+        if let Some(sigma) = self.sigma {
+            s.set_sigma(sigma);
+        }
+        if let Some(seed) = self.seed {
+            s.plant.seed = seed;
+        }
+        if let Some(d) = self.duration {
+            s.run.duration = d;
+        }
+    }
 }
 
 #[derive(Args)]
@@ -252,15 +266,7 @@ fn run(args: RunArgs) -> Result<(), Error> {
     if let Some(f) = args.feedback {
         s.set_feedback(f);
     }
-    if let Some(sigma) = args.sigma {
-        s.set_sigma(sigma);
-    }
-    if let Some(seed) = args.seed {
-        s.plant.seed = seed;
-    }
-    if let Some(d) = args.duration {
-        s.run.duration = d;
-    }
+    args.one.apply(&mut s);
     if let Some(d) = args.delay_steps {
         s.run.delay_steps = d;
     }
@@ -381,15 +387,7 @@ fn merge_cmd(args: MergeArgs) -> Result<(), Error> {
 
 fn plant_cmd(args: PlantArgs) -> Result<(), Error> {
     let mut s = base_scenario(&args.common)?;
-    if let Some(sigma) = args.sigma {
-        s.set_sigma(sigma);
-    }
-    if let Some(seed) = args.seed {
-        s.plant.seed = seed;
-    }
-    if let Some(d) = args.duration {
-        s.run.duration = d;
-    }
+    args.one.apply(&mut s);
     s.validate()?;
     let table = open_loop::read_thrust_table(&args.thrust)?;
     let rows = match Runner::new(&args.common)? {

@@ -52,8 +52,26 @@ struct Overrides {
     port_offset: u16,
 }
 
+/// Why a command failed: invalid input (exit status 2; nothing ran) or a failure while running
+/// (exit status 1). The kind is decided where the error arises, never from its words.
+enum Failure {
+    Invalid(String),
+    Failed(String),
+}
+
+impl From<String> for Failure {
+    fn from(e: String) -> Self {
+        Failure::Failed(e)
+    }
+}
+
 impl Overrides {
-    fn load(&self) -> Result<System, String> {
+    /// The system file with the flags applied, validated.
+    fn load(&self) -> Result<System, Failure> {
+        self.read().map_err(Failure::Invalid)
+    }
+
+    fn read(&self) -> Result<System, String> {
         let mut s = System::from_file(&self.system)?;
         if let Some(m) = self.mode {
             s.mode = m;
@@ -182,7 +200,7 @@ fn parse_mode(s: &str) -> Result<Mode, String> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Cmd::Node { system, node, config, join, report } => (|| {
+        Cmd::Node { system, node, config, join, report } => (|| -> Result<(), Failure> {
             let s = system.load()?;
             eprintln!("[{node}] {}", s.describe());
             let options = node::NodeOptions { join, zenoh_config: config };
@@ -190,7 +208,7 @@ fn main() -> ExitCode {
             if let (Some(path), Ok(r)) = (&report, &r) {
                 cosim::output::write_json(path, r).map_err(|e| e.to_string())?;
             }
-            r.map(|_| ())
+            Ok(r.map(|_| ())?)
         })(),
         Cmd::Run { system, out } => system.load().and_then(|s| {
             let r = run::run(&s, &out)?;
@@ -208,7 +226,7 @@ fn main() -> ExitCode {
             println!("{}", serde_json::to_string_pretty(&r.latency).expect("serialises"));
             Ok(())
         }),
-        Cmd::Router { config, listen, duration } => (|| {
+        Cmd::Router { config, listen, duration } => (|| -> Result<(), Failure> {
             let config = match config {
                 Some(path) => {
                     zenoh::Config::from_file(&path).map_err(|e| format!("zenoh config {}: {e}", path.display()))?
@@ -233,14 +251,14 @@ fn main() -> ExitCode {
         Cmd::Study { system, latency, sigma, seeds, jitter, loss, shard, resume, out } => system.load().and_then(|s| {
             for (flag, values) in [("--latency", &latency), ("--jitter", &jitter)] {
                 if values.is_empty() || values.iter().any(|l| !(l.is_finite() && *l >= 0.0)) {
-                    return Err(format!("invalid system: {flag} needs finite values >= 0"));
+                    return Err(Failure::Invalid(format!("{flag} needs finite values >= 0")));
                 }
             }
             if loss.is_empty() || loss.iter().any(|l| !(0.0..1.0).contains(l)) {
-                return Err("invalid system: --loss needs values in [0, 1)".into());
+                return Err(Failure::Invalid("--loss needs values in [0, 1)".into()));
             }
             if seeds == 0 {
-                return Err("invalid system: --seeds must be at least 1".into());
+                return Err(Failure::Invalid("--seeds must be at least 1".into()));
             }
             let text = toml::to_string(&s).map_err(|e| e.to_string())?;
             let grid = study::StudyGrid {
@@ -255,17 +273,21 @@ fn main() -> ExitCode {
             println!("{ran} runs done; written to {}", out.join("study.csv").display());
             Ok(())
         }),
-        Cmd::Merge { dirs, out } => {
-            study::merge(&dirs, &out).map(|n| println!("{n} runs written to {}", out.join("study.csv").display()))
-        }
-        Cmd::Bench { system, out } => system.load().and_then(|s| bench::bench(&s, &out)),
-        Cmd::Pong { listen, seconds } => bench::pong(&listen, seconds),
+        Cmd::Merge { dirs, out } => study::merge(&dirs, &out)
+            .map(|n| println!("{n} runs written to {}", out.join("study.csv").display()))
+            .map_err(Failure::Invalid),
+        Cmd::Bench { system, out } => system.load().and_then(|s| Ok(bench::bench(&s, &out)?)),
+        Cmd::Pong { listen, seconds } => bench::pong(&listen, seconds).map_err(Failure::Failed),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
+        Err(Failure::Invalid(e)) => {
             eprintln!("error: {e}");
-            ExitCode::from(if e.starts_with("invalid system") || e.starts_with("cannot read system") { 2 } else { 1 })
+            ExitCode::from(2)
+        }
+        Err(Failure::Failed(e)) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
         }
     }
 }
