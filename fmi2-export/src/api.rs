@@ -32,19 +32,24 @@ fn is_live(c: fmi2Component) -> bool {
 
 /// The FMU states this library handed out and has not freed. A state pointer from another
 /// FMU (or a freed one) is refused instead of being reinterpreted as ours.
-fn live_states() -> &'static Mutex<HashSet<usize>> {
-    static LIVE: OnceLock<Mutex<HashSet<usize>>> = OnceLock::new();
+/// Live FMU states by (model type, address): a state is only ever taken for the model that
+/// made it, even in a binary that links several models.
+fn live_states() -> &'static Mutex<HashSet<(std::any::TypeId, usize)>> {
+    static LIVE: OnceLock<Mutex<HashSet<(std::any::TypeId, usize)>>> = OnceLock::new();
     LIVE.get_or_init(|| Mutex::new(HashSet::new()))
 }
 
-fn check_state(state: fmi2FMUstate) -> Result<(), String> {
+const NOT_OURS: &str = "FMUstate was not made by this FMU's fmi2GetFMUstate or fmi2DeSerializeFMUstate, or is freed";
+
+fn check_state<M: Model>(state: fmi2FMUstate) -> Result<(), String> {
     if state.is_null() {
         return Err("FMUstate is NULL".into());
     }
-    if live_states().lock().map(|s| s.contains(&(state as usize))).unwrap_or(false) {
+    let key = (std::any::TypeId::of::<M>(), state as usize);
+    if live_states().lock().map(|s| s.contains(&key)).unwrap_or(false) {
         Ok(())
     } else {
-        Err("FMUstate was not made by this FMU's fmi2GetFMUstate or fmi2DeSerializeFMUstate, or is freed".into())
+        Err(NOT_OURS.into())
     }
 }
 
@@ -52,9 +57,21 @@ fn check_state(state: fmi2FMUstate) -> Result<(), String> {
 fn register_state<M: Model>(core: Core<M>) -> fmi2FMUstate {
     let state = Box::into_raw(Box::new(core)) as fmi2FMUstate;
     if let Ok(mut s) = live_states().lock() {
-        s.insert(state as usize);
+        s.insert((std::any::TypeId::of::<M>(), state as usize));
     }
     state
+}
+
+/// Takes a state out of the registry, checking and removing under one lock, so two frees of
+/// one state cannot both pass.
+fn unregister_state<M: Model>(state: fmi2FMUstate) -> Result<(), String> {
+    let key = (std::any::TypeId::of::<M>(), state as usize);
+    let removed = live_states().lock().map(|mut s| s.remove(&key)).unwrap_or(false);
+    if removed {
+        Ok(())
+    } else {
+        Err(NOT_OURS.into())
+    }
 }
 
 /// Runs `body` on the instance behind `c`; a failure is logged and becomes fmi2Error (the
@@ -475,7 +492,7 @@ pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate
             if existing.is_null() {
                 *state = register_state(i.core.clone());
             } else {
-                check_state(existing)?;
+                check_state::<M>(existing)?;
                 // SAFETY: a live state of this library is a Box<Core<M>> (one model per library).
                 *(existing as *mut Core<M>) = i.core.clone();
             }
@@ -494,7 +511,7 @@ pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate
 pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, Function::SetFMUstate, |i| {
-            check_state(state)?;
+            check_state::<M>(state)?;
             // SAFETY: live states are Box<Core<M>> made by get/deserialize of this FMU.
             i.core = (*(state as *const Core<M>)).clone();
             Ok(OK)
@@ -516,10 +533,7 @@ pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstat
                 return Err("the FMUstate argument is NULL".into());
             }
             if !(*state).is_null() {
-                check_state(*state)?;
-                if let Ok(mut s) = live_states().lock() {
-                    s.remove(&(*state as usize));
-                }
+                unregister_state::<M>(*state)?;
                 // SAFETY: it was live, so it is ours and freed once here.
                 drop(Box::from_raw(*state as *mut Core<M>));
                 *state = std::ptr::null_mut();
@@ -546,7 +560,7 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
             if size.is_null() {
                 return Err("size is NULL".into());
             }
-            check_state(state)?;
+            check_state::<M>(state)?;
             *size = (*(state as *const Core<M>)).serialize()?.len();
             Ok(OK)
         })
@@ -568,7 +582,7 @@ pub unsafe fn serialize_fmu_state<M: Model>(
 ) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, Function::SerializeFMUstate, |_| {
-            check_state(state)?;
+            check_state::<M>(state)?;
             let bytes = (*(state as *const Core<M>)).serialize()?;
             if bytes.len() != size {
                 return Err(format!(
@@ -604,7 +618,7 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
             let bytes = slice(buffer as *const u8, size, "serializedState")?;
             let core = Core::<M>::deserialize(bytes)?;
             let existing = *state;
-            if !existing.is_null() && check_state(existing).is_ok() {
+            if !existing.is_null() && check_state::<M>(existing).is_ok() {
                 // SAFETY: a live state of this library; reused like fmi2GetFMUstate does.
                 *(existing as *mut Core<M>) = core;
             } else {

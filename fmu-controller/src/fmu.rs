@@ -189,9 +189,15 @@ impl Model for ControllerFmu {
                 self.held = self.controller.commit().map_err(|e| e.to_string())?;
                 if !self.held.qp_converged && !self.warned {
                     self.warned = true;
+                    let p = self.controller.params();
+                    let why = match p.qp_solver {
+                        QpSolver::Hildreth => {
+                            format!("stopped at its iteration limit (qp_max_iter = {})", p.qp_max_iter)
+                        }
+                        QpSolver::ActiveSet => "found the limits inconsistent or stopped at its step limit".to_string(),
+                    };
                     self.warning = Some(format!(
-                        "the QP stopped at its iteration limit (qp_max_iter = {}) at t = {time}; the command is its best iterate clipped onto the limits (qp_converged = 0 marks each such sample; this is said once a run)",
-                        self.controller.params().qp_max_iter
+                        "the QP {why} at t = {time}; the command is its best iterate clipped onto the limits (qp_converged = 0 marks each such sample; this is said once a run)"
                     ));
                 }
             }

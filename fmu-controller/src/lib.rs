@@ -489,6 +489,8 @@ impl Controller {
     /// The command for the current sample from `inputs`. Nothing persistent changes: call
     /// [`commit`](Self::commit) once the sample is final. Allocation-free.
     pub fn evaluate(&mut self, inputs: &ControllerInputs) -> Result<ControllerOutputs, ControllerError> {
+        // A failed evaluation leaves nothing to commit (not an earlier one).
+        self.pending = None;
         inputs.validate()?;
         let (xm, x_post) = self.feedback_state(inputs);
         let prev = self.prev_xm.unwrap_or(xm);

@@ -31,8 +31,8 @@ pub fn now_ns() -> u64 {
 pub enum Endpoints<'a> {
     /// A Zenoh json5 config file (router or client mode, TLS, authentication).
     File(&'a Path),
-    /// A client of the system's router.
-    Router(&'a str),
+    /// A client of the system's router, which must answer within `timeout` seconds at start.
+    Router { endpoint: &'a str, timeout: f64 },
     /// A peer with these listen and connect endpoints.
     Peer { listen: &'a [String], connect: &'a [String] },
 }
@@ -69,15 +69,18 @@ pub fn open(endpoints: Endpoints) -> Result<Session, String> {
         Endpoints::File(path) => {
             Config::from_file(path).map_err(|e| format!("zenoh config {}: {e}", path.display()))?
         }
-        Endpoints::Router(router) => {
+        Endpoints::Router { endpoint, timeout } => {
             let mut c = Config::default();
             set(&mut c, "mode", "\"client\"".into())?;
             set(&mut c, "scouting/multicast/enabled", "false".into())?;
-            set(&mut c, "connect/endpoints", serde_json::to_string(&[router]).expect("strings serialise"))?;
-            // Keep trying while the router is away (it may start later or restart).
-            set(&mut c, "connect/timeout_ms", "-1".into())?;
-            set(&mut c, "connect/exit_on_failure", "false".into())?;
-            c
+            set(&mut c, "connect/endpoints", serde_json::to_string(&[endpoint]).expect("strings serialise"))?;
+            // At start, keep trying for `timeout` (the router may come up a little later), then
+            // fail; once connected, a client reconnects by itself after a router restart.
+            set(&mut c, "connect/timeout_ms", format!("{}", (timeout * 1000.0).round() as i64))?;
+            set(&mut c, "connect/exit_on_failure", "true".into())?;
+            return zenoh::open(c)
+                .wait()
+                .map_err(|e| format!("cannot reach the router {endpoint} within {timeout:.0} s: {e}"));
         }
         Endpoints::Peer { listen, connect } => {
             let mut c = Config::default();

@@ -344,24 +344,27 @@ impl Node {
         let mut newest: BTreeMap<String, Payload> = BTreeMap::new();
         let mut fresh: BTreeMap<String, bool> = BTreeMap::new();
         // The clock starts once sample 0 has been answered, so a slow start (sessions still
-        // meeting after the handshake) never trips the fail-safe.
+        // meeting after the handshake) never trips the fail-safe. Sample 0 is published again
+        // every 100 ms until then, in case a copy was lost (the controller answers the first
+        // it gets and steps over the rest; the recorder keeps the first).
         stamps.push(self.publish(&mut fmu, 0, 0.0)?);
         if !self.wiring.from.is_empty() {
             let timeout = Duration::from_secs_f64(self.system.input_timeout);
             let waited = Instant::now();
             loop {
-                match self.receive(timeout.saturating_sub(waited.elapsed()))? {
+                if waited.elapsed() > timeout {
+                    return Err(format!(
+                        "no answer to sample 0 within {:.0} s: is every node up?",
+                        timeout.as_secs_f64()
+                    ));
+                }
+                match self.receive(Duration::from_millis(100))? {
                     Some((source, p)) if p.seq == 0 => {
                         self.take_answer(source, p, 0, &stamps, &mut answered, &mut newest, &mut fresh);
                         break;
                     }
                     Some(_) => {}
-                    None => {
-                        return Err(format!(
-                            "no answer to sample 0 within {:.0} s: is every node up?",
-                            timeout.as_secs_f64()
-                        ))
-                    }
+                    None => stamps[0] = self.publish(&mut fmu, 0, 0.0)?,
                 }
             }
         }

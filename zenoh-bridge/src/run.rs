@@ -136,6 +136,8 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, String> {
     let recorder = Recorder::open(system, system.zenoh_config(RECORDER).as_deref())?;
     let mut children = Vec::new();
     for name in system.nodes.keys() {
+        // A report left by an earlier run in this directory must not stand in for this one's.
+        let _ = std::fs::remove_file(dir.join(format!("{name}.report.json")));
         children.push((name.clone(), spawn(&system_file, name, dir)?));
     }
     std::fs::write(
@@ -261,6 +263,7 @@ impl Recorder {
     /// for `idle`.
     pub fn collect(self, system: &System, idle: Duration) -> Record {
         let mut record = Record::default();
+        let mut seen: std::collections::HashSet<(String, u64)> = std::collections::HashSet::new();
         let mut all_reported: Option<Instant> = None;
         let linger = Duration::from_millis(300);
         loop {
@@ -269,7 +272,13 @@ impl Recorder {
                 None => idle,
             };
             match self.events.recv_timeout(wait) {
-                Ok(Event::Sample(node, p, at)) => record.samples.push((node, p, at)),
+                Ok(Event::Sample(node, p, at)) => {
+                    // A sample published again (the plant's sample 0 until it is answered) is
+                    // recorded once, at its first arrival.
+                    if seen.insert((node.clone(), p.seq)) {
+                        record.samples.push((node, p, at));
+                    }
+                }
                 Ok(Event::Report(node, r)) => {
                     record.reports.insert(node, r);
                 }

@@ -289,7 +289,7 @@ impl System {
             (&self.node(who)?.listen, &self.node(who)?.connect)
         };
         match &self.router {
-            Some(r) => Ok(Endpoints::Router(r)),
+            Some(r) => Ok(Endpoints::Router { endpoint: r, timeout: self.input_timeout }),
             None => {
                 crate::net::check_peer(who, listen, connect)?;
                 Ok(Endpoints::Peer { listen, connect })
