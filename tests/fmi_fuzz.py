@@ -217,6 +217,13 @@ class Walk:
             inst.time = t + h
         return status
 
+    def transition(self, inst, name, after, must_fail=False):
+        """A state-changing call; on fmi2OK the instance is in state `after`."""
+        status = self.call(inst, name, must_fail=must_fail)
+        if status == OK:
+            inst.stage = after
+        return status
+
     def parameter(self, inst, name):
         """A Real parameter's value, read past the walk (not a call of the walk)."""
         out = (C.c_double * 1)()
@@ -238,18 +245,12 @@ class Walk:
                     value = self.rng.choice([0, 1, 2, 3, 5, 8, 80, -1, 7, 600, 2**31 - 1])
                     return self.call(inst, "SetInteger", (C.c_uint * 1)(vr), 1, (C.c_int * 1)(value))
                 return self.set_reals(inst, [vr], self.real_values(1))
-            status = self.call(inst, "EnterInitializationMode")
-            if status == OK:
-                inst.stage = INIT
-            return status
+            return self.transition(inst, "EnterInitializationMode", INIT)
         if inst.stage == INIT:
             if r < 0.3:
                 vrs = f.refs("input", "Real")
                 return self.set_reals(inst, vrs, [self.rng.uniform(-1, 2) for _ in vrs])
-            status = self.call(inst, "ExitInitializationMode")
-            if status == OK:
-                inst.stage = STEPPING
-            return status
+            return self.transition(inst, "ExitInitializationMode", STEPPING)
         if inst.stage == STEPPING:
             if r < 0.35:
                 vrs = f.refs("input", "Real")
@@ -261,10 +262,7 @@ class Walk:
                 return self.step(inst, self.rng.choice([0.1, 0.1, 0.1, 0.05, 0.025]))
             if r < 0.95:
                 return self.state_round_trip(inst)
-            status = self.call(inst, "Terminate")
-            if status == OK:
-                inst.stage = TERMINATED
-            return status
+            return self.transition(inst, "Terminate", TERMINATED)
         # Terminated or failed: read what may be read, or start over.
         if r < 0.3:
             return self.get_reals(inst, f.refs("output", "Real"))[0]
@@ -296,10 +294,7 @@ class Walk:
         if 6 <= r <= 8:   # a transition, perhaps from the wrong state
             name, allowed, after = [("EnterInitializationMode", INSTANTIATED, INIT), ("ExitInitializationMode", INIT, STEPPING),
                                     ("Terminate", STEPPING, TERMINATED)][r - 6]
-            status = self.call(inst, name, must_fail=inst.stage != allowed)
-            if status == OK:
-                inst.stage = after
-            return status
+            return self.transition(inst, name, after, must_fail=inst.stage != allowed)
         if r == 9:   # an FMU state of the other FMU, or a pointer that was never a state
             others = [s for i in self.instances if i.fmu is not f for s in i.states]
             foreign = others[0] if others else C.c_void_p(id(self) | 0x10)

@@ -336,7 +336,8 @@ impl Node {
     fn realtime_clocked(&mut self) -> Result<(), String> {
         let (n, dt, speed) = (self.system.samples() as u64, self.system.step, self.system.speed);
         let config = self.system.node(&self.name)?.clone();
-        let mut conditions = Conditions::new(&config.receive, self.system.seed ^ hash(&self.name));
+        let mut conditions =
+            Conditions::new(&config.receive, self.system.seed ^ cosim::shard::fnv(self.name.as_bytes()));
         let mut fmu = self.start_fmu(0.0)?;
         let period = Duration::from_secs_f64(dt / speed);
         let mut stamps: Vec<u64> = Vec::with_capacity(n as usize + 1);
@@ -484,7 +485,8 @@ impl Node {
     fn realtime_driven(&mut self) -> Result<(), String> {
         let (n, dt) = (self.system.samples() as u64, self.system.step);
         let config = self.system.node(&self.name)?.clone();
-        let mut conditions = Conditions::new(&config.receive, self.system.seed ^ hash(&self.name));
+        let mut conditions =
+            Conditions::new(&config.receive, self.system.seed ^ cosim::shard::fnv(self.name.as_bytes()));
         let timeout = Duration::from_secs_f64(self.system.input_timeout);
         let mut fmu: Option<FmuInstance> = None;
         let mut next: u64 = 0;
@@ -534,10 +536,6 @@ impl Node {
 
 /// How long `receive` polls before it blocks.
 const SPIN: Duration = Duration::from_micros(300);
-
-fn hash(s: &str) -> u64 {
-    s.bytes().fold(0xcbf29ce484222325, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3))
-}
 
 /// A parameter from the system file: integers and floats as they are, the feedback mode also
 /// by name.
