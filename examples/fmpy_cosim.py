@@ -52,6 +52,11 @@ class Unit:
     def refs(self, names):
         return [self.variables[n].valueReference for n in names]
 
+    def names(self, causality, type_=None):
+        """The variables of one causality (and type), in the order of the model description."""
+        return [v.name for v in self.description.modelVariables
+                if v.causality == causality and type_ in (None, v.type)]
+
     def set(self, name, value):
         v = self.variables[name]
         if v.type == "Integer":
@@ -76,31 +81,35 @@ def cosimulate(plant_fmu, controller_fmu, feedback="polynomial", sigma=0.0, seed
         "sigma_z_model": max(sigma, KALMAN_SIGMA_FLOOR),
         "sigma_theta_model": max(sigma, KALMAN_SIGMA_FLOOR),
         **(controller_parameters or {})})
+    # The wiring: each controller input from a plant output or a constant. Full-state feedback
+    # gets the true depth and pitch; the other modes get the sensor's.
+    measured = {"z": "z", "theta": "theta"} if feedback == "full-state" else {"z": "z_meas", "theta": "theta_meas"}
+    wiring = {"z_meas": measured["z"], "theta_meas": measured["theta"], "w_meas": "w", "q_meas": "q"}
+    constants = {"z_ref": z_ref, "theta_ref": theta_ref}
     try:
-        p_out = plant.refs(["z", "w", "theta", "q", "z_meas", "theta_meas"])
-        p_in = plant.refs(["T_vf", "T_vr"])
-        c_in = controller.refs(["z_meas", "theta_meas", "w_meas", "q_meas", "z_ref", "theta_ref"])
-        c_out = controller.refs(["T_vf", "T_vr", "dT_vf", "dT_vr"])
-        c_iter = controller.refs(["qp_iterations"])
+        # Every variable list comes from the model descriptions, in their order.
+        plant_outputs, plant_inputs = plant.names("output"), plant.names("input")
+        controller_inputs = controller.names("input")
+        controller_outputs = controller.names("output", "Real")
+        controller_counts = controller.names("output", "Integer")
+        p_out, p_in = plant.refs(plant_outputs), plant.refs(plant_inputs)
+        c_in, c_out = controller.refs(controller_inputs), controller.refs(controller_outputs)
+        c_count = controller.refs(controller_counts)
         u_start = (controller_parameters or {}).get("u_start", 0.0)
         in_flight = []
         rows = []
         n = round(duration / dt)
         for k in range(n + 1):
             t = k * dt
-            z, w, theta, q, z_meas, theta_meas = plant.fmu.getReal(p_out)
-            if feedback == "full-state":   # full-state feedback gets the true depth and pitch
-                z_in, theta_in = z, theta
-            else:
-                z_in, theta_in = z_meas, theta_meas
-            controller.fmu.setReal(c_in, [z_in, theta_in, w, q, z_ref, theta_ref])
-            t_vf, t_vr, dt_vf, dt_vr = controller.fmu.getReal(c_out)
-            iterations = controller.fmu.getInteger(c_iter)[0]
-            rows.append(dict(zip(COLUMNS, [t, z, w, theta, q, z_meas, theta_meas, z_ref, theta_ref,
-                                           t_vf, t_vr, dt_vf, dt_vr, iterations])))
+            y = dict(zip(plant_outputs, plant.fmu.getReal(p_out)))
+            controller.fmu.setReal(c_in, [y[wiring[n]] if n in wiring else constants[n] for n in controller_inputs])
+            u = dict(zip(controller_outputs, controller.fmu.getReal(c_out)))
+            u.update(zip(controller_counts, controller.fmu.getInteger(c_count)))
+            row = {"t": t, **y, **constants, **u}
+            rows.append({c: row[c] for c in COLUMNS})
             if k == n:
                 break
-            in_flight.append([t_vf, t_vr])
+            in_flight.append([u[name] for name in plant_inputs])   # the commands named as the plant's inputs
             applied = in_flight.pop(0) if len(in_flight) > delay_steps else [u_start, u_start]
             plant.fmu.setReal(p_in, applied)
             plant.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=dt)

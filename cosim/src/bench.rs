@@ -8,6 +8,7 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
+use fmu_controller::Choice;
 use fmu_controller::{Controller, ControllerInputs, Feedback, QpSolver};
 use serde::Serialize;
 
@@ -122,7 +123,7 @@ pub fn run(base: &Scenario, passes: usize) -> Result<Report, Error> {
             let inputs = record(base, feedback, sigma)?;
             let cell = by_sigma.entry(key.to_string()).or_default();
             let mut commands = Vec::new();
-            for solver in QpSolver::ALL {
+            for &solver in QpSolver::ALL {
                 let (figures, c) = replay(base, feedback, sigma, solver, &inputs, passes)?;
                 cell.insert(solver.name().to_string(), serde_json::to_value(figures).expect("figures serialise"));
                 commands.push(c);

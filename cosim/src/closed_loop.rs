@@ -109,6 +109,30 @@ pub struct Row {
     pub qp_converged: bool,
 }
 
+impl Row {
+    /// The row at time `t` from the plant's outputs, the set-points `[z_ref, theta_ref]` and
+    /// the controller's command.
+    pub fn new(t: f64, o: &PlantOutputs, reference: [f64; 2], c: &ControllerOutputs) -> Self {
+        Row {
+            t,
+            z: o.z,
+            w: o.w,
+            theta: o.theta,
+            q: o.q,
+            z_meas: o.z_meas,
+            theta_meas: o.theta_meas,
+            z_ref: reference[0],
+            theta_ref: reference[1],
+            T_vf: c.T_vf,
+            T_vr: c.T_vr,
+            dT_vf: c.dT_vf,
+            dT_vr: c.dT_vr,
+            qp_iterations: c.qp_iterations,
+            qp_converged: c.qp_converged,
+        }
+    }
+}
+
 fn converged() -> bool {
     true
 }
@@ -137,23 +161,7 @@ pub fn run(s: &Scenario, plant: &mut dyn PlantUnit, controller: &mut dyn Control
         let o = plant.outputs().map_err(plant_err)?;
         controller.set_inputs(&wire(&o, s.controller.feedback, s.run.z_ref, s.run.theta_ref)).map_err(ctl_err)?;
         let c = controller.outputs().map_err(ctl_err)?;
-        rows.push(Row {
-            t,
-            z: o.z,
-            w: o.w,
-            theta: o.theta,
-            q: o.q,
-            z_meas: o.z_meas,
-            theta_meas: o.theta_meas,
-            z_ref: s.run.z_ref,
-            theta_ref: s.run.theta_ref,
-            T_vf: c.T_vf,
-            T_vr: c.T_vr,
-            dT_vf: c.dT_vf,
-            dT_vr: c.dT_vr,
-            qp_iterations: c.qp_iterations,
-            qp_converged: c.qp_converged,
-        });
+        rows.push(Row::new(t, &o, [s.run.z_ref, s.run.theta_ref], &c));
         if k == n {
             break;
         }

@@ -3,7 +3,6 @@
 
 pub mod bench;
 pub mod closed_loop;
-pub mod fmu_host;
 pub mod open_loop;
 pub mod output;
 pub mod paper;

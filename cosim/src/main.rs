@@ -10,6 +10,7 @@ use cosim::scenario::Scenario;
 use cosim::sweep::{self, Grid};
 use cosim::via_fmu::FmuPair;
 use cosim::{open_loop, output, plot, run_in_process, shard, summarize, Error};
+use fmu_controller::Choice;
 use fmu_controller::{Feedback, QpSolver};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -71,7 +72,7 @@ struct Common {
     #[arg(long, value_name = "DIR", default_value = "target/fmu")]
     fmu_dir: PathBuf,
     /// QP solver for the thrust limits: hildreth (the paper's) or active-set (exact).
-    #[arg(long, value_parser = parse_qp_solver)]
+    #[arg(long, value_parser = QpSolver::parse_name)]
     qp_solver: Option<QpSolver>,
 }
 
@@ -106,7 +107,7 @@ struct RunArgs {
     #[command(flatten)]
     common: Common,
     /// Feedback mode: full-state, difference, polynomial or kalman.
-    #[arg(long, value_parser = parse_feedback)]
+    #[arg(long, value_parser = Feedback::parse_name)]
     feedback: Option<Feedback>,
     #[command(flatten)]
     one: OneRun,
@@ -199,15 +200,6 @@ impl OneRun {
 struct PaperArgs {
     #[command(flatten)]
     common: Common,
-}
-
-fn parse_feedback(s: &str) -> Result<Feedback, String> {
-    Feedback::from_name(s)
-        .ok_or_else(|| format!("unknown feedback mode `{s}` (expected full-state, difference, polynomial or kalman)"))
-}
-
-fn parse_qp_solver(s: &str) -> Result<QpSolver, String> {
-    QpSolver::from_name(s).ok_or_else(|| format!("unknown QP solver `{s}` (expected hildreth or active-set)"))
 }
 
 fn base_scenario(c: &Common) -> Result<Scenario, Error> {
@@ -416,7 +408,7 @@ fn bench_cmd(args: BenchArgs) -> Result<(), Error> {
     println!("{:<11} {:>5} {:>10} {:>8} {:>8} {:>8} {:>6}", "mode", "σ_n", "solver", "median", "p90", "p99", "active");
     for (mode, by_sigma) in &report {
         for (sigma, cell) in by_sigma {
-            for solver in QpSolver::ALL {
+            for &solver in QpSolver::ALL {
                 let f = &cell[solver.name()];
                 println!(
                     "{mode:<11} {sigma:>5} {:>10} {:>6.2}µs {:>6.2}µs {:>6.2}µs {:>6}",

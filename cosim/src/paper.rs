@@ -5,6 +5,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
+use fmu_controller::Choice;
 use fmu_controller::Feedback;
 
 use crate::closed_loop::Row;

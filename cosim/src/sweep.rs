@@ -1,5 +1,6 @@
 //! The σ-vs-noise study: one run per (feedback, σ_n, delay, seed), in parallel on all cores.
 
+use fmu_controller::Choice;
 use fmu_controller::Feedback;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -208,14 +209,7 @@ pub fn parse_sigma_list(text: &str) -> Result<Vec<f64>, String> {
 
 /// Parses a comma-separated list of feedback mode names.
 pub fn parse_feedback_list(text: &str) -> Result<Vec<Feedback>, String> {
-    text.split(',')
-        .map(|s| {
-            let s = s.trim();
-            Feedback::from_name(s).ok_or_else(|| {
-                format!("unknown feedback mode `{s}` (expected full-state, difference, polynomial or kalman)")
-            })
-        })
-        .collect()
+    text.split(',').map(|s| Feedback::parse_name(s.trim())).collect()
 }
 
 /// Parses a comma-separated list of delays in samples.

@@ -11,7 +11,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::{Mutex, OnceLock};
 
 use crate::description;
-use crate::instance::{Core, Instance};
+use crate::instance::{Core, Instance, LogCategory};
 use crate::state::{Function, Stage};
 use crate::sys::{self, fmi2Boolean, fmi2Component, fmi2FMUstate, fmi2Status, fmi2ValueReference};
 use crate::Model;
@@ -108,7 +108,11 @@ unsafe fn with_instance<M: Model>(
         Err(_) => {
             // A panic is a bug in the model; the instance cannot be trusted any more.
             let _ = catch_unwind(AssertUnwindSafe(|| {
-                instance.log(FATAL, 0, &format!("{function_name}: internal error (panic); the instance is unusable"))
+                instance.log(
+                    FATAL,
+                    LogCategory::Error,
+                    &format!("{function_name}: internal error (panic); the instance is unusable"),
+                )
             }));
             instance.core.stage = Stage::Error;
             FATAL
@@ -645,7 +649,11 @@ pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, 
                 *value = if i.core.stage == Stage::Error { ERROR } else { OK };
                 return Ok(OK);
             }
-            i.log(DISCARD, 1, &format!("fmi2GetStatus: status kind {kind} is not available (no asynchronous steps)"));
+            i.log(
+                DISCARD,
+                LogCategory::Warning,
+                &format!("fmi2GetStatus: status kind {kind} is not available (no asynchronous steps)"),
+            );
             Ok(DISCARD)
         })
     }
@@ -665,7 +673,7 @@ pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusK
                 *value = i.core.time;
                 return Ok(OK);
             }
-            i.log(DISCARD, 1, &format!("fmi2GetRealStatus: status kind {kind} is not available"));
+            i.log(DISCARD, LogCategory::Warning, &format!("fmi2GetRealStatus: status kind {kind} is not available"));
             Ok(DISCARD)
         })
     }
@@ -690,7 +698,7 @@ pub unsafe fn get_boolean_status<M: Model>(
                 *value = 0;
                 return Ok(OK);
             }
-            i.log(DISCARD, 1, &format!("fmi2GetBooleanStatus: status kind {kind} is not available"));
+            i.log(DISCARD, LogCategory::Warning, &format!("fmi2GetBooleanStatus: status kind {kind} is not available"));
             Ok(DISCARD)
         })
     }
@@ -706,7 +714,7 @@ pub unsafe fn get_boolean_status<M: Model>(
 pub unsafe fn no_status<M: Model>(c: fmi2Component, function: &'static str, kind: sys::fmi2StatusKind) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, Function::Other(function), |i| {
-            i.log(DISCARD, 1, &format!("{function}: status kind {kind} is not available"));
+            i.log(DISCARD, LogCategory::Warning, &format!("{function}: status kind {kind} is not available"));
             Ok(DISCARD)
         })
     }

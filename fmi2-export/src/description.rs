@@ -19,7 +19,7 @@ use crate::{Access, Model, Quantity};
 /// and each variable's name, reference and kind), so a stale XML is caught at instantiation.
 pub fn guid<M: Model>() -> String {
     let mut text = format!("{}|{}|{}", M::INFO.model_identifier, M::INFO.model_name, M::INFO.version);
-    for v in M::variables() {
+    for (vr, v) in crate::numbered::<M>() {
         let kind = match v.access {
             Access::RealParameter { .. } => "rp",
             Access::IntegerParameter { .. } => "ip",
@@ -27,7 +27,7 @@ pub fn guid<M: Model>() -> String {
             Access::RealOutput { .. } => "ro",
             Access::IntegerOutput { .. } => "io",
         };
-        text.push_str(&format!("|{}:{}:{}", v.name, v.value_reference, kind));
+        text.push_str(&format!("|{}:{}:{}", v.name, vr, kind));
     }
     // Two FNV-1a passes with different offsets give 128 bits.
     let fnv = |offset: u64| text.bytes().fold(offset, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3));
@@ -100,7 +100,7 @@ fn type_definitions(qs: &[&'static Quantity]) -> schema::TypeDefinitions {
     }
 }
 
-fn scalar_variable<M: Model>(v: &crate::Variable<M>) -> schema::ScalarVariable {
+fn scalar_variable<M: Model>(value_reference: u32, v: &crate::Variable<M>) -> schema::ScalarVariable {
     use schema::{Causality, Initial, Variability};
     let params = M::Params::default();
     let inputs = M::Inputs::default();
@@ -134,7 +134,7 @@ fn scalar_variable<M: Model>(v: &crate::Variable<M>) -> schema::ScalarVariable {
     };
     schema::ScalarVariable {
         name: v.name.to_string(),
-        value_reference: v.value_reference,
+        value_reference,
         description: Some(v.description.to_string()),
         causality,
         variability: Some(variability),
@@ -207,7 +207,9 @@ pub fn model_description_xml<M: Model>() -> String {
             step_size: Some(info.default_step),
             tolerance: None,
         }),
-        model_variables: schema::ModelVariables { variables: vars.iter().map(scalar_variable).collect() },
+        model_variables: schema::ModelVariables {
+            variables: crate::numbered::<M>().map(|(vr, v)| scalar_variable(vr, v)).collect(),
+        },
         model_structure: schema::ModelStructure {
             outputs: schema::Outputs { unknowns: outputs.iter().map(|&i| unknown(i, &output_deps)).collect() },
             derivatives: schema::Derivatives::default(),
@@ -251,7 +253,7 @@ pub fn documentation_html<M: Model>() -> String {
     let params = M::Params::default();
     let inputs = M::Inputs::default();
     let mut rows = String::new();
-    for v in M::variables() {
+    for (vr, v) in crate::numbered::<M>() {
         let (causality, start) = match &v.access {
             Access::RealParameter { get, .. } => ("parameter", get(&params).to_string()),
             Access::IntegerParameter { get, .. } => ("parameter", get(&params).to_string()),
@@ -265,7 +267,7 @@ pub fn documentation_html<M: Model>() -> String {
         });
         rows.push_str(&format!(
             "<tr><td><code>{}</code></td><td>{}</td><td>{causality}</td><td>{kind}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
-            escape(v.name), v.value_reference, escape(&unit), escape(&start), escape(v.description)
+            escape(v.name), vr, escape(&unit), escape(&start), escape(v.description)
         ));
     }
     format!(

@@ -100,7 +100,7 @@ impl<M: Model> Core<M> {
         let needs_model = matches!(saved.stage, Stage::Stepping | Stage::Terminated);
         let model = match saved.memory {
             // Restoring validates the parameters like the API does and rebuilds derived data.
-            Some(memory) => Some(M::restore(&saved.params, saved.start_time, memory)?),
+            Some(memory) => Some(M::restore(&saved.params, saved.start_time, memory).map_err(|e| e.to_string())?),
             None if needs_model => {
                 return Err(format!("serialised state in stage {:?} has no model memory", saved.stage))
             }
@@ -126,7 +126,16 @@ impl<M: Model> Default for Core<M> {
     }
 }
 
-/// Log categories declared in the model description, in this order.
+/// The log categories of the model description. A message's category is one of these; its
+/// position in [`LOG_CATEGORIES`] is the enum's value.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LogCategory {
+    Error = 0,
+    Warning = 1,
+    Calls = 2,
+}
+
+/// Log categories declared in the model description, in the order of [`LogCategory`].
 pub const LOG_CATEGORIES: [(&str, &str); 3] = [
     ("logStatusError", "Errors: misuse of the API, invalid parameters or inputs, failed steps"),
     ("logStatusWarning", "Warnings"),
@@ -157,7 +166,8 @@ impl<M: Model> Instance<M> {
 
     /// Sends one line to the environment's logger. Errors and warnings are always sent;
     /// other messages only while debug logging is on for their category.
-    pub fn log(&self, status: sys::fmi2Status, category: usize, message: &str) {
+    pub fn log(&self, status: sys::fmi2Status, category: LogCategory, message: &str) {
+        let category = category as usize;
         let Some(logger) = self.logger else { return };
         let is_problem = status != sys::fmi2Status_fmi2OK;
         if !(is_problem || self.logging_on && self.categories[category]) {
@@ -173,11 +183,11 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn error(&self, message: &str) {
-        self.log(sys::fmi2Status_fmi2Error, 0, message);
+        self.log(sys::fmi2Status_fmi2Error, LogCategory::Error, message);
     }
 
     pub fn trace(&self, message: &str) {
-        self.log(sys::fmi2Status_fmi2OK, 2, message);
+        self.log(sys::fmi2Status_fmi2OK, LogCategory::Calls, message);
     }
 
     pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Result<(), String> {
@@ -211,7 +221,7 @@ impl<M: Model> Instance<M> {
     fn ensure_model(&mut self) -> Result<&mut M, String> {
         let core = &mut self.core;
         if core.model.is_none() || core.params_dirty {
-            core.model = Some(M::build(&core.params, core.start_time)?);
+            core.model = Some(M::build(&core.params, core.start_time).map_err(|e| e.to_string())?);
             core.params_dirty = false;
             core.outputs = None;
         }
@@ -256,9 +266,9 @@ impl<M: Model> Instance<M> {
         }
         let inputs = self.core.inputs;
         let model = self.core.model.as_mut().ok_or("no model: initialisation did not complete")?;
-        model.do_step(&inputs, t, h)?;
+        model.do_step(&inputs, t, h).map_err(|e| e.to_string())?;
         if let Some(warning) = model.warning() {
-            self.log(sys::fmi2Status_fmi2Warning, 1, &format!("fmi2DoStep: {warning}"));
+            self.log(sys::fmi2Status_fmi2Warning, LogCategory::Warning, &format!("fmi2DoStep: {warning}"));
         }
         self.core.time = t + h;
         self.core.outputs = None;
@@ -267,13 +277,8 @@ impl<M: Model> Instance<M> {
     }
 
     fn variable(&self, vr: u32) -> Result<&'static Variable<M>, String> {
-        // Value references are dense and ordered in every model of this crate's users, but
-        // look up by value so a sparse table would still work.
-        let vars = M::variables();
-        vars.get(vr as usize)
-            .filter(|v| v.value_reference == vr)
-            .or_else(|| vars.iter().find(|v| v.value_reference == vr))
-            .ok_or_else(|| format!("unknown value reference {vr}"))
+        // A value reference is the variable's position in the table.
+        M::variables().get(vr as usize).ok_or_else(|| format!("unknown value reference {vr}"))
     }
 
     fn current_outputs(&mut self) -> Result<M::Outputs, String> {
@@ -289,7 +294,7 @@ impl<M: Model> Instance<M> {
         let inputs = self.core.inputs;
         let (time, inputs_set) = (self.core.time, self.core.inputs_set);
         let model = self.ensure_model()?;
-        let o = model.outputs(&inputs, time, inputs_set)?;
+        let o = model.outputs(&inputs, time, inputs_set).map_err(|e| e.to_string())?;
         self.core.outputs = Some(o);
         Ok(o)
     }
@@ -308,7 +313,7 @@ impl<M: Model> Instance<M> {
         let v = self.variable(vr)?;
         match &v.access {
             Access::IntegerParameter { get, .. } => Ok(get(&self.core.params)),
-            Access::IntegerOutput { get } => Ok(get(&self.current_outputs()?)),
+            Access::IntegerOutput { get, .. } => Ok(get(&self.current_outputs()?)),
             _ => Err(format!("`{}` (value reference {vr}) is a Real, not an Integer", v.name)),
         }
     }

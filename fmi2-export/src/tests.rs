@@ -38,10 +38,10 @@ struct Outputs {
     y: f64,
 }
 
-static VARIABLES: [Variable<Integrator>; 3] = [
-    crate::real_parameter!(0, "k", k, DIMENSIONLESS, "Gain"),
-    crate::real_input!(1, "u", u, DIMENSIONLESS, "Input"),
-    crate::real_output!(2, "y", y, DIMENSIONLESS, discrete = false, "The integral of k·u"),
+static VARIABLES: &[Variable<Integrator>] = &[
+    crate::real_parameter!(k, DIMENSIONLESS, "Gain"),
+    crate::real_input!(u, DIMENSIONLESS, "Input"),
+    crate::real_output!(y, DIMENSIONLESS, discrete = false, "The integral of k·u"),
 ];
 
 impl Model for Integrator {
@@ -49,6 +49,7 @@ impl Model for Integrator {
     type Inputs = Inputs;
     type Outputs = Outputs;
     type Memory = f64;
+    type Error = String;
     const INFO: ModelInfo = ModelInfo {
         model_name: "Integrator",
         model_identifier: "Integrator",
@@ -63,7 +64,7 @@ impl Model for Integrator {
         documentation_html: "",
     };
     fn variables() -> &'static [Variable<Self>] {
-        &VARIABLES
+        VARIABLES
     }
     fn build(p: &Params, _start: f64) -> Result<Self, String> {
         if p.k.abs() > 10.0 {
@@ -197,4 +198,52 @@ fn states_round_trip_and_foreign_states_are_refused() {
         api::free_instance::<M>(a);
         api::free_instance::<M>(b);
     }
+}
+
+#[test]
+fn value_references_are_positions_and_names_are_the_fields() {
+    let numbered: Vec<(u32, &str)> = crate::numbered::<M>().map(|(vr, v)| (vr, v.name)).collect();
+    assert_eq!(numbered, [(0, "k"), (1, "u"), (2, "y")]);
+    assert_eq!(VARIABLES[2].value_reference(), 2);
+    // A host rebuilds the outputs through the declared setter.
+    let mut o = Outputs { y: 0.0 };
+    if let crate::Access::RealOutput { set, get, .. } = &VARIABLES[2].access {
+        set(&mut o, 1.5);
+        assert_eq!(get(&o), 1.5);
+    } else {
+        panic!("y is a Real output");
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Mode {
+    Slow,
+    Fast,
+    Off,
+}
+
+impl crate::Choice for Mode {
+    const WHAT: &'static str = "mode";
+    const ALL: &'static [Self] = &[Mode::Slow, Mode::Fast, Mode::Off];
+    fn name(self) -> &'static str {
+        match self {
+            Mode::Slow => "slow",
+            Mode::Fast => "fast",
+            Mode::Off => "off",
+        }
+    }
+}
+
+#[test]
+fn a_choice_parses_names_and_indices_with_messages_listing_all() {
+    use crate::Choice;
+    assert_eq!(Mode::Off.index(), 2);
+    assert_eq!(Mode::parse_name("fast"), Ok(Mode::Fast));
+    assert_eq!(Mode::parse_index("mode", 0), Ok(Mode::Slow));
+    assert_eq!(Mode::parse_name("warp").unwrap_err(), "unknown mode `warp` (expected slow, fast or off)");
+    assert_eq!(
+        Mode::parse_index("parameter `mode`", 3).unwrap_err(),
+        "parameter `mode` = 3 is not one of 0 (slow), 1 (fast), 2 (off)"
+    );
+    assert_eq!(Mode::parse_index("mode", -1).unwrap_err(), "mode = -1 is not one of 0 (slow), 1 (fast), 2 (off)");
 }

@@ -2,6 +2,7 @@
 //! Target: under 5 µs median on the development machine (see README).
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use fmu_controller::Choice;
 use fmu_controller::{Controller, ControllerInputs, ControllerParams, Feedback};
 use fmu_plant::{Plant, PlantParams};
 
@@ -28,7 +29,7 @@ fn flown(feedback: Feedback, settle: usize) -> (Controller, ControllerInputs) {
 
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("controller_sample");
-    for feedback in Feedback::ALL {
+    for &feedback in Feedback::ALL {
         // At the first sample u_start = 0 lies below u_min: the QP must lift it (active).
         let (mut ctl, inputs) = flown(feedback, 0);
         let out = ctl.evaluate(&inputs).unwrap();

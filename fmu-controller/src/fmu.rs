@@ -13,11 +13,15 @@
 
 use fmi2_export::units::*;
 use fmi2_export::{
-    count_output, count_parameter, real_input, real_output, real_parameter, Access, Model, ModelInfo, Variable,
+    choice_parameter, count_output, count_parameter, flag_output, real_input, real_output, real_parameter, Model,
+    ModelInfo, Variable,
 };
 use serde::{Deserialize, Serialize};
 
-use crate::{Controller, ControllerInputs, ControllerMemory, ControllerOutputs, ControllerParams, Feedback, QpSolver};
+use crate::{
+    Controller, ControllerError, ControllerInputs, ControllerMemory, ControllerOutputs, ControllerParams, Feedback,
+    QpSolver,
+};
 
 #[derive(Debug, Clone)]
 pub struct ControllerFmu {
@@ -66,74 +70,63 @@ impl ControllerFmu {
     }
 }
 
-fn feedback_index(p: &ControllerParams) -> i32 {
-    p.feedback as i32
-}
-
-fn set_feedback(p: &mut ControllerParams, v: i32) -> Result<(), String> {
-    p.feedback = Feedback::from_index(v as i64).ok_or_else(|| {
-        format!("parameter `feedback` = {v} is not one of 0 (full-state), 1 (difference), 2 (polynomial), 3 (kalman)")
-    })?;
-    Ok(())
-}
-
-static VARIABLES: [Variable<ControllerFmu>; 43] = [
-    count_parameter!(0, "Np", Np: usize, "Prediction horizon [samples]"),
-    count_parameter!(1, "Nc", Nc: usize, "Control horizon [samples], at most Np"),
-    count_parameter!(2, "constrained_moves", constrained_moves: usize, "Number of leading moves of the control horizon the thrust constraints apply to (0: unconstrained, 1: as the vehicle code)"),
-    Variable { name: "feedback", value_reference: 3, description: "How the augmented state is built: 0 full-state, 1 difference derivatives, 2 polynomial filter (paper eq. 37), 3 steady-state Kalman filter", quantity: None,
-        access: Access::IntegerParameter { get: feedback_index, set: set_feedback } },
-    real_parameter!(4, "r_w", r_w, DIMENSIONLESS, "Weight on the thrust changes in the MPC cost"),
-    real_parameter!(5, "dt", dt, TIME, "Controller sample period"),
-    real_parameter!(6, "du_min", du_min, FORCE, "Lower limit of the thrust change per sample and thruster"),
-    real_parameter!(7, "du_max", du_max, FORCE, "Upper limit of the thrust change per sample and thruster"),
-    real_parameter!(8, "u_min", u_min, FORCE, "Lower thrust limit per thruster"),
-    real_parameter!(9, "u_max", u_max, FORCE, "Upper thrust limit per thruster"),
-    real_parameter!(10, "u_start", u_start, FORCE, "Thrust on both thrusters before the first sample"),
-    count_parameter!(11, "qp_max_iter", qp_max_iter: usize, "Largest number of Hildreth dual sweeps per sample"),
-    real_parameter!(12, "qp_tol", qp_tol, DIMENSIONLESS, "Hildreth stops when the squared change of the multipliers is below this"),
-    count_parameter!(13, "poly_len_z", poly_len_z: usize, "Depth samples in the polynomial filter"),
-    count_parameter!(14, "poly_len_theta", poly_len_theta: usize, "Pitch samples in the polynomial filter"),
-    count_parameter!(15, "poly_order", poly_order: usize, "Order of the least-squares polynomial of the filter"),
-    real_parameter!(16, "m_z", m_z, MASS, "Controller model: heave mass including added mass"),
-    real_parameter!(17, "I_y", I_y, INERTIA, "Controller model: pitch moment of inertia"),
-    real_parameter!(18, "W", W, FORCE, "Controller model: weight (restoring moment z_g·W)"),
-    real_parameter!(19, "k_z", k_z, LINEAR_DAMPING, "Controller model: linear heave damping"),
-    real_parameter!(20, "k_q", k_q, ANGULAR_DAMPING, "Controller model: linear pitch damping"),
-    real_parameter!(21, "x_Tvf", x_Tvf, LENGTH, "Controller model: position of the front thruster"),
-    real_parameter!(22, "x_Tvr", x_Tvr, LENGTH, "Controller model: position of the rear thruster"),
-    real_parameter!(23, "z_g", z_g, LENGTH, "Controller model: centre of gravity below centre of buoyancy"),
-    real_parameter!(24, "sigma_z_model", sigma_z_model, DEPTH, "Kalman filter: assumed depth measurement noise (standard deviation)"),
-    real_parameter!(25, "sigma_theta_model", sigma_theta_model, ANGLE, "Kalman filter: assumed pitch measurement noise (standard deviation)"),
-    real_parameter!(26, "kalman_q_force", kalman_q_force, FORCE_VARIANCE, "Kalman filter: variance of thrust-like disturbance increments per sample"),
-    real_parameter!(27, "kalman_q_state", kalman_q_state, DIMENSIONLESS, "Kalman filter: variance floor on every augmented state per sample"),
-    real_input!(28, "z_meas", z_meas, DEPTH, "Measured depth (positive down); the true depth for full-state feedback"),
-    real_input!(29, "theta_meas", theta_meas, ANGLE, "Measured pitch (positive nose up); the true pitch for full-state feedback"),
-    real_input!(30, "w_meas", w_meas, VELOCITY, "Heave velocity, used by full-state feedback only"),
-    real_input!(31, "q_meas", q_meas, ANGULAR_VELOCITY, "Pitch rate, used by full-state feedback only"),
-    real_input!(32, "z_ref", z_ref, DEPTH, "Depth set-point"),
-    real_input!(33, "theta_ref", theta_ref, ANGLE, "Pitch set-point"),
-    real_output!(34, "T_vf", T_vf, FORCE, discrete = true, "Front thruster command (positive down)"),
-    real_output!(35, "T_vr", T_vr, FORCE, discrete = true, "Rear thruster command (positive down)"),
-    real_output!(36, "dT_vf", dT_vf, FORCE, discrete = true, "Change of the front thruster command at this sample"),
-    real_output!(37, "dT_vr", dT_vr, FORCE, discrete = true, "Change of the rear thruster command at this sample"),
-    count_output!(38, "qp_iterations", qp_iterations, "Hildreth dual sweeps at this sample (0: the unconstrained optimum was feasible)"),
-    count_output!(39, "active_constraints", active_constraints, "Constraints with a positive multiplier at this sample"),
-    count_parameter!(40, "delay_compensation", delay_compensation: usize, "Known command delay in samples to compensate by predicting the state over the commands in flight (0: off)"),
-    Variable { name: "qp_solver", value_reference: 41, description: "QP solver for the thrust limits: 0 Hildreth (the paper's, stops at qp_tol), 1 exact dual active set (Goldfarb–Idnani, warm-started from the last sample's active set)", quantity: None,
-        access: Access::IntegerParameter { get: qp_solver_index, set: set_qp_solver } },
-    Variable { name: "qp_converged", value_reference: 42, description: "1 when the QP met its stopping rule at this sample, 0 when it stopped at its iteration limit (the command is then the best iterate, clipped onto the limits)", quantity: None,
-        access: Access::IntegerOutput { get: |o| i32::from(o.qp_converged) } },
+/// The controller's variables; a line's position is its value reference, so new variables go
+/// at the end.
+static VARIABLES: &[Variable<ControllerFmu>] = &[
+    count_parameter!(Np: usize, "Prediction horizon [samples]"),
+    count_parameter!(Nc: usize, "Control horizon [samples], at most Np"),
+    count_parameter!(constrained_moves: usize, "Number of leading moves of the control horizon the thrust constraints apply to (0: unconstrained, 1: as the vehicle code)"),
+    choice_parameter!(feedback: Feedback, "How the augmented state is built: 0 full-state, 1 difference derivatives, 2 polynomial filter (paper eq. 37), 3 steady-state Kalman filter"),
+    real_parameter!(r_w, DIMENSIONLESS, "Weight on the thrust changes in the MPC cost"),
+    real_parameter!(dt, TIME, "Controller sample period"),
+    real_parameter!(du_min, FORCE, "Lower limit of the thrust change per sample and thruster"),
+    real_parameter!(du_max, FORCE, "Upper limit of the thrust change per sample and thruster"),
+    real_parameter!(u_min, FORCE, "Lower thrust limit per thruster"),
+    real_parameter!(u_max, FORCE, "Upper thrust limit per thruster"),
+    real_parameter!(u_start, FORCE, "Thrust on both thrusters before the first sample"),
+    count_parameter!(qp_max_iter: usize, "Largest number of Hildreth dual sweeps per sample"),
+    real_parameter!(qp_tol, DIMENSIONLESS, "Hildreth stops when the squared change of the multipliers is below this"),
+    count_parameter!(poly_len_z: usize, "Depth samples in the polynomial filter"),
+    count_parameter!(poly_len_theta: usize, "Pitch samples in the polynomial filter"),
+    count_parameter!(poly_order: usize, "Order of the least-squares polynomial of the filter"),
+    real_parameter!(m_z, MASS, "Controller model: heave mass including added mass"),
+    real_parameter!(I_y, INERTIA, "Controller model: pitch moment of inertia"),
+    real_parameter!(W, FORCE, "Controller model: weight (restoring moment z_g·W)"),
+    real_parameter!(k_z, LINEAR_DAMPING, "Controller model: linear heave damping"),
+    real_parameter!(k_q, ANGULAR_DAMPING, "Controller model: linear pitch damping"),
+    real_parameter!(x_Tvf, LENGTH, "Controller model: position of the front thruster"),
+    real_parameter!(x_Tvr, LENGTH, "Controller model: position of the rear thruster"),
+    real_parameter!(z_g, LENGTH, "Controller model: centre of gravity below centre of buoyancy"),
+    real_parameter!(sigma_z_model, DEPTH, "Kalman filter: assumed depth measurement noise (standard deviation)"),
+    real_parameter!(sigma_theta_model, ANGLE, "Kalman filter: assumed pitch measurement noise (standard deviation)"),
+    real_parameter!(kalman_q_force, FORCE_VARIANCE, "Kalman filter: variance of thrust-like disturbance increments per sample"),
+    real_parameter!(kalman_q_state, DIMENSIONLESS, "Kalman filter: variance floor on every augmented state per sample"),
+    real_input!(z_meas, DEPTH, "Measured depth (positive down); the true depth for full-state feedback"),
+    real_input!(theta_meas, ANGLE, "Measured pitch (positive nose up); the true pitch for full-state feedback"),
+    real_input!(w_meas, VELOCITY, "Heave velocity, used by full-state feedback only"),
+    real_input!(q_meas, ANGULAR_VELOCITY, "Pitch rate, used by full-state feedback only"),
+    real_input!(z_ref, DEPTH, "Depth set-point"),
+    real_input!(theta_ref, ANGLE, "Pitch set-point"),
+    real_output!(T_vf, FORCE, discrete = true, "Front thruster command (positive down)"),
+    real_output!(T_vr, FORCE, discrete = true, "Rear thruster command (positive down)"),
+    real_output!(dT_vf, FORCE, discrete = true, "Change of the front thruster command at this sample"),
+    real_output!(dT_vr, FORCE, discrete = true, "Change of the rear thruster command at this sample"),
+    count_output!(qp_iterations, "Hildreth dual sweeps at this sample (0: the unconstrained optimum was feasible)"),
+    count_output!(active_constraints, "Constraints with a positive multiplier at this sample"),
+    count_parameter!(delay_compensation: usize, "Known command delay in samples to compensate by predicting the state over the commands in flight (0: off)"),
+    choice_parameter!(qp_solver: QpSolver, "QP solver for the thrust limits: 0 Hildreth (the paper's, stops at qp_tol), 1 exact dual active set (Goldfarb–Idnani, warm-started from the last sample's active set)"),
+    flag_output!(qp_converged, "1 when the QP met its stopping rule at this sample, 0 when it stopped at its iteration limit (the command is then the best iterate, clipped onto the limits)"),
 ];
 
-fn qp_solver_index(p: &ControllerParams) -> i32 {
-    p.qp_solver as i32
-}
-
-fn set_qp_solver(p: &mut ControllerParams, v: i32) -> Result<(), String> {
-    p.qp_solver = QpSolver::from_index(v as i64)
-        .ok_or_else(|| format!("parameter `qp_solver` = {v} is not one of 0 (hildreth), 1 (active-set)"))?;
-    Ok(())
+/// Why the controller FMU refused a call.
+#[derive(Debug, thiserror::Error)]
+pub enum ControllerFmuError {
+    #[error(transparent)]
+    Controller(#[from] ControllerError),
+    #[error("a step of {h} s from t = {time} would skip the controller sample at t = {next_time} (dt = {dt} s); make the communication step at most the distance to the next sample")]
+    SkipsSample { h: f64, time: f64, next_time: f64, dt: f64 },
+    #[error("saved controller state holds a non-finite command {0:?}")]
+    NonFiniteCommand(ControllerOutputs),
 }
 
 impl Model for ControllerFmu {
@@ -141,6 +134,7 @@ impl Model for ControllerFmu {
     type Inputs = ControllerInputs;
     type Outputs = ControllerOutputs;
     type Memory = ControllerFmuMemory;
+    type Error = ControllerFmuError;
 
     const INFO: ModelInfo = ModelInfo {
         model_name: "MpcDepthPitch",
@@ -157,36 +151,37 @@ impl Model for ControllerFmu {
     };
 
     fn variables() -> &'static [Variable<Self>] {
-        &VARIABLES
+        VARIABLES
     }
 
-    fn build(params: &ControllerParams, start_time: f64) -> Result<Self, String> {
-        let controller = Controller::new(params.clone()).map_err(|e| e.to_string())?;
+    fn build(params: &ControllerParams, start_time: f64) -> Result<Self, ControllerFmuError> {
+        let controller = Controller::new(params.clone())?;
         Ok(Self { controller, start_time, held: Self::initial_outputs(params), warned: false, warning: None })
     }
 
-    fn outputs(&mut self, inputs: &ControllerInputs, time: f64, inputs_set: bool) -> Result<ControllerOutputs, String> {
+    fn outputs(
+        &mut self,
+        inputs: &ControllerInputs,
+        time: f64,
+        inputs_set: bool,
+    ) -> Result<ControllerOutputs, ControllerFmuError> {
         match self.grid(time).0 {
-            Some(k) if inputs_set && k == self.controller.samples() => {
-                self.controller.evaluate(inputs).map_err(|e| e.to_string())
-            }
+            Some(k) if inputs_set && k == self.controller.samples() => Ok(self.controller.evaluate(inputs)?),
             _ => Ok(self.held),
         }
     }
 
-    fn do_step(&mut self, inputs: &ControllerInputs, time: f64, h: f64) -> Result<(), String> {
+    fn do_step(&mut self, inputs: &ControllerInputs, time: f64, h: f64) -> Result<(), ControllerFmuError> {
         let dt = self.controller.params().dt;
         let (here, next) = self.grid(time);
         let next_time = self.start_time + next as f64 * dt;
         if time + h > next_time + GRID_TOLERANCE * dt {
-            return Err(format!(
-                "a step of {h} s from t = {time} would skip the controller sample at t = {next_time} (dt = {dt} s); make the communication step at most the distance to the next sample"
-            ));
+            return Err(ControllerFmuError::SkipsSample { h, time, next_time, dt });
         }
         if let Some(k) = here {
             if k == self.controller.samples() {
-                self.controller.evaluate(inputs).map_err(|e| e.to_string())?;
-                self.held = self.controller.commit().map_err(|e| e.to_string())?;
+                self.controller.evaluate(inputs)?;
+                self.held = self.controller.commit()?;
                 if !self.held.qp_converged && !self.warned {
                     self.warned = true;
                     let p = self.controller.params();
@@ -213,12 +208,16 @@ impl Model for ControllerFmu {
         ControllerFmuMemory { controller: self.controller.memory(), held: self.held }
     }
 
-    fn restore(params: &ControllerParams, start_time: f64, memory: ControllerFmuMemory) -> Result<Self, String> {
+    fn restore(
+        params: &ControllerParams,
+        start_time: f64,
+        memory: ControllerFmuMemory,
+    ) -> Result<Self, ControllerFmuError> {
         let mut fmu = Self::build(params, start_time)?;
-        fmu.controller.restore(&memory.controller).map_err(|e| e.to_string())?;
+        fmu.controller.restore(&memory.controller)?;
         let h = memory.held;
         if [h.T_vf, h.T_vr, h.dT_vf, h.dT_vr].iter().any(|v| !v.is_finite()) {
-            return Err(format!("saved controller state holds a non-finite command {h:?}"));
+            return Err(ControllerFmuError::NonFiniteCommand(h));
         }
         fmu.held = memory.held;
         Ok(fmu)
@@ -244,7 +243,7 @@ mod tests {
         let xml = fmi2_export::description::model_description_xml::<ControllerFmu>();
         // Inputs are variables 29..=34 (1-based); every output lists them.
         assert_eq!(xml.matches("dependencies=\"29 30 31 32 33 34\"").count(), 7, "{xml}");
-        assert!(VARIABLES.iter().enumerate().all(|(i, v)| v.value_reference as usize == i));
+        assert_eq!(VARIABLES.iter().find(|v| v.name == "qp_converged").unwrap().value_reference(), 42);
         assert!(xml.contains("name=\"feedback\""));
     }
 

@@ -11,6 +11,7 @@ pub type Mat4x2 = SMatrix<f64, 4, 2>;
 pub type Mat6 = SMatrix<f64, 6, 6>;
 pub type Mat6x2 = SMatrix<f64, 6, 2>;
 pub type Mat2x6 = SMatrix<f64, 2, 6>;
+pub type Vec6 = nalgebra::SVector<f64, 6>;
 
 /// Number of plant states, inputs and outputs, and of augmented states.
 pub const N_X: usize = 4;

@@ -11,6 +11,7 @@
 //! Everything that depends only on E and M is built once by [`Hildreth::new`]; a solve
 //! allocates nothing.
 
+use fmi2_export::Choice;
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
@@ -53,22 +54,15 @@ pub enum QpSolver {
     ActiveSet = 1,
 }
 
-impl QpSolver {
-    pub const ALL: [QpSolver; 2] = [QpSolver::Hildreth, QpSolver::ActiveSet];
+impl fmi2_export::Choice for QpSolver {
+    const WHAT: &'static str = "QP solver";
+    const ALL: &'static [Self] = &[QpSolver::Hildreth, QpSolver::ActiveSet];
 
-    pub fn name(self) -> &'static str {
+    fn name(self) -> &'static str {
         match self {
             QpSolver::Hildreth => "hildreth",
             QpSolver::ActiveSet => "active-set",
         }
-    }
-
-    pub fn from_name(s: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|q| q.name() == s)
-    }
-
-    pub fn from_index(i: i64) -> Option<Self> {
-        Self::ALL.into_iter().find(|q| *q as i64 == i)
     }
 }
 

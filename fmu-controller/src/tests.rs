@@ -1,5 +1,10 @@
 use super::*;
+use crate::active_set::ActiveSet;
+use crate::constraints::constraint_matrix;
+use crate::model::N_U;
+use crate::qp::Hildreth;
 use fmu_plant::{Dynamics, Plant, PlantParams};
+use nalgebra::{DMatrix, DVector};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
@@ -114,7 +119,7 @@ fn noise_free_full_state_step_reaches_one_metre() {
 
 #[test]
 fn every_feedback_mode_settles_without_noise() {
-    for feedback in Feedback::ALL {
+    for &feedback in Feedback::ALL {
         let (plant, _) = closed_loop(feedback, 0.0, 900);
         let x = plant.state();
         assert!((x[0] - 1.0).abs() < 5e-3 && x[2].abs() < 5e-3, "{feedback}: {x:?}");
@@ -141,7 +146,7 @@ fn evaluate_is_repeatable_and_commits_nothing() {
 
 #[test]
 fn a_sample_allocates_nothing() {
-    for (feedback, qp_solver) in Feedback::ALL.into_iter().flat_map(|f| QpSolver::ALL.map(|q| (f, q))) {
+    for (feedback, qp_solver) in Feedback::ALL.iter().flat_map(|&f| QpSolver::ALL.iter().map(move |&q| (f, q))) {
         let mut ctl = Controller::new(ControllerParams { feedback, qp_solver, ..Default::default() }).unwrap();
         let mut inputs = ControllerInputs::default();
         // Far from the set-point the constraints are active; near it they are not.
@@ -165,7 +170,7 @@ fn constraints_are_active_on_the_dive() {
 
 #[test]
 fn memory_restores_bit_for_bit() {
-    for feedback in Feedback::ALL {
+    for &feedback in Feedback::ALL {
         let params = ControllerParams { feedback, ..Default::default() };
         let mut a = Controller::new(params.clone()).unwrap();
         let inputs = |k: usize| ControllerInputs {
@@ -244,7 +249,7 @@ fn delay_compensation_predicts_over_the_commands_in_flight() {
 
 #[test]
 fn inputs_beyond_the_bound_are_refused_and_nothing_non_finite_is_committed() {
-    for feedback in Feedback::ALL {
+    for &feedback in Feedback::ALL {
         let mut ctl = Controller::new(ControllerParams { feedback, ..Default::default() }).unwrap();
         let before = ctl.memory();
         let huge = ControllerInputs { theta_meas: 1e308, q_meas: -1e308, ..Default::default() };
@@ -312,7 +317,7 @@ fn recorded_noisy_qps(samples: usize) -> RecordedQps {
     for _ in 0..samples {
         let out = ctl.evaluate(&inputs_from(&plant.outputs(), Feedback::Difference)).unwrap();
         let x_star = &ctl.g_r * &ctl.r - &ctl.g_x * &ctl.x_aug;
-        qps.push((x_star, ctl.gamma.clone()));
+        qps.push((x_star, ctl.limits.gamma.clone()));
         ctl.commit().unwrap();
         plant.set_input(out.T_vf, out.T_vr).unwrap();
         plant.step(0.1).unwrap();

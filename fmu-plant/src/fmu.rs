@@ -5,7 +5,7 @@ use fmi2_export::units::*;
 use fmi2_export::{count_parameter, real_input, real_output, real_parameter, Model, ModelInfo, Variable};
 use serde::{Deserialize, Serialize};
 
-use crate::{Plant, PlantOutputs, PlantParams};
+use crate::{Plant, PlantError, PlantOutputs, PlantParams};
 
 /// The thrusts the master sets.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
@@ -18,61 +18,45 @@ pub struct PlantInputs {
 #[derive(Debug, Clone)]
 pub struct PlantFmu(pub Plant);
 
-static VARIABLES: [Variable<PlantFmu>; 27] = [
-    real_parameter!(0, "rho", rho, DENSITY, "Water density"),
-    real_parameter!(1, "V", V, VOLUME, "Displaced volume"),
-    real_parameter!(2, "m_z", m_z, MASS, "Heave mass including added mass"),
-    real_parameter!(3, "I_y", I_y, INERTIA, "Pitch moment of inertia including added inertia"),
-    real_parameter!(4, "W", W, FORCE, "Weight"),
-    real_parameter!(5, "B", B, FORCE, "Buoyancy (the vehicle is positively buoyant when B > W)"),
-    real_parameter!(6, "C_Dw", C_Dw, DIMENSIONLESS, "Heave drag coefficient"),
-    real_parameter!(7, "C_Dq", C_Dq, DIMENSIONLESS, "Pitch drag coefficient"),
+/// The plant's variables; a line's position is its value reference, so new variables go at the
+/// end.
+static VARIABLES: &[Variable<PlantFmu>] = &[
+    real_parameter!(rho, DENSITY, "Water density"),
+    real_parameter!(V, VOLUME, "Displaced volume"),
+    real_parameter!(m_z, MASS, "Heave mass including added mass"),
+    real_parameter!(I_y, INERTIA, "Pitch moment of inertia including added inertia"),
+    real_parameter!(W, FORCE, "Weight"),
+    real_parameter!(B, FORCE, "Buoyancy (the vehicle is positively buoyant when B > W)"),
+    real_parameter!(C_Dw, DIMENSIONLESS, "Heave drag coefficient"),
+    real_parameter!(C_Dq, DIMENSIONLESS, "Pitch drag coefficient"),
+    real_parameter!(x_Tvf, LENGTH, "Longitudinal position of the front vertical thruster (forward positive)"),
+    real_parameter!(x_Tvr, LENGTH, "Longitudinal position of the rear vertical thruster (forward positive)"),
+    real_parameter!(z_g, LENGTH, "Distance of the centre of gravity below the centre of buoyancy"),
+    real_parameter!(z_start, DEPTH, "Initial depth (positive down)"),
+    real_parameter!(w_start, VELOCITY, "Initial heave velocity (positive down)"),
+    real_parameter!(theta_start, ANGLE, "Initial pitch (positive nose up)"),
+    real_parameter!(q_start, ANGULAR_VELOCITY, "Initial pitch rate"),
+    real_parameter!(sigma_z, DEPTH, "Standard deviation of the Gaussian depth sensor noise"),
+    real_parameter!(sigma_theta, ANGLE, "Standard deviation of the Gaussian pitch sensor noise"),
+    count_parameter!(seed: u64, "Seed of the sensor noise generator (ChaCha8)"),
     real_parameter!(
-        8,
-        "x_Tvf",
-        x_Tvf,
-        LENGTH,
-        "Longitudinal position of the front vertical thruster (forward positive)"
-    ),
-    real_parameter!(
-        9,
-        "x_Tvr",
-        x_Tvr,
-        LENGTH,
-        "Longitudinal position of the rear vertical thruster (forward positive)"
-    ),
-    real_parameter!(10, "z_g", z_g, LENGTH, "Distance of the centre of gravity below the centre of buoyancy"),
-    real_parameter!(11, "z_start", z_start, DEPTH, "Initial depth (positive down)"),
-    real_parameter!(12, "w_start", w_start, VELOCITY, "Initial heave velocity (positive down)"),
-    real_parameter!(13, "theta_start", theta_start, ANGLE, "Initial pitch (positive nose up)"),
-    real_parameter!(14, "q_start", q_start, ANGULAR_VELOCITY, "Initial pitch rate"),
-    real_parameter!(15, "sigma_z", sigma_z, DEPTH, "Standard deviation of the Gaussian depth sensor noise"),
-    real_parameter!(16, "sigma_theta", sigma_theta, ANGLE, "Standard deviation of the Gaussian pitch sensor noise"),
-    count_parameter!(17, "seed", seed: u64, "Seed of the sensor noise generator (ChaCha8)"),
-    real_parameter!(
-        18,
-        "max_step",
         max_step,
         TIME,
         "Largest internal RK4 step; a communication step is split into ceil(h/max_step) equal sub-steps"
     ),
-    real_input!(19, "T_vf", T_vf, FORCE, "Front vertical tunnel thruster force (positive down)"),
-    real_input!(20, "T_vr", T_vr, FORCE, "Rear vertical tunnel thruster force (positive down)"),
-    real_output!(21, "z", z, DEPTH, discrete = false, "True depth (positive down)"),
-    real_output!(22, "w", w, VELOCITY, discrete = false, "True heave velocity (positive down)"),
-    real_output!(23, "theta", theta, ANGLE, discrete = false, "True pitch (positive nose up)"),
-    real_output!(24, "q", q, ANGULAR_VELOCITY, discrete = false, "True pitch rate"),
+    real_input!(T_vf, FORCE, "Front vertical tunnel thruster force (positive down)"),
+    real_input!(T_vr, FORCE, "Rear vertical tunnel thruster force (positive down)"),
+    real_output!(z, DEPTH, discrete = false, "True depth (positive down)"),
+    real_output!(w, VELOCITY, discrete = false, "True heave velocity (positive down)"),
+    real_output!(theta, ANGLE, discrete = false, "True pitch (positive nose up)"),
+    real_output!(q, ANGULAR_VELOCITY, discrete = false, "True pitch rate"),
     real_output!(
-        25,
-        "z_meas",
         z_meas,
         DEPTH,
         discrete = false,
         "Measured depth: true depth plus sensor noise drawn at this communication point"
     ),
     real_output!(
-        26,
-        "theta_meas",
         theta_meas,
         ANGLE,
         discrete = false,
@@ -85,6 +69,7 @@ impl Model for PlantFmu {
     type Inputs = PlantInputs;
     type Outputs = PlantOutputs;
     type Memory = Plant;
+    type Error = PlantError;
 
     const INFO: ModelInfo = ModelInfo {
         model_name: "Delphin2DepthPitch",
@@ -101,21 +86,21 @@ impl Model for PlantFmu {
     };
 
     fn variables() -> &'static [Variable<Self>] {
-        &VARIABLES
+        VARIABLES
     }
 
-    fn build(params: &PlantParams, _start_time: f64) -> Result<Self, String> {
-        Plant::new(params.clone()).map(PlantFmu).map_err(|e| e.to_string())
+    fn build(params: &PlantParams, _start_time: f64) -> Result<Self, PlantError> {
+        Plant::new(params.clone()).map(PlantFmu)
     }
 
-    fn outputs(&mut self, _inputs: &PlantInputs, _time: f64, _inputs_set: bool) -> Result<PlantOutputs, String> {
+    fn outputs(&mut self, _inputs: &PlantInputs, _time: f64, _inputs_set: bool) -> Result<PlantOutputs, PlantError> {
         Ok(self.0.outputs())
     }
 
-    fn do_step(&mut self, inputs: &PlantInputs, _time: f64, h: f64) -> Result<(), String> {
+    fn do_step(&mut self, inputs: &PlantInputs, _time: f64, h: f64) -> Result<(), PlantError> {
         let mut next = self.0.clone();
-        next.set_input(inputs.T_vf, inputs.T_vr).map_err(|e| e.to_string())?;
-        next.step(h).map_err(|e| e.to_string())?;
+        next.set_input(inputs.T_vf, inputs.T_vr)?;
+        next.step(h)?;
         self.0 = next;
         Ok(())
     }
@@ -124,11 +109,11 @@ impl Model for PlantFmu {
         self.0.clone()
     }
 
-    fn restore(params: &PlantParams, _start_time: f64, memory: Plant) -> Result<Self, String> {
+    fn restore(params: &PlantParams, _start_time: f64, memory: Plant) -> Result<Self, PlantError> {
         if memory.params() != params {
-            return Err("saved plant state was made with other parameters".into());
+            return Err(PlantError::BadState("made with other parameters".into()));
         }
-        Plant::restored(memory).map(PlantFmu).map_err(|e| e.to_string())
+        Plant::restored(memory).map(PlantFmu)
     }
 }
 
@@ -175,7 +160,7 @@ mod tests {
         assert!(xml.contains("displayUnit=\"deg\""));
         assert!(xml.contains("canHandleVariableCommunicationStepSize=\"true\""));
         assert!(xml.contains("dependencies=\"\""));
-        assert_eq!(VARIABLES.iter().enumerate().filter(|(i, v)| v.value_reference as usize != *i).count(), 0);
+        assert_eq!(VARIABLES.iter().find(|v| v.name == "theta_meas").unwrap().value_reference(), 26);
         if std::env::var_os("PRINT_XML").is_some() {
             println!("{xml}");
         }

@@ -289,7 +289,7 @@ pub fn substeps(h: f64, max_step: f64) -> f64 {
 }
 
 /// The plant's outputs at the current communication point.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct PlantOutputs {
     pub z: f64,
     pub w: f64,

@@ -7,7 +7,8 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 use zenoh::Wait;
 
-use crate::system::{Mode, System, CONTROLLER, PLANT};
+use crate::delphin2::{CONTROLLER, PLANT};
+use crate::system::{Mode, System};
 
 #[derive(Debug, Serialize)]
 struct Bench {

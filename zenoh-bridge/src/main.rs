@@ -12,6 +12,7 @@
 //! ```
 
 mod bench;
+mod delphin2;
 mod net;
 mod node;
 mod run;

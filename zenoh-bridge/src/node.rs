@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use cosim::fmu_host::{FmuInstance, FmuLibrary, Kind, Value};
+use fmu_host::{FmuInstance, FmuLibrary, Kind, Value};
 use serde::{Deserialize, Serialize};
 use zenoh::Wait;
 
@@ -77,7 +77,7 @@ impl Node {
         let library = FmuLibrary::load(&system.fmu_path(name)?)?;
         let mut parameters = Vec::new();
         for (k, v) in &config.parameters {
-            parameters.push((k.clone(), toml_value(k, v)?));
+            parameters.push((k.clone(), toml_value(&library, k, v)?));
         }
         if system.compensate_delay && library.variable("delay_compensation").is_ok() {
             // Predict over the delay of the command path into the nodes this one drives.
@@ -537,14 +537,14 @@ impl Node {
 /// How long `receive` polls before it blocks.
 const SPIN: Duration = Duration::from_micros(300);
 
-/// A parameter from the system file: integers and floats as they are, the feedback mode also
-/// by name.
-fn toml_value(name: &str, v: &toml::Value) -> Result<Value, String> {
+/// A parameter from the system file: integers and floats as they are, a choice parameter (the
+/// controller's feedback mode) also by name.
+fn toml_value(library: &FmuLibrary, name: &str, v: &toml::Value) -> Result<Value, String> {
     match v {
         toml::Value::Integer(i) => Ok(Value::Integer(*i)),
         toml::Value::Float(f) => Ok(Value::Real(*f)),
         toml::Value::Boolean(b) => Ok(Value::Integer(*b as i64)),
-        toml::Value::String(s) => cosim::fmu_host::named_value(name, s),
+        toml::Value::String(s) => crate::delphin2::named_parameter(library, name, s).map(Value::Integer),
         other => Err(format!("parameter `{name}` = {other} is not a number")),
     }
 }

@@ -7,15 +7,14 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use cosim::closed_loop::Row;
 use cosim::output;
-use cosim::scenario::Scenario;
 use serde::Serialize;
 use zenoh::Wait;
 
+use crate::delphin2::{self, PLANT};
 use crate::net::{self, Payload};
 use crate::node::NodeReport;
-use crate::system::{Mode, System, Wire, CONTROLLER, PLANT, RECORDER};
+use crate::system::{Mode, System, RECORDER};
 
 /// One recorded sample.
 #[derive(Debug, Clone, Serialize)]
@@ -68,31 +67,6 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
     }
     let i = ((sorted.len() - 1) as f64 * q).round() as usize;
     sorted[i]
-}
-
-/// The scenario a system amounts to, for the statistics of `summary.json`.
-pub fn scenario_of(system: &System) -> Result<Scenario, String> {
-    let mut s = Scenario::default();
-    let table =
-        |node: &str| system.nodes.get(node).map(|n| toml::Value::Table(n.parameters.clone().into_iter().collect()));
-    if let Some(t) = table(PLANT) {
-        s.plant = t.try_into().map_err(|e| format!("nodes.plant.parameters: {e}"))?;
-    }
-    if let Some(t) = table(CONTROLLER) {
-        s.controller = t.try_into().map_err(|e| format!("nodes.controller.parameters: {e}"))?;
-        for (input, target) in [("z_ref", &mut s.run.z_ref), ("theta_ref", &mut s.run.theta_ref)] {
-            if let Some(Wire::Constant(c)) = system.nodes[CONTROLLER].inputs.get(input) {
-                *target = *c;
-            }
-        }
-    }
-    s.controller.dt = system.step;
-    s.run.duration = system.duration;
-    s.run.delay_steps = system.delay_into(PLANT);
-    if system.compensate_delay {
-        s.controller.delay_compensation = system.delay_into(PLANT);
-    }
-    Ok(s)
 }
 
 /// The system as the children will read it: overrides applied, paths absolute.
@@ -357,8 +331,7 @@ fn write_files(system: &System, record: &Record, dir: &Path) -> Result<RunResult
         samples.iter().map(|(n, p, _)| ((n.as_str(), p.seq), p)).collect();
     let find = |node: &str, seq: u64| index.get(&(node, seq)).copied();
     // The Delphin2 loop gets the files of `cosim run`; any other system its per-node records.
-    let delphin = system.nodes.contains_key(PLANT) && system.nodes.contains_key(CONTROLLER);
-    let summary = if delphin { Some(delphin_files(system, &scenario_of(system)?, &find, dir)?) } else { None };
+    let summary = delphin2::files(system, &find, dir)?;
 
     // Latency on one clock, the plant's: from its publication of sample k to the arrival of
     // the command computed from it (its own report), so it holds across hosts.
@@ -404,52 +377,6 @@ fn write_node_records(samples: &[(String, Payload, u64)], system: &System, dir: 
         output::write_bytes(&dir.join(format!("{node}.csv")), &bytes).map_err(|e| e.to_string())?;
     }
     Ok(())
-}
-
-/// `trajectory.csv` and `summary.json` in the formats of `cosim run`.
-fn delphin_files<'a>(
-    system: &System,
-    scenario: &Scenario,
-    find: &dyn Fn(&str, u64) -> Option<&'a Payload>,
-    dir: &Path,
-) -> Result<cosim::Summary, String> {
-    let n = system.samples() as u64;
-    let mut rows = Vec::with_capacity(n as usize + 1);
-    let mut missing_controller = 0;
-    for k in 0..=n {
-        // A gap (a sample the recorder never got) stays a gap: no row, never a guess.
-        let Some(plant) = find(PLANT, k) else { continue };
-        let v = |p: &Payload, key: &str| p.values.get(key).copied().unwrap_or(f64::NAN);
-        let c = find(CONTROLLER, k);
-        if c.is_none() {
-            missing_controller += 1;
-        }
-        let cv = |key: &str| c.map_or(f64::NAN, |c| v(c, key));
-        rows.push(Row {
-            t: k as f64 * system.step,
-            z: v(plant, "z"),
-            w: v(plant, "w"),
-            theta: v(plant, "theta"),
-            q: v(plant, "q"),
-            z_meas: v(plant, "z_meas"),
-            theta_meas: v(plant, "theta_meas"),
-            z_ref: scenario.run.z_ref,
-            theta_ref: scenario.run.theta_ref,
-            T_vf: cv("T_vf"),
-            T_vr: cv("T_vr"),
-            dT_vf: cv("dT_vf"),
-            dT_vr: cv("dT_vr"),
-            qp_iterations: c.map_or(0, |c| v(c, "qp_iterations") as usize),
-            qp_converged: c.is_none_or(|c| v(c, "qp_converged") != 0.0),
-        });
-    }
-
-    // Samples without a command (real time) are left out of the statistics, not filled.
-    let answered: Vec<Row> = rows.iter().copied().filter(|r| r.dT_vf.is_finite()).collect();
-    let summary = cosim::summarize(scenario, if missing_controller > 0 { &answered } else { &rows });
-    output::write_csv(&dir.join("trajectory.csv"), &rows).map_err(|e| e.to_string())?;
-    output::write_json(&dir.join("summary.json"), &summary).map_err(|e| e.to_string())?;
-    Ok(summary)
 }
 
 fn read_report(path: &Path) -> Option<NodeReport> {

@@ -9,7 +9,8 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use serde::{Deserialize, Serialize};
 
-use crate::system::{Mode, System, CONTROLLER, PLANT};
+use crate::delphin2::{CONTROLLER, PLANT};
+use crate::system::{Mode, System};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StudyRow {

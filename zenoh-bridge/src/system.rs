@@ -142,9 +142,7 @@ fn default_input_timeout() -> f64 {
     20.0
 }
 
-/// Names the recorder uses for the nodes of the Delphin2 loop.
-pub const PLANT: &str = "plant";
-pub const CONTROLLER: &str = "controller";
+/// The name the recorder uses for itself.
 pub const RECORDER: &str = "recorder";
 
 impl System {

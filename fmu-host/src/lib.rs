@@ -1,6 +1,10 @@
 //! The master side of FMI: load any FMI 2.0 co-simulation FMU with the `fmi` crate,
 //! instantiate it, and read and write its variables by name. This is the one place FMUs are
 //! imported; `cosim --via-fmu` and the Zenoh nodes both use it.
+//!
+//! Nothing here knows a particular model. [`Binding`] connects an FMU to the Rust structs of a
+//! model crate through that model's own declaration table (`fmi2_export::Model::variables`),
+//! so a host never repeats the variables' names.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -10,6 +14,7 @@ use fmi::fmi2::import::Fmi2Import;
 use fmi::fmi2::instance::{CoSimulation, Common, InstanceCS};
 use fmi::fmi2::schema::ScalarVariableElement;
 use fmi::traits::{FmiImport, FmiInstance};
+use fmi2_export::{Access, Model};
 use serde::Serialize;
 
 /// Collects what FMUs say through the logger callback (the `fmi` crate forwards it to the
@@ -135,6 +140,11 @@ impl FmuLibrary {
         &self.import.model_description().model_name
     }
 
+    /// The co-simulation model identifier (the name of its shared library).
+    pub fn model_identifier(&self) -> &str {
+        self.import.model_description().co_simulation.as_ref().map_or("", |cs| cs.model_identifier.as_str())
+    }
+
     pub fn variable(&self, name: &str) -> Result<(u32, Kind), String> {
         self.variables.get(name).copied().ok_or_else(|| format!("{} has no variable `{name}`", self.path.display()))
     }
@@ -200,18 +210,13 @@ impl FmuInstance {
         &self.library
     }
 
-    /// Value references of `names`, resolved once (for the per-step calls).
-    pub fn references(&self, names: &[&str], kind: Kind) -> Result<Vec<u32>, String> {
-        names
-            .iter()
-            .map(|n| {
-                let (vr, k) = self.library.variable(n)?;
-                if k != kind {
-                    return Err(format!("`{n}` is {k:?}, expected {kind:?}"));
-                }
-                Ok(vr)
-            })
-            .collect()
+    /// The value reference of `name`, which must be of type `kind`.
+    pub fn reference(&self, name: &str, kind: Kind) -> Result<u32, String> {
+        let (vr, k) = self.library.variable(name)?;
+        if k != kind {
+            return Err(format!("`{name}` is {k:?}, expected {kind:?}"));
+        }
+        Ok(vr)
     }
 
     pub fn set(&mut self, name: &str, value: Value) -> Result<(), String> {
@@ -255,23 +260,22 @@ impl FmuInstance {
     }
 }
 
-/// A parameter given by name rather than number: the controller's `feedback` mode
-/// (`"polynomial"`) is the FMU's Integer index.
-pub fn named_value(parameter: &str, text: &str) -> Result<Value, String> {
-    match parameter {
-        "feedback" => fmu_controller::Feedback::from_name(text).map(|f| Value::Integer(f as i64)).ok_or_else(|| {
-            format!("unknown feedback mode `{text}` (expected full-state, difference, polynomial or kalman)")
-        }),
-        "qp_solver" => fmu_controller::QpSolver::from_name(text)
-            .map(|q| Value::Integer(q as i64))
-            .ok_or_else(|| format!("unknown QP solver `{text}` (expected hildreth or active-set)")),
-        _ => Err(format!("parameter `{parameter}` = {text:?} is not a number")),
-    }
+/// Turns a parameter given by name (`feedback = "polynomial"`) into the FMU's Integer value:
+/// what a model calls its choices is the model's to say (see [`named_by`]).
+pub type Named<'a> = &'a dyn Fn(&str, &str) -> Result<i64, String>;
+
+/// The [`Named`] of a model crate: its choice parameters, from its declaration table.
+pub fn named_by<M: Model>(parameter: &str, text: &str) -> Result<i64, String> {
+    fmi2_export::parse_named::<M>(parameter, text).map(i64::from)
 }
 
 /// The parameters of a serialisable parameter struct as FMU values, by field name: numbers
-/// become Real or Integer as the FMU declares them; the feedback mode becomes its index.
-pub fn parameters_of<T: Serialize>(params: &T, library: &FmuLibrary) -> Result<Vec<(String, Value)>, String> {
+/// become Real or Integer as the FMU declares them; a name becomes its index by `named`.
+pub fn parameters_of<T: Serialize>(
+    params: &T,
+    library: &FmuLibrary,
+    named: Named,
+) -> Result<Vec<(String, Value)>, String> {
     let json = serde_json::to_value(params).map_err(|e| e.to_string())?;
     let object = json.as_object().ok_or("parameters are not a table")?;
     let mut out = Vec::with_capacity(object.len());
@@ -284,12 +288,90 @@ pub fn parameters_of<T: Serialize>(params: &T, library: &FmuLibrary) -> Result<V
             (Kind::Integer, serde_json::Value::Number(n)) => {
                 Value::Integer(n.as_i64().ok_or_else(|| format!("`{name}` = {n} is not an integer"))?)
             }
-            (Kind::Integer, serde_json::Value::String(s)) => named_value(name, s)?,
+            (Kind::Integer, serde_json::Value::String(s)) => Value::Integer(named(name, s)?),
             (_, other) => return Err(format!("parameter `{name}` = {other} has no FMU representation")),
         };
         out.push((name.clone(), v));
     }
     Ok(out)
+}
+
+/// An FMU bound to the Rust structs of the model crate `M` it was built from: the inputs,
+/// Real outputs and Integer outputs of `M`'s declaration table, resolved once to the FMU's value
+/// references, with buffers sized once, so a step moves whole structs and allocates nothing.
+pub struct Binding<M: Model> {
+    input_refs: Vec<u32>,
+    input_getters: Vec<fn(&M::Inputs) -> f64>,
+    input_values: Vec<f64>,
+    real_refs: Vec<u32>,
+    real_setters: Vec<fn(&mut M::Outputs, f64)>,
+    real_values: Vec<f64>,
+    integer_refs: Vec<u32>,
+    integer_setters: Vec<fn(&mut M::Outputs, i32)>,
+    integer_values: Vec<i32>,
+}
+
+impl<M: Model> Binding<M> {
+    /// Resolves every input and output of `M` in `fmu` (in the table's order, which is the
+    /// order of every call), failing if the FMU lacks one or declares it with another type.
+    pub fn new(fmu: &FmuInstance) -> Result<Self, String> {
+        let mut b = Binding {
+            input_refs: Vec::new(),
+            input_getters: Vec::new(),
+            input_values: Vec::new(),
+            real_refs: Vec::new(),
+            real_setters: Vec::new(),
+            real_values: Vec::new(),
+            integer_refs: Vec::new(),
+            integer_setters: Vec::new(),
+            integer_values: Vec::new(),
+        };
+        for v in M::variables() {
+            match &v.access {
+                Access::RealInput { get, .. } => {
+                    b.input_refs.push(fmu.reference(v.name, Kind::Real)?);
+                    b.input_getters.push(*get);
+                }
+                Access::RealOutput { set, .. } => {
+                    b.real_refs.push(fmu.reference(v.name, Kind::Real)?);
+                    b.real_setters.push(*set);
+                }
+                Access::IntegerOutput { set, .. } => {
+                    b.integer_refs.push(fmu.reference(v.name, Kind::Integer)?);
+                    b.integer_setters.push(*set);
+                }
+                Access::RealParameter { .. } | Access::IntegerParameter { .. } => {}
+            }
+        }
+        b.input_values = vec![0.0; b.input_refs.len()];
+        b.real_values = vec![0.0; b.real_refs.len()];
+        b.integer_values = vec![0; b.integer_refs.len()];
+        Ok(b)
+    }
+
+    /// Sets every input of `inputs` with one fmi2SetReal.
+    pub fn set_inputs(&mut self, fmu: &mut FmuInstance, inputs: &M::Inputs) -> Result<(), String> {
+        for (value, get) in self.input_values.iter_mut().zip(&self.input_getters) {
+            *value = get(inputs);
+        }
+        fmu.set_reals(&self.input_refs, &self.input_values)
+    }
+
+    /// Reads every output into `outputs` (one fmi2GetReal, then one fmi2GetInteger if the
+    /// model has Integer outputs).
+    pub fn read_outputs(&mut self, fmu: &mut FmuInstance, outputs: &mut M::Outputs) -> Result<(), String> {
+        fmu.get_reals(&self.real_refs, &mut self.real_values)?;
+        for (value, set) in self.real_values.iter().zip(&self.real_setters) {
+            set(outputs, *value);
+        }
+        if !self.integer_refs.is_empty() {
+            fmu.get_integers(&self.integer_refs, &mut self.integer_values)?;
+            for (value, set) in self.integer_values.iter().zip(&self.integer_setters) {
+                set(outputs, *value);
+            }
+        }
+        Ok(())
+    }
 }
 
 #[cfg(test)]

@@ -1,0 +1,172 @@
+//! The declaration macros: one line per variable in a model's table gives its name (the Rust
+//! field's name), type, causality, declared type and description; its value reference is its
+//! position in the table and its start value comes from the `Default` of the struct that holds
+//! it. The C dispatch, `modelDescription.xml` and the host-side readers all come from that line.
+
+/// An Integer variable whose values name the variants of a Rust enum (a mode switch).
+///
+/// `ALL` lists the variants in index order: the FMU's Integer value of a variant is its
+/// position there. Names are what configuration files and command lines use. Parsing either
+/// form, and the messages of a bad value, are written once here for every such enum.
+pub trait Choice: Copy + PartialEq + Sized + 'static {
+    /// What a value is called in messages, e.g. "feedback mode".
+    const WHAT: &'static str;
+    const ALL: &'static [Self];
+
+    fn name(self) -> &'static str;
+
+    fn index(self) -> i32 {
+        Self::ALL.iter().position(|c| *c == self).expect("every variant is listed in ALL") as i32
+    }
+
+    fn from_index(i: i64) -> Option<Self> {
+        usize::try_from(i).ok().and_then(|i| Self::ALL.get(i)).copied()
+    }
+
+    fn from_name(s: &str) -> Option<Self> {
+        Self::ALL.iter().copied().find(|c| c.name() == s)
+    }
+
+    /// Parses a name, with a message that lists every name.
+    fn parse_name(s: &str) -> Result<Self, String> {
+        Self::from_name(s).ok_or_else(|| format!("unknown {} `{s}` (expected {})", Self::WHAT, Self::names()))
+    }
+
+    /// Parses an index, with a message that lists every index and its name; `what` names the
+    /// value in the message (e.g. "parameter `feedback`").
+    fn parse_index(what: &str, i: i64) -> Result<Self, String> {
+        Self::from_index(i).ok_or_else(|| format!("{what} = {i} is not one of {}", Self::indices()))
+    }
+
+    /// "a, b or c".
+    fn names() -> String {
+        let names: Vec<&str> = Self::ALL.iter().map(|c| c.name()).collect();
+        match names.split_last() {
+            Some((last, rest)) if !rest.is_empty() => format!("{} or {last}", rest.join(", ")),
+            _ => names.concat(),
+        }
+    }
+
+    /// "0 (a), 1 (b), 2 (c)".
+    fn indices() -> String {
+        Self::ALL.iter().enumerate().map(|(i, c)| format!("{i} ({})", c.name())).collect::<Vec<_>>().join(", ")
+    }
+}
+
+/// Declares a Real parameter backed by the field of `Params` of the same name.
+#[macro_export]
+macro_rules! real_parameter {
+    ($field:ident, $q:expr, $desc:literal) => {
+        $crate::Variable {
+            name: stringify!($field),
+            description: $desc,
+            quantity: Some(&$q),
+            access: $crate::Access::RealParameter {
+                get: |p| p.$field,
+                set: |p, v| {
+                    p.$field = v;
+                    Ok(())
+                },
+            },
+        }
+    };
+}
+
+/// Declares an Integer parameter backed by the unsigned field of `Params` of the same name.
+#[macro_export]
+macro_rules! count_parameter {
+    ($field:ident : $t:ty, $desc:literal) => {
+        $crate::Variable {
+            name: stringify!($field),
+            description: $desc,
+            quantity: None,
+            access: $crate::Access::IntegerParameter {
+                get: |p| i32::try_from(p.$field).unwrap_or(i32::MAX),
+                set: |p, v| {
+                    p.$field = <$t>::try_from(v)
+                        .map_err(|_| format!("parameter `{}` = {v} must be >= 0", stringify!($field)))?;
+                    Ok(())
+                },
+                named: None,
+            },
+        }
+    };
+}
+
+/// Declares an Integer parameter backed by a field of `Params` whose type is a [`Choice`].
+#[macro_export]
+macro_rules! choice_parameter {
+    ($field:ident : $t:ty, $desc:literal) => {
+        $crate::Variable {
+            name: stringify!($field),
+            description: $desc,
+            quantity: None,
+            access: $crate::Access::IntegerParameter {
+                get: |p| <$t as $crate::Choice>::index(p.$field),
+                set: |p, v| {
+                    p.$field =
+                        <$t as $crate::Choice>::parse_index(concat!("parameter `", stringify!($field), "`"), v.into())?;
+                    Ok(())
+                },
+                named: Some(|s| <$t as $crate::Choice>::parse_name(s).map(<$t as $crate::Choice>::index)),
+            },
+        }
+    };
+}
+
+/// Declares a Real input backed by the field of `Inputs` of the same name.
+#[macro_export]
+macro_rules! real_input {
+    ($field:ident, $q:expr, $desc:literal) => {
+        $crate::Variable {
+            name: stringify!($field),
+            description: $desc,
+            quantity: Some(&$q),
+            access: $crate::Access::RealInput { get: |i| i.$field, set: |i, v| i.$field = v },
+        }
+    };
+}
+
+/// Declares a Real output backed by the field of `Outputs` of the same name.
+#[macro_export]
+macro_rules! real_output {
+    ($field:ident, $q:expr, discrete = $d:expr, $desc:literal) => {
+        $crate::Variable {
+            name: stringify!($field),
+            description: $desc,
+            quantity: Some(&$q),
+            access: $crate::Access::RealOutput { get: |o| o.$field, set: |o, v| o.$field = v, discrete: $d },
+        }
+    };
+}
+
+/// Declares an Integer output backed by the count field of `Outputs` of the same name (a
+/// host reading a negative value gets 0).
+#[macro_export]
+macro_rules! count_output {
+    ($field:ident, $desc:literal) => {
+        $crate::Variable {
+            name: stringify!($field),
+            description: $desc,
+            quantity: None,
+            access: $crate::Access::IntegerOutput {
+                get: |o| i32::try_from(o.$field).unwrap_or(i32::MAX),
+                set: |o, v| o.$field = v.max(0) as _,
+            },
+        }
+    };
+}
+
+/// Declares an Integer output (1 true, 0 false) backed by the `bool` field of `Outputs` of the
+/// same name.
+#[macro_export]
+macro_rules! flag_output {
+    ($field:ident, $desc:literal) => {
+        $crate::Variable {
+            name: stringify!($field),
+            description: $desc,
+            quantity: None,
+            access: $crate::Access::IntegerOutput { get: |o| i32::from(o.$field), set: |o, v| o.$field = v != 0 },
+        }
+    };
+}

@@ -1,0 +1,317 @@
+//! The controller's parameters with their defaults and validation, the errors, and the values it
+//! is given and returns at a sample.
+
+use serde::{Deserialize, Serialize};
+
+use crate::{Feedback, QpSolver};
+
+/// Every parameter of the controller with the defaults of docs/model.md §2.
+///
+/// The model parameters (`m_z` … `z_g`) are the controller's own, independent of the plant's,
+/// so that model mismatch can be studied.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ControllerParams {
+    /// Prediction horizon [samples].
+    pub Np: usize,
+    /// Control horizon [samples].
+    pub Nc: usize,
+    /// Number of leading moves of ΔU the constraints apply to (0: unconstrained).
+    pub constrained_moves: usize,
+    /// How the augmented state is built.
+    pub feedback: Feedback,
+    /// Weight on ΔU in the cost.
+    pub r_w: f64,
+    /// Sample period [s].
+    pub dt: f64,
+    pub du_min: f64,
+    pub du_max: f64,
+    pub u_min: f64,
+    pub u_max: f64,
+    /// Thrust on both thrusters before the first sample [N].
+    pub u_start: f64,
+    pub qp_max_iter: usize,
+    pub qp_tol: f64,
+    pub poly_len_z: usize,
+    pub poly_len_theta: usize,
+    pub poly_order: usize,
+    // The internal linear model.
+    pub m_z: f64,
+    pub I_y: f64,
+    pub W: f64,
+    /// Linear heave damping [N·s/m].
+    pub k_z: f64,
+    /// Linear pitch damping [N·m·s/rad].
+    pub k_q: f64,
+    pub x_Tvf: f64,
+    pub x_Tvr: f64,
+    pub z_g: f64,
+    // Kalman tuning (feedback = kalman).
+    /// Depth measurement noise the filter assumes [m].
+    pub sigma_z_model: f64,
+    /// Pitch measurement noise the filter assumes [rad].
+    pub sigma_theta_model: f64,
+    /// Variance of thrust-like disturbance increments per sample [N²].
+    pub kalman_q_force: f64,
+    /// Variance floor on every augmented state per sample.
+    pub kalman_q_state: f64,
+    /// Known command delay [samples] to compensate (0: off): the state is predicted forward
+    /// over the commands still in flight before the QP is solved.
+    pub delay_compensation: usize,
+    /// Which QP solver enforces the limits (Hildreth, the paper's, by default).
+    pub qp_solver: QpSolver,
+}
+
+impl Default for ControllerParams {
+    fn default() -> Self {
+        Self {
+            Np: 80,
+            Nc: 8,
+            constrained_moves: 8,
+            feedback: Feedback::FullState,
+            r_w: 4.0,
+            dt: 0.1,
+            du_min: -2.0,
+            du_max: 2.0,
+            u_min: 0.7,
+            u_max: 10.0,
+            u_start: 0.0,
+            qp_max_iter: 100,
+            qp_tol: 1e-8,
+            poly_len_z: 8,
+            poly_len_theta: 5,
+            poly_order: 2,
+            m_z: 167.5,
+            I_y: 70.0,
+            W: 540.0,
+            k_z: 27.1,
+            k_q: 2.3,
+            x_Tvf: 0.55,
+            x_Tvr: -0.49,
+            z_g: 0.011,
+            sigma_z_model: 1e-3,
+            sigma_theta_model: 1e-3,
+            kalman_q_force: 1e-2,
+            kalman_q_state: 1e-12,
+            delay_compensation: 0,
+            qp_solver: QpSolver::Hildreth,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ControllerError {
+    #[error("controller parameter `{name}` = {value} is invalid: {why}")]
+    InvalidParameter { name: &'static str, value: String, why: String },
+    #[error("controller input `{name}` = {value} is not a finite number")]
+    NonFiniteInput { name: &'static str, value: f64 },
+    #[error("controller input `{name}` = {value} is outside ±1e6 (not a measurement of this vehicle)")]
+    InputOutOfRange { name: &'static str, value: f64 },
+    #[error("the sample from these inputs is not finite ({0}); nothing was committed")]
+    NonFiniteResult(&'static str),
+    #[error("nothing to commit: evaluate the sample first")]
+    NothingToCommit,
+    #[error("saved controller state does not fit these parameters: {0}")]
+    BadState(String),
+}
+
+pub(crate) fn invalid(name: &'static str, value: impl ToString, why: impl Into<String>) -> ControllerError {
+    ControllerError::InvalidParameter { name, value: value.to_string(), why: why.into() }
+}
+
+/// Largest magnitude of a value in restored memory (inputs are at most [`MAX_INPUT`]; thrusts,
+/// rates and observer states built from them stay far below this).
+pub(crate) const MAX_RESTORED: f64 = 1e12;
+
+/// Bounds that exist only to keep every call bounded in time (about a second at most on a
+/// small machine): the prediction and control horizons (initialisation is cubic in Nc and
+/// linear in Np) and Hildreth's sweeps per sample.
+pub const MAX_NP: usize = 500;
+pub const MAX_NC: usize = 50;
+pub const MAX_QP_ITER: usize = 1000;
+/// Largest magnitude of an input (depth in m, pitch in rad, rates, set-points). Far beyond
+/// any vehicle, and small enough that every difference, filter sum and observer update built
+/// from inputs stays finite.
+pub const MAX_INPUT: f64 = 1e6;
+
+impl ControllerParams {
+    /// Checks every parameter; the first invalid one is named in the error.
+    pub fn validate(&self) -> Result<(), ControllerError> {
+        if self.Np == 0 || self.Np > MAX_NP {
+            return Err(invalid(
+                "Np",
+                self.Np,
+                format!("must be in 1..={MAX_NP} (the bound keeps initialisation under a second)"),
+            ));
+        }
+        if self.Nc == 0 || self.Nc > self.Np || self.Nc > MAX_NC {
+            return Err(invalid(
+                "Nc",
+                self.Nc,
+                format!(
+                    "must be in 1..=min(Np, {MAX_NC}) (Np = {}; the bound keeps a constrained sample under a second)",
+                    self.Np
+                ),
+            ));
+        }
+        if self.constrained_moves > self.Nc {
+            return Err(invalid(
+                "constrained_moves",
+                self.constrained_moves,
+                format!("must be <= Nc (Nc = {})", self.Nc),
+            ));
+        }
+        let positive =
+            [("r_w", self.r_w), ("dt", self.dt), ("qp_tol", self.qp_tol), ("m_z", self.m_z), ("I_y", self.I_y)];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(invalid(name, v, "must be finite and > 0"));
+            }
+        }
+        let finite = [
+            ("du_min", self.du_min),
+            ("du_max", self.du_max),
+            ("u_min", self.u_min),
+            ("u_max", self.u_max),
+            ("u_start", self.u_start),
+            ("x_Tvf", self.x_Tvf),
+            ("x_Tvr", self.x_Tvr),
+            ("z_g", self.z_g),
+        ];
+        for (name, v) in finite {
+            if !(v.is_finite() && v.abs() <= MAX_INPUT) {
+                return Err(invalid(name, v, "must be finite and within ±1e6"));
+            }
+        }
+        let non_negative =
+            [("W", self.W), ("k_z", self.k_z), ("k_q", self.k_q), ("kalman_q_force", self.kalman_q_force)];
+        for (name, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(invalid(name, v, "must be finite and >= 0"));
+            }
+        }
+        if self.du_min > self.du_max {
+            return Err(invalid("du_min", self.du_min, format!("must be <= du_max ({})", self.du_max)));
+        }
+        if self.u_min > self.u_max {
+            return Err(invalid("u_min", self.u_min, format!("must be <= u_max ({})", self.u_max)));
+        }
+        if self.delay_compensation > 1000 {
+            return Err(invalid("delay_compensation", self.delay_compensation, "must be <= 1000 samples"));
+        }
+        if self.qp_max_iter == 0 || self.qp_max_iter > MAX_QP_ITER {
+            return Err(invalid(
+                "qp_max_iter",
+                self.qp_max_iter,
+                format!("must be in 1..={MAX_QP_ITER} (the bound keeps one sample under a second)"),
+            ));
+        }
+        if self.poly_order == 0 || self.poly_order > 10 {
+            return Err(invalid("poly_order", self.poly_order, "must be in 1..=10 (the filter needs a slope)"));
+        }
+        for (name, len) in [("poly_len_z", self.poly_len_z), ("poly_len_theta", self.poly_len_theta)] {
+            if len < self.poly_order + 1 || len > 1000 {
+                return Err(invalid(
+                    name,
+                    len,
+                    format!("must be in poly_order+1 ..= 1000 (poly_order = {})", self.poly_order),
+                ));
+            }
+        }
+        if self.feedback == Feedback::Kalman {
+            for (name, v) in [
+                ("sigma_z_model", self.sigma_z_model),
+                ("sigma_theta_model", self.sigma_theta_model),
+                ("kalman_q_state", self.kalman_q_state),
+            ] {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(invalid(name, v, "must be finite and > 0 for Kalman feedback"));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// What the controller is given at a sample instant.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ControllerInputs {
+    pub z_meas: f64,
+    pub theta_meas: f64,
+    /// Heave rate, used by full-state feedback only.
+    pub w_meas: f64,
+    /// Pitch rate, used by full-state feedback only.
+    pub q_meas: f64,
+    pub z_ref: f64,
+    pub theta_ref: f64,
+}
+
+impl Default for ControllerInputs {
+    fn default() -> Self {
+        Self { z_meas: 0.0, theta_meas: 0.0, w_meas: 0.0, q_meas: 0.0, z_ref: 1.0, theta_ref: 0.0 }
+    }
+}
+
+impl ControllerInputs {
+    pub fn validate(&self) -> Result<(), ControllerError> {
+        let all = [
+            ("z_meas", self.z_meas),
+            ("theta_meas", self.theta_meas),
+            ("w_meas", self.w_meas),
+            ("q_meas", self.q_meas),
+            ("z_ref", self.z_ref),
+            ("theta_ref", self.theta_ref),
+        ];
+        for (name, value) in all {
+            if !value.is_finite() {
+                return Err(ControllerError::NonFiniteInput { name, value });
+            }
+            if value.abs() > MAX_INPUT {
+                return Err(ControllerError::InputOutOfRange { name, value });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The controller's command for the sample.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct ControllerOutputs {
+    pub T_vf: f64,
+    pub T_vr: f64,
+    pub dT_vf: f64,
+    pub dT_vr: f64,
+    pub qp_iterations: usize,
+    pub active_constraints: usize,
+    /// False when the QP stopped at its iteration limit (Hildreth's `qp_max_iter`) or found
+    /// the limits inconsistent; the command is then the best iterate, clipped onto the limits.
+    #[serde(default = "yes")]
+    pub qp_converged: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// What persists from one sample to the next; with the parameters it is the whole state of
+/// a controller instance (FMU state save/restore and serialisation use it).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ControllerMemory {
+    /// Thrust applied over the last sample [N].
+    pub u_prev: [f64; 2],
+    /// x_m(k−1) as the feedback mode built it; None before the first sample.
+    pub prev_xm: Option<[f64; 4]>,
+    /// Measured depth and pitch, newest first (polynomial feedback).
+    pub z_history: Vec<f64>,
+    pub theta_history: Vec<f64>,
+    /// Kalman prediction x̂⁻(k) (kalman feedback); None before the first sample.
+    pub x_prior: Option<[f64; 6]>,
+    /// Samples committed so far.
+    pub samples: u64,
+    /// Δu of the last `delay_compensation` commits, oldest first (commands still in flight).
+    #[serde(default)]
+    pub in_flight: Vec<[f64; 2]>,
+    /// The active set of the last committed sample (the active-set solver's warm start).
+    #[serde(default)]
+    pub qp_active: Vec<usize>,
+}

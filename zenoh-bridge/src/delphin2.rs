@@ -1,0 +1,123 @@
+//! The Delphin2 loop on the bridge: what the generic nodes and recorder need to know of this
+//! project's two models, in one place. The node names of the loop, the scenario a system amounts
+//! to, the files of `cosim run` from a record, and the names the controller's choice parameters
+//! take in a system file. The study (`study.rs`) sweeps this loop.
+
+use std::path::Path;
+
+use cosim::closed_loop::Row;
+use cosim::output;
+use cosim::scenario::Scenario;
+use fmi2_export::{Access, Model};
+use fmu_controller::fmu::ControllerFmu;
+use fmu_controller::ControllerOutputs;
+use fmu_host::FmuLibrary;
+use fmu_plant::fmu::PlantFmu;
+use fmu_plant::PlantOutputs;
+
+use crate::net::Payload;
+use crate::system::{System, Wire};
+
+/// The node names of the Delphin2 loop.
+pub const PLANT: &str = "plant";
+pub const CONTROLLER: &str = "controller";
+
+/// A parameter given by name in a system file (`feedback = "polynomial"`), for whichever of the
+/// two models `library` is; other FMUs take numbers only.
+pub fn named_parameter(library: &FmuLibrary, parameter: &str, text: &str) -> Result<i64, String> {
+    let id = library.model_identifier();
+    if id == ControllerFmu::INFO.model_identifier {
+        fmu_host::named_by::<ControllerFmu>(parameter, text)
+    } else if id == PlantFmu::INFO.model_identifier {
+        fmu_host::named_by::<PlantFmu>(parameter, text)
+    } else {
+        Err(format!("parameter `{parameter}` = {text:?} is not a number"))
+    }
+}
+
+/// The outputs of model `M` from a payload, by the names of `M`'s table; `absent` if there is
+/// no payload. A Real the payload lacks is NaN; an Integer it lacks keeps its `absent` value.
+fn outputs_of<M: Model>(payload: Option<&Payload>, absent: M::Outputs) -> M::Outputs {
+    let Some(p) = payload else { return absent };
+    let mut o = absent;
+    for v in M::variables() {
+        let value = p.values.get(v.name).copied();
+        match (&v.access, value) {
+            (Access::RealOutput { set, .. }, _) => set(&mut o, value.unwrap_or(f64::NAN)),
+            (Access::IntegerOutput { set, .. }, Some(x)) => set(&mut o, x as i32),
+            _ => {}
+        }
+    }
+    o
+}
+
+/// The scenario a system amounts to, for the statistics of `summary.json`.
+pub fn scenario_of(system: &System) -> Result<Scenario, String> {
+    let mut s = Scenario::default();
+    let table =
+        |node: &str| system.nodes.get(node).map(|n| toml::Value::Table(n.parameters.clone().into_iter().collect()));
+    if let Some(t) = table(PLANT) {
+        s.plant = t.try_into().map_err(|e| format!("nodes.plant.parameters: {e}"))?;
+    }
+    if let Some(t) = table(CONTROLLER) {
+        s.controller = t.try_into().map_err(|e| format!("nodes.controller.parameters: {e}"))?;
+        for (input, target) in [("z_ref", &mut s.run.z_ref), ("theta_ref", &mut s.run.theta_ref)] {
+            if let Some(Wire::Constant(c)) = system.nodes[CONTROLLER].inputs.get(input) {
+                *target = *c;
+            }
+        }
+    }
+    s.controller.dt = system.step;
+    s.run.duration = system.duration;
+    s.run.delay_steps = system.delay_into(PLANT);
+    if system.compensate_delay {
+        s.controller.delay_compensation = system.delay_into(PLANT);
+    }
+    Ok(s)
+}
+
+/// For a system with a `plant` and a `controller` node: `trajectory.csv` and `summary.json` in
+/// the formats of `cosim run`, from the recorded samples (`find(node, seq)`). None for any other
+/// system, which gets only its per-node records.
+pub fn files<'a>(
+    system: &System,
+    find: &dyn Fn(&str, u64) -> Option<&'a Payload>,
+    dir: &Path,
+) -> Result<Option<cosim::Summary>, String> {
+    if !(system.nodes.contains_key(PLANT) && system.nodes.contains_key(CONTROLLER)) {
+        return Ok(None);
+    }
+    let scenario = scenario_of(system)?;
+    let n = system.samples() as u64;
+    let mut rows = Vec::with_capacity(n as usize + 1);
+    let mut missing_controller = 0;
+    for k in 0..=n {
+        // A gap (a sample the recorder never got) stays a gap: no row, never a guess.
+        let Some(plant) = find(PLANT, k) else { continue };
+        let c = find(CONTROLLER, k);
+        if c.is_none() {
+            missing_controller += 1;
+        }
+        // The payloads carry every output by name; the model crates' tables name them. A
+        // sample without a command keeps NaN thrusts (and no QP figures), never a guess.
+        let plant = outputs_of::<PlantFmu>(Some(plant), PlantOutputs::default());
+        let unanswered = ControllerOutputs {
+            T_vf: f64::NAN,
+            T_vr: f64::NAN,
+            dT_vf: f64::NAN,
+            dT_vr: f64::NAN,
+            qp_iterations: 0,
+            active_constraints: 0,
+            qp_converged: true,
+        };
+        let command = outputs_of::<ControllerFmu>(c, unanswered);
+        rows.push(Row::new(k as f64 * system.step, &plant, [scenario.run.z_ref, scenario.run.theta_ref], &command));
+    }
+
+    // Samples without a command (real time) are left out of the statistics, not filled.
+    let answered: Vec<Row> = rows.iter().copied().filter(|r| r.dT_vf.is_finite()).collect();
+    let summary = cosim::summarize(&scenario, if missing_controller > 0 { &answered } else { &rows });
+    output::write_csv(&dir.join("trajectory.csv"), &rows).map_err(|e| e.to_string())?;
+    output::write_json(&dir.join("summary.json"), &summary).map_err(|e| e.to_string())?;
+    Ok(Some(summary))
+}
