@@ -12,7 +12,6 @@ use std::collections::BTreeMap;
 use fmi_schema::fmi2 as schema;
 use hard_xml::XmlWrite;
 
-use crate::instance::LOG_CATEGORIES;
 use crate::{Access, Model, Quantity};
 
 /// A GUID derived from everything the binary and the XML must agree on (identifier, version
@@ -41,6 +40,13 @@ pub fn guid<M: Model>() -> String {
         b & 0xffff_ffff_ffff
     )
 }
+
+/// Log categories declared in the model description, in the order of `instance::LogCategory`.
+pub const LOG_CATEGORIES: [(&str, &str); 3] = [
+    ("logStatusError", "Errors: misuse of the API, invalid parameters or inputs, failed steps"),
+    ("logStatusWarning", "Warnings"),
+    ("logAll", "Every call on an instance (its function name), for debugging"),
+];
 
 fn quantities<M: Model>() -> Vec<&'static Quantity> {
     let mut seen: BTreeMap<&str, &'static Quantity> = BTreeMap::new();

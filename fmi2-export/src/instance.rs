@@ -9,6 +9,7 @@ use std::ffi::CString;
 
 use serde::{Deserialize, Serialize};
 
+use crate::description::LOG_CATEGORIES;
 use crate::sys;
 use crate::{Access, Model, Variable};
 
@@ -135,12 +136,6 @@ pub enum LogCategory {
     Calls = 2,
 }
 
-/// Log categories declared in the model description, in the order of [`LogCategory`].
-pub const LOG_CATEGORIES: [(&str, &str); 3] = [
-    ("logStatusError", "Errors: misuse of the API, invalid parameters or inputs, failed steps"),
-    ("logStatusWarning", "Warnings"),
-    ("logAll", "Every call on an instance (its function name), for debugging"),
-];
 
 pub struct Instance<M: Model> {
     pub name: CString,

@@ -14,18 +14,23 @@
 //! environment's callback, FMU state save/restore/serialise, `catch_unwind` at every entry —
 //! lives in [`instance`] and [`api`]; model crates stay small and FFI-free.
 
+#[cfg(feature = "c-api")]
 pub mod api;
 mod declare;
 pub mod description;
+#[cfg(feature = "c-api")]
 mod export;
+#[cfg(feature = "c-api")]
 pub mod instance;
+#[cfg(feature = "c-api")]
 pub mod state;
-#[cfg(test)]
+#[cfg(all(test, feature = "c-api"))]
 mod tests;
 pub mod units;
 
 pub use declare::Choice;
 
+#[cfg(feature = "c-api")]
 pub use fmi_sys::fmi2 as sys;
 use serde::de::DeserializeOwned;
 use serde::Serialize;

@@ -1,0 +1,232 @@
+//! Real time: a tick every dt/speed of wall time. A node without feedthrough (the plant) keeps
+//! the clock and applies the newest command that has arrived, with a fail-safe when commands
+//! stop; a node with feedthrough (the controller) is driven by its inputs and answers each at
+//! once. Both pass their inputs through the injected conditions (delay, jitter, loss).
+
+use std::collections::BTreeMap;
+use std::time::{Duration, Instant};
+
+use fmu_host::{FmuInstance, Value};
+
+use crate::net::{self, Conditions, Payload};
+
+use super::{Node, NodeReport};
+
+/// The answer bookkeeping of the clocked node: when each own sample was published, which were
+/// answered, and the newest sample of each source with whether it is yet to be applied.
+struct Answers {
+    stamps: Vec<u64>,
+    answered: Vec<bool>,
+    newest: BTreeMap<String, Payload>,
+    fresh: BTreeMap<String, bool>,
+}
+
+impl Answers {
+    fn new(n: u64) -> Self {
+        Self {
+            stamps: Vec::with_capacity(n as usize + 1),
+            answered: vec![false; n as usize + 1],
+            newest: BTreeMap::new(),
+            fresh: BTreeMap::new(),
+        }
+    }
+
+    /// Books a sample from `source` released at tick `k`: if it answers one of this node's
+    /// samples (same sequence number), its latency from that publication and whether it came
+    /// in time for the step after it; the newest sample of each source is kept to apply.
+    fn take(&mut self, report: &mut NodeReport, source: String, p: Payload, k: u64) {
+        let seq = p.seq as usize;
+        if let (Some(&stamp), Some(done)) = (self.stamps.get(seq), self.answered.get_mut(seq)) {
+            if !*done {
+                *done = true;
+                report.answered.push((p.seq, net::now_ns().saturating_sub(stamp) as f64 * 1e-9));
+                if k > p.seq + 1 {
+                    report.late += 1;
+                }
+            }
+        }
+        if self.newest.get(&source).is_none_or(|old| p.seq > old.seq) {
+            self.newest.insert(source.clone(), p);
+            self.fresh.insert(source, true);
+        }
+    }
+
+    /// The newest sample of each source that has not been applied yet.
+    fn unapplied(&self) -> impl Iterator<Item = (&String, &Payload)> {
+        self.newest.iter().filter(|(source, _)| self.fresh.get(*source).copied().unwrap_or(false))
+    }
+
+    fn applied(&mut self) {
+        self.fresh.values_mut().for_each(|f| *f = false);
+    }
+}
+
+impl Node {
+    /// Real time, for a node without feedthrough (the plant): a tick every dt/speed of wall
+    /// time; the newest answer that has arrived is applied at the next tick; without answers
+    /// for `hold_timeout` the safe inputs are applied until answers return.
+    pub(super) fn realtime_clocked(&mut self) -> Result<(), String> {
+        let (n, dt, speed) = (self.system.samples() as u64, self.system.step, self.system.speed);
+        let config = self.system.node(&self.name)?.clone();
+        let mut conditions =
+            Conditions::new(&config.receive, self.system.seed ^ cosim::shard::fnv(self.name.as_bytes()));
+        let mut fmu = self.start_fmu(0.0)?;
+        let period = Duration::from_secs_f64(dt / speed);
+        let mut answers = Answers::new(n);
+        // The clock starts once sample 0 has been answered, so a slow start (sessions still
+        // meeting after the handshake) never trips the fail-safe. Sample 0 is published again
+        // every 100 ms until then, in case a copy was lost (the controller answers the first
+        // it gets and steps over the rest; the recorder keeps the first).
+        answers.stamps.push(self.publish(&mut fmu, 0, 0.0)?);
+        if !self.wiring.from.is_empty() {
+            let timeout = Duration::from_secs_f64(self.system.input_timeout);
+            let waited = Instant::now();
+            loop {
+                if waited.elapsed() > timeout {
+                    return Err(format!(
+                        "no answer to sample 0 within {:.0} s: is every node up?",
+                        timeout.as_secs_f64()
+                    ));
+                }
+                match self.receive(Duration::from_millis(100))? {
+                    Some((source, p)) if p.seq == 0 => {
+                        answers.take(&mut self.report, source, p, 0);
+                        break;
+                    }
+                    Some(_) => {}
+                    None => answers.stamps[0] = self.publish(&mut fmu, 0, 0.0)?,
+                }
+            }
+        }
+        let start = Instant::now();
+        let mut last_answer = Instant::now();
+        let mut holding_safe = false;
+        for k in 0..=n {
+            let t = k as f64 * dt;
+            let deadline = start + period * k as u32;
+            // Wait for the tick, taking in what arrives meanwhile (sample 0 is out already).
+            if k > 0 {
+                loop {
+                    let now = Instant::now();
+                    for (source, p) in conditions.release(now) {
+                        answers.take(&mut self.report, source, p, k);
+                    }
+                    if now >= deadline {
+                        break;
+                    }
+                    let until = conditions.next_release().map_or(deadline, |r| r.min(deadline));
+                    if let Some((source, p)) = self.receive(until.saturating_duration_since(now))? {
+                        conditions.arrive(source, p, Instant::now());
+                    }
+                }
+                if deadline.elapsed() > period {
+                    self.report.missed_deadlines += 1;
+                }
+                answers.stamps.push(self.publish(&mut fmu, k, t)?);
+            }
+            if k == n {
+                break;
+            }
+            let mut any = false;
+            for (source, p) in answers.unapplied() {
+                self.apply(&mut fmu, source, p)?;
+                any = true;
+            }
+            answers.applied();
+            if any {
+                last_answer = Instant::now();
+                if holding_safe {
+                    holding_safe = false;
+                    self.log(t, "commands are back: applying them again".into());
+                }
+            } else if !holding_safe
+                && last_answer.elapsed().as_secs_f64() >= config.hold_timeout
+                && !config.safe_inputs.is_empty()
+            {
+                holding_safe = true;
+                for (input, v) in &config.safe_inputs {
+                    fmu.set(input, Value::Real(*v))?;
+                }
+                let what: Vec<String> = config.safe_inputs.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+                self.log(
+                    t,
+                    format!(
+                        "no command for {:.2} s of wall time (hold_timeout {} s): applying the safe inputs {}",
+                        last_answer.elapsed().as_secs_f64(),
+                        config.hold_timeout,
+                        what.join(", ")
+                    ),
+                );
+            }
+            fmu.do_step(t, dt)?;
+        }
+        // Answers still in flight are counted, not applied.
+        let grace = Instant::now() + Duration::from_secs_f64(config.receive.delay + config.receive.jitter + 0.3);
+        while Instant::now() < grace {
+            let now = Instant::now();
+            for (source, p) in conditions.release(now) {
+                answers.take(&mut self.report, source, p, n + 1);
+            }
+            if let Some((source, p)) = self.receive(Duration::from_millis(10))? {
+                conditions.arrive(source, p, Instant::now());
+            }
+        }
+        self.report.lost = answers.answered[..n as usize].iter().filter(|a| !**a).count() as u64;
+        self.report.dropped = conditions.dropped.clone();
+        Ok(())
+    }
+
+    /// Real time, for a node with feedthrough (the controller): driven by its inputs. Each
+    /// sample that arrives is answered at once; samples that never came are stepped over with
+    /// the inputs held. Starts at the first sample it sees, so it can join a running system.
+    pub(super) fn realtime_driven(&mut self) -> Result<(), String> {
+        let (n, dt) = (self.system.samples() as u64, self.system.step);
+        let config = self.system.node(&self.name)?.clone();
+        let mut conditions =
+            Conditions::new(&config.receive, self.system.seed ^ cosim::shard::fnv(self.name.as_bytes()));
+        let timeout = Duration::from_secs_f64(self.system.input_timeout);
+        let mut fmu: Option<FmuInstance> = None;
+        let mut next: u64 = 0;
+        let mut last_input = Instant::now();
+        loop {
+            let now = Instant::now();
+            for (source, p) in conditions.release(now) {
+                if p.seq < next && fmu.is_some() {
+                    continue; // older than what was already answered
+                }
+                let f = match fmu.as_mut() {
+                    Some(f) => f,
+                    None => {
+                        next = p.seq;
+                        self.log(p.t, format!("starting at sample {}", p.seq));
+                        fmu.insert(self.start_fmu(p.t)?)
+                    }
+                };
+                while next < p.seq {
+                    f.do_step(next as f64 * dt, dt)?;
+                    next += 1;
+                }
+                self.apply(f, &source, &p)?;
+                self.publish(f, p.seq, p.t)?;
+                if p.seq >= n {
+                    self.report.dropped = conditions.dropped.clone();
+                    return Ok(());
+                }
+                f.do_step(p.t, dt)?;
+                next = p.seq + 1;
+            }
+            let until = conditions.next_release().unwrap_or(now + Duration::from_millis(100));
+            match self.receive(until.saturating_duration_since(Instant::now()))? {
+                Some((source, p)) => {
+                    last_input = Instant::now();
+                    conditions.arrive(source, p, last_input);
+                }
+                None if conditions.next_release().is_none() && last_input.elapsed() > timeout => {
+                    self.report.dropped = conditions.dropped.clone();
+                    return Err(format!("no input for {:.0} s: giving up", timeout.as_secs_f64()));
+                }
+                None => {}
+            }
+        }
+    }
+}
