@@ -18,12 +18,12 @@ import argparse
 import csv
 import math
 import os
+import re
 import shutil
 
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-FEEDBACK = {"full-state": 0, "difference": 1, "polynomial": 2, "kalman": 3}
 COLUMNS = ["t", "z", "w", "theta", "q", "z_meas", "theta_meas", "z_ref", "theta_ref",
            "T_vf", "T_vr", "dT_vf", "dT_vr", "qp_iterations"]
 # The Kalman filter is told the sensor σ, with a floor that keeps its covariance positive
@@ -57,9 +57,16 @@ class Unit:
         return [v.name for v in self.description.modelVariables
                 if v.causality == causality and type_ in (None, v.type)]
 
+    def choices(self, name):
+        """The names of a choice parameter, from its description ("… one of 0 (a), 1 (b)")."""
+        text = self.variables[name].description.rsplit("one of ", 1)[-1]
+        return {m.group(2): int(m.group(1)) for m in re.finditer(r"(\d+) \(([^)]+)\)", text)}
+
     def set(self, name, value):
         v = self.variables[name]
-        if v.type == "Integer":
+        if v.type == "Integer" and isinstance(value, str):   # a choice given by name
+            self.fmu.setInteger([v.valueReference], [self.choices(name)[value]])
+        elif v.type == "Integer":
             self.fmu.setInteger([v.valueReference], [int(value)])
         else:
             self.fmu.setReal([v.valueReference], [float(value)])
@@ -77,7 +84,7 @@ def cosimulate(plant_fmu, controller_fmu, feedback="polynomial", sigma=0.0, seed
     plant = Unit(plant_fmu, "plant", {"sigma_z": sigma, "sigma_theta": sigma, "seed": seed,
                                       **(plant_parameters or {})})
     controller = Unit(controller_fmu, "controller", {
-        "feedback": FEEDBACK[feedback], "dt": dt,
+        "feedback": feedback, "dt": dt,
         "sigma_z_model": max(sigma, KALMAN_SIGMA_FLOOR),
         "sigma_theta_model": max(sigma, KALMAN_SIGMA_FLOOR),
         **(controller_parameters or {})})
@@ -142,7 +149,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--plant", default=os.path.join(fmu_dir, "Delphin2DepthPitch.fmu"))
     ap.add_argument("--controller", default=os.path.join(fmu_dir, "MpcDepthPitch.fmu"))
-    ap.add_argument("--feedback", choices=sorted(FEEDBACK), default="polynomial")
+    ap.add_argument("--feedback", default="polynomial",
+                    help="a name the controller's `feedback` parameter lists (full-state, difference, polynomial, ...)")
     ap.add_argument("--sigma", type=float, default=0.0)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--duration", type=float, default=120.0)

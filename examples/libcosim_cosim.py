@@ -16,18 +16,35 @@ T_vf, T_vr, dT_vf, dT_vr, each row read after the step that reaches t.
 
 import argparse
 import csv
+import io
 import os
+import re
+import zipfile
+from xml.etree import ElementTree
 
 from libcosimpy.CosimExecution import CosimExecution
 from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 from libcosimpy.CosimObserver import CosimObserver
 from libcosimpy.CosimSlave import CosimLocalSlave
 
-FEEDBACK = {"full-state": 0, "difference": 1, "polynomial": 2, "kalman": 3}
 KALMAN_SIGMA_FLOOR = 1e-5   # as `cosim`: keeps the filter's R positive definite at σ = 0
 STEP_NS = 100_000_000        # 0.1 s, libcosim counts time in integer nanoseconds
 PLANT_OUT = ["z", "w", "theta", "q", "z_meas", "theta_meas"]
 CONTROLLER_OUT = ["T_vf", "T_vr", "dT_vf", "dT_vr"]
+
+
+def choice(archive, member, parameter, name):
+    """The Integer value of a choice parameter given by `name`, from the FMU's own description
+    ("… one of 0 (a), 1 (b)"). `archive` is the FMU, or the .ssp holding it as `member`."""
+    with zipfile.ZipFile(archive) as z:
+        fmu = io.BytesIO(z.read(member)) if member else archive
+    with zipfile.ZipFile(fmu) as z:
+        root = ElementTree.fromstring(z.read("modelDescription.xml"))
+    text = next(v.get("description") for v in root.iter("ScalarVariable") if v.get("name") == parameter)
+    names = {m.group(2): int(m.group(1)) for m in re.finditer(r"(\d+) \(([^)]+)\)", text.rsplit("one of ", 1)[-1])}
+    if name not in names:
+        raise SystemExit(f"unknown {parameter} `{name}` (the FMU lists {', '.join(names)})")
+    return names[name]
 
 
 def references(execution, index):
@@ -38,7 +55,8 @@ def from_api(fmu_dir, feedback, sigma, seed, z_ref=1.0, theta_ref=0.0):
     """Both FMUs added and connected by the API; full-state feedback gets the true z, theta."""
     ex = CosimExecution.from_step_size(STEP_NS)
     plant = ex.add_local_slave(CosimLocalSlave(os.path.join(fmu_dir, "Delphin2DepthPitch.fmu"), "plant"))
-    controller = ex.add_local_slave(CosimLocalSlave(os.path.join(fmu_dir, "MpcDepthPitch.fmu"), "controller"))
+    controller_fmu = os.path.join(fmu_dir, "MpcDepthPitch.fmu")
+    controller = ex.add_local_slave(CosimLocalSlave(controller_fmu, "controller"))
     p, c = references(ex, plant), references(ex, controller)
     measured = {"z": "z", "theta": "theta"} if feedback == "full-state" else {"z": "z_meas", "theta": "theta_meas"}
     wiring = [(plant, p[measured["z"]], controller, c["z_meas"]),
@@ -50,7 +68,7 @@ def from_api(fmu_dir, feedback, sigma, seed, z_ref=1.0, theta_ref=0.0):
     for name, value in [("sigma_z", sigma), ("sigma_theta", sigma)]:
         ex.real_initial_value(plant, p[name], float(value))
     ex.integer_initial_value(plant, p["seed"], int(seed))
-    ex.integer_initial_value(controller, c["feedback"], FEEDBACK[feedback])
+    ex.integer_initial_value(controller, c["feedback"], choice(controller_fmu, None, "feedback", feedback))
     for name, value in [("sigma_z_model", max(sigma, KALMAN_SIGMA_FLOOR)),
                         ("sigma_theta_model", max(sigma, KALMAN_SIGMA_FLOOR)),
                         ("z_ref", z_ref), ("theta_ref", theta_ref)]:
@@ -65,7 +83,8 @@ def from_ssp(ssp_path, feedback=None):
     plant = ex.slave_index_from_instance_name("plant")
     controller = ex.slave_index_from_instance_name("controller")
     if feedback is not None:
-        ex.integer_initial_value(controller, references(ex, controller)["feedback"], FEEDBACK[feedback])
+        index = choice(ssp_path, "resources/MpcDepthPitch.fmu", "feedback", feedback)
+        ex.integer_initial_value(controller, references(ex, controller)["feedback"], index)
     return ex, plant, controller
 
 
@@ -87,7 +106,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--ssp", help="run this .ssp (otherwise the FMUs of --fmu-dir by the API)")
     ap.add_argument("--fmu-dir", default="target/fmu")
-    ap.add_argument("--feedback", choices=list(FEEDBACK), help="default: polynomial (the .ssp's own)")
+    ap.add_argument("--feedback", help="a name of the controller's `feedback` parameter; default: polynomial (the .ssp's own)")
     ap.add_argument("--sigma", type=float, default=1e-3)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--duration", type=float, default=120.0)

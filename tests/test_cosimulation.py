@@ -9,7 +9,7 @@ from fmpy import simulate_fmu
 
 from fmpy_cosim import COLUMNS, cosimulate, statistics
 
-MODES = ["full-state", "difference", "polynomial", "kalman"]
+MODES = ["full-state", "difference", "polynomial", "kalman", "poly-kalman"]
 
 
 def read_csv(path):
@@ -101,7 +101,8 @@ GOLDEN = os.path.join(os.path.dirname(__file__), "golden")
 
 
 def golden_cases():
-    """tests/golden/cases.txt: (file, cosim subcommand, {flag: value})."""
+    """tests/golden/cases.txt: (file, cosim subcommand, {flag: value}), the closed loops and the
+    plant alone (the tuner's golden file is cosim's own; tests/golden.rs holds it to the FMUs)."""
     cases = []
     with open(os.path.join(GOLDEN, "cases.txt")) as f:
         for line in f:
@@ -116,7 +117,8 @@ def golden_cases():
                         value = words[i]
                     flags[key] = value
                     i += 1
-                cases.append((name.strip(), words[0], flags))
+                if words[0] in ("run", "plant"):
+                    cases.append((name.strip(), words[0], flags))
     return cases
 
 

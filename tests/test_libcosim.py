@@ -20,7 +20,7 @@ from conftest import ROOT
 
 SSP = os.path.join(ROOT, "target", "fmu", "DepthPitchLoop.ssp")
 RUNNER = os.path.join(ROOT, "examples", "libcosim_cosim.py")
-MODES = ["full-state", "difference", "polynomial", "kalman"]
+MODES = ["full-state", "difference", "polynomial", "kalman", "poly-kalman"]
 
 
 def read_csv(path):

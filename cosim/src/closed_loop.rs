@@ -107,6 +107,10 @@ pub struct Row {
     /// summary.json), so the file format stays as it is.
     #[serde(skip_serializing, default = "converged")]
     pub qp_converged: bool,
+    /// Constraints with a positive multiplier; not a column either (its share of the samples
+    /// is `constrained_fraction` in summary.json).
+    #[serde(skip_serializing, default)]
+    pub active_constraints: usize,
 }
 
 impl Row {
@@ -129,6 +133,7 @@ impl Row {
             dT_vr: c.dT_vr,
             qp_iterations: c.qp_iterations,
             qp_converged: c.qp_converged,
+            active_constraints: c.active_constraints,
         }
     }
 }

@@ -11,6 +11,7 @@ pub mod scenario;
 pub mod shard;
 pub mod stats;
 pub mod sweep;
+pub mod tune;
 pub mod via_fmu;
 
 pub use closed_loop::{run_in_process, Row, SimError};

@@ -42,6 +42,27 @@ enum Command {
     /// One controller sample timed on recorded closed-loop inputs, every feedback mode at
     /// σ_n = 0 and 1e-3, both QP solvers: bench.json (a benchmark, not a test).
     Bench(BenchArgs),
+    TuneFilter(TuneArgs),
+}
+
+/// The polynomial filter's design grid (the paper's §V-A): tune.csv, tune.png, best.toml.
+#[derive(Args)]
+struct TuneArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Noise levels (each > 0); every design also flies once without noise.
+    #[arg(long, default_value = "1e-3", value_parser = sweep::parse_sigma_list)]
+    sigma: std::vec::Vec<f64>,
+    #[arg(long, default_value = "3:40", value_parser = cosim::tune::parse_range)]
+    len_z: std::vec::Vec<usize>,
+    #[arg(long, default_value = "3:40", value_parser = cosim::tune::parse_range)]
+    len_theta: std::vec::Vec<usize>,
+    #[arg(long, default_value = "1:3", value_parser = cosim::tune::parse_range)]
+    order: std::vec::Vec<usize>,
+    #[arg(long, default_value_t = 1)]
+    seeds: u64,
+    #[arg(long)]
+    duration: Option<f64>,
 }
 
 #[derive(Args)]
@@ -425,12 +446,46 @@ fn bench_cmd(args: BenchArgs) -> Result<(), Error> {
     Ok(())
 }
 
+fn tune_cmd(args: TuneArgs) -> Result<(), Error> {
+    let mut base = base_scenario(&args.common)?;
+    if let Some(d) = args.duration {
+        base.run.duration = d;
+    }
+    let grid = cosim::tune::TuneGrid {
+        sigmas: args.sigma,
+        len_z: args.len_z,
+        len_theta: args.len_theta,
+        orders: args.order,
+        seeds: args.seeds,
+    };
+    grid.validate()?;
+    let runner = Runner::new(&args.common)?;
+    let bar = progress(cosim::tune::runs(&grid), "tune-filter");
+    let tune = cosim::tune::compute(&base, &grid, &|s| runner.run(s), &|| bar.inc())?;
+    bar.finish();
+    tune.write(&args.common.out)?;
+    println!(
+        "{} designs, bandwidth {:.4} rad/s; criterion: {}",
+        grid.designs().len(),
+        tune.omega_b,
+        cosim::tune::criterion(tune.criterion_sigma())
+    );
+    match &tune.best {
+        Some(b) => println!(
+            "best: order {}, poly_len_z {}, poly_len_theta {}: σ_z = {:.4e} m, σ_Δu = {:.4e} N, noise-free overshoot {:.1}% (best.toml)",
+            b.order, b.len_z, b.len_theta, b.sigma_z, b.sigma_du, 100.0 * b.overshoot_noise_free
+        ),
+        None => println!("no design meets the criterion (no best.toml)"),
+    }
+    println!("written to {}", args.common.out.display());
+    Ok(())
+}
+
 fn paper_cmd(args: PaperArgs) -> Result<(), Error> {
     let base = base_scenario(&args.common)?;
     base.validate()?;
-    let cases = paper::STUDY_MODES.len() * paper::study_sigmas().len() * paper::STUDY_SEEDS as usize;
     let runner = Runner::new(&args.common)?;
-    let bar = progress(cases, "paper sweep");
+    let bar = progress(paper::runs(), "paper");
     let result = paper::compute(&base, &|s| runner.run(s), runner.how(), &|| bar.inc())?;
     bar.finish();
     result.write(&args.common.out)?;
@@ -448,6 +503,7 @@ fn main() -> ExitCode {
         Command::Plant(a) => plant_cmd(a),
         Command::Bench(a) => bench_cmd(a),
         Command::Merge(a) => merge_cmd(a),
+        Command::TuneFilter(a) => tune_cmd(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,5 +1,7 @@
 //! `cosim paper`: the paper's Figs. 3–7 as PNG with CSV beside each, and `report.md` with the
-//! numbers. Kalman feedback (the paper's future work) is an extra series.
+//! numbers. Kalman and poly-Kalman feedback (the paper's future work) are extra series; the
+//! polynomial filter is also tuned (`cosim tune-filter`) and its best design flown beside the
+//! paper's; the report ends with the paper's quantitative claims against what is measured.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -23,14 +25,53 @@ pub fn study_sigmas() -> Vec<f64> {
     sweep::parse_sigma_list("0:1e-3:1e-4").expect("constant range")
 }
 
-pub const STUDY_MODES: [Feedback; 3] = [Feedback::Difference, Feedback::Polynomial, Feedback::Kalman];
+pub const STUDY_MODES: [Feedback; 4] =
+    [Feedback::Difference, Feedback::Polynomial, Feedback::Kalman, Feedback::PolyKalman];
+/// The label of the tuned polynomial filter's rows in the sweep.
+pub const TUNED: &str = "polynomial-tuned";
+/// Where the paper calls σ_Δu linear in σ_n.
+pub const LINEAR_UP_TO: f64 = 0.6e-3;
+/// "Unacceptable" depth disturbance for the claims table: 1 cm (1% of the step).
+pub const UNACCEPTABLE_SIGMA_Z: f64 = 0.01;
+
+/// The filter designs `paper` searches: both lengths 3…30 samples, orders 1…3, at σ_n = 1e-3
+/// with one seed (the chosen design is then flown with every seed and noise level).
+pub fn paper_tune_grid() -> crate::tune::TuneGrid {
+    crate::tune::TuneGrid {
+        sigmas: vec![FIG_SIGMA],
+        len_z: (3..=30).collect(),
+        len_theta: (3..=30).collect(),
+        orders: vec![1, 2, 3],
+        seeds: 1,
+    }
+}
+
+/// Runs `paper` makes (for a progress bar): the sweep, the tuner, the tuned design's sweep.
+pub fn runs() -> usize {
+    let sweep = study_sigmas().len() * STUDY_SEEDS as usize;
+    STUDY_MODES.len() * sweep + crate::tune::runs(&paper_tune_grid()) + sweep
+}
 pub const STUDY_SEEDS: u64 = 5;
 pub const FIG_SIGMA: f64 = 1e-3;
 
-/// Mean over seeds of one metric for one mode and σ_n.
-fn mean_of(rows: &[SweepRow], mode: Feedback, sigma: f64, metric: fn(&SweepRow) -> f64) -> f64 {
-    let v: Vec<f64> = rows.iter().filter(|r| r.feedback == mode.name() && r.sigma_noise == sigma).map(metric).collect();
+/// Mean over seeds of one metric for one series (a feedback mode's name, or [`TUNED`]) and σ_n.
+fn mean_of(rows: &[SweepRow], label: &str, sigma: f64, metric: fn(&SweepRow) -> f64) -> f64 {
+    let v: Vec<f64> = rows.iter().filter(|r| r.feedback == label && r.sigma_noise == sigma).map(metric).collect();
     v.iter().sum::<f64>() / v.len().max(1) as f64
+}
+
+/// Least-squares line `y = intercept + slope·x` and its R².
+pub fn linear_fit(points: &[(f64, f64)]) -> (f64, f64, f64) {
+    let n = points.len() as f64;
+    let (sx, sy) = points.iter().fold((0.0, 0.0), |(a, b), p| (a + p.0, b + p.1));
+    let (mx, my) = (sx / n, sy / n);
+    let sxx: f64 = points.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let sxy: f64 = points.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let syy: f64 = points.iter().map(|p| (p.1 - my).powi(2)).sum();
+    let slope = if sxx > 0.0 { sxy / sxx } else { 0.0 };
+    let intercept = my - slope * mx;
+    let r2 = if syy > 0.0 { sxy * sxy / (sxx * syy) } else { 1.0 };
+    (slope, intercept, r2)
 }
 
 struct Figure {
@@ -42,7 +83,9 @@ struct Figure {
 /// Everything `paper` computed, before any file is written.
 pub struct Paper {
     figures: Vec<(Figure, Vec<Row>, Summary)>,
+    /// Every mode of [`STUDY_MODES`], then the tuned design's rows labelled [`TUNED`].
     sweep: Vec<SweepRow>,
+    tune: crate::tune::Tune,
     sweep_seconds: f64,
     how: String,
     /// The scenario the study ran (its parameters head the report).
@@ -50,7 +93,7 @@ pub struct Paper {
 }
 
 pub fn compute(base: &Scenario, runner: Runner, how: &str, tick: &(dyn Fn() + Sync)) -> Result<Paper, Error> {
-    let figure = |name, feedback: Feedback, sigma: f64, what: &str| {
+    let figure = |name: &'static str, feedback: Feedback, sigma: f64, what: &str| {
         let mut s = base.clone();
         s.set_feedback(feedback);
         s.set_sigma(sigma);
@@ -83,13 +126,29 @@ pub fn compute(base: &Scenario, runner: Runner, how: &str, tick: &(dyn Fn() + Sy
     let start = Instant::now();
     let summaries = sweep::run_all(&cases, runner, tick)?;
     let sweep_seconds = start.elapsed().as_secs_f64();
-    Ok(Paper {
-        figures,
-        sweep: summaries.iter().map(SweepRow::from).collect(),
-        sweep_seconds,
-        how: how.to_string(),
-        base: base.clone(),
-    })
+    let mut sweep: Vec<SweepRow> = summaries.iter().map(SweepRow::from).collect();
+    // The paper's open question: a better length and order, flown like the paper's design.
+    let tune = crate::tune::compute(base, &paper_tune_grid(), runner, tick)?;
+    let tuned = tune.best_scenario().ok_or_else(|| {
+        Error::Argument(format!("no polynomial filter design meets {}", crate::tune::criterion(FIG_SIGMA)))
+    })?;
+    let tuned_cases = Grid { feedback: vec![Feedback::Polynomial], ..grid }.scenarios(&tuned)?;
+    for s in sweep::run_all(&tuned_cases, runner, tick)? {
+        sweep.push(SweepRow { feedback: TUNED.to_string(), ..SweepRow::from(&s) });
+    }
+    let mut f = figure("fig7_tuned", Feedback::Polynomial, FIG_SIGMA, "measurement noise, tuned polynomial filter");
+    f.scenario = Scenario { plant: f.scenario.plant.clone(), ..tuned.clone() };
+    f.scenario.set_sigma(FIG_SIGMA);
+    f.scenario.plant.seed = 0;
+    let b = tune.best.as_ref().expect("a best design");
+    f.title = format!(
+        "fig7_tuned: measurement noise, tuned polynomial filter (order {}, lengths {} and {}; σ_n = {FIG_SIGMA:e}, seed 0)",
+        b.order, b.len_z, b.len_theta
+    );
+    let rows = runner(&f.scenario)?;
+    let summary = summarize(&f.scenario, &rows);
+    figures.push((f, rows, summary));
+    Ok(Paper { figures, sweep, tune, sweep_seconds, how: how.to_string(), base: base.clone() })
 }
 
 impl Paper {
@@ -108,29 +167,52 @@ impl Paper {
             output::write_csv(&dir.join(format!("{}.csv", f.name)), rows)?;
             plot::trajectory(&dir.join(format!("{}.png", f.name)), &f.title, rows)?;
         }
-        let series = |modes: &[Feedback]| -> Vec<SweepSeries> {
-            modes
+        let series = |labels: &[&str]| -> Vec<SweepSeries> {
+            labels
                 .iter()
-                .map(|m| SweepSeries {
-                    label: m.name().to_string(),
-                    rows: self.sweep.iter().filter(|r| r.feedback == m.name()).collect(),
+                .map(|&l| SweepSeries {
+                    label: l.to_string(),
+                    rows: self.sweep.iter().filter(|r| r.feedback == l).collect(),
                 })
                 .collect()
         };
+        let study: Vec<&str> = STUDY_MODES.iter().map(|m| m.name()).collect();
         let fig5: Vec<SweepRow> =
             self.sweep.iter().filter(|r| r.feedback == Feedback::Difference.name()).cloned().collect();
         output::write_csv(&dir.join("fig5.csv"), &fig5)?;
         plot::sweep(
             &dir.join("fig5.png"),
             "fig5: σ of depth, pitch and Δu against measurement noise (difference feedback)",
-            &series(&[Feedback::Difference]),
+            &series(&[Feedback::Difference.name()]),
         )?;
-        output::write_csv(&dir.join("fig6.csv"), &self.sweep)?;
+        let (slope, intercept, _) = self.du_fit();
+        plot::fig5_fit(
+            &dir.join("fig5_fit.png"),
+            "fig5_fit: is σ_Δu linear in σ_n, and where do the constraints bind? (difference feedback)",
+            &self.difference_means(),
+            (slope, intercept),
+            LINEAR_UP_TO,
+        )?;
+        let paper_rows: Vec<SweepRow> = self.sweep.iter().filter(|r| r.feedback != TUNED).cloned().collect();
+        output::write_csv(&dir.join("fig6.csv"), &paper_rows)?;
         plot::sweep(
             &dir.join("fig6.png"),
-            "fig6: difference feedback against the polynomial filter (and Kalman)",
-            &series(&STUDY_MODES),
+            "fig6: difference feedback against the polynomial filter (and Kalman, poly-Kalman)",
+            &series(&study),
         )?;
+        output::write_csv(&dir.join("fig6_tuned.csv"), &self.sweep)?;
+        plot::sweep(
+            &dir.join("fig6_tuned.png"),
+            "fig6_tuned: the paper's and the tuned polynomial filter against difference, Kalman, poly-Kalman",
+            &series(&[
+                Feedback::Difference.name(),
+                Feedback::Polynomial.name(),
+                TUNED,
+                Feedback::Kalman.name(),
+                Feedback::PolyKalman.name(),
+            ]),
+        )?;
+        self.tune.write(&dir.join("tune"))?;
         output::write_bytes(&dir.join("report.md"), self.report().as_bytes())
     }
 
@@ -182,16 +264,17 @@ impl Paper {
             [("σ_z [m]", |r| r.sigma_z), ("σ_θ [rad]", |r| r.sigma_theta), ("σ_Δu [N]", |r| r.sigma_du)];
         for (name, metric) in metrics {
             let _ = writeln!(r, "### {name}\n");
-            let _ = writeln!(r, "| σ_n | {} |", STUDY_MODES.map(|m| m.name()).join(" | "));
-            let _ = writeln!(r, "|---|{}", "---|".repeat(STUDY_MODES.len()));
+            let labels = self.labels();
+            let _ = writeln!(r, "| σ_n | {} |", labels.join(" | "));
+            let _ = writeln!(r, "|---|{}", "---|".repeat(labels.len()));
             for sigma in study_sigmas() {
                 let cells: Vec<String> =
-                    STUDY_MODES.iter().map(|&m| format!("{:.3e}", mean_of(&self.sweep, m, sigma, metric))).collect();
+                    labels.iter().map(|&l| format!("{:.3e}", mean_of(&self.sweep, l, sigma, metric))).collect();
                 let _ = writeln!(r, "| {sigma:.1e} | {} |", cells.join(" | "));
             }
             let _ = writeln!(r);
         }
-        let m = |mode, sigma, metric: fn(&SweepRow) -> f64| mean_of(&self.sweep, mode, sigma, metric);
+        let m = |mode: Feedback, sigma, metric: fn(&SweepRow) -> f64| mean_of(&self.sweep, mode.name(), sigma, metric);
         let (z, du): (crate::sweep::Metric, crate::sweep::Metric) = (|r| r.sigma_z, |r| r.sigma_du);
         let (d, p, k) = (Feedback::Difference, Feedback::Polynomial, Feedback::Kalman);
         let _ = writeln!(r, "## At σ_n = 1e-3\n");
@@ -209,12 +292,142 @@ impl Paper {
             m(d, FIG_SIGMA, du) / m(p, FIG_SIGMA, du)
         );
         let _ = writeln!(r, "- The Kalman filter: σ_z {:.3e} m ({:.1} times below difference, {:.2} times below polynomial), σ_Δu {:.3e} N ({:.1} times below difference, {:.2} times below polynomial).", m(k, FIG_SIGMA, z), m(d, FIG_SIGMA, z) / m(k, FIG_SIGMA, z), m(p, FIG_SIGMA, z) / m(k, FIG_SIGMA, z), m(k, FIG_SIGMA, du), m(d, FIG_SIGMA, du) / m(k, FIG_SIGMA, du), m(p, FIG_SIGMA, du) / m(k, FIG_SIGMA, du));
+        let pk = Feedback::PolyKalman;
+        let _ = writeln!(r, "- Poly-Kalman (the Kalman filter on the polynomial filter's values): σ_z {:.3e} m, σ_Δu {:.3e} N ({:.2} and {:.2} times the Kalman filter's).", m(pk, FIG_SIGMA, z), m(pk, FIG_SIGMA, du), m(pk, FIG_SIGMA, z) / m(k, FIG_SIGMA, z), m(pk, FIG_SIGMA, du) / m(k, FIG_SIGMA, du));
+        self.tune_section(&mut r);
+        self.claims(&mut r);
         let _ = writeln!(
             r,
             "\nThe sweep ({} runs) took {:.2} s of wall time on this machine.",
-            self.sweep.len(),
+            self.sweep.len() - self.sweep.iter().filter(|r| r.feedback == TUNED).count(),
             self.sweep_seconds
         );
         r
+    }
+
+    /// The series of the σ tables: every study mode, then the tuned filter.
+    fn labels(&self) -> Vec<&'static str> {
+        STUDY_MODES.iter().map(|m| m.name()).chain([TUNED]).collect()
+    }
+
+    fn mean(&self, label: &str, sigma: f64, metric: fn(&SweepRow) -> f64) -> f64 {
+        mean_of(&self.sweep, label, sigma, metric)
+    }
+
+    /// Per σ_n of difference feedback: (σ_n, mean σ_Δu, mean share of constrained samples).
+    fn difference_means(&self) -> Vec<(f64, f64, f64)> {
+        let d = Feedback::Difference.name();
+        study_sigmas()
+            .into_iter()
+            .map(|s| (s, self.mean(d, s, |r| r.sigma_du), self.mean(d, s, |r| r.constrained_fraction)))
+            .collect()
+    }
+
+    /// The line through difference feedback's σ_Δu on σ_n ≤ [`LINEAR_UP_TO`]: slope, intercept, R².
+    fn du_fit(&self) -> (f64, f64, f64) {
+        let points: Vec<(f64, f64)> = self
+            .difference_means()
+            .into_iter()
+            .filter(|m| m.0 <= LINEAR_UP_TO * (1.0 + 1e-9))
+            .map(|m| (m.0, m.1))
+            .collect();
+        linear_fit(&points)
+    }
+
+    fn tune_section(&self, r: &mut String) {
+        let t = &self.tune;
+        let Some(b) = &t.best else { return };
+        let g = &t.grid;
+        let _ = writeln!(r, "\n## Tuning the polynomial filter (§V-A)\n");
+        let _ = writeln!(
+            r,
+            "{} designs (orders {}…{}, depth and pitch lengths {}…{} samples) flown once without noise and at σ_n = {:e} (seed 0); criterion: {}. Lags are phase delays at the vehicle's bandwidth ω_b = {:.4} rad/s (1/t₆₃ of the noise-free full-state step).\n",
+            g.designs().len(),
+            g.orders.first().unwrap_or(&0),
+            g.orders.last().unwrap_or(&0),
+            g.len_z.first().unwrap_or(&0),
+            g.len_z.last().unwrap_or(&0),
+            t.criterion_sigma(),
+            crate::tune::criterion(t.criterion_sigma()),
+            t.omega_b
+        );
+        let paper = crate::tune::Design {
+            order: self.base.controller.poly_order,
+            len_z: self.base.controller.poly_len_z,
+            len_theta: self.base.controller.poly_len_theta,
+        };
+        let _ = writeln!(r, "| design | order | len_z | len_θ | σ_z [m] | σ_θ [rad] | σ_Δu [N] | overshoot, noisy | overshoot, noise-free | lag of z, w [s] |");
+        let _ = writeln!(r, "|---|---|---|---|---|---|---|---|---|---|");
+        let best = crate::tune::Design { order: b.order, len_z: b.len_z, len_theta: b.len_theta };
+        for (name, d) in [("the paper's", paper), ("tuned", best)] {
+            if let Some(x) = t.row(d, t.criterion_sigma()) {
+                let _ = writeln!(
+                    r,
+                    "| {name} | {} | {} | {} | {:.3e} | {:.3e} | {:.3e} | {:.1}% | {:.1}% | {:.2e}, {:.2e} |",
+                    x.order,
+                    x.len_z,
+                    x.len_theta,
+                    x.sigma_z,
+                    x.sigma_theta,
+                    x.sigma_du,
+                    100.0 * x.overshoot,
+                    100.0 * x.overshoot_noise_free,
+                    x.lag_z,
+                    x.lag_w
+                );
+            }
+        }
+        let (dz, tz) = (
+            self.mean(Feedback::Difference.name(), FIG_SIGMA, |r| r.sigma_z),
+            self.mean(TUNED, FIG_SIGMA, |r| r.sigma_z),
+        );
+        let _ = writeln!(
+            r,
+            "\nFlown with seeds 0–{} (fig6_tuned): σ_z = {:.3e} m at σ_n = 1e-3, {:.0} times below difference feedback and {:.1} times below the paper's design; σ_Δu = {:.3e} N.",
+            STUDY_SEEDS - 1,
+            tz,
+            dz / tz,
+            self.mean(Feedback::Polynomial.name(), FIG_SIGMA, |r| r.sigma_z) / tz,
+            self.mean(TUNED, FIG_SIGMA, |r| r.sigma_du)
+        );
+    }
+
+    /// "The paper says / we measure", one row per quantitative claim.
+    fn claims(&self, r: &mut String) {
+        let (d, p) = (Feedback::Difference.name(), Feedback::Polynomial.name());
+        let z: fn(&SweepRow) -> f64 = |r| r.sigma_z;
+        let th: fn(&SweepRow) -> f64 = |r| r.sigma_theta;
+        let du: fn(&SweepRow) -> f64 = |r| r.sigma_du;
+        let sigmas = study_sigmas();
+        let fig = |name: &str| self.figure_summary(name);
+        let settle = |s: &Summary| {
+            s.settling_time.map_or("never settles (2% band)".to_string(), |t| format!("settles in {t:.1} s"))
+        };
+        let _ = writeln!(r, "\n## The paper says / we measure\n");
+        let _ = writeln!(r, "| § / figure | the paper says | we measure |");
+        let _ = writeln!(r, "|---|---|---|");
+        if let Some(s) = fig("fig3") {
+            let _ = writeln!(r, "| §IV, Fig. 3 | depth \"converges quickly and smoothly to the set-point with minimal overshoot\" | overshoot {:.1}%, {}, z = {:.4} m at the end |", 100.0 * s.overshoot, settle(s), s.z_final);
+        }
+        let first_above = |label: &str, metric: fn(&SweepRow) -> f64| {
+            sigmas.iter().copied().find(|&s| self.mean(label, s, metric) > UNACCEPTABLE_SIGMA_Z)
+        };
+        let fmt = |s: Option<f64>| s.map_or("never, up to 1e-3".to_string(), |s| format!("{s:.1e}"));
+        let _ = writeln!(r, "| §IV-B, Fig. 5 | σ_z and σ_θ \"start to increase to unacceptable levels when σ_n is above approximately 0.4×10⁻³\" | σ_z exceeds 1 cm from σ_n = {}, σ_θ exceeds 0.01 rad from {} (difference feedback, mean of seeds) |", fmt(first_above(d, z)), fmt(first_above(d, th)));
+        let (slope, intercept, r2) = self.du_fit();
+        let means = self.difference_means();
+        let at = |s: f64| means.iter().find(|m| (m.0 - s).abs() < 1e-12).map_or(f64::NAN, |m| m.2);
+        let _ = writeln!(r, "| §IV-B, Fig. 5 | σ_Δu \"appears to be linearly proportional to σ_n for values from zero to 0.6×10⁻³. Above this the constraints start to restrict\" | on σ_n ≤ 0.6e-3: σ_Δu = {intercept:.3} N + {:.0} N·σ_n, R² = {r2:.3}; samples with an active constraint: {:.0}% at 0, {:.0}% at 0.3e-3, {:.0}% at 0.6e-3, {:.0}% at 1e-3 (fig5_fit) |", slope, 100.0 * at(0.0), 100.0 * at(0.3e-3), 100.0 * at(0.6e-3), 100.0 * at(1e-3));
+        let worse: Vec<f64> =
+            sigmas.iter().copied().filter(|&s| s > 0.0 && self.mean(p, s, z) > self.mean(d, s, z)).collect();
+        let worse = worse.last().map_or("at no σ_n > 0".to_string(), |s| format!("up to σ_n = {s:.1e}"));
+        let _ = writeln!(r, "| §V-A, Fig. 6 | with the filter σ_z and σ_θ \"are higher than the unfiltered case with σ_n below approximately 0.3×10⁻³\" | the paper's filter has the larger σ_z {worse} |");
+        let ratio = |label: &str, metric: fn(&SweepRow) -> f64| {
+            self.mean(d, FIG_SIGMA, metric) / self.mean(label, FIG_SIGMA, metric)
+        };
+        let _ = writeln!(r, "| §VI | the filter \"is several orders of magnitude better than\" no filter | at σ_n = 1e-3, σ_z {:.1}× and σ_Δu {:.1}× lower with the paper's design ({:.1} and {:.1} orders of magnitude); {:.0}× and {:.1}× with the tuned design ({:.1} and {:.1} orders) |", ratio(p, z), ratio(p, du), ratio(p, z).log10(), ratio(p, du).log10(), ratio(TUNED, z), ratio(TUNED, du), ratio(TUNED, z).log10(), ratio(TUNED, du).log10());
+        if let (Some(f3), Some(f7), Some(t7)) = (fig("fig3"), fig("fig7"), fig("fig7_tuned")) {
+            let _ = writeln!(r, "| §V-A, Fig. 7 | at σ_n = 1e-3 the filtered controller \"is not substantially worse than the simulation without measurement noise\" | Fig. 3: overshoot {:.1}%, {}; Fig. 7 (paper's design): overshoot {:.1}%, {}, z = {:.3} m at the end; tuned design: overshoot {:.1}%, {}, z = {:.3} m |", 100.0 * f3.overshoot, settle(f3), 100.0 * f7.overshoot, settle(f7), f7.z_final, 100.0 * t7.overshoot, settle(t7), t7.z_final);
+        }
     }
 }

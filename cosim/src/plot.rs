@@ -5,6 +5,7 @@
 use std::path::Path;
 
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::FontStyle;
 
 use crate::closed_loop::Row;
@@ -12,8 +13,14 @@ use crate::sweep::SweepRow;
 use crate::Error;
 
 const FONT: &str = "sans-serif";
-const COLORS: [RGBColor; 4] =
-    [RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44), RGBColor(148, 103, 189)];
+const COLORS: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(140, 86, 75),
+];
 const REF_COLOR: RGBColor = RGBColor(90, 90, 90);
 
 fn register_fonts() {
@@ -202,6 +209,11 @@ pub fn sweep(path: &Path, title: &str, series: &[SweepSeries]) -> Result<(), Err
             let lo = positive().fold(f64::INFINITY, f64::min);
             let hi = positive().fold(0.0f64, f64::max);
             let (lo, hi) = if lo.is_finite() { (lo / 2.0, hi * 2.0) } else { (1e-9, 1.0) };
+            // Headroom above the data for the legend (upper right), so it never hides a line:
+            // the legend's share of the plot's height, added on top of the log span.
+            let legend_px = 22.0 * series.len() as f64 + 14.0;
+            let plot_px = (area.dim_in_pixel().1 as f64 - 110.0).max(2.0 * legend_px);
+            let hi = hi * (hi / lo).powf(legend_px / (plot_px - legend_px));
             let mut chart = ChartBuilder::on(area)
                 .caption(format!("{name}: final 75% of each run"), (FONT, 20))
                 .margin(12)
@@ -246,9 +258,158 @@ pub fn sweep(path: &Path, title: &str, series: &[SweepSeries]) -> Result<(), Err
                 .label_font((FONT, 14))
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK)
-                .position(SeriesLabelPosition::LowerRight)
+                .position(SeriesLabelPosition::UpperRight)
                 .draw()?;
         }
+        Ok(())
+    })
+}
+
+/// One panel of cells coloured by log₁₀ of their values (`values[xi · ny + yi]`), each value
+/// written in its cell when there is room for it; `mark` outlines one cell in black.
+#[allow(clippy::too_many_arguments)]
+pub fn heat_panel(
+    area: &Area,
+    caption: &str,
+    (x_names, x_desc): (&[String], &str),
+    (y_names, y_desc): (&[String], &str),
+    values: &[f64],
+    mark: Option<(usize, usize)>,
+) -> DrawResult {
+    let (nx, ny) = (x_names.len(), y_names.len());
+    let logs: Vec<f64> = values.iter().map(|v| v.max(1e-12).log10()).collect();
+    let (lo, hi) = logs
+        .iter()
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(*v), b.max(*v)));
+    let caption = if nx * ny > 64 && lo.is_finite() {
+        format!("{caption} (blue {:.1e} … red {:.1e})", 10f64.powf(lo), 10f64.powf(hi))
+    } else {
+        caption.to_string()
+    };
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, (FONT, 18))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d((0..nx - 1).into_segmented(), (0..ny - 1).into_segmented())?;
+    let label = |v: &SegmentValue<usize>, names: &[String]| match v {
+        SegmentValue::CenterOf(i) => names.get(*i).cloned().unwrap_or_default(),
+        _ => String::new(),
+    };
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_label_formatter(&|v| label(v, x_names))
+        .y_label_formatter(&|v| label(v, y_names))
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style((FONT, 14))
+        .draw()?;
+    let cell = |x: usize, y: usize| {
+        [(SegmentValue::Exact(x), SegmentValue::Exact(y)), (SegmentValue::Exact(x + 1), SegmentValue::Exact(y + 1))]
+    };
+    for xi in 0..nx {
+        for yi in 0..ny {
+            let k = xi * ny + yi;
+            let f = if hi > lo && logs[k].is_finite() { (logs[k] - lo) / (hi - lo) } else { 0.5 };
+            let color = RGBColor((40.0 + 200.0 * f) as u8, (90.0 + 60.0 * (1.0 - f)) as u8, (220.0 - 180.0 * f) as u8);
+            chart.draw_series(std::iter::once(Rectangle::new(cell(xi, yi), color.filled())))?;
+            if nx * ny <= 64 {
+                let text = Text::new(
+                    format!("{:.2e}", values[k]),
+                    (SegmentValue::CenterOf(xi), SegmentValue::CenterOf(yi)),
+                    (FONT, 16).into_font().color(&WHITE).pos(Pos::new(HPos::Center, VPos::Center)),
+                );
+                chart.draw_series(std::iter::once(text))?;
+            }
+        }
+    }
+    if let Some((xi, yi)) = mark {
+        chart.draw_series(std::iter::once(Rectangle::new(cell(xi, yi), BLACK.stroke_width(3))))?;
+    }
+    Ok(())
+}
+
+/// `tune.png`: σ_z over depth length × pitch length, a panel per order (columns) and noise
+/// level (rows); the best design outlined.
+pub fn tune_heatmaps(path: &Path, tune: &crate::tune::Tune) -> Result<(), Error> {
+    let g = &tune.grid;
+    let (cols, rows) = (g.orders.len(), g.sigmas.len());
+    let size = ((560 * cols) as u32, (60 + 520 * rows) as u32);
+    figure(path, size, "Polynomial filter designs: σ_z (mean of seeds, log colour scale; best outlined)", |body| {
+        let panels = body.split_evenly((rows, cols));
+        for (si, &sigma) in g.sigmas.iter().enumerate() {
+            for (oi, &order) in g.orders.iter().enumerate() {
+                let lz: Vec<usize> = g.len_z.iter().copied().filter(|&l| l > order).collect();
+                let lt: Vec<usize> = g.len_theta.iter().copied().filter(|&l| l > order).collect();
+                let area = &panels[si * cols + oi];
+                if lz.is_empty() || lt.is_empty() {
+                    continue;
+                }
+                let mut values = Vec::with_capacity(lz.len() * lt.len());
+                for &len_z in &lz {
+                    for &len_theta in &lt {
+                        let d = crate::tune::Design { order, len_z, len_theta };
+                        values.push(tune.row(d, sigma).map_or(f64::NAN, |r| r.sigma_z));
+                    }
+                }
+                let mark = tune.best.as_ref().filter(|b| b.order == order && b.sigma_noise == sigma).and_then(|b| {
+                    Some((lz.iter().position(|&l| l == b.len_z)?, lt.iter().position(|&l| l == b.len_theta)?))
+                });
+                let names = |v: &[usize]| v.iter().map(|l| l.to_string()).collect::<Vec<_>>();
+                heat_panel(
+                    area,
+                    &format!("σ_z [m], order {order}, σ_n = {sigma:e}"),
+                    (&names(&lz), "poly_len_z [samples]"),
+                    (&names(&lt), "poly_len_theta [samples]"),
+                    &values,
+                    mark,
+                )?;
+            }
+        }
+        Ok(())
+    })
+}
+
+/// Fig. 5's two questions on linear axes: σ_Δu against σ_n with the straight line fitted where
+/// the paper calls it linear, and the share of samples with an active constraint.
+pub fn fig5_fit(
+    path: &Path,
+    title: &str,
+    means: &[(f64, f64, f64)],
+    fit: (f64, f64),
+    fit_to: f64,
+) -> Result<(), Error> {
+    figure(path, (1100, 900), title, |body| {
+        let areas = body.split_evenly((2, 1));
+        let x_max = means.iter().map(|m| m.0).fold(0.0f64, f64::max).max(1e-12) * 1e3;
+        let x = -0.02 * x_max..x_max * 1.02;
+        let (slope, intercept) = fit;
+        let line = |label, color, dashed, points| Line { label, color, dashed, points };
+        let fitted: Vec<(f64, f64)> = [0.0, x_max].iter().map(|&s| (s, intercept + slope * s * 1e-3)).collect();
+        let fit_label = format!("linear fit on σ_n ≤ {:.1}e-3", fit_to * 1e3);
+        panel(
+            &areas[0],
+            "Thrust change: σ_Δu (difference feedback, mean of seeds)",
+            "σ_n, measurement noise [×10⁻³]",
+            "σ_Δu [N]",
+            x.clone(),
+            &[
+                line("σ_Δu", COLORS[0], false, means.iter().map(|m| (m.0 * 1e3, m.1)).collect()),
+                line(&fit_label, REF_COLOR, true, fitted),
+            ],
+            0.1,
+        )?;
+        panel(
+            &areas[1],
+            "Share of samples with an active thrust constraint",
+            "σ_n, measurement noise [×10⁻³]",
+            "fraction of samples",
+            x,
+            &[line("constrained", COLORS[1], false, means.iter().map(|m| (m.0 * 1e3, m.2)).collect())],
+            1.0,
+        )?;
         Ok(())
     })
 }

@@ -43,6 +43,10 @@ pub struct Summary {
     /// The QP solver, and the samples where it stopped at its iteration limit.
     pub qp_solver: String,
     pub qp_unconverged: usize,
+    /// Share of the samples in the statistics window with at least one active constraint
+    /// (where the limits, not the unconstrained optimum, set the command).
+    #[serde(default)]
+    pub constrained_fraction: f64,
 }
 
 /// Rows inside the statistics window, t ≥ 0.25·duration (by index, so no rounding of t).
@@ -89,6 +93,7 @@ pub fn summarize(s: &Scenario, rows: &[Row]) -> Summary {
         max_qp_iterations: rows.iter().map(|r| r.qp_iterations).max().unwrap_or(0),
         qp_solver: s.controller.qp_solver.name().to_string(),
         qp_unconverged: rows.iter().filter(|r| !r.qp_converged).count(),
+        constrained_fraction: w.iter().filter(|r| r.active_constraints > 0).count() as f64 / w.len().max(1) as f64,
     }
 }
 
@@ -138,6 +143,7 @@ mod tests {
             dT_vr: 0.0,
             qp_iterations: 0,
             qp_converged: true,
+            active_constraints: 0,
         }
     }
 }

@@ -24,6 +24,9 @@ pub struct SweepRow {
     pub delay_steps: usize,
     /// The controller predicted over the delay.
     pub compensated: bool,
+    /// Share of the window's samples with an active constraint.
+    #[serde(default)]
+    pub constrained_fraction: f64,
 }
 
 impl From<&Summary> for SweepRow {
@@ -37,6 +40,7 @@ impl From<&Summary> for SweepRow {
             sigma_du: s.sigma_du,
             delay_steps: s.delay_steps,
             compensated: s.delay_compensation > 0,
+            constrained_fraction: s.constrained_fraction,
         }
     }
 }

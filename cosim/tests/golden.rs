@@ -68,6 +68,7 @@ fn written_file(args: &[String]) -> &'static str {
     match args[0].as_str() {
         "run" => "trajectory.csv",
         "plant" => "plant.csv",
+        "tune-filter" => "tune.csv",
         other => panic!("no golden output for `cosim {other}`"),
     }
 }
@@ -75,11 +76,16 @@ fn written_file(args: &[String]) -> &'static str {
 #[test]
 fn every_golden_file_in_process_and_through_the_fmus() {
     let cases = cases();
-    assert_eq!(cases.len(), 3, "the plant alone and two closed loops");
+    assert_eq!(cases.len(), 4, "the plant alone, two closed loops and the tuner");
     for (file, args) in &cases {
         let expected = golden(file);
-        let samples = if args[0] == "plant" { 601 } else { 1201 };
-        assert_eq!(expected.lines().count(), samples + 1, "{file}: header + {samples} samples");
+        // Samples, or for the tuner 4 designs, each without noise and at one σ_n.
+        let rows = match args[0].as_str() {
+            "plant" => 601,
+            "tune-filter" => 8,
+            _ => 1201,
+        };
+        assert_eq!(expected.lines().count(), rows + 1, "{file}: header + {rows} rows");
         let written = written_file(args);
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
         for via_fmu in [false, true] {

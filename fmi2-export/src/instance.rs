@@ -136,7 +136,6 @@ pub enum LogCategory {
     Calls = 2,
 }
 
-
 pub struct Instance<M: Model> {
     pub name: CString,
     logger: sys::fmi2CallbackLogger,

@@ -7,7 +7,7 @@ use nalgebra::{DMatrix, DVector};
 use crate::constraints::{applied_move, ThrustLimits};
 use crate::kalman::kalman_gain;
 use crate::model::{self, Augmented, Mat6x2, Vec6, N_AUG, N_U, N_Y};
-use crate::polynomial::SignalHistory;
+use crate::polynomial::{PolyWeights, SignalHistory};
 use crate::{
     invalid, ControllerError, ControllerInputs, ControllerMemory, ControllerOutputs, ControllerParams, Feedback,
     MAX_RESTORED,
@@ -80,17 +80,25 @@ impl Controller {
             ));
         }
         let limits = ThrustLimits::new(&params, &e, &e_inv)?;
-        let kalman = match params.feedback {
-            Feedback::Kalman => Some(
-                kalman_gain(
-                    &aug,
-                    [params.sigma_z_model.powi(2), params.sigma_theta_model.powi(2)],
-                    params.kalman_q_force,
-                    params.kalman_q_state,
-                )
-                .map_err(|why| invalid("kalman_q_force", params.kalman_q_force, why))?,
-            ),
-            _ => None,
+        let kalman = if params.feedback.uses_observer() {
+            // Poly-Kalman measures the polynomial filter's values: for white sensor noise of
+            // variance σ² their variance is σ²·Σp₀ᵢ² (the weights of the fitted value), which
+            // the gain is told. The filtered values are correlated in time, which a steady-state
+            // gain cannot express; the reduced R is the honest part of what it knows.
+            let reduction = |len: usize| match params.feedback {
+                Feedback::PolyKalman => PolyWeights::new(len, params.poly_order, params.dt).value_variance_gain(),
+                _ => 1.0,
+            };
+            let r = [
+                params.sigma_z_model.powi(2) * reduction(params.poly_len_z),
+                params.sigma_theta_model.powi(2) * reduction(params.poly_len_theta),
+            ];
+            Some(
+                kalman_gain(&aug, r, params.kalman_q_force, params.kalman_q_state)
+                    .map_err(|why| invalid("kalman_q_force", params.kalman_q_force, why))?,
+            )
+        } else {
+            None
         };
         let d = params.delay_compensation;
         let mut delay_ab = Vec::with_capacity(d);
@@ -260,9 +268,15 @@ impl Controller {
                     th.map_or((xm[2] - prev[2], xm[3] - prev[3], xm[2]), |s| (s.delta, s.delta_rate, s.value));
                 (xm, Some([dz, dw, dth, dq, zv, thv]))
             }
-            Feedback::Kalman => {
-                let l = self.kalman.as_ref().expect("Kalman gain is built for Kalman feedback");
-                let y = nalgebra::Vector2::new(inp.z_meas, inp.theta_meas);
+            Feedback::Kalman | Feedback::PolyKalman => {
+                let l = self.kalman.as_ref().expect("Kalman gain is built for observer feedback");
+                let y = if self.params.feedback == Feedback::PolyKalman {
+                    // The filtered values once the filter has its samples, the raw ones before.
+                    let value = |h: &SignalHistory, now: f64| h.poly_state(now).map_or(now, |s| s.value);
+                    nalgebra::Vector2::new(value(&self.z_hist, inp.z_meas), value(&self.theta_hist, inp.theta_meas))
+                } else {
+                    nalgebra::Vector2::new(inp.z_meas, inp.theta_meas)
+                };
                 let prior = self.x_prior.unwrap_or_else(|| Vec6::from([0.0, 0.0, 0.0, 0.0, y[0], y[1]]));
                 let post = prior + l * (y - self.aug.c * prior);
                 ([inp.z_meas, 0.0, inp.theta_meas, 0.0], Some(post.into()))

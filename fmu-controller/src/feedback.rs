@@ -6,7 +6,7 @@
 use fmi2_export::Choice;
 use serde::{Deserialize, Serialize};
 
-/// The four feedback modes. In the FMU they are the Integer parameter `feedback` 0–3.
+/// The feedback modes. In the FMU they are the Integer parameter `feedback`, 0–4.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum Feedback {
@@ -19,11 +19,22 @@ pub enum Feedback {
     Polynomial = 2,
     /// Steady-state Kalman filter on the augmented model (the paper's future work).
     Kalman = 3,
+    /// The Kalman filter fed the polynomial filter's values of depth and pitch instead of the
+    /// raw measurements (the paper's §VI: "combined with an observer").
+    PolyKalman = 4,
+}
+
+impl Feedback {
+    /// Whether the augmented state comes from the steady-state observer.
+    pub fn uses_observer(self) -> bool {
+        matches!(self, Feedback::Kalman | Feedback::PolyKalman)
+    }
 }
 
 impl fmi2_export::Choice for Feedback {
     const WHAT: &'static str = "feedback mode";
-    const ALL: &'static [Self] = &[Feedback::FullState, Feedback::Difference, Feedback::Polynomial, Feedback::Kalman];
+    const ALL: &'static [Self] =
+        &[Feedback::FullState, Feedback::Difference, Feedback::Polynomial, Feedback::Kalman, Feedback::PolyKalman];
 
     fn name(self) -> &'static str {
         match self {
@@ -31,6 +42,7 @@ impl fmi2_export::Choice for Feedback {
             Feedback::Difference => "difference",
             Feedback::Polynomial => "polynomial",
             Feedback::Kalman => "kalman",
+            Feedback::PolyKalman => "poly-kalman",
         }
     }
 }

@@ -76,7 +76,7 @@ static VARIABLES: &[Variable<ControllerFmu>] = &[
     count_parameter!(Np: usize, "Prediction horizon [samples]"),
     count_parameter!(Nc: usize, "Control horizon [samples], at most Np"),
     count_parameter!(constrained_moves: usize, "Number of leading moves of the control horizon the thrust constraints apply to (0: unconstrained, 1: as the vehicle code)"),
-    choice_parameter!(feedback: Feedback, "How the augmented state is built: 0 full-state, 1 difference derivatives, 2 polynomial filter (paper eq. 37), 3 steady-state Kalman filter"),
+    choice_parameter!(feedback: Feedback, "How the augmented state is built (the true state, difference derivatives, the paper's polynomial filter of eq. 37, a steady-state Kalman filter, or that filter on the polynomial filter's values): one of 0 (full-state), 1 (difference), 2 (polynomial), 3 (kalman), 4 (poly-kalman)"),
     real_parameter!(r_w, DIMENSIONLESS, "Weight on the thrust changes in the MPC cost"),
     real_parameter!(dt, TIME, "Controller sample period"),
     real_parameter!(du_min, FORCE, "Lower limit of the thrust change per sample and thruster"),
@@ -114,7 +114,7 @@ static VARIABLES: &[Variable<ControllerFmu>] = &[
     count_output!(qp_iterations, "Hildreth dual sweeps at this sample (0: the unconstrained optimum was feasible)"),
     count_output!(active_constraints, "Constraints with a positive multiplier at this sample"),
     count_parameter!(delay_compensation: usize, "Known command delay in samples to compensate by predicting the state over the commands in flight (0: off)"),
-    choice_parameter!(qp_solver: QpSolver, "QP solver for the thrust limits: 0 Hildreth (the paper's, stops at qp_tol), 1 exact dual active set (Goldfarb–Idnani, warm-started from the last sample's active set)"),
+    choice_parameter!(qp_solver: QpSolver, "QP solver for the thrust limits (Hildreth's, the paper's, stops at qp_tol; or the exact dual active set of Goldfarb and Idnani, warm-started from the last sample's active set): one of 0 (hildreth), 1 (active-set)"),
     flag_output!(qp_converged, "1 when the QP met its stopping rule at this sample, 0 when it stopped at its iteration limit (the command is then the best iterate, clipped onto the limits)"),
 ];
 
@@ -227,7 +227,7 @@ impl Model for ControllerFmu {
 /// The model section of `documentation/index.html` (the variable table is generated).
 const DOCUMENTATION: &str = r#"<h2>Model</h2>
 <p>MPC with an embedded integrator (paper §II): the linear model A_m, B_m with linear damping k_z, k_q is discretised with a zero-order hold at dt, augmented with the outputs (eqs. 7–8), and the cost (R_s − Y)ᵀ(R_s − Y) + r_w·ΔUᵀΔU over Np samples and Nc moves is minimised. Thrust limits u_min ≤ u ≤ u_max and rate limits du_min ≤ Δu ≤ du_max on the first constrained_moves moves are enforced with Hildreth's procedure.</p>
-<p>Feedback (parameter <code>feedback</code>): 0 full state (z_meas, w_meas, theta_meas, q_meas are the true states); 1 difference derivatives of z_meas and theta_meas; 2 the paper's least-squares polynomial filter (order poly_order over poly_len_z / poly_len_theta samples, eq. 37); 3 a steady-state Kalman filter on the augmented model.</p>
+<p>Feedback (parameter <code>feedback</code>): 0 full state (z_meas, w_meas, theta_meas, q_meas are the true states); 1 difference derivatives of z_meas and theta_meas; 2 the paper's least-squares polynomial filter (order poly_order over poly_len_z / poly_len_theta samples, eq. 37); 3 a steady-state Kalman filter on the augmented model; 4 poly-Kalman: that Kalman filter fed the polynomial filter's values of depth and pitch, with a measurement variance reduced by the filter's Σp₀ᵢ².</p>
 <p>Sampling: the controller samples at communication points on its grid t0 + k·dt. At a grid point its outputs are the command of the sample it will commit. Until an input is set at that point (in step mode) they hold the last committed command, the zero-order hold of a digital controller: u_start before the first sample, and inputs set during initialisation mode do not count. Once an input is set there, the outputs are the solve from the inputs then current (direct feedthrough; setting inputs again recomputes them), and the next fmi2DoStep commits exactly that solve. If no input was set, fmi2DoStep commits the solve from the inputs it has. Between grid points the outputs hold. A doStep that would skip a grid point is refused with fmi2Error.</p>
 <p>What a master gets: a Gauss–Seidel master (read the plant, set the controller's inputs, read its outputs, step both) flies each command in the sample it was computed for. A Jacobi master (step every FMU, then read all outputs and set all inputs; libcosim's fixed-step algorithm) reads the controller before its inputs of the new sample are set, so it flies the held command of the previous sample: the loop has exactly one sample of command delay, and never flies a command computed from stale inputs.</p>"#;
 
@@ -245,6 +245,11 @@ mod tests {
         assert_eq!(xml.matches("dependencies=\"29 30 31 32 33 34\"").count(), 7, "{xml}");
         assert_eq!(VARIABLES.iter().find(|v| v.name == "qp_converged").unwrap().value_reference(), 42);
         assert!(xml.contains("name=\"feedback\""));
+        // The choice lists in the descriptions are the enums' own (hosts read names from them).
+        use fmi2_export::Choice;
+        let description = |name: &str| VARIABLES.iter().find(|v| v.name == name).unwrap().description;
+        assert!(description("feedback").ends_with(&format!("one of {}", Feedback::indices())));
+        assert!(description("qp_solver").ends_with(&format!("one of {}", QpSolver::indices())));
     }
 
     #[test]

@@ -218,14 +218,14 @@ impl ControllerParams {
                 ));
             }
         }
-        if self.feedback == Feedback::Kalman {
+        if self.feedback.uses_observer() {
             for (name, v) in [
                 ("sigma_z_model", self.sigma_z_model),
                 ("sigma_theta_model", self.sigma_theta_model),
                 ("kalman_q_state", self.kalman_q_state),
             ] {
                 if !(v.is_finite() && v > 0.0) {
-                    return Err(invalid(name, v, "must be finite and > 0 for Kalman feedback"));
+                    return Err(invalid(name, v, "must be finite and > 0 for Kalman and poly-Kalman feedback"));
                 }
             }
         }

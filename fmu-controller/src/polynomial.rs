@@ -33,6 +33,36 @@ impl PolyWeights {
         }
     }
 
+    /// Σ p₀ᵢ²: the variance of the fitted value for white noise of unit variance on the samples.
+    pub fn value_variance_gain(&self) -> f64 {
+        self.p0.iter().map(|w| w * w).sum()
+    }
+
+    /// The phase delay [s] of the fitted value at angular frequency `omega` [rad/s]: the fit is a
+    /// causal FIR filter `H(ω) = Σ p₀ᵢ e^(−jωi·dt)` of the samples, and a sinusoid comes out
+    /// `−arg H(ω)/ω` late. A fit of order ≥ 1 follows ramps exactly, so the delay vanishes as
+    /// ω → 0 and grows with ω and the length.
+    pub fn value_delay(&self, omega: f64, dt: f64) -> f64 {
+        let (re, im) = self.p0.iter().enumerate().fold((0.0, 0.0), |(re, im), (i, w)| {
+            let a = omega * i as f64 * dt;
+            (re + w * a.cos(), im - w * a.sin())
+        });
+        -im.atan2(re) / omega
+    }
+
+    /// The phase delay [s] of the rate estimate at `omega` against the true derivative (whose
+    /// phase leads the signal's by π/2). The fit runs backwards in time (sample i is i·dt in
+    /// the past), so the rate is `−d₀·s` with the response `R(ω) = −Σ d₀ᵢ e^(−jωi·dt)`, and
+    /// the delay is `−arg(R(ω)/(jω))/ω`.
+    pub fn rate_delay(&self, omega: f64, dt: f64) -> f64 {
+        let (re, im) = self.d0.iter().enumerate().fold((0.0, 0.0), |(re, im), (i, w)| {
+            let a = omega * i as f64 * dt;
+            (re - w * a.cos(), im + w * a.sin())
+        });
+        // R/(jω) = (re + j·im)·(−j)/ω = (im − j·re)/ω.
+        -(-re).atan2(im) / omega
+    }
+
     fn dot(w: &[f64], newest_first: impl Iterator<Item = f64>) -> f64 {
         w.iter().zip(newest_first).map(|(a, b)| a * b).sum()
     }
@@ -144,6 +174,24 @@ mod tests {
             assert!((st.delta - (s(t) - s(t - dt))).abs() < 1e-12);
             assert!((st.delta_rate - (ds(t) - ds(t - dt))).abs() < 1e-10, "len {len}: {}", st.delta_rate);
         }
+    }
+
+    #[test]
+    fn the_value_delay_vanishes_at_low_frequency_and_grows_with_length() {
+        let dt = 0.1;
+        let short = PolyWeights::new(5, 2, dt);
+        let long = PolyWeights::new(20, 2, dt);
+        assert!(short.value_delay(1e-4, dt).abs() < 1e-6, "{}", short.value_delay(1e-4, dt));
+        // A moving average (order 0) of n samples is late by (n − 1)·dt/2 at every low frequency.
+        let average = PolyWeights { p0: vec![0.25; 4], p_dt: vec![], d0: vec![], d_dt: vec![] };
+        assert!((average.value_delay(1e-3, dt) - 1.5 * dt).abs() < 1e-9);
+        assert!(long.value_delay(2.0, dt).abs() > short.value_delay(2.0, dt).abs());
+        assert!((short.value_variance_gain() - short.p0.iter().map(|w| w * w).sum::<f64>()).abs() < 1e-15);
+        assert!(long.value_variance_gain() < short.value_variance_gain());
+        // The slope of an order-2 fit is exact on ramps and parabolas: no delay at low
+        // frequency; a longer fit is later at the vehicle's frequencies.
+        assert!(short.rate_delay(1e-3, dt).abs() < 1e-4, "{}", short.rate_delay(1e-3, dt));
+        assert!(long.rate_delay(2.0, dt) > short.rate_delay(2.0, dt));
     }
 
     #[test]

@@ -358,7 +358,12 @@ fn golden() -> Result {
         let written = match args.first() {
             Some(&"run") => "trajectory.csv",
             Some(&"plant") => "plant.csv",
-            _ => return Err(format!("tests/golden/cases.txt: `{line}`: only `run` and `plant` write golden files")),
+            Some(&"tune-filter") => "tune.csv",
+            _ => {
+                return Err(format!(
+                    "tests/golden/cases.txt: `{line}`: only `run`, `plant` and `tune-filter` write golden files"
+                ))
+            }
         };
         let out = scratch.join(file.trim());
         let out_str = out.to_str().ok_or("non-UTF-8 path")?.to_string();

@@ -5,8 +5,6 @@ use std::path::Path;
 
 use cosim::output;
 use cosim::shard::{Journal, Shard};
-use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, Pos, VPos};
 use serde::{Deserialize, Serialize};
 
 use crate::delphin2::{CONTROLLER, PLANT};
@@ -240,56 +238,18 @@ fn heatmap(path: &Path, rows: &[StudyRow], latencies: &[f64], sigmas: &[f64]) ->
                 .flat_map(|&l| sigmas.iter().map(move |&s| (l, s)))
                 .map(|(l, s)| mean(rows, l, s, compensated, metric))
                 .collect();
-            let logs: Vec<f64> = values.iter().map(|v| v.max(1e-12).log10()).collect();
-            let (lo, hi) = logs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(*v), b.max(*v)));
-            let mut chart = ChartBuilder::on(area)
-                .caption(
-                    format!("{name}, {}", if compensated { "with delay compensation" } else { "without compensation" }),
-                    ("sans-serif", 18),
-                )
-                .margin(12)
-                .x_label_area_size(40)
-                .y_label_area_size(60)
-                .build_cartesian_2d(
-                    (0..latencies.len() - 1).into_segmented(),
-                    (0..sigmas.len() - 1).into_segmented(),
-                )?;
-            let label = |v: &SegmentValue<usize>, names: &[String]| match v {
-                SegmentValue::CenterOf(i) => names.get(*i).cloned().unwrap_or_default(),
-                _ => String::new(),
-            };
             let x_names: Vec<String> = latencies.iter().map(|l| format!("{l} s")).collect();
             let y_names: Vec<String> = sigmas.iter().map(|s| format!("{s:.0e}")).collect();
-            chart
-                .configure_mesh()
-                .disable_mesh()
-                .x_label_formatter(&|v| label(v, &x_names))
-                .y_label_formatter(&|v| label(v, &y_names))
-                .x_desc("command latency (simulated time)")
-                .y_desc("σ_n")
-                .label_style(("sans-serif", 14))
-                .draw()?;
-            for li in 0..latencies.len() {
-                for si in 0..sigmas.len() {
-                    let k = li * sigmas.len() + si;
-                    let f = if hi > lo { (logs[k] - lo) / (hi - lo) } else { 0.5 };
-                    let color =
-                        RGBColor((40.0 + 200.0 * f) as u8, (90.0 + 60.0 * (1.0 - f)) as u8, (220.0 - 180.0 * f) as u8);
-                    let (x0, y0, x1, y1) = (
-                        SegmentValue::Exact(li),
-                        SegmentValue::Exact(si),
-                        SegmentValue::Exact(li + 1),
-                        SegmentValue::Exact(si + 1),
-                    );
-                    chart.draw_series(std::iter::once(Rectangle::new([(x0, y0), (x1, y1)], color.filled())))?;
-                    let text = Text::new(
-                        format!("{:.2e}", values[k]),
-                        (SegmentValue::CenterOf(li), SegmentValue::CenterOf(si)),
-                        ("sans-serif", 16).into_font().color(&WHITE).pos(Pos::new(HPos::Center, VPos::Center)),
-                    );
-                    chart.draw_series(std::iter::once(text))?;
-                }
-            }
+            let caption =
+                format!("{name}, {}", if compensated { "with delay compensation" } else { "without compensation" });
+            cosim::plot::heat_panel(
+                area,
+                &caption,
+                (&x_names, "command latency (simulated time)"),
+                (&y_names, "σ_n"),
+                &values,
+                None,
+            )?;
         }
         Ok(())
     })
