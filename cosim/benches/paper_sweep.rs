@@ -1,5 +1,6 @@
-//! Wall time of `cosim paper`'s sweep: 3 feedback modes × 11 noise levels × 5 seeds × 1200
-//! samples, in process, on all cores. Target: under 10 s (see README).
+//! Wall time of `cosim paper`'s sweep: 4 feedback modes × 11 noise levels × 5 seeds × 1200
+//! samples, in process, on all cores. Target: under 10 s (see README). Also a 5 × 5 filter-design
+//! grid of `cosim tune-filter` (50 runs).
 
 use cosim::paper::{study_sigmas, STUDY_MODES, STUDY_SEEDS};
 use cosim::scenario::Scenario;
@@ -15,11 +16,21 @@ fn bench(c: &mut Criterion) {
         compensation: vec![false],
     };
     let cases = grid.scenarios(&Scenario::default()).unwrap();
-    assert_eq!(cases.len(), 165);
+    assert_eq!(cases.len(), 220);
     let mut group = c.benchmark_group("paper");
     group.sample_size(10);
-    group.bench_function("sweep_165_runs", |b| b.iter(|| run_all(&cases, cosim::run_in_process, &|| {}).unwrap()));
+    group.bench_function("sweep_220_runs", |b| b.iter(|| run_all(&cases, cosim::run_in_process, &|| {}).unwrap()));
     group.bench_function("single_run_1200_samples", |b| b.iter(|| cosim::run_in_process(&cases[60]).unwrap()));
+    let tune = cosim::tune::TuneGrid {
+        sigmas: vec![1e-3],
+        len_z: (8..=12).collect(),
+        len_theta: (8..=12).collect(),
+        orders: vec![2],
+        seeds: 1,
+    };
+    group.bench_function("tune_filter_25_designs", |b| {
+        b.iter(|| cosim::tune::compute(&Scenario::default(), &tune, &cosim::run_in_process, &|| {}).unwrap())
+    });
     // The same run through the two FMUs (needs `cargo xtask fmus`).
     let fmu_dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/fmu");
     match cosim::via_fmu::FmuPair::load(&fmu_dir) {

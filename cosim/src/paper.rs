@@ -129,25 +129,25 @@ pub fn compute(base: &Scenario, runner: Runner, how: &str, tick: &(dyn Fn() + Sy
     let mut sweep: Vec<SweepRow> = summaries.iter().map(SweepRow::from).collect();
     // The paper's open question: a better length and order, flown like the paper's design.
     let tune = crate::tune::compute(base, &paper_tune_grid(), runner, tick)?;
-    let tuned = tune.best_scenario().ok_or_else(|| {
-        Error::Argument(format!("no polynomial filter design meets {}", crate::tune::criterion(FIG_SIGMA)))
-    })?;
-    let tuned_cases = Grid { feedback: vec![Feedback::Polynomial], ..grid }.scenarios(&tuned)?;
-    for s in sweep::run_all(&tuned_cases, runner, tick)? {
-        sweep.push(SweepRow { feedback: TUNED.to_string(), ..SweepRow::from(&s) });
+    // No design may meet the criterion (a short run, another vehicle): the report says so and
+    // the tuned series are left out.
+    if let (Some(tuned), Some(b)) = (tune.best_scenario(), tune.best.as_ref()) {
+        let tuned_cases = Grid { feedback: vec![Feedback::Polynomial], ..grid }.scenarios(&tuned)?;
+        for s in sweep::run_all(&tuned_cases, runner, tick)? {
+            sweep.push(SweepRow { feedback: TUNED.to_string(), ..SweepRow::from(&s) });
+        }
+        let mut f = figure("fig7_tuned", Feedback::Polynomial, FIG_SIGMA, "measurement noise, tuned polynomial filter");
+        f.scenario = Scenario { plant: f.scenario.plant.clone(), ..tuned };
+        f.scenario.set_sigma(FIG_SIGMA);
+        f.scenario.plant.seed = 0;
+        f.title = format!(
+            "fig7_tuned: measurement noise, tuned polynomial filter (order {}, lengths {} and {}; σ_n = {FIG_SIGMA:e}, seed 0)",
+            b.order, b.len_z, b.len_theta
+        );
+        let rows = runner(&f.scenario)?;
+        let summary = summarize(&f.scenario, &rows);
+        figures.push((f, rows, summary));
     }
-    let mut f = figure("fig7_tuned", Feedback::Polynomial, FIG_SIGMA, "measurement noise, tuned polynomial filter");
-    f.scenario = Scenario { plant: f.scenario.plant.clone(), ..tuned.clone() };
-    f.scenario.set_sigma(FIG_SIGMA);
-    f.scenario.plant.seed = 0;
-    let b = tune.best.as_ref().expect("a best design");
-    f.title = format!(
-        "fig7_tuned: measurement noise, tuned polynomial filter (order {}, lengths {} and {}; σ_n = {FIG_SIGMA:e}, seed 0)",
-        b.order, b.len_z, b.len_theta
-    );
-    let rows = runner(&f.scenario)?;
-    let summary = summarize(&f.scenario, &rows);
-    figures.push((f, rows, summary));
     Ok(Paper { figures, sweep, tune, sweep_seconds, how: how.to_string(), base: base.clone() })
 }
 
@@ -307,7 +307,8 @@ impl Paper {
 
     /// The series of the σ tables: every study mode, then the tuned filter.
     fn labels(&self) -> Vec<&'static str> {
-        STUDY_MODES.iter().map(|m| m.name()).chain([TUNED]).collect()
+        let tuned = self.tune.best.is_some().then_some(TUNED);
+        STUDY_MODES.iter().map(|m| m.name()).chain(tuned).collect()
     }
 
     fn mean(&self, label: &str, sigma: f64, metric: fn(&SweepRow) -> f64) -> f64 {
@@ -336,7 +337,14 @@ impl Paper {
 
     fn tune_section(&self, r: &mut String) {
         let t = &self.tune;
-        let Some(b) = &t.best else { return };
+        let Some(b) = &t.best else {
+            let _ = writeln!(
+                r,
+                "\n## Tuning the polynomial filter (§V-A)\n\nNo design meets {}.",
+                crate::tune::criterion(t.criterion_sigma())
+            );
+            return;
+        };
         let g = &t.grid;
         let _ = writeln!(r, "\n## Tuning the polynomial filter (§V-A)\n");
         let _ = writeln!(
@@ -425,9 +433,42 @@ impl Paper {
         let ratio = |label: &str, metric: fn(&SweepRow) -> f64| {
             self.mean(d, FIG_SIGMA, metric) / self.mean(label, FIG_SIGMA, metric)
         };
-        let _ = writeln!(r, "| §VI | the filter \"is several orders of magnitude better than\" no filter | at σ_n = 1e-3, σ_z {:.1}× and σ_Δu {:.1}× lower with the paper's design ({:.1} and {:.1} orders of magnitude); {:.0}× and {:.1}× with the tuned design ({:.1} and {:.1} orders) |", ratio(p, z), ratio(p, du), ratio(p, z).log10(), ratio(p, du).log10(), ratio(TUNED, z), ratio(TUNED, du), ratio(TUNED, z).log10(), ratio(TUNED, du).log10());
-        if let (Some(f3), Some(f7), Some(t7)) = (fig("fig3"), fig("fig7"), fig("fig7_tuned")) {
-            let _ = writeln!(r, "| §V-A, Fig. 7 | at σ_n = 1e-3 the filtered controller \"is not substantially worse than the simulation without measurement noise\" | Fig. 3: overshoot {:.1}%, {}; Fig. 7 (paper's design): overshoot {:.1}%, {}, z = {:.3} m at the end; tuned design: overshoot {:.1}%, {}, z = {:.3} m |", 100.0 * f3.overshoot, settle(f3), 100.0 * f7.overshoot, settle(f7), f7.z_final, 100.0 * t7.overshoot, settle(t7), t7.z_final);
+        let tuned_ratio = if self.tune.best.is_some() {
+            format!(
+                "; {:.0}× and {:.1}× with the tuned design ({:.1} and {:.1} orders)",
+                ratio(TUNED, z),
+                ratio(TUNED, du),
+                ratio(TUNED, z).log10(),
+                ratio(TUNED, du).log10()
+            )
+        } else {
+            String::new()
+        };
+        let _ = writeln!(r, "| §VI | the filter \"is several orders of magnitude better than\" no filter | at σ_n = 1e-3, σ_z {:.1}× and σ_Δu {:.1}× lower with the paper's design ({:.1} and {:.1} orders of magnitude){tuned_ratio} |", ratio(p, z), ratio(p, du), ratio(p, z).log10(), ratio(p, du).log10());
+        if let (Some(f3), Some(f7)) = (fig("fig3"), fig("fig7")) {
+            let tuned = fig("fig7_tuned").map_or(String::new(), |t7| {
+                format!(
+                    "; tuned design: overshoot {:.1}%, {}, z = {:.3} m",
+                    100.0 * t7.overshoot,
+                    settle(t7),
+                    t7.z_final
+                )
+            });
+            let _ = writeln!(r, "| §V-A, Fig. 7 | at σ_n = 1e-3 the filtered controller \"is not substantially worse than the simulation without measurement noise\" | Fig. 3: overshoot {:.1}%, {}; Fig. 7 (paper's design): overshoot {:.1}%, {}, z = {:.3} m at the end{tuned} |", 100.0 * f3.overshoot, settle(f3), 100.0 * f7.overshoot, settle(f7), f7.z_final);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::linear_fit;
+
+    #[test]
+    fn the_fit_recovers_a_line_and_measures_its_quality() {
+        let line: Vec<(f64, f64)> = (0..7).map(|i| (i as f64 * 1e-4, 0.05 + 900.0 * i as f64 * 1e-4)).collect();
+        let (slope, intercept, r2) = linear_fit(&line);
+        assert!((slope - 900.0).abs() < 1e-9 && (intercept - 0.05).abs() < 1e-12 && (r2 - 1.0).abs() < 1e-12);
+        let bent: Vec<(f64, f64)> = (0..7).map(|i| (i as f64, (i as f64).sqrt())).collect();
+        assert!(linear_fit(&bent).2 < 0.99);
     }
 }

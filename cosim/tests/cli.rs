@@ -206,6 +206,9 @@ fn the_report_states_the_scenario_that_ran() {
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("Np = 40, Nc = 4, r_w = 4, dt = 0.1 s, 12 s runs"), "{}", &report[..400.min(report.len())]);
     assert!(report.contains("over t ≥ 3 s"));
+    // In 12 s no filter design settles within the overshoot limit: said, not failed.
+    assert!(report.contains("No design meets the smallest σ_z at σ_n = 1e-3"), "{report}");
+    assert!(!out.join("fig7_tuned.csv").exists() && !out.join("tune/best.toml").exists());
 }
 
 #[test]
