@@ -22,6 +22,7 @@ import re
 import zipfile
 from xml.etree import ElementTree
 
+from libcosimpy.CosimEnums import CosimVariableCausality, CosimVariableType
 from libcosimpy.CosimExecution import CosimExecution
 from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 from libcosimpy.CosimObserver import CosimObserver
@@ -29,8 +30,6 @@ from libcosimpy.CosimSlave import CosimLocalSlave
 
 KALMAN_SIGMA_FLOOR = 1e-5   # as `cosim`: keeps the filter's R positive definite at σ = 0
 STEP_NS = 100_000_000        # 0.1 s, libcosim counts time in integer nanoseconds
-PLANT_OUT = ["z", "w", "theta", "q", "z_meas", "theta_meas"]
-CONTROLLER_OUT = ["T_vf", "T_vr", "dT_vf", "dT_vr"]
 
 
 def choice(archive, member, parameter, name):
@@ -49,6 +48,12 @@ def choice(archive, member, parameter, name):
 
 def references(execution, index):
     return {v.name.decode(): v.reference for v in execution.slave_variables(index)}
+
+
+def real_outputs(execution, index):
+    """The Real outputs of a slave, in the order of its model description."""
+    return [v.name.decode() for v in execution.slave_variables(index)
+            if v.causality == CosimVariableCausality.OUTPUT.value and v.type == CosimVariableType.REAL.value]
 
 
 def from_api(fmu_dir, feedback, sigma, seed, z_ref=1.0, theta_ref=0.0):
@@ -93,12 +98,13 @@ def simulate(ex, plant, controller, duration=120.0):
     observer = CosimObserver.create_last_value()
     ex.add_observer(observer)
     p, c = references(ex, plant), references(ex, controller)
-    p_refs, c_refs = [p[n] for n in PLANT_OUT], [c[n] for n in CONTROLLER_OUT]
+    plant_out, controller_out = real_outputs(ex, plant), real_outputs(ex, controller)
+    p_refs, c_refs = [p[n] for n in plant_out], [c[n] for n in controller_out]
     rows = []
     for k in range(1, round(duration / 0.1) + 1):
         assert ex.step(1), f"libcosim failed at step {k}"
         values = observer.last_real_values(plant, p_refs) + observer.last_real_values(controller, c_refs)
-        rows.append(dict(zip(["t"] + PLANT_OUT + CONTROLLER_OUT, [k * 0.1] + list(values))))
+        rows.append(dict(zip(["t"] + plant_out + controller_out, [k * 0.1] + list(values))))
     return rows
 
 
