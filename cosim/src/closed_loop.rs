@@ -113,6 +113,9 @@ pub struct Row {
     pub active_constraints: usize,
 }
 
+/// A way to run one scenario (in process, or through the FMUs).
+pub type Runner<'a> = &'a (dyn Fn(&Scenario) -> Result<Vec<Row>, crate::Error> + Sync);
+
 impl Row {
     /// The row at time `t` from the plant's outputs, the set-points `[z_ref, theta_ref]` and
     /// the controller's command.

@@ -11,14 +11,13 @@ use fmu_controller::Choice;
 use fmu_controller::Feedback;
 
 use crate::closed_loop::Row;
-use crate::plot::{self, SweepSeries};
+use crate::plot;
 use crate::scenario::Scenario;
 use crate::stats::{summarize, Summary};
-use crate::sweep::{self, Grid, SweepRow};
+use crate::sweep::{self, Grid, SweepRow, SweepSeries};
 use crate::{output, Error};
 
-/// A way to run one scenario (in process, or through the FMUs).
-pub type Runner<'a> = &'a (dyn Fn(&Scenario) -> Result<Vec<Row>, Error> + Sync);
+pub use crate::closed_loop::Runner;
 
 /// The noise levels of the study: 0, 0.1e-3, …, 1.0e-3.
 pub fn study_sigmas() -> Vec<f64> {

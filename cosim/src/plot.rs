@@ -9,7 +9,7 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::FontStyle;
 
 use crate::closed_loop::Row;
-use crate::sweep::SweepRow;
+use crate::sweep::SweepSeries;
 use crate::Error;
 
 const FONT: &str = "sans-serif";
@@ -187,12 +187,6 @@ pub fn trajectory(path: &Path, title: &str, rows: &[Row]) -> Result<(), Error> {
     })
 }
 
-/// One series of a sweep plot: the mean over seeds per σ_n, with every seed as a dot.
-pub struct SweepSeries<'a> {
-    pub label: String,
-    pub rows: Vec<&'a SweepRow>,
-}
-
 /// σ_z, σ_θ and σ_Δu against σ_n on log y axes.
 pub fn sweep(path: &Path, title: &str, series: &[SweepSeries]) -> Result<(), Error> {
     figure(path, (1100, 1200), title, |body| {
@@ -329,47 +323,6 @@ pub fn heat_panel(
         chart.draw_series(std::iter::once(Rectangle::new(cell(xi, yi), BLACK.stroke_width(3))))?;
     }
     Ok(())
-}
-
-/// `tune.png`: σ_z over depth length × pitch length, a panel per order (columns) and noise
-/// level (rows); the best design outlined.
-pub fn tune_heatmaps(path: &Path, tune: &crate::tune::Tune) -> Result<(), Error> {
-    let g = &tune.grid;
-    let (cols, rows) = (g.orders.len(), g.sigmas.len());
-    let size = ((560 * cols) as u32, (60 + 520 * rows) as u32);
-    figure(path, size, "Polynomial filter designs: σ_z (mean of seeds, log colour scale; best outlined)", |body| {
-        let panels = body.split_evenly((rows, cols));
-        for (si, &sigma) in g.sigmas.iter().enumerate() {
-            for (oi, &order) in g.orders.iter().enumerate() {
-                let lz: Vec<usize> = g.len_z.iter().copied().filter(|&l| l > order).collect();
-                let lt: Vec<usize> = g.len_theta.iter().copied().filter(|&l| l > order).collect();
-                let area = &panels[si * cols + oi];
-                if lz.is_empty() || lt.is_empty() {
-                    continue;
-                }
-                let mut values = Vec::with_capacity(lz.len() * lt.len());
-                for &len_z in &lz {
-                    for &len_theta in &lt {
-                        let d = crate::tune::Design { order, len_z, len_theta };
-                        values.push(tune.row(d, sigma).map_or(f64::NAN, |r| r.sigma_z));
-                    }
-                }
-                let mark = tune.best.as_ref().filter(|b| b.order == order && b.sigma_noise == sigma).and_then(|b| {
-                    Some((lz.iter().position(|&l| l == b.len_z)?, lt.iter().position(|&l| l == b.len_theta)?))
-                });
-                let names = |v: &[usize]| v.iter().map(|l| l.to_string()).collect::<Vec<_>>();
-                heat_panel(
-                    area,
-                    &format!("σ_z [m], order {order}, σ_n = {sigma:e}"),
-                    (&names(&lz), "poly_len_z [samples]"),
-                    (&names(&lt), "poly_len_theta [samples]"),
-                    &values,
-                    mark,
-                )?;
-            }
-        }
-        Ok(())
-    })
 }
 
 /// Fig. 5's two questions on linear axes: σ_Δu against σ_n with the straight line fitted where

@@ -9,6 +9,12 @@ use crate::scenario::Scenario;
 use crate::stats::{summarize, Summary};
 use crate::Error;
 
+/// One series of a sweep plot: the mean over seeds per σ_n, with every seed as a dot.
+pub struct SweepSeries<'a> {
+    pub label: String,
+    pub rows: Vec<&'a SweepRow>,
+}
+
 /// A statistic read off a sweep row (for tables and plots).
 pub type Metric = fn(&SweepRow) -> f64;
 
@@ -252,7 +258,7 @@ mod tests {
 /// The plotted series of a sweep: one per feedback mode, delay and compensation that has rows.
 /// (At delay 0 there is nothing to compensate, so "compensated" has no rows there and no
 /// legend entry.)
-pub fn series<'a>(grid: &Grid, rows: &'a [SweepRow]) -> Vec<crate::plot::SweepSeries<'a>> {
+pub fn series<'a>(grid: &Grid, rows: &'a [SweepRow]) -> Vec<SweepSeries<'a>> {
     let mut series = Vec::new();
     for f in &grid.feedback {
         for &d in &grid.delay_steps {
@@ -269,7 +275,7 @@ pub fn series<'a>(grid: &Grid, rows: &'a [SweepRow]) -> Vec<crate::plot::SweepSe
                     .filter(|r| r.feedback == f.name() && r.delay_steps == d && r.compensated == c)
                     .collect();
                 if !mine.is_empty() {
-                    series.push(crate::plot::SweepSeries { label, rows: mine });
+                    series.push(SweepSeries { label, rows: mine });
                 }
             }
         }

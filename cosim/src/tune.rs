@@ -166,7 +166,7 @@ pub fn criterion(sigma: f64) -> String {
 pub fn compute(
     base: &Scenario,
     grid: &TuneGrid,
-    runner: crate::paper::Runner,
+    runner: crate::closed_loop::Runner,
     tick: &(dyn Fn() + Sync),
 ) -> Result<Tune, Error> {
     grid.validate()?;
@@ -248,7 +248,7 @@ impl Tune {
     pub fn write(&self, dir: &Path) -> Result<(), Error> {
         output::create_dir(dir)?;
         output::write_csv(&dir.join("tune.csv"), &self.rows)?;
-        plot::tune_heatmaps(&dir.join("tune.png"), self)?;
+        heatmaps(&dir.join("tune.png"), self)?;
         let best = dir.join("best.toml");
         match self.best_scenario() {
             Some(s) => {
@@ -282,6 +282,53 @@ impl Tune {
             .iter()
             .find(|r| r.order == d.order && r.len_z == d.len_z && r.len_theta == d.len_theta && r.sigma_noise == sigma)
     }
+}
+
+/// `tune.png`: σ_z over depth length × pitch length, a panel per order (columns) and noise
+/// level (rows); the best design outlined.
+fn heatmaps(path: &Path, tune: &Tune) -> Result<(), Error> {
+    let g = &tune.grid;
+    let (cols, rows) = (g.orders.len(), g.sigmas.len());
+    let size = ((560 * cols) as u32, (60 + 520 * rows) as u32);
+    plot::figure(
+        path,
+        size,
+        "Polynomial filter designs: σ_z (mean of seeds, log colour scale; best outlined)",
+        |body| {
+            let panels = body.split_evenly((rows, cols));
+            for (si, &sigma) in g.sigmas.iter().enumerate() {
+                for (oi, &order) in g.orders.iter().enumerate() {
+                    let lz: Vec<usize> = g.len_z.iter().copied().filter(|&l| l > order).collect();
+                    let lt: Vec<usize> = g.len_theta.iter().copied().filter(|&l| l > order).collect();
+                    let area = &panels[si * cols + oi];
+                    if lz.is_empty() || lt.is_empty() {
+                        continue;
+                    }
+                    let mut values = Vec::with_capacity(lz.len() * lt.len());
+                    for &len_z in &lz {
+                        for &len_theta in &lt {
+                            let d = Design { order, len_z, len_theta };
+                            values.push(tune.row(d, sigma).map_or(f64::NAN, |r| r.sigma_z));
+                        }
+                    }
+                    let mark =
+                        tune.best.as_ref().filter(|b| b.order == order && b.sigma_noise == sigma).and_then(|b| {
+                            Some((lz.iter().position(|&l| l == b.len_z)?, lt.iter().position(|&l| l == b.len_theta)?))
+                        });
+                    let names = |v: &[usize]| v.iter().map(|l| l.to_string()).collect::<Vec<_>>();
+                    plot::heat_panel(
+                        area,
+                        &format!("σ_z [m], order {order}, σ_n = {sigma:e}"),
+                        (&names(&lz), "poly_len_z [samples]"),
+                        (&names(&lt), "poly_len_theta [samples]"),
+                        &values,
+                        mark,
+                    )?;
+                }
+            }
+            Ok(())
+        },
+    )
 }
 
 /// Runs for a progress bar.

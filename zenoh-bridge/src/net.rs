@@ -12,7 +12,7 @@ use zenoh::bytes::Encoding;
 use zenoh::qos::CongestionControl;
 use zenoh::{Config, Session, Wait};
 
-use crate::system::{Receive, System};
+use crate::system::{Receive, System, RECORDER};
 
 /// One sample of a node: all its outputs at one communication point.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -57,6 +57,27 @@ pub fn check_peer(who: &str, listen: &[String], connect: &[String]) -> Result<()
         ));
     }
     Ok(())
+}
+
+/// The endpoints of a node's (or the recorder's) session: its json5 file if it names one
+/// (or `config` given on the command line), else the system's router, else its own
+/// listen/connect as a peer (refused when a peer would span hosts on loopback).
+pub fn endpoints_of<'a>(system: &'a System, who: &str, config: Option<&'a Path>) -> Result<Endpoints<'a>, String> {
+    if let Some(c) = config {
+        return Ok(Endpoints::File(c));
+    }
+    let (listen, connect) = if who == RECORDER {
+        (&system.recorder.listen, &system.recorder.connect)
+    } else {
+        (&system.node(who)?.listen, &system.node(who)?.connect)
+    };
+    match &system.router {
+        Some(r) => Ok(Endpoints::Router { endpoint: r, timeout: system.input_timeout }),
+        None => {
+            check_peer(who, listen, connect)?;
+            Ok(Endpoints::Peer { listen, connect })
+        }
+    }
 }
 
 /// Opens a session. With no config file, multicast scouting is off: nothing leaves the machine

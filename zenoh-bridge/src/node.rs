@@ -121,7 +121,7 @@ impl Node {
         }
         let feedthrough = library.has_feedthrough();
         let zenoh_config = options.zenoh_config.clone().or(system.zenoh_config(name));
-        let session = net::open(system.endpoints(name, zenoh_config.as_deref())?)?;
+        let session = net::open(net::endpoints_of(&system, name, zenoh_config.as_deref())?)?;
         let (tx, inbox) = std::sync::mpsc::channel();
         let mut subscribers = Vec::new();
         for source in from.keys() {

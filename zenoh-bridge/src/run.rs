@@ -199,7 +199,7 @@ pub struct Recorder {
 
 impl Recorder {
     pub fn open(system: &System, config: Option<&Path>) -> Result<Self, String> {
-        let session = net::open(system.endpoints(RECORDER, config)?)?;
+        let session = net::open(net::endpoints_of(system, RECORDER, config)?)?;
         let (tx, events) = std::sync::mpsc::channel();
         let node_of = |key: &str| key.rsplit('/').nth(1).unwrap_or_default().to_string();
         let samples = {

@@ -273,28 +273,6 @@ impl System {
 }
 
 impl System {
-    /// The endpoints of a node's (or the recorder's) session: its json5 file if it names one
-    /// (or `config` given on the command line), else the system's router, else its own
-    /// listen/connect as a peer (refused when a peer would span hosts on loopback).
-    pub fn endpoints<'a>(&'a self, who: &str, config: Option<&'a Path>) -> Result<crate::net::Endpoints<'a>, String> {
-        use crate::net::Endpoints;
-        if let Some(c) = config {
-            return Ok(Endpoints::File(c));
-        }
-        let (listen, connect) = if who == RECORDER {
-            (&self.recorder.listen, &self.recorder.connect)
-        } else {
-            (&self.node(who)?.listen, &self.node(who)?.connect)
-        };
-        match &self.router {
-            Some(r) => Ok(Endpoints::Router { endpoint: r, timeout: self.input_timeout }),
-            None => {
-                crate::net::check_peer(who, listen, connect)?;
-                Ok(Endpoints::Peer { listen, connect })
-            }
-        }
-    }
-
     /// A node's (or the recorder's) json5 file from the system file, relative to it.
     pub fn zenoh_config(&self, who: &str) -> Option<PathBuf> {
         let c = if who == RECORDER {
