@@ -119,6 +119,11 @@ fn panel(
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(2)));
         }
     }
+    legend(&mut chart)
+}
+
+/// The legend of a panel, upper right on a light box.
+fn legend<'a, X: Ranged, Y: Ranged>(chart: &mut ChartContext<'a, BitMapBackend<'a>, Cartesian2d<X, Y>>) -> DrawResult {
     chart
         .configure_series_labels()
         .label_font((FONT, 14))
@@ -247,13 +252,7 @@ pub fn sweep(path: &Path, title: &str, series: &[SweepSeries]) -> Result<(), Err
                         .map(|r| Circle::new((r.sigma_noise * 1e3, metric(r).max(lo)), 3, color.mix(0.6).filled())),
                 )?;
             }
-            chart
-                .configure_series_labels()
-                .label_font((FONT, 14))
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .position(SeriesLabelPosition::UpperRight)
-                .draw()?;
+            legend(&mut chart)?;
         }
         Ok(())
     })

@@ -17,6 +17,15 @@ fn bridge() -> Command {
     Command::new(env!("CARGO_BIN_EXE_zenoh-bridge"))
 }
 
+/// `zenoh-bridge run` of `sys` in real time at `speed` for `duration` simulated seconds, on ports
+/// offset by `port_offset`, into `out`.
+fn realtime_run(sys: &Path, speed: &str, duration: &str, port_offset: &str, out: &Path) -> Command {
+    let mut c = bridge();
+    c.args(["run", "--system", sys.to_str().unwrap(), "--mode", "realtime", "--speed", speed, "--duration", duration])
+        .args(["--port-offset", port_offset, "--out", out.to_str().unwrap()]);
+    c
+}
+
 fn cosim() -> Command {
     Command::new(Path::new(env!("CARGO_BIN_EXE_zenoh-bridge")).with_file_name("cosim"))
 }
@@ -123,24 +132,7 @@ fn realtime_at_speed_10_loses_nothing_and_reports_latency() {
     let sys = system("realtime", |t| t);
     let out = temp("rt");
     let start = Instant::now();
-    ok(bridge()
-        .args([
-            "run",
-            "--system",
-            sys.to_str().unwrap(),
-            "--mode",
-            "realtime",
-            "--speed",
-            "10",
-            "--duration",
-            "30",
-            "--port-offset",
-            "12",
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap());
+    ok(realtime_run(&sys, "10", "30", "12", &out).output().unwrap());
     // Paced by the wall clock: 30 s at speed 10 take at least 3 s.
     assert!(start.elapsed() >= Duration::from_secs(3));
     let lat = json(&out.join("latency.json"));
@@ -159,24 +151,7 @@ fn injected_loss_is_counted_exactly() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let sys = system("loss", |t| t.replace("receive = { delay_steps = 0 }", "receive = { loss = 0.05 }"));
     let out = temp("loss");
-    ok(bridge()
-        .args([
-            "run",
-            "--system",
-            sys.to_str().unwrap(),
-            "--mode",
-            "realtime",
-            "--speed",
-            "10",
-            "--duration",
-            "40",
-            "--port-offset",
-            "13",
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap());
+    ok(realtime_run(&sys, "10", "40", "13", &out).output().unwrap());
     let lat = json(&out.join("latency.json"));
     let (lost, dropped) = (lat["lost"].as_u64().unwrap(), lat["dropped"].as_u64().unwrap());
     assert!(dropped > 5, "5% of 400 commands should drop some: {lat}");
@@ -192,22 +167,7 @@ fn a_killed_controller_makes_the_plant_hold_then_go_safe_and_a_restarted_one_tak
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let sys = system("kill", |t| t);
     let out = temp("kill");
-    let mut run = bridge()
-        .args([
-            "run",
-            "--system",
-            sys.to_str().unwrap(),
-            "--mode",
-            "realtime",
-            "--speed",
-            "5",
-            "--duration",
-            "50",
-            "--port-offset",
-            "14",
-            "--out",
-            out.to_str().unwrap(),
-        ])
+    let mut run = realtime_run(&sys, "5", "50", "14", &out)
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())
         .spawn()
