@@ -77,6 +77,14 @@ fn y_range(lines: &[Line], min_span: f64) -> std::ops::Range<f64> {
     (mid - half)..(mid + half)
 }
 
+/// The y range raised at the top by the legend's share of the plot's height (upper right), so
+/// the legend never hides a line.
+fn with_legend_room(area: &Area, y: std::ops::Range<f64>, entries: usize) -> std::ops::Range<f64> {
+    let legend_px = 22.0 * entries as f64 + 14.0;
+    let plot_px = (area.dim_in_pixel().1 as f64 - 90.0).max(2.0 * legend_px);
+    y.start..y.end + (y.end - y.start) * legend_px / (plot_px - legend_px)
+}
+
 fn panel(
     area: &Area,
     title: &str,
@@ -93,7 +101,7 @@ fn panel(
         .margin_right(30)
         .x_label_area_size(38)
         .y_label_area_size(70)
-        .build_cartesian_2d(x, y_range(lines, min_span))?;
+        .build_cartesian_2d(x, with_legend_room(area, y_range(lines, min_span), lines.len()))?;
     chart
         .configure_mesh()
         .x_desc(x_desc)
