@@ -53,22 +53,31 @@ pub trait Choice: Copy + PartialEq + Sized + 'static {
     }
 }
 
+/// The one shape every declaration expands to; the macros below differ only in the access.
+#[doc(hidden)]
+#[macro_export]
+macro_rules! __variable {
+    ($field:ident, $quantity:expr, $desc:literal, $access:expr) => {
+        $crate::Variable { name: stringify!($field), description: $desc, quantity: $quantity, access: $access }
+    };
+}
+
 /// Declares a Real parameter backed by the field of `Params` of the same name.
 #[macro_export]
 macro_rules! real_parameter {
     ($field:ident, $q:expr, $desc:literal) => {
-        $crate::Variable {
-            name: stringify!($field),
-            description: $desc,
-            quantity: Some(&$q),
-            access: $crate::Access::RealParameter {
+        $crate::__variable!(
+            $field,
+            Some(&$q),
+            $desc,
+            $crate::Access::RealParameter {
                 get: |p| p.$field,
                 set: |p, v| {
                     p.$field = v;
                     Ok(())
                 },
-            },
-        }
+            }
+        )
     };
 }
 
@@ -76,11 +85,11 @@ macro_rules! real_parameter {
 #[macro_export]
 macro_rules! count_parameter {
     ($field:ident : $t:ty, $desc:literal) => {
-        $crate::Variable {
-            name: stringify!($field),
-            description: $desc,
-            quantity: None,
-            access: $crate::Access::IntegerParameter {
+        $crate::__variable!(
+            $field,
+            None,
+            $desc,
+            $crate::Access::IntegerParameter {
                 get: |p| i32::try_from(p.$field).unwrap_or(i32::MAX),
                 set: |p, v| {
                     p.$field = <$t>::try_from(v)
@@ -88,8 +97,8 @@ macro_rules! count_parameter {
                     Ok(())
                 },
                 named: None,
-            },
-        }
+            }
+        )
     };
 }
 
@@ -97,20 +106,20 @@ macro_rules! count_parameter {
 #[macro_export]
 macro_rules! choice_parameter {
     ($field:ident : $t:ty, $desc:literal) => {
-        $crate::Variable {
-            name: stringify!($field),
-            description: $desc,
-            quantity: None,
-            access: $crate::Access::IntegerParameter {
+        $crate::__variable!(
+            $field,
+            None,
+            $desc,
+            $crate::Access::IntegerParameter {
                 get: |p| <$t as $crate::Choice>::index(p.$field),
                 set: |p, v| {
-                    p.$field =
-                        <$t as $crate::Choice>::parse_index(concat!("parameter `", stringify!($field), "`"), v.into())?;
+                    let what = concat!("parameter `", stringify!($field), "`");
+                    p.$field = <$t as $crate::Choice>::parse_index(what, v.into())?;
                     Ok(())
                 },
                 named: Some(|s| <$t as $crate::Choice>::parse_name(s).map(<$t as $crate::Choice>::index)),
-            },
-        }
+            }
+        )
     };
 }
 
@@ -118,12 +127,12 @@ macro_rules! choice_parameter {
 #[macro_export]
 macro_rules! real_input {
     ($field:ident, $q:expr, $desc:literal) => {
-        $crate::Variable {
-            name: stringify!($field),
-            description: $desc,
-            quantity: Some(&$q),
-            access: $crate::Access::RealInput { get: |i| i.$field, set: |i, v| i.$field = v },
-        }
+        $crate::__variable!(
+            $field,
+            Some(&$q),
+            $desc,
+            $crate::Access::RealInput { get: |i| i.$field, set: |i, v| i.$field = v }
+        )
     };
 }
 
@@ -131,12 +140,12 @@ macro_rules! real_input {
 #[macro_export]
 macro_rules! real_output {
     ($field:ident, $q:expr, discrete = $d:expr, $desc:literal) => {
-        $crate::Variable {
-            name: stringify!($field),
-            description: $desc,
-            quantity: Some(&$q),
-            access: $crate::Access::RealOutput { get: |o| o.$field, set: |o, v| o.$field = v, discrete: $d },
-        }
+        $crate::__variable!(
+            $field,
+            Some(&$q),
+            $desc,
+            $crate::Access::RealOutput { get: |o| o.$field, set: |o, v| o.$field = v, discrete: $d }
+        )
     };
 }
 
@@ -145,15 +154,15 @@ macro_rules! real_output {
 #[macro_export]
 macro_rules! count_output {
     ($field:ident, $desc:literal) => {
-        $crate::Variable {
-            name: stringify!($field),
-            description: $desc,
-            quantity: None,
-            access: $crate::Access::IntegerOutput {
+        $crate::__variable!(
+            $field,
+            None,
+            $desc,
+            $crate::Access::IntegerOutput {
                 get: |o| i32::try_from(o.$field).unwrap_or(i32::MAX),
                 set: |o, v| o.$field = v.max(0) as _,
-            },
-        }
+            }
+        )
     };
 }
 
@@ -162,11 +171,11 @@ macro_rules! count_output {
 #[macro_export]
 macro_rules! flag_output {
     ($field:ident, $desc:literal) => {
-        $crate::Variable {
-            name: stringify!($field),
-            description: $desc,
-            quantity: None,
-            access: $crate::Access::IntegerOutput { get: |o| i32::from(o.$field), set: |o, v| o.$field = v != 0 },
-        }
+        $crate::__variable!(
+            $field,
+            None,
+            $desc,
+            $crate::Access::IntegerOutput { get: |o| i32::from(o.$field), set: |o, v| o.$field = v != 0 }
+        )
     };
 }
