@@ -42,10 +42,13 @@ enum Command {
     /// One controller sample timed on recorded closed-loop inputs, every feedback mode at
     /// σ_n = 0 and 1e-3, both QP solvers: bench.json (a benchmark, not a test).
     Bench(BenchArgs),
+    /// Tune the polynomial filter: a grid of designs, tune.csv, tune.png, best.toml.
     TuneFilter(TuneArgs),
 }
 
 /// The polynomial filter's design grid (the paper's §V-A): tune.csv, tune.png, best.toml.
+// `std::vec::Vec` spelled out: clap reads a plain `Vec<T>` field as a repeatable flag, and these
+// take one list each.
 #[derive(Args)]
 struct TuneArgs {
     #[command(flatten)]
@@ -53,14 +56,19 @@ struct TuneArgs {
     /// Noise levels (each > 0); every design also flies once without noise.
     #[arg(long, default_value = "1e-3", value_parser = sweep::parse_sigma_list)]
     sigma: std::vec::Vec<f64>,
+    /// Depth window lengths [samples]: A, A:B or A:B:STEP.
     #[arg(long, default_value = "3:40", value_parser = cosim::tune::parse_range)]
     len_z: std::vec::Vec<usize>,
+    /// Pitch window lengths [samples]: A, A:B or A:B:STEP.
     #[arg(long, default_value = "3:40", value_parser = cosim::tune::parse_range)]
     len_theta: std::vec::Vec<usize>,
+    /// Polynomial orders: A, A:B or A:B:STEP (a length must exceed the order).
     #[arg(long, default_value = "1:3", value_parser = cosim::tune::parse_range)]
     order: std::vec::Vec<usize>,
+    /// Seeds per noisy case (the figures are their means).
     #[arg(long, default_value_t = 1)]
     seeds: u64,
+    /// Run length [s] (default: the scenario's).
     #[arg(long)]
     duration: Option<f64>,
 }
@@ -127,7 +135,7 @@ impl Runner {
 struct RunArgs {
     #[command(flatten)]
     common: Common,
-    /// Feedback mode: full-state, difference, polynomial or kalman.
+    /// Feedback mode: full-state, difference, polynomial, kalman or poly-kalman.
     #[arg(long, value_parser = Feedback::parse_name)]
     feedback: Option<Feedback>,
     #[command(flatten)]
@@ -460,7 +468,7 @@ fn tune_cmd(args: TuneArgs) -> Result<(), Error> {
     };
     grid.validate()?;
     let runner = Runner::new(&args.common)?;
-    let bar = progress(cosim::tune::runs(&grid), "tune-filter");
+    let bar = progress(grid.runs(), "tune-filter");
     let tune = cosim::tune::compute(&base, &grid, &|s| runner.run(s), &|| bar.inc())?;
     bar.finish();
     tune.write(&args.common.out)?;

@@ -32,6 +32,8 @@ pub const TUNED: &str = "polynomial-tuned";
 pub const LINEAR_UP_TO: f64 = 0.6e-3;
 /// "Unacceptable" depth disturbance for the claims table: 1 cm (1% of the step).
 pub const UNACCEPTABLE_SIGMA_Z: f64 = 0.01;
+/// "Unacceptable" pitch disturbance: 0.01 rad (0.57°).
+pub const UNACCEPTABLE_SIGMA_THETA: f64 = 0.01;
 
 /// The filter designs `paper` searches: both lengths 3…30 samples, orders 1…3, at σ_n = 1e-3
 /// with one seed (the chosen design is then flown with every seed and noise level).
@@ -48,7 +50,7 @@ pub fn paper_tune_grid() -> crate::tune::TuneGrid {
 /// Runs `paper` makes (for a progress bar): the sweep, the tuner, the tuned design's sweep.
 pub fn runs() -> usize {
     let sweep = study_sigmas().len() * STUDY_SEEDS as usize;
-    STUDY_MODES.len() * sweep + crate::tune::runs(&paper_tune_grid()) + sweep
+    STUDY_MODES.len() * sweep + paper_tune_grid().runs() + sweep
 }
 pub const STUDY_SEEDS: u64 = 5;
 pub const FIG_SIGMA: f64 = 1e-3;
@@ -416,19 +418,24 @@ impl Paper {
         if let Some(s) = fig("fig3") {
             let _ = writeln!(r, "| §IV, Fig. 3 | depth \"converges quickly and smoothly to the set-point with minimal overshoot\" | overshoot {:.1}%, {}, z = {:.4} m at the end |", 100.0 * s.overshoot, settle(s), s.z_final);
         }
-        let first_above = |label: &str, metric: fn(&SweepRow) -> f64| {
-            sigmas.iter().copied().find(|&s| self.mean(label, s, metric) > UNACCEPTABLE_SIGMA_Z)
+        let first_above = |label: &str, metric: fn(&SweepRow) -> f64, limit: f64| {
+            sigmas.iter().copied().find(|&s| self.mean(label, s, metric) > limit)
         };
         let fmt = |s: Option<f64>| s.map_or("never, up to 1e-3".to_string(), |s| format!("{s:.1e}"));
-        let _ = writeln!(r, "| §IV-B, Fig. 5 | σ_z and σ_θ \"start to increase to unacceptable levels when σ_n is above approximately 0.4×10⁻³\" | σ_z exceeds 1 cm from σ_n = {}, σ_θ exceeds 0.01 rad from {} (difference feedback, mean of seeds) |", fmt(first_above(d, z)), fmt(first_above(d, th)));
+        let _ = writeln!(r, "| §IV-B, Fig. 5 | σ_z and σ_θ \"start to increase to unacceptable levels when σ_n is above approximately 0.4×10⁻³\" | σ_z exceeds 1 cm from σ_n = {}, σ_θ exceeds 0.01 rad from {} (difference feedback, mean of seeds) |", fmt(first_above(d, z, UNACCEPTABLE_SIGMA_Z)), fmt(first_above(d, th, UNACCEPTABLE_SIGMA_THETA)));
         let (slope, intercept, r2) = self.du_fit();
         let means = self.difference_means();
         let at = |s: f64| means.iter().find(|m| (m.0 - s).abs() < 1e-12).map_or(f64::NAN, |m| m.2);
         let _ = writeln!(r, "| §IV-B, Fig. 5 | σ_Δu \"appears to be linearly proportional to σ_n for values from zero to 0.6×10⁻³. Above this the constraints start to restrict\" | on σ_n ≤ 0.6e-3: σ_Δu = {intercept:.3} N + {:.0} N·σ_n, R² = {r2:.3}; samples with an active constraint: {:.0}% at 0, {:.0}% at 0.3e-3, {:.0}% at 0.6e-3, {:.0}% at 1e-3 (fig5_fit) |", slope, 100.0 * at(0.0), 100.0 * at(0.3e-3), 100.0 * at(0.6e-3), 100.0 * at(1e-3));
-        let worse: Vec<f64> =
-            sigmas.iter().copied().filter(|&s| s > 0.0 && self.mean(p, s, z) > self.mean(d, s, z)).collect();
-        let worse = worse.last().map_or("at no σ_n > 0".to_string(), |s| format!("up to σ_n = {s:.1e}"));
-        let _ = writeln!(r, "| §V-A, Fig. 6 | with the filter σ_z and σ_θ \"are higher than the unfiltered case with σ_n below approximately 0.3×10⁻³\" | the paper's filter has the larger σ_z {worse} |");
+        // From the smallest σ_n > 0 up, as long as the paper's filter is the worse of the two.
+        let worse_up_to = |metric: fn(&SweepRow) -> f64| {
+            let worse = |s: &f64| self.mean(p, *s, metric) > self.mean(d, *s, metric);
+            let run: Vec<f64> = sigmas.iter().copied().filter(|s| *s > 0.0).take_while(worse).collect();
+            run.last().map_or("at no σ_n > 0 from the smallest up".to_string(), |s| {
+                format!("from the smallest σ_n > 0 up to {s:.1e}")
+            })
+        };
+        let _ = writeln!(r, "| §V-A, Fig. 6 | with the filter σ_z and σ_θ \"are higher than the unfiltered case with σ_n below approximately 0.3×10⁻³\" | the paper's filter has the larger σ_z {}, the larger σ_θ {} |", worse_up_to(z), worse_up_to(th));
         let ratio = |label: &str, metric: fn(&SweepRow) -> f64| {
             self.mean(d, FIG_SIGMA, metric) / self.mean(label, FIG_SIGMA, metric)
         };

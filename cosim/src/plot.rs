@@ -267,8 +267,8 @@ pub fn sweep(path: &Path, title: &str, series: &[SweepSeries]) -> Result<(), Err
 }
 
 /// One panel of cells coloured by log₁₀ of their values (`values[xi · ny + yi]`), each value
-/// written in its cell when there is room for it; `mark` outlines one cell in black.
-#[allow(clippy::too_many_arguments)]
+/// written in its cell when there is room for it; `mark` outlines one cell in black. A value
+/// that is missing (not finite, or not > 0 on the log scale) is a grey cell.
 pub fn heat_panel(
     area: &Area,
     caption: &str,
@@ -278,51 +278,61 @@ pub fn heat_panel(
     mark: Option<(usize, usize)>,
 ) -> DrawResult {
     let (nx, ny) = (x_names.len(), y_names.len());
-    let logs: Vec<f64> = values.iter().map(|v| v.max(1e-12).log10()).collect();
-    let (lo, hi) = logs
-        .iter()
-        .filter(|v| v.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(*v), b.max(*v)));
+    if nx == 0 || ny == 0 {
+        return Ok(());
+    }
+    if values.len() != nx * ny {
+        return Err(format!("{} values for {nx} × {ny} cells", values.len()).into());
+    }
+    let logs: Vec<Option<f64>> = values.iter().map(|v| (v.is_finite() && *v > 0.0).then(|| v.log10())).collect();
+    let (lo, hi) = logs.iter().flatten().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(*v), b.max(*v)));
     let caption = if nx * ny > 64 && lo.is_finite() {
         format!("{caption} (blue {:.1e} … red {:.1e})", 10f64.powf(lo), 10f64.powf(hi))
     } else {
         caption.to_string()
     };
+    // Cell i spans i ± 0.5, so the integer ticks fall on the cells' centres.
     let mut chart = ChartBuilder::on(area)
         .caption(caption, (FONT, 18))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(60)
-        .build_cartesian_2d((0..nx - 1).into_segmented(), (0..ny - 1).into_segmented())?;
-    let label = |v: &SegmentValue<usize>, names: &[String]| match v {
-        SegmentValue::CenterOf(i) => names.get(*i).cloned().unwrap_or_default(),
-        _ => String::new(),
+        .build_cartesian_2d(-0.5..nx as f64 - 0.5, -0.5..ny as f64 - 0.5)?;
+    let label = |v: &f64, names: &[String]| {
+        let i = v.round();
+        if (v - i).abs() < 1e-9 && i >= 0.0 {
+            names.get(i as usize).cloned().unwrap_or_default()
+        } else {
+            String::new()
+        }
     };
     chart
         .configure_mesh()
         .disable_mesh()
+        .x_labels(nx.min(12))
+        .y_labels(ny.min(12))
         .x_label_formatter(&|v| label(v, x_names))
         .y_label_formatter(&|v| label(v, y_names))
         .x_desc(x_desc)
         .y_desc(y_desc)
         .label_style((FONT, 14))
         .draw()?;
-    let cell = |x: usize, y: usize| {
-        [(SegmentValue::Exact(x), SegmentValue::Exact(y)), (SegmentValue::Exact(x + 1), SegmentValue::Exact(y + 1))]
-    };
+    let cell = |x: usize, y: usize| [(x as f64 - 0.5, y as f64 - 0.5), (x as f64 + 0.5, y as f64 + 0.5)];
     for xi in 0..nx {
         for yi in 0..ny {
             let k = xi * ny + yi;
-            let f = if hi > lo && logs[k].is_finite() { (logs[k] - lo) / (hi - lo) } else { 0.5 };
-            let color = RGBColor((40.0 + 200.0 * f) as u8, (90.0 + 60.0 * (1.0 - f)) as u8, (220.0 - 180.0 * f) as u8);
+            let color = match logs[k] {
+                Some(l) => {
+                    let f = if hi > lo { (l - lo) / (hi - lo) } else { 0.5 };
+                    RGBColor((40.0 + 200.0 * f) as u8, (90.0 + 60.0 * (1.0 - f)) as u8, (220.0 - 180.0 * f) as u8)
+                }
+                None => RGBColor(200, 200, 200),
+            };
             chart.draw_series(std::iter::once(Rectangle::new(cell(xi, yi), color.filled())))?;
             if nx * ny <= 64 {
-                let text = Text::new(
-                    format!("{:.2e}", values[k]),
-                    (SegmentValue::CenterOf(xi), SegmentValue::CenterOf(yi)),
-                    (FONT, 16).into_font().color(&WHITE).pos(Pos::new(HPos::Center, VPos::Center)),
-                );
-                chart.draw_series(std::iter::once(text))?;
+                let text = if logs[k].is_some() { format!("{:.2e}", values[k]) } else { "–".to_string() };
+                let style = (FONT, 16).into_font().color(&WHITE).pos(Pos::new(HPos::Center, VPos::Center));
+                chart.draw_series(std::iter::once(Text::new(text, (xi as f64, yi as f64), style)))?;
             }
         }
     }

@@ -126,7 +126,8 @@ impl TuneGrid {
         Ok(out)
     }
 
-    fn runs(&self) -> usize {
+    /// Runs the grid makes: per design one without noise, then each σ_n with each seed.
+    pub fn runs(&self) -> usize {
         self.designs().len() * (1 + self.sigmas.len() * self.seeds as usize)
     }
 }
@@ -135,6 +136,11 @@ impl TuneGrid {
 /// first time the depth covers 63.2% of the step (the time constant of a first-order fit).
 pub fn bandwidth(rows: &[Row], z_ref: f64) -> Result<f64, Error> {
     let z0 = rows.first().map_or(0.0, |r| r.z);
+    if (z_ref - z0).abs() < 1e-6 {
+        return Err(Error::Argument(format!(
+            "the scenario starts at its depth set-point (z = {z0} m): there is no step to take the vehicle's bandwidth from"
+        )));
+    }
     let t63 = rows
         .iter()
         .find(|r| (r.z - z0) / (z_ref - z0) >= 1.0 - (-1.0f64).exp())
@@ -220,7 +226,7 @@ pub fn compute(
     let at = grid.sigmas.iter().copied().fold(0.0, f64::max);
     let best = rows
         .iter()
-        .filter(|r| r.sigma_noise == at && r.overshoot_noise_free <= MAX_OVERSHOOT)
+        .filter(|r| r.sigma_noise == at && r.overshoot_noise_free <= MAX_OVERSHOOT && r.sigma_z.is_finite())
         .min_by(|a, b| a.sigma_z.total_cmp(&b.sigma_z))
         .cloned();
     Ok(Tune { grid: grid.clone(), rows, omega_b, best, base: base.clone() })
@@ -289,7 +295,7 @@ impl Tune {
 fn heatmaps(path: &Path, tune: &Tune) -> Result<(), Error> {
     let g = &tune.grid;
     let (cols, rows) = (g.orders.len(), g.sigmas.len());
-    let size = ((560 * cols) as u32, (60 + 520 * rows) as u32);
+    let size = ((560 * cols).max(1000) as u32, (60 + 520 * rows) as u32);
     plot::figure(
         path,
         size,
@@ -329,11 +335,6 @@ fn heatmaps(path: &Path, tune: &Tune) -> Result<(), Error> {
             Ok(())
         },
     )
-}
-
-/// Runs for a progress bar.
-pub fn runs(grid: &TuneGrid) -> usize {
-    grid.runs()
 }
 
 /// Parses `A`, `A:B` (inclusive) or `A:B:STEP` as lengths or orders.

@@ -5,8 +5,8 @@
 //! the name is the Rust field's, the value reference is the line's position, the start value is
 //! the field's `Default`. From that one declaration this crate derives `modelDescription.xml`
 //! ([`description::model_description_xml`]), the get/set dispatch of the C API, and what a
-//! host needs to read and write the model's structs by name ([`Variable::value_reference`] and
-//! the setters of [`Access`]). The C entry points are stamped out by [`export_fmi2!`], which also
+//! host needs to read and write the model's structs by name (the names, and the getters and
+//! setters of [`Access`]; [`numbered`] gives the value references). The C entry points are stamped out by [`export_fmi2!`], which also
 //! checks at compile time that every exported function has the signature of the standard's
 //! header (via `fmi-sys`).
 //!
@@ -106,14 +106,6 @@ pub struct Variable<M: Model> {
 impl<M: Model> Variable<M> {
     pub fn is_real(&self) -> bool {
         matches!(self.access, Access::RealParameter { .. } | Access::RealInput { .. } | Access::RealOutput { .. })
-    }
-
-    pub fn is_input(&self) -> bool {
-        matches!(self.access, Access::RealInput { .. })
-    }
-
-    pub fn is_output(&self) -> bool {
-        matches!(self.access, Access::RealOutput { .. } | Access::IntegerOutput { .. })
     }
 
     /// The value reference: the variable's position in [`Model::variables`].

@@ -36,7 +36,8 @@ pub fn named_parameter(library: &FmuLibrary, parameter: &str, text: &str) -> Res
 }
 
 /// The outputs of model `M` from a payload, by the names of `M`'s table; `absent` if there is
-/// no payload. A Real the payload lacks is NaN; an Integer it lacks keeps its `absent` value.
+/// no payload. A Real the payload lacks is NaN; an Integer it lacks (or holds as a non-finite
+/// number) keeps its `absent` value.
 fn outputs_of<M: Model>(payload: Option<&Payload>, absent: M::Outputs) -> M::Outputs {
     let Some(p) = payload else { return absent };
     let mut o = absent;
@@ -44,7 +45,7 @@ fn outputs_of<M: Model>(payload: Option<&Payload>, absent: M::Outputs) -> M::Out
         let value = p.values.get(v.name).copied();
         match (&v.access, value) {
             (Access::RealOutput { set, .. }, _) => set(&mut o, value.unwrap_or(f64::NAN)),
-            (Access::IntegerOutput { set, .. }, Some(x)) => set(&mut o, x as i32),
+            (Access::IntegerOutput { set, .. }, Some(x)) if x.is_finite() => set(&mut o, x as i32),
             _ => {}
         }
     }
