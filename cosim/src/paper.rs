@@ -431,9 +431,11 @@ impl Paper {
         let worse_up_to = |metric: fn(&SweepRow) -> f64| {
             let worse = |s: &f64| self.mean(p, *s, metric) > self.mean(d, *s, metric);
             let run: Vec<f64> = sigmas.iter().copied().filter(|s| *s > 0.0).take_while(worse).collect();
-            run.last().map_or("at no σ_n > 0 from the smallest up".to_string(), |s| {
-                format!("from the smallest σ_n > 0 up to {s:.1e}")
-            })
+            match (run.last(), sigmas.iter().find(|s| **s > 0.0)) {
+                (Some(s), _) => format!("from the smallest σ_n > 0 up to {s:.1e}"),
+                (None, Some(first)) => format!("not even at the smallest σ_n > 0 ({first:.1e})"),
+                (None, None) => "at no σ_n > 0".to_string(),
+            }
         };
         let _ = writeln!(r, "| §V-A, Fig. 6 | with the filter σ_z and σ_θ \"are higher than the unfiltered case with σ_n below approximately 0.3×10⁻³\" | the paper's filter has the larger σ_z {}, the larger σ_θ {} |", worse_up_to(z), worse_up_to(th));
         let ratio = |label: &str, metric: fn(&SweepRow) -> f64| {
