@@ -143,7 +143,7 @@ pub fn bandwidth(rows: &[Row], z_ref: f64) -> Result<f64, Error> {
     }
     let t63 = rows
         .iter()
-        .find(|r| (r.z - z0) / (z_ref - z0) >= 1.0 - (-1.0f64).exp())
+        .find(|r| (r.z - z0) / (z_ref - z0) >= 1.0 - libm::exp(-1.0))
         .map(|r| r.t)
         .filter(|t| *t > 0.0)
         .ok_or_else(|| Error::Argument("the noise-free step response never covers 63% of the step".into()))?;

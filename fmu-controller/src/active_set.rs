@@ -174,7 +174,7 @@ impl ActiveSet {
             if b == 0.0 {
                 continue;
             }
-            let h = a.hypot(b);
+            let h = libm::hypot(a, b);
             let (c, s) = (a / h, b / h);
             self.d[k - 1] = h;
             self.d[k] = 0.0;
@@ -209,7 +209,7 @@ impl ActiveSet {
             if b == 0.0 {
                 continue;
             }
-            let h = a.hypot(b);
+            let h = libm::hypot(a, b);
             let (cs, sn) = (a / h, b / h);
             for col in c..q {
                 let (x, y) = (self.r[col * n + c], self.r[col * n + c + 1]);

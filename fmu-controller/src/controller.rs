@@ -90,8 +90,8 @@ impl Controller {
                 _ => 1.0,
             };
             let r = [
-                params.sigma_z_model.powi(2) * reduction(params.poly_len_z),
-                params.sigma_theta_model.powi(2) * reduction(params.poly_len_theta),
+                params.sigma_z_model * params.sigma_z_model * reduction(params.poly_len_z),
+                params.sigma_theta_model * params.sigma_theta_model * reduction(params.poly_len_theta),
             ];
             Some(
                 kalman_gain(&aug, r, params.kalman_q_force, params.kalman_q_state)

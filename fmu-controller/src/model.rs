@@ -42,8 +42,36 @@ pub fn zoh(a: &Mat4, b: &Mat4x2, dt: f64) -> (Mat4, Mat4x2) {
     let mut block = Mat6::zeros();
     block.fixed_view_mut::<4, 4>(0, 0).copy_from(&(a * dt));
     block.fixed_view_mut::<4, 2>(0, 4).copy_from(&(b * dt));
-    let e = block.exp();
+    let e = expm(&block);
     (e.fixed_view::<4, 4>(0, 0).into_owned(), e.fixed_view::<4, 2>(0, 4).into_owned())
+}
+
+/// Taylor terms of the scaled exponential: with ‖M‖ ≤ ½ the first omitted term is below
+/// ½²¹/21! ≈ 1e-26, far under one ulp of the identity.
+const EXPM_TERMS: u32 = 20;
+
+/// The matrix exponential by scaling and squaring: halve M until its entrywise 1-norm (an
+/// upper bound of the induced 1-norm) is at most ½, sum the Taylor series in Horner form, and
+/// square back. Only additions, multiplications and exact halvings, so every platform computes
+/// the same bits; nalgebra's `exp` picks its Padé degree and scaling with the platform's `pow`
+/// and `log2`, whose last bits differ between C libraries.
+pub fn expm(m: &Mat6) -> Mat6 {
+    let mut scaled = *m;
+    let mut squarings = 0;
+    // 1100 halvings take any finite norm below ½; a non-finite one stops there and gives a
+    // non-finite result, which the parameter checks refuse.
+    while scaled.iter().map(|x| x.abs()).sum::<f64>() > 0.5 && squarings < 1100 {
+        scaled *= 0.5;
+        squarings += 1;
+    }
+    let mut e = Mat6::identity();
+    for k in (1..=EXPM_TERMS).rev() {
+        e = Mat6::identity() + scaled * e / f64::from(k);
+    }
+    for _ in 0..squarings {
+        e = e * e;
+    }
+    e
 }
 
 /// Output matrix C_m: depth and pitch.
@@ -103,6 +131,26 @@ impl Augmented {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn expm_agrees_with_nalgebras_pade_and_with_scalar_exponentials() {
+        let p = ControllerParams::default();
+        let (a, b) = continuous(&p);
+        for dt in [0.1, 5.0, 100.0] {
+            let mut block = Mat6::zeros();
+            block.fixed_view_mut::<4, 4>(0, 0).copy_from(&(a * dt));
+            block.fixed_view_mut::<4, 2>(0, 4).copy_from(&(b * dt));
+            let (ours, pade) = (expm(&block), block.exp());
+            let scale = pade.iter().map(|x| x.abs()).fold(1.0, f64::max);
+            assert!((ours - pade).amax() <= 1e-13 * scale, "dt = {dt}: {}", (ours - pade).amax());
+        }
+        let d = Mat6::from_diagonal(&Vec6::from([0.0, 1.0, -1.0, 0.25, 7.5, -30.0]));
+        for (i, x) in [0.0, 1.0, -1.0, 0.25, 7.5, -30.0].into_iter().enumerate() {
+            let exact = libm::exp(x);
+            assert!((expm(&d)[(i, i)] - exact).abs() <= 1e-14 * exact, "e^{x}");
+        }
+        assert!(!expm(&(Mat6::identity() * f64::INFINITY)).iter().all(|x| x.is_finite()));
+    }
 
     #[test]
     fn zoh_matches_fine_euler_integration() {

@@ -18,7 +18,9 @@ impl PolyWeights {
     /// Weights for a fit of `order` on `len` samples (len ≥ order + 1).
     pub fn new(len: usize, order: usize, dt: f64) -> Self {
         // Work in units of dt so the normal equations stay well conditioned, then rescale.
-        let v = DMatrix::from_fn(len, order + 1, |i, j| (i as f64).powi(j as i32));
+        // i^j by repeated products: exact for these small integers, and no `powi`, which
+        // LLVM lowers to the C runtime's `pow` on Windows.
+        let v = DMatrix::from_fn(len, order + 1, |i, j| (0..j).fold(1.0, |power, _| power * i as f64));
         let vt = v.transpose();
         let pinv = (&vt * &v).try_inverse().expect("Vandermonde of distinct nodes is invertible") * vt;
         let combine = |coef: &dyn Fn(usize) -> f64| -> Vec<f64> {
@@ -45,9 +47,9 @@ impl PolyWeights {
     pub fn value_delay(&self, omega: f64, dt: f64) -> f64 {
         let (re, im) = self.p0.iter().enumerate().fold((0.0, 0.0), |(re, im), (i, w)| {
             let a = omega * i as f64 * dt;
-            (re + w * a.cos(), im - w * a.sin())
+            (re + w * libm::cos(a), im - w * libm::sin(a))
         });
-        -im.atan2(re) / omega
+        -libm::atan2(im, re) / omega
     }
 
     /// The phase delay [s] of the rate estimate at `omega` against the true derivative (whose
@@ -57,10 +59,10 @@ impl PolyWeights {
     pub fn rate_delay(&self, omega: f64, dt: f64) -> f64 {
         let (re, im) = self.d0.iter().enumerate().fold((0.0, 0.0), |(re, im), (i, w)| {
             let a = omega * i as f64 * dt;
-            (re - w * a.cos(), im + w * a.sin())
+            (re - w * libm::cos(a), im + w * libm::sin(a))
         });
         // R/(jω) = (re + j·im)·(−j)/ω = (im − j·re)/ω.
-        -(-re).atan2(im) / omega
+        -libm::atan2(-re, im) / omega
     }
 
     fn dot(w: &[f64], newest_first: impl Iterator<Item = f64>) -> f64 {

@@ -19,12 +19,15 @@
 //!
 //! This crate is pure: no I/O, no clocks, no global state. Everything a run depends on is in
 //! [`PlantParams`] and the step sequence, so equal parameters and seed give bit-identical runs.
+//! Its transcendental functions come from the pure-Rust `libm`, never from the platform's C
+//! library (glibc and mingw-w64 round some sines differently), so the bits are also the same
+//! on every platform the FMU is built for.
 
 pub mod fmu;
 
 use rand_chacha::ChaCha8Rng;
 use rand_core::SeedableRng;
-use rand_distr::{Distribution, StandardNormal};
+use rand_distr::{Distribution, Open01};
 use serde::{Deserialize, Serialize};
 
 /// Smallest and largest accepted `max_step` [s].
@@ -201,20 +204,20 @@ impl PlantParams {
 
     /// Quadratic heave damping coefficient c_w = ½·ρ·V^(2/3)·C_Dw [N·s²/m²].
     pub fn c_w(&self) -> f64 {
-        0.5 * self.rho * self.V.powf(2.0 / 3.0) * self.C_Dw
+        0.5 * self.rho * libm::pow(self.V, 2.0 / 3.0) * self.C_Dw
     }
 
     /// Quadratic pitch damping coefficient c_q = ½·ρ·V^(2/3)·C_Dq [N·m·s²/rad²].
     pub fn c_q(&self) -> f64 {
-        0.5 * self.rho * self.V.powf(2.0 / 3.0) * self.C_Dq
+        0.5 * self.rho * libm::pow(self.V, 2.0 / 3.0) * self.C_Dq
     }
 
     /// The thrusts that hold the vehicle still at pitch θ: they cancel the net buoyancy
     /// (B − W, along z) and the restoring moment −z_g·W·sin θ.
     pub fn equilibrium_thrust(&self, theta: f64) -> [f64; 2] {
         // (T_f + T_r)·cos θ = B − W;  x_f·T_f + x_r·T_r = −z_g·W·sin θ
-        let sum = (self.B - self.W) / theta.cos();
-        let moment = -self.z_g * self.W * theta.sin();
+        let sum = (self.B - self.W) / libm::cos(theta);
+        let moment = -self.z_g * self.W * libm::sin(theta);
         let t_f = (moment - self.x_Tvr * sum) / (self.x_Tvf - self.x_Tvr);
         [t_f, sum - t_f]
     }
@@ -254,7 +257,7 @@ impl Dynamics {
     #[inline]
     pub fn derivative(&self, x: &State, u: [f64; 2]) -> State {
         let [_, w, theta, q] = *x;
-        let (sin, cos) = theta.sin_cos();
+        let (sin, cos) = libm::sincos(theta);
         let w_dot = ((u[0] + u[1]) * cos + self.net_weight - self.c_w * w.abs() * w) * self.inv_m_z;
         let q_dot = (-self.x_f * u[0] - self.x_r * u[1] - self.restoring * sin - self.c_q * q.abs() * q) * self.inv_i_y;
         [w, w_dot, q, q_dot]
@@ -425,10 +428,21 @@ impl PlantParams {
     fn noise(&self, rng: &mut ChaCha8Rng) -> [f64; 2] {
         // Both normals are always drawn, even with σ = 0, so the stream position depends
         // only on the number of communication points, never on the noise level.
-        let n_z: f64 = StandardNormal.sample(rng);
-        let n_theta: f64 = StandardNormal.sample(rng);
+        let [n_z, n_theta] = standard_normal_pair(rng);
         [self.sigma_z * n_z, self.sigma_theta * n_theta]
     }
+}
+
+/// Two independent standard normals from two uniforms on (0, 1), by the Box–Muller transform.
+/// Not `rand_distr::StandardNormal`: its ziggurat calls the platform's `exp` and `ln`, whose
+/// last bits differ between C libraries, and it draws a varying number of words. This one
+/// goes through `libm` and always takes exactly two words of the stream.
+fn standard_normal_pair(rng: &mut ChaCha8Rng) -> [f64; 2] {
+    let u1: f64 = Open01.sample(rng);
+    let u2: f64 = Open01.sample(rng);
+    let radius = libm::sqrt(-2.0 * libm::log(u1));
+    let (sin, cos) = libm::sincos(std::f64::consts::TAU * u2);
+    [radius * cos, radius * sin]
 }
 
 #[cfg(test)]
@@ -525,7 +539,26 @@ mod tests {
         assert_eq!(o.z_meas.to_bits(), again.z_meas.to_bits());
         assert_eq!(format!("{:.12} {:.12}", o.z_meas, o.theta_meas), PINNED_SEED_42);
     }
-    const PINNED_SEED_42: &str = "0.477981238351 1.334070610232";
+    const PINNED_SEED_42: &str = "0.832712158318 -0.268972393054";
+
+    #[test]
+    fn sensor_noise_is_standard_normal_and_independent() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let pairs: Vec<[f64; 2]> = (0..100_000).map(|_| standard_normal_pair(&mut rng)).collect();
+        let all: Vec<f64> = pairs.iter().flatten().copied().collect();
+        let n = all.len() as f64;
+        let mean = all.iter().sum::<f64>() / n;
+        let moment = |k: i32| all.iter().map(|x| (x - mean).powi(k)).sum::<f64>() / n;
+        let within_one = all.iter().filter(|x| x.abs() < 1.0).count() as f64 / n;
+        let correlation = pairs.iter().map(|[a, b]| a * b).sum::<f64>() / pairs.len() as f64;
+        // Standard errors at n = 2e5: mean 0.0022, variance 0.0032, kurtosis 0.011.
+        assert!(mean.abs() < 0.01, "mean {mean}");
+        assert!((moment(2) - 1.0).abs() < 0.015, "variance {}", moment(2));
+        assert!(moment(3).abs() < 0.03, "third moment {}", moment(3));
+        assert!((moment(4) / moment(2).powi(2) - 3.0).abs() < 0.06, "kurtosis");
+        assert!((within_one - 0.682_689).abs() < 0.005, "P(|x| < 1) = {within_one}");
+        assert!(correlation.abs() < 0.01, "the two normals of a pair correlate: {correlation}");
+    }
 
     #[test]
     fn noise_stream_position_does_not_depend_on_sigma() {
