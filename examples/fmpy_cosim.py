@@ -31,6 +31,12 @@ COLUMNS = ["t", "z", "w", "theta", "q", "z_meas", "theta_meas", "z_ref", "theta_
 KALMAN_SIGMA_FLOOR = 1e-5
 
 
+def choices(variable):
+    """The names of a choice parameter, from its description ("… one of 0 (a), 1 (b)")."""
+    text = variable.description.rsplit("one of ", 1)[-1]
+    return {m.group(2): int(m.group(1)) for m in re.finditer(r"(\d+) \(([^)]+)\)", text)}
+
+
 class Unit:
     """One FMU instance, with variables read and written by name."""
 
@@ -58,9 +64,7 @@ class Unit:
                 if v.causality == causality and type_ in (None, v.type)]
 
     def choices(self, name):
-        """The names of a choice parameter, from its description ("… one of 0 (a), 1 (b)")."""
-        text = self.variables[name].description.rsplit("one of ", 1)[-1]
-        return {m.group(2): int(m.group(1)) for m in re.finditer(r"(\d+) \(([^)]+)\)", text)}
+        return choices(self.variables[name])
 
     def set(self, name, value):
         v = self.variables[name]

@@ -1,12 +1,18 @@
 //! Project tasks. Each installs what a fresh Debian machine lacks before it needs it
-//! (libclang for `fmi-sys`'s bindgen, a Python venv with the pinned test packages).
+//! (libclang for `fmi-sys`'s bindgen, zig and mingw-w64 for the FMUs' platforms, wine for the
+//! win64 tests, a Python venv with the pinned test packages).
 //!
-//! - `cargo xtask fmus`  — package `target/fmu/Delphin2DepthPitch.fmu` and `MpcDepthPitch.fmu`
+//! - `cargo xtask fmus`  — package `target/fmu/Delphin2DepthPitch.fmu` and `MpcDepthPitch.fmu`,
+//!   each with a linux64 (glibc 2.17) and a win64 binary (`--platforms` chooses)
 //! - `cargo xtask test`  — every test: Rust (unit, integration, benches as tests) and pytest/fmpy
 //! - `cargo xtask paper` — package the FMUs and regenerate the paper's figures through them
 //! - `cargo xtask golden` — rewrite tests/golden/ from the in-process runs (deliberately)
 //! - `cargo xtask lint`  — rustfmt and clippy, as `cargo xtask test` runs them first
 
+mod platforms;
+mod wine;
+
+use platforms::Platform;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -23,20 +29,25 @@ fn cargo() -> String {
 
 /// Runs a command in the workspace root, echoing it; fails on a non-zero exit.
 fn run(program: &str, args: &[&str]) -> Result {
-    eprintln!("+ {program} {}", args.join(" "));
-    let status = Command::new(program)
-        .args(args)
-        .current_dir(root())
-        .status()
-        .map_err(|e| format!("cannot start {program}: {e}"))?;
+    let mut command = Command::new(program);
+    command.args(args).current_dir(root());
+    status(&mut command, program, args)
+}
+
+/// Runs a prepared command, echoing `program args`; fails on a non-zero exit.
+fn status<S: AsRef<str>>(command: &mut Command, program: &str, args: &[S]) -> Result {
+    let shown: Vec<&str> = args.iter().map(AsRef::as_ref).collect();
+    eprintln!("+ {program} {}", shown.join(" "));
+    let status = command.status().map_err(|e| format!("cannot start {program}: {e}"))?;
     if status.success() {
         Ok(())
     } else {
-        Err(format!("`{program} {}` failed with {status}", args.join(" ")))
+        Err(format!("`{program} {}` failed with {status}", shown.join(" ")))
     }
 }
 
-fn output(program: &str, args: &[&str]) -> Result<Vec<u8>> {
+/// Runs a command in the workspace root and returns its standard output.
+fn capture(program: &str, args: &[&str]) -> Result<Vec<u8>> {
     let out = Command::new(program)
         .args(args)
         .current_dir(root())
@@ -94,27 +105,24 @@ fn ensure_libclang() -> Result {
     }
 }
 
-/// The release build of everything the FMUs need: the two shared libraries with their C API,
-/// and the small programs that print their model descriptions.
-fn build_fmu_crates() -> Result {
+/// The crates whose shared libraries are the FMUs' binaries, with their C API compiled in.
+const FMU_BUILD: [&str; 6] =
+    ["-p", "fmu-plant", "-p", "fmu-controller", "--features", "fmu-plant/fmi-export,fmu-controller/fmi-export"];
+
+/// Builds the FMU binaries for each platform. linux64 is always built: its small programs
+/// print the model descriptions, and this host runs them.
+fn build_fmu_binaries(platforms: &[Platform]) -> Result {
     ensure_libclang()?;
-    run(
-        &cargo(),
-        &[
-            "build",
-            "--release",
-            "-p",
-            "fmu-plant",
-            "-p",
-            "fmu-controller",
-            "--features",
-            "fmu-plant/fmi-export,fmu-controller/fmi-export",
-        ],
-    )
+    Platform::Linux64.build(&FMU_BUILD)?;
+    for platform in platforms.iter().filter(|p| **p != Platform::Linux64) {
+        platform.build(&FMU_BUILD)?;
+    }
+    Ok(())
 }
 
 struct Fmu {
     identifier: &'static str,
+    /// The crate's library name (`lib_name` of its cdylib).
     library: &'static str,
     describer: &'static str,
     /// Golden files of tests/golden/ shipped as the model's own reference under
@@ -126,36 +134,38 @@ struct Fmu {
 const FMUS: [Fmu; 2] = [
     Fmu {
         identifier: "Delphin2DepthPitch",
-        library: "libfmu_plant.so",
+        library: "fmu_plant",
         describer: "plant-model-description",
         references: &["thrust_table.csv", "plant_thrust_table.csv"],
         reference_readme: "Reference results of Delphin2DepthPitch.\n\nplant_thrust_table.csv: the plant alone, default parameters, sigma_z = sigma_theta = 1e-3, seed = 0,\nstepped every 0.1 s from 0 to 60 s with the thrusts of thrust_table.csv (each row held until the next).\nColumns: t, the thrusts applied over the step from t, and the outputs at t. Floats are written in the\nshortest form that reads back to the same bits: a master that reproduces this file exactly runs the FMU\nas its authors do.\n",
     },
     Fmu {
         identifier: "MpcDepthPitch",
-        library: "libfmu_controller.so",
+        library: "fmu_controller",
         describer: "controller-model-description",
         references: &["full_state_noise_free.csv", "polynomial_sigma_1e-3_seed_0.csv"],
         reference_readme: "Reference results of MpcDepthPitch in closed loop with Delphin2DepthPitch (default parameters, 0.1 s,\n0 to 120 s, depth step to z_ref = 1 m, theta_ref = 0), Gauss-Seidel order: read the plant, set the\ncontroller's inputs, read its command, set it on the plant, step the plant, step the controller.\n\nfull_state_noise_free.csv: feedback = 0 (full state: the true z, w, theta, q), no measurement noise.\npolynomial_sigma_1e-3_seed_0.csv: feedback = 2 (polynomial filter on z_meas, theta_meas), plant\nsigma_z = sigma_theta = 1e-3, seed = 0.\n\nColumns: t, plant outputs at t, set-points, the controller's command computed at t (T_vf, T_vr, dT_vf,\ndT_vr) and qp_iterations. Floats are written in the shortest form that reads back to the same bits.\nA Jacobi master (every FMU steps, then outputs are passed on) gives the same loop with one sample of\ncommand delay instead.\n",
     },
 ];
 
-fn package(fmu: &Fmu) -> Result<PathBuf> {
-    let release = root().join("target/release");
-    let describer = release.join(fmu.describer);
+fn package(fmu: &Fmu, platforms: &[Platform]) -> Result<PathBuf> {
+    let describer = Platform::Linux64.release_dir().join(fmu.describer);
     let describer = describer.to_str().ok_or("non-UTF-8 path")?;
-    let xml = output(describer, &[])?;
-    let html = output(describer, &["--html"])?;
-    let library = std::fs::read(release.join(fmu.library)).map_err(|e| format!("{}: {e}", fmu.library))?;
+    let xml = capture(describer, &[])?;
+    let html = capture(describer, &["--html"])?;
     let dir = root().join("target/fmu");
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let path = dir.join(format!("{}.fmu", fmu.identifier));
-    let mut entries: Vec<(String, Vec<u8>)> = vec![
-        ("modelDescription.xml".into(), xml),
-        (format!("binaries/linux64/{}.so", fmu.identifier), library),
-        ("documentation/index.html".into(), html),
-        ("extra/reference/README.txt".into(), fmu.reference_readme.as_bytes().to_vec()),
-    ];
+    let mut entries: Vec<(String, Vec<u8>)> = vec![("modelDescription.xml".into(), xml)];
+    for platform in platforms {
+        let library = platform.library(fmu.library);
+        let facts = platform.check(&library)?;
+        let name = format!("binaries/{}/{}.{}", platform.folder(), fmu.identifier, platform.extension());
+        eprintln!("xtask: {name}: {facts}");
+        entries.push((name, std::fs::read(&library).map_err(|e| format!("{}: {e}", library.display()))?));
+    }
+    entries.push(("documentation/index.html".into(), html));
+    entries.push(("extra/reference/README.txt".into(), fmu.reference_readme.as_bytes().to_vec()));
     for name in fmu.references {
         let golden = root().join("tests/golden").join(name);
         let bytes = std::fs::read(&golden).map_err(|e| format!("{}: {e}", golden.display()))?;
@@ -184,13 +194,23 @@ fn write_zip(path: &Path, entries: Vec<(String, Vec<u8>)>) -> Result {
     Ok(())
 }
 
-fn fmus() -> Result {
-    build_fmu_crates()?;
+/// `cargo xtask fmus [--platforms linux64,win64]`: both FMUs with a binary for each platform
+/// (default: all), and the SSP system that holds them.
+fn fmus(platforms: &[Platform]) -> Result {
+    build_fmu_binaries(platforms)?;
     let mut packaged = Vec::new();
     for fmu in &FMUS {
-        packaged.push(package(fmu)?);
+        packaged.push(package(fmu, platforms)?);
     }
     ssp(&packaged)
+}
+
+/// The value of `--platforms` in `args`, or every platform.
+fn platforms_of(args: &[String]) -> Result<Vec<Platform>> {
+    match args.iter().position(|a| a == "--platforms") {
+        Some(i) => platforms::parse_list(args.get(i + 1).ok_or("--platforms needs a list, e.g. linux64,win64")?),
+        None => Ok(platforms::ALL.to_vec()),
+    }
 }
 
 /// The closed loop as wired in the SSP system: (from component, connector, to component,
@@ -284,28 +304,26 @@ fn ssp(fmus: &[PathBuf]) -> Result {
     write_zip(&root().join("target/fmu/DepthPitchLoop.ssp"), entries)
 }
 
-/// A venv under target/ with the pinned packages of tests/requirements.txt.
-fn python_venv() -> Result<PathBuf> {
+/// target/venv with the pinned packages of `requirements` (a file of the workspace). Each list
+/// is installed once, and again when it changes; the lists share the venv.
+fn venv(requirements: &str) -> Result<PathBuf> {
     let venv = root().join("target/venv");
     let python = venv.join("bin/python");
-    let stamp = venv.join(".requirements");
-    let requirements = std::fs::read_to_string(root().join("tests/requirements.txt"))
-        .map_err(|e| format!("tests/requirements.txt: {e}"))?;
-    if python.exists() && std::fs::read_to_string(&stamp).ok().as_deref() == Some(requirements.as_str()) {
+    let pins = std::fs::read_to_string(root().join(requirements)).map_err(|e| format!("{requirements}: {e}"))?;
+    let stamp = venv.join(format!(".installed-{}", requirements.replace('/', "-")));
+    if python.exists() && std::fs::read_to_string(&stamp).ok().as_deref() == Some(pins.as_str()) {
         return Ok(python);
     }
     let venv_str = venv.to_str().ok_or("non-UTF-8 path")?;
-    if run("python3", &["-m", "venv", "--clear", venv_str]).is_err() {
+    if !python.exists() && run("python3", &["-m", "venv", "--clear", venv_str]).is_err() {
         // Debian's python3 has no ensurepip without python3-venv.
         apt_install(&["python3-venv"])?;
         run("python3", &["-m", "venv", "--clear", venv_str])?;
     }
+    eprintln!("xtask: installing the pinned packages of {requirements} into target/venv");
     let python_str = python.to_str().ok_or("non-UTF-8 path")?;
-    run(
-        python_str,
-        &["-m", "pip", "install", "--quiet", "--disable-pip-version-check", "-r", "tests/requirements.txt"],
-    )?;
-    std::fs::write(&stamp, requirements).map_err(|e| e.to_string())?;
+    run(python_str, &["-m", "pip", "install", "--quiet", "--disable-pip-version-check", "-r", requirements])?;
+    std::fs::write(&stamp, pins).map_err(|e| e.to_string())?;
     Ok(python)
 }
 
@@ -326,15 +344,20 @@ fn lint() -> Result {
 fn test() -> Result {
     lint()?;
     // The FMUs first: the FMU benchmark (run once as a test) and pytest load them.
-    fmus()?;
+    fmus(&platforms::ALL)?;
     run(&cargo(), &["test", "--release", "--workspace", "--all-targets"])?;
-    let python = python_venv()?;
-    run(python.to_str().ok_or("non-UTF-8 path")?, &["-m", "pytest", "-q", "-p", "no:cacheprovider", "tests"])
+    let platform_masters = wine::prepare()?;
+    let python = venv("tests/requirements.txt")?;
+    let python = python.to_str().ok_or("non-UTF-8 path")?;
+    let args = ["-m", "pytest", "-q", "-p", "no:cacheprovider", "tests"];
+    let mut pytest = Command::new(python);
+    pytest.args(args).current_dir(root()).envs(platform_masters);
+    status(&mut pytest, python, &args)
 }
 
 /// The main job: the paper's figures through the FMUs.
 fn paper(args: &[String]) -> Result {
-    fmus()?;
+    fmus(&platforms::ALL)?;
     let mut cosim = vec!["run", "--release", "--quiet", "-p", "cosim", "--", "paper", "--via-fmu"];
     let out =
         args.iter().position(|a| a == "--out").and_then(|i| args.get(i + 1)).map(String::as_str).unwrap_or("out/paper");
@@ -368,7 +391,7 @@ fn golden() -> Result {
         let out = scratch.join(file.trim());
         let out_str = out.to_str().ok_or("non-UTF-8 path")?.to_string();
         args.extend(["--out", &out_str]);
-        output(cosim, &args)?;
+        capture(cosim, &args)?;
         std::fs::copy(out.join(written), dir.join(file.trim())).map_err(|e| format!("{}: {e}", file.trim()))?;
         eprintln!("xtask: wrote tests/golden/{}", file.trim());
     }
@@ -376,13 +399,13 @@ fn golden() -> Result {
 }
 
 fn usage() -> String {
-    "usage: cargo xtask <task>\n\n  fmus                 package target/fmu/Delphin2DepthPitch.fmu and MpcDepthPitch.fmu\n  test                 run every test (what CI runs)\n  paper [--out DIR]    package the FMUs and reproduce the paper through them (default out/paper)\n  golden               rewrite tests/golden/ from the in-process runs (a deliberate change only)\n  lint                 cargo fmt --check and clippy -D warnings (cargo xtask test runs it first)\n".into()
+    "usage: cargo xtask <task>\n\n  fmus [--platforms linux64,win64]\n                       package target/fmu/Delphin2DepthPitch.fmu and MpcDepthPitch.fmu with a\n                       binary for each platform (default: both)\n  test                 run every test (what CI runs)\n  paper [--out DIR]    package the FMUs and reproduce the paper through them (default out/paper)\n  golden               rewrite tests/golden/ from the in-process runs (a deliberate change only)\n  lint                 cargo fmt --check and clippy -D warnings (cargo xtask test runs it first)\n".into()
 }
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.first().map(String::as_str) {
-        Some("fmus") => fmus(),
+        Some("fmus") => platforms_of(&args[1..]).and_then(|p| fmus(&p)),
         Some("test") => test(),
         Some("paper") => paper(&args[1..]),
         Some("golden") => golden(),

@@ -1,0 +1,359 @@
+/*
+ * A minimal FMI 2.0 co-simulation master in plain C99, written against the standard's C API
+ * alone (no code of this project): it loads the binaries of unzipped FMUs with dlopen or
+ * LoadLibrary, reads the GUID and value references from their modelDescription.xml, flies
+ * them, and prints every sample as CSV with 17 significant digits (an exact round trip).
+ * The tests build it natively and for win64 (run under wine) and hold its output to the
+ * golden files value for value.
+ *
+ *   master loop  PLANT_DIR CONTROLLER_DIR [options]   the closed loop, Gauss-Seidel order:
+ *                read the plant, set the controller's inputs, read its command, set it on
+ *                the plant, step the plant, step the controller
+ *   master plant PLANT_DIR THRUST_CSV [options]        the plant alone under a thrust table
+ *                (t,T_vf,T_vr rows; each row held from its time to the next row's)
+ *
+ * options: --duration T (120), --dt H (0.1), --plant NAME=VALUE, --controller NAME=VALUE
+ *          (parameters, set before initialisation; repeatable), --true-depth-pitch (feed the
+ *          controller the true z and theta instead of the sensor's), --z-ref Z (1), --theta-ref
+ *          TH (0)
+ */
+/* mingw-w64's own printf and strtod (C99, correctly rounded), not the C runtime DLL's. */
+#define __USE_MINGW_ANSI_STDIO 1
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#if defined(__MINGW32__)
+#define strtod __mingw_strtod
+#endif
+
+#ifdef _WIN32
+#include <windows.h>
+#define LIBRARY_SUFFIX ".dll"
+#define PLATFORM_FOLDER "win64"
+#else
+#include <dlfcn.h>
+#define LIBRARY_SUFFIX ".so"
+#define PLATFORM_FOLDER "linux64"
+#endif
+
+/* The FMI 2.0 types and function signatures this master calls (FMI 2.0.4, section 2.1). */
+typedef void *fmi2Component;
+typedef void *fmi2ComponentEnvironment;
+typedef unsigned int fmi2ValueReference;
+typedef double fmi2Real;
+typedef int fmi2Integer;
+typedef int fmi2Boolean;
+typedef const char *fmi2String;
+typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
+typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
+typedef struct {
+    void (*logger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
+    void *(*allocateMemory)(size_t, size_t);
+    void (*freeMemory)(void *);
+    void (*stepFinished)(fmi2ComponentEnvironment, fmi2Status);
+    fmi2ComponentEnvironment componentEnvironment;
+} fmi2CallbackFunctions;
+
+typedef fmi2Component (*Instantiate)(fmi2String, fmi2Type, fmi2String, fmi2String,
+                                     const fmi2CallbackFunctions *, fmi2Boolean, fmi2Boolean);
+typedef fmi2Status (*SetupExperiment)(fmi2Component, fmi2Boolean, fmi2Real, fmi2Real, fmi2Boolean, fmi2Real);
+typedef fmi2Status (*Simple)(fmi2Component);
+typedef void (*FreeInstance)(fmi2Component);
+typedef fmi2Status (*SetReal)(fmi2Component, const fmi2ValueReference *, size_t, const fmi2Real *);
+typedef fmi2Status (*GetReal)(fmi2Component, const fmi2ValueReference *, size_t, fmi2Real *);
+typedef fmi2Status (*SetInteger)(fmi2Component, const fmi2ValueReference *, size_t, const fmi2Integer *);
+typedef fmi2Status (*GetInteger)(fmi2Component, const fmi2ValueReference *, size_t, fmi2Integer *);
+typedef fmi2Status (*DoStep)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
+
+static void fail(const char *format, ...) {
+    va_list args;
+    va_start(args, format);
+    fputs("master: ", stderr);
+    vfprintf(stderr, format, args);
+    fputc('\n', stderr);
+    va_end(args);
+    exit(1);
+}
+
+static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
+                   fmi2String category, fmi2String message, ...) {
+    (void)env;
+    fprintf(stderr, "[%s] %s (status %d): %s\n", instance ? instance : "?", category ? category : "",
+            (int)status, message ? message : "");
+}
+
+static char *read_file(const char *path) {
+    FILE *f = fopen(path, "rb");
+    if (!f) fail("cannot open %s", path);
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *text = malloc((size_t)n + 1);
+    if (!text || fread(text, 1, (size_t)n, f) != (size_t)n) fail("cannot read %s", path);
+    text[n] = '\0';
+    fclose(f);
+    return text;
+}
+
+/* The value of attribute `name` in the element starting at `element` (up to its '>'). */
+static int attribute(const char *element, const char *name, char *value, size_t size) {
+    const char *end = strchr(element, '>');
+    char pattern[64];
+    snprintf(pattern, sizeof pattern, " %s=\"", name);
+    const char *at = strstr(element, pattern);
+    if (!at || (end && at > end)) return 0;
+    at += strlen(pattern);
+    const char *close = strchr(at, '"');
+    if (!close || (size_t)(close - at) >= size) return 0;
+    memcpy(value, at, (size_t)(close - at));
+    value[close - at] = '\0';
+    return 1;
+}
+
+typedef struct {
+    char dir[1024];
+    char *xml;
+    char guid[128];
+    char identifier[128];
+    void *library;
+    fmi2Component instance;
+    Instantiate instantiate;
+    SetupExperiment setup_experiment;
+    Simple enter_initialization, exit_initialization, terminate;
+    FreeInstance free_instance;
+    SetReal set_real;
+    GetReal get_real;
+    SetInteger set_integer;
+    GetInteger get_integer;
+    DoStep do_step;
+} Fmu;
+
+/* The value reference of variable `name`, and whether it is a Real (else Integer-like). */
+static fmi2ValueReference reference(const Fmu *fmu, const char *name, int *is_real) {
+    char pattern[160];
+    snprintf(pattern, sizeof pattern, " name=\"%s\"", name);
+    const char *at = fmu->xml;
+    while ((at = strstr(at, "<ScalarVariable")) != NULL) {
+        const char *found = strstr(at, pattern);
+        const char *end = strchr(at, '>');
+        if (found && end && found < end) {
+            char vr[32];
+            if (!attribute(at, "valueReference", vr, sizeof vr)) fail("%s: no valueReference", name);
+            const char *type = end + 1;
+            while (*type == ' ' || *type == '\n' || *type == '\r' || *type == '\t') type++;
+            if (is_real) *is_real = strncmp(type, "<Real", 5) == 0;
+            return (fmi2ValueReference)strtoul(vr, NULL, 10);
+        }
+        at += 1;
+    }
+    fail("%s has no variable %s", fmu->identifier, name);
+    return 0;
+}
+
+static void *symbol(Fmu *fmu, const char *name) {
+#ifdef _WIN32
+    void *f = (void *)GetProcAddress((HMODULE)fmu->library, name);
+#else
+    void *f = dlsym(fmu->library, name);
+#endif
+    if (!f) fail("%s exports no %s", fmu->identifier, name);
+    return f;
+}
+
+static void load(Fmu *fmu, const char *dir) {
+    char path[2048];
+    snprintf(fmu->dir, sizeof fmu->dir, "%s", dir);
+    snprintf(path, sizeof path, "%s/modelDescription.xml", dir);
+    fmu->xml = read_file(path);
+    const char *root = strstr(fmu->xml, "<fmiModelDescription");
+    const char *cs = strstr(fmu->xml, "<CoSimulation");
+    if (!root || !attribute(root, "guid", fmu->guid, sizeof fmu->guid)) fail("%s: no guid", path);
+    if (!cs || !attribute(cs, "modelIdentifier", fmu->identifier, sizeof fmu->identifier))
+        fail("%s: no co-simulation model identifier", path);
+    snprintf(path, sizeof path, "%s/binaries/%s/%s%s", dir, PLATFORM_FOLDER, fmu->identifier, LIBRARY_SUFFIX);
+#ifdef _WIN32
+    fmu->library = (void *)LoadLibraryA(path);
+    if (!fmu->library) fail("LoadLibrary(%s) failed with error %lu", path, (unsigned long)GetLastError());
+#else
+    fmu->library = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (!fmu->library) fail("dlopen(%s): %s", path, dlerror());
+#endif
+    fmu->instantiate = (Instantiate)symbol(fmu, "fmi2Instantiate");
+    fmu->setup_experiment = (SetupExperiment)symbol(fmu, "fmi2SetupExperiment");
+    fmu->enter_initialization = (Simple)symbol(fmu, "fmi2EnterInitializationMode");
+    fmu->exit_initialization = (Simple)symbol(fmu, "fmi2ExitInitializationMode");
+    fmu->terminate = (Simple)symbol(fmu, "fmi2Terminate");
+    fmu->free_instance = (FreeInstance)symbol(fmu, "fmi2FreeInstance");
+    fmu->set_real = (SetReal)symbol(fmu, "fmi2SetReal");
+    fmu->get_real = (GetReal)symbol(fmu, "fmi2GetReal");
+    fmu->set_integer = (SetInteger)symbol(fmu, "fmi2SetInteger");
+    fmu->get_integer = (GetInteger)symbol(fmu, "fmi2GetInteger");
+    fmu->do_step = (DoStep)symbol(fmu, "fmi2DoStep");
+}
+
+static void check(const Fmu *fmu, fmi2Status status, const char *call) {
+    if (status != fmi2OK) fail("%s: %s returned %d", fmu->identifier, call, (int)status);
+}
+
+static const fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
+
+/* Instantiates, sets the NAME=VALUE parameters and initialises at t = 0. */
+static void start(Fmu *fmu, const char *instance_name, char **parameters, int n_parameters) {
+    char uri[1100];
+    snprintf(uri, sizeof uri, "file://%s%s/resources", fmu->dir[0] == '/' ? "" : "/", fmu->dir);
+    fmu->instance = fmu->instantiate(instance_name, fmi2CoSimulation, fmu->guid, uri, &callbacks, 0, 0);
+    if (!fmu->instance) fail("%s: fmi2Instantiate returned NULL", fmu->identifier);
+    check(fmu, fmu->setup_experiment(fmu->instance, 0, 0.0, 0.0, 0, 0.0), "fmi2SetupExperiment");
+    for (int i = 0; i < n_parameters; i++) {
+        char name[128];
+        const char *eq = strchr(parameters[i], '=');
+        if (!eq || (size_t)(eq - parameters[i]) >= sizeof name) fail("%s is not NAME=VALUE", parameters[i]);
+        memcpy(name, parameters[i], (size_t)(eq - parameters[i]));
+        name[eq - parameters[i]] = '\0';
+        int is_real = 0;
+        fmi2ValueReference vr = reference(fmu, name, &is_real);
+        if (is_real) {
+            fmi2Real v = strtod(eq + 1, NULL);
+            check(fmu, fmu->set_real(fmu->instance, &vr, 1, &v), "fmi2SetReal");
+        } else {
+            fmi2Integer v = (fmi2Integer)strtol(eq + 1, NULL, 10);
+            check(fmu, fmu->set_integer(fmu->instance, &vr, 1, &v), "fmi2SetInteger");
+        }
+    }
+    check(fmu, fmu->enter_initialization(fmu->instance), "fmi2EnterInitializationMode");
+    check(fmu, fmu->exit_initialization(fmu->instance), "fmi2ExitInitializationMode");
+}
+
+static void stop(Fmu *fmu) {
+    check(fmu, fmu->terminate(fmu->instance), "fmi2Terminate");
+    fmu->free_instance(fmu->instance);
+}
+
+static void print_real(double v) {
+    printf(",%.17g", v);
+}
+
+typedef struct {
+    double duration, dt, z_ref, theta_ref;
+    int true_depth_pitch;
+    char *plant_parameters[32], *controller_parameters[32];
+    int n_plant, n_controller;
+} Options;
+
+static void closed_loop(Fmu *plant, Fmu *controller, const Options *o) {
+    static const char *plant_outputs[] = {"z", "w", "theta", "q", "z_meas", "theta_meas"};
+    static const char *controller_inputs[] = {"z_meas", "theta_meas", "w_meas", "q_meas", "z_ref", "theta_ref"};
+    static const char *commands[] = {"T_vf", "T_vr", "dT_vf", "dT_vr"};
+    fmi2ValueReference y_vr[6], u_vr[6], cmd_vr[4], thrust_vr[2], iterations_vr;
+    for (int i = 0; i < 6; i++) y_vr[i] = reference(plant, plant_outputs[i], NULL);
+    for (int i = 0; i < 6; i++) u_vr[i] = reference(controller, controller_inputs[i], NULL);
+    for (int i = 0; i < 4; i++) cmd_vr[i] = reference(controller, commands[i], NULL);
+    thrust_vr[0] = reference(plant, "T_vf", NULL);
+    thrust_vr[1] = reference(plant, "T_vr", NULL);
+    iterations_vr = reference(controller, "qp_iterations", NULL);
+    start(plant, "plant", (char **)o->plant_parameters, o->n_plant);
+    start(controller, "controller", (char **)o->controller_parameters, o->n_controller);
+    printf("t,z,w,theta,q,z_meas,theta_meas,z_ref,theta_ref,T_vf,T_vr,dT_vf,dT_vr,qp_iterations\n");
+    long n = lround(o->duration / o->dt);
+    for (long k = 0; k <= n; k++) {
+        double t = (double)k * o->dt;
+        fmi2Real y[6], u[6], cmd[4];
+        fmi2Integer iterations;
+        check(plant, plant->get_real(plant->instance, y_vr, 6, y), "fmi2GetReal");
+        u[0] = o->true_depth_pitch ? y[0] : y[4];
+        u[1] = o->true_depth_pitch ? y[2] : y[5];
+        u[2] = y[1];
+        u[3] = y[3];
+        u[4] = o->z_ref;
+        u[5] = o->theta_ref;
+        check(controller, controller->set_real(controller->instance, u_vr, 6, u), "fmi2SetReal");
+        check(controller, controller->get_real(controller->instance, cmd_vr, 4, cmd), "fmi2GetReal");
+        check(controller, controller->get_integer(controller->instance, &iterations_vr, 1, &iterations),
+              "fmi2GetInteger");
+        printf("%.17g", t);
+        for (int i = 0; i < 6; i++) print_real(y[i]);
+        print_real(o->z_ref);
+        print_real(o->theta_ref);
+        for (int i = 0; i < 4; i++) print_real(cmd[i]);
+        printf(",%d\n", (int)iterations);
+        if (k == n) break;
+        check(plant, plant->set_real(plant->instance, thrust_vr, 2, cmd), "fmi2SetReal");
+        check(plant, plant->do_step(plant->instance, t, o->dt, 1), "fmi2DoStep");
+        check(controller, controller->do_step(controller->instance, t, o->dt, 1), "fmi2DoStep");
+    }
+    stop(plant);
+    stop(controller);
+}
+
+static void plant_alone(Fmu *plant, const char *table_path, const Options *o) {
+    static const char *plant_outputs[] = {"z", "w", "theta", "q", "z_meas", "theta_meas"};
+    double table[256][3];
+    int rows = 0;
+    char *text = read_file(table_path);
+    char *line = strtok(text, "\n");
+    for (line = strtok(NULL, "\n"); line && rows < 256; line = strtok(NULL, "\n")) {
+        if (sscanf(line, "%lf,%lf,%lf", &table[rows][0], &table[rows][1], &table[rows][2]) == 3) rows++;
+    }
+    if (rows == 0 || table[0][0] != 0.0) fail("%s: the first row must be at t = 0", table_path);
+    fmi2ValueReference y_vr[6], thrust_vr[2];
+    for (int i = 0; i < 6; i++) y_vr[i] = reference(plant, plant_outputs[i], NULL);
+    thrust_vr[0] = reference(plant, "T_vf", NULL);
+    thrust_vr[1] = reference(plant, "T_vr", NULL);
+    start(plant, "plant", (char **)o->plant_parameters, o->n_plant);
+    printf("t,T_vf,T_vr,z,w,theta,q,z_meas,theta_meas\n");
+    long n = lround(o->duration / o->dt);
+    for (long k = 0; k <= n; k++) {
+        double t = (double)k * o->dt;
+        int row = 0;
+        /* The last row at or before t; a row's time counts as reached within 1e-9 s. */
+        while (row + 1 < rows && table[row + 1][0] <= t + 1e-9) row++;
+        fmi2Real thrust[2] = {table[row][1], table[row][2]}, y[6];
+        check(plant, plant->get_real(plant->instance, y_vr, 6, y), "fmi2GetReal");
+        printf("%.17g", t);
+        print_real(thrust[0]);
+        print_real(thrust[1]);
+        for (int i = 0; i < 6; i++) print_real(y[i]);
+        printf("\n");
+        if (k == n) break;
+        check(plant, plant->set_real(plant->instance, thrust_vr, 2, thrust), "fmi2SetReal");
+        check(plant, plant->do_step(plant->instance, t, o->dt, 1), "fmi2DoStep");
+    }
+    stop(plant);
+    free(text);
+}
+
+int main(int argc, char **argv) {
+    if (argc < 4) fail("usage: master loop PLANT_DIR CONTROLLER_DIR [options] | master plant PLANT_DIR THRUST_CSV [options]");
+    Options o = {120.0, 0.1, 1.0, 0.0, 0, {0}, {0}, 0, 0};
+    for (int i = 4; i < argc; i++) {
+        const char *a = argv[i];
+        const char *value = i + 1 < argc ? argv[i + 1] : NULL;
+        if (strcmp(a, "--true-depth-pitch") == 0) {
+            o.true_depth_pitch = 1;
+            continue;
+        }
+        if (!value) fail("%s needs a value", a);
+        if (strcmp(a, "--duration") == 0) o.duration = strtod(value, NULL);
+        else if (strcmp(a, "--dt") == 0) o.dt = strtod(value, NULL);
+        else if (strcmp(a, "--z-ref") == 0) o.z_ref = strtod(value, NULL);
+        else if (strcmp(a, "--theta-ref") == 0) o.theta_ref = strtod(value, NULL);
+        else if (strcmp(a, "--plant") == 0 && o.n_plant < 32) o.plant_parameters[o.n_plant++] = argv[i + 1];
+        else if (strcmp(a, "--controller") == 0 && o.n_controller < 32) o.controller_parameters[o.n_controller++] = argv[i + 1];
+        else fail("unknown option %s", a);
+        i++;
+    }
+    Fmu plant = {0}, controller = {0};
+    load(&plant, argv[2]);
+    if (strcmp(argv[1], "loop") == 0) {
+        load(&controller, argv[3]);
+        closed_loop(&plant, &controller, &o);
+    } else if (strcmp(argv[1], "plant") == 0) {
+        plant_alone(&plant, argv[3], &o);
+    } else {
+        fail("unknown mode %s", argv[1]);
+    }
+    return 0;
+}

@@ -1,0 +1,365 @@
+//! The platforms an FMU carries a binary for: how each is cross-built here, and the checks
+//! that the binary keeps its promises (the oldest glibc it needs, the DLLs it imports, no
+//! debug sections, the FMI entry points exported).
+
+use crate::{apt_install, capture, root, venv, Result};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// An FMI 2.0 platform folder and the Rust target that builds it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Platform {
+    /// `binaries/linux64/`: x86-64 Linux, linked against glibc 2.17 (manylinux2014's floor,
+    /// the oldest Rust's standard library supports) by zig's linker.
+    Linux64,
+    /// `binaries/win64/`: x86-64 Windows, mingw-w64's linker, the C runtime linked statically
+    /// so the DLL imports only Windows' own DLLs.
+    Win64,
+}
+
+pub const ALL: [Platform; 2] = [Platform::Linux64, Platform::Win64];
+
+/// The newest glibc symbol version a Linux binary may need.
+pub const GLIBC_FLOOR: (u32, u32) = (2, 17);
+
+/// The DLLs every Windows 10 or later has, which a DLL of ours may import. `api-ms-win-*`
+/// API sets are Windows' own too.
+const WINDOWS_SYSTEM_DLLS: [&str; 9] = [
+    "kernel32.dll",
+    "ntdll.dll",
+    "msvcrt.dll",
+    "userenv.dll",
+    "ws2_32.dll",
+    "bcryptprimitives.dll",
+    "advapi32.dll",
+    "bcrypt.dll",
+    "shell32.dll",
+];
+
+/// C library functions whose last bits differ between C libraries (glibc, mingw-w64's
+/// libmingwex, msvcrt.dll): the models compute them with the `libm` crate, so no binary may
+/// take one from its platform.
+const PLATFORM_MATH: [&str; 22] = [
+    "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "exp", "exp2", "expm1", "log",
+    "log2", "log10", "log1p", "pow", "hypot", "cbrt", "sincos", "fma",
+];
+
+/// Debug information is what made the binaries 6–8 MB; the exported symbols stay.
+const NO_DEBUG_INFO: [(&str, &str); 2] =
+    [("CARGO_PROFILE_RELEASE_DEBUG", "false"), ("CARGO_PROFILE_RELEASE_STRIP", "debuginfo")];
+
+impl Platform {
+    pub fn parse(name: &str) -> Result<Self> {
+        ALL.into_iter()
+            .find(|p| p.folder() == name)
+            .ok_or_else(|| format!("unknown platform `{name}`: one of {}", ALL.map(Platform::folder).join(", ")))
+    }
+
+    /// The folder under `binaries/` (FMI 2.0).
+    pub fn folder(self) -> &'static str {
+        match self {
+            Platform::Linux64 => "linux64",
+            Platform::Win64 => "win64",
+        }
+    }
+
+    /// The Rust target triple, which names the folder under `target/`.
+    pub fn triple(self) -> &'static str {
+        match self {
+            Platform::Linux64 => "x86_64-unknown-linux-gnu",
+            Platform::Win64 => "x86_64-pc-windows-gnu",
+        }
+    }
+
+    pub fn extension(self) -> &'static str {
+        match self {
+            Platform::Linux64 => "so",
+            Platform::Win64 => "dll",
+        }
+    }
+
+    /// Where cargo puts the shared library of crate `lib_name` (underscores) for this platform.
+    pub fn library(self, lib_name: &str) -> PathBuf {
+        let file = match self {
+            Platform::Linux64 => format!("lib{lib_name}.so"),
+            Platform::Win64 => format!("{lib_name}.dll"),
+        };
+        self.release_dir().join(file)
+    }
+
+    /// Where cargo puts a program of this platform.
+    pub fn release_dir(self) -> PathBuf {
+        root().join("target").join(self.triple()).join("release")
+    }
+
+    /// Installs what the platform's build needs and is missing, and says so.
+    fn ensure_tools(self) -> Result<Vec<(String, String)>> {
+        match self {
+            Platform::Linux64 => {
+                // cargo-zigbuild drives zig as the linker (and gives bindgen zig's glibc
+                // headers); both are pinned Python packages.
+                let python = venv("xtask/build-tools.txt")?;
+                let bin = python.parent().ok_or("venv without bin/")?.to_path_buf();
+                let path = std::env::var("PATH").unwrap_or_default();
+                Ok(vec![("PATH".into(), format!("{}:{path}", bin.display()))])
+            }
+            Platform::Win64 => {
+                ensure_rust_target(self.triple())?;
+                if !has_program("x86_64-w64-mingw32-gcc") {
+                    apt_install(&["gcc-mingw-w64-x86-64"])?;
+                }
+                // bindgen (fmi-sys) parses mingw's headers with the host's libclang, which then
+                // does not find clang's own headers (mm_malloc.h) by itself.
+                let include = clang_include_dir()?;
+                Ok(vec![
+                    ("BINDGEN_EXTRA_CLANG_ARGS_x86_64_pc_windows_gnu".into(), format!("-I{}", include.display())),
+                    ("CARGO_TARGET_X86_64_PC_WINDOWS_GNU_LINKER".into(), "x86_64-w64-mingw32-gcc".into()),
+                ])
+            }
+        }
+    }
+
+    /// `cargo build --release` of `packages` with `features` for this platform, without debug
+    /// information. `cargo_args` comes after the target.
+    pub fn build(self, cargo_args: &[&str]) -> Result {
+        let env = self.ensure_tools()?;
+        let (program, mut args): (String, Vec<String>) = match self {
+            Platform::Linux64 => {
+                let zigbuild = root().join("target/venv/bin/cargo-zigbuild");
+                // The `.2.17` suffix tells zig which glibc to link against.
+                (
+                    zigbuild.display().to_string(),
+                    vec!["zigbuild".into(), "--target".into(), format!("{}.2.17", self.triple())],
+                )
+            }
+            Platform::Win64 => (crate::cargo(), vec!["build".into(), "--target".into(), self.triple().into()]),
+        };
+        args.push("--release".into());
+        args.extend(cargo_args.iter().map(|a| a.to_string()));
+        eprintln!("xtask: building for {} ({})", self.folder(), self.triple());
+        // zig prints its include directories relative to the working directory when they lie
+        // below it (target/venv/… from the workspace root), and bindgen, which runs elsewhere,
+        // then finds no stddef.h: from xtask/ they are absolute, and cargo still finds the
+        // workspace.
+        let cwd = match self {
+            Platform::Linux64 => root().join("xtask"),
+            Platform::Win64 => root(),
+        };
+        let mut command = Command::new(&program);
+        command.args(&args).current_dir(cwd);
+        for (key, value) in env.iter().map(|(k, v)| (k.as_str(), v.as_str())).chain(NO_DEBUG_INFO) {
+            command.env(key, value);
+        }
+        crate::status(&mut command, &program, &args)
+    }
+
+    /// Checks the promises of a binary built for this platform and returns one line that
+    /// states them: size, what it needs of the system, no debug sections, the FMI exports.
+    pub fn check(self, binary: &Path) -> Result<String> {
+        let path = binary.to_str().ok_or("non-UTF-8 path")?;
+        let size = std::fs::metadata(binary).map_err(|e| format!("{path}: {e}"))?.len();
+        let objdump = match self {
+            Platform::Linux64 => "objdump",
+            Platform::Win64 => "x86_64-w64-mingw32-objdump",
+        };
+        let headers = String::from_utf8_lossy(&capture(objdump, &["-h", path])?).into_owned();
+        if let Some(section) = headers.split_whitespace().find(|w| w.starts_with(".debug")) {
+            return Err(format!("{path} still has the debug section {section}"));
+        }
+        let needs = match self {
+            Platform::Linux64 => {
+                let symbols = String::from_utf8_lossy(&capture(objdump, &["-T", path])?).into_owned();
+                let newest =
+                    glibc_versions(&symbols).into_iter().max().ok_or(format!("{path} needs no glibc at all?"))?;
+                if newest > GLIBC_FLOOR {
+                    return Err(format!(
+                        "{path} needs GLIBC_{}.{}, newer than the {}.{} floor",
+                        newest.0, newest.1, GLIBC_FLOOR.0, GLIBC_FLOOR.1
+                    ));
+                }
+                let undefined =
+                    symbols.lines().filter(|l| l.contains("*UND*")).filter_map(|l| l.split_whitespace().last());
+                if let Some(f) = undefined.into_iter().find(|f| PLATFORM_MATH.contains(f)) {
+                    return Err(format!(
+                        "{path} takes `{f}` from the C library: its last bits differ between C libraries"
+                    ));
+                }
+                exported_fmi_functions(&symbols, self)?;
+                format!("needs glibc {}.{} at most", newest.0, newest.1)
+            }
+            Platform::Win64 => {
+                let private = String::from_utf8_lossy(&capture(objdump, &["-p", path])?).into_owned();
+                let imports = imported_dlls(&private);
+                if let Some(foreign) = imports.iter().find(|d| !is_windows_system_dll(d)) {
+                    return Err(format!("{path} imports {foreign}, which Windows does not ship"));
+                }
+                let math = imported_functions(&private, "msvcrt.dll");
+                if let Some(f) = math.iter().find(|f| PLATFORM_MATH.contains(&f.as_str())) {
+                    return Err(format!("{path} takes `{f}` from the C runtime: its last bits differ from glibc's"));
+                }
+                // mingw-w64 links some of them in from its own libmingwex instead.
+                let symbols = String::from_utf8_lossy(&capture("x86_64-w64-mingw32-nm", &[path])?).into_owned();
+                let defined = symbols.lines().filter_map(|l| match l.split_whitespace().collect::<Vec<_>>()[..] {
+                    [_, kind, name] if kind.eq_ignore_ascii_case("t") => Some(name),
+                    _ => None,
+                });
+                if let Some(f) = defined.into_iter().find(|f| PLATFORM_MATH.contains(f)) {
+                    return Err(format!("{path} links mingw-w64's `{f}`: its last bits differ from glibc's"));
+                }
+                exported_fmi_functions(&private, self)?;
+                format!("imports {}", imports.join(", "))
+            }
+        };
+        Ok(format!("{} KiB, {needs}, no debug sections", size.div_ceil(1024)))
+    }
+}
+
+/// Parses `--platforms linux64,win64`.
+pub fn parse_list(list: &str) -> Result<Vec<Platform>> {
+    let mut platforms = Vec::new();
+    for name in list.split(',').map(str::trim).filter(|n| !n.is_empty()) {
+        let p = Platform::parse(name)?;
+        if !platforms.contains(&p) {
+            platforms.push(p);
+        }
+    }
+    if platforms.is_empty() {
+        return Err("--platforms names no platform".into());
+    }
+    Ok(platforms)
+}
+
+fn has_program(program: &str) -> bool {
+    Command::new(program).arg("--version").output().is_ok_and(|o| o.status.success())
+}
+
+fn ensure_rust_target(triple: &str) -> Result {
+    let installed = capture("rustup", &["target", "list", "--installed"]).unwrap_or_default();
+    if String::from_utf8_lossy(&installed).lines().any(|l| l.trim() == triple) {
+        return Ok(());
+    }
+    eprintln!("xtask: adding the Rust target {triple} with rustup");
+    crate::run("rustup", &["target", "add", triple])
+}
+
+/// clang's resource include directory (`…/lib/clang/<version>/include`) of an installed LLVM.
+fn clang_include_dir() -> Result<PathBuf> {
+    let mut found = Vec::new();
+    for llvm in std::fs::read_dir("/usr/lib").map_err(|e| format!("/usr/lib: {e}"))?.flatten() {
+        if !llvm.file_name().to_string_lossy().starts_with("llvm-") {
+            continue;
+        }
+        let Ok(versions) = std::fs::read_dir(llvm.path().join("lib/clang")) else { continue };
+        for version in versions.flatten() {
+            let include = version.path().join("include");
+            if include.join("mm_malloc.h").exists() {
+                found.push(include);
+            }
+        }
+    }
+    found.sort();
+    found.pop().ok_or_else(|| "no clang include directory (…/lib/clang/*/include) under /usr/lib/llvm-*".into())
+}
+
+/// `(major, minor)` of every `GLIBC_x.y` version an ELF's dynamic symbols refer to.
+fn glibc_versions(dynamic_symbols: &str) -> Vec<(u32, u32)> {
+    dynamic_symbols
+        .split(|c: char| c.is_whitespace() || c == '(' || c == ')')
+        .filter_map(|w| w.strip_prefix("GLIBC_"))
+        .filter_map(|v| {
+            let mut parts = v.split('.').map(|p| p.parse::<u32>().ok());
+            Some((parts.next()??, parts.next().flatten().unwrap_or(0)))
+        })
+        .collect()
+}
+
+/// The `DLL Name:` lines of `objdump -p`.
+fn imported_dlls(private_headers: &str) -> Vec<String> {
+    let mut dlls: Vec<String> = private_headers
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("DLL Name:"))
+        .map(|n| n.trim().to_string())
+        .collect();
+    dlls.sort_by_key(|d| d.to_ascii_lowercase());
+    dlls.dedup_by_key(|d| d.to_ascii_lowercase());
+    dlls
+}
+
+fn is_windows_system_dll(dll: &str) -> bool {
+    let lower = dll.to_ascii_lowercase();
+    lower.starts_with("api-ms-win-") || WINDOWS_SYSTEM_DLLS.contains(&lower.as_str())
+}
+
+/// The functions imported from `dll`: `objdump -p` lists them after its `DLL Name:` line as
+/// `vma hint name` rows, up to the next blank line.
+fn imported_functions(private_headers: &str, dll: &str) -> Vec<String> {
+    let mut functions = Vec::new();
+    let mut inside = false;
+    for line in private_headers.lines() {
+        let line = line.trim();
+        if let Some(name) = line.strip_prefix("DLL Name:") {
+            inside = name.trim().eq_ignore_ascii_case(dll);
+        } else if line.is_empty() {
+            inside = false;
+        } else if inside {
+            // `vma hint name`; the column header and the bound-to column are not.
+            let words: Vec<&str> = line.split_whitespace().collect();
+            if let [vma, hint, name] = words[..] {
+                if vma.chars().all(|c| c.is_ascii_hexdigit()) && hint.chars().all(|c| c.is_ascii_digit()) {
+                    functions.push(name.to_string());
+                }
+            }
+        }
+    }
+    functions
+}
+
+/// Every FMI 2.0 co-simulation function must be exported; returns how many fmi2 symbols are.
+fn exported_fmi_functions(listing: &str, platform: Platform) -> Result<usize> {
+    const REQUIRED: [&str; 8] = [
+        "fmi2GetVersion",
+        "fmi2Instantiate",
+        "fmi2FreeInstance",
+        "fmi2SetupExperiment",
+        "fmi2DoStep",
+        "fmi2GetReal",
+        "fmi2SetReal",
+        "fmi2SerializeFMUstate",
+    ];
+    let exported: Vec<&str> = listing
+        .split_whitespace()
+        .filter(|w| w.starts_with("fmi2") && w.chars().all(|c| c.is_ascii_alphanumeric()))
+        .collect();
+    match REQUIRED.iter().find(|f| !exported.contains(f)) {
+        Some(missing) => Err(format!("the {} binary does not export {missing}", platform.folder())),
+        None => Ok(exported.len()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn glibc_versions_are_read_from_objdump_lines() {
+        let listing = "0000 DF *UND* 0000 (GLIBC_2.14) memcpy\n0000 DF *UND* 0000 GLIBC_2.2.5 free\n";
+        assert_eq!(glibc_versions(listing), vec![(2, 14), (2, 2)]);
+    }
+
+    #[test]
+    fn imports_of_one_dll_stop_at_the_blank_line() {
+        let listing = "\tDLL Name: msvcrt.dll\n\tvma:  Hint/Ord Member-Name Bound-To\n\t152564\t   84  exp\n\t152572\t   99  free\n\n\tDLL Name: KERNEL32.dll\n\t152586\t  121  Sleep\n";
+        assert_eq!(imported_functions(listing, "msvcrt.dll"), vec!["exp".to_string(), "free".to_string()]);
+        assert_eq!(imported_dlls(listing), vec!["KERNEL32.dll".to_string(), "msvcrt.dll".to_string()]);
+        assert!(is_windows_system_dll("KERNEL32.dll") && is_windows_system_dll("api-ms-win-core-synch-l1-2-0.dll"));
+        assert!(!is_windows_system_dll("libgcc_s_seh-1.dll") && !is_windows_system_dll("libwinpthread-1.dll"));
+    }
+
+    #[test]
+    fn platform_lists_parse_and_refuse_unknown_names() {
+        assert_eq!(parse_list("linux64,win64").unwrap(), ALL.to_vec());
+        assert_eq!(parse_list("win64, win64").unwrap(), vec![Platform::Win64]);
+        assert!(parse_list("darwin64").unwrap_err().contains("linux64, win64"));
+        assert!(parse_list("").is_err());
+    }
+}
