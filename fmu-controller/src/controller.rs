@@ -45,6 +45,8 @@ pub struct Controller {
     x_prior: Option<Vec6>,
     samples: u64,
     pending: Option<Pending>,
+    /// Evaluations made (each solves one QP): the FMU's one-solve-per-sample rule is tested on it.
+    evaluations: u64,
     // Scratch, sized once.
     pub(crate) x_aug: DVector<f64>,
     pub(crate) r: DVector<f64>,
@@ -125,6 +127,7 @@ impl Controller {
             x_prior: None,
             samples: 0,
             pending: None,
+            evaluations: 0,
             x_aug: DVector::zeros(N_AUG),
             r: DVector::zeros(N_Y),
             du: DVector::zeros(nu),
@@ -150,6 +153,7 @@ impl Controller {
     pub fn evaluate(&mut self, inputs: &ControllerInputs) -> Result<ControllerOutputs, ControllerError> {
         // A failed evaluation leaves nothing to commit (not an earlier one).
         self.pending = None;
+        self.evaluations += 1;
         inputs.validate()?;
         let (xm, x_post) = self.feedback_state(inputs);
         let prev = self.prev_xm.unwrap_or(xm);
@@ -231,6 +235,16 @@ impl Controller {
     pub fn sample(&mut self, inputs: &ControllerInputs) -> Result<ControllerOutputs, ControllerError> {
         self.evaluate(inputs)?;
         self.commit()
+    }
+
+    /// How many evaluations (QP solves) this controller has made.
+    pub fn evaluations(&self) -> u64 {
+        self.evaluations
+    }
+
+    /// Whether an evaluation is waiting for [`commit`](Self::commit).
+    pub fn has_pending(&self) -> bool {
+        self.pending.is_some()
     }
 
     /// Discards an evaluation that was not committed.

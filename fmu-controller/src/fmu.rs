@@ -32,6 +32,14 @@ pub struct ControllerFmu {
     /// Whether this run has warned about a QP stopped at its iteration limit (once a run).
     warned: bool,
     warning: Option<String>,
+    /// The sample and the inputs (bit patterns) of the controller's pending solve, made when
+    /// the outputs were read: doStep commits it as it is instead of solving the same QP again.
+    solved: Option<(u64, [u64; 6])>,
+}
+
+/// The bit patterns of the inputs: a solve is reused only for exactly the inputs it came from.
+fn input_bits(i: &ControllerInputs) -> [u64; 6] {
+    [i.z_meas, i.theta_meas, i.w_meas, i.q_meas, i.z_ref, i.theta_ref].map(f64::to_bits)
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -156,7 +164,14 @@ impl Model for ControllerFmu {
 
     fn build(params: &ControllerParams, start_time: f64) -> Result<Self, ControllerFmuError> {
         let controller = Controller::new(params.clone())?;
-        Ok(Self { controller, start_time, held: Self::initial_outputs(params), warned: false, warning: None })
+        Ok(Self {
+            controller,
+            start_time,
+            held: Self::initial_outputs(params),
+            warned: false,
+            warning: None,
+            solved: None,
+        })
     }
 
     fn outputs(
@@ -166,7 +181,12 @@ impl Model for ControllerFmu {
         inputs_set: bool,
     ) -> Result<ControllerOutputs, ControllerFmuError> {
         match self.grid(time).0 {
-            Some(k) if inputs_set && k == self.controller.samples() => Ok(self.controller.evaluate(inputs)?),
+            Some(k) if inputs_set && k == self.controller.samples() => {
+                self.solved = None;
+                let outputs = self.controller.evaluate(inputs)?;
+                self.solved = Some((k, input_bits(inputs)));
+                Ok(outputs)
+            }
             _ => Ok(self.held),
         }
     }
@@ -180,7 +200,11 @@ impl Model for ControllerFmu {
         }
         if let Some(k) = here {
             if k == self.controller.samples() {
-                self.controller.evaluate(inputs)?;
+                // The solve behind the outputs a master read, if the inputs are still those.
+                let solved = self.solved.take() == Some((k, input_bits(inputs))) && self.controller.has_pending();
+                if !solved {
+                    self.controller.evaluate(inputs)?;
+                }
                 self.held = self.controller.commit()?;
                 if !self.held.qp_converged && !self.warned {
                     self.warned = true;
@@ -250,6 +274,38 @@ mod tests {
         let description = |name: &str| VARIABLES.iter().find(|v| v.name == name).unwrap().description;
         assert!(description("feedback").ends_with(&format!("one of {}", Feedback::indices())));
         assert!(description("qp_solver").ends_with(&format!("one of {}", QpSolver::indices())));
+    }
+
+    #[test]
+    fn do_step_commits_the_solve_behind_the_outputs_without_solving_again() {
+        let params = ControllerParams { feedback: Feedback::Difference, ..Default::default() };
+        let mut fmu = ControllerFmu::build(&params, 0.0).unwrap();
+        let mut reference = Controller::new(params).unwrap();
+        let measured = |k: usize, wobble: f64| ControllerInputs {
+            z_meas: 0.01 * k as f64 + wobble * ((1 + k * 7 % 5) as f64),
+            theta_meas: wobble * ((1 + k * 3 % 4) as f64),
+            ..Default::default()
+        };
+        for k in 0..60 {
+            let t = k as f64 * 0.1;
+            let before = fmu.controller.evaluations();
+            let read = fmu.outputs(&measured(k, 1e-3), t, true).unwrap();
+            // Every third sample the master revises the inputs after reading: read again (a
+            // second solve), or not at all, so doStep must solve the inputs it has.
+            let (flown, solves) = match k % 3 {
+                0 => (measured(k, 1e-3), 1),
+                1 => (measured(k, 2e-3), 2),
+                _ => (measured(k, 3e-3), 2),
+            };
+            let read = if k % 3 == 1 { fmu.outputs(&flown, t, true).unwrap() } else { read };
+            fmu.do_step(&flown, t, 0.1).unwrap();
+            assert_eq!(fmu.controller.evaluations() - before, solves, "sample {k}");
+            let expected = reference.sample(&flown).unwrap();
+            assert_eq!(fmu.held, expected, "sample {k}: the committed command is the in-process one");
+            if k % 3 != 2 {
+                assert_eq!(read, expected, "sample {k}: the command read is the one committed");
+            }
+        }
     }
 
     #[test]
