@@ -7,6 +7,7 @@
 
 use std::collections::HashSet;
 use std::ffi::{c_char, CStr, CString};
+use std::hash::{BuildHasherDefault, Hasher};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::{Mutex, OnceLock};
 
@@ -21,9 +22,32 @@ const DISCARD: fmi2Status = sys::fmi2Status_fmi2Discard;
 const ERROR: fmi2Status = sys::fmi2Status_fmi2Error;
 const FATAL: fmi2Status = sys::fmi2Status_fmi2Fatal;
 
-fn live() -> &'static Mutex<HashSet<usize>> {
-    static LIVE: OnceLock<Mutex<HashSet<usize>>> = OnceLock::new();
-    LIVE.get_or_init(|| Mutex::new(HashSet::new()))
+/// Hashes an instance's address: a multiply and a fold, where SipHash cost more than the rest
+/// of a small fmi2GetReal (every call checks the registry).
+#[derive(Default)]
+struct AddressHasher(u64);
+
+impl Hasher for AddressHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for b in bytes {
+            self.write_usize(self.0 as usize ^ usize::from(*b));
+        }
+    }
+    fn write_usize(&mut self, address: usize) {
+        // The low bits of an aligned address are zero: fold the well-mixed high half down.
+        let h = (address as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        self.0 = h ^ (h >> 32);
+    }
+}
+
+type Addresses = HashSet<usize, BuildHasherDefault<AddressHasher>>;
+
+fn live() -> &'static Mutex<Addresses> {
+    static LIVE: OnceLock<Mutex<Addresses>> = OnceLock::new();
+    LIVE.get_or_init(|| Mutex::new(Addresses::default()))
 }
 
 fn is_live(c: fmi2Component) -> bool {

@@ -107,11 +107,41 @@ fn outputs_depend_on_inputs(xml: &str) -> bool {
     })
 }
 
+/// The `binaries/` folder the `fmi` importer loads this host's library from.
+const HOST_PLATFORM: &str = if cfg!(windows) {
+    "win64"
+} else if cfg!(target_os = "macos") {
+    "darwin64"
+} else {
+    "linux64"
+};
+
+/// The FMU at `path` as an archive without the other platforms' binaries, their compressed
+/// bytes copied as they are: the importer unpacks every entry, and the Windows DLLs are most
+/// of an FMU's bytes, unpacked for every sweep and never loaded on Linux (and the reverse).
+fn archive_for_this_host(path: &Path) -> Result<Vec<u8>, String> {
+    let io = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+    let file = std::fs::File::open(path).map_err(|e| io(&e))?;
+    let mut zip = zip::ZipArchive::new(file).map_err(|e| io(&e))?;
+    let mut out = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+    for i in 0..zip.len() {
+        let entry = zip.by_index_raw(i).map_err(|e| io(&e))?;
+        let name = entry.name();
+        let other_platform =
+            name.strip_prefix("binaries/").is_some_and(|rest| !rest.starts_with(&format!("{HOST_PLATFORM}/")));
+        if !other_platform {
+            out.raw_copy_file(entry).map_err(|e| io(&e))?;
+        }
+    }
+    Ok(out.finish().map_err(|e| io(&e))?.into_inner())
+}
+
 impl FmuLibrary {
     pub fn load(path: &Path) -> Result<Arc<Self>, String> {
         install_logger();
-        let import: Fmi2Import =
-            fmi::import::from_path(path).map_err(|e| format!("cannot load FMU {}: {e}", path.display()))?;
+        let archive = archive_for_this_host(path)?;
+        let import: Fmi2Import = fmi::import::new(std::io::Cursor::new(archive))
+            .map_err(|e| format!("cannot load FMU {}: {e}", path.display()))?;
         let md = import.model_description();
         if md.co_simulation.is_none() {
             return Err(format!("{} is not a co-simulation FMU", path.display()));
@@ -376,7 +406,41 @@ impl<M: Model> Binding<M> {
 
 #[cfg(test)]
 mod tests {
-    use super::outputs_depend_on_inputs;
+    use super::{archive_for_this_host, outputs_depend_on_inputs, HOST_PLATFORM};
+    use std::io::{Read, Write};
+
+    #[test]
+    fn the_archive_for_this_host_leaves_out_only_the_other_platforms_binaries() {
+        let path = std::env::temp_dir().join(format!("fmu-host-platforms-{}.fmu", std::process::id()));
+        let entries = [
+            ("modelDescription.xml", "<fmiModelDescription/>"),
+            ("binaries/linux64/M.so", "linux"),
+            ("binaries/win64/M.dll", "windows"),
+            ("binaries/darwin64/M.dylib", "mac"),
+            ("resources/table.csv", "t,u"),
+        ];
+        let mut zip = zip::ZipWriter::new(std::fs::File::create(&path).unwrap());
+        for (name, text) in entries {
+            zip.start_file(name, zip::write::SimpleFileOptions::default()).unwrap();
+            zip.write_all(text.as_bytes()).unwrap();
+        }
+        zip.finish().unwrap();
+        let kept = zip::ZipArchive::new(std::io::Cursor::new(archive_for_this_host(&path).unwrap())).unwrap();
+        let _ = std::fs::remove_file(&path);
+        let mut names: Vec<&str> = kept.file_names().collect();
+        names.sort();
+        let binary = entries.iter().find(|(n, _)| n.starts_with(&format!("binaries/{HOST_PLATFORM}/"))).unwrap().0;
+        assert_eq!(names, {
+            let mut want = vec!["modelDescription.xml", "resources/table.csv", binary];
+            want.sort();
+            want
+        });
+        // The copied entries still read back (their compressed bytes were copied as they are).
+        let mut kept = kept;
+        let mut text = String::new();
+        kept.by_name("resources/table.csv").unwrap().read_to_string(&mut text).unwrap();
+        assert_eq!(text, "t,u");
+    }
 
     #[test]
     fn an_absent_dependencies_attribute_means_every_input() {
