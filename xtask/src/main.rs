@@ -339,14 +339,26 @@ fn lint() -> Result {
     run(&cargo(), &["clippy", "--release", "--workspace", "--all-targets", "--", "-D", "warnings"])
 }
 
+/// Says which phase of a task starts, so no minute of a long task passes in silence.
+fn phase(k: usize, of: usize, what: &str, started: std::time::Instant) {
+    eprintln!("xtask: [{k}/{of}] {what} ({:.0} s so far)", started.elapsed().as_secs_f64());
+}
+
 /// Every test. Everything is built in the release profile, so tests, binaries, benchmarks and
 /// FMUs share one set of artifacts instead of compiling the tree twice.
 fn test() -> Result {
+    const PHASES: usize = 5;
+    let started = std::time::Instant::now();
+    phase(1, PHASES, "rustfmt and clippy", started);
     lint()?;
     // The FMUs first: the FMU benchmark (run once as a test) and pytest load them.
+    phase(2, PHASES, "the FMUs for every platform", started);
     fmus(&platforms::ALL)?;
+    phase(3, PHASES, "the Rust tests (unit, integration, benches as tests)", started);
     run(&cargo(), &["test", "--release", "--workspace", "--all-targets"])?;
+    phase(4, PHASES, "the win64 masters and the wine prefix", started);
     let platform_masters = wine::prepare()?;
+    phase(5, PHASES, "pytest: fmpy, libcosim, the fuzzer, every platform", started);
     let python = venv("tests/requirements.txt")?;
     let python = python.to_str().ok_or("non-UTF-8 path")?;
     let args = ["-m", "pytest", "-q", "-p", "no:cacheprovider", "tests"];
@@ -357,7 +369,12 @@ fn test() -> Result {
 
 /// The main job: the paper's figures through the FMUs.
 fn paper(args: &[String]) -> Result {
+    let started = std::time::Instant::now();
+    phase(1, 3, "the FMUs for every platform", started);
     fmus(&platforms::ALL)?;
+    phase(2, 3, "the cosim program", started);
+    run(&cargo(), &["build", "--release", "-p", "cosim"])?;
+    phase(3, 3, "the paper's runs through the FMUs, figures and report", started);
     let mut cosim = vec!["run", "--release", "--quiet", "-p", "cosim", "--", "paper", "--via-fmu"];
     let out =
         args.iter().position(|a| a == "--out").and_then(|i| args.get(i + 1)).map(String::as_str).unwrap_or("out/paper");
