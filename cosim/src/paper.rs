@@ -5,13 +5,13 @@
 
 use std::fmt::Write as _;
 use std::path::Path;
-use std::time::Instant;
 
 use fmu_controller::Choice;
 use fmu_controller::Feedback;
 
 use crate::closed_loop::Row;
 use crate::plot;
+use crate::profile::Profile;
 use crate::scenario::Scenario;
 use crate::stats::{summarize, Summary};
 use crate::sweep::{self, Grid, SweepRow, SweepSeries};
@@ -87,7 +87,8 @@ pub struct Paper {
     /// Every mode of [`STUDY_MODES`], then the tuned design's rows labelled [`TUNED`].
     sweep: Vec<SweepRow>,
     tune: crate::tune::Tune,
-    sweep_seconds: f64,
+    /// Where the time went: per phase, per feedback mode, QP sweeps a sample.
+    profile: Profile,
     how: String,
     /// The scenario the study ran (its parameters head the report).
     base: Scenario,
@@ -118,25 +119,25 @@ pub fn compute(base: &Scenario, runner: Runner, how: &str, tick: &(dyn Fn() + Sy
     for f in &figs {
         f.scenario.validate()?;
     }
+    let mut profile = Profile::default();
     let mut figures = Vec::new();
-    for f in figs {
-        let rows = runner(&f.scenario)?;
-        let summary = summarize(&f.scenario, &rows);
-        figures.push((f, rows, summary));
-    }
-    let start = Instant::now();
-    let summaries = sweep::run_all(&cases, runner, tick)?;
-    let sweep_seconds = start.elapsed().as_secs_f64();
+    profile.phase("figures 3, 4, 7, 7_kalman", runner, |runner| {
+        for f in figs {
+            let rows = runner(&f.scenario)?;
+            let summary = summarize(&f.scenario, &rows);
+            figures.push((f, rows, summary));
+        }
+        Ok(())
+    })?;
+    let summaries = profile.phase("sweep (figs. 5, 6)", runner, |runner| sweep::run_all(&cases, runner, tick))?;
     let mut sweep: Vec<SweepRow> = summaries.iter().map(SweepRow::from).collect();
     // The paper's open question: a better length and order, flown like the paper's design.
-    let tune = crate::tune::compute(base, &paper_tune_grid(), runner, tick)?;
+    let tune = profile
+        .phase("filter design search", runner, |runner| crate::tune::compute(base, &paper_tune_grid(), runner, tick))?;
     // No design may meet the criterion (a short run, another vehicle): the report says so and
     // the tuned series are left out.
     if let (Some(tuned), Some(b)) = (tune.best_scenario(), tune.best.as_ref()) {
         let tuned_cases = Grid { feedback: vec![Feedback::Polynomial], ..grid }.scenarios(&tuned)?;
-        for s in sweep::run_all(&tuned_cases, runner, tick)? {
-            sweep.push(SweepRow { feedback: TUNED.to_string(), ..SweepRow::from(&s) });
-        }
         let mut f = figure("fig7_tuned", Feedback::Polynomial, FIG_SIGMA, "measurement noise, tuned polynomial filter");
         f.scenario = Scenario { plant: f.scenario.plant.clone(), ..tuned };
         f.scenario.set_sigma(FIG_SIGMA);
@@ -145,11 +146,17 @@ pub fn compute(base: &Scenario, runner: Runner, how: &str, tick: &(dyn Fn() + Sy
             "fig7_tuned: measurement noise, tuned polynomial filter (order {}, lengths {} and {}; σ_n = {FIG_SIGMA:e}, seed 0)",
             b.order, b.len_z, b.len_theta
         );
-        let rows = runner(&f.scenario)?;
-        let summary = summarize(&f.scenario, &rows);
-        figures.push((f, rows, summary));
+        profile.phase("the tuned design (fig6_tuned, fig7_tuned)", runner, |runner| {
+            for s in sweep::run_all(&tuned_cases, runner, tick)? {
+                sweep.push(SweepRow { feedback: TUNED.to_string(), ..SweepRow::from(&s) });
+            }
+            let rows = runner(&f.scenario)?;
+            let summary = summarize(&f.scenario, &rows);
+            figures.push((f, rows, summary));
+            Ok(())
+        })?;
     }
-    Ok(Paper { figures, sweep, tune, sweep_seconds, how: how.to_string(), base: base.clone() })
+    Ok(Paper { figures, sweep, tune, profile, how: how.to_string(), base: base.clone() })
 }
 
 impl Paper {
@@ -297,12 +304,7 @@ impl Paper {
         let _ = writeln!(r, "- Poly-Kalman (the Kalman filter on the polynomial filter's values): σ_z {:.3e} m, σ_Δu {:.3e} N ({:.2} and {:.2} times the Kalman filter's).", m(pk, FIG_SIGMA, z), m(pk, FIG_SIGMA, du), m(pk, FIG_SIGMA, z) / m(k, FIG_SIGMA, z), m(pk, FIG_SIGMA, du) / m(k, FIG_SIGMA, du));
         self.tune_section(&mut r);
         self.claims(&mut r);
-        let _ = writeln!(
-            r,
-            "\nThe sweep ({} runs) took {:.2} s of wall time on this machine.",
-            self.sweep.len() - self.sweep.iter().filter(|r| r.feedback == TUNED).count(),
-            self.sweep_seconds
-        );
+        let _ = writeln!(r, "\n## Where the time went\n\n{}", self.profile.markdown(&self.how));
         r
     }
 
