@@ -117,11 +117,11 @@ impl Profile {
         let _ = writeln!(
             md,
             "\nPer feedback mode: the runs' own time summed over the threads, per sample, and the \
-             samples by QP sweeps (the last column: stopped at the iteration limit):\n"
+             samples by QP sweeps (the last column: stopped at `qp_max_iter`):\n"
         );
         let bins: Vec<String> = std::iter::once("0".to_string())
             .chain(SWEEP_BINS.windows(2).map(|w| format!("{}–{}", w[0] + 1, w[1])))
-            .chain([format!("> {}", SWEEP_BINS[SWEEP_BINS.len() - 1]), "limit".into()])
+            .chain([format!("> {}", SWEEP_BINS[SWEEP_BINS.len() - 1]), "at qp_max_iter".into()])
             .collect();
         let _ = writeln!(
             md,

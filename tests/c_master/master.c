@@ -17,6 +17,8 @@
  *          controller the true z and theta instead of the sensor's), --z-ref Z (1), --theta-ref
  *          TH (0)
  */
+/* realpath (POSIX) with -std=c99. */
+#define _XOPEN_SOURCE 700
 /* mingw-w64's own printf and strtod (C99, correctly rounded), not the C runtime DLL's. */
 #define __USE_MINGW_ANSI_STDIO 1
 #include <math.h>
@@ -78,11 +80,18 @@ static void fail(const char *format, ...) {
     exit(1);
 }
 
+/* The message is a printf format with its arguments (FMI 2.0 §2.1.5). */
 static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
                    fmi2String category, fmi2String message, ...) {
     (void)env;
-    fprintf(stderr, "[%s] %s (status %d): %s\n", instance ? instance : "?", category ? category : "",
-            (int)status, message ? message : "");
+    fprintf(stderr, "[%s] %s (status %d): ", instance ? instance : "?", category ? category : "", (int)status);
+    if (message) {
+        va_list args;
+        va_start(args, message);
+        vfprintf(stderr, message, args);
+        va_end(args);
+    }
+    fputc('\n', stderr);
 }
 
 static char *read_file(const char *path) {
@@ -165,7 +174,15 @@ static void *symbol(Fmu *fmu, const char *name) {
 
 static void load(Fmu *fmu, const char *dir) {
     char path[2048];
-    snprintf(fmu->dir, sizeof fmu->dir, "%s", dir);
+    /* An absolute path, with forward slashes: the resource location is a file URI. */
+#ifdef _WIN32
+    if (!_fullpath(fmu->dir, dir, sizeof fmu->dir)) fail("cannot resolve %s", dir);
+    for (char *c = fmu->dir; *c; c++)
+        if (*c == '\\') *c = '/';
+#else
+    if (!realpath(dir, path) || strlen(path) >= sizeof fmu->dir) fail("cannot resolve %s", dir);
+    snprintf(fmu->dir, sizeof fmu->dir, "%s", path);
+#endif
     snprintf(path, sizeof path, "%s/modelDescription.xml", dir);
     fmu->xml = read_file(path);
     const char *root = strstr(fmu->xml, "<fmiModelDescription");

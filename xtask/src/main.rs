@@ -158,7 +158,7 @@ fn package(fmu: &Fmu, platforms: &[Platform]) -> Result<PathBuf> {
     let path = dir.join(format!("{}.fmu", fmu.identifier));
     let mut entries: Vec<(String, Vec<u8>)> = vec![("modelDescription.xml".into(), xml)];
     for platform in platforms {
-        let library = platform.library(fmu.library);
+        let library = platform.shipped(fmu.library)?;
         let facts = platform.check(&library)?;
         let name = format!("binaries/{}/{}.{}", platform.folder(), fmu.identifier, platform.extension());
         eprintln!("xtask: {name}: {facts}");
@@ -207,10 +207,18 @@ fn fmus(platforms: &[Platform]) -> Result {
 
 /// The value of `--platforms` in `args`, or every platform.
 fn platforms_of(args: &[String]) -> Result<Vec<Platform>> {
-    match args.iter().position(|a| a == "--platforms") {
-        Some(i) => platforms::parse_list(args.get(i + 1).ok_or("--platforms needs a list, e.g. linux64,win64")?),
-        None => Ok(platforms::ALL.to_vec()),
+    let mut list = None;
+    let mut words = args.iter();
+    while let Some(a) = words.next() {
+        if a == "--platforms" {
+            list = Some(words.next().ok_or("--platforms needs a list, e.g. linux64,win64")?.as_str());
+        } else if let Some(l) = a.strip_prefix("--platforms=") {
+            list = Some(l);
+        } else {
+            return Err(format!("`cargo xtask fmus`: unknown argument `{a}`\n\n{}", usage()));
+        }
     }
+    list.map_or(Ok(platforms::ALL.to_vec()), platforms::parse_list)
 }
 
 /// The closed loop as wired in the SSP system: (from component, connector, to component,

@@ -39,14 +39,62 @@ const WINDOWS_SYSTEM_DLLS: [&str; 9] = [
 /// C library functions whose last bits differ between C libraries (glibc, mingw-w64's
 /// libmingwex, msvcrt.dll): the models compute them with the `libm` crate, so no binary may
 /// take one from its platform.
-const PLATFORM_MATH: [&str; 22] = [
-    "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "exp", "exp2", "expm1", "log",
-    "log2", "log10", "log1p", "pow", "hypot", "cbrt", "sincos", "fma",
+const PLATFORM_MATH: [&str; 56] = [
+    "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "asinh", "acosh", "atanh", "exp",
+    "exp2", "exp10", "expm1", "log", "log2", "log10", "log1p", "pow", "hypot", "cbrt", "sincos", "fma", "erf", "erfc",
+    "lgamma", "tgamma", "sinf", "cosf", "tanf", "asinf", "acosf", "atanf", "atan2f", "sinhf", "coshf", "tanhf", "expf",
+    "exp2f", "expm1f", "logf", "log2f", "log10f", "log1pf", "powf", "hypotf", "cbrtf", "sincosf", "fmaf", "erff",
+    "lgammaf", "tgammaf", "exp10f",
 ];
 
-/// Debug information is what made the binaries 6–8 MB; the exported symbols stay.
-const NO_DEBUG_INFO: [(&str, &str); 2] =
-    [("CARGO_PROFILE_RELEASE_DEBUG", "false"), ("CARGO_PROFILE_RELEASE_STRIP", "debuginfo")];
+/// The functions of the FMI 2.0 co-simulation C API, which an FMU must export.
+const FMI2_CS_FUNCTIONS: [&str; 34] = [
+    "fmi2GetTypesPlatform",
+    "fmi2GetVersion",
+    "fmi2SetDebugLogging",
+    "fmi2Instantiate",
+    "fmi2FreeInstance",
+    "fmi2SetupExperiment",
+    "fmi2EnterInitializationMode",
+    "fmi2ExitInitializationMode",
+    "fmi2Terminate",
+    "fmi2Reset",
+    "fmi2GetReal",
+    "fmi2GetInteger",
+    "fmi2GetBoolean",
+    "fmi2GetString",
+    "fmi2SetReal",
+    "fmi2SetInteger",
+    "fmi2SetBoolean",
+    "fmi2SetString",
+    "fmi2GetFMUstate",
+    "fmi2SetFMUstate",
+    "fmi2FreeFMUstate",
+    "fmi2SerializedFMUstateSize",
+    "fmi2SerializeFMUstate",
+    "fmi2DeSerializeFMUstate",
+    "fmi2GetDirectionalDerivative",
+    "fmi2SetRealInputDerivatives",
+    "fmi2GetRealOutputDerivatives",
+    "fmi2DoStep",
+    "fmi2CancelStep",
+    "fmi2GetStatus",
+    "fmi2GetRealStatus",
+    "fmi2GetIntegerStatus",
+    "fmi2GetBooleanStatus",
+    "fmi2GetStringStatus",
+];
+
+/// Debug information is what made the binaries 6–8 MB. The Windows linker strips it and keeps
+/// the symbol table; zig's linker, asked to strip debug information, drops the symbol table
+/// too, so the Linux binaries are linked whole and stripped by [`Platform::shipped`].
+fn no_debug_info(platform: Platform) -> [(&'static str, &'static str); 2] {
+    let strip = match platform {
+        Platform::Linux64 => "none",
+        Platform::Win64 => "debuginfo",
+    };
+    [("CARGO_PROFILE_RELEASE_DEBUG", "false"), ("CARGO_PROFILE_RELEASE_STRIP", strip)]
+}
 
 impl Platform {
     pub fn parse(name: &str) -> Result<Self> {
@@ -87,6 +135,25 @@ impl Platform {
         self.release_dir().join(file)
     }
 
+    /// The library of crate `lib_name` as it goes into the FMU: on Linux a copy with the debug
+    /// sections stripped (`objcopy --strip-debug`, the symbol table kept), on Windows the
+    /// linker's output.
+    pub fn shipped(self, lib_name: &str) -> Result<PathBuf> {
+        let built = self.library(lib_name);
+        match self {
+            Platform::Win64 => Ok(built),
+            Platform::Linux64 => {
+                let dir = self.release_dir().join("shipped");
+                std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+                let stripped = dir.join(built.file_name().ok_or("library without a file name")?);
+                let from = built.to_str().ok_or("non-UTF-8 path")?;
+                let to = stripped.to_str().ok_or("non-UTF-8 path")?;
+                capture("objcopy", &["--strip-debug", from, to])?;
+                Ok(stripped)
+            }
+        }
+    }
+
     /// Where cargo puts a program of this platform.
     pub fn release_dir(self) -> PathBuf {
         root().join("target").join(self.triple()).join("release")
@@ -110,7 +177,14 @@ impl Platform {
                 }
                 // bindgen (fmi-sys) parses mingw's headers with the host's libclang, which then
                 // does not find clang's own headers (mm_malloc.h) by itself.
-                let include = clang_include_dir()?;
+                // libclang may be there without its headers (LIBCLANG_PATH, libclang1 alone).
+                let include = match clang_include_dir() {
+                    Ok(dir) => dir,
+                    Err(_) => {
+                        apt_install(&["libclang-dev"])?;
+                        clang_include_dir()?
+                    }
+                };
                 Ok(vec![
                     ("BINDGEN_EXTRA_CLANG_ARGS_x86_64_pc_windows_gnu".into(), format!("-I{}", include.display())),
                     ("CARGO_TARGET_X86_64_PC_WINDOWS_GNU_LINKER".into(), "x86_64-w64-mingw32-gcc".into()),
@@ -147,7 +221,7 @@ impl Platform {
         };
         let mut command = Command::new(&program);
         command.args(&args).current_dir(cwd);
-        for (key, value) in env.iter().map(|(k, v)| (k.as_str(), v.as_str())).chain(NO_DEBUG_INFO) {
+        for (key, value) in env.iter().map(|(k, v)| (k.as_str(), v.as_str())).chain(no_debug_info(self)) {
             command.env(key, value);
         }
         crate::status(&mut command, &program, &args)
@@ -169,8 +243,14 @@ impl Platform {
         let needs = match self {
             Platform::Linux64 => {
                 let symbols = String::from_utf8_lossy(&capture(objdump, &["-T", path])?).into_owned();
-                let newest =
-                    glibc_versions(&symbols).into_iter().max().ok_or(format!("{path} needs no glibc at all?"))?;
+                let private = String::from_utf8_lossy(&capture(objdump, &["-p", path])?).into_owned();
+                // Version needs are listed as references even without a symbol; a tag that is
+                // not a version (GLIBC_PRIVATE) is no interface any glibc release promises.
+                let tags = format!("{symbols}\n{private}");
+                if let Some(tag) = glibc_tags(&tags).into_iter().find(|t| parse_version(t).is_none()) {
+                    return Err(format!("{path} needs GLIBC_{tag}, which no glibc release promises"));
+                }
+                let newest = glibc_versions(&tags).into_iter().max().ok_or(format!("{path} needs no glibc at all?"))?;
                 if newest > GLIBC_FLOOR {
                     return Err(format!(
                         "{path} needs GLIBC_{}.{}, newer than the {}.{} floor",
@@ -184,6 +264,8 @@ impl Platform {
                         "{path} takes `{f}` from the C library: its last bits differ between C libraries"
                     ));
                 }
+                // zig links its own compiler-rt, which defines some of them.
+                defined_math(&capture("nm", &[path])?, path, "zig's compiler-rt")?;
                 exported_fmi_functions(&symbols, self)?;
                 format!("needs glibc {}.{} at most", newest.0, newest.1)
             }
@@ -193,19 +275,14 @@ impl Platform {
                 if let Some(foreign) = imports.iter().find(|d| !is_windows_system_dll(d)) {
                     return Err(format!("{path} imports {foreign}, which Windows does not ship"));
                 }
-                let math = imported_functions(&private, "msvcrt.dll");
-                if let Some(f) = math.iter().find(|f| PLATFORM_MATH.contains(&f.as_str())) {
-                    return Err(format!("{path} takes `{f}` from the C runtime: its last bits differ from glibc's"));
+                for dll in &imports {
+                    let functions = imported_functions(&private, dll);
+                    if let Some(f) = functions.iter().find(|f| PLATFORM_MATH.contains(&f.as_str())) {
+                        return Err(format!("{path} takes `{f}` from {dll}: its last bits differ from glibc's"));
+                    }
                 }
                 // mingw-w64 links some of them in from its own libmingwex instead.
-                let symbols = String::from_utf8_lossy(&capture("x86_64-w64-mingw32-nm", &[path])?).into_owned();
-                let defined = symbols.lines().filter_map(|l| match l.split_whitespace().collect::<Vec<_>>()[..] {
-                    [_, kind, name] if kind.eq_ignore_ascii_case("t") => Some(name),
-                    _ => None,
-                });
-                if let Some(f) = defined.into_iter().find(|f| PLATFORM_MATH.contains(f)) {
-                    return Err(format!("{path} links mingw-w64's `{f}`: its last bits differ from glibc's"));
-                }
+                defined_math(&capture("x86_64-w64-mingw32-nm", &[path])?, path, "mingw-w64's libmingwex")?;
                 exported_fmi_functions(&private, self)?;
                 format!("imports {}", imports.join(", "))
             }
@@ -257,20 +334,49 @@ fn clang_include_dir() -> Result<PathBuf> {
             }
         }
     }
-    found.sort();
+    // The newest LLVM: llvm-14 after llvm-9.
+    let version = |p: &PathBuf| -> Vec<u32> {
+        p.components()
+            .filter_map(|c| c.as_os_str().to_str())
+            .flat_map(|c| c.trim_start_matches("llvm-").split('.').map(|n| n.parse().unwrap_or(0)).collect::<Vec<_>>())
+            .collect()
+    };
+    found.sort_by_key(version);
     found.pop().ok_or_else(|| "no clang include directory (…/lib/clang/*/include) under /usr/lib/llvm-*".into())
 }
 
-/// `(major, minor)` of every `GLIBC_x.y` version an ELF's dynamic symbols refer to.
-fn glibc_versions(dynamic_symbols: &str) -> Vec<(u32, u32)> {
-    dynamic_symbols
+/// Every `GLIBC_…` tag in `objdump` output, without the prefix.
+fn glibc_tags(listing: &str) -> Vec<&str> {
+    listing
         .split(|c: char| c.is_whitespace() || c == '(' || c == ')')
         .filter_map(|w| w.strip_prefix("GLIBC_"))
-        .filter_map(|v| {
-            let mut parts = v.split('.').map(|p| p.parse::<u32>().ok());
-            Some((parts.next()??, parts.next().flatten().unwrap_or(0)))
-        })
         .collect()
+}
+
+/// `(major, minor)` of a tag such as `2.2.5`; `None` for one that is not a version.
+fn parse_version(tag: &str) -> Option<(u32, u32)> {
+    let mut parts = tag.split('.').map(|p| p.parse::<u32>().ok());
+    let major = parts.next()??;
+    let minor = parts.next().unwrap_or(Some(0))?;
+    parts.all(|p| p.is_some()).then_some((major, minor))
+}
+
+/// `(major, minor)` of every `GLIBC_x.y` version in `objdump` output.
+fn glibc_versions(listing: &str) -> Vec<(u32, u32)> {
+    glibc_tags(listing).into_iter().filter_map(parse_version).collect()
+}
+
+/// Fails if `nm`'s listing defines a function of [`PLATFORM_MATH`] (linked in from `origin`).
+fn defined_math(nm: &[u8], path: &str, origin: &str) -> Result {
+    let listing = String::from_utf8_lossy(nm);
+    let defined = listing.lines().filter_map(|l| match l.split_whitespace().collect::<Vec<_>>()[..] {
+        [_, kind, name] if matches!(kind, "T" | "t" | "W" | "w") => Some(name.to_string()),
+        _ => None,
+    });
+    match defined.into_iter().find(|f| PLATFORM_MATH.contains(&f.as_str())) {
+        Some(f) => Err(format!("{path} links {origin}'s `{f}`: its last bits differ from glibc's")),
+        None => Ok(()),
+    }
 }
 
 /// The `DLL Name:` lines of `objdump -p`.
@@ -316,21 +422,11 @@ fn imported_functions(private_headers: &str, dll: &str) -> Vec<String> {
 
 /// Every FMI 2.0 co-simulation function must be exported; returns how many fmi2 symbols are.
 fn exported_fmi_functions(listing: &str, platform: Platform) -> Result<usize> {
-    const REQUIRED: [&str; 8] = [
-        "fmi2GetVersion",
-        "fmi2Instantiate",
-        "fmi2FreeInstance",
-        "fmi2SetupExperiment",
-        "fmi2DoStep",
-        "fmi2GetReal",
-        "fmi2SetReal",
-        "fmi2SerializeFMUstate",
-    ];
     let exported: Vec<&str> = listing
         .split_whitespace()
         .filter(|w| w.starts_with("fmi2") && w.chars().all(|c| c.is_ascii_alphanumeric()))
         .collect();
-    match REQUIRED.iter().find(|f| !exported.contains(f)) {
+    match FMI2_CS_FUNCTIONS.iter().find(|f| !exported.contains(f)) {
         Some(missing) => Err(format!("the {} binary does not export {missing}", platform.folder())),
         None => Ok(exported.len()),
     }
@@ -344,6 +440,20 @@ mod tests {
     fn glibc_versions_are_read_from_objdump_lines() {
         let listing = "0000 DF *UND* 0000 (GLIBC_2.14) memcpy\n0000 DF *UND* 0000 GLIBC_2.2.5 free\n";
         assert_eq!(glibc_versions(listing), vec![(2, 14), (2, 2)]);
+    }
+
+    #[test]
+    fn non_version_glibc_tags_and_linked_in_math_are_found() {
+        assert_eq!(glibc_tags("  0x0d696914 0x00 04 GLIBC_PRIVATE\n"), vec!["PRIVATE"]);
+        assert_eq!(parse_version("PRIVATE"), None);
+        assert_eq!(parse_version("2.2.5"), Some((2, 2)));
+        assert_eq!(parse_version("2.17"), Some((2, 17)));
+        assert!(
+            defined_math(b"0000000180131a90 T pow\n0000000180131a00 T fmi2DoStep\n", "x.dll", "libmingwex").is_err()
+        );
+        assert!(
+            defined_math(b"0000000180131a90 T libm_pow\n                 U memcpy\n", "x.dll", "libmingwex").is_ok()
+        );
     }
 
     #[test]
