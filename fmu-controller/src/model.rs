@@ -133,22 +133,37 @@ mod tests {
     use super::*;
 
     #[test]
-    fn expm_agrees_with_nalgebras_pade_and_with_scalar_exponentials() {
-        let p = ControllerParams::default();
-        let (a, b) = continuous(&p);
-        for dt in [0.1, 5.0, 100.0] {
-            let mut block = Mat6::zeros();
-            block.fixed_view_mut::<4, 4>(0, 0).copy_from(&(a * dt));
-            block.fixed_view_mut::<4, 2>(0, 4).copy_from(&(b * dt));
-            let (ours, pade) = (expm(&block), block.exp());
-            let scale = pade.iter().map(|x| x.abs()).fold(1.0, f64::max);
-            assert!((ours - pade).amax() <= 1e-13 * scale, "dt = {dt}: {}", (ours - pade).amax());
-        }
+    fn expm_matches_closed_forms() {
+        // Diagonal: the scalar exponentials.
         let d = Mat6::from_diagonal(&Vec6::from([0.0, 1.0, -1.0, 0.25, 7.5, -30.0]));
         for (i, x) in [0.0, 1.0, -1.0, 0.25, 7.5, -30.0].into_iter().enumerate() {
             let exact = libm::exp(x);
             assert!((expm(&d)[(i, i)] - exact).abs() <= 1e-14 * exact, "e^{x}");
         }
+        // A rotation generator (needs squarings at ω = 5): cos and sin off the diagonal.
+        let omega = 5.0;
+        let mut rotation = Mat6::zeros();
+        rotation[(0, 1)] = -omega;
+        rotation[(1, 0)] = omega;
+        let r = expm(&rotation);
+        let (sin, cos) = libm::sincos(omega);
+        for (got, want) in [(r[(0, 0)], cos), (r[(0, 1)], -sin), (r[(1, 0)], sin), (r[(1, 1)], cos), (r[(2, 2)], 1.0)] {
+            assert!((got - want).abs() <= 1e-14, "{got} vs {want}");
+        }
+        // Nilpotent (the ZOH's input block): exactly I + N.
+        let mut nilpotent = Mat6::zeros();
+        nilpotent[(0, 4)] = 0.1;
+        nilpotent[(1, 5)] = -0.3;
+        assert_eq!(expm(&nilpotent), Mat6::identity() + nilpotent);
+        // The model's own block at a long period: e^{2M} = (e^M)².
+        let p = ControllerParams::default();
+        let (a, b) = continuous(&p);
+        let mut block = Mat6::zeros();
+        block.fixed_view_mut::<4, 4>(0, 0).copy_from(&(a * 5.0));
+        block.fixed_view_mut::<4, 2>(0, 4).copy_from(&(b * 5.0));
+        let (once, twice) = (expm(&(block * 2.0)), expm(&block) * expm(&block));
+        let scale = once.iter().map(|x| x.abs()).fold(1.0, f64::max);
+        assert!((once - twice).amax() <= 1e-13 * scale);
         assert!(!expm(&(Mat6::identity() * f64::INFINITY)).iter().all(|x| x.is_finite()));
     }
 

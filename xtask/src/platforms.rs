@@ -370,7 +370,7 @@ fn glibc_versions(listing: &str) -> Vec<(u32, u32)> {
 fn defined_math(nm: &[u8], path: &str, origin: &str) -> Result {
     let listing = String::from_utf8_lossy(nm);
     let defined = listing.lines().filter_map(|l| match l.split_whitespace().collect::<Vec<_>>()[..] {
-        [_, kind, name] if matches!(kind, "T" | "t" | "W" | "w") => Some(name.to_string()),
+        [_, "T" | "t" | "W" | "w", name] => Some(name.to_string()),
         _ => None,
     });
     match defined.into_iter().find(|f| PLATFORM_MATH.contains(&f.as_str())) {
