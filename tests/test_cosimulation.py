@@ -100,25 +100,28 @@ def test_simulate_fmu_runs_the_controller_alone_with_a_table_of_measurements(fmu
 GOLDEN = os.path.join(os.path.dirname(__file__), "golden")
 
 
+def golden_lines():
+    """Every case of tests/golden/cases.txt: (golden file, the cosim arguments that write it)."""
+    with open(os.path.join(GOLDEN, "cases.txt")) as f:
+        lines = [line for line in f if line.strip() and not line.startswith("#")]
+    return [(name.strip(), command.split()) for name, command in (line.split(":", 1) for line in lines)]
+
+
 def golden_cases():
     """tests/golden/cases.txt: (file, cosim subcommand, {flag: value}), the closed loops and the
     plant alone (the tuner's golden file is cosim's own; tests/golden.rs holds it to the FMUs)."""
     cases = []
-    with open(os.path.join(GOLDEN, "cases.txt")) as f:
-        for line in f:
-            if line.strip() and not line.startswith("#"):
-                name, command = line.split(":", 1)
-                words = command.split()
-                flags, i = {}, 1
-                while i < len(words):               # --flag value or --flag=value
-                    key, _, value = words[i].lstrip("-").partition("=")
-                    if not value:
-                        i += 1
-                        value = words[i]
-                    flags[key] = value
-                    i += 1
-                if words[0] in ("run", "plant"):
-                    cases.append((name.strip(), words[0], flags))
+    for name, words in golden_lines():
+        flags, i = {}, 1
+        while i < len(words):               # --flag value or --flag=value
+            key, _, value = words[i].lstrip("-").partition("=")
+            if not value:
+                i += 1
+                value = words[i]
+            flags[key] = value
+            i += 1
+        if words[0] in ("run", "plant"):
+            cases.append((name, words[0], flags))
     return cases
 
 

@@ -21,7 +21,7 @@ from fmpy import read_model_description
 
 from conftest import CONTROLLER_FMU, PLANT_FMU, ROOT
 from fmpy_cosim import KALMAN_SIGMA_FLOOR, choices
-from test_cosimulation import GOLDEN, golden_cases
+from test_cosimulation import GOLDEN, golden_cases, golden_lines
 
 TARGET = os.path.join(ROOT, "target")
 FMUS = {"Delphin2DepthPitch": PLANT_FMU, "MpcDepthPitch": CONTROLLER_FMU}
@@ -47,13 +47,6 @@ def wine(*args, **kwargs):
     return subprocess.run([loader, *args], env=env, capture_output=True, text=True, timeout=600, **kwargs)
 
 
-def all_golden_cases():
-    """Every line of tests/golden/cases.txt: (golden file, cosim arguments)."""
-    with open(os.path.join(GOLDEN, "cases.txt")) as f:
-        lines = [l for l in f if l.strip() and not l.startswith("#")]
-    return [(name.strip(), command.split()) for name, command in (l.split(":", 1) for l in lines)]
-
-
 @pytest.mark.parametrize("identifier", sorted(FMUS))
 def test_each_fmu_carries_a_linux64_and_a_win64_binary(identifier):
     with zipfile.ZipFile(FMUS[identifier]) as z:
@@ -65,7 +58,7 @@ def test_each_fmu_carries_a_linux64_and_a_win64_binary(identifier):
 
 
 @pytest.mark.parametrize("via_fmu", [False, True], ids=["in-process", "via-fmu"])
-@pytest.mark.parametrize("name,args", all_golden_cases(), ids=[c[0] for c in all_golden_cases()])
+@pytest.mark.parametrize("name,args", golden_lines(), ids=[c[0] for c in golden_lines()])
 def test_cosim_for_windows_reproduces_the_golden_files_under_wine(name, args, via_fmu, tmp_path):
     cosim = built("COSIM_WIN64", os.path.join(TARGET, "x86_64-pc-windows-gnu", "release", "cosim.exe"))
     extra = ["--via-fmu", "--fmu-dir", os.path.dirname(PLANT_FMU)] if via_fmu else []

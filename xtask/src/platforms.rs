@@ -420,15 +420,15 @@ fn imported_functions(private_headers: &str, dll: &str) -> Vec<String> {
     functions
 }
 
-/// Every FMI 2.0 co-simulation function must be exported; returns how many fmi2 symbols are.
-fn exported_fmi_functions(listing: &str, platform: Platform) -> Result<usize> {
+/// Every FMI 2.0 co-simulation function must be exported.
+fn exported_fmi_functions(listing: &str, platform: Platform) -> Result {
     let exported: Vec<&str> = listing
         .split_whitespace()
         .filter(|w| w.starts_with("fmi2") && w.chars().all(|c| c.is_ascii_alphanumeric()))
         .collect();
     match FMI2_CS_FUNCTIONS.iter().find(|f| !exported.contains(f)) {
         Some(missing) => Err(format!("the {} binary does not export {missing}", platform.folder())),
-        None => Ok(exported.len()),
+        None => Ok(()),
     }
 }
 
