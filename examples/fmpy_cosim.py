@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Co-simulate the Delphin2 plant FMU and the MPC controller FMU with fmpy's FMU2Slave.
+"""Co-simulate the Delphin2 plant FMU and the MPC controller FMU with fmpy (FMI 2.0's FMU2Slave
+or FMI 3.0's FMU3Slave, whichever version the FMUs are).
 
 The loop follows the step order of docs/model.md §3, the same as `cosim run`, so for equal parameters
 and seed the trajectory is bit-for-bit that of `cosim run` (and `cosim run --via-fmu`):
@@ -10,6 +11,7 @@ and seed the trajectory is bit-for-bit that of `cosim run` (and `cosim run --via
   4. doStep the plant, then the controller
 
     python examples/fmpy_cosim.py --feedback polynomial --sigma 1e-3 --seed 0 --out out/fmpy
+    python examples/fmpy_cosim.py --fmu-dir target/fmu/fmi3 --feedback polynomial --out out/fmpy3
 
 writes trajectory.csv (the columns of `cosim run`) and, with matplotlib installed, trajectory.png.
 """
@@ -18,11 +20,11 @@ import argparse
 import csv
 import math
 import os
-import re
 import shutil
 
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
 
 COLUMNS = ["t", "z", "w", "theta", "q", "z_meas", "theta_meas", "z_ref", "theta_ref",
            "T_vf", "T_vr", "dT_vf", "dT_vr", "qp_iterations"]
@@ -32,48 +34,77 @@ KALMAN_SIGMA_FLOOR = 1e-5
 
 
 def choices(variable):
-    """The names of a choice parameter, from its description ("… one of 0 (a), 1 (b)")."""
-    text = variable.description.rsplit("one of ", 1)[-1]
-    return {m.group(2): int(m.group(1)) for m in re.finditer(r"(\d+) \(([^)]+)\)", text)}
+    """The items of an Enumeration variable, name -> value, from its declared type."""
+    return {item.name: int(item.value) for item in variable.declaredType.items}
+
+
+# The element names of each version for what the loop reads: (real, count).
+TYPES = {"2": ("Real", "Integer"), "3": ("Float64", "Int32")}
 
 
 class Unit:
-    """One FMU instance, with variables read and written by name."""
+    """One FMU instance of either FMI version, with variables read and written by name."""
 
     def __init__(self, path, instance_name, parameters, start_time=0.0):
         self.description = read_model_description(path)
+        self.version = self.description.fmiVersion[0]
         self.directory = extract(path)
         self.variables = {v.name: v for v in self.description.modelVariables}
-        self.fmu = FMU2Slave(guid=self.description.guid,
-                             unzipDirectory=self.directory,
-                             modelIdentifier=self.description.coSimulation.modelIdentifier,
-                             instanceName=instance_name)
+        slave = FMU3Slave if self.version == "3" else FMU2Slave
+        self.fmu = slave(guid=self.description.guid,
+                         unzipDirectory=self.directory,
+                         modelIdentifier=self.description.coSimulation.modelIdentifier,
+                         instanceName=instance_name)
         self.fmu.instantiate()
-        self.fmu.setupExperiment(startTime=start_time)
+        if self.version == "2":
+            self.fmu.setupExperiment(startTime=start_time)
         for name, value in parameters.items():
             self.set(name, value)
-        self.fmu.enterInitializationMode()
+        if self.version == "3":
+            self.fmu.enterInitializationMode(startTime=start_time)
+        else:
+            self.fmu.enterInitializationMode()
         self.fmu.exitInitializationMode()
 
     def refs(self, names):
         return [self.variables[n].valueReference for n in names]
 
-    def names(self, causality, type_=None):
-        """The variables of one causality (and type), in the order of the model description."""
+    def names(self, causality, kind=None):
+        """The variables of one causality (and kind: "real" or "count"), in the order of the model
+        description."""
+        wanted = None if kind is None else TYPES[self.version][0 if kind == "real" else 1]
         return [v.name for v in self.description.modelVariables
-                if v.causality == causality and type_ in (None, v.type)]
+                if v.causality == causality and wanted in (None, v.type)]
 
-    def choices(self, name):
-        return choices(self.variables[name])
+    def get_reals(self, refs):
+        return self.fmu.getFloat64(refs) if self.version == "3" else self.fmu.getReal(refs)
+
+    def set_reals(self, refs, values):
+        if self.version == "3":
+            self.fmu.setFloat64(refs, values)
+        else:
+            self.fmu.setReal(refs, values)
+
+    def get_counts(self, refs):
+        return self.fmu.getInt32(refs) if self.version == "3" else self.fmu.getInteger(refs)
 
     def set(self, name, value):
         v = self.variables[name]
-        if v.type == "Integer" and isinstance(value, str):   # a choice given by name
-            self.fmu.setInteger([v.valueReference], [self.choices(name)[value]])
-        elif v.type == "Integer":
-            self.fmu.setInteger([v.valueReference], [int(value)])
+        if v.type == "Enumeration":                 # by name ("polynomial") or by value
+            value = choices(v)[value] if isinstance(value, str) else int(value)
+            if self.version == "3":
+                self.fmu.setInt64([v.valueReference], [value])
+            else:
+                self.fmu.setInteger([v.valueReference], [value])
+        elif v.type in ("Integer", "Int32"):
+            (self.fmu.setInt32 if self.version == "3" else self.fmu.setInteger)([v.valueReference], [int(value)])
+        elif v.type == "UInt64":
+            self.fmu.setUInt64([v.valueReference], [int(value)])
         else:
-            self.fmu.setReal([v.valueReference], [float(value)])
+            self.set_reals([v.valueReference], [float(value)])
+
+    def do_step(self, t, h):
+        self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
 
     def close(self):
         self.fmu.terminate()
@@ -101,8 +132,8 @@ def cosimulate(plant_fmu, controller_fmu, feedback="polynomial", sigma=0.0, seed
         # Every variable list comes from the model descriptions, in their order.
         plant_outputs, plant_inputs = plant.names("output"), plant.names("input")
         controller_inputs = controller.names("input")
-        controller_outputs = controller.names("output", "Real")
-        controller_counts = controller.names("output", "Integer")
+        controller_outputs = controller.names("output", "real")
+        controller_counts = controller.names("output", "count")
         p_out, p_in = plant.refs(plant_outputs), plant.refs(plant_inputs)
         c_in, c_out = controller.refs(controller_inputs), controller.refs(controller_outputs)
         c_count = controller.refs(controller_counts)
@@ -112,19 +143,19 @@ def cosimulate(plant_fmu, controller_fmu, feedback="polynomial", sigma=0.0, seed
         n = round(duration / dt)
         for k in range(n + 1):
             t = k * dt
-            y = dict(zip(plant_outputs, plant.fmu.getReal(p_out)))
-            controller.fmu.setReal(c_in, [y[wiring[n]] if n in wiring else constants[n] for n in controller_inputs])
-            u = dict(zip(controller_outputs, controller.fmu.getReal(c_out)))
-            u.update(zip(controller_counts, controller.fmu.getInteger(c_count)))
+            y = dict(zip(plant_outputs, plant.get_reals(p_out)))
+            controller.set_reals(c_in, [y[wiring[n]] if n in wiring else constants[n] for n in controller_inputs])
+            u = dict(zip(controller_outputs, controller.get_reals(c_out)))
+            u.update(zip(controller_counts, controller.get_counts(c_count)))
             row = {"t": t, **y, **constants, **u}
             rows.append({c: row[c] for c in COLUMNS})
             if k == n:
                 break
             in_flight.append([u[name] for name in plant_inputs])   # the commands named as the plant's inputs
             applied = in_flight.pop(0) if len(in_flight) > delay_steps else [u_start, u_start]
-            plant.fmu.setReal(p_in, applied)
-            plant.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=dt)
-            controller.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=dt)
+            plant.set_reals(p_in, applied)
+            plant.do_step(t, dt)
+            controller.do_step(t, dt)
         return rows
     finally:
         plant.close()
@@ -149,10 +180,11 @@ def statistics(rows):
 
 def main():
     here = os.path.dirname(os.path.abspath(__file__))
-    fmu_dir = os.path.join(here, "..", "target", "fmu")
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--plant", default=os.path.join(fmu_dir, "Delphin2DepthPitch.fmu"))
-    ap.add_argument("--controller", default=os.path.join(fmu_dir, "MpcDepthPitch.fmu"))
+    ap.add_argument("--fmu-dir", default=os.path.join(here, "..", "target", "fmu"),
+                    help="where the two FMUs are: target/fmu (FMI 2.0) or target/fmu/fmi3 (FMI 3.0)")
+    ap.add_argument("--plant", help="the plant FMU (default: Delphin2DepthPitch.fmu in --fmu-dir)")
+    ap.add_argument("--controller", help="the controller FMU (default: MpcDepthPitch.fmu in --fmu-dir)")
     ap.add_argument("--feedback", default="polynomial",
                     help="a name the controller's `feedback` parameter lists (full-state, difference, polynomial, ...)")
     ap.add_argument("--sigma", type=float, default=0.0)
@@ -161,6 +193,8 @@ def main():
     ap.add_argument("--delay-steps", type=int, default=0)
     ap.add_argument("--out", default="out/fmpy")
     args = ap.parse_args()
+    args.plant = args.plant or os.path.join(args.fmu_dir, "Delphin2DepthPitch.fmu")
+    args.controller = args.controller or os.path.join(args.fmu_dir, "MpcDepthPitch.fmu")
 
     rows = cosimulate(args.plant, args.controller, args.feedback, args.sigma, args.seed,
                       args.duration, delay_steps=args.delay_steps)

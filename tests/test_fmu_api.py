@@ -357,7 +357,7 @@ def test_the_controller_never_commits_a_non_finite_command(fmus, log):
 def test_a_foreign_fmu_state_is_refused(fmus, log):
     plant, ctl = Slave(fmus[0], log, "p").start(), Slave(fmus[1], log, "c").start()
     state = plant.fmu.getFMUstate()
-    expect_error(lambda: ctl.fmu.setFMUstate(state), log, "FMUstate was not made by this FMU")
+    expect_error(lambda: ctl.fmu.setFMUstate(state), log, "FMU state was not made by this FMU")
     plant.fmu.freeFMUstate(state)
     plant.close()
     ctl.close()

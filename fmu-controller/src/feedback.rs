@@ -3,10 +3,10 @@
 //! difference derivatives, the paper's least-squares polynomial filter ([`crate::polynomial`],
 //! eq. 37), or a steady-state Kalman filter ([`crate::kalman`]).
 
-use fmi2_export::Choice;
+use fmu_export::Choice;
 use serde::{Deserialize, Serialize};
 
-/// The feedback modes. In the FMU they are the Integer parameter `feedback`, 0–4.
+/// The feedback modes. In the FMU they are the Enumeration parameter `feedback`, 0–4.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum Feedback {
@@ -31,8 +31,9 @@ impl Feedback {
     }
 }
 
-impl fmi2_export::Choice for Feedback {
+impl fmu_export::Choice for Feedback {
     const WHAT: &'static str = "feedback mode";
+    const TYPE_NAME: &'static str = "FeedbackMode";
     const ALL: &'static [Self] =
         &[Feedback::FullState, Feedback::Difference, Feedback::Polynomial, Feedback::Kalman, Feedback::PolyKalman];
 
@@ -43,6 +44,16 @@ impl fmi2_export::Choice for Feedback {
             Feedback::Polynomial => "polynomial",
             Feedback::Kalman => "kalman",
             Feedback::PolyKalman => "poly-kalman",
+        }
+    }
+
+    fn describe(self) -> &'static str {
+        match self {
+            Feedback::FullState => "The true depth, heave velocity, pitch and pitch rate",
+            Feedback::Difference => "Measured depth and pitch; rates by two-sample differences",
+            Feedback::Polynomial => "The paper's least-squares polynomial filter on the measured depth and pitch",
+            Feedback::Kalman => "A steady-state Kalman filter on the augmented model",
+            Feedback::PolyKalman => "The Kalman filter fed the polynomial filter's depth and pitch",
         }
     }
 }

@@ -11,8 +11,8 @@
 //! from an earlier sample's inputs. Between grid points the outputs hold. A step that would jump
 //! over a grid point is refused, because the sample there would be lost.
 
-use fmi2_export::units::*;
-use fmi2_export::{
+use fmu_export::units::*;
+use fmu_export::{
     choice_parameter, count_output, count_parameter, flag_output, real_input, real_output, real_parameter, Model,
     ModelInfo, Variable,
 };
@@ -84,7 +84,7 @@ static VARIABLES: &[Variable<ControllerFmu>] = &[
     count_parameter!(Np: usize, "Prediction horizon [samples]"),
     count_parameter!(Nc: usize, "Control horizon [samples], at most Np"),
     count_parameter!(constrained_moves: usize, "Number of leading moves of the control horizon the thrust constraints apply to (0: unconstrained, 1: as the vehicle code)"),
-    choice_parameter!(feedback: Feedback, "How the augmented state is built (the true state, difference derivatives, the paper's polynomial filter of eq. 37, a steady-state Kalman filter, or that filter on the polynomial filter's values): one of 0 (full-state), 1 (difference), 2 (polynomial), 3 (kalman), 4 (poly-kalman)"),
+    choice_parameter!(feedback: Feedback, "How the augmented state is built (the true state, difference derivatives, the paper's polynomial filter of eq. 37, a steady-state Kalman filter, or that filter on the polynomial filter's values)"),
     real_parameter!(r_w, DIMENSIONLESS, "Weight on the thrust changes in the MPC cost"),
     real_parameter!(dt, TIME, "Controller sample period"),
     real_parameter!(du_min, FORCE, "Lower limit of the thrust change per sample and thruster"),
@@ -122,7 +122,7 @@ static VARIABLES: &[Variable<ControllerFmu>] = &[
     count_output!(qp_iterations, "Hildreth dual sweeps at this sample (0: the unconstrained optimum was feasible)"),
     count_output!(active_constraints, "Constraints with a positive multiplier at this sample"),
     count_parameter!(delay_compensation: usize, "Known command delay in samples to compensate by predicting the state over the commands in flight (0: off)"),
-    choice_parameter!(qp_solver: QpSolver, "QP solver for the thrust limits (Hildreth's, the paper's, stops at qp_tol; or the exact dual active set of Goldfarb and Idnani, warm-started from the last sample's active set): one of 0 (hildreth), 1 (active-set)"),
+    choice_parameter!(qp_solver: QpSolver, "QP solver for the thrust limits"),
     flag_output!(qp_converged, "1 when the QP met its stopping rule at this sample, 0 when it stopped at its iteration limit (the command is then the best iterate, clipped onto the limits)"),
 ];
 
@@ -256,7 +256,9 @@ const DOCUMENTATION: &str = r#"<h2>Model</h2>
 <p>What a master gets: a Gauss–Seidel master (read the plant, set the controller's inputs, read its outputs, step both) flies each command in the sample it was computed for. A Jacobi master (step every FMU, then read all outputs and set all inputs; libcosim's fixed-step algorithm) reads the controller before its inputs of the new sample are set, so it flies the held command of the previous sample: the loop has exactly one sample of command delay, and never flies a command computed from stale inputs.</p>"#;
 
 #[cfg(feature = "fmi-export")]
-fmi2_export::export_fmi2!(ControllerFmu);
+fmu_export::export_fmi2!(ControllerFmu);
+#[cfg(feature = "fmi-export")]
+fmu_export::export_fmi3!(ControllerFmu);
 
 #[cfg(test)]
 mod tests {
@@ -264,16 +266,24 @@ mod tests {
 
     #[test]
     fn outputs_depend_on_every_input_and_variables_are_dense() {
-        let xml = fmi2_export::description::model_description_xml::<ControllerFmu>();
+        let xml = fmu_export::fmi2::description::model_description_xml::<ControllerFmu>();
         // Inputs are variables 29..=34 (1-based); every output lists them.
         assert_eq!(xml.matches("dependencies=\"29 30 31 32 33 34\"").count(), 7, "{xml}");
         assert_eq!(VARIABLES.iter().find(|v| v.name == "qp_converged").unwrap().value_reference(), 42);
-        assert!(xml.contains("name=\"feedback\""));
-        // The choice lists in the descriptions are the enums' own (hosts read names from them).
-        use fmi2_export::Choice;
-        let description = |name: &str| VARIABLES.iter().find(|v| v.name == name).unwrap().description;
-        assert!(description("feedback").ends_with(&format!("one of {}", Feedback::indices())));
-        assert!(description("qp_solver").ends_with(&format!("one of {}", QpSolver::indices())));
+        // The choices are Enumerations whose items are the enums' own names, in index order.
+        use fmu_export::Choice;
+        for (variable, type_name, names) in [
+            ("feedback", Feedback::TYPE_NAME, Feedback::ALL.iter().map(|c| c.name()).collect::<Vec<_>>()),
+            ("qp_solver", QpSolver::TYPE_NAME, QpSolver::ALL.iter().map(|c| c.name()).collect()),
+        ] {
+            assert!(xml.contains(&format!("<Enumeration declaredType=\"{type_name}\"")), "{variable}");
+            for (i, name) in names.iter().enumerate() {
+                assert!(xml.contains(&format!("<Item name=\"{name}\" value=\"{i}\"")), "{variable}: {name}");
+            }
+        }
+        let fmi3 = fmu_export::fmi3::description::model_description_xml::<ControllerFmu>();
+        assert!(fmi3.contains("<Enumeration name=\"feedback\" valueReference=\"3\""), "{fmi3}");
+        assert!(fmi3.contains("<Boolean name=\"qp_converged\" valueReference=\"42\""), "{fmi3}");
     }
 
     #[test]

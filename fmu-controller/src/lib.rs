@@ -26,7 +26,7 @@ pub mod qp;
 
 pub use controller::Controller;
 pub use feedback::Feedback;
-pub use fmi2_export::Choice;
+pub use fmu_export::Choice;
 pub use params::*;
 pub use qp::QpSolver;
 

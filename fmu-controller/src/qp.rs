@@ -11,7 +11,7 @@
 //! Everything that depends only on E and M is built once by [`Hildreth::new`]; a solve
 //! allocates nothing.
 
-use fmi2_export::Choice;
+use fmu_export::Choice;
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
@@ -54,14 +54,22 @@ pub enum QpSolver {
     ActiveSet = 1,
 }
 
-impl fmi2_export::Choice for QpSolver {
+impl fmu_export::Choice for QpSolver {
     const WHAT: &'static str = "QP solver";
+    const TYPE_NAME: &'static str = "QpSolver";
     const ALL: &'static [Self] = &[QpSolver::Hildreth, QpSolver::ActiveSet];
 
     fn name(self) -> &'static str {
         match self {
             QpSolver::Hildreth => "hildreth",
             QpSolver::ActiveSet => "active-set",
+        }
+    }
+
+    fn describe(self) -> &'static str {
+        match self {
+            QpSolver::Hildreth => "Hildreth's dual coordinate descent, the paper's; stops at qp_tol or qp_max_iter",
+            QpSolver::ActiveSet => "The exact dual active-set method of Goldfarb and Idnani, warm-started from the last sample's active set",
         }
     }
 }

@@ -1,20 +1,24 @@
-//! The master side of FMI: load any FMI 2.0 co-simulation FMU with the `fmi` crate,
-//! instantiate it, and read and write its variables by name. This is the one place FMUs are
+//! The master side of FMI: load any FMI 2.0 or FMI 3.0 co-simulation FMU with the `fmi`
+//! crate, instantiate it, and read and write its variables by name. This is the one place FMUs are
 //! imported; `cosim --via-fmu` and the Zenoh nodes both use it.
 //!
 //! Nothing here knows a particular model. [`Binding`] connects an FMU to the Rust structs of a
-//! model crate through that model's own declaration table (`fmi2_export::Model::variables`),
+//! model crate through that model's own declaration table (`fmu_export::Model::variables`),
 //! so a host never repeats the variables' names.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, OnceLock};
 
+use std::ffi::{CStr, CString};
+
 use fmi::fmi2::import::Fmi2Import;
 use fmi::fmi2::instance::{CoSimulation, Common, InstanceCS};
 use fmi::fmi2::schema::ScalarVariableElement;
-use fmi::traits::{FmiImport, FmiInstance};
-use fmi2_export::{Access, Model};
+use fmi::fmi3;
+use fmi::fmi3::import::Fmi3Import;
+use fmi::traits::{FmiImport, FmiInstance, FmiStatus};
+use fmu_export::{Access, Model};
 use serde::Serialize;
 
 /// Collects what FMUs say through the logger callback (the `fmi` crate forwards it to the
@@ -58,10 +62,16 @@ fn last_message(instance: &str) -> Option<String> {
     messages().lock().ok().and_then(|mut m| m.remove(instance))
 }
 
+/// What a variable holds, in either version: FMI 2.0 Real / FMI 3.0 Float64, FMI 2.0 Integer
+/// / FMI 3.0 Int32, Enumeration (FMI 2.0 sets it as an Integer, FMI 3.0 as an Int64), FMI 3.0
+/// UInt64 and Boolean.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kind {
     Real,
     Integer,
+    Enumeration,
+    UInt64,
+    Boolean,
 }
 
 /// A value to set on an FMU variable.
@@ -69,15 +79,47 @@ pub enum Kind {
 pub enum Value {
     Real(f64),
     Integer(i64),
+    UInt64(u64),
+}
+
+/// The FMI version of an FMU.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FmiVersion {
+    V2,
+    V3,
+}
+
+/// The importer of one version: the `fmi` crate's, and for FMI 3.0 the library's C binding
+/// loaded through it (the crate's FMI 3.0 instance has no FMU-state calls and its logger
+/// cannot tell instances apart, so instances are made with the binding itself).
+// One per library: the size of a variant costs nothing.
+#[allow(clippy::large_enum_variant)]
+enum Import {
+    V2(Fmi2Import),
+    /// `_unpacked` owns the unpacked archive the binding's library was loaded from.
+    V3 {
+        _unpacked: Box<Fmi3Import>,
+        binding: fmi3::binding::Fmi3Binding,
+        token: CString,
+        resources: CString,
+    },
 }
 
 /// An unpacked FMU, shareable between threads; instantiate it as often as needed.
 pub struct FmuLibrary {
     path: PathBuf,
-    import: Fmi2Import,
-    variables: HashMap<String, (u32, Kind)>,
+    import: Import,
+    model_name: String,
+    model_identifier: String,
+    /// (value reference, kind, causality) by name.
+    variables: HashMap<String, (u32, Kind, String)>,
     feedthrough: bool,
 }
+
+// SAFETY: the FMI 3.0 binding is a table of function pointers into a loaded library; the
+// instances made through it are not shared (each `FmuInstance` is used by one thread at a time).
+unsafe impl Send for FmuLibrary {}
+unsafe impl Sync for FmuLibrary {}
 
 /// The modelDescription.xml of an FMU archive.
 fn model_description_text(path: &Path) -> Result<String, String> {
@@ -89,37 +131,58 @@ fn model_description_text(path: &Path) -> Result<String, String> {
     Ok(text)
 }
 
-/// Whether an `<Unknown>` of `<ModelStructure><Outputs>` lists dependencies or has no
-/// `dependencies` attribute at all (which means every input).
+/// The version from the root element's `fmiVersion`.
+fn fmi_version(xml: &str) -> Result<FmiVersion, String> {
+    let value = attribute(xml.split("<fmiModelDescription").nth(1).unwrap_or(""), "fmiVersion");
+    match value.as_deref() {
+        Some(v) if v.starts_with("2.") => Ok(FmiVersion::V2),
+        Some(v) if v.starts_with("3.") => Ok(FmiVersion::V3),
+        other => Err(format!("fmiVersion {other:?} is neither 2.0 nor 3.x")),
+    }
+}
+
+/// The value of attribute `name` in the first tag of `tag_text` (quoted either way).
+fn attribute(tag_text: &str, name: &str) -> Option<String> {
+    let tag = &tag_text[..tag_text.find('>').unwrap_or(tag_text.len())];
+    let at =
+        tag.match_indices(&format!("{name}=")).find(|(i, _)| *i == 0 || tag[..*i].ends_with(char::is_whitespace))?.0;
+    let quoted = &tag[at + name.len() + 1..];
+    let quote = quoted.chars().next()?;
+    let close = quoted[1..].find(quote)?;
+    Some(quoted[1..1 + close].to_string())
+}
+
+/// Whether an output of `<ModelStructure>` lists dependencies or has no `dependencies`
+/// attribute at all (which means every input): FMI 2.0's `<Outputs><Unknown …/>`, FMI 3.0's
+/// `<Output …/>`.
 fn outputs_depend_on_inputs(xml: &str) -> bool {
-    let Some(start) = xml.find("<Outputs>") else { return false };
-    let end = xml[start..].find("</Outputs>").map_or(xml.len(), |e| start + e);
-    xml[start..end].split("<Unknown").skip(1).any(|tag| {
-        let tag = &tag[..tag.find('>').unwrap_or(tag.len())];
-        match tag.find("dependencies=") {
-            None => true,
-            Some(i) => {
-                let quoted = &tag[i + "dependencies=".len()..];
-                let close = quoted[1..].find(&quoted[..1]).unwrap_or(0);
-                !quoted[1..1 + close].trim().is_empty()
-            }
-        }
+    let (start, end, tag) = match xml.find("<Outputs>") {
+        Some(start) => (start, xml[start..].find("</Outputs>").map_or(xml.len(), |e| start + e), "<Unknown"),
+        None => match xml.find("<ModelStructure") {
+            Some(start) => (start, xml[start..].find("</ModelStructure>").map_or(xml.len(), |e| start + e), "<Output "),
+            None => return false,
+        },
+    };
+    xml[start..end].split(tag).skip(1).any(|rest| match attribute(rest, "dependencies") {
+        None => true,
+        Some(deps) => !deps.trim().is_empty(),
     })
 }
 
-/// The `binaries/` folder the `fmi` importer loads this host's library from.
-const HOST_PLATFORM: &str = if cfg!(windows) {
-    "win64"
-} else if cfg!(target_os = "macos") {
-    "darwin64"
-} else {
-    "linux64"
-};
+/// The `binaries/` folder this host loads libraries from, in each version's naming.
+fn host_platform(version: FmiVersion) -> &'static str {
+    match version {
+        FmiVersion::V2 if cfg!(windows) => "win64",
+        FmiVersion::V2 if cfg!(target_os = "macos") => "darwin64",
+        FmiVersion::V2 => "linux64",
+        FmiVersion::V3 => fmi3::platform_folder(std::env::consts::OS, std::env::consts::ARCH).unwrap_or("x86_64-linux"),
+    }
+}
 
 /// The FMU at `path` as an archive without the other platforms' binaries, their compressed
 /// bytes copied as they are: the importer unpacks every entry, and the Windows DLLs are most
 /// of an FMU's bytes, unpacked for every sweep and never loaded on Linux (and the reverse).
-fn archive_for_this_host(path: &Path) -> Result<Vec<u8>, String> {
+fn archive_for_this_host(path: &Path, platform: &str) -> Result<Vec<u8>, String> {
     let io = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
     let file = std::fs::File::open(path).map_err(|e| io(&e))?;
     let mut zip = zip::ZipArchive::new(file).map_err(|e| io(&e))?;
@@ -128,7 +191,7 @@ fn archive_for_this_host(path: &Path) -> Result<Vec<u8>, String> {
         let entry = zip.by_index_raw(i).map_err(|e| io(&e))?;
         let name = entry.name();
         let other_platform =
-            name.strip_prefix("binaries/").is_some_and(|rest| !rest.starts_with(&format!("{HOST_PLATFORM}/")));
+            name.strip_prefix("binaries/").is_some_and(|rest| !rest.starts_with(&format!("{platform}/")));
         if !other_platform {
             out.raw_copy_file(entry).map_err(|e| io(&e))?;
         }
@@ -136,64 +199,120 @@ fn archive_for_this_host(path: &Path) -> Result<Vec<u8>, String> {
     Ok(out.finish().map_err(|e| io(&e))?.into_inner())
 }
 
+/// FMI 3.0 Enumeration variables, read from the XML: `fmi-schema` 0.8 has no such element and
+/// leaves them out of its model variables.
+fn fmi3_enumerations(xml: &str) -> Vec<(String, u32, String)> {
+    xml.split("<Enumeration ")
+        .skip(1)
+        .filter_map(|tag| {
+            let name = attribute(tag, "name")?;
+            let vr = attribute(tag, "valueReference")?.parse().ok()?;
+            Some((name, vr, attribute(tag, "causality").unwrap_or_else(|| "local".into())))
+        })
+        .collect()
+}
+
 impl FmuLibrary {
+    /// Loads an FMI 2.0 or FMI 3.0 co-simulation FMU (the version from its model description).
     pub fn load(path: &Path) -> Result<Arc<Self>, String> {
         install_logger();
-        let archive = archive_for_this_host(path)?;
-        let import: Fmi2Import = fmi::import::new(std::io::Cursor::new(archive))
-            .map_err(|e| format!("cannot load FMU {}: {e}", path.display()))?;
-        let md = import.model_description();
-        if md.co_simulation.is_none() {
-            return Err(format!("{} is not a co-simulation FMU", path.display()));
-        }
-        let variables = md
-            .model_variables
-            .variables
-            .iter()
-            .filter_map(|v| {
-                let kind = match v.elem {
-                    ScalarVariableElement::Real(_) => Kind::Real,
-                    ScalarVariableElement::Integer(_) => Kind::Integer,
-                    _ => return None,
-                };
-                Some((v.name.clone(), (v.value_reference, kind)))
-            })
-            .collect();
+        let xml = model_description_text(path)?;
+        let version = fmi_version(&xml).map_err(|e| format!("{}: {e}", path.display()))?;
+        let archive = archive_for_this_host(path, host_platform(version))?;
+        let cannot = |e: &dyn std::fmt::Display| format!("cannot load FMU {}: {e}", path.display());
+        let mut variables = HashMap::new();
+        let (import, model_name, model_identifier) = match version {
+            FmiVersion::V2 => {
+                let import: Fmi2Import = fmi::import::new(std::io::Cursor::new(archive)).map_err(|e| cannot(&e))?;
+                let md = import.model_description();
+                let cs = md
+                    .co_simulation
+                    .as_ref()
+                    .ok_or_else(|| format!("{} is not a co-simulation FMU", path.display()))?;
+                for v in &md.model_variables.variables {
+                    let kind = match v.elem {
+                        ScalarVariableElement::Real(_) => Kind::Real,
+                        ScalarVariableElement::Integer(_) => Kind::Integer,
+                        ScalarVariableElement::Enumeration => Kind::Enumeration,
+                        _ => continue,
+                    };
+                    variables.insert(v.name.clone(), (v.value_reference, kind, v.causality.to_string()));
+                }
+                let (name, id) = (md.model_name.clone(), cs.model_identifier.clone());
+                (Import::V2(import), name, id)
+            }
+            FmiVersion::V3 => {
+                let import: Fmi3Import = fmi::import::new(std::io::Cursor::new(archive)).map_err(|e| cannot(&e))?;
+                let md = import.model_description();
+                let cs = md
+                    .co_simulation
+                    .as_ref()
+                    .ok_or_else(|| format!("{} is not a co-simulation FMU", path.display()))?;
+                use fmi::fmi3::schema::Variable as V;
+                for v in &md.model_variables.variables {
+                    let (name, vr, causality, kind) = match v {
+                        V::Float64(f) => (&f.name, f.value_reference, f.causality, Kind::Real),
+                        V::Int32(i) => (&i.name, i.value_reference, i.causality, Kind::Integer),
+                        V::UInt64(u) => (&u.name, u.value_reference, u.causality, Kind::UInt64),
+                        V::Boolean(b) => (&b.name, b.value_reference, b.causality, Kind::Boolean),
+                        _ => continue,
+                    };
+                    let causality = causality.map_or("local".to_string(), |c| format!("{c:?}").to_lowercase());
+                    variables.insert(name.clone(), (vr, kind, causality));
+                }
+                for (name, vr, causality) in fmi3_enumerations(&xml) {
+                    variables.insert(name, (vr, Kind::Enumeration, causality));
+                }
+                let binding = import.binding(&cs.model_identifier).map_err(|e| cannot(&e))?;
+                let token = CString::new(md.instantiation_token.as_str()).map_err(|e| cannot(&e))?;
+                // The standard's resourcePath ends with a separator.
+                let mut resources = import.canonical_resource_path_string();
+                resources.push(std::path::MAIN_SEPARATOR);
+                let resources = CString::new(resources).map_err(|e| cannot(&e))?;
+                let (name, id) = (md.model_name.clone(), cs.model_identifier.clone());
+                (Import::V3 { _unpacked: Box::new(import), binding, token, resources }, name, id)
+            }
+        };
         // `fmi-schema` reads an absent and an empty `dependencies` alike, so the attribute is
         // looked up in the XML itself.
-        let xml = model_description_text(path)?;
         let feedthrough = outputs_depend_on_inputs(&xml);
-        Ok(Arc::new(Self { path: path.to_path_buf(), import, variables, feedthrough }))
+        Ok(Arc::new(Self { path: path.to_path_buf(), import, model_name, model_identifier, variables, feedthrough }))
+    }
+
+    pub fn version(&self) -> FmiVersion {
+        match self.import {
+            Import::V2(_) => FmiVersion::V2,
+            Import::V3 { .. } => FmiVersion::V3,
+        }
     }
 
     pub fn model_name(&self) -> &str {
-        &self.import.model_description().model_name
+        &self.model_name
     }
 
     /// The co-simulation model identifier (the name of its shared library).
     pub fn model_identifier(&self) -> &str {
-        self.import.model_description().co_simulation.as_ref().map_or("", |cs| cs.model_identifier.as_str())
+        &self.model_identifier
     }
 
     pub fn variable(&self, name: &str) -> Result<(u32, Kind), String> {
-        self.variables.get(name).copied().ok_or_else(|| format!("{} has no variable `{name}`", self.path.display()))
+        self.variables
+            .get(name)
+            .map(|(vr, kind, _)| (*vr, *kind))
+            .ok_or_else(|| format!("{} has no variable `{name}`", self.path.display()))
     }
 
     /// Names of the variables with the given causality ("input", "output", "parameter").
     pub fn names_with_causality(&self, causality: &str) -> Vec<String> {
-        self.import
-            .model_description()
-            .model_variables
-            .variables
-            .iter()
-            .filter(|v| v.causality.to_string() == causality)
-            .map(|v| v.name.clone())
-            .collect()
+        let mut named: Vec<(u32, &String)> =
+            self.variables.iter().filter(|(_, (_, _, c))| c == causality).map(|(n, (vr, _, _))| (*vr, n)).collect();
+        named.sort();
+        named.into_iter().map(|(_, n)| n.clone()).collect()
     }
 
     /// Whether any output depends on an input at the same communication point, from
-    /// ModelStructure/Outputs. An output without a `dependencies` attribute depends on every
-    /// input (FMI 2.0 §2.2.8); `dependencies=""` means none.
+    /// ModelStructure. An output without a `dependencies` attribute depends on every input
+    /// (FMI 2.0 §2.2.8, FMI 3.0 §2.4.8); `dependencies=""` means none.
     pub fn has_feedthrough(&self) -> bool {
         self.feedthrough
     }
@@ -205,27 +324,124 @@ impl FmuLibrary {
         parameters: &[(String, Value)],
         start_time: f64,
     ) -> Result<FmuInstance, String> {
-        let instance = self
-            .import
-            .instantiate_cs(instance_name, false, false)
-            .map_err(|e| format!("{instance_name}: fmi2Instantiate failed: {e}"))?;
+        let instance = match &self.import {
+            Import::V2(import) => Instance::V2(
+                import
+                    .instantiate_cs(instance_name, false, false)
+                    .map_err(|e| format!("{instance_name}: fmi2Instantiate failed: {e}"))?,
+            ),
+            Import::V3 { binding, token, resources, .. } => {
+                let name = Box::new(CString::new(instance_name).map_err(|e| format!("{instance_name}: {e}"))?);
+                // SAFETY: the arguments are valid C strings that outlive the call; the
+                // environment is the instance's name, boxed and kept alive with the instance.
+                let ptr = unsafe {
+                    binding.fmi3InstantiateCoSimulation(
+                        name.as_ptr(),
+                        token.as_ptr(),
+                        resources.as_ptr(),
+                        false,
+                        false,
+                        false,
+                        false,
+                        std::ptr::null(),
+                        0,
+                        &*name as *const CString as *mut std::ffi::c_void,
+                        Some(log_fmi3),
+                        None,
+                    )
+                };
+                if ptr.is_null() {
+                    let why = last_message(instance_name).unwrap_or_default();
+                    return Err(format!("{instance_name}: fmi3InstantiateCoSimulation failed: {why}"));
+                }
+                Instance::V3 { ptr, _name: name }
+            }
+        };
         let mut fmu = FmuInstance { library: Arc::clone(self), instance, name: instance_name.to_string() };
         for (name, value) in parameters {
             fmu.set(name, *value)?;
         }
-        let enter = FmiInstance::enter_initialization_mode(&mut fmu.instance, None, start_time, None);
-        fmu.check(enter, "fmi2EnterInitializationMode")?;
-        let exit = FmiInstance::exit_initialization_mode(&mut fmu.instance);
-        fmu.check(exit, "fmi2ExitInitializationMode")?;
+        match fmu.instance {
+            Instance::V2(_) => {
+                let enter = FmiInstance::enter_initialization_mode(fmu.instance_v2()?, None, start_time, None);
+                fmu.check(enter, "fmi2EnterInitializationMode")?;
+                let exit = FmiInstance::exit_initialization_mode(fmu.instance_v2()?);
+                fmu.check(exit, "fmi2ExitInitializationMode")?;
+            }
+            Instance::V3 { .. } => {
+                let b = fmu.binding3();
+                let ptr = fmu.ptr3();
+                let enter = unsafe { b.fmi3EnterInitializationMode(ptr, false, 0.0, start_time, false, 0.0) };
+                fmu.check3(enter, "fmi3EnterInitializationMode")?;
+                let exit = unsafe { b.fmi3ExitInitializationMode(ptr) };
+                fmu.check3(exit, "fmi3ExitInitializationMode")?;
+            }
+        }
         Ok(fmu)
     }
+}
+
+/// The FMI 3.0 logger: the environment is the instance's name, so a message is kept for that
+/// instance's next error, as the FMI 2.0 path keeps them.
+unsafe extern "C" fn log_fmi3(
+    environment: *mut std::ffi::c_void,
+    status: fmi3::binding::fmi3Status,
+    category: fmi3::binding::fmi3String,
+    message: fmi3::binding::fmi3String,
+) {
+    let _ = std::panic::catch_unwind(|| {
+        if environment.is_null() || message.is_null() {
+            return;
+        }
+        // SAFETY: the environment is the CString `start` boxed for this instance; the strings
+        // are C strings for the duration of the call.
+        let name = unsafe { &*(environment as *const CString) }.to_string_lossy().into_owned();
+        let text = unsafe { CStr::from_ptr(message) }.to_string_lossy().into_owned();
+        let category = if category.is_null() {
+            String::new()
+        } else {
+            unsafe { CStr::from_ptr(category) }.to_string_lossy().into_owned()
+        };
+        if status >= fmi3::binding::fmi3Status_fmi3Warning {
+            if std::env::var_os("COSIM_FMU_LOG").is_some() {
+                eprintln!("[{name}] {category}: {text}");
+            }
+            if let Ok(mut m) = messages().lock() {
+                m.insert(name, text);
+            }
+        }
+    });
+}
+
+// One per instance, never in a collection: the size of a variant costs nothing.
+#[allow(clippy::large_enum_variant)]
+enum Instance {
+    V2(InstanceCS),
+    /// `_name` is the logger's environment, alive as long as the instance.
+    V3 {
+        ptr: fmi3::binding::fmi3Instance,
+        _name: Box<CString>,
+    },
 }
 
 /// One running FMU instance.
 pub struct FmuInstance {
     library: Arc<FmuLibrary>,
-    instance: InstanceCS,
+    instance: Instance,
     name: String,
+}
+
+// SAFETY: an instance is used by one thread at a time (`&mut self` for every call); FMI allows
+// an instance to be called from another thread than the one that made it, one call at a time.
+unsafe impl Send for FmuInstance {}
+
+impl Drop for FmuInstance {
+    fn drop(&mut self) {
+        if let Instance::V3 { ptr, .. } = self.instance {
+            // SAFETY: the instance was made by this binding and is freed once, here.
+            unsafe { self.binding3().fmi3FreeInstance(ptr) };
+        }
+    }
 }
 
 impl FmuInstance {
@@ -234,6 +450,32 @@ impl FmuInstance {
             Some(m) => format!("{}: {function} returned {e}: {m}", self.name),
             None => format!("{}: {function} returned {e}", self.name),
         })
+    }
+
+    fn check3(&self, status: fmi3::binding::fmi3Status, function: &str) -> Result<(), String> {
+        let r = fmi::fmi3::Fmi3Status::from(status).ok();
+        self.check(r, function).map(|_| ())
+    }
+
+    fn instance_v2(&mut self) -> Result<&mut InstanceCS, String> {
+        match &mut self.instance {
+            Instance::V2(i) => Ok(i),
+            Instance::V3 { .. } => Err("not an FMI 2.0 instance".into()),
+        }
+    }
+
+    fn binding3(&self) -> &fmi3::binding::Fmi3Binding {
+        match &self.library.import {
+            Import::V3 { binding, .. } => binding,
+            Import::V2(_) => unreachable!("an FMI 3.0 instance comes from an FMI 3.0 library"),
+        }
+    }
+
+    fn ptr3(&self) -> fmi3::binding::fmi3Instance {
+        match self.instance {
+            Instance::V3 { ptr, .. } => ptr,
+            Instance::V2(_) => std::ptr::null_mut(),
+        }
     }
 
     pub fn library(&self) -> &Arc<FmuLibrary> {
@@ -251,42 +493,119 @@ impl FmuInstance {
 
     pub fn set(&mut self, name: &str, value: Value) -> Result<(), String> {
         let (vr, kind) = self.library.variable(name)?;
+        let as_i32 = |v: i64| i32::try_from(v).map_err(|_| format!("`{name}` = {v} does not fit an FMI 2.0 Integer"));
+        let v3 = matches!(self.instance, Instance::V3 { .. });
         match (kind, value) {
-            (Kind::Real, Value::Real(v)) => {
-                let r = self.instance.set_real(&[vr], &[v]);
-                self.check(r, "fmi2SetReal").map(|_| ())
-            }
-            (Kind::Integer, Value::Integer(v)) => {
-                let v = i32::try_from(v).map_err(|_| format!("`{name}` = {v} does not fit an FMI Integer"))?;
-                let r = self.instance.set_integer(&[vr], &[v]);
+            (Kind::Real, Value::Real(v)) => self.set_reals(&[vr], &[v]),
+            (Kind::Real, Value::Integer(v)) => self.set_reals(&[vr], &[v as f64]),
+            (Kind::Integer | Kind::Enumeration, Value::Integer(v)) if !v3 => {
+                let r = self.instance_v2()?.set_integer(&[vr], &[as_i32(v)?]);
                 self.check(r, "fmi2SetInteger").map(|_| ())
             }
-            (Kind::Real, Value::Integer(v)) => {
-                let r = self.instance.set_real(&[vr], &[v as f64]);
-                self.check(r, "fmi2SetReal").map(|_| ())
+            (Kind::Integer, Value::Integer(v)) => {
+                let v = i32::try_from(v).map_err(|_| format!("`{name}` = {v} does not fit an Int32"))?;
+                let status = unsafe { self.binding3().fmi3SetInt32(self.ptr3(), &vr, 1, &v, 1) };
+                self.check3(status, "fmi3SetInt32")
             }
-            (Kind::Integer, Value::Real(v)) => Err(format!("`{name}` is an Integer, got {v}")),
+            (Kind::Enumeration, Value::Integer(v)) => {
+                let status = unsafe { self.binding3().fmi3SetInt64(self.ptr3(), &vr, 1, &v, 1) };
+                self.check3(status, "fmi3SetInt64")
+            }
+            (Kind::UInt64, Value::Integer(v)) => {
+                let v = u64::try_from(v).map_err(|_| format!("`{name}` = {v} must be >= 0"))?;
+                self.set(name, Value::UInt64(v))
+            }
+            (Kind::UInt64, Value::UInt64(v)) => {
+                let status = unsafe { self.binding3().fmi3SetUInt64(self.ptr3(), &vr, 1, &v, 1) };
+                self.check3(status, "fmi3SetUInt64")
+            }
+            (Kind::Integer, Value::UInt64(v)) => {
+                self.set(name, Value::Integer(i64::try_from(v).map_err(|_| format!("`{name}` = {v} is too large"))?))
+            }
+            (k, v) => Err(format!("`{name}` is {k:?} and cannot take {v:?}")),
         }
     }
 
     pub fn set_reals(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), String> {
-        let r = self.instance.set_real(vrs, values);
-        self.check(r, "fmi2SetReal").map(|_| ())
+        match self.instance {
+            Instance::V2(ref mut i) => {
+                let r = i.set_real(vrs, values);
+                self.check(r, "fmi2SetReal").map(|_| ())
+            }
+            Instance::V3 { ptr, .. } => {
+                let status = unsafe {
+                    self.binding3().fmi3SetFloat64(ptr, vrs.as_ptr(), vrs.len(), values.as_ptr(), values.len())
+                };
+                self.check3(status, "fmi3SetFloat64")
+            }
+        }
     }
 
     pub fn get_reals(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), String> {
-        let r = self.instance.get_real(vrs, values);
-        self.check(r, "fmi2GetReal").map(|_| ())
+        match self.instance {
+            Instance::V2(ref mut i) => {
+                let r = i.get_real(vrs, values);
+                self.check(r, "fmi2GetReal").map(|_| ())
+            }
+            Instance::V3 { ptr, .. } => {
+                let status = unsafe {
+                    self.binding3().fmi3GetFloat64(ptr, vrs.as_ptr(), vrs.len(), values.as_mut_ptr(), values.len())
+                };
+                self.check3(status, "fmi3GetFloat64")
+            }
+        }
     }
 
+    /// FMI 2.0 Integers (also its Enumerations and flags), FMI 3.0 Int32s.
     pub fn get_integers(&mut self, vrs: &[u32], values: &mut [i32]) -> Result<(), String> {
-        let r = self.instance.get_integer(vrs, values);
-        self.check(r, "fmi2GetInteger").map(|_| ())
+        match self.instance {
+            Instance::V2(ref mut i) => {
+                let r = i.get_integer(vrs, values);
+                self.check(r, "fmi2GetInteger").map(|_| ())
+            }
+            Instance::V3 { ptr, .. } => {
+                let status = unsafe {
+                    self.binding3().fmi3GetInt32(ptr, vrs.as_ptr(), vrs.len(), values.as_mut_ptr(), values.len())
+                };
+                self.check3(status, "fmi3GetInt32")
+            }
+        }
+    }
+
+    /// FMI 3.0 Booleans (FMI 2.0 FMUs declare their flags as Integers).
+    pub fn get_booleans(&mut self, vrs: &[u32], values: &mut [bool]) -> Result<(), String> {
+        match self.instance {
+            Instance::V2(_) => Err("FMI 2.0 flags are Integers: read them with get_integers".into()),
+            Instance::V3 { ptr, .. } => {
+                let status = unsafe {
+                    self.binding3().fmi3GetBoolean(ptr, vrs.as_ptr(), vrs.len(), values.as_mut_ptr(), values.len())
+                };
+                self.check3(status, "fmi3GetBoolean")
+            }
+        }
     }
 
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), String> {
-        let r = self.instance.do_step(t, h, true);
-        self.check(r, "fmi2DoStep").map(|_| ())
+        match self.instance {
+            Instance::V2(ref mut i) => {
+                let r = i.do_step(t, h, true);
+                self.check(r, "fmi2DoStep").map(|_| ())
+            }
+            Instance::V3 { ptr, .. } => {
+                let (mut event, mut terminate, mut early, mut reached) = (false, false, false, t);
+                let status = unsafe {
+                    self.binding3().fmi3DoStep(ptr, t, h, true, &mut event, &mut terminate, &mut early, &mut reached)
+                };
+                self.check3(status, "fmi3DoStep")?;
+                if event || terminate || early {
+                    return Err(format!(
+                        "{}: fmi3DoStep from t = {t} asked for event handling, termination or returned early (at {reached}), which this master does not do",
+                        self.name
+                    ));
+                }
+                Ok(())
+            }
+        }
     }
 }
 
@@ -296,7 +615,7 @@ pub type Named<'a> = &'a dyn Fn(&str, &str) -> Result<i64, String>;
 
 /// The [`Named`] of a model crate: its choice parameters, from its declaration table.
 pub fn named_by<M: Model>(parameter: &str, text: &str) -> Result<i64, String> {
-    fmi2_export::parse_named::<M>(parameter, text).map(i64::from)
+    fmu_export::parse_named::<M>(parameter, text).map(i64::from)
 }
 
 /// The parameters of a serialisable parameter struct as FMU values, by field name: numbers
@@ -315,10 +634,13 @@ pub fn parameters_of<T: Serialize>(
             (Kind::Real, serde_json::Value::Number(n)) => {
                 Value::Real(n.as_f64().ok_or_else(|| format!("`{name}` is not a number"))?)
             }
-            (Kind::Integer, serde_json::Value::Number(n)) => {
+            (Kind::Integer | Kind::Enumeration, serde_json::Value::Number(n)) => {
                 Value::Integer(n.as_i64().ok_or_else(|| format!("`{name}` = {n} is not an integer"))?)
             }
-            (Kind::Integer, serde_json::Value::String(s)) => Value::Integer(named(name, s)?),
+            (Kind::UInt64, serde_json::Value::Number(n)) => {
+                Value::UInt64(n.as_u64().ok_or_else(|| format!("`{name}` = {n} is not an unsigned integer"))?)
+            }
+            (Kind::Enumeration | Kind::Integer, serde_json::Value::String(s)) => Value::Integer(named(name, s)?),
             (_, other) => return Err(format!("parameter `{name}` = {other} has no FMU representation")),
         };
         out.push((name.clone(), v));
@@ -327,8 +649,9 @@ pub fn parameters_of<T: Serialize>(
 }
 
 /// An FMU bound to the Rust structs of the model crate `M` it was built from: the inputs,
-/// Real outputs and Integer outputs of `M`'s declaration table, resolved once to the FMU's value
-/// references, with buffers sized once, so a step moves whole structs and allocates nothing.
+/// Real outputs and Integer and Boolean outputs of `M`'s declaration table, resolved once to the
+/// FMU's value references, with buffers sized once, so a step moves whole structs and allocates
+/// nothing.
 pub struct Binding<M: Model> {
     input_refs: Vec<u32>,
     input_getters: Vec<fn(&M::Inputs) -> f64>,
@@ -336,15 +659,26 @@ pub struct Binding<M: Model> {
     real_refs: Vec<u32>,
     real_setters: Vec<fn(&mut M::Outputs, f64)>,
     real_values: Vec<f64>,
+    /// The Integer outputs, and in FMI 2.0 the flags too (Integers there, 1 or 0): one call.
     integer_refs: Vec<u32>,
-    integer_setters: Vec<fn(&mut M::Outputs, i32)>,
+    integer_setters: Vec<IntegerSetter<M>>,
     integer_values: Vec<i32>,
+    /// FMI 3.0's Boolean outputs.
+    boolean_refs: Vec<u32>,
+    boolean_setters: Vec<fn(&mut M::Outputs, bool)>,
+    boolean_values: Vec<bool>,
+}
+
+enum IntegerSetter<M: Model> {
+    Count(fn(&mut M::Outputs, i32)),
+    Flag(fn(&mut M::Outputs, bool)),
 }
 
 impl<M: Model> Binding<M> {
     /// Resolves every input and output of `M` in `fmu` (in the table's order, which is the
     /// order of every call), failing if the FMU lacks one or declares it with another type.
     pub fn new(fmu: &FmuInstance) -> Result<Self, String> {
+        let v3 = fmu.library.version() == FmiVersion::V3;
         let mut b = Binding {
             input_refs: Vec::new(),
             input_getters: Vec::new(),
@@ -355,6 +689,9 @@ impl<M: Model> Binding<M> {
             integer_refs: Vec::new(),
             integer_setters: Vec::new(),
             integer_values: Vec::new(),
+            boolean_refs: Vec::new(),
+            boolean_setters: Vec::new(),
+            boolean_values: Vec::new(),
         };
         for v in M::variables() {
             match &v.access {
@@ -368,18 +705,30 @@ impl<M: Model> Binding<M> {
                 }
                 Access::IntegerOutput { set, .. } => {
                     b.integer_refs.push(fmu.reference(v.name, Kind::Integer)?);
-                    b.integer_setters.push(*set);
+                    b.integer_setters.push(IntegerSetter::Count(*set));
                 }
-                Access::RealParameter { .. } | Access::IntegerParameter { .. } => {}
+                Access::BooleanOutput { set, .. } if v3 => {
+                    b.boolean_refs.push(fmu.reference(v.name, Kind::Boolean)?);
+                    b.boolean_setters.push(*set);
+                }
+                Access::BooleanOutput { set, .. } => {
+                    b.integer_refs.push(fmu.reference(v.name, Kind::Integer)?);
+                    b.integer_setters.push(IntegerSetter::Flag(*set));
+                }
+                Access::RealParameter { .. }
+                | Access::IntegerParameter { .. }
+                | Access::UInt64Parameter { .. }
+                | Access::EnumerationParameter { .. } => {}
             }
         }
         b.input_values = vec![0.0; b.input_refs.len()];
         b.real_values = vec![0.0; b.real_refs.len()];
         b.integer_values = vec![0; b.integer_refs.len()];
+        b.boolean_values = vec![false; b.boolean_refs.len()];
         Ok(b)
     }
 
-    /// Sets every input of `inputs` with one fmi2SetReal.
+    /// Sets every input of `inputs` with one set call.
     pub fn set_inputs(&mut self, fmu: &mut FmuInstance, inputs: &M::Inputs) -> Result<(), String> {
         for (value, get) in self.input_values.iter_mut().zip(&self.input_getters) {
             *value = get(inputs);
@@ -387,8 +736,8 @@ impl<M: Model> Binding<M> {
         fmu.set_reals(&self.input_refs, &self.input_values)
     }
 
-    /// Reads every output into `outputs` (one fmi2GetReal, then one fmi2GetInteger if the
-    /// model has Integer outputs).
+    /// Reads every output into `outputs`: one get of the Reals, then one of the Integers and
+    /// one of the Booleans if the model has such outputs.
     pub fn read_outputs(&mut self, fmu: &mut FmuInstance, outputs: &mut M::Outputs) -> Result<(), String> {
         fmu.get_reals(&self.real_refs, &mut self.real_values)?;
         for (value, set) in self.real_values.iter().zip(&self.real_setters) {
@@ -397,6 +746,15 @@ impl<M: Model> Binding<M> {
         if !self.integer_refs.is_empty() {
             fmu.get_integers(&self.integer_refs, &mut self.integer_values)?;
             for (value, set) in self.integer_values.iter().zip(&self.integer_setters) {
+                match set {
+                    IntegerSetter::Count(set) => set(outputs, *value),
+                    IntegerSetter::Flag(set) => set(outputs, *value != 0),
+                }
+            }
+        }
+        if !self.boolean_refs.is_empty() {
+            fmu.get_booleans(&self.boolean_refs, &mut self.boolean_values)?;
+            for (value, set) in self.boolean_values.iter().zip(&self.boolean_setters) {
                 set(outputs, *value);
             }
         }
@@ -406,7 +764,7 @@ impl<M: Model> Binding<M> {
 
 #[cfg(test)]
 mod tests {
-    use super::{archive_for_this_host, outputs_depend_on_inputs, HOST_PLATFORM};
+    use super::{archive_for_this_host, fmi3_enumerations, host_platform, outputs_depend_on_inputs, FmiVersion};
     use std::io::{Read, Write};
 
     #[test]
@@ -425,11 +783,18 @@ mod tests {
             zip.write_all(text.as_bytes()).unwrap();
         }
         zip.finish().unwrap();
-        let kept = zip::ZipArchive::new(std::io::Cursor::new(archive_for_this_host(&path).unwrap())).unwrap();
+        let kept = zip::ZipArchive::new(std::io::Cursor::new(
+            archive_for_this_host(&path, host_platform(FmiVersion::V2)).unwrap(),
+        ))
+        .unwrap();
         let _ = std::fs::remove_file(&path);
         let mut names: Vec<&str> = kept.file_names().collect();
         names.sort();
-        let binary = entries.iter().find(|(n, _)| n.starts_with(&format!("binaries/{HOST_PLATFORM}/"))).unwrap().0;
+        let binary = entries
+            .iter()
+            .find(|(n, _)| n.starts_with(&format!("binaries/{}/", host_platform(FmiVersion::V2))))
+            .unwrap()
+            .0;
         assert_eq!(names, {
             let mut want = vec!["modelDescription.xml", "resources/table.csv", binary];
             want.sort();
@@ -452,5 +817,23 @@ mod tests {
         assert!(outputs_depend_on_inputs(&md(r#"<Unknown index="3" dependencies="1 2"/>"#)));
         assert!(outputs_depend_on_inputs(&md(r#"<Unknown index="2" dependencies=''/><Unknown index="3" />"#)));
         assert!(!outputs_depend_on_inputs("<fmiModelDescription/>"));
+        // FMI 3.0: <Output> elements, dependencies by value reference.
+        let md3 = |outputs: &str| {
+            format!("<fmiModelDescription><ModelStructure>{outputs}<InitialUnknown valueReference=\"3\"/></ModelStructure></fmiModelDescription>")
+        };
+        assert!(!outputs_depend_on_inputs(&md3(r#"<Output valueReference="3" dependencies=""/>"#)));
+        assert!(outputs_depend_on_inputs(&md3(r#"<Output valueReference="3"/>"#)));
+        assert!(outputs_depend_on_inputs(&md3(r#"<Output valueReference="3" dependencies="0 1"/>"#)));
+    }
+
+    #[test]
+    fn fmi3_enumeration_variables_are_read_from_the_xml() {
+        let xml = r#"<ModelVariables><Float64 name="x" valueReference="0"/>
+<Enumeration name="feedback" valueReference="3" causality="parameter" variability="fixed" declaredType="FeedbackMode" start="0"/>
+<Enumeration name='mode' valueReference='7'/></ModelVariables>"#;
+        assert_eq!(
+            fmi3_enumerations(xml),
+            [("feedback".to_string(), 3, "parameter".to_string()), ("mode".to_string(), 7, "local".to_string())]
+        );
     }
 }

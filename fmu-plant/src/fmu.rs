@@ -1,8 +1,8 @@
 //! The plant as an FMI 2.0 co-simulation model: its variables, declared once, and the glue
 //! between the FMI step and [`Plant`]. No FFI here; `export` stamps out the C API.
 
-use fmi2_export::units::*;
-use fmi2_export::{count_parameter, real_input, real_output, real_parameter, Model, ModelInfo, Variable};
+use fmu_export::units::*;
+use fmu_export::{real_input, real_output, real_parameter, uint64_parameter, Model, ModelInfo, Variable};
 use serde::{Deserialize, Serialize};
 
 use crate::{Plant, PlantError, PlantOutputs, PlantParams};
@@ -38,7 +38,10 @@ static VARIABLES: &[Variable<PlantFmu>] = &[
     real_parameter!(q_start, ANGULAR_VELOCITY, "Initial pitch rate"),
     real_parameter!(sigma_z, DEPTH, "Standard deviation of the Gaussian depth sensor noise"),
     real_parameter!(sigma_theta, ANGLE, "Standard deviation of the Gaussian pitch sensor noise"),
-    count_parameter!(seed: u64, "Seed of the sensor noise generator (ChaCha8)"),
+    uint64_parameter!(
+        seed,
+        "Seed of the sensor noise generator (ChaCha8); FMI 2.0 takes 0 to 2147483647, FMI 3.0 every 64-bit value"
+    ),
     real_parameter!(
         max_step,
         TIME,
@@ -131,7 +134,9 @@ c_w = ½·ρ·V^(2/3)·C_Dw,   c_q = ½·ρ·V^(2/3)·C_Dq
 <p>Sensor: z_meas = z + n_z, θ_meas = θ + n_θ, Gaussian with standard deviations sigma_z and sigma_theta. A pair (z first) is drawn from one ChaCha8 generator seeded with <code>seed</code> at initialisation and at every communication point, so equal parameters, seed and step sequence give bit-identical outputs. The outputs do not depend on the inputs at the same communication point.</p>"#;
 
 #[cfg(feature = "fmi-export")]
-fmi2_export::export_fmi2!(PlantFmu);
+fmu_export::export_fmi2!(PlantFmu);
+#[cfg(feature = "fmi-export")]
+fmu_export::export_fmi3!(PlantFmu);
 
 #[cfg(test)]
 mod tests {
@@ -139,7 +144,7 @@ mod tests {
 
     #[test]
     fn model_description_declares_every_variable_with_unit_and_no_feedthrough() {
-        let xml = fmi2_export::description::model_description_xml::<PlantFmu>();
+        let xml = fmu_export::fmi2::description::model_description_xml::<PlantFmu>();
         for v in VARIABLES.iter() {
             assert!(xml.contains(&format!("name=\"{}\"", v.name)), "{} missing", v.name);
         }

@@ -148,21 +148,61 @@ const FMUS: [Fmu; 2] = [
     },
 ];
 
-fn package(fmu: &Fmu, platforms: &[Platform]) -> Result<PathBuf> {
-    let describer = Platform::Linux64.release_dir().join(fmu.describer);
-    let describer = describer.to_str().ok_or("non-UTF-8 path")?;
-    let xml = capture(describer, &[])?;
-    let html = capture(describer, &["--html"])?;
-    let dir = root().join("target/fmu");
-    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    let path = dir.join(format!("{}.fmu", fmu.identifier));
-    let mut entries: Vec<(String, Vec<u8>)> = vec![("modelDescription.xml".into(), xml)];
+/// The FMI versions each FMU is packaged in: FMI 2.0 at `target/fmu/`, FMI 3.0 at
+/// `target/fmu/fmi3/`, with the same binaries (one library exports both APIs).
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum FmiVersion {
+    V2,
+    V3,
+}
+
+impl FmiVersion {
+    fn number(self) -> &'static str {
+        match self {
+            FmiVersion::V2 => "2",
+            FmiVersion::V3 => "3",
+        }
+    }
+
+    fn dir(self) -> PathBuf {
+        match self {
+            FmiVersion::V2 => root().join("target/fmu"),
+            FmiVersion::V3 => root().join("target/fmu/fmi3"),
+        }
+    }
+
+    fn platform_folder(self, platform: Platform) -> &'static str {
+        match self {
+            FmiVersion::V2 => platform.folder(),
+            FmiVersion::V3 => platform.folder3(),
+        }
+    }
+}
+
+/// The checked binaries of an FMU, one per platform: (platform, bytes).
+fn checked_binaries(fmu: &Fmu, platforms: &[Platform]) -> Result<Vec<(Platform, Vec<u8>)>> {
+    let mut binaries = Vec::new();
     for platform in platforms {
         let library = platform.shipped(fmu.library)?;
         let facts = platform.check(&library)?;
-        let name = format!("binaries/{}/{}.{}", platform.folder(), fmu.identifier, platform.extension());
-        eprintln!("xtask: {name}: {facts}");
-        entries.push((name, std::fs::read(&library).map_err(|e| format!("{}: {e}", library.display()))?));
+        eprintln!("xtask: {} {}: {facts}", fmu.identifier, platform.folder());
+        binaries.push((*platform, std::fs::read(&library).map_err(|e| format!("{}: {e}", library.display()))?));
+    }
+    Ok(binaries)
+}
+
+fn package(fmu: &Fmu, version: FmiVersion, binaries: &[(Platform, Vec<u8>)]) -> Result<PathBuf> {
+    let describer = Platform::Linux64.release_dir().join(fmu.describer);
+    let describer = describer.to_str().ok_or("non-UTF-8 path")?;
+    let xml = capture(describer, &["--fmi", version.number()])?;
+    let html = capture(describer, &["--html"])?;
+    let dir = version.dir();
+    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let path = dir.join(format!("{}.fmu", fmu.identifier));
+    let mut entries: Vec<(String, Vec<u8>)> = vec![("modelDescription.xml".into(), xml)];
+    for (platform, bytes) in binaries {
+        let folder = version.platform_folder(*platform);
+        entries.push((format!("binaries/{folder}/{}.{}", fmu.identifier, platform.extension()), bytes.clone()));
     }
     entries.push(("documentation/index.html".into(), html));
     entries.push(("extra/reference/README.txt".into(), fmu.reference_readme.as_bytes().to_vec()));
@@ -194,14 +234,17 @@ fn write_zip(path: &Path, entries: Vec<(String, Vec<u8>)>) -> Result {
     Ok(())
 }
 
-/// `cargo xtask fmus [--platforms linux64,win64]`: both FMUs with a binary for each platform
-/// (default: all), and the SSP system that holds them.
+/// `cargo xtask fmus [--platforms linux64,win64]`: both FMUs in FMI 2.0 and FMI 3.0 with a
+/// binary for each platform (default: all), and the SSP system that holds the FMI 2.0 pair.
 fn fmus(platforms: &[Platform]) -> Result {
     build_fmu_binaries(platforms)?;
     let mut packaged = Vec::new();
     for fmu in &FMUS {
-        packaged.push(package(fmu, platforms)?);
+        let binaries = checked_binaries(fmu, platforms)?;
+        packaged.push(package(fmu, FmiVersion::V2, &binaries)?);
+        package(fmu, FmiVersion::V3, &binaries)?;
     }
+    // The SSP system holds the FMI 2.0 pair, which every SSP tool reads.
     ssp(&packaged)
 }
 

@@ -47,43 +47,19 @@ const PLATFORM_MATH: [&str; 56] = [
     "lgammaf", "tgammaf", "exp10f",
 ];
 
-/// The functions of the FMI 2.0 co-simulation C API, which an FMU must export.
-const FMI2_CS_FUNCTIONS: [&str; 34] = [
-    "fmi2GetTypesPlatform",
-    "fmi2GetVersion",
-    "fmi2SetDebugLogging",
-    "fmi2Instantiate",
-    "fmi2FreeInstance",
-    "fmi2SetupExperiment",
-    "fmi2EnterInitializationMode",
-    "fmi2ExitInitializationMode",
-    "fmi2Terminate",
-    "fmi2Reset",
-    "fmi2GetReal",
-    "fmi2GetInteger",
-    "fmi2GetBoolean",
-    "fmi2GetString",
-    "fmi2SetReal",
-    "fmi2SetInteger",
-    "fmi2SetBoolean",
-    "fmi2SetString",
-    "fmi2GetFMUstate",
-    "fmi2SetFMUstate",
-    "fmi2FreeFMUstate",
-    "fmi2SerializedFMUstateSize",
-    "fmi2SerializeFMUstate",
-    "fmi2DeSerializeFMUstate",
-    "fmi2GetDirectionalDerivative",
-    "fmi2SetRealInputDerivatives",
-    "fmi2GetRealOutputDerivatives",
-    "fmi2DoStep",
-    "fmi2CancelStep",
-    "fmi2GetStatus",
-    "fmi2GetRealStatus",
-    "fmi2GetIntegerStatus",
-    "fmi2GetBooleanStatus",
-    "fmi2GetStringStatus",
-];
+/// The C functions `export_fmi2!` and `export_fmi3!` stamp out (34 of FMI 2.0 co-simulation, all
+/// 75 of FMI 3.0), read from the macros themselves, which check each against the standard's
+/// header types: every binary must export each of them.
+fn exported_by_macros() -> Vec<&'static str> {
+    const FMI2: &str = include_str!("../../fmu-export/src/fmi2/export.rs");
+    const FMI3: &str = include_str!("../../fmu-export/src/fmi3/export.rs");
+    let names = |text: &'static str| -> Vec<&'static str> {
+        text.split("extern \"C\" fn ").skip(1).filter_map(|rest| rest.split('(').next()).collect()
+    };
+    let (fmi2, fmi3) = (names(FMI2), names(FMI3));
+    assert_eq!((fmi2.len(), fmi3.len()), (34, 75), "the export macros' functions");
+    fmi2.into_iter().chain(fmi3).collect()
+}
 
 /// Debug information is what made the binaries 6–8 MB. The Windows linker strips it and keeps
 /// the symbol table; zig's linker, asked to strip debug information, drops the symbol table
@@ -103,11 +79,19 @@ impl Platform {
             .ok_or_else(|| format!("unknown platform `{name}`: one of {}", ALL.map(Platform::folder).join(", ")))
     }
 
-    /// The folder under `binaries/` (FMI 2.0).
+    /// The folder under `binaries/` in FMI 2.0.
     pub fn folder(self) -> &'static str {
         match self {
             Platform::Linux64 => "linux64",
             Platform::Win64 => "win64",
+        }
+    }
+
+    /// The folder under `binaries/` in FMI 3.0 (its platform tuple).
+    pub fn folder3(self) -> &'static str {
+        match self {
+            Platform::Linux64 => "x86_64-linux",
+            Platform::Win64 => "x86_64-windows",
         }
     }
 
@@ -420,13 +404,13 @@ fn imported_functions(private_headers: &str, dll: &str) -> Vec<String> {
     functions
 }
 
-/// Every FMI 2.0 co-simulation function must be exported.
+/// Every function of both versions' APIs must be exported.
 fn exported_fmi_functions(listing: &str, platform: Platform) -> Result {
     let exported: Vec<&str> = listing
         .split_whitespace()
-        .filter(|w| w.starts_with("fmi2") && w.chars().all(|c| c.is_ascii_alphanumeric()))
+        .filter(|w| w.starts_with("fmi") && w.chars().all(|c| c.is_ascii_alphanumeric()))
         .collect();
-    match FMI2_CS_FUNCTIONS.iter().find(|f| !exported.contains(f)) {
+    match exported_by_macros().into_iter().find(|f| !exported.contains(f)) {
         Some(missing) => Err(format!("the {} binary does not export {missing}", platform.folder())),
         None => Ok(()),
     }

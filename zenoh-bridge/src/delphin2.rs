@@ -8,9 +8,9 @@ use std::path::Path;
 use cosim::closed_loop::Row;
 use cosim::output;
 use cosim::scenario::Scenario;
-use fmi2_export::{Access, Model};
 use fmu_controller::fmu::ControllerFmu;
 use fmu_controller::ControllerOutputs;
+use fmu_export::{Access, Model};
 use fmu_host::FmuLibrary;
 use fmu_plant::fmu::PlantFmu;
 use fmu_plant::PlantOutputs;
@@ -46,6 +46,7 @@ fn outputs_of<M: Model>(payload: Option<&Payload>, absent: M::Outputs) -> M::Out
         match (&v.access, value) {
             (Access::RealOutput { set, .. }, _) => set(&mut o, value.unwrap_or(f64::NAN)),
             (Access::IntegerOutput { set, .. }, Some(x)) if x.is_finite() => set(&mut o, x as i32),
+            (Access::BooleanOutput { set, .. }, Some(x)) if x.is_finite() => set(&mut o, x != 0.0),
             _ => {}
         }
     }

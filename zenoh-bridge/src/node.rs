@@ -63,6 +63,8 @@ pub struct Node {
     feedthrough: bool,
     real_outputs: (Vec<String>, Vec<u32>),
     integer_outputs: (Vec<String>, Vec<u32>),
+    /// FMI 3.0 Boolean outputs.
+    boolean_outputs: (Vec<String>, Vec<u32>),
     session: zenoh::Session,
     out: Out,
     /// Samples of the wired sources, by source name (one subscriber per source key, so a
@@ -112,10 +114,16 @@ impl Node {
             }
         }
         let outputs = library.names_with_causality("output");
-        let (mut real_outputs, mut integer_outputs) = ((Vec::new(), Vec::new()), (Vec::new(), Vec::new()));
+        let (mut real_outputs, mut integer_outputs, mut boolean_outputs) =
+            ((Vec::new(), Vec::new()), (Vec::new(), Vec::new()), (Vec::new(), Vec::new()));
         for o in outputs {
             let (vr, kind) = library.variable(&o)?;
-            let slot = if kind == Kind::Real { &mut real_outputs } else { &mut integer_outputs };
+            let slot = match kind {
+                Kind::Real => &mut real_outputs,
+                // FMI 3.0 flags; a payload carries them as 1 and 0, like FMI 2.0's Integers.
+                Kind::Boolean => &mut boolean_outputs,
+                _ => &mut integer_outputs,
+            };
             slot.0.push(o);
             slot.1.push(vr);
         }
@@ -147,6 +155,7 @@ impl Node {
             feedthrough,
             real_outputs,
             integer_outputs,
+            boolean_outputs,
             session,
             out,
             inbox,
@@ -181,13 +190,22 @@ impl Node {
         let mut reals = vec![0.0; self.real_outputs.1.len()];
         let mut ints = vec![0i32; self.integer_outputs.1.len()];
         fmu.get_reals(&self.real_outputs.1, &mut reals)?;
-        fmu.get_integers(&self.integer_outputs.1, &mut ints)?;
+        if !ints.is_empty() {
+            fmu.get_integers(&self.integer_outputs.1, &mut ints)?;
+        }
+        let mut flags = vec![false; self.boolean_outputs.1.len()];
+        if !flags.is_empty() {
+            fmu.get_booleans(&self.boolean_outputs.1, &mut flags)?;
+        }
         let mut values = BTreeMap::new();
         for (n, v) in self.real_outputs.0.iter().zip(reals) {
             values.insert(n.clone(), v);
         }
         for (n, v) in self.integer_outputs.0.iter().zip(ints) {
             values.insert(n.clone(), v as f64);
+        }
+        for (n, v) in self.boolean_outputs.0.iter().zip(flags) {
+            values.insert(n.clone(), f64::from(u8::from(v)));
         }
         let stamp_ns = net::now_ns();
         self.out.put(&Payload { t, seq, stamp_ns, values })?;

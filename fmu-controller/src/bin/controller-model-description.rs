@@ -1,9 +1,5 @@
-//! Prints the controller FMU's `modelDescription.xml`, or with `--html` its documentation
-//! page (used by `cargo xtask fmus` to package the FMU).
-fn main() {
-    if std::env::args().any(|a| a == "--html") {
-        print!("{}", fmi2_export::description::documentation_html::<fmu_controller::fmu::ControllerFmu>());
-    } else {
-        print!("{}", fmi2_export::description::model_description_xml::<fmu_controller::fmu::ControllerFmu>());
-    }
+//! Prints the controller FMU's `modelDescription.xml` (FMI 2.0, or `--fmi 3`), or with `--html`
+//! its documentation page (used by `cargo xtask fmus` to package the FMUs).
+fn main() -> std::process::ExitCode {
+    fmu_export::describe_main::<fmu_controller::fmu::ControllerFmu>()
 }

@@ -1,32 +1,20 @@
 //! The FMI 2.0 co-simulation state machine in one table (the standard's Fig. 5 and its table
 //! of callable functions): which instance states each function may be called in. Every call
-//! on an instance is checked against it once, where it enters (`api::with_instance`). What
+//! on an instance is checked against it once, where it enters (`entry::with_instance`). What
 //! depends on the variable rather than the function — parameters are fixed after
 //! initialisation, outputs exist once the model is built — is checked where variables are
 //! read and written.
 
-use serde::{Deserialize, Serialize};
+use crate::stage::{Call, Stage, ANY};
 
-/// The instance states of FMI 2.0 co-simulation. `Stepping` is the standard's
-/// slaveInitialized (stepComplete); this FMU never leaves a step pending.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Stage {
-    Instantiated,
-    Initialization,
-    Stepping,
-    Terminated,
-    Error,
-}
-
-impl Stage {
-    pub fn name(self) -> &'static str {
-        match self {
-            Stage::Instantiated => "instantiated",
-            Stage::Initialization => "initialization mode",
-            Stage::Stepping => "stepping (slave initialized)",
-            Stage::Terminated => "terminated",
-            Stage::Error => "error",
-        }
+/// A state as FMI 2.0 names it.
+pub fn stage_name(stage: Stage) -> &'static str {
+    match stage {
+        Stage::Instantiated => "instantiated",
+        Stage::Initialization => "initialization mode",
+        Stage::Stepping => "stepping (slave initialized)",
+        Stage::Terminated => "terminated",
+        Stage::Error => "error",
     }
 }
 
@@ -61,11 +49,12 @@ pub enum Function {
 
 use Stage::*;
 
-const ANY: &[Stage] = &[Instantiated, Initialization, Stepping, Terminated, Error];
+impl Call for Function {
+    fn stage_name(stage: Stage) -> &'static str {
+        stage_name(stage)
+    }
 
-impl Function {
-    /// The states the function may be called in.
-    pub fn allowed(self) -> &'static [Stage] {
+    fn allowed(self) -> &'static [Stage] {
         match self {
             Function::SetupExperiment | Function::EnterInitializationMode => &[Instantiated],
             Function::ExitInitializationMode => &[Initialization],
@@ -90,8 +79,7 @@ impl Function {
         }
     }
 
-    /// The C name, for log lines.
-    pub fn name(self) -> &'static str {
+    fn name(self) -> &'static str {
         match self {
             Function::SetDebugLogging => "fmi2SetDebugLogging",
             Function::SetupExperiment => "fmi2SetupExperiment",
@@ -114,15 +102,6 @@ impl Function {
             Function::GetRealStatus => "fmi2GetRealStatus",
             Function::GetBooleanStatus => "fmi2GetBooleanStatus",
             Function::Other(name) => name,
-        }
-    }
-
-    /// Refuses the call in a state the table does not allow.
-    pub fn check(self, stage: Stage) -> Result<(), String> {
-        if self.allowed().contains(&stage) {
-            Ok(())
-        } else {
-            Err(format!("{} is not allowed in state `{}`", self.name(), stage.name()))
         }
     }
 }

@@ -1,184 +1,15 @@
-//! The C API, generic over the model: pointer and argument checks, `catch_unwind` at every
-//! entry, and the mapping of `Result`s onto `fmi2Status` with one log line per failure.
-//!
-//! Instances are tracked in a registry of live handles, so a NULL, foreign or already freed
-//! `fmi2Component` is answered with `fmi2Error` (and a line on stderr, the only channel left
-//! when there is no instance to log through) instead of undefined behaviour.
+//! The bodies of the FMI 2.0 C entry points, generic over the model: each converts the C
+//! arguments and runs in `entry::with_instance`, which checks the instance, the state table
+//! (`fmi2::state`) and catches panics.
 
-use std::collections::HashSet;
-use std::ffi::{c_char, CStr, CString};
-use std::hash::{BuildHasherDefault, Hasher};
-use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::sync::{Mutex, OnceLock};
+use std::ffi::{c_char, CString};
 
-use crate::description;
-use crate::instance::{Core, Instance, LogCategory};
-use crate::state::{Function, Stage};
-use crate::sys::{self, fmi2Boolean, fmi2Component, fmi2FMUstate, fmi2Status, fmi2ValueReference};
-use crate::Model;
-
-const OK: fmi2Status = sys::fmi2Status_fmi2OK;
-const DISCARD: fmi2Status = sys::fmi2Status_fmi2Discard;
-const ERROR: fmi2Status = sys::fmi2Status_fmi2Error;
-const FATAL: fmi2Status = sys::fmi2Status_fmi2Fatal;
-
-/// Hashes an instance's address: a multiply and a fold, where SipHash cost more than the rest
-/// of a small fmi2GetReal (every call checks the registry).
-#[derive(Default)]
-struct AddressHasher(u64);
-
-impl Hasher for AddressHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for b in bytes {
-            self.write_usize(self.0 as usize ^ usize::from(*b));
-        }
-    }
-    fn write_usize(&mut self, address: usize) {
-        // The low bits of an aligned address are zero: fold the well-mixed high half down.
-        let h = (address as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        self.0 = h ^ (h >> 32);
-    }
-}
-
-type Addresses = HashSet<usize, BuildHasherDefault<AddressHasher>>;
-
-fn live() -> &'static Mutex<Addresses> {
-    static LIVE: OnceLock<Mutex<Addresses>> = OnceLock::new();
-    LIVE.get_or_init(|| Mutex::new(Addresses::default()))
-}
-
-fn is_live(c: fmi2Component) -> bool {
-    live().lock().map(|s| s.contains(&(c as usize))).unwrap_or(false)
-}
-
-/// The FMU states this library handed out and has not freed. A state pointer from another
-/// FMU (or a freed one) is refused instead of being reinterpreted as ours.
-/// Live FMU states by (model type, address): a state is only ever taken for the model that
-/// made it, even in a binary that links several models.
-fn live_states() -> &'static Mutex<HashSet<(std::any::TypeId, usize)>> {
-    static LIVE: OnceLock<Mutex<HashSet<(std::any::TypeId, usize)>>> = OnceLock::new();
-    LIVE.get_or_init(|| Mutex::new(HashSet::new()))
-}
-
-const NOT_OURS: &str = "FMUstate was not made by this FMU's fmi2GetFMUstate or fmi2DeSerializeFMUstate, or is freed";
-
-fn check_state<M: Model>(state: fmi2FMUstate) -> Result<(), String> {
-    if state.is_null() {
-        return Err("FMUstate is NULL".into());
-    }
-    let key = (std::any::TypeId::of::<M>(), state as usize);
-    if live_states().lock().map(|s| s.contains(&key)).unwrap_or(false) {
-        Ok(())
-    } else {
-        Err(NOT_OURS.into())
-    }
-}
-
-/// Hands out a new FMU state.
-fn register_state<M: Model>(core: Core<M>) -> fmi2FMUstate {
-    let state = Box::into_raw(Box::new(core)) as fmi2FMUstate;
-    if let Ok(mut s) = live_states().lock() {
-        s.insert((std::any::TypeId::of::<M>(), state as usize));
-    }
-    state
-}
-
-/// Takes a state out of the registry, checking and removing under one lock, so two frees of
-/// one state cannot both pass.
-fn unregister_state<M: Model>(state: fmi2FMUstate) -> Result<(), String> {
-    let key = (std::any::TypeId::of::<M>(), state as usize);
-    let removed = live_states().lock().map(|mut s| s.remove(&key)).unwrap_or(false);
-    if removed {
-        Ok(())
-    } else {
-        Err(NOT_OURS.into())
-    }
-}
-
-/// Runs `body` on the instance behind `c`; a failure is logged and becomes fmi2Error (the
-/// instance enters the error state), a panic becomes fmi2Fatal.
-unsafe fn with_instance<M: Model>(
-    c: fmi2Component,
-    function: Function,
-    body: impl FnOnce(&mut Instance<M>) -> Result<fmi2Status, String>,
-) -> fmi2Status {
-    let function_name = function.name();
-    if c.is_null() {
-        eprintln!("{}: {function_name} called with a NULL instance", M::INFO.model_identifier);
-        return ERROR;
-    }
-    if !is_live(c) {
-        eprintln!(
-            "{}: {function_name} called with an instance that is not live (freed already, or not from fmi2Instantiate)",
-            M::INFO.model_identifier
-        );
-        return ERROR;
-    }
-    // SAFETY: `c` came from `instantiate::<M>` (it is in the registry) and is not freed.
-    let instance = unsafe { &mut *(c as *mut Instance<M>) };
-    instance.trace(function_name);
-    // The one check of the state machine, for every function (state.rs).
-    let checked = |instance: &mut Instance<M>| function.check(instance.core.stage).and_then(|_| body(instance));
-    match catch_unwind(AssertUnwindSafe(|| checked(instance))) {
-        Ok(Ok(status)) => status,
-        Ok(Err(message)) => {
-            instance.error(&format!("{function_name}: {message}"));
-            instance.core.stage = Stage::Error;
-            ERROR
-        }
-        Err(_) => {
-            // A panic is a bug in the model; the instance cannot be trusted any more.
-            let _ = catch_unwind(AssertUnwindSafe(|| {
-                instance.log(
-                    FATAL,
-                    LogCategory::Error,
-                    &format!("{function_name}: internal error (panic); the instance is unusable"),
-                )
-            }));
-            instance.core.stage = Stage::Error;
-            FATAL
-        }
-    }
-}
-
-/// Guards a function without an instance against panics.
-fn guarded<T>(fallback: T, body: impl FnOnce() -> T) -> T {
-    catch_unwind(AssertUnwindSafe(body)).unwrap_or(fallback)
-}
-
-unsafe fn slice<'a, T>(ptr: *const T, n: usize, what: &str) -> Result<&'a [T], String> {
-    if n == 0 {
-        return Ok(&[]);
-    }
-    if ptr.is_null() {
-        return Err(format!("{what} is NULL with {n} elements"));
-    }
-    // SAFETY: the caller promises `n` valid elements behind a non-NULL pointer.
-    Ok(unsafe { std::slice::from_raw_parts(ptr, n) })
-}
-
-unsafe fn slice_mut<'a, T>(ptr: *mut T, n: usize, what: &str) -> Result<&'a mut [T], String> {
-    if n == 0 {
-        return Ok(&mut []);
-    }
-    if ptr.is_null() {
-        return Err(format!("{what} is NULL with {n} elements"));
-    }
-    // SAFETY: as above, for writing.
-    Ok(unsafe { std::slice::from_raw_parts_mut(ptr, n) })
-}
-
-unsafe fn string<'a>(ptr: *const c_char) -> Option<&'a str> {
-    if ptr.is_null() {
-        None
-    } else {
-        // SAFETY: a non-NULL fmi2String is a NUL-terminated C string.
-        unsafe { CStr::from_ptr(ptr) }.to_str().ok()
-    }
-}
+use super::state::Function;
+use super::sys::{self, fmi2Boolean, fmi2Component, fmi2FMUstate, fmi2Status, fmi2ValueReference};
+use crate::entry::{self, guarded, slice, string, with_instance, DISCARD, ERROR, OK};
+use crate::instance::{Instance, LogCategory, Logger, Scalar};
+use crate::stage::Stage;
+use crate::{Model, ValueType};
 
 pub fn types_platform() -> *const c_char {
     c"default".as_ptr()
@@ -213,7 +44,8 @@ pub unsafe fn instantiate<M: Model>(
         // SAFETY: checked non-NULL; the table outlives the instance by the standard.
         let functions = unsafe { &*functions };
         let name_str = unsafe { string(name) }.unwrap_or("");
-        let instance = Instance::<M>::new(CString::new(name_str).unwrap_or_default(), functions, logging_on != 0);
+        let logger = Logger::Fmi2 { callback: functions.logger, environment: functions.componentEnvironment };
+        let instance = Instance::<M>::new(CString::new(name_str).unwrap_or_default(), logger, logging_on != 0);
         let fail = |why: String| {
             instance.error(&format!("fmi2Instantiate: {why}"));
             std::ptr::null_mut()
@@ -224,7 +56,7 @@ pub unsafe fn instantiate<M: Model>(
         if kind != sys::fmi2Type_fmi2CoSimulation {
             return fail(format!("fmuType {kind} requested, but {id} implements co-simulation only"));
         }
-        let expected = description::guid::<M>();
+        let expected = crate::token::<M>();
         match unsafe { string(guid) } {
             Some(g) if g == expected => {}
             Some(g) => {
@@ -235,11 +67,7 @@ pub unsafe fn instantiate<M: Model>(
             None => return fail(format!("the GUID is NULL or not UTF-8; this binary's is {expected}")),
         }
         instance.trace("fmi2Instantiate");
-        let c = Box::into_raw(Box::new(instance)) as fmi2Component;
-        if let Ok(mut set) = live().lock() {
-            set.insert(c as usize);
-        }
-        c
+        entry::register_instance(instance)
     })
 }
 
@@ -251,16 +79,12 @@ pub unsafe fn instantiate<M: Model>(
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
-    guarded((), || {
-        let removed = !c.is_null() && live().lock().map(|mut s| s.remove(&(c as usize))).unwrap_or(false);
-        if !removed {
+    guarded((), || match entry::unregister_instance::<M>(c) {
+        Some(instance) => instance.trace("fmi2FreeInstance"),
+        None => {
             let why = if c.is_null() { "a NULL instance" } else { "an instance that is not live (freed twice?)" };
             eprintln!("{}: fmi2FreeInstance called with {why}; ignored", M::INFO.model_identifier);
-            return;
         }
-        // SAFETY: it was live, so it is a Box<Instance<M>> from `instantiate`, freed once here.
-        let instance = unsafe { Box::from_raw(c as *mut Instance<M>) };
-        instance.trace("fmi2FreeInstance");
     })
 }
 
@@ -278,7 +102,7 @@ pub unsafe fn set_debug_logging<M: Model>(
     categories: *const sys::fmi2String,
 ) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, Function::SetDebugLogging, |i| {
+        with_instance::<M, _>(c, Function::SetDebugLogging, |i| {
             let cats = slice(categories, n, "categories")?;
             let names: Vec<&str> =
                 cats.iter().map(|&p| string(p).ok_or("a category is NULL or not UTF-8")).collect::<Result<_, _>>()?;
@@ -304,7 +128,7 @@ pub unsafe fn setup_experiment<M: Model>(
     stop: f64,
 ) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, Function::SetupExperiment, |i| {
+        with_instance::<M, _>(c, Function::SetupExperiment, |i| {
             i.setup_experiment(start, (stop_defined != 0).then_some(stop))?;
             Ok(OK)
         })
@@ -319,7 +143,9 @@ pub unsafe fn setup_experiment<M: Model>(
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn enter_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
-    unsafe { with_instance::<M>(c, Function::EnterInitializationMode, |i| i.enter_initialization_mode().map(|_| OK)) }
+    unsafe {
+        with_instance::<M, _>(c, Function::EnterInitializationMode, |i| i.enter_initialization_mode().map(|_| OK))
+    }
 }
 
 /// The body of the C entry point for `exit_initialization_mode`.
@@ -330,7 +156,7 @@ pub unsafe fn enter_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Statu
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn exit_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
-    unsafe { with_instance::<M>(c, Function::ExitInitializationMode, |i| i.exit_initialization_mode().map(|_| OK)) }
+    unsafe { with_instance::<M, _>(c, Function::ExitInitializationMode, |i| i.exit_initialization_mode().map(|_| OK)) }
 }
 
 /// The body of the C entry point for `terminate`.
@@ -341,7 +167,7 @@ pub unsafe fn exit_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn terminate<M: Model>(c: fmi2Component) -> fmi2Status {
-    unsafe { with_instance::<M>(c, Function::Terminate, |i| i.terminate().map(|_| OK)) }
+    unsafe { with_instance::<M, _>(c, Function::Terminate, |i| i.terminate().map(|_| OK)) }
 }
 
 /// The body of the C entry point for `reset`.
@@ -353,7 +179,7 @@ pub unsafe fn terminate<M: Model>(c: fmi2Component) -> fmi2Status {
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn reset<M: Model>(c: fmi2Component) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, Function::Reset, |i| {
+        with_instance::<M, _>(c, Function::Reset, |i| {
             i.reset();
             Ok(OK)
         })
@@ -373,48 +199,29 @@ pub unsafe fn get_real<M: Model>(
     n: usize,
     values: *mut f64,
 ) -> fmi2Status {
-    unsafe {
-        with_instance::<M>(c, Function::GetReal, |i| {
-            let (vrs, out) = (slice(vr, n, "vr")?, slice_mut(values, n, "value")?);
-            for (v, o) in vrs.iter().zip(out.iter_mut()) {
-                *o = i.get_real(*v)?;
-            }
-            Ok(OK)
-        })
-    }
+    unsafe { with_instance::<M, _>(c, Function::GetReal, |i| entry::read_values(i, vr, n, values, read_real)) }
 }
 
-/// The body of the C entry point for `get_integer`.
+/// The body of the C entry point for `get_integer`: Integer, Enumeration (its index), the seed
+/// (at most 2³¹−1) and the flags (1, 0).
 ///
 /// # Safety
 ///
-/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
-/// this library returned (checked against the registry of live instances), and every other
-/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+/// As [`get_real`].
 pub unsafe fn get_integer<M: Model>(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     n: usize,
     values: *mut i32,
 ) -> fmi2Status {
-    unsafe {
-        with_instance::<M>(c, Function::GetInteger, |i| {
-            let (vrs, out) = (slice(vr, n, "vr")?, slice_mut(values, n, "value")?);
-            for (v, o) in vrs.iter().zip(out.iter_mut()) {
-                *o = i.get_integer(*v)?;
-            }
-            Ok(OK)
-        })
-    }
+    unsafe { with_instance::<M, _>(c, Function::GetInteger, |i| entry::read_values(i, vr, n, values, read_integer)) }
 }
 
 /// The body of the C entry point for `set_real`.
 ///
 /// # Safety
 ///
-/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
-/// this library returned (checked against the registry of live instances), and every other
-/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+/// As [`get_real`].
 pub unsafe fn set_real<M: Model>(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
@@ -422,23 +229,21 @@ pub unsafe fn set_real<M: Model>(
     values: *const f64,
 ) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, Function::SetReal, |i| {
-            let (vrs, vals) = (slice(vr, n, "vr")?, slice(values, n, "value")?);
-            for (v, x) in vrs.iter().zip(vals) {
-                i.set_real(*v, *x)?;
-            }
-            Ok(OK)
+        with_instance::<M, _>(c, Function::SetReal, |i| {
+            entry::write_values(i, vr, n, values, |i, v, x| {
+                expect(i, v, &[ValueType::Float64], "Real")?;
+                i.set(v, Scalar::Float64(x))
+            })
         })
     }
 }
 
-/// The body of the C entry point for `set_integer`.
+/// The body of the C entry point for `set_integer`: Integer, Enumeration (by index) and the
+/// seed (not negative).
 ///
 /// # Safety
 ///
-/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
-/// this library returned (checked against the registry of live instances), and every other
-/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+/// As [`get_real`].
 pub unsafe fn set_integer<M: Model>(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
@@ -446,14 +251,55 @@ pub unsafe fn set_integer<M: Model>(
     values: *const i32,
 ) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, Function::SetInteger, |i| {
-            let (vrs, vals) = (slice(vr, n, "vr")?, slice(values, n, "value")?);
-            for (v, x) in vrs.iter().zip(vals) {
-                i.set_integer(*v, *x)?;
-            }
-            Ok(OK)
+        with_instance::<M, _>(c, Function::SetInteger, |i| {
+            entry::write_values(i, vr, n, values, |i, v, x| {
+                let (name, t) = i.value_type(v)?;
+                let value = match t {
+                    ValueType::Int32 | ValueType::Boolean => Scalar::Int32(x),
+                    ValueType::Enumeration => Scalar::Enumeration(x.into()),
+                    ValueType::UInt64 => {
+                        Scalar::UInt64(u64::try_from(x).map_err(|_| format!("parameter `{name}` = {x} must be >= 0"))?)
+                    }
+                    ValueType::Float64 => return Err(mismatch(name, v, t, "Integer")),
+                };
+                i.set(v, value)
+            })
         })
     }
+}
+
+fn mismatch(name: &str, vr: u32, t: ValueType, asked: &str) -> String {
+    let is = super::type_of(t);
+    let article = if is.starts_with(['A', 'E', 'I', 'O', 'U']) { "an" } else { "a" };
+    format!("`{name}` (value reference {vr}) is {article} {is}, not {asked}")
+}
+
+/// Refuses a variable whose type is not one of `types`.
+fn expect<M: Model>(i: &Instance<M>, vr: u32, types: &[ValueType], asked: &str) -> Result<(), String> {
+    let (name, t) = i.value_type(vr)?;
+    if types.contains(&t) {
+        Ok(())
+    } else {
+        Err(mismatch(name, vr, t, asked))
+    }
+}
+
+fn read_real<M: Model>(i: &mut Instance<M>, vr: u32) -> Result<f64, String> {
+    match i.get(vr)? {
+        Scalar::Float64(x) => Ok(x),
+        _ => Err(mismatch(i.value_type(vr)?.0, vr, i.value_type(vr)?.1, "a Real")),
+    }
+}
+
+fn read_integer<M: Model>(i: &mut Instance<M>, vr: u32) -> Result<i32, String> {
+    expect(i, vr, &[ValueType::Int32, ValueType::UInt64, ValueType::Enumeration, ValueType::Boolean], "an Integer")?;
+    Ok(match i.get(vr)? {
+        Scalar::Int32(x) => x,
+        Scalar::UInt64(x) => i32::try_from(x).unwrap_or(i32::MAX),
+        Scalar::Enumeration(x) => i32::try_from(x).unwrap_or(i32::MAX),
+        Scalar::Boolean(b) => i32::from(b),
+        Scalar::Float64(_) => unreachable!("refused by `expect`"),
+    })
 }
 
 /// Boolean and String access: the models have no such variables, so any reference is unknown.
@@ -470,7 +316,7 @@ pub unsafe fn no_such_type<M: Model>(
     n: usize,
 ) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, Function::Other(function), |_| {
+        with_instance::<M, _>(c, Function::Other(function), |_| {
             let vrs = slice(vr, n, "vr")?;
             match vrs.first() {
                 None => Ok(OK),
@@ -488,7 +334,7 @@ pub unsafe fn no_such_type<M: Model>(
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn unsupported<M: Model>(c: fmi2Component, function: &'static str, why: &str) -> fmi2Status {
-    unsafe { with_instance::<M>(c, Function::Other(function), |_| Err(format!("not supported: {why}"))) }
+    unsafe { with_instance::<M, _>(c, Function::Other(function), |_| Err(format!("not supported: {why}"))) }
 }
 
 /// The body of the C entry point for `do_step`.
@@ -499,7 +345,7 @@ pub unsafe fn unsupported<M: Model>(c: fmi2Component, function: &'static str, wh
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn do_step<M: Model>(c: fmi2Component, t: f64, h: f64, _no_prior: fmi2Boolean) -> fmi2Status {
-    unsafe { with_instance::<M>(c, Function::DoStep, |i| i.do_step(t, h).map(|_| OK)) }
+    unsafe { with_instance::<M, _>(c, Function::DoStep, |i| i.do_step(t, h).map(|_| OK)) }
 }
 
 /// The body of the C entry point for `get_fmu_state`.
@@ -510,23 +356,7 @@ pub unsafe fn do_step<M: Model>(c: fmi2Component, t: f64, h: f64, _no_prior: fmi
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
-    unsafe {
-        with_instance::<M>(c, Function::GetFMUstate, |i| {
-            if state.is_null() {
-                return Err("the FMUstate argument is NULL".into());
-            }
-            // Reuse a state the master hands back in, as the standard allows.
-            let existing = *state;
-            if existing.is_null() {
-                *state = register_state(i.core.clone());
-            } else {
-                check_state::<M>(existing)?;
-                // SAFETY: a live state of this library is a Box<Core<M>> (one model per library).
-                *(existing as *mut Core<M>) = i.core.clone();
-            }
-            Ok(OK)
-        })
-    }
+    unsafe { with_instance::<M, _>(c, Function::GetFMUstate, |i| entry::get_state(i, state)) }
 }
 
 /// The body of the C entry point for `set_fmu_state`.
@@ -537,14 +367,7 @@ pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
-    unsafe {
-        with_instance::<M>(c, Function::SetFMUstate, |i| {
-            check_state::<M>(state)?;
-            // SAFETY: live states are Box<Core<M>> made by get/deserialize of this FMU.
-            i.core = (*(state as *const Core<M>)).clone();
-            Ok(OK)
-        })
-    }
+    unsafe { with_instance::<M, _>(c, Function::SetFMUstate, |i| entry::set_state(i, state)) }
 }
 
 /// The body of the C entry point for `free_fmu_state`.
@@ -555,20 +378,7 @@ pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> 
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
-    unsafe {
-        with_instance::<M>(c, Function::FreeFMUstate, |_| {
-            if state.is_null() {
-                return Err("the FMUstate argument is NULL".into());
-            }
-            if !(*state).is_null() {
-                unregister_state::<M>(*state)?;
-                // SAFETY: it was live, so it is ours and freed once here.
-                drop(Box::from_raw(*state as *mut Core<M>));
-                *state = std::ptr::null_mut();
-            }
-            Ok(OK)
-        })
-    }
+    unsafe { with_instance::<M, _>(c, Function::FreeFMUstate, |_| entry::free_state::<M>(state)) }
 }
 
 /// The body of the C entry point for `serialized_fmu_state_size`.
@@ -583,16 +393,7 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
     state: fmi2FMUstate,
     size: *mut usize,
 ) -> fmi2Status {
-    unsafe {
-        with_instance::<M>(c, Function::SerializedFMUstateSize, |_| {
-            if size.is_null() {
-                return Err("size is NULL".into());
-            }
-            check_state::<M>(state)?;
-            *size = (*(state as *const Core<M>)).serialize()?.len();
-            Ok(OK)
-        })
-    }
+    unsafe { with_instance::<M, _>(c, Function::SerializedFMUstateSize, |_| entry::serialized_size::<M>(state, size)) }
 }
 
 /// The body of the C entry point for `serialize_fmu_state`.
@@ -609,19 +410,7 @@ pub unsafe fn serialize_fmu_state<M: Model>(
     size: usize,
 ) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, Function::SerializeFMUstate, |_| {
-            check_state::<M>(state)?;
-            let bytes = (*(state as *const Core<M>)).serialize()?;
-            if bytes.len() != size {
-                return Err(format!(
-                    "size = {size}, but the state serialises to {} bytes (ask fmi2SerializedFMUstateSize)",
-                    bytes.len()
-                ));
-            }
-            let out = slice_mut(buffer as *mut u8, size, "serializedState")?;
-            out.copy_from_slice(&bytes);
-            Ok(OK)
-        })
+        with_instance::<M, _>(c, Function::SerializeFMUstate, |_| entry::serialize::<M>(state, buffer as *mut u8, size))
     }
 }
 
@@ -639,21 +428,8 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, Function::DeSerializeFMUstate, |_| {
-            if state.is_null() {
-                return Err("FMUstate is NULL".into());
-            }
-            let bytes = slice(buffer as *const u8, size, "serializedState")?;
-            let core = Core::<M>::deserialize(bytes)?;
-            let existing = *state;
-            if !existing.is_null() && check_state::<M>(existing).is_ok() {
-                // SAFETY: a live state of this library; reused like fmi2GetFMUstate does.
-                *(existing as *mut Core<M>) = core;
-            } else {
-                // A NULL (or anything not ours, which is left untouched): a new state.
-                *state = register_state(core);
-            }
-            Ok(OK)
+        with_instance::<M, _>(c, Function::DeSerializeFMUstate, |_| {
+            entry::deserialize::<M>(buffer as *const u8, size, state)
         })
     }
 }
@@ -667,7 +443,7 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, value: *mut fmi2Status) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, Function::GetStatus, |i| {
+        with_instance::<M, _>(c, Function::GetStatus, |i| {
             if kind == sys::fmi2StatusKind_fmi2DoStepStatus && !value.is_null() {
                 // Steps are synchronous: the last one has finished with its returned status.
                 *value = if i.core.stage == Stage::Error { ERROR } else { OK };
@@ -692,7 +468,7 @@ pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, 
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, value: *mut f64) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, Function::GetRealStatus, |i| {
+        with_instance::<M, _>(c, Function::GetRealStatus, |i| {
             if kind == sys::fmi2StatusKind_fmi2LastSuccessfulTime && !value.is_null() {
                 *value = i.core.time;
                 return Ok(OK);
@@ -716,7 +492,7 @@ pub unsafe fn get_boolean_status<M: Model>(
     value: *mut fmi2Boolean,
 ) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, Function::GetBooleanStatus, |i| {
+        with_instance::<M, _>(c, Function::GetBooleanStatus, |i| {
             if kind == sys::fmi2StatusKind_fmi2Terminated && !value.is_null() {
                 // The models never ask the master to stop.
                 *value = 0;
@@ -737,7 +513,7 @@ pub unsafe fn get_boolean_status<M: Model>(
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn no_status<M: Model>(c: fmi2Component, function: &'static str, kind: sys::fmi2StatusKind) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, Function::Other(function), |i| {
+        with_instance::<M, _>(c, Function::Other(function), |i| {
             i.log(DISCARD, LogCategory::Warning, &format!("{function}: status kind {kind} is not available"));
             Ok(DISCARD)
         })

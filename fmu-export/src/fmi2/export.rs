@@ -1,5 +1,5 @@
 //! [`export_fmi2!`]: the C entry points of FMI 2.0 co-simulation for a model type, each a thin
-//! call into [`crate::api`], checked against the header's function types from `fmi-sys`.
+//! call into [`crate::fmi2::api`], checked against the header's function types from `fmi-sys`.
 
 /// Stamps out every function of the FMI 2.0 common and co-simulation API for a model type,
 /// each a thin call into [`api`], and checks each against the header's function type.
@@ -7,18 +7,18 @@
 macro_rules! export_fmi2 {
     ($model:ty) => {
         const _: () = {
-            use $crate::sys::*;
+            use $crate::fmi2::sys::*;
             type M = $model;
 
             #[unsafe(no_mangle)]
             pub extern "C" fn fmi2GetTypesPlatform() -> *const ::std::os::raw::c_char {
-                $crate::api::types_platform()
+                $crate::fmi2::api::types_platform()
             }
             const _: fmi2GetTypesPlatformTYPE = Some(fmi2GetTypesPlatform);
 
             #[unsafe(no_mangle)]
             pub extern "C" fn fmi2GetVersion() -> *const ::std::os::raw::c_char {
-                $crate::api::version()
+                $crate::fmi2::api::version()
             }
             const _: fmi2GetVersionTYPE = Some(fmi2GetVersion);
 
@@ -29,7 +29,7 @@ macro_rules! export_fmi2 {
                 n: usize,
                 cats: *const fmi2String,
             ) -> fmi2Status {
-                unsafe { $crate::api::set_debug_logging::<M>(c, on, n, cats) }
+                unsafe { $crate::fmi2::api::set_debug_logging::<M>(c, on, n, cats) }
             }
             const _: fmi2SetDebugLoggingTYPE = Some(fmi2SetDebugLogging);
 
@@ -43,13 +43,15 @@ macro_rules! export_fmi2 {
                 visible: fmi2Boolean,
                 logging_on: fmi2Boolean,
             ) -> fmi2Component {
-                unsafe { $crate::api::instantiate::<M>(name, kind, guid, resources, functions, visible, logging_on) }
+                unsafe {
+                    $crate::fmi2::api::instantiate::<M>(name, kind, guid, resources, functions, visible, logging_on)
+                }
             }
             const _: fmi2InstantiateTYPE = Some(fmi2Instantiate);
 
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
-                unsafe { $crate::api::free_instance::<M>(c) }
+                unsafe { $crate::fmi2::api::free_instance::<M>(c) }
             }
             const _: fmi2FreeInstanceTYPE = Some(fmi2FreeInstance);
 
@@ -62,31 +64,31 @@ macro_rules! export_fmi2 {
                 stop_defined: fmi2Boolean,
                 stop: fmi2Real,
             ) -> fmi2Status {
-                unsafe { $crate::api::setup_experiment::<M>(c, tol_defined, tol, start, stop_defined, stop) }
+                unsafe { $crate::fmi2::api::setup_experiment::<M>(c, tol_defined, tol, start, stop_defined, stop) }
             }
             const _: fmi2SetupExperimentTYPE = Some(fmi2SetupExperiment);
 
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
-                unsafe { $crate::api::enter_initialization_mode::<M>(c) }
+                unsafe { $crate::fmi2::api::enter_initialization_mode::<M>(c) }
             }
             const _: fmi2EnterInitializationModeTYPE = Some(fmi2EnterInitializationMode);
 
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
-                unsafe { $crate::api::exit_initialization_mode::<M>(c) }
+                unsafe { $crate::fmi2::api::exit_initialization_mode::<M>(c) }
             }
             const _: fmi2ExitInitializationModeTYPE = Some(fmi2ExitInitializationMode);
 
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
-                unsafe { $crate::api::terminate::<M>(c) }
+                unsafe { $crate::fmi2::api::terminate::<M>(c) }
             }
             const _: fmi2TerminateTYPE = Some(fmi2Terminate);
 
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
-                unsafe { $crate::api::reset::<M>(c) }
+                unsafe { $crate::fmi2::api::reset::<M>(c) }
             }
             const _: fmi2ResetTYPE = Some(fmi2Reset);
 
@@ -97,7 +99,7 @@ macro_rules! export_fmi2 {
                 n: usize,
                 v: *mut fmi2Real,
             ) -> fmi2Status {
-                unsafe { $crate::api::get_real::<M>(c, vr, n, v) }
+                unsafe { $crate::fmi2::api::get_real::<M>(c, vr, n, v) }
             }
             const _: fmi2GetRealTYPE = Some(fmi2GetReal);
 
@@ -108,7 +110,7 @@ macro_rules! export_fmi2 {
                 n: usize,
                 v: *mut fmi2Integer,
             ) -> fmi2Status {
-                unsafe { $crate::api::get_integer::<M>(c, vr, n, v) }
+                unsafe { $crate::fmi2::api::get_integer::<M>(c, vr, n, v) }
             }
             const _: fmi2GetIntegerTYPE = Some(fmi2GetInteger);
 
@@ -119,7 +121,7 @@ macro_rules! export_fmi2 {
                 n: usize,
                 _v: *mut fmi2Boolean,
             ) -> fmi2Status {
-                unsafe { $crate::api::no_such_type::<M>(c, "fmi2GetBoolean", vr, n) }
+                unsafe { $crate::fmi2::api::no_such_type::<M>(c, "fmi2GetBoolean", vr, n) }
             }
             const _: fmi2GetBooleanTYPE = Some(fmi2GetBoolean);
 
@@ -130,7 +132,7 @@ macro_rules! export_fmi2 {
                 n: usize,
                 _v: *mut fmi2String,
             ) -> fmi2Status {
-                unsafe { $crate::api::no_such_type::<M>(c, "fmi2GetString", vr, n) }
+                unsafe { $crate::fmi2::api::no_such_type::<M>(c, "fmi2GetString", vr, n) }
             }
             const _: fmi2GetStringTYPE = Some(fmi2GetString);
 
@@ -141,7 +143,7 @@ macro_rules! export_fmi2 {
                 n: usize,
                 v: *const fmi2Real,
             ) -> fmi2Status {
-                unsafe { $crate::api::set_real::<M>(c, vr, n, v) }
+                unsafe { $crate::fmi2::api::set_real::<M>(c, vr, n, v) }
             }
             const _: fmi2SetRealTYPE = Some(fmi2SetReal);
 
@@ -152,7 +154,7 @@ macro_rules! export_fmi2 {
                 n: usize,
                 v: *const fmi2Integer,
             ) -> fmi2Status {
-                unsafe { $crate::api::set_integer::<M>(c, vr, n, v) }
+                unsafe { $crate::fmi2::api::set_integer::<M>(c, vr, n, v) }
             }
             const _: fmi2SetIntegerTYPE = Some(fmi2SetInteger);
 
@@ -163,7 +165,7 @@ macro_rules! export_fmi2 {
                 n: usize,
                 _v: *const fmi2Boolean,
             ) -> fmi2Status {
-                unsafe { $crate::api::no_such_type::<M>(c, "fmi2SetBoolean", vr, n) }
+                unsafe { $crate::fmi2::api::no_such_type::<M>(c, "fmi2SetBoolean", vr, n) }
             }
             const _: fmi2SetBooleanTYPE = Some(fmi2SetBoolean);
 
@@ -174,25 +176,25 @@ macro_rules! export_fmi2 {
                 n: usize,
                 _v: *const fmi2String,
             ) -> fmi2Status {
-                unsafe { $crate::api::no_such_type::<M>(c, "fmi2SetString", vr, n) }
+                unsafe { $crate::fmi2::api::no_such_type::<M>(c, "fmi2SetString", vr, n) }
             }
             const _: fmi2SetStringTYPE = Some(fmi2SetString);
 
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, s: *mut fmi2FMUstate) -> fmi2Status {
-                unsafe { $crate::api::get_fmu_state::<M>(c, s) }
+                unsafe { $crate::fmi2::api::get_fmu_state::<M>(c, s) }
             }
             const _: fmi2GetFMUstateTYPE = Some(fmi2GetFMUstate);
 
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, s: fmi2FMUstate) -> fmi2Status {
-                unsafe { $crate::api::set_fmu_state::<M>(c, s) }
+                unsafe { $crate::fmi2::api::set_fmu_state::<M>(c, s) }
             }
             const _: fmi2SetFMUstateTYPE = Some(fmi2SetFMUstate);
 
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, s: *mut fmi2FMUstate) -> fmi2Status {
-                unsafe { $crate::api::free_fmu_state::<M>(c, s) }
+                unsafe { $crate::fmi2::api::free_fmu_state::<M>(c, s) }
             }
             const _: fmi2FreeFMUstateTYPE = Some(fmi2FreeFMUstate);
 
@@ -202,7 +204,7 @@ macro_rules! export_fmi2 {
                 s: fmi2FMUstate,
                 size: *mut usize,
             ) -> fmi2Status {
-                unsafe { $crate::api::serialized_fmu_state_size::<M>(c, s, size) }
+                unsafe { $crate::fmi2::api::serialized_fmu_state_size::<M>(c, s, size) }
             }
             const _: fmi2SerializedFMUstateSizeTYPE = Some(fmi2SerializedFMUstateSize);
 
@@ -213,7 +215,7 @@ macro_rules! export_fmi2 {
                 buf: *mut fmi2Byte,
                 size: usize,
             ) -> fmi2Status {
-                unsafe { $crate::api::serialize_fmu_state::<M>(c, s, buf, size) }
+                unsafe { $crate::fmi2::api::serialize_fmu_state::<M>(c, s, buf, size) }
             }
             const _: fmi2SerializeFMUstateTYPE = Some(fmi2SerializeFMUstate);
 
@@ -224,7 +226,7 @@ macro_rules! export_fmi2 {
                 size: usize,
                 s: *mut fmi2FMUstate,
             ) -> fmi2Status {
-                unsafe { $crate::api::deserialize_fmu_state::<M>(c, buf, size, s) }
+                unsafe { $crate::fmi2::api::deserialize_fmu_state::<M>(c, buf, size, s) }
             }
             const _: fmi2DeSerializeFMUstateTYPE = Some(fmi2DeSerializeFMUstate);
 
@@ -239,7 +241,7 @@ macro_rules! export_fmi2 {
                 _du: *mut fmi2Real,
             ) -> fmi2Status {
                 unsafe {
-                    $crate::api::unsupported::<M>(
+                    $crate::fmi2::api::unsupported::<M>(
                         c,
                         "fmi2GetDirectionalDerivative",
                         "providesDirectionalDerivative is false",
@@ -257,7 +259,11 @@ macro_rules! export_fmi2 {
                 _v: *const fmi2Real,
             ) -> fmi2Status {
                 unsafe {
-                    $crate::api::unsupported::<M>(c, "fmi2SetRealInputDerivatives", "canInterpolateInputs is false")
+                    $crate::fmi2::api::unsupported::<M>(
+                        c,
+                        "fmi2SetRealInputDerivatives",
+                        "canInterpolateInputs is false",
+                    )
                 }
             }
             const _: fmi2SetRealInputDerivativesTYPE = Some(fmi2SetRealInputDerivatives);
@@ -271,7 +277,11 @@ macro_rules! export_fmi2 {
                 _v: *mut fmi2Real,
             ) -> fmi2Status {
                 unsafe {
-                    $crate::api::unsupported::<M>(c, "fmi2GetRealOutputDerivatives", "maxOutputDerivativeOrder is 0")
+                    $crate::fmi2::api::unsupported::<M>(
+                        c,
+                        "fmi2GetRealOutputDerivatives",
+                        "maxOutputDerivativeOrder is 0",
+                    )
                 }
             }
             const _: fmi2GetRealOutputDerivativesTYPE = Some(fmi2GetRealOutputDerivatives);
@@ -283,14 +293,14 @@ macro_rules! export_fmi2 {
                 h: fmi2Real,
                 no_prior: fmi2Boolean,
             ) -> fmi2Status {
-                unsafe { $crate::api::do_step::<M>(c, t, h, no_prior) }
+                unsafe { $crate::fmi2::api::do_step::<M>(c, t, h, no_prior) }
             }
             const _: fmi2DoStepTYPE = Some(fmi2DoStep);
 
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
                 unsafe {
-                    $crate::api::unsupported::<M>(
+                    $crate::fmi2::api::unsupported::<M>(
                         c,
                         "fmi2CancelStep",
                         "fmi2DoStep never returns fmi2Pending, so there is no step to cancel",
@@ -305,7 +315,7 @@ macro_rules! export_fmi2 {
                 kind: fmi2StatusKind,
                 v: *mut fmi2Status,
             ) -> fmi2Status {
-                unsafe { $crate::api::get_status::<M>(c, kind, v) }
+                unsafe { $crate::fmi2::api::get_status::<M>(c, kind, v) }
             }
             const _: fmi2GetStatusTYPE = Some(fmi2GetStatus);
 
@@ -315,7 +325,7 @@ macro_rules! export_fmi2 {
                 kind: fmi2StatusKind,
                 v: *mut fmi2Real,
             ) -> fmi2Status {
-                unsafe { $crate::api::get_real_status::<M>(c, kind, v) }
+                unsafe { $crate::fmi2::api::get_real_status::<M>(c, kind, v) }
             }
             const _: fmi2GetRealStatusTYPE = Some(fmi2GetRealStatus);
 
@@ -325,7 +335,7 @@ macro_rules! export_fmi2 {
                 kind: fmi2StatusKind,
                 _v: *mut fmi2Integer,
             ) -> fmi2Status {
-                unsafe { $crate::api::no_status::<M>(c, "fmi2GetIntegerStatus", kind) }
+                unsafe { $crate::fmi2::api::no_status::<M>(c, "fmi2GetIntegerStatus", kind) }
             }
             const _: fmi2GetIntegerStatusTYPE = Some(fmi2GetIntegerStatus);
 
@@ -335,7 +345,7 @@ macro_rules! export_fmi2 {
                 kind: fmi2StatusKind,
                 v: *mut fmi2Boolean,
             ) -> fmi2Status {
-                unsafe { $crate::api::get_boolean_status::<M>(c, kind, v) }
+                unsafe { $crate::fmi2::api::get_boolean_status::<M>(c, kind, v) }
             }
             const _: fmi2GetBooleanStatusTYPE = Some(fmi2GetBooleanStatus);
 
@@ -345,7 +355,7 @@ macro_rules! export_fmi2 {
                 kind: fmi2StatusKind,
                 _v: *mut fmi2String,
             ) -> fmi2Status {
-                unsafe { $crate::api::no_status::<M>(c, "fmi2GetStringStatus", kind) }
+                unsafe { $crate::fmi2::api::no_status::<M>(c, "fmi2GetStringStatus", kind) }
             }
             const _: fmi2GetStringStatusTYPE = Some(fmi2GetStringStatus);
         };

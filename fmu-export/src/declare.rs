@@ -3,17 +3,23 @@
 //! position in the table and its start value comes from the `Default` of the struct that holds
 //! it. The C dispatch, `modelDescription.xml` and the host-side readers all come from that line.
 
-/// An Integer variable whose values name the variants of a Rust enum (a mode switch).
+/// An Enumeration variable whose values name the variants of a Rust enum (a mode switch).
 ///
-/// `ALL` lists the variants in index order: the FMU's Integer value of a variant is its
-/// position there. Names are what configuration files and command lines use. Parsing either
-/// form, and the messages of a bad value, are written once here for every such enum.
+/// `ALL` lists the variants in index order: the FMU's value of a variant is its position
+/// there, and its name is the enumeration item's name. Names are what configuration files,
+/// command lines and FMI tools' drop-downs use. Parsing either form, and the messages of a bad
+/// value, are written once here for every such enum.
 pub trait Choice: Copy + PartialEq + Sized + 'static {
     /// What a value is called in messages, e.g. "feedback mode".
     const WHAT: &'static str;
+    /// The enumeration type's name in the model description, e.g. "FeedbackMode".
+    const TYPE_NAME: &'static str;
     const ALL: &'static [Self];
 
     fn name(self) -> &'static str;
+
+    /// The item's description in the model description.
+    fn describe(self) -> &'static str;
 
     fn index(self) -> i32 {
         Self::ALL.iter().position(|c| *c == self).expect("every variant is listed in ALL") as i32
@@ -96,13 +102,32 @@ macro_rules! count_parameter {
                         .map_err(|_| format!("parameter `{}` = {v} must be >= 0", stringify!($field)))?;
                     Ok(())
                 },
-                named: None,
             }
         )
     };
 }
 
-/// Declares an Integer parameter backed by a field of `Params` whose type is a [`Choice`].
+/// Declares a 64-bit unsigned parameter (a seed) backed by the `u64` field of `Params` of the
+/// same name.
+#[macro_export]
+macro_rules! uint64_parameter {
+    ($field:ident, $desc:literal) => {
+        $crate::__variable!(
+            $field,
+            None,
+            $desc,
+            $crate::Access::UInt64Parameter {
+                get: |p| p.$field,
+                set: |p, v| {
+                    p.$field = v;
+                    Ok(())
+                },
+            }
+        )
+    };
+}
+
+/// Declares an Enumeration parameter backed by a field of `Params` whose type is a [`Choice`].
 #[macro_export]
 macro_rules! choice_parameter {
     ($field:ident : $t:ty, $desc:literal) => {
@@ -110,14 +135,23 @@ macro_rules! choice_parameter {
             $field,
             None,
             $desc,
-            $crate::Access::IntegerParameter {
-                get: |p| <$t as $crate::Choice>::index(p.$field),
+            $crate::Access::EnumerationParameter {
+                get: |p| <$t as $crate::Choice>::index(p.$field).into(),
                 set: |p, v| {
                     let what = concat!("parameter `", stringify!($field), "`");
-                    p.$field = <$t as $crate::Choice>::parse_index(what, v.into())?;
+                    p.$field = <$t as $crate::Choice>::parse_index(what, v)?;
                     Ok(())
                 },
-                named: Some(|s| <$t as $crate::Choice>::parse_name(s).map(<$t as $crate::Choice>::index)),
+                enumeration: $crate::Enumeration {
+                    type_name: <$t as $crate::Choice>::TYPE_NAME,
+                    description: <$t as $crate::Choice>::WHAT,
+                    item: |i| {
+                        <$t as $crate::Choice>::ALL
+                            .get(i)
+                            .map(|c| ($crate::Choice::name(*c), $crate::Choice::describe(*c)))
+                    },
+                    parse: |s| <$t as $crate::Choice>::parse_name(s).map(<$t as $crate::Choice>::index),
+                },
             }
         )
     };
@@ -166,8 +200,8 @@ macro_rules! count_output {
     };
 }
 
-/// Declares an Integer output (1 true, 0 false) backed by the `bool` field of `Outputs` of the
-/// same name.
+/// Declares a Boolean output (an Integer, 1 true and 0 false, in FMI 2.0) backed by the `bool`
+/// field of `Outputs` of the same name.
 #[macro_export]
 macro_rules! flag_output {
     ($field:ident, $desc:literal) => {
@@ -175,7 +209,7 @@ macro_rules! flag_output {
             $field,
             None,
             $desc,
-            $crate::Access::IntegerOutput { get: |o| i32::from(o.$field), set: |o, v| o.$field = v != 0 }
+            $crate::Access::BooleanOutput { get: |o| o.$field, set: |o, v| o.$field = v }
         )
     };
 }

@@ -7,8 +7,9 @@ use std::ptr::{null, null_mut};
 
 use serde::{Deserialize, Serialize};
 
+use crate::fmi2::{api, sys};
 use crate::units::DIMENSIONLESS;
-use crate::{api, sys, Model, ModelInfo, Variable};
+use crate::{Model, ModelInfo, Variable};
 
 /// ẋ = k·u, y = x: an integrator with one parameter, one input and one output.
 #[derive(Debug, Clone)]
@@ -103,7 +104,7 @@ fn callbacks() -> sys::fmi2CallbackFunctions {
 
 fn instantiate(cb: &sys::fmi2CallbackFunctions) -> sys::fmi2Component {
     let name = CString::new("i").unwrap();
-    let guid = CString::new(crate::description::guid::<M>()).unwrap();
+    let guid = CString::new(crate::token::<M>()).unwrap();
     unsafe { api::instantiate::<M>(name.as_ptr(), sys::fmi2Type_fmi2CoSimulation, guid.as_ptr(), null(), cb, 0, 0) }
 }
 
@@ -224,7 +225,11 @@ enum Mode {
 
 impl crate::Choice for Mode {
     const WHAT: &'static str = "mode";
+    const TYPE_NAME: &'static str = "Mode";
     const ALL: &'static [Self] = &[Mode::Slow, Mode::Fast, Mode::Off];
+    fn describe(self) -> &'static str {
+        "a mode"
+    }
     fn name(self) -> &'static str {
         match self {
             Mode::Slow => "slow",

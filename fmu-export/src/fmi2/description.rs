@@ -1,54 +1,22 @@
-//! `modelDescription.xml` from a model's variable declarations, written with `fmi-schema`.
+//! FMI 2.0 `modelDescription.xml` from a model's variable declarations, written with
+//! `fmi-schema`.
 //!
-//! Two things `fmi-schema` 0.8 cannot express are patched on the serialised text, each in one
-//! place below: it orders `LogCategories`/`DefaultExperiment` before `UnitDefinitions`/
-//! `TypeDefinitions` (the FMI 2.0 schema's sequence is the other way round), and it drops an
-//! empty `dependencies` list, which in FMI 2.0 means "depends on no input" (absent means "on
-//! all"), and it writes an empty `<Derivatives/>`, which the schema rejects. Units reach the variables through declared types, since its `Real` element has no
-//! `unit` attribute.
+//! What `fmi-schema` 0.8 cannot express is patched on the serialised text, each in one place
+//! below: it orders `LogCategories`/`DefaultExperiment` before `UnitDefinitions`/
+//! `TypeDefinitions` (the FMI 2.0 schema's sequence is the other way round); its Enumeration
+//! elements carry neither items nor attributes; it drops an empty `dependencies` list, which in
+//! FMI 2.0 means "depends on no input" (absent means "on all"); and it writes an empty
+//! `<Derivatives/>`, which the schema rejects. Units reach the variables through declared
+//! types, since its `Real` element has no `unit` attribute.
 
 use std::collections::BTreeMap;
 
 use fmi_schema::fmi2 as schema;
 use hard_xml::XmlWrite;
 
-use crate::{Access, Model, Quantity};
+use crate::{token as guid, xml_escape, Access, Model, Quantity, LOG_CATEGORIES};
 
-/// A GUID derived from everything the binary and the XML must agree on (identifier, version
-/// and each variable's name, reference and kind), so a stale XML is caught at instantiation.
-pub fn guid<M: Model>() -> String {
-    let mut text = format!("{}|{}|{}", M::INFO.model_identifier, M::INFO.model_name, M::INFO.version);
-    for (vr, v) in crate::numbered::<M>() {
-        let kind = match v.access {
-            Access::RealParameter { .. } => "rp",
-            Access::IntegerParameter { .. } => "ip",
-            Access::RealInput { .. } => "ri",
-            Access::RealOutput { .. } => "ro",
-            Access::IntegerOutput { .. } => "io",
-        };
-        text.push_str(&format!("|{}:{}:{}", v.name, vr, kind));
-    }
-    // Two FNV-1a passes with different offsets give 128 bits.
-    let fnv = |offset: u64| text.bytes().fold(offset, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3));
-    let (a, b) = (fnv(0xcbf29ce484222325), fnv(0x84222325cbf29ce4));
-    format!(
-        "{{{:08x}-{:04x}-{:04x}-{:04x}-{:012x}}}",
-        a >> 32,
-        (a >> 16) & 0xffff,
-        a & 0xffff,
-        b >> 48,
-        b & 0xffff_ffff_ffff
-    )
-}
-
-/// Log categories declared in the model description, in the order of `instance::LogCategory`.
-pub const LOG_CATEGORIES: [(&str, &str); 3] = [
-    ("logStatusError", "Errors: misuse of the API, invalid parameters or inputs, failed steps"),
-    ("logStatusWarning", "Warnings"),
-    ("logAll", "Every call on an instance (its function name), for debugging"),
-];
-
-fn quantities<M: Model>() -> Vec<&'static Quantity> {
+pub(crate) fn quantities<M: Model>() -> Vec<&'static Quantity> {
     let mut seen: BTreeMap<&str, &'static Quantity> = BTreeMap::new();
     for q in M::variables().iter().filter_map(|v| v.quantity) {
         seen.entry(q.type_name).or_insert(q);
@@ -118,14 +86,27 @@ fn scalar_variable<M: Model>(value_reference: u32, v: &crate::Variable<M>) -> sc
             ..Default::default()
         })
     };
-    let integer =
-        |start: Option<i32>| schema::ScalarVariableElement::Integer(schema::Integer { declared_type: None, start });
+    // An Enumeration is written as an Integer with its declaredType and renamed in
+    // `model_description_xml` (fmi-schema's Enumeration element has no attributes).
+    let integer = |start: Option<i32>, declared_type: Option<&str>| {
+        schema::ScalarVariableElement::Integer(schema::Integer {
+            declared_type: declared_type.map(str::to_string),
+            start,
+        })
+    };
+    let parameter = (Causality::Parameter, Variability::Fixed, Some(Initial::Exact));
     let (causality, variability, initial, elem) = match &v.access {
-        Access::RealParameter { get, .. } => {
-            (Causality::Parameter, Variability::Fixed, Some(Initial::Exact), real(Some(get(&params))))
-        }
+        Access::RealParameter { get, .. } => (parameter.0, parameter.1, parameter.2, real(Some(get(&params)))),
         Access::IntegerParameter { get, .. } => {
-            (Causality::Parameter, Variability::Fixed, Some(Initial::Exact), integer(Some(get(&params))))
+            (parameter.0, parameter.1, parameter.2, integer(Some(get(&params)), None))
+        }
+        Access::UInt64Parameter { get, .. } => {
+            let start = i32::try_from(get(&params)).unwrap_or(i32::MAX);
+            (parameter.0, parameter.1, parameter.2, integer(Some(start), None))
+        }
+        Access::EnumerationParameter { get, enumeration, .. } => {
+            let start = i32::try_from(get(&params)).unwrap_or(0);
+            (parameter.0, parameter.1, parameter.2, integer(Some(start), Some(enumeration.type_name)))
         }
         Access::RealInput { get, .. } => (Causality::Input, Variability::Continuous, None, real(Some(get(&inputs)))),
         Access::RealOutput { discrete, .. } => (
@@ -134,8 +115,8 @@ fn scalar_variable<M: Model>(value_reference: u32, v: &crate::Variable<M>) -> sc
             Some(Initial::Calculated),
             real(None),
         ),
-        Access::IntegerOutput { .. } => {
-            (Causality::Output, Variability::Discrete, Some(Initial::Calculated), integer(None))
+        Access::IntegerOutput { .. } | Access::BooleanOutput { .. } => {
+            (Causality::Output, Variability::Discrete, Some(Initial::Calculated), integer(None, None))
         }
     };
     schema::ScalarVariable {
@@ -147,6 +128,30 @@ fn scalar_variable<M: Model>(value_reference: u32, v: &crate::Variable<M>) -> sc
         initial,
         elem,
     }
+}
+
+/// The enumeration types of the model's choice parameters, each once, by type name.
+pub(crate) fn enumerations<M: Model>() -> Vec<crate::Enumeration> {
+    let mut seen: BTreeMap<&str, crate::Enumeration> = BTreeMap::new();
+    for v in M::variables() {
+        if let Access::EnumerationParameter { enumeration, .. } = v.access {
+            seen.entry(enumeration.type_name).or_insert(enumeration);
+        }
+    }
+    seen.into_values().collect()
+}
+
+/// `<Item …/>` of each item, for both versions (the same element and attributes).
+pub(crate) fn items_xml(e: &crate::Enumeration) -> String {
+    e.items()
+        .map(|(value, name, description)| {
+            format!(
+                "<Item name=\"{}\" value=\"{value}\" description=\"{}\"/>",
+                xml_escape(name),
+                xml_escape(description)
+            )
+        })
+        .collect()
 }
 
 /// The complete `modelDescription.xml`.
@@ -161,12 +166,8 @@ pub fn model_description_xml<M: Model>() -> String {
         .filter(|(_, v)| matches!(v.access, Access::RealInput { .. }))
         .map(|(i, _)| index_of(i))
         .collect();
-    let outputs: Vec<u32> = vars
-        .iter()
-        .enumerate()
-        .filter(|(_, v)| matches!(v.access, Access::RealOutput { .. } | Access::IntegerOutput { .. }))
-        .map(|(i, _)| index_of(i))
-        .collect();
+    let outputs: Vec<u32> =
+        vars.iter().enumerate().filter(|(_, v)| v.causality() == "output").map(|(i, _)| index_of(i)).collect();
     let output_deps = if info.outputs_depend_on_inputs { inputs.clone() } else { Vec::new() };
     let unknown = |index: u32, deps: &[u32]| schema::Fmi2VariableDependency {
         index,
@@ -181,7 +182,7 @@ pub fn model_description_xml<M: Model>() -> String {
         description: Some(info.description.into()),
         author: Some(info.author.into()),
         version: Some(info.version.into()),
-        generation_tool: Some(format!("fmi2-export {}", env!("CARGO_PKG_VERSION"))),
+        generation_tool: Some(format!("fmu-export {}", env!("CARGO_PKG_VERSION"))),
         variable_naming_convention: Some("flat".into()),
         number_of_event_indicators: Some(0),
         co_simulation: Some(schema::CoSimulation {
@@ -230,7 +231,21 @@ pub fn model_description_xml<M: Model>() -> String {
     // Patch 1: the schema's element order.
     let qs = quantities::<M>();
     let units = unit_definitions(&qs).to_string().expect("units serialise");
-    let types = type_definitions(&qs).to_string().expect("types serialise");
+    let mut types = type_definitions(&qs).to_string().expect("types serialise");
+    // Patch 1b: fmi-schema's Enumeration has neither items nor attributes: the enumeration
+    // types are written here, and each Enumeration variable, serialised as an Integer with its
+    // declaredType, is renamed (the two elements take the same attributes).
+    for e in enumerations::<M>() {
+        let simple_type = format!(
+            "<SimpleType name=\"{}\" description=\"{}\"><Enumeration>{}</Enumeration></SimpleType>",
+            xml_escape(e.type_name),
+            xml_escape(e.description),
+            items_xml(&e)
+        );
+        types.insert_str(types.rfind("</TypeDefinitions>").expect("types closed"), &simple_type);
+        let integer = format!("<Integer declaredType=\"{}\"", e.type_name);
+        xml = xml.replace(&integer, &format!("<Enumeration declaredType=\"{}\"", e.type_name));
+    }
     let at = xml.find("<LogCategories").expect("log categories are present");
     xml.insert_str(at, &format!("{units}{types}"));
 
@@ -245,45 +260,4 @@ pub fn model_description_xml<M: Model>() -> String {
     // empty <Derivatives/> (its Unknown is required).
     let xml = xml.replace("<Derivatives/>", "").replace("><", ">\n<");
     format!("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n{xml}\n")
-}
-
-fn escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
-}
-
-/// `documentation/index.html`: the model's own text (`ModelInfo::documentation_html`) followed
-/// by a table of every variable, generated from the same declarations as the XML.
-pub fn documentation_html<M: Model>() -> String {
-    let intro_html = M::INFO.documentation_html;
-    let info = M::INFO;
-    let params = M::Params::default();
-    let inputs = M::Inputs::default();
-    let mut rows = String::new();
-    for (vr, v) in crate::numbered::<M>() {
-        let (causality, start) = match &v.access {
-            Access::RealParameter { get, .. } => ("parameter", get(&params).to_string()),
-            Access::IntegerParameter { get, .. } => ("parameter", get(&params).to_string()),
-            Access::RealInput { get, .. } => ("input", get(&inputs).to_string()),
-            Access::RealOutput { .. } | Access::IntegerOutput { .. } => ("output", String::new()),
-        };
-        let kind = if v.is_real() { "Real" } else { "Integer" };
-        let unit = v.quantity.map_or(String::new(), |q| match (q.display, q.unit.display) {
-            (true, Some((d, _))) => format!("{} (shown in {d})", q.unit.name),
-            _ => q.unit.name.to_string(),
-        });
-        rows.push_str(&format!(
-            "<tr><td><code>{}</code></td><td>{}</td><td>{causality}</td><td>{kind}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
-            escape(v.name), vr, escape(&unit), escape(&start), escape(v.description)
-        ));
-    }
-    format!(
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{name}</title>\n<style>body{{font-family:sans-serif;max-width:60em;margin:2em auto;line-height:1.4}}table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:.2em .5em;text-align:left;vertical-align:top}}</style></head>\n<body><h1>{name}</h1>\n<p>{desc}</p>\n{intro_html}\n<h2>Variables</h2>\n<table><tr><th>name</th><th>value reference</th><th>causality</th><th>type</th><th>unit</th><th>start</th><th>description</th></tr>\n{rows}</table>\n<h2>Co-simulation</h2><p>FMI 2.0 co-simulation; default experiment {start}–{stop} s with a step of {step} s. canHandleVariableCommunicationStepSize = {var}, canGetAndSetFMUstate = true, canSerializeFMUstate = true, canBeInstantiatedOnlyOncePerProcess = false. GUID {guid}.</p>\n</body></html>\n",
-        name = escape(info.model_name),
-        desc = escape(info.description),
-        start = info.default_start,
-        stop = info.default_stop,
-        step = info.default_step,
-        var = info.can_handle_variable_communication_step_size,
-        guid = guid::<M>(),
-    )
 }

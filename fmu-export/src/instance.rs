@@ -1,19 +1,21 @@
-//! One FMU instance: the FMI 2.0 co-simulation state machine around a [`Model`], the value
-//! store its variables read and write, and logging through the environment's callback.
+//! One FMU instance of either version: the co-simulation state machine around a [`Model`],
+//! the value store its variables read and write, and logging through the environment's
+//! callback.
 //!
-//! Every operation returns `Result<_, String>`; the message is logged once by [`crate::api`]
-//! and turned into `fmi2Error`, after which the instance is in the error state until
-//! `fmi2Reset` or `fmi2SetFMUstate` (FMI 2.0 §2.1.5).
+//! Every operation returns `Result<_, String>`; the message is logged once where the call
+//! entered (`entry::with_instance`) and turned into an Error status, after which the instance
+//! is in the error state until reset or a set FMU state (FMI 2.0 §2.1.5, FMI 3.0 §2.3.1).
 
 use std::ffi::CString;
 
 use serde::{Deserialize, Serialize};
 
-use crate::description::LOG_CATEGORIES;
-use crate::sys;
-use crate::{Access, Model, Variable};
+use crate::entry::{Status, OK};
+use crate::LOG_CATEGORIES;
+use crate::{fmi2, fmi3};
+use crate::{Access, Model, ValueType, Variable};
 
-pub use crate::state::Stage;
+pub use crate::stage::Stage;
 
 /// Everything an FMU state captures: restoring it resumes the run bit for bit.
 #[derive(Clone)]
@@ -136,10 +138,26 @@ pub enum LogCategory {
     Calls = 2,
 }
 
+/// The environment's log callback, as each version passes it.
+#[derive(Clone, Copy)]
+pub enum Logger {
+    Fmi2 { callback: fmi2::sys::fmi2CallbackLogger, environment: fmi2::sys::fmi2ComponentEnvironment },
+    Fmi3 { callback: fmi3::sys::fmi3LogMessageCallback, environment: fmi3::sys::fmi3InstanceEnvironment },
+}
+
+/// A value of a variable, of the variable's own type ([`ValueType`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Scalar {
+    Float64(f64),
+    Int32(i32),
+    UInt64(u64),
+    Enumeration(i64),
+    Boolean(bool),
+}
+
 pub struct Instance<M: Model> {
     pub name: CString,
-    logger: sys::fmi2CallbackLogger,
-    environment: sys::fmi2ComponentEnvironment,
+    logger: Logger,
     logging_on: bool,
     /// Which of [`LOG_CATEGORIES`] are enabled for non-error messages.
     categories: [bool; LOG_CATEGORIES.len()],
@@ -147,41 +165,48 @@ pub struct Instance<M: Model> {
 }
 
 impl<M: Model> Instance<M> {
-    pub fn new(name: CString, functions: &sys::fmi2CallbackFunctions, logging_on: bool) -> Self {
-        Self {
-            name,
-            logger: functions.logger,
-            environment: functions.componentEnvironment,
-            logging_on,
-            categories: [true; LOG_CATEGORIES.len()],
-            core: Core::new(),
-        }
+    pub fn new(name: CString, logger: Logger, logging_on: bool) -> Self {
+        Self { name, logger, logging_on, categories: [true; LOG_CATEGORIES.len()], core: Core::new() }
+    }
+
+    /// Which version's API made the instance.
+    pub fn is_fmi3(&self) -> bool {
+        matches!(self.logger, Logger::Fmi3 { .. })
     }
 
     /// Sends one line to the environment's logger. Errors and warnings are always sent;
     /// other messages only while debug logging is on for their category.
-    pub fn log(&self, status: sys::fmi2Status, category: LogCategory, message: &str) {
+    pub fn log(&self, status: Status, category: LogCategory, message: &str) {
         let category = category as usize;
-        let Some(logger) = self.logger else { return };
-        let is_problem = status != sys::fmi2Status_fmi2OK;
+        let is_problem = status != OK;
         if !(is_problem || self.logging_on && self.categories[category]) {
             return;
         }
         let category = CString::new(LOG_CATEGORIES[category].0).expect("no NUL in category names");
-        // The logger formats `message` like printf. The text goes in pre-formatted with '%'
-        // doubled and no variadic arguments: printf-style loggers (the C and Rust masters)
-        // print it as is, and loggers that cannot read varargs (fmpy's ctypes callback) still
-        // see the whole text.
-        let message = CString::new(message.replace('\0', " ").replace('%', "%%")).expect("NUL bytes replaced");
-        unsafe { logger(self.environment, self.name.as_ptr(), status, category.as_ptr(), message.as_ptr()) };
+        match self.logger {
+            Logger::Fmi2 { callback: Some(logger), environment } => {
+                // The FMI 2.0 logger formats `message` like printf. The text goes in
+                // pre-formatted with '%' doubled and no variadic arguments: printf-style
+                // loggers (the C and Rust masters) print it as is, and loggers that cannot read
+                // varargs (fmpy's ctypes callback) still see the whole text.
+                let message = CString::new(message.replace('\0', " ").replace('%', "%%")).expect("NUL bytes replaced");
+                unsafe { logger(environment, self.name.as_ptr(), status, category.as_ptr(), message.as_ptr()) };
+            }
+            Logger::Fmi3 { callback: Some(logger), environment } => {
+                // FMI 3.0's callback takes the message as it is (no format string).
+                let message = CString::new(message.replace('\0', " ")).expect("NUL bytes replaced");
+                unsafe { logger(environment, status, category.as_ptr(), message.as_ptr()) };
+            }
+            _ => {}
+        }
     }
 
     pub fn error(&self, message: &str) {
-        self.log(sys::fmi2Status_fmi2Error, LogCategory::Error, message);
+        self.log(crate::entry::ERROR, LogCategory::Error, message);
     }
 
     pub fn trace(&self, message: &str) {
-        self.log(sys::fmi2Status_fmi2OK, LogCategory::Calls, message);
+        self.log(OK, LogCategory::Calls, message);
     }
 
     pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Result<(), String> {
@@ -262,7 +287,8 @@ impl<M: Model> Instance<M> {
         let model = self.core.model.as_mut().ok_or("no model: initialisation did not complete")?;
         model.do_step(&inputs, t, h).map_err(|e| e.to_string())?;
         if let Some(warning) = model.warning() {
-            self.log(sys::fmi2Status_fmi2Warning, LogCategory::Warning, &format!("fmi2DoStep: {warning}"));
+            let function = if self.is_fmi3() { "fmi3DoStep" } else { "fmi2DoStep" };
+            self.log(crate::entry::WARNING, LogCategory::Warning, &format!("{function}: {warning}"));
         }
         self.core.time = t + h;
         self.core.outputs = None;
@@ -293,69 +319,85 @@ impl<M: Model> Instance<M> {
         Ok(o)
     }
 
-    pub fn get_real(&mut self, vr: u32) -> Result<f64, String> {
+    /// The value of the variable `vr`, of its own type.
+    pub fn get(&mut self, vr: u32) -> Result<Scalar, String> {
         let v = self.variable(vr)?;
-        match &v.access {
-            Access::RealParameter { get, .. } => Ok(get(&self.core.params)),
-            Access::RealInput { get, .. } => Ok(get(&self.core.inputs)),
-            Access::RealOutput { get, .. } => Ok(get(&self.current_outputs()?)),
-            _ => Err(format!("`{}` (value reference {vr}) is an Integer, not a Real", v.name)),
-        }
+        let p = &self.core.params;
+        Ok(match &v.access {
+            Access::RealParameter { get, .. } => Scalar::Float64(get(p)),
+            Access::IntegerParameter { get, .. } => Scalar::Int32(get(p)),
+            Access::UInt64Parameter { get, .. } => Scalar::UInt64(get(p)),
+            Access::EnumerationParameter { get, .. } => Scalar::Enumeration(get(p)),
+            Access::RealInput { get, .. } => Scalar::Float64(get(&self.core.inputs)),
+            Access::RealOutput { get, .. } => Scalar::Float64(get(&self.current_outputs()?)),
+            Access::IntegerOutput { get, .. } => Scalar::Int32(get(&self.current_outputs()?)),
+            Access::BooleanOutput { get, .. } => Scalar::Boolean(get(&self.current_outputs()?)),
+        })
     }
 
-    pub fn get_integer(&mut self, vr: u32) -> Result<i32, String> {
-        let v = self.variable(vr)?;
-        match &v.access {
-            Access::IntegerParameter { get, .. } => Ok(get(&self.core.params)),
-            Access::IntegerOutput { get, .. } => Ok(get(&self.current_outputs()?)),
-            _ => Err(format!("`{}` (value reference {vr}) is a Real, not an Integer", v.name)),
-        }
+    /// The variable `vr` and its type, for a version's API to convert a value to.
+    pub fn value_type(&self, vr: u32) -> Result<(&'static str, ValueType), String> {
+        self.variable(vr).map(|v| (v.name, v.value_type()))
     }
 
     fn parameter_settable(&self, name: &str) -> Result<(), String> {
         match self.core.stage {
             Stage::Instantiated | Stage::Initialization => Ok(()),
-            s => Err(format!(
-                "parameter `{name}` is fixed: set it before fmi2ExitInitializationMode (state is `{}`)",
-                s.name()
-            )),
+            s => {
+                let (exit, state) = if self.is_fmi3() {
+                    ("fmi3ExitInitializationMode", fmi3::state::stage_name(s))
+                } else {
+                    ("fmi2ExitInitializationMode", fmi2::state::stage_name(s))
+                };
+                Err(format!("parameter `{name}` is fixed: set it before {exit} (state is `{state}`)"))
+            }
         }
     }
 
-    pub fn set_real(&mut self, vr: u32, value: f64) -> Result<(), String> {
+    /// Sets the variable `vr`; `value` is of the variable's own type (the version's API has
+    /// converted it, see [`Instance::value_type`]). Only finite, valid values are committed.
+    pub fn set(&mut self, vr: u32, value: Scalar) -> Result<(), String> {
         let v = self.variable(vr)?;
-        if !value.is_finite() {
-            return Err(format!("`{}` = {value} is not a finite number", v.name));
-        }
-        match &v.access {
-            Access::RealParameter { set, .. } => {
+        match (&v.access, value) {
+            (Access::RealParameter { set, .. }, Scalar::Float64(x)) => {
+                finite(v.name, x)?;
                 self.parameter_settable(v.name)?;
-                set(&mut self.core.params, value)?;
-                self.core.params_dirty = true;
+                set(&mut self.core.params, x)?;
             }
-            Access::RealInput { set, .. } => {
-                set(&mut self.core.inputs, value);
+            (Access::IntegerParameter { set, .. }, Scalar::Int32(x)) => {
+                self.parameter_settable(v.name)?;
+                set(&mut self.core.params, x)?;
+            }
+            (Access::UInt64Parameter { set, .. }, Scalar::UInt64(x)) => {
+                self.parameter_settable(v.name)?;
+                set(&mut self.core.params, x)?;
+            }
+            (Access::EnumerationParameter { set, .. }, Scalar::Enumeration(x)) => {
+                self.parameter_settable(v.name)?;
+                set(&mut self.core.params, x)?;
+            }
+            (Access::RealInput { set, .. }, Scalar::Float64(x)) => {
+                finite(v.name, x)?;
+                set(&mut self.core.inputs, x);
                 self.core.inputs_set |= self.core.stage == Stage::Stepping;
+                self.core.outputs = None;
+                return Ok(());
             }
-            Access::RealOutput { .. } => return Err(format!("`{}` is an output and cannot be set", v.name)),
-            _ => return Err(format!("`{}` (value reference {vr}) is an Integer, not a Real", v.name)),
+            (Access::RealOutput { .. } | Access::IntegerOutput { .. } | Access::BooleanOutput { .. }, _) => {
+                return Err(format!("`{}` is an output and cannot be set", v.name))
+            }
+            (_, other) => return Err(format!("`{}` (value reference {vr}) cannot take {other:?}", v.name)),
         }
+        self.core.params_dirty = true;
         self.core.outputs = None;
         Ok(())
     }
+}
 
-    pub fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), String> {
-        let v = self.variable(vr)?;
-        match &v.access {
-            Access::IntegerParameter { set, .. } => {
-                self.parameter_settable(v.name)?;
-                set(&mut self.core.params, value)?;
-                self.core.params_dirty = true;
-            }
-            Access::IntegerOutput { .. } => return Err(format!("`{}` is an output and cannot be set", v.name)),
-            _ => return Err(format!("`{}` (value reference {vr}) is a Real, not an Integer", v.name)),
-        }
-        self.core.outputs = None;
+fn finite(name: &str, x: f64) -> Result<(), String> {
+    if x.is_finite() {
         Ok(())
+    } else {
+        Err(format!("`{name}` = {x} is not a finite number"))
     }
 }

@@ -1,0 +1,374 @@
+//! What every C entry point of both versions goes through: the registries of live instances
+//! and FMU states, the one check of the state table where a call enters, `catch_unwind`, the
+//! mapping of `Result`s onto a status with one log line per failure, the pointer checks, and
+//! the FMU-state functions, whose rules FMI 2.0 and FMI 3.0 share.
+//!
+//! Instances are tracked in a registry of live handles, so a NULL, foreign or already freed
+//! instance pointer is answered with an error status (and a line on stderr, the only channel
+//! left when there is no instance to log through) instead of undefined behaviour.
+
+use std::any::TypeId;
+use std::collections::HashSet;
+use std::ffi::{c_char, c_void, CStr};
+use std::hash::{BuildHasherDefault, Hasher};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::{Mutex, OnceLock};
+
+use crate::instance::{Core, Instance, LogCategory};
+use crate::stage::{Call, Stage};
+use crate::Model;
+
+/// A status of either version: fmi2Status and fmi3Status are both C enums (`c_uint`) that
+/// agree on OK, Warning, Discard, Error and Fatal.
+pub type Status = std::os::raw::c_uint;
+pub const OK: Status = 0;
+pub const WARNING: Status = 1;
+pub const DISCARD: Status = 2;
+pub const ERROR: Status = 3;
+pub const FATAL: Status = 4;
+const _: () = {
+    use fmi_sys::{fmi2, fmi3};
+    assert!(fmi2::fmi2Status_fmi2OK == OK && fmi3::fmi3Status_fmi3OK == OK);
+    assert!(fmi2::fmi2Status_fmi2Warning == WARNING && fmi3::fmi3Status_fmi3Warning == WARNING);
+    assert!(fmi2::fmi2Status_fmi2Discard == DISCARD && fmi3::fmi3Status_fmi3Discard == DISCARD);
+    assert!(fmi2::fmi2Status_fmi2Error == ERROR && fmi3::fmi3Status_fmi3Error == ERROR);
+    assert!(fmi2::fmi2Status_fmi2Fatal == FATAL && fmi3::fmi3Status_fmi3Fatal == FATAL);
+};
+
+/// An instance handle of either version (fmi2Component, fmi3Instance: both `void*`).
+pub type Handle = *mut c_void;
+/// An FMU state of either version (fmi2FMUstate, fmi3FMUState: both `void*`).
+pub type StateHandle = *mut c_void;
+
+/// Hashes an instance's address: a multiply and a fold, where SipHash cost more than the rest
+/// of a small fmi2GetReal (every call checks the registry).
+#[derive(Default)]
+struct AddressHasher(u64);
+
+impl Hasher for AddressHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for b in bytes {
+            self.write_usize(self.0 as usize ^ usize::from(*b));
+        }
+    }
+    fn write_usize(&mut self, address: usize) {
+        // The low bits of an aligned address are zero: fold the well-mixed high half down.
+        let h = (address as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        self.0 = h ^ (h >> 32);
+    }
+}
+
+/// Live instances by (model type, address): an instance is only ever taken for the model (and
+/// so the `Instance<M>` type) that made it, even in a binary that links several models.
+type Live = HashSet<(TypeId, usize), BuildHasherDefault<AddressHasher>>;
+
+fn registry(which: &'static OnceLock<Mutex<Live>>) -> &'static Mutex<Live> {
+    which.get_or_init(|| Mutex::new(Live::default()))
+}
+
+static INSTANCES: OnceLock<Mutex<Live>> = OnceLock::new();
+static STATES: OnceLock<Mutex<Live>> = OnceLock::new();
+
+fn key<M: Model>(p: *mut c_void) -> (TypeId, usize) {
+    (TypeId::of::<M>(), p as usize)
+}
+
+/// Hands out a new instance.
+pub fn register_instance<M: Model>(instance: Instance<M>) -> Handle {
+    let c = Box::into_raw(Box::new(instance)) as Handle;
+    if let Ok(mut live) = registry(&INSTANCES).lock() {
+        live.insert(key::<M>(c));
+    }
+    c
+}
+
+/// Takes an instance out of the registry (checked and removed under one lock, so two frees
+/// cannot both pass) and gives it back to be dropped; None if it is not live.
+pub fn unregister_instance<M: Model>(c: Handle) -> Option<Box<Instance<M>>> {
+    let removed = !c.is_null() && registry(&INSTANCES).lock().map(|mut s| s.remove(&key::<M>(c))).unwrap_or(false);
+    // SAFETY: it was live, so it is a Box<Instance<M>> from `register_instance`, freed once.
+    removed.then(|| unsafe { Box::from_raw(c as *mut Instance<M>) })
+}
+
+fn is_live<M: Model>(c: Handle) -> bool {
+    registry(&INSTANCES).lock().map(|s| s.contains(&key::<M>(c))).unwrap_or(false)
+}
+
+/// Runs `body` on the instance behind `c` after the one check of the state table for `call`;
+/// a failure is logged and becomes Error (the instance enters the error state), a panic
+/// becomes Fatal.
+///
+/// # Safety
+///
+/// `c` is NULL or any pointer: only a live instance of `M` (in the registry) is dereferenced.
+pub unsafe fn with_instance<M: Model, C: Call>(
+    c: Handle,
+    call: C,
+    body: impl FnOnce(&mut Instance<M>) -> Result<Status, String>,
+) -> Status {
+    let function_name = call.name();
+    if c.is_null() {
+        eprintln!("{}: {function_name} called with a NULL instance", M::INFO.model_identifier);
+        return ERROR;
+    }
+    if !is_live::<M>(c) {
+        eprintln!(
+            "{}: {function_name} called with an instance that is not live (freed already, or not from this FMU's instantiate)",
+            M::INFO.model_identifier
+        );
+        return ERROR;
+    }
+    // SAFETY: `c` came from `register_instance::<M>` (it is in the registry) and is not freed.
+    let instance = unsafe { &mut *(c as *mut Instance<M>) };
+    instance.trace(function_name);
+    let checked = |instance: &mut Instance<M>| call.check(instance.core.stage).and_then(|_| body(instance));
+    match catch_unwind(AssertUnwindSafe(|| checked(instance))) {
+        Ok(Ok(status)) => status,
+        Ok(Err(message)) => {
+            instance.error(&format!("{function_name}: {message}"));
+            instance.core.stage = Stage::Error;
+            ERROR
+        }
+        Err(_) => {
+            // A panic is a bug in the model; the instance cannot be trusted any more.
+            let _ = catch_unwind(AssertUnwindSafe(|| {
+                instance.log(
+                    FATAL,
+                    LogCategory::Error,
+                    &format!("{function_name}: internal error (panic); the instance is unusable"),
+                )
+            }));
+            instance.core.stage = Stage::Error;
+            FATAL
+        }
+    }
+}
+
+/// Guards a function without an instance against panics.
+pub fn guarded<T>(fallback: T, body: impl FnOnce() -> T) -> T {
+    catch_unwind(AssertUnwindSafe(body)).unwrap_or(fallback)
+}
+
+/// `n` elements behind `ptr`; NULL is refused unless `n` is 0.
+///
+/// # Safety
+///
+/// A non-NULL `ptr` is valid for reading `n` elements, as the standard requires of the caller.
+pub unsafe fn slice<'a, T>(ptr: *const T, n: usize, what: &str) -> Result<&'a [T], String> {
+    if n == 0 {
+        return Ok(&[]);
+    }
+    if ptr.is_null() {
+        return Err(format!("{what} is NULL with {n} elements"));
+    }
+    // SAFETY: the caller promises `n` valid elements behind a non-NULL pointer.
+    Ok(unsafe { std::slice::from_raw_parts(ptr, n) })
+}
+
+/// As [`slice`], for writing.
+///
+/// # Safety
+///
+/// A non-NULL `ptr` is valid for writing `n` elements.
+pub unsafe fn slice_mut<'a, T>(ptr: *mut T, n: usize, what: &str) -> Result<&'a mut [T], String> {
+    if n == 0 {
+        return Ok(&mut []);
+    }
+    if ptr.is_null() {
+        return Err(format!("{what} is NULL with {n} elements"));
+    }
+    // SAFETY: as above, for writing.
+    Ok(unsafe { std::slice::from_raw_parts_mut(ptr, n) })
+}
+
+/// A C string as UTF-8; None for NULL or invalid UTF-8.
+///
+/// # Safety
+///
+/// A non-NULL `ptr` is a NUL-terminated C string.
+pub unsafe fn string<'a>(ptr: *const c_char) -> Option<&'a str> {
+    if ptr.is_null() {
+        None
+    } else {
+        // SAFETY: a non-NULL string argument is a NUL-terminated C string.
+        unsafe { CStr::from_ptr(ptr) }.to_str().ok()
+    }
+}
+
+/// Reads one value per reference with `read` into `values`, which must hold as many.
+///
+/// # Safety
+///
+/// As [`slice`] and [`slice_mut`] for `vr` and `values`.
+pub unsafe fn read_values<M: Model, T>(
+    i: &mut Instance<M>,
+    vr: *const u32,
+    n: usize,
+    values: *mut T,
+    read: impl Fn(&mut Instance<M>, u32) -> Result<T, String>,
+) -> Result<Status, String> {
+    let (vrs, out) = unsafe { (slice(vr, n, "valueReferences")?, slice_mut(values, n, "values")?) };
+    for (v, o) in vrs.iter().zip(out.iter_mut()) {
+        *o = read(i, *v)?;
+    }
+    Ok(OK)
+}
+
+/// Writes one value per reference with `write`.
+///
+/// # Safety
+///
+/// As [`slice`] for `vr` and `values`.
+pub unsafe fn write_values<M: Model, T: Copy>(
+    i: &mut Instance<M>,
+    vr: *const u32,
+    n: usize,
+    values: *const T,
+    write: impl Fn(&mut Instance<M>, u32, T) -> Result<(), String>,
+) -> Result<Status, String> {
+    let (vrs, vals) = unsafe { (slice(vr, n, "valueReferences")?, slice(values, n, "values")?) };
+    for (v, x) in vrs.iter().zip(vals) {
+        write(i, *v, *x)?;
+    }
+    Ok(OK)
+}
+
+const NOT_OURS: &str = "the FMU state was not made by this FMU's get or deserialize function, or is freed";
+
+fn check_state<M: Model>(state: StateHandle) -> Result<(), String> {
+    if state.is_null() {
+        return Err("the FMU state is NULL".into());
+    }
+    if registry(&STATES).lock().map(|s| s.contains(&key::<M>(state))).unwrap_or(false) {
+        Ok(())
+    } else {
+        Err(NOT_OURS.into())
+    }
+}
+
+fn register_state<M: Model>(core: Core<M>) -> StateHandle {
+    let state = Box::into_raw(Box::new(core)) as StateHandle;
+    if let Ok(mut s) = registry(&STATES).lock() {
+        s.insert(key::<M>(state));
+    }
+    state
+}
+
+/// The saved core behind a live state of `M`.
+///
+/// # Safety
+///
+/// `state` passed [`check_state`]: a live `Box<Core<M>>` of this library.
+unsafe fn saved<'a, M: Model>(state: StateHandle) -> &'a mut Core<M> {
+    unsafe { &mut *(state as *mut Core<M>) }
+}
+
+/// get FMU state: a copy of the instance's core, into the state passed in if it is one of
+/// ours (the standard lets the master hand one back for reuse), else into a new one.
+///
+/// # Safety
+///
+/// `state` is NULL (refused) or valid for reading and writing one pointer.
+pub unsafe fn get_state<M: Model>(i: &mut Instance<M>, state: *mut StateHandle) -> Result<Status, String> {
+    if state.is_null() {
+        return Err("the FMU state argument is NULL".into());
+    }
+    let existing = unsafe { *state };
+    if existing.is_null() {
+        unsafe { *state = register_state(i.core.clone()) };
+    } else {
+        check_state::<M>(existing)?;
+        *unsafe { saved::<M>(existing) } = i.core.clone();
+    }
+    Ok(OK)
+}
+
+/// set FMU state: the instance continues from a saved core.
+///
+/// # Safety
+///
+/// `state` is any pointer: only a live state of `M` is dereferenced.
+pub unsafe fn set_state<M: Model>(i: &mut Instance<M>, state: StateHandle) -> Result<Status, String> {
+    check_state::<M>(state)?;
+    i.core = unsafe { saved::<M>(state) }.clone();
+    Ok(OK)
+}
+
+/// free FMU state; a NULL state is nothing to free.
+///
+/// # Safety
+///
+/// `state` is NULL (refused) or valid for reading and writing one pointer.
+pub unsafe fn free_state<M: Model>(state: *mut StateHandle) -> Result<Status, String> {
+    if state.is_null() {
+        return Err("the FMU state argument is NULL".into());
+    }
+    let s = unsafe { *state };
+    if !s.is_null() {
+        let removed = registry(&STATES).lock().map(|mut live| live.remove(&key::<M>(s))).unwrap_or(false);
+        if !removed {
+            return Err(NOT_OURS.into());
+        }
+        // SAFETY: it was live, so it is ours and freed once here.
+        drop(unsafe { Box::from_raw(s as *mut Core<M>) });
+        unsafe { *state = std::ptr::null_mut() };
+    }
+    Ok(OK)
+}
+
+/// The size of a state's serialisation.
+///
+/// # Safety
+///
+/// `size` is NULL (refused) or valid for writing; `state` is any pointer (checked).
+pub unsafe fn serialized_size<M: Model>(state: StateHandle, size: *mut usize) -> Result<Status, String> {
+    if size.is_null() {
+        return Err("size is NULL".into());
+    }
+    check_state::<M>(state)?;
+    unsafe { *size = saved::<M>(state).serialize()?.len() };
+    Ok(OK)
+}
+
+/// Serialises a state into `buffer` of exactly `size` bytes.
+///
+/// # Safety
+///
+/// `buffer` is NULL (refused) or valid for writing `size` bytes; `state` is checked.
+pub unsafe fn serialize<M: Model>(state: StateHandle, buffer: *mut u8, size: usize) -> Result<Status, String> {
+    check_state::<M>(state)?;
+    let bytes = unsafe { saved::<M>(state) }.serialize()?;
+    if bytes.len() != size {
+        return Err(format!(
+            "size = {size}, but the state serialises to {} bytes (ask for the serialised size first)",
+            bytes.len()
+        ));
+    }
+    unsafe { slice_mut(buffer, size, "serializedState")? }.copy_from_slice(&bytes);
+    Ok(OK)
+}
+
+/// Rebuilds a state from its serialisation, validated like the API validates values, into the
+/// state passed in if it is one of ours, else into a new one.
+///
+/// # Safety
+///
+/// `buffer` is NULL (refused unless `size` is 0) or valid for reading `size` bytes; `state` is
+/// NULL (refused) or valid for reading and writing one pointer.
+pub unsafe fn deserialize<M: Model>(buffer: *const u8, size: usize, state: *mut StateHandle) -> Result<Status, String> {
+    if state.is_null() {
+        return Err("the FMU state argument is NULL".into());
+    }
+    let core = Core::<M>::deserialize(unsafe { slice(buffer, size, "serializedState")? })?;
+    let existing = unsafe { *state };
+    if !existing.is_null() && check_state::<M>(existing).is_ok() {
+        *unsafe { saved::<M>(existing) } = core;
+    } else {
+        // A NULL (or anything not ours, which is left untouched): a new state.
+        unsafe { *state = register_state(core) };
+    }
+    Ok(OK)
+}

@@ -1,0 +1,253 @@
+//! FMI 3.0 `modelDescription.xml` from the same declarations as FMI 2.0, written with
+//! `fmi-schema`.
+//!
+//! What `fmi-schema` 0.8 cannot express is patched on the serialised text, in one place below:
+//! it has no Enumeration variable, so each is written as an Int64 with its declaredType (the
+//! two elements take the same attributes here) and renamed. Units reach the variables through
+//! declared types (`Float64Type`), since its `Float64` element has no `unit` attribute.
+
+use fmi_schema::fmi3 as schema;
+use fmi_schema::utils::AttrList;
+
+use crate::fmi2::description::{enumerations, quantities};
+use crate::{token, xml_escape, Access, Model, LOG_CATEGORIES};
+
+/// The value reference of `time`, the independent variable FMI 3.0 requires to be declared.
+/// The model's own variables are numbered from 0 by their position in the table, so this one
+/// sits far above them, where new variables at the end of a table never reach.
+pub const TIME_VALUE_REFERENCE: u32 = 1_000_000;
+
+fn unit_definitions(qs: &[&'static crate::Quantity]) -> schema::UnitDefinitions {
+    let mut units: std::collections::BTreeMap<&str, &crate::Unit> = std::collections::BTreeMap::new();
+    for q in qs {
+        units.entry(q.unit.name).or_insert(&q.unit);
+    }
+    let nz = |e: i32| (e != 0).then_some(e);
+    schema::UnitDefinitions {
+        units: units
+            .values()
+            .map(|u| schema::Fmi3Unit {
+                name: u.name.to_string(),
+                base_unit: Some(schema::BaseUnit {
+                    kg: nz(u.kg),
+                    m: nz(u.m),
+                    s: nz(u.s),
+                    rad: nz(u.rad),
+                    ..Default::default()
+                }),
+                display_unit: u
+                    .display
+                    .iter()
+                    .map(|(name, factor)| schema::DisplayUnit {
+                        name: name.to_string(),
+                        factor: Some(*factor),
+                        ..Default::default()
+                    })
+                    .collect(),
+                annotations: None,
+            })
+            .collect(),
+    }
+}
+
+fn type_definitions<M: Model>(qs: &[&'static crate::Quantity]) -> schema::TypeDefinitions {
+    let floats = qs.iter().map(|q| {
+        schema::TypeDefinition::Float64(schema::Float64Type {
+            name: q.type_name.to_string(),
+            quantity: Some(q.quantity.to_string()),
+            unit: Some(q.unit.name.to_string()),
+            display_unit: if q.display { q.unit.display.map(|d| d.0.to_string()) } else { None },
+            ..Default::default()
+        })
+    });
+    let enums = enumerations::<M>().into_iter().map(|e| {
+        schema::TypeDefinition::Enumeration(schema::EnumerationType {
+            name: e.type_name.to_string(),
+            description: Some(e.description.to_string()),
+            annotations: None,
+            quantity: None,
+            items: e
+                .items()
+                .map(|(value, name, description)| schema::EnumerationItem {
+                    name: name.to_string(),
+                    value,
+                    description: Some(description.to_string()),
+                    annotations: None,
+                })
+                .collect(),
+        })
+    });
+    schema::TypeDefinitions { type_definitions: floats.chain(enums).collect() }
+}
+
+fn variable<M: Model>(vr: u32, v: &crate::Variable<M>) -> schema::Variable {
+    use schema::{Causality, Initial, Variability};
+    let params = M::Params::default();
+    let inputs = M::Inputs::default();
+    let name = v.name.to_string();
+    let description = Some(v.description.to_string());
+    let declared_type = v.quantity.map(|q| q.type_name.to_string());
+    let float = |causality, variability, start: Option<f64>, initial| {
+        let mut f = schema::FmiFloat64::new(
+            name.clone(),
+            vr,
+            description.clone(),
+            causality,
+            variability,
+            start.map(|s| vec![s]),
+            initial,
+        );
+        f.declared_type = declared_type.clone();
+        schema::Variable::Float64(f)
+    };
+    let fixed = (Causality::Parameter, Variability::Fixed, Some(Initial::Exact));
+    match &v.access {
+        Access::RealParameter { get, .. } => float(fixed.0, fixed.1, Some(get(&params)), fixed.2),
+        Access::RealInput { get, .. } => float(Causality::Input, Variability::Continuous, Some(get(&inputs)), None),
+        Access::RealOutput { discrete, .. } => {
+            let variability = if *discrete { Variability::Discrete } else { Variability::Continuous };
+            float(Causality::Output, variability, None, Some(Initial::Calculated))
+        }
+        Access::IntegerParameter { get, .. } => schema::Variable::Int32(schema::FmiInt32::new(
+            name,
+            vr,
+            description,
+            fixed.0,
+            fixed.1,
+            Some(vec![get(&params)]),
+            fixed.2,
+        )),
+        Access::UInt64Parameter { get, .. } => schema::Variable::UInt64(schema::FmiUInt64::new(
+            name,
+            vr,
+            description,
+            fixed.0,
+            fixed.1,
+            Some(vec![get(&params)]),
+            fixed.2,
+        )),
+        Access::EnumerationParameter { get, enumeration, .. } => {
+            // Written as an Int64 and renamed in `model_description_xml`.
+            let mut e =
+                schema::FmiInt64::new(name, vr, description, fixed.0, fixed.1, Some(vec![get(&params)]), fixed.2);
+            e.declared_type = Some(enumeration.type_name.to_string());
+            schema::Variable::Int64(e)
+        }
+        Access::IntegerOutput { .. } => schema::Variable::Int32(schema::FmiInt32::new(
+            name,
+            vr,
+            description,
+            Causality::Output,
+            Variability::Discrete,
+            None,
+            Some(Initial::Calculated),
+        )),
+        Access::BooleanOutput { .. } => schema::Variable::Boolean(schema::FmiBoolean::new(
+            name,
+            vr,
+            description,
+            Causality::Output,
+            Variability::Discrete,
+            None,
+            Some(Initial::Calculated),
+        )),
+    }
+}
+
+/// The complete FMI 3.0 `modelDescription.xml`.
+pub fn model_description_xml<M: Model>() -> String {
+    let info = M::INFO;
+    let numbered: Vec<_> = crate::numbered::<M>().collect();
+    let inputs: Vec<u32> =
+        numbered.iter().filter(|(_, v)| matches!(v.access, Access::RealInput { .. })).map(|(vr, _)| *vr).collect();
+    let outputs: Vec<u32> = numbered.iter().filter(|(_, v)| v.causality() == "output").map(|(vr, _)| *vr).collect();
+    // In FMI 3.0 dependencies are value references; an empty list is "on no input".
+    let output_deps = if info.outputs_depend_on_inputs { inputs.clone() } else { Vec::new() };
+    // `time` is declared with the unit of seconds.
+    let mut qs = quantities::<M>();
+    if !qs.iter().any(|q| q.type_name == crate::units::TIME.type_name) {
+        qs.push(&crate::units::TIME);
+    }
+
+    let time = schema::FmiFloat64::new(
+        "time".into(),
+        TIME_VALUE_REFERENCE,
+        Some("Simulation time".into()),
+        schema::Causality::Independent,
+        schema::Variability::Continuous,
+        None,
+        None,
+    );
+    let mut variables = vec![schema::Variable::Float64(schema::FmiFloat64 {
+        declared_type: Some(crate::units::TIME.type_name.into()),
+        ..time
+    })];
+    variables.extend(numbered.iter().map(|(vr, v)| variable(*vr, v)));
+
+    let unknown = |vr: u32, deps: Option<Vec<u32>>| schema::Fmi3Unknown {
+        value_reference: vr,
+        dependencies: deps.map(AttrList),
+        ..Default::default()
+    };
+    let mut unknowns: Vec<schema::VariableDependency> =
+        outputs.iter().map(|&vr| schema::VariableDependency::Output(unknown(vr, Some(output_deps.clone())))).collect();
+    // Outputs are calculated in Initialization Mode from the inputs and exact parameters
+    // (dependencies absent = on all of them).
+    unknowns.extend(outputs.iter().map(|&vr| schema::VariableDependency::InitialUnknown(unknown(vr, None))));
+
+    let md = schema::Fmi3ModelDescription {
+        fmi_version: "3.0".into(),
+        model_name: info.model_name.into(),
+        instantiation_token: token::<M>(),
+        description: Some(info.description.into()),
+        author: Some(info.author.into()),
+        version: Some(info.version.into()),
+        generation_tool: Some(format!("fmu-export {}", env!("CARGO_PKG_VERSION"))),
+        variable_naming_convention: Some("flat".into()),
+        co_simulation: Some(schema::Fmi3CoSimulation {
+            model_identifier: info.model_identifier.into(),
+            needs_execution_tool: Some(false),
+            can_be_instantiated_only_once_per_process: Some(false),
+            can_get_and_set_fmu_state: Some(true),
+            can_serialize_fmu_state: Some(true),
+            provides_directional_derivatives: Some(false),
+            provides_adjoint_derivatives: Some(false),
+            can_handle_variable_communication_step_size: Some(info.can_handle_variable_communication_step_size),
+            max_output_derivative_order: Some(0),
+            provides_intermediate_update: Some(false),
+            might_return_early_from_do_step: Some(false),
+            has_event_mode: Some(false),
+            ..Default::default()
+        }),
+        unit_definitions: Some(unit_definitions(&qs)),
+        type_definitions: Some(type_definitions::<M>(&qs)),
+        log_categories: Some(schema::LogCategories {
+            categories: LOG_CATEGORIES
+                .iter()
+                .map(|(name, description)| schema::Category {
+                    name: name.to_string(),
+                    description: Some(description.to_string()),
+                    annotations: None,
+                })
+                .collect(),
+        }),
+        default_experiment: Some(schema::DefaultExperiment {
+            start_time: Some(info.default_start),
+            stop_time: Some(info.default_stop),
+            step_size: Some(info.default_step),
+            ..Default::default()
+        }),
+        model_variables: schema::ModelVariables { variables },
+        model_structure: schema::ModelStructure { unknowns },
+        ..Default::default()
+    };
+    let mut xml = fmi_schema::serialize(&md, true).expect("the model description serialises");
+    // The patch: Enumeration variables (see the module's text).
+    for (_, v) in &numbered {
+        if let Access::EnumerationParameter { .. } = v.access {
+            let int64 = format!("<Int64 name=\"{}\" ", xml_escape(v.name));
+            xml = xml.replacen(&int64, &format!("<Enumeration name=\"{}\" ", xml_escape(v.name)), 1);
+        }
+    }
+    format!("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n{}\n", xml.replace("><", ">\n<"))
+}

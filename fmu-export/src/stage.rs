@@ -1,0 +1,41 @@
+//! The instance states both FMI versions share. Each version's state table (`fmi2::state`,
+//! `fmi3::state`) says which of its functions may be called in which of these, and names them
+//! as its standard does.
+
+use serde::{Deserialize, Serialize};
+
+/// The instance states of co-simulation without event mode. `Stepping` is FMI 2.0's
+/// slaveInitialized (stepComplete; this FMU never leaves a step pending) and FMI 3.0's Step
+/// Mode. FMI 3.0's Configuration, Event and Intermediate Update modes are never entered: the
+/// models have no structural parameters, no event mode and no early return.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Stage {
+    Instantiated,
+    Initialization,
+    Stepping,
+    Terminated,
+    Error,
+}
+
+pub const ANY: &[Stage] =
+    &[Stage::Instantiated, Stage::Initialization, Stage::Stepping, Stage::Terminated, Stage::Error];
+
+/// A function of one version's API, checked against that version's state table where it
+/// enters.
+pub trait Call: Copy {
+    /// The C name, for log lines.
+    fn name(self) -> &'static str;
+    /// The states the function may be called in.
+    fn allowed(self) -> &'static [Stage];
+    /// The state's name as the version's standard says it.
+    fn stage_name(stage: Stage) -> &'static str;
+
+    /// Refuses the call in a state the table does not allow.
+    fn check(self, stage: Stage) -> Result<(), String> {
+        if self.allowed().contains(&stage) {
+            Ok(())
+        } else {
+            Err(format!("{} is not allowed in state `{}`", self.name(), Self::stage_name(stage)))
+        }
+    }
+}
