@@ -13,6 +13,8 @@ sys.path.insert(0, os.path.join(ROOT, "examples"))
 
 PLANT_FMU = os.path.join(ROOT, "target", "fmu", "Delphin2DepthPitch.fmu")
 CONTROLLER_FMU = os.path.join(ROOT, "target", "fmu", "MpcDepthPitch.fmu")
+PLANT_FMU3 = os.path.join(ROOT, "target", "fmu", "fmi3", "Delphin2DepthPitch.fmu")
+CONTROLLER_FMU3 = os.path.join(ROOT, "target", "fmu", "fmi3", "MpcDepthPitch.fmu")
 COSIM = os.path.join(ROOT, "target", "release", "cosim")
 
 
@@ -21,6 +23,20 @@ def fmus():
     for path in (PLANT_FMU, CONTROLLER_FMU):
         assert os.path.exists(path), f"{path} is missing: run `cargo xtask fmus` (cargo xtask test does)"
     return PLANT_FMU, CONTROLLER_FMU
+
+
+@pytest.fixture(scope="session")
+def fmus3():
+    """The FMI 3.0 pair."""
+    for path in (PLANT_FMU3, CONTROLLER_FMU3):
+        assert os.path.exists(path), f"{path} is missing: run `cargo xtask fmus` (cargo xtask test does)"
+    return PLANT_FMU3, CONTROLLER_FMU3
+
+
+@pytest.fixture(params=[2, 3], ids=["fmi2", "fmi3"])
+def both_fmus(request, fmus, fmus3):
+    """Each FMI version's pair in turn, with its version."""
+    return request.param, (fmus if request.param == 2 else fmus3)
 
 
 @pytest.fixture(scope="session")

@@ -1,17 +1,24 @@
 #!/usr/bin/env python3
-"""A seeded random walk of FMI 2.0 calls over both FMUs, straight through ctypes (no FMI
-library in between), checking what the FMUs promise under hostile input:
+"""A seeded random walk of FMI 2.0 or FMI 3.0 calls over both FMUs, straight through ctypes (no
+FMI library in between), checking what the FMUs promise under hostile input:
 
-- every status is one of fmi2OK, fmi2Warning, fmi2Discard, fmi2Error — never fmi2Fatal
-  (a panic) and never a crash;
+- every status is one of OK, Warning, Discard, Error — never Fatal (a panic) and never a
+  crash;
 - a call that must fail (wrong state, unknown value reference, wrong type, NaN/Inf input, bad
   step, foreign or freed FMU state, truncated serialised state, wrong GUID) fails, and says why
   through the logger;
 - every Real read with fmi2OK is finite;
 - an FMU state taken, serialised and restored continues bit for bit;
-- the whole walk replays bit for bit (the digest of every status and value read).
+- the whole walk replays bit for bit (the digest of every status and value read);
+- FMI 3.0 only: fmi3DoStep's out-arguments say "no event, no termination, no early return,
+  reached the end of the step", every log message comes with the instanceEnvironment its
+  instance was made with, and the calls of the interface types and capabilities these FMUs do
+  not have (event mode, nValues that do not match, model exchange) fail.
 
-    python tests/fmi_fuzz.py --seed 7 --calls 100000 [--trace]
+    python tests/fmi_fuzz.py [--fmi 3] --seed 7 --calls 100000 [--trace]
+
+The walk speaks in FMI 2.0's terms (GetReal, SetInteger, …); for FMI 3.0 each is the call of the
+variable's type (fmi3GetFloat64; fmi3SetInt32, fmi3SetUInt64 or fmi3SetInt64 for an Enumeration).
 
 prints `calls=N digest=HEX` and exits 0, or prints the broken promise with the last calls and
 exits 1. `--trace` prints every call as it is made (to find the call a crash follows).
@@ -32,11 +39,12 @@ import zipfile
 import xml.etree.ElementTree as ET
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
-FMU_DIR = os.path.join(ROOT, "target", "fmu")
+FMU_DIRS = {2: os.path.join(ROOT, "target", "fmu"), 3: os.path.join(ROOT, "target", "fmu", "fmi3")}
 OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
 INSTANTIATED, INIT, STEPPING, TERMINATED, FAILED = "instantiated", "init", "stepping", "terminated", "error"
 
 LOGGER = C.CFUNCTYPE(None, C.c_void_p, C.c_char_p, C.c_int, C.c_char_p, C.c_char_p)
+LOGGER3 = C.CFUNCTYPE(None, C.c_void_p, C.c_int, C.c_char_p, C.c_char_p)
 ALLOC = C.CFUNCTYPE(C.c_void_p, C.c_size_t, C.c_size_t)
 FREE = C.CFUNCTYPE(None, C.c_void_p)
 STEP_FINISHED = C.CFUNCTYPE(None, C.c_void_p, C.c_int)
@@ -52,40 +60,110 @@ class Broken(Exception):
 
 
 class Fmu:
-    """One FMU's shared library, its variables, and the C functions with their types."""
+    """One FMU's shared library, its variables, and the C functions with their types, under
+    FMI 2.0's names whatever the version."""
 
-    def __init__(self, path, workdir):
+    def __init__(self, path, workdir, version):
         d = os.path.join(workdir, os.path.basename(path))
         with zipfile.ZipFile(path) as z:
             z.extractall(d)
         md = ET.parse(os.path.join(d, "modelDescription.xml")).getroot()
+        self.version = version
         self.identifier = md.find("CoSimulation").get("modelIdentifier")
-        self.guid = md.get("guid").encode()
+        self.guid = md.get("guid" if version == 2 else "instantiationToken").encode()
         self.variables = {}
+        self.types = {}   # value reference -> the version's element name
         for v in md.find("ModelVariables"):
-            kind = "Real" if v.find("Real") is not None else "Integer"
+            if v.get("causality") == "independent":
+                self.time_vr = int(v.get("valueReference"))
+                continue
+            element = v.find("*").tag if version == 2 else v.tag
+            kind = "Real" if element in ("Real", "Float64") else "Integer"
             self.variables[v.get("name")] = (int(v.get("valueReference")), kind, v.get("causality"))
-        self.lib = C.CDLL(os.path.join(d, "binaries", "linux64", self.identifier + ".so"))
+            self.types[int(v.get("valueReference"))] = element
+        folder = "linux64" if version == 2 else "x86_64-linux"
+        self.lib = C.CDLL(os.path.join(d, "binaries", folder, self.identifier + ".so"))
         p, vp, i, d_, u, s = C.POINTER, C.c_void_p, C.c_int, C.c_double, C.c_uint, C.c_size_t
+        b = C.c_bool
+        if version == 2:
+            sig = {
+                "fmi2Instantiate": (vp, [C.c_char_p, i, C.c_char_p, C.c_char_p, p(Callbacks), i, i]),
+                "fmi2FreeInstance": (None, [vp]),
+                "fmi2SetupExperiment": (i, [vp, i, d_, d_, i, d_]),
+                "fmi2EnterInitializationMode": (i, [vp]), "fmi2ExitInitializationMode": (i, [vp]),
+                "fmi2Terminate": (i, [vp]), "fmi2Reset": (i, [vp]),
+                "fmi2GetReal": (i, [vp, p(u), s, p(d_)]), "fmi2SetReal": (i, [vp, p(u), s, p(d_)]),
+                "fmi2GetInteger": (i, [vp, p(u), s, p(i)]), "fmi2SetInteger": (i, [vp, p(u), s, p(i)]),
+                "fmi2DoStep": (i, [vp, d_, d_, i]),
+                "fmi2GetFMUstate": (i, [vp, p(vp)]), "fmi2SetFMUstate": (i, [vp, vp]),
+                "fmi2FreeFMUstate": (i, [vp, p(vp)]),
+                "fmi2SerializedFMUstateSize": (i, [vp, vp, p(s)]),
+                "fmi2SerializeFMUstate": (i, [vp, vp, C.c_char_p, s]),
+                "fmi2DeSerializeFMUstate": (i, [vp, C.c_char_p, s, p(vp)]),
+            }
+            for name, (restype, argtypes) in sig.items():
+                f = getattr(self.lib, name)
+                f.restype, f.argtypes = restype, argtypes
+                setattr(self, name[4:], f)
+            return
         sig = {
-            "fmi2Instantiate": (vp, [C.c_char_p, i, C.c_char_p, C.c_char_p, p(Callbacks), i, i]),
-            "fmi2FreeInstance": (None, [vp]),
-            "fmi2SetupExperiment": (i, [vp, i, d_, d_, i, d_]),
-            "fmi2EnterInitializationMode": (i, [vp]), "fmi2ExitInitializationMode": (i, [vp]),
-            "fmi2Terminate": (i, [vp]), "fmi2Reset": (i, [vp]),
-            "fmi2GetReal": (i, [vp, p(u), s, p(d_)]), "fmi2SetReal": (i, [vp, p(u), s, p(d_)]),
-            "fmi2GetInteger": (i, [vp, p(u), s, p(i)]), "fmi2SetInteger": (i, [vp, p(u), s, p(i)]),
-            "fmi2DoStep": (i, [vp, d_, d_, i]),
-            "fmi2GetFMUstate": (i, [vp, p(vp)]), "fmi2SetFMUstate": (i, [vp, vp]),
-            "fmi2FreeFMUstate": (i, [vp, p(vp)]),
-            "fmi2SerializedFMUstateSize": (i, [vp, vp, p(s)]),
-            "fmi2SerializeFMUstate": (i, [vp, vp, C.c_char_p, s]),
-            "fmi2DeSerializeFMUstate": (i, [vp, C.c_char_p, s, p(vp)]),
+            "fmi3InstantiateCoSimulation": (vp, [C.c_char_p, C.c_char_p, C.c_char_p, b, b, b, b, p(u), s, vp, LOGGER3, vp]),
+            "fmi3InstantiateModelExchange": (vp, [C.c_char_p, C.c_char_p, C.c_char_p, b, b, vp, LOGGER3]),
+            "fmi3FreeInstance": (None, [vp]),
+            "fmi3EnterInitializationMode": (i, [vp, b, d_, d_, b, d_]), "fmi3ExitInitializationMode": (i, [vp]),
+            "fmi3EnterEventMode": (i, [vp]), "fmi3EnterStepMode": (i, [vp]),
+            "fmi3Terminate": (i, [vp]), "fmi3Reset": (i, [vp]),
+            "fmi3GetFloat64": (i, [vp, p(u), s, p(d_), s]), "fmi3SetFloat64": (i, [vp, p(u), s, p(d_), s]),
+            "fmi3GetInt32": (i, [vp, p(u), s, p(C.c_int32), s]), "fmi3SetInt32": (i, [vp, p(u), s, p(C.c_int32), s]),
+            "fmi3GetInt64": (i, [vp, p(u), s, p(C.c_int64), s]), "fmi3SetInt64": (i, [vp, p(u), s, p(C.c_int64), s]),
+            "fmi3GetUInt64": (i, [vp, p(u), s, p(C.c_uint64), s]), "fmi3SetUInt64": (i, [vp, p(u), s, p(C.c_uint64), s]),
+            "fmi3GetBoolean": (i, [vp, p(u), s, p(b), s]),
+            "fmi3DoStep": (i, [vp, d_, d_, b, p(b), p(b), p(b), p(d_)]),
+            "fmi3GetFMUState": (i, [vp, p(vp)]), "fmi3SetFMUState": (i, [vp, vp]),
+            "fmi3FreeFMUState": (i, [vp, p(vp)]),
+            "fmi3SerializedFMUStateSize": (i, [vp, vp, p(s)]),
+            "fmi3SerializeFMUState": (i, [vp, vp, C.c_char_p, s]),
+            "fmi3DeserializeFMUState": (i, [vp, C.c_char_p, s, p(vp)]),
         }
         for name, (restype, argtypes) in sig.items():
             f = getattr(self.lib, name)
             f.restype, f.argtypes = restype, argtypes
-            setattr(self, name[4:], f)
+            setattr(self, name, f)
+        self.start_time = {}
+        # FMI 2.0's names for the FMI 3.0 calls the walk makes.
+        self.FreeInstance = self.fmi3FreeInstance
+        self.ExitInitializationMode, self.Terminate, self.Reset = (
+            self.fmi3ExitInitializationMode, self.fmi3Terminate, self.fmi3Reset)
+        self.GetFMUstate, self.SetFMUstate, self.FreeFMUstate = (
+            self.fmi3GetFMUState, self.fmi3SetFMUState, self.fmi3FreeFMUState)
+        self.SerializedFMUstateSize, self.SerializeFMUstate, self.DeSerializeFMUstate = (
+            self.fmi3SerializedFMUStateSize, self.fmi3SerializeFMUState, self.fmi3DeserializeFMUState)
+        self.GetReal = lambda h, vrs, n, out: self.fmi3GetFloat64(h, vrs, n, out, n)
+        self.SetReal = lambda h, vrs, n, values: self.fmi3SetFloat64(h, vrs, n, values, n)
+        self.EnterInitializationMode = lambda h: self.fmi3EnterInitializationMode(
+            h, False, 0.0, self.start_time.get(h, 0.0), False, 0.0)
+        self.last_step = None
+
+        def set_integer(h, vrs, n, values):
+            # One value: the call of its variable's type (an unknown reference: Int32's).
+            vr, v = vrs[0], values[0]
+            element = self.types.get(vr, "Int32")
+            if element == "UInt64":
+                if v < 0:   # FMI 2.0 refuses a negative seed; FMI 3.0 cannot even say one
+                    v = 2**64 + v
+                return self.fmi3SetUInt64(h, vrs, 1, (C.c_uint64 * 1)(v), 1)
+            if element == "Enumeration":
+                return self.fmi3SetInt64(h, vrs, 1, (C.c_int64 * 1)(v), 1)
+            return self.fmi3SetInt32(h, vrs, 1, (C.c_int32 * 1)(v), 1)
+        self.SetInteger = set_integer
+
+        def do_step(h, t, dt, no_prior):
+            flags = [C.c_bool(True) for _ in range(3)]
+            reached = C.c_double(math.nan)
+            status = self.fmi3DoStep(h, t, dt, bool(no_prior), *[C.byref(f) for f in flags], C.byref(reached))
+            self.last_step = (status, [f.value for f in flags], reached.value)
+            return status
+        self.DoStep = do_step
 
     def refs(self, causality=None, kind=None):
         return [vr for vr, k, c in self.variables.values()
@@ -102,12 +180,17 @@ class Instance:
 
 
 class Walk:
-    def __init__(self, seed, trace=False):
+    def __init__(self, seed, trace=False, version=2):
         self.rng = random.Random(seed)
         self.trace = trace
+        self.version = version
         self.workdir = tempfile.mkdtemp(prefix="fmi-fuzz-")
-        self.fmus = [Fmu(os.path.join(FMU_DIR, n + ".fmu"), self.workdir)
+        self.fmus = [Fmu(os.path.join(FMU_DIRS[version], n + ".fmu"), self.workdir, version)
                      for n in ("Delphin2DepthPitch", "MpcDepthPitch")]
+        # FMI 3.0: each instance gets its own instanceEnvironment; the logger checks it.
+        self.environments = set()
+        self.foreign_environment = []
+        self._logger3 = LOGGER3(self._log3)
         self.instances = []
         self.log = []
         self.digest = hashlib.sha256()
@@ -119,6 +202,11 @@ class Walk:
         self._free = FREE(lambda p: None)
 
     def _log(self, env, name, status, category, message):
+        self.log.append((status, message.decode(errors="replace")))
+
+    def _log3(self, env, status, category, message):
+        if env not in self.environments:
+            self.foreign_environment.append(env)
         self.log.append((status, message.decode(errors="replace")))
 
     def close(self):
@@ -144,16 +232,26 @@ class Walk:
             raise Broken(f"{what} failed with {status} but logged nothing")
         if status >= DISCARD:
             inst.stage = FAILED
+        if self.foreign_environment:
+            raise Broken(f"{what} logged with instanceEnvironment {self.foreign_environment[0]}, not its instance's")
         self.digest.update(f"{name}:{status};".encode())
         return status
 
     # -- the walk -------------------------------------------------------------------------
-    def instantiate(self, fmu, guid=None, must_fail=False):
-        cb = Callbacks(self._logger, self._alloc, self._free, STEP_FINISHED(0), None)
+    def instantiate(self, fmu, guid=None, must_fail=False, event_mode=False):
         self.calls += 1
         self.counts["Instantiate"] += 1
         before = len(self.log)
-        handle = fmu.Instantiate(b"fuzz", 1, guid or fmu.guid, b"", C.byref(cb), 0, self.rng.random() < 0.2)
+        logging_on = self.rng.random() < 0.2
+        if fmu.version == 2:
+            cb = Callbacks(self._logger, self._alloc, self._free, STEP_FINISHED(0), None)
+            handle = fmu.Instantiate(b"fuzz", 1, guid or fmu.guid, b"", C.byref(cb), 0, logging_on)
+        else:
+            cb = C.c_void_p(0x1000 + 16 * self.calls)   # this instance's environment
+            self.environments.add(cb.value)
+            handle = fmu.fmi3InstantiateCoSimulation(b"fuzz", guid or fmu.guid, b"/nonexistent/resources/", False,
+                                                      logging_on, event_mode, self.rng.random() < 0.5, None, 0,
+                                                      cb, self._logger3, None)
         if must_fail:
             if handle:
                 raise Broken(f"{fmu.identifier}.fmi2Instantiate with GUID {guid} must fail")
@@ -215,6 +313,10 @@ class Walk:
         status = self.call(inst, "DoStep", t, h, 1, must_fail=must_fail)
         if status == OK:
             inst.time = t + h
+        if inst.fmu.version == 3:
+            _, flags, reached = inst.fmu.last_step
+            if status == OK and (any(flags) or reached != t + h):
+                raise Broken(f"{inst.fmu.identifier}.fmi3DoStep({t}, {h}) said event/terminate/early {flags}, reached {reached}")
         return status
 
     def transition(self, inst, name, after, must_fail=False):
@@ -235,7 +337,7 @@ class Walk:
         r = self.rng.random()
         f = inst.fmu
         if inst.stage == INSTANTIATED:
-            if r < 0.3:
+            if r < 0.3 and f.version == 2:
                 return self.call(inst, "SetupExperiment", 0, 0.0, 0.0, 0, 0.0)
             if r < 0.6:
                 names = [n for n, v in f.variables.items() if v[2] == "parameter"]
@@ -307,8 +409,50 @@ class Walk:
             state = C.c_void_p()
             status = self.call(inst, "DeSerializeFMUstate", cut, len(cut), C.byref(state), must_fail=True)
             return status
+        if f.version == 3 and self.rng.random() < 0.5:
+            return self.misuse3(inst)
         other = self.fmus[0] if f is self.fmus[1] else self.fmus[1]
         return self.instantiate(f, guid=other.guid, must_fail=True)
+
+    def misuse3(self, inst):
+        """What only FMI 3.0 can get wrong."""
+        f = inst.fmu
+        r = self.rng.randrange(6)
+        if r == 0:   # no event mode
+            name = self.rng.choice(["fmi3EnterEventMode", "fmi3EnterStepMode"])
+            return self.call(inst, name, must_fail=True)
+        if r == 1:   # nValues that does not match the scalars asked for
+            vrs = f.refs("output", "Real")[:2]
+            return self.call(inst, "fmi3GetFloat64", (C.c_uint * 2)(*vrs), 2, (C.c_double * 3)(), 3, must_fail=True)
+        if r == 2:   # a variable read with another type's function
+            ints = [vr for vr, t in f.types.items() if t != "Float64"]
+            return self.call(inst, "fmi3GetInt64" if f.types[ints[0]] != "Enumeration" else "fmi3GetInt32",
+                             (C.c_uint * 1)(ints[0]), 1, (C.c_int64 * 1)(), 1, must_fail=True)
+        if r == 3:   # time, the independent variable, is read but never set
+            out = (C.c_double * 1)()
+            status = self.call(inst, "fmi3GetFloat64", (C.c_uint * 1)(f.time_vr), 1, out, 1)
+            if status == OK and out[0] != inst.time and inst.stage != FAILED:
+                raise Broken(f"{f.identifier}: time reads {out[0]}, the instance is at {inst.time}")
+            return self.call(inst, "fmi3SetFloat64", (C.c_uint * 1)(f.time_vr), 1, (C.c_double * 1)(1.0), 1, must_fail=True)
+        if r == 4:   # event mode asked for at instantiation, or model exchange
+            if self.rng.random() < 0.5:
+                return self.instantiate(f, must_fail=True, event_mode=True)
+            self.calls += 1
+            before = len(self.log)
+            cb = C.c_void_p(0x1000 + 16 * self.calls)
+            self.environments.add(cb.value)
+            if f.fmi3InstantiateModelExchange(b"fuzz", f.guid, b"/", False, False, cb, self._logger3):
+                raise Broken(f"{f.identifier}: fmi3InstantiateModelExchange made an instance")
+            if len(self.log) == before:
+                raise Broken(f"{f.identifier}: fmi3InstantiateModelExchange failed silently")
+            return None
+        # The flags and counts read with their own types.
+        vrs = [vr for vr, t in f.types.items() if t == "Boolean"]
+        if not vrs:
+            return None
+        out = (C.c_bool * len(vrs))()
+        return self.call(inst, "fmi3GetBoolean", (C.c_uint * len(vrs))(*vrs), len(vrs), out, len(vrs),
+                         must_fail=inst.stage == INSTANTIATED)
 
     def serialise(self, inst):
         state = C.c_void_p()
@@ -377,17 +521,18 @@ class Walk:
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--fmi", type=int, choices=[2, 3], default=2, help="the FMI version of the FMUs to walk")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--calls", type=int, default=100_000)
     ap.add_argument("--trace", action="store_true")
     a = ap.parse_args()
-    walk = Walk(a.seed, a.trace)
+    walk = Walk(a.seed, a.trace, a.fmi)
     try:
         digest = walk.run(a.calls)
     except Broken as e:
         print(f"BROKEN (seed {a.seed}, after {walk.calls} calls): {e}")
         print("last calls:\n  " + "\n  ".join(walk.recent))
-        print(f"replay: python tests/fmi_fuzz.py --seed {a.seed} --calls {walk.calls} --trace")
+        print(f"replay: python tests/fmi_fuzz.py --fmi {a.fmi} --seed {a.seed} --calls {walk.calls} --trace")
         return 1
     finally:
         walk.close()

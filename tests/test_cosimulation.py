@@ -1,4 +1,5 @@
-"""The two FMUs stepped together by an fmpy master (examples/fmpy_cosim.py) against `cosim`."""
+"""The two FMUs stepped together by an fmpy master (examples/fmpy_cosim.py) against `cosim`, in
+both FMI versions (FMU2Slave, FMU3Slave)."""
 
 import csv
 import os
@@ -37,12 +38,18 @@ def test_noise_free_full_state_step_reaches_one_metre(fmus):
     assert np.abs(theta).max() < 0.02
 
 
+def via_fmu(version):
+    """`cosim` flags for a run through the FMUs of FMI version `version`."""
+    return ["--via-fmu", "--fmi", str(version)]
+
+
 @pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize("sigma", [0.0, 1e-3])
-def test_fmpy_master_equals_cosim_bit_for_bit(fmus, cosim, tmp_path, mode, sigma):
+def test_fmpy_master_equals_cosim_bit_for_bit(both_fmus, cosim, tmp_path, mode, sigma):
+    version, fmus = both_fmus
     seed = 3
     fmpy_rows = cosimulate(*fmus, feedback=mode, sigma=sigma, seed=seed)
-    for via in ([], ["--via-fmu"]):
+    for via in ([], via_fmu(version)):
         out = tmp_path / ("fmu" if via else "in-process")
         cosim("run", "--feedback", mode, "--sigma", repr(sigma), "--seed", str(seed), "--out", str(out), *via)
         assert_bit_identical(fmpy_rows, read_csv(out / "trajectory.csv"), f"{mode}, σ={sigma}, {via or 'in process'}")
@@ -136,20 +143,21 @@ def drive_plant(plant_fmu, table, sigma, seed, duration, dt=0.1):
         for k in range(round(duration / dt) + 1):
             t = k * dt
             u = [r for r in table if r["t"] <= t + 1e-9][-1]
-            values = plant.fmu.getReal(outs)
+            values = plant.get_reals(outs)
             rows.append(dict(zip(["t", "T_vf", "T_vr", "z", "w", "theta", "q", "z_meas", "theta_meas"],
                                  [t, u["T_vf"], u["T_vr"], *values])))
             if k == round(duration / dt):
                 break
-            plant.fmu.setReal(ins, [u["T_vf"], u["T_vr"]])
-            plant.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=dt)
+            plant.set_reals(ins, [u["T_vf"], u["T_vr"]])
+            plant.do_step(t, dt)
         return rows
     finally:
         plant.close()
 
 
 @pytest.mark.parametrize("name,command,flags", golden_cases(), ids=[c[0] for c in golden_cases()])
-def test_fmpy_reproduces_the_golden_files(fmus, name, command, flags):
+def test_fmpy_reproduces_the_golden_files(both_fmus, name, command, flags):
+    _, fmus = both_fmus
     golden = read_csv(os.path.join(GOLDEN, name))
     if command == "plant":
         table = read_csv(os.path.join(os.path.dirname(GOLDEN), "..", flags["thrust"]))
@@ -163,8 +171,9 @@ def test_fmpy_reproduces_the_golden_files(fmus, name, command, flags):
             assert float(a[c]) == v, f"{name}: {c} differs at sample {k}: {a[c]!r} vs {v!r}"
 
 
-def test_the_fmus_ship_the_golden_files_as_their_reference(fmus):
+def test_the_fmus_ship_the_golden_files_as_their_reference(both_fmus):
     import zipfile
+    _, fmus = both_fmus
     shipped = {fmus[0]: ["thrust_table.csv", "plant_thrust_table.csv"],
                fmus[1]: ["full_state_noise_free.csv", "polynomial_sigma_1e-3_seed_0.csv"]}
     for fmu, names in shipped.items():
@@ -176,9 +185,10 @@ def test_the_fmus_ship_the_golden_files_as_their_reference(fmus):
 
 
 @pytest.mark.parametrize("mode", MODES)
-def test_the_active_set_solver_through_fmpy_equals_cosim_bit_for_bit(fmus, cosim, tmp_path, mode):
-    rows = cosimulate(*fmus, feedback=mode, sigma=1e-3, seed=2, controller_parameters={"qp_solver": 1})
-    for via in ([], ["--via-fmu"]):
+def test_the_active_set_solver_through_fmpy_equals_cosim_bit_for_bit(both_fmus, cosim, tmp_path, mode):
+    version, fmus = both_fmus
+    rows = cosimulate(*fmus, feedback=mode, sigma=1e-3, seed=2, controller_parameters={"qp_solver": "active-set"})
+    for via in ([], via_fmu(version)):
         out = tmp_path / ("fmu" if via else "in-process")
         cosim("run", "--feedback", mode, "--sigma", "1e-3", "--seed", "2", "--qp-solver", "active-set",
               "--out", str(out), *via)

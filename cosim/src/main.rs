@@ -97,12 +97,36 @@ struct Common {
     /// Run the plant and the controller as FMUs (bit-identical to the in-process run).
     #[arg(long)]
     via_fmu: bool,
-    /// Where Delphin2DepthPitch.fmu and MpcDepthPitch.fmu are (`cargo xtask fmus` puts them in target/fmu).
-    #[arg(long, value_name = "DIR", default_value = "target/fmu")]
-    fmu_dir: PathBuf,
+    /// The FMI version of the FMUs `--via-fmu` runs: 2 (target/fmu) or 3 (target/fmu/fmi3).
+    #[arg(long, value_enum, default_value = "2")]
+    fmi: FmiChoice,
+    /// Where Delphin2DepthPitch.fmu and MpcDepthPitch.fmu are (`cargo xtask fmus` puts them in
+    /// target/fmu, the FMI 3.0 pair in target/fmu/fmi3); the default follows `--fmi`.
+    #[arg(long, value_name = "DIR")]
+    fmu_dir: Option<PathBuf>,
     /// QP solver for the thrust limits: hildreth (the paper's) or active-set (exact).
     #[arg(long, value_parser = QpSolver::parse_name)]
     qp_solver: Option<QpSolver>,
+}
+
+/// The FMI version of the FMUs.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum FmiChoice {
+    #[value(name = "2")]
+    V2,
+    #[value(name = "3")]
+    V3,
+}
+
+impl Common {
+    /// The FMUs' folder, and the version they must be.
+    fn fmus(&self) -> (PathBuf, fmu_host::FmiVersion) {
+        let (default, version) = match self.fmi {
+            FmiChoice::V2 => ("target/fmu", fmu_host::FmiVersion::V2),
+            FmiChoice::V3 => ("target/fmu/fmi3", fmu_host::FmiVersion::V3),
+        };
+        (self.fmu_dir.clone().unwrap_or_else(|| default.into()), version)
+    }
 }
 
 /// How runs are executed: in process, or through the FMUs (loaded once).
@@ -113,7 +137,11 @@ enum Runner {
 
 impl Runner {
     fn new(c: &Common) -> Result<Self, Error> {
-        Ok(if c.via_fmu { Runner::Fmu(FmuPair::load(&c.fmu_dir)?) } else { Runner::InProcess })
+        if !c.via_fmu {
+            return Ok(Runner::InProcess);
+        }
+        let (dir, version) = c.fmus();
+        Ok(Runner::Fmu(FmuPair::load(&dir, version)?))
     }
 
     fn run(&self, s: &Scenario) -> Result<Vec<cosim::Row>, Error> {

@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use fmu_controller::fmu::ControllerFmu;
 use fmu_controller::{ControllerInputs, ControllerOutputs};
-use fmu_host::{named_by, parameters_of, Binding, FmuInstance, FmuLibrary};
+use fmu_host::{named_by, parameters_of, Binding, FmiVersion, FmuInstance, FmuLibrary};
 use fmu_plant::fmu::{PlantFmu, PlantInputs};
 use fmu_plant::PlantOutputs;
 
@@ -27,8 +27,9 @@ pub struct FmuPair {
 }
 
 impl FmuPair {
-    /// Loads `Delphin2DepthPitch.fmu` and `MpcDepthPitch.fmu` from `dir`.
-    pub fn load(dir: &Path) -> Result<Self, Error> {
+    /// Loads `Delphin2DepthPitch.fmu` and `MpcDepthPitch.fmu` of FMI version `version` from
+    /// `dir`.
+    pub fn load(dir: &Path, version: FmiVersion) -> Result<Self, Error> {
         let load = |name: &str| {
             let path = dir.join(name);
             if !path.exists() {
@@ -37,7 +38,15 @@ impl FmuPair {
                     path.display()
                 )));
             }
-            FmuLibrary::load(&path).map_err(|why| Error::Io { path: path.display().to_string(), why })
+            let library = FmuLibrary::load(&path).map_err(|why| Error::Io { path: path.display().to_string(), why })?;
+            if library.version() != version {
+                return Err(Error::Argument(format!(
+                    "{} is an {} FMU, not {version} (give --fmi or --fmu-dir to match)",
+                    path.display(),
+                    library.version()
+                )));
+            }
+            Ok(library)
         };
         Ok(Self { plant: load(PLANT_FMU)?, controller: load(CONTROLLER_FMU)? })
     }

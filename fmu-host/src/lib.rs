@@ -89,6 +89,15 @@ pub enum FmiVersion {
     V3,
 }
 
+impl std::fmt::Display for FmiVersion {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            FmiVersion::V2 => "FMI 2.0",
+            FmiVersion::V3 => "FMI 3.0",
+        })
+    }
+}
+
 /// The importer of one version: the `fmi` crate's, and for FMI 3.0 the library's C binding
 /// loaded through it (the crate's FMI 3.0 instance has no FMU-state calls and its logger
 /// cannot tell instances apart, so instances are made with the binding itself).
