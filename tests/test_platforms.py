@@ -2,7 +2,7 @@
 
 - win64, under wine: `cosim` built for Windows (the same loop and the same fmu-host that load
   the `.dll` out of each FMU) reproduces every golden file byte for byte, in process and
-  through the FMUs;
+  through the FMUs of both FMI versions (`binaries/win64/`, `binaries/x86_64-windows/`);
 - win64 under wine and linux64 natively: a plain-C master (tests/c_master/master.c, written
   against the FMI 2.0 C API alone) reproduces the closed loops and the plant alone value for
   value.
@@ -19,12 +19,13 @@ import zipfile
 import pytest
 from fmpy import read_model_description
 
-from conftest import CONTROLLER_FMU, PLANT_FMU, ROOT
+from conftest import CONTROLLER_FMU, CONTROLLER_FMU3, PLANT_FMU, PLANT_FMU3, ROOT
 from fmpy_cosim import KALMAN_SIGMA_FLOOR, choices
 from test_cosimulation import GOLDEN, golden_cases, golden_lines
 
 TARGET = os.path.join(ROOT, "target")
 FMUS = {"Delphin2DepthPitch": PLANT_FMU, "MpcDepthPitch": CONTROLLER_FMU}
+FMUS3 = {"Delphin2DepthPitch": PLANT_FMU3, "MpcDepthPitch": CONTROLLER_FMU3}
 # The file each cosim subcommand writes the golden file's contents to.
 WRITTEN = {"run": "trajectory.csv", "plant": "plant.csv", "tune-filter": "tune.csv"}
 
@@ -47,21 +48,28 @@ def wine(*args, **kwargs):
     return subprocess.run([loader, *args], env=env, capture_output=True, text=True, timeout=600, **kwargs)
 
 
+@pytest.mark.parametrize("version", [2, 3])
 @pytest.mark.parametrize("identifier", sorted(FMUS))
-def test_each_fmu_carries_a_linux64_and_a_win64_binary(identifier):
-    with zipfile.ZipFile(FMUS[identifier]) as z:
+def test_each_fmu_carries_a_linux_and_a_windows_binary(identifier, version):
+    fmu = (FMUS if version == 2 else FMUS3)[identifier]
+    folders = ("linux64", "win64") if version == 2 else ("x86_64-linux", "x86_64-windows")
+    with zipfile.ZipFile(fmu) as z:
         binaries = sorted(n for n in z.namelist() if n.startswith("binaries/"))
-        assert binaries == [f"binaries/linux64/{identifier}.so", f"binaries/win64/{identifier}.dll"]
+        assert binaries == [f"binaries/{folders[0]}/{identifier}.so", f"binaries/{folders[1]}/{identifier}.dll"]
         assert z.read(binaries[0])[:4] == b"\x7fELF"
         assert z.read(binaries[1])[:2] == b"MZ"
-    assert read_model_description(FMUS[identifier]).coSimulation.modelIdentifier == identifier
+    with zipfile.ZipFile(FMUS[identifier]) as z2, zipfile.ZipFile(FMUS3[identifier]) as z3:
+        # One library a platform exports both versions' APIs: the same bytes in both archives.
+        assert z2.read(f"binaries/win64/{identifier}.dll") == z3.read(f"binaries/x86_64-windows/{identifier}.dll")
+    assert read_model_description(fmu).coSimulation.modelIdentifier == identifier
 
 
-@pytest.mark.parametrize("via_fmu", [False, True], ids=["in-process", "via-fmu"])
+@pytest.mark.parametrize("via_fmu", [None, 2, 3], ids=["in-process", "via-fmu", "via-fmu-fmi3"])
 @pytest.mark.parametrize("name,args", golden_lines(), ids=[c[0] for c in golden_lines()])
 def test_cosim_for_windows_reproduces_the_golden_files_under_wine(name, args, via_fmu, tmp_path):
     cosim = built("COSIM_WIN64", os.path.join(TARGET, "x86_64-pc-windows-gnu", "release", "cosim.exe"))
-    extra = ["--via-fmu", "--fmu-dir", os.path.dirname(PLANT_FMU)] if via_fmu else []
+    fmu_dir = os.path.dirname(PLANT_FMU if via_fmu == 2 else PLANT_FMU3)
+    extra = ["--via-fmu", "--fmi", str(via_fmu), "--fmu-dir", fmu_dir] if via_fmu else []
     out = wine(cosim, *args, "--out", str(tmp_path), *extra, cwd=ROOT)
     assert out.returncode == 0, out.stderr
     with open(tmp_path / WRITTEN[args[0]], "rb") as got, open(os.path.join(GOLDEN, name), "rb") as want:

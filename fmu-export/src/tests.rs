@@ -21,11 +21,13 @@ struct Integrator {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 struct Params {
     k: f64,
+    mode: Mode,
+    seed: u64,
 }
 
 impl Default for Params {
     fn default() -> Self {
-        Params { k: 2.0 }
+        Params { k: 2.0, mode: Mode::Fast, seed: 0 }
     }
 }
 
@@ -37,12 +39,16 @@ struct Inputs {
 #[derive(Debug, Clone, Copy)]
 struct Outputs {
     y: f64,
+    positive: bool,
 }
 
 static VARIABLES: &[Variable<Integrator>] = &[
     crate::real_parameter!(k, DIMENSIONLESS, "Gain"),
     crate::real_input!(u, DIMENSIONLESS, "Input"),
     crate::real_output!(y, DIMENSIONLESS, discrete = false, "The integral of k·u"),
+    crate::choice_parameter!(mode: Mode, "A mode"),
+    crate::uint64_parameter!(seed, "A seed"),
+    crate::flag_output!(positive, "y > 0"),
 ];
 
 impl Model for Integrator {
@@ -74,7 +80,7 @@ impl Model for Integrator {
         Ok(Integrator { x: 0.0, k: p.k })
     }
     fn outputs(&mut self, _: &Inputs, _: f64, _: bool) -> Result<Outputs, String> {
-        Ok(Outputs { y: self.x })
+        Ok(Outputs { y: self.x, positive: self.x > 0.0 })
     }
     fn do_step(&mut self, i: &Inputs, _: f64, h: f64) -> Result<(), String> {
         self.x += self.k * i.u * h;
@@ -204,10 +210,10 @@ fn states_round_trip_and_foreign_states_are_refused() {
 #[test]
 fn value_references_are_positions_and_names_are_the_fields() {
     let numbered: Vec<(u32, &str)> = crate::numbered::<M>().map(|(vr, v)| (vr, v.name)).collect();
-    assert_eq!(numbered, [(0, "k"), (1, "u"), (2, "y")]);
+    assert_eq!(numbered, [(0, "k"), (1, "u"), (2, "y"), (3, "mode"), (4, "seed"), (5, "positive")]);
     assert_eq!(VARIABLES[2].value_reference(), 2);
     // A host rebuilds the outputs through the declared setter.
-    let mut o = Outputs { y: 0.0 };
+    let mut o = Outputs { y: 0.0, positive: false };
     if let crate::Access::RealOutput { set, get, .. } = &VARIABLES[2].access {
         set(&mut o, 1.5);
         assert_eq!(get(&o), 1.5);
@@ -216,7 +222,7 @@ fn value_references_are_positions_and_names_are_the_fields() {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 enum Mode {
     Slow,
     Fast,
@@ -251,4 +257,177 @@ fn a_choice_parses_names_and_indices_with_messages_listing_all() {
         "parameter `mode` = 3 is not one of 0 (slow), 1 (fast), 2 (off)"
     );
     assert_eq!(Mode::parse_index("mode", -1).unwrap_err(), "mode = -1 is not one of 0 (slow), 1 (fast), 2 (off)");
+}
+
+mod fmi3 {
+    //! The same model through the FMI 3.0 entry points' bodies.
+
+    use std::ffi::{c_char, c_void, CStr, CString};
+    use std::ptr::{null, null_mut};
+    use std::sync::Mutex;
+
+    use super::M;
+    use crate::fmi3::api;
+    use crate::fmi3::description::TIME_VALUE_REFERENCE;
+    use crate::fmi3::sys;
+
+    const OK: sys::fmi3Status = sys::fmi3Status_fmi3OK;
+    const ERROR: sys::fmi3Status = sys::fmi3Status_fmi3Error;
+
+    /// (environment, status, message) of every log line.
+    static LOG: Mutex<Vec<(usize, u32, String)>> = Mutex::new(Vec::new());
+
+    unsafe extern "C" fn logger(env: *mut c_void, status: sys::fmi3Status, _: *const c_char, message: *const c_char) {
+        let text = unsafe { CStr::from_ptr(message) }.to_string_lossy().into_owned();
+        LOG.lock().unwrap().push((env as usize, status, text));
+    }
+
+    fn logged(env: usize) -> Vec<String> {
+        LOG.lock().unwrap().iter().filter(|(e, s, _)| *e == env && *s == ERROR).map(|(_, _, m)| m.clone()).collect()
+    }
+
+    fn instantiate(env: usize, event_mode: bool) -> sys::fmi3Instance {
+        let (name, token) = (CString::new("i3").unwrap(), CString::new(crate::token::<M>()).unwrap());
+        unsafe {
+            api::instantiate_co_simulation::<M>(
+                name.as_ptr(),
+                token.as_ptr(),
+                null(),
+                false,
+                false,
+                event_mode,
+                false,
+                null(),
+                0,
+                env as *mut c_void,
+                Some(logger),
+                None,
+            )
+        }
+    }
+
+    fn get(c: sys::fmi3Instance, vr: u32) -> (sys::fmi3Status, f64) {
+        let mut v = [f64::NAN];
+        let s = unsafe { api::get::<M, f64>(c, "fmi3GetFloat64", &vr, 1, v.as_mut_ptr(), 1) };
+        (s, v[0])
+    }
+
+    fn step(c: sys::fmi3Instance, t: f64, h: f64) -> (sys::fmi3Status, [bool; 3], f64) {
+        let (mut flags, mut reached) = ([true; 3], f64::NAN);
+        let [a, b, d] = &mut flags;
+        let s = unsafe { api::do_step::<M>(c, t, h, false, a, b, d, &mut reached) };
+        (s, flags, reached)
+    }
+
+    #[test]
+    fn the_fmi3_life_cycle_with_typed_access_and_the_out_arguments() {
+        let c = instantiate(31, false);
+        assert!(!c.is_null());
+        unsafe {
+            assert_eq!(step(c, 0.0, 0.1).0, ERROR, "doStep in Instantiated");
+            assert!(logged(31).iter().any(|m| m.contains("fmi3DoStep is not allowed in state `Instantiated`")));
+            assert_eq!(api::reset::<M>(c), OK);
+            let seed = u64::MAX - 5;
+            assert_eq!(api::set::<M, u64>(c, "fmi3SetUInt64", &4, 1, &seed, 1), OK, "the whole 64-bit range");
+            assert_eq!(api::set::<M, i64>(c, "fmi3SetInt64", &3, 1, &2, 1), OK, "an Enumeration by index");
+            assert_eq!(api::set::<M, i64>(c, "fmi3SetInt64", &3, 1, &3, 1), ERROR, "an index past the items");
+            assert_eq!(api::reset::<M>(c), OK);
+            assert_eq!(api::enter_initialization_mode::<M>(c, false, 0.0, 1.0, false, 0.0), OK);
+            assert_eq!(api::exit_initialization_mode::<M>(c), OK);
+            assert_eq!(get(c, TIME_VALUE_REFERENCE), (OK, 1.0), "time starts at the start time");
+            assert_eq!(api::set::<M, f64>(c, "fmi3SetFloat64", &1, 1, &1.0, 1), OK);
+            assert_eq!(step(c, 1.0, 0.5), (OK, [false; 3], 1.5));
+            assert_eq!(get(c, 2), (OK, 1.0));
+            let mut flag = [false];
+            assert_eq!(api::get::<M, bool>(c, "fmi3GetBoolean", &5, 1, flag.as_mut_ptr(), 1), OK);
+            assert!(flag[0]);
+            // A type another function's, nValues off, a fixed parameter, time set.
+            let mut wide = [0i64; 2];
+            assert_eq!(api::get::<M, i64>(c, "fmi3GetInt64", &2, 1, wide.as_mut_ptr(), 1), ERROR);
+            assert_eq!(api::reset::<M>(c), OK);
+            assert_eq!(api::enter_initialization_mode::<M>(c, false, 0.0, 0.0, false, 0.0), OK);
+            assert_eq!(api::exit_initialization_mode::<M>(c), OK);
+            assert_eq!(api::get::<M, f64>(c, "fmi3GetFloat64", [0, 2].as_ptr(), 2, [0.0; 3].as_mut_ptr(), 3), ERROR);
+            assert_eq!(api::reset::<M>(c), OK);
+            assert_eq!(api::enter_initialization_mode::<M>(c, false, 0.0, 0.0, false, 0.0), OK);
+            assert_eq!(api::exit_initialization_mode::<M>(c), OK);
+            assert_eq!(api::set::<M, f64>(c, "fmi3SetFloat64", &0, 1, &3.0, 1), ERROR, "k in Step Mode");
+            assert!(logged(31)
+                .iter()
+                .any(|m| m.contains("set it before fmi3ExitInitializationMode (state is `Step Mode`)")));
+            assert_eq!(api::reset::<M>(c), OK);
+            assert_eq!(api::set::<M, f64>(c, "fmi3SetFloat64", &TIME_VALUE_REFERENCE, 1, &3.0, 1), ERROR);
+            api::free_instance::<M>(c);
+            api::free_instance::<M>(c); // twice: harmless
+            assert_eq!(step(c, 0.0, 0.1).0, ERROR, "a freed instance");
+        }
+        // Each of the six refusals logged once, with this instance's environment.
+        assert_eq!(logged(31).len(), 6, "{:?}", logged(31));
+    }
+
+    #[test]
+    fn event_mode_and_a_stale_token_are_refused_at_instantiation() {
+        assert!(instantiate(32, true).is_null());
+        assert!(logged(32).iter().any(|m| m.contains("hasEventMode is false")));
+        let (name, token) = (CString::new("i3").unwrap(), CString::new("{stale}").unwrap());
+        let c = unsafe {
+            api::instantiate_co_simulation::<M>(
+                name.as_ptr(),
+                token.as_ptr(),
+                null(),
+                false,
+                false,
+                false,
+                false,
+                null(),
+                0,
+                33 as *mut c_void,
+                Some(logger),
+                None,
+            )
+        };
+        assert!(c.is_null());
+        assert!(logged(33).iter().any(|m| m.contains("instantiationToken {stale} does not match")));
+    }
+
+    #[test]
+    fn fmi3_states_round_trip_and_do_step_out_arguments_may_not_be_null() {
+        let c = instantiate(34, false);
+        unsafe {
+            assert_eq!(api::enter_initialization_mode::<M>(c, false, 0.0, 0.0, false, 0.0), OK);
+            assert_eq!(api::exit_initialization_mode::<M>(c), OK);
+            assert_eq!(api::set::<M, f64>(c, "fmi3SetFloat64", &1, 1, &1.0, 1), OK);
+            let mut state: sys::fmi3FMUState = null_mut();
+            assert_eq!(api::get_fmu_state::<M>(c, &mut state), OK);
+            let mut size = 0;
+            assert_eq!(api::serialized_fmu_state_size::<M>(c, state, &mut size), OK);
+            let mut bytes = vec![0u8; size];
+            assert_eq!(api::serialize_fmu_state::<M>(c, state, bytes.as_mut_ptr(), size), OK);
+            assert_eq!(step(c, 0.0, 0.5).0, OK);
+            let mut copy: sys::fmi3FMUState = null_mut();
+            assert_eq!(api::deserialize_fmu_state::<M>(c, bytes.as_ptr(), size, &mut copy), OK);
+            assert_eq!(api::set_fmu_state::<M>(c, copy), OK);
+            assert_eq!(get(c, 2), (OK, 0.0));
+            assert_eq!(step(c, 0.0, 0.5), (OK, [false; 3], 0.5), "the restored run repeats");
+            let mut reached = 0.0;
+            assert_eq!(api::do_step::<M>(c, 0.5, 0.5, false, null_mut(), null_mut(), null_mut(), &mut reached), ERROR);
+            assert_eq!(api::free_fmu_state::<M>(c, &mut state), OK);
+            assert_eq!(api::free_fmu_state::<M>(c, &mut copy), OK);
+            api::free_instance::<M>(c);
+        }
+    }
+
+    #[test]
+    fn both_descriptions_come_from_the_one_table() {
+        let (v2, v3) = (
+            crate::fmi2::description::model_description_xml::<M>(),
+            crate::fmi3::description::model_description_xml::<M>(),
+        );
+        assert!(v2.contains(r#"<Enumeration declaredType="Mode""#) && v2.contains(r#"<Item name="off" value="2""#));
+        assert!(v3.contains(r#"<Enumeration name="mode" valueReference="3""#), "{v3}");
+        assert!(v3.contains(r#"<EnumerationType name="Mode""#) && v3.contains(r#"<Item name="off" value="2""#));
+        assert!(v3.contains(r#"<UInt64 name="seed" valueReference="4""#) && v3.contains(r#"<Boolean name="positive""#));
+        assert!(v3.contains(&format!(r#"name="time" valueReference="{TIME_VALUE_REFERENCE}""#)));
+        assert!(v2.contains(&crate::token::<M>()) && v3.contains(&crate::token::<M>()));
+    }
 }

@@ -127,6 +127,40 @@ fn lockstep_equals_cosim_bit_for_bit_with_and_without_delay() {
 }
 
 #[test]
+fn a_node_hosts_either_fmi_version_and_the_lock_step_run_stays_golden() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    assert!(root().join("target/fmu/fmi3/MpcDepthPitch.fmu").exists(), "run `cargo xtask fmus` first");
+    let golden = std::fs::read(root().join("tests/golden/polynomial_sigma_1e-3_seed_0.csv")).unwrap();
+    // Both nodes FMI 3.0, then a mixed pair: each node loads whatever version its FMU is.
+    let mut converged = Vec::new();
+    for (name, plant, controller, offset) in [("fmi3", "fmi3/", "fmi3/", 19), ("mixed", "fmi3/", "", 20)] {
+        let sys = system(name, |t| {
+            t.replace("\"../fmu/Delphin2DepthPitch.fmu\"", &format!("\"../fmu/{plant}Delphin2DepthPitch.fmu\""))
+                .replace("\"../fmu/MpcDepthPitch.fmu\"", &format!("\"../fmu/{controller}MpcDepthPitch.fmu\""))
+        });
+        assert!(std::fs::read_to_string(&sys).unwrap().contains("fmi3/"), "{name}: the system names the FMI 3.0 FMUs");
+        let out = temp(name);
+        ok(bridge()
+            .args(["run", "--system", sys.to_str().unwrap(), "--port-offset", &offset.to_string()])
+            .args(["--out", out.to_str().unwrap()])
+            .output()
+            .unwrap());
+        let trajectory = std::fs::read(out.join("trajectory.csv")).unwrap();
+        assert!(trajectory == golden, "{name}: the lock-step trajectory differs from the golden file");
+        // qp_converged travels as 1 or 0 from a Boolean (FMI 3.0) as from an Integer (FMI 2.0).
+        let record = std::fs::read_to_string(out.join("controller.csv")).unwrap();
+        let mut lines = record.lines();
+        let column = lines.next().unwrap().split(',').position(|h| h == "qp_converged").expect("a qp_converged column");
+        let flags: Vec<String> = lines.map(|l| l.split(',').nth(column).unwrap().to_string()).collect();
+        assert_eq!(flags.len(), 1201, "{name}");
+        assert!(flags.iter().all(|f| f == "1" || f == "0"), "{name}: {flags:?}");
+        converged.push(flags);
+        std::fs::remove_file(sys).unwrap();
+    }
+    assert_eq!(converged[0], converged[1], "qp_converged from the FMI 3.0 and the FMI 2.0 controller");
+}
+
+#[test]
 fn realtime_at_speed_10_loses_nothing_and_reports_latency() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let sys = system("realtime", |t| t);
