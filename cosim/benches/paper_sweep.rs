@@ -31,13 +31,18 @@ fn bench(c: &mut Criterion) {
     group.bench_function("tune_filter_25_designs", |b| {
         b.iter(|| cosim::tune::compute(&Scenario::default(), &tune, &cosim::run_in_process, &|| {}).unwrap())
     });
-    // The same run through the two FMUs (needs `cargo xtask fmus`).
-    let fmu_dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/fmu");
-    match cosim::via_fmu::FmuPair::load(&fmu_dir) {
-        Ok(pair) => {
-            group.bench_function("single_run_1200_samples_via_fmu", |b| b.iter(|| pair.run(&cases[60]).unwrap()));
+    // The same run through the two FMUs of each FMI version (needs `cargo xtask fmus`).
+    let fmus = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/fmu");
+    for (name, dir, version) in [
+        ("single_run_1200_samples_via_fmu", fmus.clone(), fmu_host::FmiVersion::V2),
+        ("single_run_1200_samples_via_fmu3", fmus.join("fmi3"), fmu_host::FmiVersion::V3),
+    ] {
+        match cosim::via_fmu::FmuPair::load(&dir, version) {
+            Ok(pair) => {
+                group.bench_function(name, |b| b.iter(|| pair.run(&cases[60]).unwrap()));
+            }
+            Err(e) => eprintln!("skipping the {version} benchmark: {e}"),
         }
-        Err(e) => eprintln!("skipping the FMU benchmark: {e}"),
     }
     group.finish();
 }
