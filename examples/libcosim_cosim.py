@@ -18,7 +18,6 @@ import argparse
 import csv
 import io
 import os
-import re
 import zipfile
 from xml.etree import ElementTree
 
@@ -33,14 +32,16 @@ STEP_NS = 100_000_000        # 0.1 s, libcosim counts time in integer nanosecond
 
 
 def choice(archive, member, parameter, name):
-    """The Integer value of a choice parameter given by `name`, from the FMU's own description
-    ("… one of 0 (a), 1 (b)"). `archive` is the FMU, or the .ssp holding it as `member`."""
+    """The value of an Enumeration parameter given by `name`, from the items of its declared type
+    in the FMU's own description. `archive` is the FMU, or the .ssp holding it as `member`."""
     with zipfile.ZipFile(archive) as z:
         fmu = io.BytesIO(z.read(member)) if member else archive
     with zipfile.ZipFile(fmu) as z:
         root = ElementTree.fromstring(z.read("modelDescription.xml"))
-    text = next(v.get("description") for v in root.iter("ScalarVariable") if v.get("name") == parameter)
-    names = {m.group(2): int(m.group(1)) for m in re.finditer(r"(\d+) \(([^)]+)\)", text.rsplit("one of ", 1)[-1])}
+    variable = next(v for v in root.iter("ScalarVariable") if v.get("name") == parameter)
+    declared = variable.find("Enumeration").get("declaredType")
+    simple_type = next(t for t in root.iter("SimpleType") if t.get("name") == declared)
+    names = {item.get("name"): int(item.get("value")) for item in simple_type.iter("Item")}
     if name not in names:
         raise SystemExit(f"unknown {parameter} `{name}` (the FMU lists {', '.join(names)})")
     return names[name]
@@ -73,7 +74,8 @@ def from_api(fmu_dir, feedback, sigma, seed, z_ref=1.0, theta_ref=0.0):
     for name, value in [("sigma_z", sigma), ("sigma_theta", sigma)]:
         ex.real_initial_value(plant, p[name], float(value))
     ex.integer_initial_value(plant, p["seed"], int(seed))
-    ex.integer_initial_value(controller, c["feedback"], choice(controller_fmu, None, "feedback", feedback))
+    # libcosim 0.11 does not read FMI 2.0 Enumerations: the mode is set through the Integer view.
+    ex.integer_initial_value(controller, c["feedback_index"], choice(controller_fmu, None, "feedback", feedback))
     for name, value in [("sigma_z_model", max(sigma, KALMAN_SIGMA_FLOOR)),
                         ("sigma_theta_model", max(sigma, KALMAN_SIGMA_FLOOR)),
                         ("z_ref", z_ref), ("theta_ref", theta_ref)]:
@@ -89,7 +91,7 @@ def from_ssp(ssp_path, feedback=None):
     controller = ex.slave_index_from_instance_name("controller")
     if feedback is not None:
         index = choice(ssp_path, "resources/MpcDepthPitch.fmu", "feedback", feedback)
-        ex.integer_initial_value(controller, references(ex, controller)["feedback"], index)
+        ex.integer_initial_value(controller, references(ex, controller)["feedback_index"], index)
     return ex, plant, controller
 
 

@@ -90,6 +90,28 @@ def test_choices_are_enumerations_whose_items_are_the_names(fmus, fmus3, version
     assert all(item.description for item in v["feedback"].declaredType.items)
 
 
+def test_fmi2_gives_each_enumeration_an_integer_view_for_tools_without_enumerations(fmus):
+    from fmpy.fmi2 import FMU2Slave
+    md = read_model_description(fmus[1])
+    v = {x.name: x for x in md.modelVariables}
+    for name in ("feedback", "qp_solver"):
+        view = v[name + "_index"]
+        # Integer and Enumeration are one base type in FMI 2.0: the same value reference makes
+        # them alias variables, one value.
+        assert (view.type, view.valueReference, view.start) == ("Integer", v[name].valueReference, v[name].start)
+    directory = extract(fmus[1])
+    try:
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=directory, modelIdentifier="MpcDepthPitch", instanceName="view")
+        fmu.instantiate()
+        fmu.setInteger([v["feedback_index"].valueReference], [3])
+        assert fmu.getInteger([v["feedback"].valueReference]) == [3]
+        fmu.freeInstance()
+    finally:
+        shutil.rmtree(directory, ignore_errors=True)
+    # FMI 3.0 tools read Enumerations: no view there.
+    assert "feedback_index" not in {x.name for x in read_model_description(fmus[1].replace("/fmu/", "/fmu/fmi3/")).modelVariables}
+
+
 def test_fmpy_info_reads_the_fmi3_pair_with_both_platforms(fmus3):
     for path in fmus3:
         fmpy = os.path.join(os.path.dirname(sys.executable), "fmpy")

@@ -282,7 +282,8 @@ const SSP_PARAMETERS: [(&str, &str, &str, &str); 8] = [
     ("plant", "sigma_z", "Real", "0.001"),
     ("plant", "sigma_theta", "Real", "0.001"),
     ("plant", "seed", "Integer", "0"),
-    ("controller", "feedback", "Integer", "2"),
+    // libcosim 0.11 reads no FMI 2.0 Enumeration: the mode goes to its Integer view (an alias).
+    ("controller", "feedback_index", "Integer", "2"),
     ("controller", "sigma_z_model", "Real", "0.001"),
     ("controller", "sigma_theta_model", "Real", "0.001"),
     ("controller", "z_ref", "Real", "1"),

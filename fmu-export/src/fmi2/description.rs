@@ -130,6 +130,34 @@ fn scalar_variable<M: Model>(value_reference: u32, v: &crate::Variable<M>) -> sc
     }
 }
 
+/// The name of the Integer view of Enumeration parameter `name` (FMI 2.0 only).
+pub fn integer_view_name(name: &str) -> String {
+    format!("{name}_index")
+}
+
+/// An Enumeration parameter once more as an Integer with the same value reference: FMI 2.0
+/// counts Integer and Enumeration as one base type, so the two are alias variables, and tools
+/// that read no FMI 2.0 Enumeration (libcosim 0.11 ignores them, and so cannot set the mode at
+/// all) can set the index. FMI 3.0 tools all read Enumerations: no view there.
+fn integer_view<M: Model>(value_reference: u32, v: &crate::Variable<M>) -> Option<schema::ScalarVariable> {
+    let Access::EnumerationParameter { get, enumeration, .. } = &v.access else { return None };
+    let start = i32::try_from(get(&M::Params::default())).unwrap_or(0);
+    Some(schema::ScalarVariable {
+        name: integer_view_name(v.name),
+        value_reference,
+        description: Some(format!(
+            "`{}` as an Integer (the same variable, its {} by index: {}), for FMI 2.0 tools that do not read Enumerations",
+            v.name,
+            enumeration.description,
+            enumeration.items().map(|(i, n, _)| format!("{i} {n}")).collect::<Vec<_>>().join(", ")
+        )),
+        causality: schema::Causality::Parameter,
+        variability: Some(schema::Variability::Fixed),
+        initial: Some(schema::Initial::Exact),
+        elem: schema::ScalarVariableElement::Integer(schema::Integer { declared_type: None, start: Some(start) }),
+    })
+}
+
 /// The enumeration types of the model's choice parameters, each once, by type name.
 pub(crate) fn enumerations<M: Model>() -> Vec<crate::Enumeration> {
     let mut seen: BTreeMap<&str, crate::Enumeration> = BTreeMap::new();
@@ -215,7 +243,12 @@ pub fn model_description_xml<M: Model>() -> String {
             tolerance: None,
         }),
         model_variables: schema::ModelVariables {
-            variables: crate::numbered::<M>().map(|(vr, v)| scalar_variable(vr, v)).collect(),
+            // The Integer views of the enumerations go last, so the positions ModelStructure
+            // refers to stay those of the table.
+            variables: crate::numbered::<M>()
+                .map(|(vr, v)| scalar_variable(vr, v))
+                .chain(crate::numbered::<M>().filter_map(|(vr, v)| integer_view(vr, v)))
+                .collect(),
         },
         model_structure: schema::ModelStructure {
             outputs: schema::Outputs { unknowns: outputs.iter().map(|&i| unknown(i, &output_deps)).collect() },
