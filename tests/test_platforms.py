@@ -3,9 +3,10 @@
 - win64, under wine: `cosim` built for Windows (the same loop and the same fmu-host that load
   the `.dll` out of each FMU) reproduces every golden file byte for byte, in process and
   through the FMUs of both FMI versions (`binaries/win64/`, `binaries/x86_64-windows/`);
-- win64 under wine and linux64 natively: a plain-C master (tests/c_master/master.c, written
-  against the FMI 2.0 C API alone) reproduces the closed loops and the plant alone value for
-  value.
+- linux64 natively, win64 under wine and aarch64 under qemu-aarch64: a plain-C master
+  (tests/c_master/master.c, written against the FMI 2.0 and FMI 3.0 C APIs alone) reproduces the
+  closed loops and the plant alone value for value, through both versions' FMUs (aarch64: FMI
+  3.0's `binaries/aarch64-linux/`, the only version that names the platform).
 
 `cargo xtask test` builds the masters and the wine prefix and sets PLATFORM_TESTS=required, so
 that a missing one fails; run alone, pytest skips these tests when they are not built.
@@ -50,14 +51,21 @@ def wine(*args, **kwargs):
 
 @pytest.mark.parametrize("version", [2, 3])
 @pytest.mark.parametrize("identifier", sorted(FMUS))
-def test_each_fmu_carries_a_linux_and_a_windows_binary(identifier, version):
+def test_each_fmu_carries_a_binary_for_every_platform_its_version_names(identifier, version):
     fmu = (FMUS if version == 2 else FMUS3)[identifier]
-    folders = ("linux64", "win64") if version == 2 else ("x86_64-linux", "x86_64-windows")
+    expected = {f"binaries/linux64/{identifier}.so": b"\x7fELF", f"binaries/win64/{identifier}.dll": b"MZ"}
+    if version == 3:
+        expected = {f"binaries/{folder}/{identifier}.{ext}": magic for folder, ext, magic in
+                    [("x86_64-linux", "so", b"\x7fELF"), ("x86_64-windows", "dll", b"MZ"),
+                     ("aarch64-linux", "so", b"\x7fELF")]}
     with zipfile.ZipFile(fmu) as z:
         binaries = sorted(n for n in z.namelist() if n.startswith("binaries/"))
-        assert binaries == [f"binaries/{folders[0]}/{identifier}.so", f"binaries/{folders[1]}/{identifier}.dll"]
-        assert z.read(binaries[0])[:4] == b"\x7fELF"
-        assert z.read(binaries[1])[:2] == b"MZ"
+        assert binaries == sorted(expected)
+        for name, magic in expected.items():
+            assert z.read(name)[:len(magic)] == magic, name
+        if version == 3:   # e_machine: x86-64 (62) and AArch64 (183)
+            assert z.read(f"binaries/x86_64-linux/{identifier}.so")[18] == 62
+            assert z.read(f"binaries/aarch64-linux/{identifier}.so")[18] == 183
     with zipfile.ZipFile(FMUS[identifier]) as z2, zipfile.ZipFile(FMUS3[identifier]) as z3:
         # One library a platform exports both versions' APIs: the same bytes in both archives.
         assert z2.read(f"binaries/win64/{identifier}.dll") == z3.read(f"binaries/x86_64-windows/{identifier}.dll")
@@ -104,14 +112,21 @@ def c_master_arguments(command, flags, plant_dir, controller_dir):
     return ["loop", plant_dir, controller_dir, *duration, *plant, *controller, *truth]
 
 
-@pytest.mark.parametrize("platform", ["linux64", "win64"])
+@pytest.mark.parametrize("platform,version", [("linux64", 2), ("linux64", 3), ("win64", 2), ("win64", 3),
+                                              ("aarch64", 3)])
 @pytest.mark.parametrize("name,command,flags", golden_cases(), ids=[c[0] for c in golden_cases()])
-def test_a_plain_c_master_reproduces_the_golden_files(platform, name, command, flags, tmp_path):
-    plant_dir = unzipped(PLANT_FMU, tmp_path / "plant")
-    controller_dir = unzipped(CONTROLLER_FMU, tmp_path / "controller")
+def test_a_plain_c_master_reproduces_the_golden_files(platform, version, name, command, flags, tmp_path):
+    fmus = FMUS if version == 2 else FMUS3
+    plant_dir = unzipped(fmus["Delphin2DepthPitch"], tmp_path / "plant")
+    controller_dir = unzipped(fmus["MpcDepthPitch"], tmp_path / "controller")
     args = c_master_arguments(command, flags, plant_dir, controller_dir)
     if platform == "win64":
         out = wine(built("C_MASTER_WIN64", os.path.join(TARGET, "c-master", "master.exe")), *args)
+    elif platform == "aarch64":
+        master = built("C_MASTER_AARCH64", os.path.join(TARGET, "c-master", "master-aarch64"))
+        qemu = os.environ.get("QEMU_AARCH64", "qemu-aarch64")
+        sysroot = built("AARCH64_SYSROOT", "/usr/aarch64-linux-gnu")
+        out = subprocess.run([qemu, "-L", sysroot, master, *args], capture_output=True, text=True, timeout=600)
     else:
         master = built("C_MASTER", os.path.join(TARGET, "c-master", "master"))
         out = subprocess.run([master, *args], capture_output=True, text=True, timeout=600)

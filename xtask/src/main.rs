@@ -3,7 +3,8 @@
 //! win64 tests, a Python venv with the pinned test packages).
 //!
 //! - `cargo xtask fmus`  — package `target/fmu/Delphin2DepthPitch.fmu` and `MpcDepthPitch.fmu`,
-//!   each with a linux64 (glibc 2.17) and a win64 binary (`--platforms` chooses)
+//!   in FMI 2.0 and FMI 3.0, each with a linux64 (glibc 2.17) and a win64 binary, the FMI 3.0
+//!   ones an aarch64-linux binary too (`--platforms` chooses)
 //! - `cargo xtask test`  — every test: Rust (unit, integration, benches as tests) and pytest/fmpy
 //! - `cargo xtask paper` — package the FMUs and regenerate the paper's figures through them
 //! - `cargo xtask golden` — rewrite tests/golden/ from the in-process runs (deliberately)
@@ -171,10 +172,11 @@ impl FmiVersion {
         }
     }
 
-    fn platform_folder(self, platform: Platform) -> &'static str {
+    /// The platform's folder under `binaries/`; None where the version names none.
+    fn platform_folder(self, platform: Platform) -> Option<&'static str> {
         match self {
             FmiVersion::V2 => platform.folder(),
-            FmiVersion::V3 => platform.folder3(),
+            FmiVersion::V3 => Some(platform.folder3()),
         }
     }
 }
@@ -185,7 +187,7 @@ fn checked_binaries(fmu: &Fmu, platforms: &[Platform]) -> Result<Vec<(Platform, 
     for platform in platforms {
         let library = platform.shipped(fmu.library)?;
         let facts = platform.check(&library)?;
-        eprintln!("xtask: {} {}: {facts}", fmu.identifier, platform.folder());
+        eprintln!("xtask: {} {}: {facts}", fmu.identifier, platform.name());
         binaries.push((*platform, std::fs::read(&library).map_err(|e| format!("{}: {e}", library.display()))?));
     }
     Ok(binaries)
@@ -201,7 +203,8 @@ fn package(fmu: &Fmu, version: FmiVersion, binaries: &[(Platform, Vec<u8>)]) -> 
     let path = dir.join(format!("{}.fmu", fmu.identifier));
     let mut entries: Vec<(String, Vec<u8>)> = vec![("modelDescription.xml".into(), xml)];
     for (platform, bytes) in binaries {
-        let folder = version.platform_folder(*platform);
+        // aarch64 goes into the FMI 3.0 archives only.
+        let Some(folder) = version.platform_folder(*platform) else { continue };
         entries.push((format!("binaries/{folder}/{}.{}", fmu.identifier, platform.extension()), bytes.clone()));
     }
     entries.push(("documentation/index.html".into(), html));
@@ -234,7 +237,7 @@ fn write_zip(path: &Path, entries: Vec<(String, Vec<u8>)>) -> Result {
     Ok(())
 }
 
-/// `cargo xtask fmus [--platforms linux64,win64]`: both FMUs in FMI 2.0 and FMI 3.0 with a
+/// `cargo xtask fmus [--platforms linux64,win64,aarch64-linux]`: both FMUs in FMI 2.0 and FMI 3.0 with a
 /// binary for each platform (default: all), and the SSP system that holds the FMI 2.0 pair.
 fn fmus(platforms: &[Platform]) -> Result {
     build_fmu_binaries(platforms)?;
@@ -254,7 +257,7 @@ fn platforms_of(args: &[String]) -> Result<Vec<Platform>> {
     let mut words = args.iter();
     while let Some(a) = words.next() {
         if a == "--platforms" {
-            list = Some(words.next().ok_or("--platforms needs a list, e.g. linux64,win64")?.as_str());
+            list = Some(words.next().ok_or("--platforms needs a list, e.g. linux64,win64,aarch64-linux")?.as_str());
         } else if let Some(l) = a.strip_prefix("--platforms=") {
             list = Some(l);
         } else {
@@ -468,7 +471,7 @@ fn golden() -> Result {
 }
 
 fn usage() -> String {
-    "usage: cargo xtask <task>\n\n  fmus [--platforms linux64,win64]\n                       package target/fmu/Delphin2DepthPitch.fmu and MpcDepthPitch.fmu with a\n                       binary for each platform (default: both)\n  test                 run every test (what CI runs)\n  paper [--out DIR]    package the FMUs and reproduce the paper through them (default out/paper)\n  golden               rewrite tests/golden/ from the in-process runs (a deliberate change only)\n  lint                 cargo fmt --check and clippy -D warnings (cargo xtask test runs it first)\n".into()
+    "usage: cargo xtask <task>\n\n  fmus [--platforms linux64,win64,aarch64-linux]\n                       package target/fmu/Delphin2DepthPitch.fmu and MpcDepthPitch.fmu (FMI 2.0)\n                       and target/fmu/fmi3/ (FMI 3.0) with a binary for each platform (default:\n                       all; aarch64-linux in FMI 3.0 only)\n  test                 run every test (what CI runs)\n  paper [--out DIR]    package the FMUs and reproduce the paper through them (default out/paper)\n  golden               rewrite tests/golden/ from the in-process runs (a deliberate change only)\n  lint                 cargo fmt --check and clippy -D warnings (cargo xtask test runs it first)\n".into()
 }
 
 fn main() -> ExitCode {

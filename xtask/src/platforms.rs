@@ -15,9 +15,12 @@ pub enum Platform {
     /// `binaries/win64/`: x86-64 Windows, mingw-w64's linker, the C runtime linked statically
     /// so the DLL imports only Windows' own DLLs.
     Win64,
+    /// `binaries/aarch64-linux/`, FMI 3.0 only (FMI 2.0 names no folder for it): 64-bit Arm
+    /// Linux, glibc 2.17 (its first release for aarch64), zig's linker as for linux64.
+    Aarch64Linux,
 }
 
-pub const ALL: [Platform; 2] = [Platform::Linux64, Platform::Win64];
+pub const ALL: [Platform; 3] = [Platform::Linux64, Platform::Win64, Platform::Aarch64Linux];
 
 /// The newest glibc symbol version a Linux binary may need.
 pub const GLIBC_FLOOR: (u32, u32) = (2, 17);
@@ -66,7 +69,7 @@ fn exported_by_macros() -> Vec<&'static str> {
 /// too, so the Linux binaries are linked whole and stripped by [`Platform::shipped`].
 fn no_debug_info(platform: Platform) -> [(&'static str, &'static str); 2] {
     let strip = match platform {
-        Platform::Linux64 => "none",
+        Platform::Linux64 | Platform::Aarch64Linux => "none",
         Platform::Win64 => "debuginfo",
     };
     [("CARGO_PROFILE_RELEASE_DEBUG", "false"), ("CARGO_PROFILE_RELEASE_STRIP", strip)]
@@ -75,15 +78,21 @@ fn no_debug_info(platform: Platform) -> [(&'static str, &'static str); 2] {
 impl Platform {
     pub fn parse(name: &str) -> Result<Self> {
         ALL.into_iter()
-            .find(|p| p.folder() == name)
-            .ok_or_else(|| format!("unknown platform `{name}`: one of {}", ALL.map(Platform::folder).join(", ")))
+            .find(|p| p.name() == name)
+            .ok_or_else(|| format!("unknown platform `{name}`: one of {}", ALL.map(Platform::name).join(", ")))
     }
 
-    /// The folder under `binaries/` in FMI 2.0.
-    pub fn folder(self) -> &'static str {
+    /// What `--platforms` calls it: the FMI 2.0 folder, or FMI 3.0's tuple where FMI 2.0 has none.
+    pub fn name(self) -> &'static str {
+        self.folder().unwrap_or(self.folder3())
+    }
+
+    /// The folder under `binaries/` in FMI 2.0, if it names one.
+    pub fn folder(self) -> Option<&'static str> {
         match self {
-            Platform::Linux64 => "linux64",
-            Platform::Win64 => "win64",
+            Platform::Linux64 => Some("linux64"),
+            Platform::Win64 => Some("win64"),
+            Platform::Aarch64Linux => None,
         }
     }
 
@@ -92,6 +101,7 @@ impl Platform {
         match self {
             Platform::Linux64 => "x86_64-linux",
             Platform::Win64 => "x86_64-windows",
+            Platform::Aarch64Linux => "aarch64-linux",
         }
     }
 
@@ -100,22 +110,34 @@ impl Platform {
         match self {
             Platform::Linux64 => "x86_64-unknown-linux-gnu",
             Platform::Win64 => "x86_64-pc-windows-gnu",
+            Platform::Aarch64Linux => "aarch64-unknown-linux-gnu",
+        }
+    }
+
+    fn is_linux(self) -> bool {
+        matches!(self, Platform::Linux64 | Platform::Aarch64Linux)
+    }
+
+    /// The binutils of this platform's binaries (`objdump`, `nm`, `objcopy`).
+    fn binutils(self, tool: &str) -> String {
+        match self {
+            Platform::Linux64 => tool.to_string(),
+            Platform::Win64 => format!("x86_64-w64-mingw32-{tool}"),
+            Platform::Aarch64Linux => format!("aarch64-linux-gnu-{tool}"),
         }
     }
 
     pub fn extension(self) -> &'static str {
-        match self {
-            Platform::Linux64 => "so",
-            Platform::Win64 => "dll",
+        if self.is_linux() {
+            "so"
+        } else {
+            "dll"
         }
     }
 
     /// Where cargo puts the shared library of crate `lib_name` (underscores) for this platform.
     pub fn library(self, lib_name: &str) -> PathBuf {
-        let file = match self {
-            Platform::Linux64 => format!("lib{lib_name}.so"),
-            Platform::Win64 => format!("{lib_name}.dll"),
-        };
+        let file = if self.is_linux() { format!("lib{lib_name}.so") } else { format!("{lib_name}.dll") };
         self.release_dir().join(file)
     }
 
@@ -126,13 +148,13 @@ impl Platform {
         let built = self.library(lib_name);
         match self {
             Platform::Win64 => Ok(built),
-            Platform::Linux64 => {
+            Platform::Linux64 | Platform::Aarch64Linux => {
                 let dir = self.release_dir().join("shipped");
                 std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
                 let stripped = dir.join(built.file_name().ok_or("library without a file name")?);
                 let from = built.to_str().ok_or("non-UTF-8 path")?;
                 let to = stripped.to_str().ok_or("non-UTF-8 path")?;
-                capture("objcopy", &["--strip-debug", from, to])?;
+                capture(&self.binutils("objcopy"), &["--strip-debug", from, to])?;
                 Ok(stripped)
             }
         }
@@ -146,7 +168,13 @@ impl Platform {
     /// Installs what the platform's build needs and is missing, and says so.
     fn ensure_tools(self) -> Result<Vec<(String, String)>> {
         match self {
-            Platform::Linux64 => {
+            Platform::Linux64 | Platform::Aarch64Linux => {
+                if self == Platform::Aarch64Linux {
+                    ensure_rust_target(self.triple())?;
+                    if !has_program(&self.binutils("objdump")) {
+                        apt_install(&["binutils-aarch64-linux-gnu"])?;
+                    }
+                }
                 // cargo-zigbuild drives zig as the linker (and gives bindgen zig's glibc
                 // headers); both are pinned Python packages.
                 let python = venv("xtask/build-tools.txt")?;
@@ -182,7 +210,7 @@ impl Platform {
     pub fn build(self, cargo_args: &[&str]) -> Result {
         let env = self.ensure_tools()?;
         let (program, mut args): (String, Vec<String>) = match self {
-            Platform::Linux64 => {
+            Platform::Linux64 | Platform::Aarch64Linux => {
                 let zigbuild = root().join("target/venv/bin/cargo-zigbuild");
                 // The `.2.17` suffix tells zig which glibc to link against.
                 (
@@ -194,15 +222,12 @@ impl Platform {
         };
         args.push("--release".into());
         args.extend(cargo_args.iter().map(|a| a.to_string()));
-        eprintln!("xtask: building for {} ({})", self.folder(), self.triple());
+        eprintln!("xtask: building for {} ({})", self.name(), self.triple());
         // zig prints its include directories relative to the working directory when they lie
         // below it (target/venv/… from the workspace root), and bindgen, which runs elsewhere,
         // then finds no stddef.h: from xtask/ they are absolute, and cargo still finds the
         // workspace.
-        let cwd = match self {
-            Platform::Linux64 => root().join("xtask"),
-            Platform::Win64 => root(),
-        };
+        let cwd = if self.is_linux() { root().join("xtask") } else { root() };
         let mut command = Command::new(&program);
         command.args(&args).current_dir(cwd);
         for (key, value) in env.iter().map(|(k, v)| (k.as_str(), v.as_str())).chain(no_debug_info(self)) {
@@ -216,16 +241,13 @@ impl Platform {
     pub fn check(self, binary: &Path) -> Result<String> {
         let path = binary.to_str().ok_or("non-UTF-8 path")?;
         let size = std::fs::metadata(binary).map_err(|e| format!("{path}: {e}"))?.len();
-        let objdump = match self {
-            Platform::Linux64 => "objdump",
-            Platform::Win64 => "x86_64-w64-mingw32-objdump",
-        };
+        let objdump = &self.binutils("objdump");
         let headers = String::from_utf8_lossy(&capture(objdump, &["-h", path])?).into_owned();
         if let Some(section) = headers.split_whitespace().find(|w| w.starts_with(".debug")) {
             return Err(format!("{path} still has the debug section {section}"));
         }
         let needs = match self {
-            Platform::Linux64 => {
+            Platform::Linux64 | Platform::Aarch64Linux => {
                 let symbols = String::from_utf8_lossy(&capture(objdump, &["-T", path])?).into_owned();
                 let private = String::from_utf8_lossy(&capture(objdump, &["-p", path])?).into_owned();
                 // Version needs are listed as references even without a symbol; a tag that is
@@ -249,7 +271,7 @@ impl Platform {
                     ));
                 }
                 // zig links its own compiler-rt, which defines some of them.
-                defined_math(&capture("nm", &[path])?, path, "zig's compiler-rt")?;
+                defined_math(&capture(&self.binutils("nm"), &[path])?, path, "zig's compiler-rt")?;
                 exported_fmi_functions(&symbols, self)?;
                 format!("needs glibc {}.{} at most", newest.0, newest.1)
             }
@@ -266,7 +288,7 @@ impl Platform {
                     }
                 }
                 // mingw-w64 links some of them in from its own libmingwex instead.
-                defined_math(&capture("x86_64-w64-mingw32-nm", &[path])?, path, "mingw-w64's libmingwex")?;
+                defined_math(&capture(&self.binutils("nm"), &[path])?, path, "mingw-w64's libmingwex")?;
                 exported_fmi_functions(&private, self)?;
                 format!("imports {}", imports.join(", "))
             }
@@ -411,7 +433,7 @@ fn exported_fmi_functions(listing: &str, platform: Platform) -> Result {
         .filter(|w| w.starts_with("fmi") && w.chars().all(|c| c.is_ascii_alphanumeric()))
         .collect();
     match exported_by_macros().into_iter().find(|f| !exported.contains(f)) {
-        Some(missing) => Err(format!("the {} binary does not export {missing}", platform.folder())),
+        Some(missing) => Err(format!("the {} binary does not export {missing}", platform.name())),
         None => Ok(()),
     }
 }
@@ -451,9 +473,9 @@ mod tests {
 
     #[test]
     fn platform_lists_parse_and_refuse_unknown_names() {
-        assert_eq!(parse_list("linux64,win64").unwrap(), ALL.to_vec());
+        assert_eq!(parse_list("linux64,win64,aarch64-linux").unwrap(), ALL.to_vec());
         assert_eq!(parse_list("win64, win64").unwrap(), vec![Platform::Win64]);
-        assert!(parse_list("darwin64").unwrap_err().contains("linux64, win64"));
+        assert!(parse_list("darwin64").unwrap_err().contains("linux64, win64, aarch64-linux"));
         assert!(parse_list("").is_err());
     }
 }

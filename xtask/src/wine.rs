@@ -1,6 +1,7 @@
 //! The masters of the platform tests (tests/test_platforms.py): `cosim` built for win64, run
-//! under wine so that `fmu-host` loads each FMU's `.dll`, and a plain-C master built natively
-//! and for win64. Returns the environment that tells pytest where they are.
+//! under wine so that `fmu-host` loads each FMU's `.dll`, and a plain-C master built natively,
+//! for win64 (run under wine) and for aarch64 (run under qemu-aarch64 with Debian's aarch64 C
+//! library). Returns the environment that tells pytest where they are.
 
 use crate::platforms::Platform;
 use crate::{apt_install, root, run, status, Result};
@@ -54,6 +55,7 @@ pub fn prepare() -> Result<Vec<(String, String)>> {
     let flags = ["-O2", "-std=c99", "-Wall", "-Wextra", "-Werror"];
     run("gcc", &[&flags[..], &["-o", path_str(&native)?, source, "-ldl", "-lm"]].concat())?;
     run("x86_64-w64-mingw32-gcc", &[&flags[..], &["-o", path_str(&windows)?, source]].concat())?;
+    let (aarch64, qemu, sysroot) = prepare_aarch64(&masters, source, &flags)?;
 
     let prefix = root().join("target/wine");
     let system32 = prefix.join("drive_c/windows/system32");
@@ -90,8 +92,30 @@ pub fn prepare() -> Result<Vec<(String, String)>> {
         ("COSIM_WIN64".into(), path_str(&cosim_exe)?.to_string()),
         ("C_MASTER".into(), path_str(&native)?.to_string()),
         ("C_MASTER_WIN64".into(), path_str(&windows)?.to_string()),
+        ("C_MASTER_AARCH64".into(), path_str(&aarch64)?.to_string()),
+        ("QEMU_AARCH64".into(), qemu),
+        ("AARCH64_SYSROOT".into(), sysroot.into()),
         // Missing masters fail the platform tests instead of skipping them.
         ("PLATFORM_TESTS".into(), "required".into()),
     ]);
     Ok(env)
+}
+
+/// Debian's aarch64 C library (the loader and libc that qemu-aarch64 runs the master with).
+const AARCH64_SYSROOT: &str = "/usr/aarch64-linux-gnu";
+
+/// The C master for aarch64, linked by zig against glibc 2.17 like the FMUs' binaries, and
+/// qemu-user with the aarch64 C library to run it: (master, qemu, sysroot).
+fn prepare_aarch64(masters: &Path, source: &str, flags: &[&str]) -> Result<(PathBuf, String, &'static str)> {
+    let qemu = "qemu-aarch64";
+    let loader = Path::new(AARCH64_SYSROOT).join("lib/ld-linux-aarch64.so.1");
+    let has_qemu = Command::new(qemu).arg("--version").output().is_ok_and(|o| o.status.success());
+    if !has_qemu || !loader.exists() {
+        apt_install(&["qemu-user", "libc6-arm64-cross"])?;
+    }
+    let master = masters.join("master-aarch64");
+    let python = crate::venv("xtask/build-tools.txt")?;
+    let zig_cc = [&["-m", "ziglang", "cc", "-target", "aarch64-linux-gnu.2.17"][..], flags].concat();
+    run(path_str(&python)?, &[&zig_cc[..], &["-o", path_str(&master)?, source, "-ldl", "-lm"]].concat())?;
+    Ok((master, qemu.into(), AARCH64_SYSROOT))
 }
