@@ -287,7 +287,11 @@ mod fmi3 {
     }
 
     fn instantiate(env: usize, event_mode: bool) -> sys::fmi3Instance {
-        let (name, token) = (CString::new("i3").unwrap(), CString::new(crate::token::<M>()).unwrap());
+        instantiate_with(env, event_mode, &crate::token::<M>())
+    }
+
+    fn instantiate_with(env: usize, event_mode: bool, token: &str) -> sys::fmi3Instance {
+        let (name, token) = (CString::new("i3").unwrap(), CString::new(token).unwrap());
         unsafe {
             api::instantiate_co_simulation::<M>(
                 name.as_ptr(),
@@ -369,23 +373,7 @@ mod fmi3 {
     fn event_mode_and_a_stale_token_are_refused_at_instantiation() {
         assert!(instantiate(32, true).is_null());
         assert!(logged(32).iter().any(|m| m.contains("hasEventMode is false")));
-        let (name, token) = (CString::new("i3").unwrap(), CString::new("{stale}").unwrap());
-        let c = unsafe {
-            api::instantiate_co_simulation::<M>(
-                name.as_ptr(),
-                token.as_ptr(),
-                null(),
-                false,
-                false,
-                false,
-                false,
-                null(),
-                0,
-                33 as *mut c_void,
-                Some(logger),
-                None,
-            )
-        };
+        let c = instantiate_with(33, false, "{stale}");
         assert!(c.is_null());
         assert!(logged(33).iter().any(|m| m.contains("instantiationToken {stale} does not match")));
     }

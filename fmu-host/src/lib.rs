@@ -466,6 +466,16 @@ impl FmuInstance {
         self.check(r, function).map(|_| ())
     }
 
+    /// One FMI 3.0 call on this instance through the library's binding, its status checked.
+    fn call3(
+        &self,
+        function: &str,
+        call: impl FnOnce(&fmi3::binding::Fmi3Binding, fmi3::binding::fmi3Instance) -> fmi3::binding::fmi3Status,
+    ) -> Result<(), String> {
+        let status = call(self.binding3(), self.ptr3());
+        self.check3(status, function)
+    }
+
     fn instance_v2(&mut self) -> Result<&mut InstanceCS, String> {
         match &mut self.instance {
             Instance::V2(i) => Ok(i),
@@ -513,20 +523,17 @@ impl FmuInstance {
             }
             (Kind::Integer, Value::Integer(v)) => {
                 let v = i32::try_from(v).map_err(|_| format!("`{name}` = {v} does not fit an Int32"))?;
-                let status = unsafe { self.binding3().fmi3SetInt32(self.ptr3(), &vr, 1, &v, 1) };
-                self.check3(status, "fmi3SetInt32")
+                self.call3("fmi3SetInt32", |b, p| unsafe { b.fmi3SetInt32(p, &vr, 1, &v, 1) })
             }
             (Kind::Enumeration, Value::Integer(v)) => {
-                let status = unsafe { self.binding3().fmi3SetInt64(self.ptr3(), &vr, 1, &v, 1) };
-                self.check3(status, "fmi3SetInt64")
+                self.call3("fmi3SetInt64", |b, p| unsafe { b.fmi3SetInt64(p, &vr, 1, &v, 1) })
             }
             (Kind::UInt64, Value::Integer(v)) => {
                 let v = u64::try_from(v).map_err(|_| format!("`{name}` = {v} must be >= 0"))?;
                 self.set(name, Value::UInt64(v))
             }
             (Kind::UInt64, Value::UInt64(v)) => {
-                let status = unsafe { self.binding3().fmi3SetUInt64(self.ptr3(), &vr, 1, &v, 1) };
-                self.check3(status, "fmi3SetUInt64")
+                self.call3("fmi3SetUInt64", |b, p| unsafe { b.fmi3SetUInt64(p, &vr, 1, &v, 1) })
             }
             (Kind::Integer, Value::UInt64(v)) => {
                 self.set(name, Value::Integer(i64::try_from(v).map_err(|_| format!("`{name}` = {v} is too large"))?))
@@ -541,12 +548,10 @@ impl FmuInstance {
                 let r = i.set_real(vrs, values);
                 self.check(r, "fmi2SetReal").map(|_| ())
             }
-            Instance::V3 { ptr, .. } => {
-                let status = unsafe {
-                    self.binding3().fmi3SetFloat64(ptr, vrs.as_ptr(), vrs.len(), values.as_ptr(), values.len())
-                };
-                self.check3(status, "fmi3SetFloat64")
-            }
+            // SAFETY (each call below): the instance is live and the slices hold the counts given.
+            Instance::V3 { .. } => self.call3("fmi3SetFloat64", |b, p| unsafe {
+                b.fmi3SetFloat64(p, vrs.as_ptr(), vrs.len(), values.as_ptr(), values.len())
+            }),
         }
     }
 
@@ -556,12 +561,9 @@ impl FmuInstance {
                 let r = i.get_real(vrs, values);
                 self.check(r, "fmi2GetReal").map(|_| ())
             }
-            Instance::V3 { ptr, .. } => {
-                let status = unsafe {
-                    self.binding3().fmi3GetFloat64(ptr, vrs.as_ptr(), vrs.len(), values.as_mut_ptr(), values.len())
-                };
-                self.check3(status, "fmi3GetFloat64")
-            }
+            Instance::V3 { .. } => self.call3("fmi3GetFloat64", |b, p| unsafe {
+                b.fmi3GetFloat64(p, vrs.as_ptr(), vrs.len(), values.as_mut_ptr(), values.len())
+            }),
         }
     }
 
@@ -572,12 +574,9 @@ impl FmuInstance {
                 let r = i.get_integer(vrs, values);
                 self.check(r, "fmi2GetInteger").map(|_| ())
             }
-            Instance::V3 { ptr, .. } => {
-                let status = unsafe {
-                    self.binding3().fmi3GetInt32(ptr, vrs.as_ptr(), vrs.len(), values.as_mut_ptr(), values.len())
-                };
-                self.check3(status, "fmi3GetInt32")
-            }
+            Instance::V3 { .. } => self.call3("fmi3GetInt32", |b, p| unsafe {
+                b.fmi3GetInt32(p, vrs.as_ptr(), vrs.len(), values.as_mut_ptr(), values.len())
+            }),
         }
     }
 
@@ -585,12 +584,9 @@ impl FmuInstance {
     pub fn get_booleans(&mut self, vrs: &[u32], values: &mut [bool]) -> Result<(), String> {
         match self.instance {
             Instance::V2(_) => Err("FMI 2.0 flags are Integers: read them with get_integers".into()),
-            Instance::V3 { ptr, .. } => {
-                let status = unsafe {
-                    self.binding3().fmi3GetBoolean(ptr, vrs.as_ptr(), vrs.len(), values.as_mut_ptr(), values.len())
-                };
-                self.check3(status, "fmi3GetBoolean")
-            }
+            Instance::V3 { .. } => self.call3("fmi3GetBoolean", |b, p| unsafe {
+                b.fmi3GetBoolean(p, vrs.as_ptr(), vrs.len(), values.as_mut_ptr(), values.len())
+            }),
         }
     }
 

@@ -24,37 +24,47 @@ pub(crate) fn quantities<M: Model>() -> Vec<&'static Quantity> {
     seen.into_values().collect()
 }
 
-fn unit_definitions(qs: &[&'static Quantity]) -> schema::UnitDefinitions {
-    let mut units: BTreeMap<&str, &crate::Unit> = BTreeMap::new();
+/// The units of the declared types, each once, by name.
+pub(crate) fn units(qs: &[&'static Quantity]) -> Vec<&'static crate::Unit> {
+    let mut units: BTreeMap<&str, &'static crate::Unit> = BTreeMap::new();
     for q in qs {
         units.entry(q.unit.name).or_insert(&q.unit);
     }
-    let nz = |e: i32| (e != 0).then_some(e);
-    schema::UnitDefinitions {
-        units: units
-            .values()
-            .map(|u| schema::Fmi2Unit {
-                name: u.name.to_string(),
-                base_unit: Some(schema::BaseUnit {
-                    kg: nz(u.kg),
-                    m: nz(u.m),
-                    s: nz(u.s),
-                    rad: nz(u.rad),
-                    ..Default::default()
-                }),
-                display_unit: u
-                    .display
-                    .iter()
-                    .map(|(name, factor)| schema::DisplayUnit {
-                        name: name.to_string(),
-                        factor: Some(*factor),
-                        ..Default::default()
-                    })
-                    .collect(),
-            })
-            .collect(),
-    }
+    units.into_values().collect()
 }
+
+/// `UnitDefinitions` in either version's schema types, whose fields have the same names.
+macro_rules! unit_definitions {
+    ($schema:ident, $unit:ident { $($extra:tt)* }, $qs:expr) => {{
+        let nz = |e: i32| (e != 0).then_some(e);
+        $schema::UnitDefinitions {
+            units: $crate::fmi2::description::units($qs)
+                .into_iter()
+                .map(|u| $schema::$unit {
+                    name: u.name.to_string(),
+                    base_unit: Some($schema::BaseUnit {
+                        kg: nz(u.kg),
+                        m: nz(u.m),
+                        s: nz(u.s),
+                        rad: nz(u.rad),
+                        ..Default::default()
+                    }),
+                    display_unit: u
+                        .display
+                        .iter()
+                        .map(|(name, factor)| $schema::DisplayUnit {
+                            name: name.to_string(),
+                            factor: Some(*factor),
+                            ..Default::default()
+                        })
+                        .collect(),
+                    $($extra)*
+                })
+                .collect(),
+        }
+    }};
+}
+pub(crate) use unit_definitions;
 
 fn type_definitions(qs: &[&'static Quantity]) -> schema::TypeDefinitions {
     schema::TypeDefinitions {
@@ -263,7 +273,7 @@ pub fn model_description_xml<M: Model>() -> String {
 
     // Patch 1: the schema's element order.
     let qs = quantities::<M>();
-    let units = unit_definitions(&qs).to_string().expect("units serialise");
+    let units = unit_definitions!(schema, Fmi2Unit {}, &qs).to_string().expect("units serialise");
     let mut types = type_definitions(&qs).to_string().expect("types serialise");
     // Patch 1b: fmi-schema's Enumeration has neither items nor attributes: the enumeration
     // types are written here, and each Enumeration variable, serialised as an Integer with its

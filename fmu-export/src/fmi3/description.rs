@@ -9,46 +9,13 @@
 use fmi_schema::fmi3 as schema;
 use fmi_schema::utils::AttrList;
 
-use crate::fmi2::description::{enumerations, quantities};
+use crate::fmi2::description::{enumerations, quantities, unit_definitions};
 use crate::{token, xml_escape, Access, Model, LOG_CATEGORIES};
 
 /// The value reference of `time`, the independent variable FMI 3.0 requires to be declared.
 /// The model's own variables are numbered from 0 by their position in the table, so this one
 /// sits far above them, where new variables at the end of a table never reach.
 pub const TIME_VALUE_REFERENCE: u32 = 1_000_000;
-
-fn unit_definitions(qs: &[&'static crate::Quantity]) -> schema::UnitDefinitions {
-    let mut units: std::collections::BTreeMap<&str, &crate::Unit> = std::collections::BTreeMap::new();
-    for q in qs {
-        units.entry(q.unit.name).or_insert(&q.unit);
-    }
-    let nz = |e: i32| (e != 0).then_some(e);
-    schema::UnitDefinitions {
-        units: units
-            .values()
-            .map(|u| schema::Fmi3Unit {
-                name: u.name.to_string(),
-                base_unit: Some(schema::BaseUnit {
-                    kg: nz(u.kg),
-                    m: nz(u.m),
-                    s: nz(u.s),
-                    rad: nz(u.rad),
-                    ..Default::default()
-                }),
-                display_unit: u
-                    .display
-                    .iter()
-                    .map(|(name, factor)| schema::DisplayUnit {
-                        name: name.to_string(),
-                        factor: Some(*factor),
-                        ..Default::default()
-                    })
-                    .collect(),
-                annotations: None,
-            })
-            .collect(),
-    }
-}
 
 fn type_definitions<M: Model>(qs: &[&'static crate::Quantity]) -> schema::TypeDefinitions {
     let floats = qs.iter().map(|q| {
@@ -101,6 +68,7 @@ fn variable<M: Model>(vr: u32, v: &crate::Variable<M>) -> schema::Variable {
         schema::Variable::Float64(f)
     };
     let fixed = (Causality::Parameter, Variability::Fixed, Some(Initial::Exact));
+    let output = (Causality::Output, Variability::Discrete, Some(Initial::Calculated));
     match &v.access {
         Access::RealParameter { get, .. } => float(fixed.0, fixed.1, Some(get(&params)), fixed.2),
         Access::RealInput { get, .. } => float(Causality::Input, Variability::Continuous, Some(get(&inputs)), None),
@@ -133,23 +101,18 @@ fn variable<M: Model>(vr: u32, v: &crate::Variable<M>) -> schema::Variable {
             e.declared_type = Some(enumeration.type_name.to_string());
             schema::Variable::Int64(e)
         }
-        Access::IntegerOutput { .. } => schema::Variable::Int32(schema::FmiInt32::new(
-            name,
-            vr,
-            description,
-            Causality::Output,
-            Variability::Discrete,
-            None,
-            Some(Initial::Calculated),
-        )),
+        // Counts and flags are calculated at each sample (discrete).
+        Access::IntegerOutput { .. } => {
+            schema::Variable::Int32(schema::FmiInt32::new(name, vr, description, output.0, output.1, None, output.2))
+        }
         Access::BooleanOutput { .. } => schema::Variable::Boolean(schema::FmiBoolean::new(
             name,
             vr,
             description,
-            Causality::Output,
-            Variability::Discrete,
+            output.0,
+            output.1,
             None,
-            Some(Initial::Calculated),
+            output.2,
         )),
     }
 }
@@ -219,7 +182,7 @@ pub fn model_description_xml<M: Model>() -> String {
             has_event_mode: Some(false),
             ..Default::default()
         }),
-        unit_definitions: Some(unit_definitions(&qs)),
+        unit_definitions: Some(unit_definitions!(schema, Fmi3Unit { annotations: None }, &qs)),
         type_definitions: Some(type_definitions::<M>(&qs)),
         log_categories: Some(schema::LogCategories {
             categories: LOG_CATEGORIES
