@@ -6,6 +6,7 @@ use fmu_controller::{Controller, ControllerInputs, ControllerOutputs, Feedback};
 use fmu_plant::{Plant, PlantOutputs};
 use serde::{Deserialize, Serialize};
 
+use crate::network::{Channel, NetworkCounts};
 use crate::scenario::Scenario;
 
 /// An error from a unit, with the unit's own words.
@@ -150,17 +151,57 @@ pub fn in_process_units(s: &Scenario) -> Result<(InProcessPlant, InProcessContro
     Ok((InProcessPlant(Plant::new(s.plant.clone())?), InProcessController::new(Controller::new(s.controller.clone())?)))
 }
 
+/// A command as the plant flies it: from `t` on (until the next one), with the sample it was
+/// computed at. The `applied.csv` row.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[allow(non_snake_case)]
+pub struct Applied {
+    pub t: f64,
+    pub T_vf: f64,
+    pub T_vr: f64,
+    /// The sample the command was computed at; -1 for `u_start`, before any arrived.
+    pub sent: i64,
+}
+
+/// What a run records besides its rows: each change of the plant's command and what the
+/// network did.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Record {
+    pub applied: Vec<Applied>,
+    pub network: NetworkCounts,
+}
+
 /// Runs `samples` steps of `dt` in the order of docs/model.md §3 and returns `samples + 1` rows (the
 /// last is read at t = duration, with the controller evaluated but not stepped).
 ///
 /// 1. read plant outputs at t;  2. set controller inputs, read its command;
-/// 3. set the (possibly delayed) command on the plant;  4. doStep plant, then controller.
+/// 3. send the command through the network;  4. doStep the plant, then the controller.
 pub fn run(s: &Scenario, plant: &mut dyn PlantUnit, controller: &mut dyn ControllerUnit) -> Result<Vec<Row>, SimError> {
+    run_recorded(s, plant, controller).map(|(rows, _)| rows)
+}
+
+/// [`run`], with the [`Record`]. A command arrives `delay_steps` samples and the network's
+/// delay after it was computed (docs/model.md §3): at a sample it is flown for the whole
+/// period, exactly as the plain delay of `delay_steps`; inside a period the plant's step is
+/// split there, the old command flown up to the arrival and the new one after it (the
+/// controller keeps its grid).
+pub fn run_recorded(
+    s: &Scenario,
+    plant: &mut dyn PlantUnit,
+    controller: &mut dyn ControllerUnit,
+) -> Result<(Vec<Row>, Record), SimError> {
     let dt = s.controller.dt;
     let n = s.samples();
-    let d = s.run.delay_steps;
-    // Commands in flight; the plant holds u_start until the first one arrives.
-    let mut in_flight = std::collections::VecDeque::with_capacity(d + 1);
+    let mut channel = Channel::new(&s.run.network, dt, s.run.delay_steps);
+    // Commands in flight: (the period index they arrive in, the fraction of it, the sample
+    // they were sent at, the command), kept in order of arrival.
+    let mut in_flight: std::collections::VecDeque<(usize, f64, usize, [f64; 2])> = std::collections::VecDeque::new();
+    let mut applied = [s.controller.u_start; 2];
+    let mut newest: Option<usize> = None;
+    let mut record = Record {
+        applied: vec![Applied { t: 0.0, T_vf: applied[0], T_vr: applied[1], sent: -1 }],
+        ..Default::default()
+    };
     let mut rows = Vec::with_capacity(n + 1);
     for k in 0..=n {
         let t = k as f64 * dt;
@@ -173,19 +214,51 @@ pub fn run(s: &Scenario, plant: &mut dyn PlantUnit, controller: &mut dyn Control
         if k == n {
             break;
         }
-        in_flight.push_back([c.T_vf, c.T_vr]);
-        let applied =
-            if in_flight.len() > d { in_flight.pop_front().expect("non-empty") } else { [s.controller.u_start; 2] };
+        record.network.sent += 1;
+        match channel.send() {
+            None => record.network.lost += 1,
+            Some(a) => {
+                let arrival = (k + a.periods, a.fraction, k, [c.T_vf, c.T_vr]);
+                let at = in_flight.partition_point(|e| (e.0, e.1, e.2) <= (arrival.0, arrival.1, arrival.2));
+                in_flight.insert(at, arrival);
+            }
+        }
+        // The plant's step from t_k, split at each arrival inside it.
+        let mut from = 0.0;
+        while let Some(&(period, fraction, sent, command)) = in_flight.front() {
+            if period != k {
+                break;
+            }
+            in_flight.pop_front();
+            if newest.is_some_and(|newest| sent < newest) {
+                record.network.stale += 1;
+                continue;
+            }
+            if fraction > from {
+                plant.set_input(applied).map_err(plant_err)?;
+                plant.do_step(t + from * dt, (fraction - from) * dt).map_err(plant_err)?;
+                from = fraction;
+            }
+            applied = command;
+            newest = Some(sent);
+            record.applied.push(Applied { t: t + from * dt, T_vf: command[0], T_vr: command[1], sent: sent as i64 });
+        }
         plant.set_input(applied).map_err(plant_err)?;
-        plant.do_step(t, dt).map_err(plant_err)?;
+        plant.do_step(t + from * dt, (1.0 - from) * dt).map_err(plant_err)?;
         controller.do_step(t, dt).map_err(ctl_err)?;
     }
-    Ok(rows)
+    record.network.in_flight = in_flight.len();
+    Ok((rows, record))
 }
 
 /// The whole in-process run of a scenario.
 pub fn run_in_process(s: &Scenario) -> Result<Vec<Row>, crate::Error> {
+    run_in_process_recorded(s).map(|(rows, _)| rows)
+}
+
+/// [`run_in_process`], with the [`Record`].
+pub fn run_in_process_recorded(s: &Scenario) -> Result<(Vec<Row>, Record), crate::Error> {
     s.validate()?;
     let (mut p, mut c) = in_process_units(s)?;
-    Ok(run(s, &mut p, &mut c)?)
+    Ok(run_recorded(s, &mut p, &mut c)?)
 }

@@ -151,6 +151,13 @@ impl Runner {
         }
     }
 
+    fn run_recorded(&self, s: &Scenario) -> Result<(Vec<cosim::Row>, cosim::closed_loop::Record), Error> {
+        match self {
+            Runner::InProcess => cosim::closed_loop::run_in_process_recorded(s),
+            Runner::Fmu(pair) => pair.run_recorded(s),
+        }
+    }
+
     fn how(&self) -> &'static str {
         match self {
             Runner::InProcess => "in process",
@@ -171,6 +178,42 @@ struct RunArgs {
     /// Samples between computing a command and applying it.
     #[arg(long)]
     delay_steps: Option<usize>,
+    #[command(flatten)]
+    network: NetworkArgs,
+}
+
+/// The network between controller and plant, in virtual time (see `applied.csv`).
+#[derive(Args)]
+struct NetworkArgs {
+    /// Delay of every command [s], any fraction of a sample (on top of --delay-steps).
+    #[arg(long, value_name = "S")]
+    delay: Option<f64>,
+    /// Jitter on top of the delay [s]: a uniform law's width or an exponential's mean.
+    #[arg(long, value_name = "S")]
+    jitter: Option<f64>,
+    /// The jitter's law.
+    #[arg(long, value_enum)]
+    jitter_kind: Option<cosim::network::JitterKind>,
+    /// Long-run fraction of the commands lost, in [0, 1).
+    #[arg(long, value_name = "P")]
+    loss: Option<f64>,
+    /// Mean length of a burst of losses, in commands (1: independent losses).
+    #[arg(long, value_name = "N")]
+    burst: Option<f64>,
+    /// Seed of the network's jitter and losses.
+    #[arg(long, value_name = "N")]
+    network_seed: Option<u64>,
+}
+
+impl NetworkArgs {
+    fn apply(&self, n: &mut cosim::network::Network) {
+        n.delay = self.delay.unwrap_or(n.delay);
+        n.jitter = self.jitter.unwrap_or(n.jitter);
+        n.jitter_kind = self.jitter_kind.unwrap_or(n.jitter_kind);
+        n.loss = self.loss.unwrap_or(n.loss);
+        n.burst = self.burst.unwrap_or(n.burst);
+        n.seed = self.network_seed.unwrap_or(n.seed);
+    }
 }
 
 #[derive(Args)]
@@ -319,13 +362,19 @@ fn run(args: RunArgs) -> Result<(), Error> {
     if let Some(d) = args.delay_steps {
         s.run.delay_steps = d;
     }
+    args.network.apply(&mut s.run.network);
     s.validate()?;
     let runner = Runner::new(&args.common)?;
-    let rows = runner.run(&s)?;
+    let (rows, record) = runner.run_recorded(&s)?;
     let summary = summarize(&s, &rows);
     let out = &args.common.out;
     output::create_dir(out)?;
     output::write_csv(&out.join("trajectory.csv"), &rows)?;
+    // Each change of the command the plant flies, at the instant it took effect.
+    output::write_csv(&out.join("applied.csv"), &record.applied)?;
+    if !s.run.network.is_ideal() {
+        output::write_json(&out.join("network.json"), &record.network)?;
+    }
     output::write_json(&out.join("summary.json"), &summary)?;
     let title = format!(
         "{} feedback, σ_n = {:e}, seed {}, delay {} samples",

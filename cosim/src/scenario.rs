@@ -19,6 +19,8 @@ use fmu_controller::{ControllerParams, Feedback};
 use fmu_plant::PlantParams;
 use serde::{Deserialize, Serialize};
 
+use crate::network::Network;
+
 /// Parameters of the closed loop itself.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -29,13 +31,18 @@ pub struct RunParams {
     pub z_ref: f64,
     /// Pitch set-point [rad].
     pub theta_ref: f64,
-    /// The command computed at sample k reaches the plant at sample k + delay_steps.
+    /// The command computed at sample k reaches the plant at sample k + delay_steps (and
+    /// the network's delay after that).
     pub delay_steps: usize,
+    /// The network between controller and plant ([`Network`]: delay in seconds, jitter,
+    /// loss); left out of written scenarios while it is ideal.
+    #[serde(skip_serializing_if = "Network::is_ideal")]
+    pub network: Network,
 }
 
 impl Default for RunParams {
     fn default() -> Self {
-        Self { duration: 120.0, z_ref: 1.0, theta_ref: 0.0, delay_steps: 0 }
+        Self { duration: 120.0, z_ref: 1.0, theta_ref: 0.0, delay_steps: 0, network: Network::default() }
     }
 }
 
@@ -134,6 +141,9 @@ impl Scenario {
                 value: self.plant.seed.to_string(),
                 why: format!("must be <= {} (the FMU's seed is a 32-bit Integer)", i32::MAX),
             });
+        }
+        if let Some((name, v, why)) = r.network.invalid() {
+            return Err(run_err(name, v, &why));
         }
         if r.delay_steps > 100_000 {
             return Err(ScenarioError::Run {

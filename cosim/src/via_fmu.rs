@@ -53,6 +53,11 @@ impl FmuPair {
 
     /// One closed-loop run of `s` through fresh instances of both FMUs.
     pub fn run(&self, s: &Scenario) -> Result<Vec<Row>, Error> {
+        self.run_recorded(s).map(|(rows, _)| rows)
+    }
+
+    /// [`FmuPair::run`], with the [`closed_loop::Record`].
+    pub fn run_recorded(&self, s: &Scenario) -> Result<(Vec<Row>, closed_loop::Record), Error> {
         s.validate()?;
         static RUN: AtomicU64 = AtomicU64::new(0);
         let n = RUN.fetch_add(1, Ordering::Relaxed);
@@ -66,7 +71,7 @@ impl FmuPair {
             self.controller.start(&format!("controller-{n}"), &controller_params, 0.0).map_err(sim)?,
         )
         .map_err(sim)?;
-        Ok(closed_loop::run(s, &mut plant, &mut controller)?)
+        Ok(closed_loop::run_recorded(s, &mut plant, &mut controller)?)
     }
 
     /// The plant FMU alone under a thrust table (see [`crate::open_loop`]).

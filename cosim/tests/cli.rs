@@ -223,3 +223,110 @@ fn a_seed_the_fmu_cannot_take_is_refused_on_every_path() {
         assert!(!out.exists());
     }
 }
+
+/// `applied.csv`: (t, T_vf, sent) of each change of the command the plant flies.
+fn applied(dir: &Path) -> Vec<(f64, f64, i64)> {
+    let mut r = csv::Reader::from_path(dir.join("applied.csv")).unwrap();
+    r.records()
+        .map(|rec| rec.unwrap())
+        .map(|r| (r[0].parse().unwrap(), r[1].parse().unwrap(), r[3].parse().unwrap()))
+        .collect()
+}
+
+fn run_ok(args: &[&str], out: &Path) {
+    let o = cosim(&[args, &["--out", out.to_str().unwrap()]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn a_network_delay_of_one_sample_is_delay_steps_1_bit_for_bit() {
+    let (seconds, samples) = (temp_dir("delay-seconds"), temp_dir("delay-samples"));
+    let base = ["run", "--feedback", "polynomial", "--sigma", "1e-3", "--duration", "30"];
+    run_ok(&[&base[..], &["--delay", "0.1"]].concat(), &seconds);
+    run_ok(&[&base[..], &["--delay-steps", "1"]].concat(), &samples);
+    let read = |d: &Path, f: &str| std::fs::read(d.join(f)).unwrap();
+    assert!(read(&seconds, "trajectory.csv") == read(&samples, "trajectory.csv"));
+    assert!(read(&seconds, "applied.csv") == read(&samples, "applied.csv"));
+    // Every command acts from the next sample on, for a whole period.
+    let changes = applied(&seconds);
+    assert_eq!(changes.len(), 300, "u_start, then the commands of samples 0 … 298");
+    for (i, (t, _, sent)) in changes.iter().enumerate().skip(1) {
+        assert_eq!((*t, *sent), (i as f64 * 0.1, i as i64 - 1));
+    }
+}
+
+#[test]
+fn half_a_sample_of_delay_switches_the_thrust_half_way_through_each_period() {
+    let out = temp_dir("delay-half");
+    run_ok(&["run", "--feedback", "polynomial", "--sigma", "1e-3", "--duration", "20", "--delay", "0.05"], &out);
+    let commands = column(&out.join("trajectory.csv"), "T_vf");
+    let changes = applied(&out);
+    assert_eq!(changes[0], (0.0, 0.0, -1), "u_start until the first command arrives");
+    assert_eq!(changes.len(), 201);
+    for (k, (t, thrust, sent)) in changes.iter().skip(1).enumerate() {
+        // The command of sample k takes effect at t_k + 0.05 s, the very command computed.
+        assert!((t - (k as f64 * 0.1 + 0.05)).abs() < 1e-12, "sample {k} at {t}");
+        assert_eq!((*thrust, *sent), (commands[k], k as i64));
+    }
+}
+
+#[test]
+fn a_lossy_jittery_network_gives_the_same_bits_in_process_and_through_both_fmi_versions() {
+    let fmus = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/fmu");
+    assert!(fmus.join("fmi3/MpcDepthPitch.fmu").exists(), "run `cargo xtask fmus` first (cargo xtask test does)");
+    let args = [
+        "run",
+        "--feedback",
+        "kalman",
+        "--sigma",
+        "1e-3",
+        "--duration",
+        "30",
+        "--delay",
+        "0.03",
+        "--jitter",
+        "0.2",
+        "--jitter-kind",
+        "exponential",
+        "--loss",
+        "0.2",
+        "--burst",
+        "3",
+        "--network-seed",
+        "4",
+    ];
+    let dirs = [temp_dir("net-in-process"), temp_dir("net-fmi2"), temp_dir("net-fmi3")];
+    run_ok(&args, &dirs[0]);
+    for (dir, fmi) in [(&dirs[1], "2"), (&dirs[2], "3")] {
+        let via = ["--via-fmu", "--fmi", fmi, "--fmu-dir"];
+        let fmu_dir = if fmi == "2" { fmus.clone() } else { fmus.join("fmi3") };
+        run_ok(&[&args[..], &via, &[fmu_dir.to_str().unwrap()]].concat(), dir);
+    }
+    for file in ["trajectory.csv", "applied.csv", "network.json"] {
+        let first = std::fs::read(dirs[0].join(file)).unwrap();
+        for d in &dirs[1..] {
+            assert!(std::fs::read(d.join(file)).unwrap() == first, "{file} differs in {}", d.display());
+        }
+    }
+    // The network did what it was told: some commands lost, some overtaken and dropped.
+    let counts = read_json(&dirs[0].join("network.json"));
+    let (sent, lost, stale) =
+        (counts["sent"].as_u64().unwrap(), counts["lost"].as_u64().unwrap(), counts["stale"].as_u64().unwrap());
+    assert_eq!(sent, 300);
+    assert!((30..=95).contains(&lost), "lost {lost} of 300 at a loss of 0.2");
+    assert!(stale > 0, "exponential jitter of twice the period reorders some commands");
+    let changes = applied(&dirs[0]);
+    assert_eq!(changes.len() as u64, 1 + sent - lost - stale - counts["in_flight"].as_u64().unwrap());
+    assert!(changes.windows(2).all(|w| w[1].0 >= w[0].0 && w[1].2 > w[0].2), "newest first, in time order");
+}
+
+#[test]
+fn an_invalid_network_is_refused_with_its_setting_named() {
+    for (flag, value, name) in [("--loss", "1", "loss"), ("--delay", "-0.1", "delay"), ("--burst", "0.5", "burst")] {
+        let out = temp_dir(&format!("bad-net-{name}"));
+        let o = cosim(&["run", &format!("{flag}={value}"), "--duration", "1", "--out", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{flag} {value}");
+        assert!(String::from_utf8_lossy(&o.stderr).contains(&format!("`{name}`")), "{flag} {value}");
+        assert!(!out.exists(), "nothing written");
+    }
+}
