@@ -3,6 +3,7 @@
 
 pub mod bench;
 pub mod closed_loop;
+pub mod margin;
 pub mod network;
 pub mod open_loop;
 pub mod output;

@@ -44,6 +44,40 @@ enum Command {
     Bench(BenchArgs),
     /// Tune the polynomial filter: a grid of designs, tune.csv, tune.png, best.toml.
     TuneFilter(TuneArgs),
+    /// The delay margin: per feedback mode and σ_n, the largest network delay for which the
+    /// mean σ_z stays under a bound and the loop settles, with and without compensation,
+    /// by bisection in virtual time: margin.csv, margin.png.
+    Margin(MarginArgs),
+}
+
+#[derive(Args)]
+struct MarginArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Comma-separated feedback modes.
+    #[arg(long, default_value = "full-state,difference,polynomial,kalman,poly-kalman", value_parser = sweep::parse_feedback_list)]
+    feedback: std::vec::Vec<Feedback>,
+    /// Noise levels: start:stop:step or a comma-separated list.
+    #[arg(long, default_value = "0,0.3e-3,1e-3", value_parser = sweep::parse_sigma_list)]
+    sigma: std::vec::Vec<f64>,
+    /// Seeds per delay tried (seeds 0..N); the mean σ_z over them is held to the bound.
+    #[arg(long, default_value_t = 3)]
+    seeds: u64,
+    /// Bound on the mean σ_z [m].
+    #[arg(long, default_value_t = 0.01)]
+    bound: f64,
+    /// Largest delay tried [s].
+    #[arg(long, default_value_t = 2.0)]
+    max_delay: f64,
+    /// Width of the final bracket [s].
+    #[arg(long, default_value_t = 0.01)]
+    resolution: f64,
+    /// Also search with delay compensation (the controller told round(τ/dt) samples).
+    #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
+    compensate: bool,
+    /// Simulated time of each run [s].
+    #[arg(long)]
+    duration: Option<f64>,
 }
 
 /// The polynomial filter's design grid (the paper's §V-A): tune.csv, tune.png, best.toml.
@@ -531,6 +565,58 @@ fn bench_cmd(args: BenchArgs) -> Result<(), Error> {
     Ok(())
 }
 
+fn margin_cmd(args: MarginArgs) -> Result<(), Error> {
+    let mut base = base_scenario(&args.common)?;
+    if let Some(d) = args.duration {
+        base.run.duration = d;
+    }
+    let positive = |name: &str, v: f64| {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(Error::Argument(format!("--{name} = {v} must be finite and > 0")))
+        }
+    };
+    positive("bound", args.bound)?;
+    positive("resolution", args.resolution)?;
+    positive("max-delay", args.max_delay)?;
+    if args.max_delay > cosim::network::MAX_DELAY || args.seeds == 0 {
+        return Err(Error::Argument(format!(
+            "--max-delay must be at most {} s and --seeds at least 1",
+            cosim::network::MAX_DELAY
+        )));
+    }
+    let search = cosim::margin::MarginSearch {
+        feedback: args.feedback.clone(),
+        sigma: args.sigma.clone(),
+        seeds: (0..args.seeds).collect(),
+        bound: args.bound,
+        max_delay: args.max_delay,
+        resolution: args.resolution,
+        compensation: if args.compensate { vec![false, true] } else { vec![false] },
+    };
+    let runner = Runner::new(&args.common)?;
+    let cases = search.feedback.len() * search.sigma.len() * search.compensation.len();
+    let bar = progress(cases, "margin");
+    let rows = cosim::margin::compute(&base, &search, &|s| runner.run(s), &|| bar.inc())?;
+    bar.finish();
+    let out = &args.common.out;
+    output::create_dir(out)?;
+    output::write_csv(&out.join("margin.csv"), &rows)?;
+    let title = format!("Delay margin: mean σ_z ≤ {} m and settled ({} seeds)", args.bound, args.seeds);
+    plot::margin(&out.join("margin.png"), &title, &rows)?;
+    for r in &rows {
+        let fate = match (r.passes_without_delay, r.fails_at) {
+            (false, _) => format!("fails the bound without delay (σ_z = {:.4} m)", r.sigma_z_at_margin),
+            (true, None) => format!("≥ {} s (nothing up to it fails)", r.margin),
+            (true, Some(f)) => format!("{:.3} s (fails at {f:.3} s)", r.margin),
+        };
+        let comp = if r.compensated { ", compensated" } else { "" };
+        println!("{:<12} σ_n = {:<7e}{comp}: {fate}", r.feedback, r.sigma_noise);
+    }
+    Ok(())
+}
+
 fn tune_cmd(args: TuneArgs) -> Result<(), Error> {
     let mut base = base_scenario(&args.common)?;
     if let Some(d) = args.duration {
@@ -589,6 +675,7 @@ fn main() -> ExitCode {
         Command::Bench(a) => bench_cmd(a),
         Command::Merge(a) => merge_cmd(a),
         Command::TuneFilter(a) => tune_cmd(a),
+        Command::Margin(a) => margin_cmd(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -383,3 +383,57 @@ pub fn fig5_fit(
         Ok(())
     })
 }
+
+/// The delay margin against σ_n: a line per feedback mode, solid without and thin with
+/// compensation (crosses), from `margin.csv`'s rows.
+pub fn margin(path: &Path, title: &str, rows: &[crate::margin::MarginRow]) -> Result<(), Error> {
+    figure(path, (1100, 700), title, |body| {
+        let x_max = rows.iter().map(|r| r.sigma_noise).fold(0.0f64, f64::max).max(1e-12) * 1e3;
+        let y_max = rows.iter().map(|r| r.margin).fold(0.0f64, f64::max).max(0.1) * 1.35;
+        let mut chart = ChartBuilder::on(body)
+            .margin(16)
+            .x_label_area_size(42)
+            .y_label_area_size(70)
+            .build_cartesian_2d(-0.03 * x_max..x_max * 1.03, 0.0..y_max)?;
+        chart
+            .configure_mesh()
+            .x_desc("σ_n, measurement noise [×10⁻³]")
+            .y_desc("delay margin τ_max [s]")
+            .label_style((FONT, 15))
+            .axis_desc_style((FONT, 16))
+            .draw()?;
+        let mut modes: Vec<&str> = Vec::new();
+        for r in rows {
+            if !modes.contains(&r.feedback.as_str()) {
+                modes.push(&r.feedback);
+            }
+        }
+        for (i, mode) in modes.iter().enumerate() {
+            let color = COLORS[i % COLORS.len()];
+            for compensated in [false, true] {
+                let mut points: Vec<(f64, f64)> = rows
+                    .iter()
+                    .filter(|r| r.feedback == *mode && r.compensated == compensated)
+                    .map(|r| (r.sigma_noise * 1e3, r.margin))
+                    .collect();
+                if points.is_empty() {
+                    continue;
+                }
+                points.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let (width, label) =
+                    if compensated { (1, format!("{mode}, compensated")) } else { (3, mode.to_string()) };
+                chart
+                    .draw_series(LineSeries::new(points.iter().copied(), color.stroke_width(width)))?
+                    .label(label)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(width)));
+                if compensated {
+                    chart.draw_series(points.iter().map(|p| Cross::new(*p, 5, color.stroke_width(2))))?;
+                } else {
+                    chart.draw_series(points.iter().map(|p| Circle::new(*p, 4, color.filled())))?;
+                }
+            }
+        }
+        legend(&mut chart)?;
+        Ok(())
+    })
+}

@@ -330,3 +330,45 @@ fn an_invalid_network_is_refused_with_its_setting_named() {
         assert!(!out.exists(), "nothing written");
     }
 }
+
+#[test]
+fn margin_writes_a_row_per_mode_noise_and_compensation_with_a_bracket_of_the_resolution() {
+    let out = temp_dir("margin");
+    let o = cosim(&[
+        "margin",
+        "--feedback",
+        "full-state,kalman",
+        "--sigma",
+        "0,1e-3",
+        "--seeds",
+        "1",
+        "--duration",
+        "40",
+        "--resolution",
+        "0.05",
+        "--bound",
+        "0.05",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.join("margin.png").exists());
+    let mut r = csv::Reader::from_path(out.join("margin.csv")).unwrap();
+    let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    assert_eq!(&header[..5], ["feedback", "sigma_noise", "compensated", "margin", "fails_at"]);
+    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+    assert_eq!(rows.len(), 2 * 2 * 2);
+    for row in &rows {
+        let margin: f64 = row[3].parse().unwrap();
+        if !row[4].is_empty() {
+            let fails_at: f64 = row[4].parse().unwrap();
+            assert!(fails_at > margin && fails_at - margin <= 0.05 + 1e-12, "{row:?}");
+        }
+    }
+    // Without compensation about a second and a half of delay breaks the noise-free loop.
+    let margin_of = |mode: &str, comp: &str| -> f64 {
+        rows.iter().find(|r| &r[0] == mode && &r[1] == "0.0" && &r[2] == comp).unwrap()[3].parse().unwrap()
+    };
+    assert!((1.0..2.0).contains(&margin_of("full-state", "false")));
+    assert!(rows.iter().all(|r| &r[5] == "true"), "every case meets a 5 cm bound without delay");
+}
