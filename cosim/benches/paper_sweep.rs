@@ -14,6 +14,9 @@ fn bench(c: &mut Criterion) {
         seeds: (0..STUDY_SEEDS).collect(),
         delay_steps: vec![0],
         compensation: vec![false],
+        delay: vec![],
+        jitter: vec![],
+        loss: vec![],
     };
     let cases = grid.scenarios(&Scenario::default()).unwrap();
     assert_eq!(cases.len(), 220);

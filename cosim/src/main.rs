@@ -269,6 +269,22 @@ struct SweepArgs {
     /// Sweep with and without delay compensation (the controller told the delay).
     #[arg(long)]
     compensate: bool,
+    /// Comma-separated network delays [s], any fraction of a sample (see `cosim run --delay`).
+    #[arg(long, value_parser = sweep::parse_number_list)]
+    delay: Option<std::vec::Vec<f64>>,
+    /// Comma-separated network jitters [s].
+    #[arg(long, value_parser = sweep::parse_number_list)]
+    jitter: Option<std::vec::Vec<f64>>,
+    /// Comma-separated loss fractions, each in [0, 1).
+    #[arg(long, value_parser = sweep::parse_number_list)]
+    loss: Option<std::vec::Vec<f64>>,
+    /// The jitter's law, the losses' burst length and the network's seed, for every run.
+    #[arg(long, value_enum)]
+    jitter_kind: Option<cosim::network::JitterKind>,
+    #[arg(long, value_name = "N")]
+    burst: Option<f64>,
+    #[arg(long, value_name = "N")]
+    network_seed: Option<u64>,
     /// Simulated time of each run [s].
     #[arg(long)]
     duration: Option<f64>,
@@ -427,12 +443,19 @@ fn sweep_cmd(args: SweepArgs) -> Result<(), Error> {
     if args.seeds == 0 {
         return Err(Error::Argument("--seeds must be at least 1".into()));
     }
+    let net = &mut base.run.network;
+    net.jitter_kind = args.jitter_kind.unwrap_or(net.jitter_kind);
+    net.burst = args.burst.unwrap_or(net.burst);
+    net.seed = args.network_seed.unwrap_or(net.seed);
     let grid = Grid {
         feedback: args.feedback.clone(),
         sigma: args.sigma.clone(),
         seeds: (0..args.seeds).collect(),
         delay_steps: args.delay_steps.clone().unwrap_or_else(|| vec![base.run.delay_steps]),
         compensation: if args.compensate { vec![false, true] } else { vec![base.controller.delay_compensation > 0] },
+        delay: args.delay.clone().unwrap_or_default(),
+        jitter: args.jitter.clone().unwrap_or_default(),
+        loss: args.loss.clone().unwrap_or_default(),
     };
     let sweep_grid = sweep::SweepGrid { base, grid };
     let cases = sweep_grid.cases()?;
@@ -458,7 +481,12 @@ fn sweep_cmd(args: SweepArgs) -> Result<(), Error> {
     bar.finish();
     let mut rows: std::collections::BTreeMap<usize, sweep::SweepRow> = done.into_iter().collect();
     rows.extend(finished);
-    let rows: Vec<(usize, sweep::SweepRow)> = mine.iter().map(|c| (*c, rows[c].clone())).collect();
+    let mut rows: Vec<(usize, sweep::SweepRow)> = mine.iter().map(|c| (*c, rows[c].clone())).collect();
+    let mut only_rows: Vec<sweep::SweepRow> = rows.iter().map(|(_, r)| r.clone()).collect();
+    sweep::network_columns(&mut only_rows);
+    for ((_, r), n) in rows.iter_mut().zip(only_rows) {
+        *r = n;
+    }
     match args.shard {
         Some(sh) => {
             shard::write_rows_with_cell(&out.join("sweep.csv"), &rows)?;
@@ -486,6 +514,10 @@ fn sweep_cmd(args: SweepArgs) -> Result<(), Error> {
 
 /// sweep.csv and sweep.png of a whole grid.
 fn write_sweep(out: &std::path::Path, grid: &Grid, rows: &[sweep::SweepRow]) -> Result<(), Error> {
+    // The shards of a merge each have the network columns or not; the whole has them if any does.
+    let mut rows = rows.to_vec();
+    sweep::network_columns(&mut rows);
+    let rows = &rows[..];
     output::write_csv(&out.join("sweep.csv"), rows)?;
     let series = sweep::series(grid, rows);
     plot::sweep(&out.join("sweep.png"), "σ of depth, pitch and Δu against measurement noise", &series)?;

@@ -114,6 +114,9 @@ pub fn compute(base: &Scenario, runner: Runner, how: &str, tick: &(dyn Fn() + Sy
         seeds: (0..STUDY_SEEDS).collect(),
         delay_steps: vec![base.run.delay_steps],
         compensation: vec![base.controller.delay_compensation > 0],
+        delay: vec![],
+        jitter: vec![],
+        loss: vec![],
     };
     let cases = grid.scenarios(base)?;
     for f in &figs {

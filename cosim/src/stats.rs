@@ -47,6 +47,9 @@ pub struct Summary {
     /// (where the limits, not the unconstrained optimum, set the command).
     #[serde(default)]
     pub constrained_fraction: f64,
+    /// The network between controller and plant; left out while it is ideal.
+    #[serde(default, skip_serializing_if = "crate::network::Network::is_ideal")]
+    pub network: crate::network::Network,
 }
 
 /// Rows inside the statistics window, t ≥ 0.25·duration (by index, so no rounding of t).
@@ -94,6 +97,7 @@ pub fn summarize(s: &Scenario, rows: &[Row]) -> Summary {
         qp_solver: s.controller.qp_solver.name().to_string(),
         qp_unconverged: rows.iter().filter(|r| !r.qp_converged).count(),
         constrained_fraction: w.iter().filter(|r| r.active_constraints > 0).count() as f64 / w.len().max(1) as f64,
+        network: s.run.network,
     }
 }
 

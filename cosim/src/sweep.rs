@@ -33,6 +33,33 @@ pub struct SweepRow {
     /// Share of the window's samples with an active constraint.
     #[serde(default)]
     pub constrained_fraction: f64,
+    /// The network's delay [s], jitter [s] and loss fraction (see `cosim run --delay`):
+    /// columns only in a sweep with a network ([`network_columns`]), so the files of the
+    /// others stay as they were.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delay: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub jitter: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loss: Option<f64>,
+}
+
+impl SweepRow {
+    /// (delay, jitter, loss), zeros without a network.
+    pub fn network(&self) -> (f64, f64, f64) {
+        (self.delay.unwrap_or(0.0), self.jitter.unwrap_or(0.0), self.loss.unwrap_or(0.0))
+    }
+}
+
+/// Gives every row the network columns if any row has them (a CSV has one header): call it
+/// before writing a sweep's rows.
+pub fn network_columns(rows: &mut [SweepRow]) {
+    if rows.iter().any(|r| r.delay.is_some()) {
+        for r in rows {
+            let (delay, jitter, loss) = r.network();
+            (r.delay, r.jitter, r.loss) = (Some(delay), Some(jitter), Some(loss));
+        }
+    }
 }
 
 impl From<&Summary> for SweepRow {
@@ -47,6 +74,9 @@ impl From<&Summary> for SweepRow {
             delay_steps: s.delay_steps,
             compensated: s.delay_compensation > 0,
             constrained_fraction: s.constrained_fraction,
+            delay: (!s.network.is_ideal()).then_some(s.network.delay),
+            jitter: (!s.network.is_ideal()).then_some(s.network.jitter),
+            loss: (!s.network.is_ideal()).then_some(s.network.loss),
         }
     }
 }
@@ -60,29 +90,59 @@ pub struct Grid {
     pub delay_steps: Vec<usize>,
     /// With (true) and/or without (false) delay compensation.
     pub compensation: Vec<bool>,
+    /// The network's delays [s], jitters [s] and losses; empty: the base scenario's.
+    #[serde(default)]
+    pub delay: Vec<f64>,
+    #[serde(default)]
+    pub jitter: Vec<f64>,
+    #[serde(default)]
+    pub loss: Vec<f64>,
+}
+
+/// A list, or the base's one value when it is empty.
+fn or_base(list: &[f64], base: f64) -> Vec<f64> {
+    if list.is_empty() {
+        vec![base]
+    } else {
+        list.to_vec()
+    }
 }
 
 impl Grid {
     /// Every case as a scenario, validated before anything runs.
     pub fn scenarios(&self, base: &Scenario) -> Result<Vec<Scenario>, Error> {
-        let mut out =
-            Vec::with_capacity(self.feedback.len() * self.sigma.len() * self.seeds.len() * self.delay_steps.len());
+        let net = &base.run.network;
+        let (delays, jitters, losses) =
+            (or_base(&self.delay, net.delay), or_base(&self.jitter, net.jitter), or_base(&self.loss, net.loss));
+        let mut out = Vec::new();
         for &f in &self.feedback {
             for &sigma in &self.sigma {
                 for &d in &self.delay_steps {
-                    for &compensate in &self.compensation {
-                        if compensate && d == 0 && self.compensation.contains(&false) {
-                            continue; // nothing to compensate: the same run as without
-                        }
-                        for &seed in &self.seeds {
-                            let mut s = base.clone();
-                            s.set_feedback(f);
-                            s.set_sigma(sigma);
-                            s.plant.seed = seed;
-                            s.run.delay_steps = d;
-                            s.controller.delay_compensation = if compensate { d } else { 0 };
-                            s.validate()?;
-                            out.push(s);
+                    for &delay in &delays {
+                        for &jitter in &jitters {
+                            for &loss in &losses {
+                                for &compensate in &self.compensation {
+                                    // The delay the controller is told: whole samples, the
+                                    // network's rounded to samples.
+                                    let known = d + (delay / base.controller.dt).round() as usize;
+                                    if compensate && known == 0 && self.compensation.contains(&false) {
+                                        continue; // nothing to compensate: the same run as without
+                                    }
+                                    for &seed in &self.seeds {
+                                        let mut s = base.clone();
+                                        s.set_feedback(f);
+                                        s.set_sigma(sigma);
+                                        s.plant.seed = seed;
+                                        s.run.delay_steps = d;
+                                        s.run.network.delay = delay;
+                                        s.run.network.jitter = jitter;
+                                        s.run.network.loss = loss;
+                                        s.controller.delay_compensation = if compensate { known } else { 0 };
+                                        s.validate()?;
+                                        out.push(s);
+                                    }
+                                }
+                            }
                         }
                     }
                 }
@@ -128,7 +188,7 @@ impl SweepGrid {
     pub fn hash(&self, cases: &[Scenario]) -> String {
         let mut cells = vec![toml::to_string(&self.base).expect("scenarios serialise")];
         cells.extend(cases.iter().map(|s| {
-            format!(
+            let mut cell = format!(
                 "{:?} {:?} {:?} {} {} {}",
                 s.controller.feedback,
                 s.plant.sigma_z,
@@ -136,7 +196,12 @@ impl SweepGrid {
                 s.plant.seed,
                 s.run.delay_steps,
                 s.controller.delay_compensation
-            )
+            );
+            // Only a network cell says more, so the hashes of sweeps without one stay as they were.
+            if !s.run.network.is_ideal() {
+                cell.push_str(&format!(" {:?}", s.run.network));
+            }
+            cell
         }));
         crate::shard::grid_hash(&cells)
     }
@@ -259,28 +324,59 @@ mod tests {
 /// (At delay 0 there is nothing to compensate, so "compensated" has no rows there and no
 /// legend entry.)
 pub fn series<'a>(grid: &Grid, rows: &'a [SweepRow]) -> Vec<SweepSeries<'a>> {
+    // The network settings the rows have, in order of first appearance.
+    let mut networks: Vec<(f64, f64, f64)> = Vec::new();
+    for r in rows {
+        if !networks.contains(&r.network()) {
+            networks.push(r.network());
+        }
+    }
     let mut series = Vec::new();
     for f in &grid.feedback {
         for &d in &grid.delay_steps {
-            for &c in &grid.compensation {
-                let mut label = f.to_string();
-                if grid.delay_steps.len() > 1 {
-                    label.push_str(&format!(", delay {d}"));
-                }
-                if grid.compensation.len() > 1 {
-                    label.push_str(if c { ", compensated" } else { ", uncompensated" });
-                }
-                let mine: Vec<&SweepRow> = rows
-                    .iter()
-                    .filter(|r| r.feedback == f.name() && r.delay_steps == d && r.compensated == c)
-                    .collect();
-                if !mine.is_empty() {
-                    series.push(SweepSeries { label, rows: mine });
+            for &network in &networks {
+                for &c in &grid.compensation {
+                    let mut label = f.to_string();
+                    if grid.delay_steps.len() > 1 {
+                        label.push_str(&format!(", delay {d}"));
+                    }
+                    if networks.len() > 1 {
+                        let (delay, jitter, loss) = network;
+                        label.push_str(&format!(", τ {delay} s"));
+                        if jitter > 0.0 {
+                            label.push_str(&format!(" ± {jitter} s"));
+                        }
+                        if loss > 0.0 {
+                            label.push_str(&format!(", loss {loss}"));
+                        }
+                    }
+                    if grid.compensation.len() > 1 {
+                        label.push_str(if c { ", compensated" } else { ", uncompensated" });
+                    }
+                    let mine: Vec<&SweepRow> = rows
+                        .iter()
+                        .filter(|r| {
+                            r.feedback == f.name() && r.delay_steps == d && r.network() == network && r.compensated == c
+                        })
+                        .collect();
+                    if !mine.is_empty() {
+                        series.push(SweepSeries { label, rows: mine });
+                    }
                 }
             }
         }
     }
     series
+}
+
+/// Parses `0,0.05,0.1`: non-negative numbers (seconds, or a fraction for `--loss`).
+pub fn parse_number_list(text: &str) -> Result<Vec<f64>, String> {
+    text.split(',')
+        .map(|s| match s.trim().parse::<f64>() {
+            Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+            _ => Err(format!("`{s}` is not a finite number >= 0")),
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -296,6 +392,9 @@ mod series_tests {
             seeds: vec![0],
             delay_steps: vec![0, 2],
             compensation: vec![false, true],
+            delay: vec![],
+            jitter: vec![],
+            loss: vec![],
         };
         let mut base = Scenario::default();
         base.run.duration = 1.0;

@@ -372,3 +372,25 @@ fn margin_writes_a_row_per_mode_noise_and_compensation_with_a_bracket_of_the_res
     assert!((1.0..2.0).contains(&margin_of("full-state", "false")));
     assert!(rows.iter().all(|r| &r[5] == "true"), "every case meets a 5 cm bound without delay");
 }
+
+#[test]
+fn a_sweep_over_network_delays_has_its_one_sample_row_equal_to_delay_steps_1() {
+    let (net, steps) = (temp_dir("sweep-delay"), temp_dir("sweep-steps"));
+    let base = ["sweep", "--feedback", "polynomial", "--sigma", "1e-3", "--seeds", "2", "--duration", "30"];
+    run_ok(&[&base[..], &["--delay", "0,0.05,0.1"]].concat(), &net);
+    run_ok(&[&base[..], &["--delay-steps", "1"]].concat(), &steps);
+    let rows = |d: &Path| -> Vec<csv::StringRecord> {
+        csv::Reader::from_path(d.join("sweep.csv")).unwrap().records().map(|r| r.unwrap()).collect()
+    };
+    let (net_rows, step_rows) = (rows(&net), rows(&steps));
+    assert_eq!(net_rows.len(), 6);
+    let one_sample: Vec<&csv::StringRecord> = net_rows.iter().filter(|r| &r[9] == "0.1").collect();
+    assert_eq!(one_sample.len(), 2);
+    for (a, b) in one_sample.iter().zip(&step_rows) {
+        // feedback … sigma_du, as written (the shortest form that reads back to the same bits).
+        assert_eq!(&a.iter().take(6).collect::<Vec<_>>(), &b.iter().take(6).collect::<Vec<_>>());
+    }
+    // A sweep without a network keeps the columns it always had.
+    let header = csv::Reader::from_path(steps.join("sweep.csv")).unwrap().headers().unwrap().clone();
+    assert_eq!(header.len(), 9);
+}
