@@ -6,7 +6,7 @@ use fmu_controller::{Controller, ControllerInputs, ControllerOutputs, Feedback};
 use fmu_plant::{Plant, PlantOutputs};
 use serde::{Deserialize, Serialize};
 
-use crate::network::{Channel, NetworkCounts};
+use crate::network::{Link, NetworkCounts};
 use crate::scenario::Scenario;
 
 /// An error from a unit, with the unit's own words.
@@ -192,12 +192,8 @@ pub fn run_recorded(
 ) -> Result<(Vec<Row>, Record), SimError> {
     let dt = s.controller.dt;
     let n = s.samples();
-    let mut channel = Channel::new(&s.run.network, dt, s.run.delay_steps);
-    // Commands in flight: (the period index they arrive in, the fraction of it, the sample
-    // they were sent at, the command), kept in order of arrival.
-    let mut in_flight: std::collections::VecDeque<(usize, f64, usize, [f64; 2])> = std::collections::VecDeque::new();
+    let mut link = Link::new(&s.run.network, dt, s.run.delay_steps);
     let mut applied = [s.controller.u_start; 2];
-    let mut newest: Option<usize> = None;
     let mut record = Record {
         applied: vec![Applied { t: 0.0, T_vf: applied[0], T_vr: applied[1], sent: -1 }],
         ..Default::default()
@@ -214,40 +210,23 @@ pub fn run_recorded(
         if k == n {
             break;
         }
-        record.network.sent += 1;
-        match channel.send() {
-            None => record.network.lost += 1,
-            Some(a) => {
-                let arrival = (k + a.periods, a.fraction, k, [c.T_vf, c.T_vr]);
-                let at = in_flight.partition_point(|e| (e.0, e.1, e.2) <= (arrival.0, arrival.1, arrival.2));
-                in_flight.insert(at, arrival);
-            }
-        }
+        link.send(k, [c.T_vf, c.T_vr]);
         // The plant's step from t_k, split at each arrival inside it.
         let mut from = 0.0;
-        while let Some(&(period, fraction, sent, command)) = in_flight.front() {
-            if period != k {
-                break;
-            }
-            in_flight.pop_front();
-            if newest.is_some_and(|newest| sent < newest) {
-                record.network.stale += 1;
-                continue;
-            }
+        while let Some((fraction, sent, command)) = link.next_in(k) {
             if fraction > from {
                 plant.set_input(applied).map_err(plant_err)?;
                 plant.do_step(t + from * dt, (fraction - from) * dt).map_err(plant_err)?;
                 from = fraction;
             }
             applied = command;
-            newest = Some(sent);
             record.applied.push(Applied { t: t + from * dt, T_vf: command[0], T_vr: command[1], sent: sent as i64 });
         }
         plant.set_input(applied).map_err(plant_err)?;
         plant.do_step(t + from * dt, (1.0 - from) * dt).map_err(plant_err)?;
         controller.do_step(t, dt).map_err(ctl_err)?;
     }
-    record.network.in_flight = in_flight.len();
+    record.network = link.finish();
     Ok((rows, record))
 }
 

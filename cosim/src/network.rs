@@ -144,6 +144,80 @@ impl Channel {
     }
 }
 
+/// Commands in flight over a [`Channel`], of any type `C` (a thrust pair in `cosim`, a sample
+/// of wired values on a Zenoh node): sent once a sample, handed out in the period they arrive
+/// in, in order of arrival, the stale ones (older than one handed out) dropped and counted.
+#[derive(Debug, Clone)]
+pub struct Link<C> {
+    channel: Channel,
+    /// (period, fraction, sent, command), in order of arrival.
+    in_flight: std::collections::VecDeque<(usize, f64, usize, C)>,
+    newest: Option<usize>,
+    pub counts: NetworkCounts,
+}
+
+impl<C> Link<C> {
+    pub fn new(network: &Network, dt: f64, delay_steps: usize) -> Self {
+        Self {
+            channel: Channel::new(network, dt, delay_steps),
+            in_flight: std::collections::VecDeque::new(),
+            newest: None,
+            counts: NetworkCounts::default(),
+        }
+    }
+
+    /// Sends the command of sample `k` (samples are sent in order, once each).
+    pub fn send(&mut self, k: usize, command: C) {
+        self.counts.sent += 1;
+        match self.channel.send() {
+            None => self.counts.lost += 1,
+            Some(a) => {
+                let key = (k + a.periods, a.fraction, k);
+                let at = self.in_flight.partition_point(|e| (e.0, e.1, e.2) <= key);
+                self.in_flight.insert(at, (key.0, key.1, key.2, command));
+            }
+        }
+    }
+
+    /// The next command that takes effect in period `k`: (fraction of the period, the sample
+    /// it was sent at, the command); None when no more arrive in it.
+    pub fn next_in(&mut self, k: usize) -> Option<(f64, usize, C)> {
+        while self.in_flight.front().is_some_and(|e| e.0 == k) {
+            let (_, fraction, sent, command) = self.in_flight.pop_front().expect("checked");
+            if self.newest.is_some_and(|newest| sent < newest) {
+                self.counts.stale += 1;
+                continue;
+            }
+            self.newest = Some(sent);
+            return Some((fraction, sent, command));
+        }
+        None
+    }
+
+    /// The fraction of period `k` at which the next command that takes effect in it arrives
+    /// (the one [`Link::next_in`] hands out next); stale ones before it are dropped.
+    pub fn peek_in(&mut self, k: usize) -> Option<f64> {
+        while let Some(&(period, fraction, sent, _)) = self.in_flight.front() {
+            if period != k {
+                return None;
+            }
+            if self.newest.is_some_and(|newest| sent < newest) {
+                self.in_flight.pop_front();
+                self.counts.stale += 1;
+                continue;
+            }
+            return Some(fraction);
+        }
+        None
+    }
+
+    /// The counts at the end of a run (what is still travelling included).
+    pub fn finish(mut self) -> NetworkCounts {
+        self.counts.in_flight = self.in_flight.len();
+        self.counts
+    }
+}
+
 /// What the network did in a run, for `network.json`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct NetworkCounts {

@@ -72,6 +72,9 @@ pub fn scenario_of(system: &System) -> Result<Scenario, String> {
     s.controller.dt = system.step;
     s.run.duration = system.duration;
     s.run.delay_steps = system.delay_into(PLANT);
+    if let Ok(plant) = system.node(PLANT) {
+        s.run.network = plant.receive.network;
+    }
     if system.compensate_delay {
         s.controller.delay_compensation = system.delay_into(PLANT);
     }

@@ -42,6 +42,11 @@ pub struct Receive {
     pub jitter: f64,
     /// Real-time: probability of dropping a sample.
     pub loss: f64,
+    /// Lock-step: the virtual-time network of `cosim run --delay` (delay in seconds, any
+    /// fraction of a step, jitter, loss, bursts, seed) on what this node receives: a sample
+    /// takes effect where it arrives inside a step, bit for bit as in `cosim`.
+    #[serde(skip_serializing_if = "cosim::network::Network::is_ideal")]
+    pub network: cosim::network::Network,
 }
 
 /// An input wired to another node's output (`"plant.z_meas"`) or held at a constant.
@@ -237,7 +242,13 @@ impl System {
                 return Err(format!("nodes.{name}.receive.loss = {} must be in [0, 1)", r.loss));
             }
             if self.mode == Mode::Lockstep && (r.loss > 0.0 || r.delay > 0.0 || r.jitter > 0.0) {
-                return Err(format!("nodes.{name}.receive: lock-step takes `delay_steps`; delay, jitter and loss are real-time conditions"));
+                return Err(format!("nodes.{name}.receive: lock-step takes `delay_steps` and `network`; delay, jitter and loss are real-time conditions"));
+            }
+            if self.mode == Mode::Realtime && !r.network.is_ideal() {
+                return Err(format!("nodes.{name}.receive.network is virtual time (lock-step); in real time give delay, jitter and loss"));
+            }
+            if let Some((what, v, why)) = r.network.invalid() {
+                return Err(format!("nodes.{name}.receive.network.{what} = {v} {why}"));
             }
             if !(n.hold_timeout.is_finite() && n.hold_timeout > 0.0) {
                 return Err(format!("nodes.{name}.hold_timeout = {} must be finite and > 0", n.hold_timeout));

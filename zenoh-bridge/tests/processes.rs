@@ -161,6 +161,46 @@ fn a_node_hosts_either_fmi_version_and_the_lock_step_run_stays_golden() {
 }
 
 #[test]
+fn a_virtual_time_network_on_the_lock_step_nodes_is_cosim_bit_for_bit() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let network =
+        r#"network = { delay = 0.03, jitter = 0.2, jitter_kind = "exponential", loss = 0.2, burst = 3.0, seed = 4 }"#;
+    let sys = system("network", |t| {
+        t.replace("receive = { delay_steps = 0 }", &format!("receive = {{ delay_steps = 0, {network} }}"))
+            .replace("duration = 120.0", "duration = 30.0")
+    });
+    let (z, c) = (temp("net-z"), temp("net-c"));
+    ok(bridge()
+        .args(["run", "--system", sys.to_str().unwrap(), "--port-offset", "21", "--out", z.to_str().unwrap()])
+        .output()
+        .unwrap());
+    ok(cosim()
+        .args(["run", "--feedback", "polynomial", "--sigma", "1e-3", "--seed", "0", "--duration", "30"])
+        .args(["--delay", "0.03", "--jitter", "0.2", "--jitter-kind", "exponential", "--loss", "0.2"])
+        .args(["--burst", "3", "--network-seed", "4", "--out", c.to_str().unwrap()])
+        .output()
+        .unwrap());
+    let (a, b) = (std::fs::read(z.join("trajectory.csv")).unwrap(), std::fs::read(c.join("trajectory.csv")).unwrap());
+    assert!(a == b, "the lock-step trajectory with a network differs from cosim run's");
+    assert_eq!(json(&z.join("summary.json")), json(&c.join("summary.json")));
+    // The plant node says what the network did, and it is what cosim counted.
+    let counts = json(&c.join("network.json"));
+    let report = std::fs::read_to_string(z.join("plant.report.json")).unwrap_or_default();
+    let said = format!(
+        "{} sent, {} lost, {} stale, {} in flight",
+        counts["sent"], counts["lost"], counts["stale"], counts["in_flight"]
+    );
+    assert!(
+        report.contains(&said)
+            || std::fs::read_dir(&z)
+                .unwrap()
+                .any(|f| { std::fs::read_to_string(f.unwrap().path()).is_ok_and(|t| t.contains(&said)) }),
+        "no report says `{said}`"
+    );
+    std::fs::remove_file(sys).unwrap();
+}
+
+#[test]
 fn realtime_at_speed_10_loses_nothing_and_reports_latency() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let sys = system("realtime", |t| t);

@@ -1,8 +1,12 @@
 //! Lock-step: virtual time, each step waits for the samples it needs. Step k uses, from every
-//! source, its sample k − delay_steps, so the run is the in-process loop, bit for bit.
+//! source, its sample k − delay_steps, so the run is the in-process loop, bit for bit; with a
+//! virtual-time network (`receive.network`) each sample takes effect where the network's model
+//! (the one `cosim` flies) makes it arrive, and the step is split there.
 
 use std::collections::BTreeMap;
 use std::time::Duration;
+
+use cosim::network::{Link, Network};
 
 use crate::net::Payload;
 
@@ -11,8 +15,12 @@ use super::Node;
 impl Node {
     /// Virtual time: step k uses, from every source, its sample k − delay_steps.
     pub(super) fn lockstep(&mut self) -> Result<(), String> {
+        let receive = self.system.node(&self.name)?.receive.clone();
+        if !receive.network.is_ideal() {
+            return self.lockstep_network(&receive.network, receive.delay_steps);
+        }
         let (n, dt) = (self.system.samples() as u64, self.system.step);
-        let delay = self.system.node(&self.name)?.receive.delay_steps as u64;
+        let delay = receive.delay_steps as u64;
         let timeout = Duration::from_secs_f64(self.system.input_timeout);
         let mut fmu = self.start_fmu(0.0)?;
         let mut pending: BTreeMap<(String, u64), Payload> = BTreeMap::new();
@@ -70,6 +78,89 @@ impl Node {
                 }
             }
             fmu.do_step(t, dt)?;
+        }
+        Ok(())
+    }
+
+    /// Lock-step with a virtual-time network on what this node receives: every source sample
+    /// goes through its own [`Link`] in sequence order; step k waits for the samples that can
+    /// arrive in it (sent at most k − ⌊delay_steps + delay/step⌋) and is split at each arrival.
+    fn lockstep_network(&mut self, network: &Network, delay_steps: usize) -> Result<(), String> {
+        let (n, dt) = (self.system.samples() as u64, self.system.step);
+        let timeout = Duration::from_secs_f64(self.system.input_timeout);
+        let mut fmu = self.start_fmu(0.0)?;
+        let sources: Vec<String> = self.wiring.from.keys().cloned().collect();
+        let mut links: BTreeMap<String, Link<Payload>> =
+            sources.iter().map(|s| (s.clone(), Link::new(network, dt, delay_steps))).collect();
+        // The next sample each source's link is to be sent, and the samples received early.
+        let mut next: BTreeMap<String, u64> = sources.iter().map(|s| (s.clone(), 0)).collect();
+        let mut early: BTreeMap<(String, u64), Payload> = BTreeMap::new();
+        let earliest = (delay_steps as f64 + network.delay / dt).floor() as u64;
+        for k in 0..=n {
+            let t = k as f64 * dt;
+            if !self.feedthrough {
+                self.publish(&mut fmu, k, t)?;
+                if k == n {
+                    break;
+                }
+            }
+            if k >= earliest {
+                let upto = k - earliest;
+                for source in &sources {
+                    while next[source] <= upto {
+                        let seq = next[source];
+                        let p = match early.remove(&(source.clone(), seq)) {
+                            Some(p) => p,
+                            None => match self.receive(timeout)? {
+                                Some((s, p)) if s == *source && p.seq == seq => p,
+                                Some((s, p)) => {
+                                    early.insert((s, p.seq), p);
+                                    continue;
+                                }
+                                None => {
+                                    return Err(format!(
+                                        "no sample {seq} from {source} within {:.0} s",
+                                        timeout.as_secs_f64()
+                                    ))
+                                }
+                            },
+                        };
+                        links.get_mut(source).expect("a link per source").send(seq as usize, p);
+                        *next.get_mut(source).expect("a counter per source") += 1;
+                    }
+                }
+            }
+            // The step from t_k, split at each arrival inside it (one source at a time, in
+            // order of arrival across them).
+            let mut from = 0.0;
+            loop {
+                let arrival = sources
+                    .iter()
+                    .filter_map(|s| links.get_mut(s).and_then(|l| l.peek_in(k as usize)).map(|f| (f, s.clone())))
+                    .min_by(|a, b| a.0.total_cmp(&b.0));
+                let Some((_, source)) = arrival else { break };
+                let (fraction, _, p) =
+                    links.get_mut(&source).expect("a link per source").next_in(k as usize).expect("peeked");
+                if fraction > from {
+                    fmu.do_step(t + from * dt, (fraction - from) * dt)?;
+                    from = fraction;
+                }
+                self.apply(&mut fmu, &source, &p)?;
+            }
+            if self.feedthrough {
+                self.publish(&mut fmu, k, t)?;
+                if k == n {
+                    break;
+                }
+            }
+            fmu.do_step(t + from * dt, (1.0 - from) * dt)?;
+        }
+        for (source, link) in links {
+            let c = link.finish();
+            self.report.log.push(format!(
+                "network from {source}: {} sent, {} lost, {} stale, {} in flight",
+                c.sent, c.lost, c.stale, c.in_flight
+            ));
         }
         Ok(())
     }
