@@ -521,6 +521,11 @@ fn write_sweep(out: &std::path::Path, grid: &Grid, rows: &[sweep::SweepRow]) -> 
     output::write_csv(&out.join("sweep.csv"), rows)?;
     let series = sweep::series(grid, rows);
     plot::sweep(&out.join("sweep.png"), "σ of depth, pitch and Δu against measurement noise", &series)?;
+    let mut delays: Vec<f64> = rows.iter().map(|r| r.network().0).collect();
+    delays.dedup();
+    if rows.iter().any(|r| r.delay.is_some()) && delays.len() > 1 {
+        plot::sweep_delay(&out.join("sweep_delay.png"), "σ of depth and Δu against the network delay", rows)?;
+    }
     println!("{} runs written to {}", rows.len(), out.join("sweep.csv").display());
     Ok(())
 }

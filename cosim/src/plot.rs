@@ -437,3 +437,74 @@ pub fn margin(path: &Path, title: &str, rows: &[crate::margin::MarginRow]) -> Re
         Ok(())
     })
 }
+
+/// σ_z and σ_Δu against the network delay: a line per feedback mode, σ_n and compensation
+/// (the mean of the seeds; each seed a dot), from a sweep with a delay axis.
+pub fn sweep_delay(path: &Path, title: &str, rows: &[crate::sweep::SweepRow]) -> Result<(), Error> {
+    type Key = (String, u64, bool);
+    let mut keys: Vec<Key> = Vec::new();
+    for r in rows {
+        let key = (r.feedback.clone(), r.sigma_noise.to_bits(), r.compensated);
+        if !keys.contains(&key) {
+            keys.push(key);
+        }
+    }
+    figure(path, (1100, 900), title, |body| {
+        let areas = body.split_evenly((2, 1));
+        let metrics: [(&str, &str, crate::sweep::Metric); 2] =
+            [("Depth", "σ_z [m]", |r| r.sigma_z), ("Thrust change", "σ_Δu [N]", |r| r.sigma_du)];
+        let x_max = rows.iter().map(|r| r.network().0).fold(0.0f64, f64::max).max(1e-3);
+        for (area, (name, y_desc, metric)) in areas.iter().zip(metrics) {
+            let positive = || rows.iter().map(metric).filter(|v| *v > 0.0 && v.is_finite());
+            let lo = positive().fold(f64::INFINITY, f64::min);
+            let hi = positive().fold(0.0f64, f64::max);
+            let (lo, hi) = if lo.is_finite() { (lo / 2.0, hi * 4.0) } else { (1e-9, 1.0) };
+            let mut chart = ChartBuilder::on(area)
+                .caption(format!("{name}: final 75% of each run"), (FONT, 20))
+                .margin(12)
+                .x_label_area_size(38)
+                .y_label_area_size(80)
+                .build_cartesian_2d(-0.02 * x_max..x_max * 1.02, (lo..hi).log_scale())?;
+            chart
+                .configure_mesh()
+                .x_desc("network delay τ [s]")
+                .y_desc(y_desc)
+                .label_style((FONT, 14))
+                .axis_desc_style((FONT, 15))
+                .y_label_formatter(&|v| format!("{v:.0e}"))
+                .draw()?;
+            for (i, (mode, sigma, compensated)) in keys.iter().enumerate() {
+                let color = COLORS[i % COLORS.len()];
+                let mine: Vec<&crate::sweep::SweepRow> = rows
+                    .iter()
+                    .filter(|r| {
+                        &r.feedback == mode && r.sigma_noise.to_bits() == *sigma && r.compensated == *compensated
+                    })
+                    .collect();
+                let mut by_delay: Vec<(f64, Vec<f64>)> = Vec::new();
+                for r in &mine {
+                    match by_delay.iter_mut().find(|(d, _)| *d == r.network().0) {
+                        Some((_, vs)) => vs.push(metric(r)),
+                        None => by_delay.push((r.network().0, vec![metric(r)])),
+                    }
+                }
+                by_delay.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let mean = by_delay.iter().map(|(d, vs)| (*d, (vs.iter().sum::<f64>() / vs.len() as f64).max(lo)));
+                let label = format!(
+                    "{mode}, σ_n = {:e}{}",
+                    f64::from_bits(*sigma),
+                    if *compensated { ", compensated" } else { "" }
+                );
+                chart
+                    .draw_series(LineSeries::new(mean, color.stroke_width(2)))?
+                    .label(label)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(2)));
+                chart.draw_series(
+                    mine.iter().map(|r| Circle::new((r.network().0, metric(r).max(lo)), 3, color.mix(0.6).filled())),
+                )?;
+            }
+            legend(&mut chart)?;
+        }
+        Ok(())
+    })
+}
