@@ -194,10 +194,10 @@ pub fn run_recorded(
     let n = s.samples();
     let mut link = Link::new(&s.run.network, dt, s.run.delay_steps);
     let mut applied = [s.controller.u_start; 2];
-    let mut record = Record {
-        applied: vec![Applied { t: 0.0, T_vf: applied[0], T_vr: applied[1], sent: -1 }],
-        ..Default::default()
-    };
+    // One change a sample, and u_start: sized once, so the samples allocate nothing.
+    let mut changes = Vec::with_capacity(n + 2);
+    changes.push(Applied { t: 0.0, T_vf: applied[0], T_vr: applied[1], sent: -1 });
+    let mut record = Record { applied: changes, ..Default::default() };
     let mut rows = Vec::with_capacity(n + 1);
     for k in 0..=n {
         let t = k as f64 * dt;

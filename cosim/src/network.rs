@@ -116,6 +116,10 @@ impl Channel {
 
     /// The fate of the next command: where it arrives, or None if it is lost.
     pub fn send(&mut self) -> Option<Arrival> {
+        if self.network.is_ideal() {
+            // Nothing to draw: every command arrives `delay_steps` later, at the sample.
+            return Some(Arrival { periods: self.delay_steps, fraction: 0.0 });
+        }
         let (u_loss, u_jitter) = (self.uniform(), self.uniform());
         let n = &self.network;
         // The Gilbert chain: leave a burst with probability 1/burst; enter one with the
@@ -160,7 +164,8 @@ impl<C> Link<C> {
     pub fn new(network: &Network, dt: f64, delay_steps: usize) -> Self {
         Self {
             channel: Channel::new(network, dt, delay_steps),
-            in_flight: std::collections::VecDeque::new(),
+            // Room for the commands a few periods of delay keep in flight.
+            in_flight: std::collections::VecDeque::with_capacity(8 + delay_steps),
             newest: None,
             counts: NetworkCounts::default(),
         }
