@@ -8,7 +8,7 @@
 //! left when there is no instance to log through) instead of undefined behaviour.
 
 use std::any::TypeId;
-use std::collections::HashSet;
+use std::collections::HashMap;
 use std::ffi::{c_char, c_void, CStr};
 use std::hash::{BuildHasherDefault, Hasher};
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -61,9 +61,10 @@ impl Hasher for AddressHasher {
     }
 }
 
-/// Live instances by (model type, address): an instance is only ever taken for the model (and
-/// so the `Instance<M>` type) that made it, even in a binary that links several models.
-type Live = HashSet<(TypeId, usize), BuildHasherDefault<AddressHasher>>;
+/// Live instances (or states) by address, with the model type that made each: one is only ever
+/// taken for that model (and so that `Instance<M>` type), even in a binary that links several
+/// models. Keyed by the address alone, which the cheap hasher is made for.
+type Live = HashMap<usize, TypeId, BuildHasherDefault<AddressHasher>>;
 
 fn registry(which: &'static OnceLock<Mutex<Live>>) -> &'static Mutex<Live> {
     which.get_or_init(|| Mutex::new(Live::default()))
@@ -72,15 +73,16 @@ fn registry(which: &'static OnceLock<Mutex<Live>>) -> &'static Mutex<Live> {
 static INSTANCES: OnceLock<Mutex<Live>> = OnceLock::new();
 static STATES: OnceLock<Mutex<Live>> = OnceLock::new();
 
-fn key<M: Model>(p: *mut c_void) -> (TypeId, usize) {
-    (TypeId::of::<M>(), p as usize)
+/// Whether `p` is live in `live` for model `M`.
+fn holds<M: Model>(live: &Live, p: *mut c_void) -> bool {
+    live.get(&(p as usize)) == Some(&TypeId::of::<M>())
 }
 
 /// Hands out a new instance.
 pub fn register_instance<M: Model>(instance: Instance<M>) -> Handle {
     let c = Box::into_raw(Box::new(instance)) as Handle;
     if let Ok(mut live) = registry(&INSTANCES).lock() {
-        live.insert(key::<M>(c));
+        live.insert(c as usize, TypeId::of::<M>());
     }
     c
 }
@@ -88,13 +90,17 @@ pub fn register_instance<M: Model>(instance: Instance<M>) -> Handle {
 /// Takes an instance out of the registry (checked and removed under one lock, so two frees
 /// cannot both pass) and gives it back to be dropped; None if it is not live.
 pub fn unregister_instance<M: Model>(c: Handle) -> Option<Box<Instance<M>>> {
-    let removed = !c.is_null() && registry(&INSTANCES).lock().map(|mut s| s.remove(&key::<M>(c))).unwrap_or(false);
+    let removed = !c.is_null()
+        && registry(&INSTANCES)
+            .lock()
+            .map(|mut live| holds::<M>(&live, c) && live.remove(&(c as usize)).is_some())
+            .unwrap_or(false);
     // SAFETY: it was live, so it is a Box<Instance<M>> from `register_instance`, freed once.
     removed.then(|| unsafe { Box::from_raw(c as *mut Instance<M>) })
 }
 
 fn is_live<M: Model>(c: Handle) -> bool {
-    registry(&INSTANCES).lock().map(|s| s.contains(&key::<M>(c))).unwrap_or(false)
+    registry(&INSTANCES).lock().map(|live| holds::<M>(&live, c)).unwrap_or(false)
 }
 
 /// Runs `body` on the instance behind `c` after the one check of the state table for `call`;
@@ -242,7 +248,7 @@ fn check_state<M: Model>(state: StateHandle) -> Result<(), String> {
     if state.is_null() {
         return Err("the FMU state is NULL".into());
     }
-    if registry(&STATES).lock().map(|s| s.contains(&key::<M>(state))).unwrap_or(false) {
+    if registry(&STATES).lock().map(|live| holds::<M>(&live, state)).unwrap_or(false) {
         Ok(())
     } else {
         Err(NOT_OURS.into())
@@ -251,8 +257,8 @@ fn check_state<M: Model>(state: StateHandle) -> Result<(), String> {
 
 fn register_state<M: Model>(core: Core<M>) -> StateHandle {
     let state = Box::into_raw(Box::new(core)) as StateHandle;
-    if let Ok(mut s) = registry(&STATES).lock() {
-        s.insert(key::<M>(state));
+    if let Ok(mut live) = registry(&STATES).lock() {
+        live.insert(state as usize, TypeId::of::<M>());
     }
     state
 }
@@ -308,7 +314,10 @@ pub unsafe fn free_state<M: Model>(state: *mut StateHandle) -> Result<Status, St
     }
     let s = unsafe { *state };
     if !s.is_null() {
-        let removed = registry(&STATES).lock().map(|mut live| live.remove(&key::<M>(s))).unwrap_or(false);
+        let removed = registry(&STATES)
+            .lock()
+            .map(|mut live| holds::<M>(&live, s) && live.remove(&(s as usize)).is_some())
+            .unwrap_or(false);
         if !removed {
             return Err(NOT_OURS.into());
         }
