@@ -1,4 +1,4 @@
-//! `zenoh-bridge`: FMI 2.0 co-simulation FMUs as Zenoh nodes, each in its own process.
+//! `zenoh-bridge`: FMI 2.0 and 3.0 co-simulation FMUs as Zenoh nodes, each in its own process.
 //!
 //! ```text
 //! zenoh-bridge node   --system S.toml --node NAME [--config zenoh.json5] [--join] [--mode …] [--speed X] [--duration T] [--port-offset N]
@@ -28,7 +28,11 @@ use zenoh::Wait;
 use crate::system::{Mode, System};
 
 #[derive(Parser)]
-#[command(name = "zenoh-bridge", version, about = "FMI 2.0 co-simulation FMUs as Zenoh nodes in separate processes")]
+#[command(
+    name = "zenoh-bridge",
+    version,
+    about = "FMI 2.0 and 3.0 co-simulation FMUs as Zenoh nodes in separate processes"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Cmd,
