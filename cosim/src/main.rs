@@ -72,7 +72,7 @@ struct MarginArgs {
     /// Width of the final bracket [s].
     #[arg(long, default_value_t = 0.01)]
     resolution: f64,
-    /// Also search with delay compensation (the controller told round(τ/dt) samples).
+    /// Also search with delay compensation (the controller told delay_steps + round(τ/dt) samples).
     #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
     compensate: bool,
     /// Simulated time of each run [s].

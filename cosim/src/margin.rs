@@ -9,7 +9,7 @@
 //! under noise; the mean of a quarter does not, unless the loop drifts or oscillates). The bisection assumes that a delay passing means every
 //! shorter one passes (true of these loops: a longer delay only adds phase lag); it brackets
 //! the margin to `resolution`. With compensation the controller is told the delay in whole
-//! samples, round(τ/dt), the resolution its predictor has.
+//! samples, delay_steps + round(τ/dt), the resolution its predictor has.
 
 use fmu_controller::{Choice, Feedback};
 use rayon::prelude::*;
@@ -72,7 +72,9 @@ fn trial(
         let mut s = base.clone();
         s.plant.seed = seed;
         s.run.network.delay = tau;
-        s.controller.delay_compensation = if compensate { (tau / s.controller.dt).round() as usize } else { 0 };
+        // Told the whole delay: the scenario's delay_steps too, as `cosim sweep` tells it.
+        let known = crate::network::known_delay_steps(s.run.delay_steps, tau, s.controller.dt);
+        s.controller.delay_compensation = if compensate { known } else { 0 };
         let rows = runner(&s)?;
         let summary = summarize(&s, &rows);
         let finite = rows.iter().all(|r| r.z.is_finite() && r.theta.is_finite());

@@ -54,6 +54,12 @@ impl Default for Network {
     }
 }
 
+/// The delay a compensating controller is told, in its whole samples: `delay_steps` and the
+/// network's delay rounded to samples (its predictor has no finer resolution).
+pub fn known_delay_steps(delay_steps: usize, delay: f64, dt: f64) -> usize {
+    delay_steps + (delay / dt).round() as usize
+}
+
 /// Largest delay or jitter accepted [s]: an hour, far beyond any link and any run.
 pub const MAX_DELAY: f64 = 3600.0;
 

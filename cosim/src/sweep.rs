@@ -122,9 +122,7 @@ impl Grid {
                         for &jitter in &jitters {
                             for &loss in &losses {
                                 for &compensate in &self.compensation {
-                                    // The delay the controller is told: whole samples, the
-                                    // network's rounded to samples.
-                                    let known = d + (delay / base.controller.dt).round() as usize;
+                                    let known = crate::network::known_delay_steps(d, delay, base.controller.dt);
                                     if compensate && known == 0 && self.compensation.contains(&false) {
                                         continue; // nothing to compensate: the same run as without
                                     }
