@@ -120,11 +120,12 @@ impl Channel {
         (self.rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
 
-    /// The fate of the next command: where it arrives, or None if it is lost.
-    pub fn send(&mut self) -> Option<Arrival> {
+    /// The network delay of the next command [s], or None if it is lost: the draw that
+    /// virtual time (`send`) and the real-time nodes (which wait it out on the wall clock)
+    /// share, so the same seed gives both the same losses and delays.
+    pub fn draw(&mut self) -> Option<f64> {
         if self.network.is_ideal() {
-            // Nothing to draw: every command arrives `delay_steps` later, at the sample.
-            return Some(Arrival { periods: self.delay_steps, fraction: 0.0 });
+            return Some(0.0);
         }
         let (u_loss, u_jitter) = (self.uniform(), self.uniform());
         let n = &self.network;
@@ -141,7 +142,17 @@ impl Channel {
             // -mean·ln(1 − u), through libm: the same bits on every platform.
             JitterKind::Exponential => -n.jitter * libm::log1p(-u_jitter),
         };
-        let lag = self.delay_steps as f64 + (n.delay + jitter) / self.dt;
+        Some(n.delay + jitter)
+    }
+
+    /// The fate of the next command: where it arrives, or None if it is lost.
+    pub fn send(&mut self) -> Option<Arrival> {
+        if self.network.is_ideal() {
+            // Nothing to draw: every command arrives `delay_steps` later, at the sample.
+            return Some(Arrival { periods: self.delay_steps, fraction: 0.0 });
+        }
+        let tau = self.draw()?;
+        let lag = self.delay_steps as f64 + tau / self.dt;
         let mut periods = lag.floor();
         let mut fraction = lag - periods;
         if fraction < WHOLE {

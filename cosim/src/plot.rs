@@ -266,9 +266,42 @@ pub fn sweep(path: &Path, title: &str, series: &[SweepSeries]) -> Result<(), Err
     })
 }
 
+/// The heat maps' colour at `f` in [0, 1] of the log scale: blue (low) to red (high).
+fn heat_colour(f: f64) -> RGBColor {
+    RGBColor((40.0 + 200.0 * f) as u8, (90.0 + 60.0 * (1.0 - f)) as u8, (220.0 - 180.0 * f) as u8)
+}
+
+/// The colour bar of a heat panel: the log scale from `lo` to `hi` (log10 of the values),
+/// labelled in the values themselves.
+fn colour_bar(area: &Area, lo: f64, hi: f64) -> DrawResult {
+    let (lo_axis, hi_axis) = if hi > lo { (lo, hi) } else { (lo - 0.5, hi + 0.5) };
+    let mut chart = ChartBuilder::on(area)
+        .margin_top(40)
+        .margin_bottom(52)
+        .margin_right(8)
+        .y_label_area_size(62)
+        .build_cartesian_2d(0.0..1.0, lo_axis..hi_axis)?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_labels(6)
+        .y_label_formatter(&|v| format!("{:.1e}", 10f64.powf(*v)))
+        .label_style((FONT, 13))
+        .draw()?;
+    const BANDS: usize = 64;
+    let band = (hi_axis - lo_axis) / BANDS as f64;
+    chart.draw_series((0..BANDS).map(|i| {
+        let y = lo_axis + band * i as f64;
+        let f = if hi > lo { (y + 0.5 * band - lo) / (hi - lo) } else { 0.5 };
+        Rectangle::new([(0.0, y), (1.0, y + band)], heat_colour(f.clamp(0.0, 1.0)).filled())
+    }))?;
+    Ok(())
+}
+
 /// One panel of cells coloured by log₁₀ of their values (`values[xi · ny + yi]`), each value
 /// written in its cell when there is room for it; `mark` outlines one cell in black. A value
-/// that is missing (not finite, or not > 0 on the log scale) is a grey cell.
+/// that is missing (not finite, or not > 0 on the log scale) is a grey cell. A colour bar on the right gives the scale.
 pub fn heat_panel(
     area: &Area,
     caption: &str,
@@ -286,13 +319,12 @@ pub fn heat_panel(
     }
     let logs: Vec<Option<f64>> = values.iter().map(|v| (v.is_finite() && *v > 0.0).then(|| v.log10())).collect();
     let (lo, hi) = logs.iter().flatten().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(*v), b.max(*v)));
-    let caption = if nx * ny > 64 && lo.is_finite() {
-        format!("{caption} (blue {:.1e} … red {:.1e})", 10f64.powf(lo), 10f64.powf(hi))
-    } else {
-        caption.to_string()
-    };
+    let (area, bar) = area.split_horizontally(area.dim_in_pixel().0.saturating_sub(110));
+    if lo.is_finite() {
+        colour_bar(&bar, lo, hi)?;
+    }
     // Cell i spans i ± 0.5, so the integer ticks fall on the cells' centres.
-    let mut chart = ChartBuilder::on(area)
+    let mut chart = ChartBuilder::on(&area)
         .caption(caption, (FONT, 18))
         .margin(12)
         .x_label_area_size(40)
@@ -322,10 +354,7 @@ pub fn heat_panel(
         for yi in 0..ny {
             let k = xi * ny + yi;
             let color = match logs[k] {
-                Some(l) => {
-                    let f = if hi > lo { (l - lo) / (hi - lo) } else { 0.5 };
-                    RGBColor((40.0 + 200.0 * f) as u8, (90.0 + 60.0 * (1.0 - f)) as u8, (220.0 - 180.0 * f) as u8)
-                }
+                Some(l) => heat_colour(if hi > lo { (l - lo) / (hi - lo) } else { 0.5 }),
                 None => RGBColor(200, 200, 200),
             };
             chart.draw_series(std::iter::once(Rectangle::new(cell(xi, yi), color.filled())))?;
@@ -502,6 +531,84 @@ pub fn sweep_delay(path: &Path, title: &str, rows: &[crate::sweep::SweepRow]) ->
                 chart.draw_series(
                     mine.iter().map(|r| Circle::new((r.network().0, metric(r).max(lo)), 3, color.mix(0.6).filled())),
                 )?;
+            }
+            legend(&mut chart)?;
+        }
+        Ok(())
+    })
+}
+
+/// One setting of a real-time study beside its virtual-time prediction: the means over runs
+/// and their spreads (half-widths of the bars).
+pub struct Comparison {
+    pub label: String,
+    pub realtime: (f64, f64),
+    pub predicted: (f64, f64),
+}
+
+/// Real time against the virtual-time prediction, a panel per quantity: per setting, the
+/// real-time mean with its run-to-run spread and the prediction's, side by side.
+pub fn validation(path: &Path, title: &str, panels: &[(&str, Vec<Comparison>)]) -> Result<(), Error> {
+    figure(path, (1200, 500 * panels.len().max(1) as u32), title, |body| {
+        let areas = body.split_evenly((panels.len().max(1), 1));
+        for ((y_desc, items), area) in panels.iter().zip(areas.iter()) {
+            let n = items.len().max(1);
+            let (lo, hi) = items
+                .iter()
+                .flat_map(|c| [c.realtime, c.predicted])
+                .flat_map(|(m, s)| [m - s, m + s])
+                .filter(|v| v.is_finite())
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+            let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (0.0, 1.0) };
+            let pad = ((hi - lo) * 0.1).max(hi.abs() * 0.02).max(1e-12);
+            let y = with_legend_room(area, (lo - pad)..(hi + pad), 2);
+            let mut chart = ChartBuilder::on(area)
+                .margin(12)
+                .x_label_area_size(60)
+                .y_label_area_size(80)
+                .build_cartesian_2d(-0.5..n as f64 - 0.5, y)?;
+            let label = |v: &f64| {
+                let i = v.round();
+                if (v - i).abs() < 1e-9 && i >= 0.0 {
+                    items.get(i as usize).map(|c| c.label.clone()).unwrap_or_default()
+                } else {
+                    String::new()
+                }
+            };
+            chart
+                .configure_mesh()
+                .disable_x_mesh()
+                .x_labels(n.min(16))
+                .x_label_formatter(&label)
+                .x_desc("delay + jitter [s], loss, σ_n (c: compensated)")
+                .y_desc(*y_desc)
+                .label_style((FONT, 13))
+                .axis_desc_style((FONT, 15))
+                .draw()?;
+            let sides = [("real time (mean ± spread)", COLORS[0], -0.12), ("virtual-time prediction", COLORS[1], 0.12)];
+            for (side, (name, color, dx)) in sides.into_iter().enumerate() {
+                let at = |i: usize, c: &Comparison| {
+                    let (m, s) = if side == 0 { c.realtime } else { c.predicted };
+                    (i as f64 + dx, m, s)
+                };
+                let style = color.stroke_width(2);
+                // A bar from mean − spread to mean + spread, with caps 0.06 wide.
+                chart
+                    .draw_series(items.iter().enumerate().flat_map(|(i, c)| {
+                        let (x, m, s) = at(i, c);
+                        [
+                            vec![(x, m - s), (x, m + s)],
+                            vec![(x - 0.03, m - s), (x + 0.03, m - s)],
+                            vec![(x - 0.03, m + s), (x + 0.03, m + s)],
+                        ]
+                        .map(|p| PathElement::new(p, style))
+                    }))?
+                    .label(name)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(2)));
+                chart.draw_series(items.iter().enumerate().map(|(i, c)| {
+                    let (x, m, _) = at(i, c);
+                    Circle::new((x, m), 4, color.filled())
+                }))?;
             }
             legend(&mut chart)?;
         }

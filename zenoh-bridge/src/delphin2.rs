@@ -71,8 +71,13 @@ pub fn scenario_of(system: &System) -> Result<Scenario, String> {
     }
     s.controller.dt = system.step;
     s.run.duration = system.duration;
-    s.run.delay_steps = system.delay_into(PLANT);
     if let Ok(plant) = system.node(PLANT) {
+        // The whole-sample part of the delay (in real time the wall-clock delay, rounded),
+        // and the network on top.
+        s.run.delay_steps = match system.mode {
+            crate::system::Mode::Lockstep => plant.receive.delay_steps,
+            crate::system::Mode::Realtime => (plant.receive.delay * system.speed / system.step).round() as usize,
+        };
         s.run.network = plant.receive.network;
     }
     if system.compensate_delay {

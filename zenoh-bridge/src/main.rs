@@ -5,7 +5,7 @@
 //! zenoh-bridge record --system S.toml --out DIR [--config zenoh.json5] [--mode …] [--speed X] [--duration T] [--port-offset N]
 //! zenoh-bridge run    --system S.toml [--mode lockstep|realtime] [--speed X] [--duration T] [--out DIR]
 //! zenoh-bridge router [--config zenoh.json5] [--listen ENDPOINT] (default tcp/0.0.0.0:7447)
-//! zenoh-bridge study  --system S.toml --latency LIST --sigma LIST --seeds N [--jitter LIST --loss LIST --mode realtime]
+//! zenoh-bridge study  --system S.toml --latency LIST --sigma LIST --seeds N [--jitter LIST --loss LIST --burst LIST --mode realtime]
 //!                     [--shard I/N] [--resume] --out DIR
 //! zenoh-bridge merge  DIR… --out DIR
 //! zenoh-bridge bench  --system S.toml --out DIR
@@ -141,11 +141,14 @@ enum Cmd {
         #[arg(long)]
         duration: Option<f64>,
     },
-    /// Real multi-process runs over latency × noise, with and without delay compensation.
+    /// Real multi-process runs over network delay × jitter × loss × noise, with and without
+    /// delay compensation: virtual time in lock-step, the wall clock (checked against the
+    /// virtual-time prediction) in real time.
     Study {
         #[command(flatten)]
         system: Overrides,
-        /// Command latencies [s of simulated time], comma-separated.
+        /// Network delays of the commands [s of simulated time, any fraction of a step],
+        /// comma-separated.
         #[arg(long, value_delimiter = ',')]
         latency: Vec<f64>,
         /// Noise levels σ_n: start:stop:step or comma-separated.
@@ -153,12 +156,18 @@ enum Cmd {
         sigma: std::vec::Vec<f64>,
         #[arg(long, default_value_t = 1)]
         seeds: u64,
-        /// Real time: injected jitter [s of simulated time], comma-separated.
+        /// Jitter on top of the delay [s of simulated time], comma-separated.
         #[arg(long, value_delimiter = ',', default_value = "0")]
         jitter: Vec<f64>,
-        /// Real time: injected loss probabilities, comma-separated.
+        /// How the jitter is drawn: uniform on [0, jitter) or exponential with that mean.
+        #[arg(long, value_enum, default_value_t)]
+        jitter_kind: cosim::network::JitterKind,
+        /// Long-run fractions of the commands lost, comma-separated.
         #[arg(long, value_delimiter = ',', default_value = "0")]
         loss: Vec<f64>,
+        /// Mean lengths of a burst of losses [commands] (1: independent losses), comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "1")]
+        burst: Vec<f64>,
         /// Run only slice I of N (0-based): study.csv gets a `cell` column, shard.json what
         /// `zenoh-bridge merge` needs.
         #[arg(long, value_name = "I/N")]
@@ -253,31 +262,39 @@ fn main() -> ExitCode {
             }
             Ok(())
         })(),
-        Cmd::Study { system, latency, sigma, seeds, jitter, loss, shard, resume, out } => system.load().and_then(|s| {
-            for (flag, values) in [("--latency", &latency), ("--jitter", &jitter)] {
-                if values.is_empty() || values.iter().any(|l| !(l.is_finite() && *l >= 0.0)) {
-                    return Err(Failure::Invalid(format!("{flag} needs finite values >= 0")));
+        Cmd::Study { system, latency, sigma, seeds, jitter, jitter_kind, loss, burst, shard, resume, out } => {
+            system.load().and_then(|s| {
+                let max = cosim::network::MAX_DELAY;
+                for (flag, values) in [("--latency", &latency), ("--jitter", &jitter)] {
+                    if values.is_empty() || values.iter().any(|l| !(l.is_finite() && (0.0..=max).contains(l))) {
+                        return Err(Failure::Invalid(format!("{flag} needs values within 0 … {max} s")));
+                    }
                 }
-            }
-            if loss.is_empty() || loss.iter().any(|l| !(0.0..1.0).contains(l)) {
-                return Err(Failure::Invalid("--loss needs values in [0, 1)".into()));
-            }
-            if seeds == 0 {
-                return Err(Failure::Invalid("--seeds must be at least 1".into()));
-            }
-            let text = toml::to_string(&s).map_err(|e| e.to_string())?;
-            let grid = study::StudyGrid {
-                system: text,
-                latencies: latency,
-                jitters: jitter,
-                losses: loss,
-                sigmas: sigma,
-                seeds,
-            };
-            let ran = study::study(&s, &grid, shard, resume, &out)?;
-            println!("{ran} runs done; written to {}", out.join("study.csv").display());
-            Ok(())
-        }),
+                if loss.is_empty() || loss.iter().any(|l| !(0.0..1.0).contains(l)) {
+                    return Err(Failure::Invalid("--loss needs values in [0, 1)".into()));
+                }
+                if burst.is_empty() || burst.iter().any(|b| !(1.0..=1e6).contains(b)) {
+                    return Err(Failure::Invalid("--burst needs values within 1 … 1e6 commands".into()));
+                }
+                if seeds == 0 {
+                    return Err(Failure::Invalid("--seeds must be at least 1".into()));
+                }
+                let text = toml::to_string(&s).map_err(|e| e.to_string())?;
+                let grid = study::StudyGrid {
+                    system: text,
+                    latencies: latency,
+                    jitters: jitter,
+                    jitter_kind,
+                    losses: loss,
+                    bursts: burst,
+                    sigmas: sigma,
+                    seeds,
+                };
+                let ran = study::study(&s, &grid, shard, resume, &out)?;
+                println!("{ran} runs done; written to {}", out.join("study.csv").display());
+                Ok(())
+            })
+        }
         Cmd::Merge { dirs, out } => study::merge(&dirs, &out)
             .map(|n| println!("{n} runs written to {}", out.join("study.csv").display()))
             .map_err(Failure::Invalid),

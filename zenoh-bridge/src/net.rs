@@ -178,18 +178,31 @@ pub fn handshake(session: &Session, system: &System, me: &str, timeout: Duration
     }
 }
 
-/// Injected network conditions on receive: drop with probability `loss`, else release after
-/// `delay ± jitter` (seeded, so a run's drops are reproducible).
+/// Injected network conditions on receive, in real time: the network of `receive.network`
+/// (the law of virtual time: delay + jitter from [0, jitter) or exponential, Gilbert losses,
+/// its own seed; seconds of simulated time, waited out as seconds / speed of wall time), then
+/// the wall-clock `delay ± jitter` and `loss` (seeded, so a run's drops are reproducible).
 pub struct Conditions {
     receive: Receive,
+    /// Wall seconds per simulated second of the network's delays (1 / speed).
+    wall_per_sim: f64,
+    network: cosim::network::Channel,
     rng: ChaCha8Rng,
     held: Vec<(Instant, String, Payload)>,
     pub dropped: Vec<u64>,
 }
 
 impl Conditions {
-    pub fn new(receive: &Receive, seed: u64) -> Self {
-        Self { receive: receive.clone(), rng: ChaCha8Rng::seed_from_u64(seed), held: Vec::new(), dropped: Vec::new() }
+    pub fn new(receive: &Receive, seed: u64, speed: f64) -> Self {
+        Self {
+            receive: receive.clone(),
+            wall_per_sim: 1.0 / speed,
+            // The step only matters for `Channel::send`; `draw` gives seconds.
+            network: cosim::network::Channel::new(&receive.network, 1.0, 0),
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            held: Vec::new(),
+            dropped: Vec::new(),
+        }
     }
 
     fn uniform(&mut self) -> f64 {
@@ -197,12 +210,16 @@ impl Conditions {
     }
 
     pub fn arrive(&mut self, source: String, p: Payload, now: Instant) {
+        let Some(network_delay) = self.network.draw() else {
+            self.dropped.push(p.seq);
+            return;
+        };
         if self.receive.loss > 0.0 && self.uniform() < self.receive.loss {
             self.dropped.push(p.seq);
             return;
         }
         let jitter = if self.receive.jitter > 0.0 { (2.0 * self.uniform() - 1.0) * self.receive.jitter } else { 0.0 };
-        let delay = (self.receive.delay + jitter).max(0.0);
+        let delay = network_delay * self.wall_per_sim + (self.receive.delay + jitter).max(0.0);
         self.held.push((now + Duration::from_secs_f64(delay), source, p));
     }
 

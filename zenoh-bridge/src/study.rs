@@ -1,11 +1,15 @@
-//! `zenoh-bridge study`: real multi-process runs over a grid of latency and noise, with and
-//! without delay compensation; `study.csv` and a heat map of σ_z and σ_Δu.
+//! `zenoh-bridge study`: real multi-process runs over a grid of network delay, jitter, loss
+//! (and burst length) and noise, with and without delay compensation; `study.csv`, a heat map
+//! of σ_z and σ_Δu, and in real time the comparison with the virtual-time prediction
+//! (`validation.csv`, `validation.png`).
 
 use std::path::Path;
 
 use cosim::output;
 use cosim::shard::{Journal, Shard};
 use serde::{Deserialize, Serialize};
+
+use cosim::network::{JitterKind, Network};
 
 use crate::delphin2::{CONTROLLER, PLANT};
 use crate::system::{Mode, System};
@@ -21,9 +25,14 @@ pub struct StudyRow {
     pub sigma_theta: f64,
     pub sigma_du: f64,
     pub lost: u64,
-    /// Real time: the injected jitter [s of simulated time] and loss probability.
+    /// The network's jitter [s of simulated time], long-run loss and mean burst length.
     pub jitter: f64,
     pub loss: f64,
+    pub burst: f64,
+    /// Real time: σ_z and σ_Δu of the virtual-time run of the same settings and seeds (the
+    /// in-process loop with the same network draws); empty in lock-step, whose runs are it.
+    pub virtual_sigma_z: Option<f64>,
+    pub virtual_sigma_du: Option<f64>,
 }
 
 /// The axes of a study around a base system.
@@ -33,7 +42,9 @@ pub struct StudyGrid {
     pub system: String,
     pub latencies: Vec<f64>,
     pub jitters: Vec<f64>,
+    pub jitter_kind: JitterKind,
     pub losses: Vec<f64>,
+    pub bursts: Vec<f64>,
     pub sigmas: Vec<f64>,
     pub seeds: u64,
 }
@@ -43,7 +54,9 @@ pub struct StudyGrid {
 pub struct Cell {
     pub latency: f64,
     pub jitter: f64,
+    pub jitter_kind: JitterKind,
     pub loss: f64,
+    pub burst: f64,
     pub sigma: f64,
     pub seed: u64,
     pub compensate: bool,
@@ -56,10 +69,22 @@ impl StudyGrid {
         for &latency in &self.latencies {
             for &jitter in &self.jitters {
                 for &loss in &self.losses {
-                    for &sigma in &self.sigmas {
-                        for compensate in [false, true] {
-                            for seed in 0..self.seeds {
-                                out.push(Cell { latency, jitter, loss, sigma, seed, compensate });
+                    for &burst in &self.bursts {
+                        for &sigma in &self.sigmas {
+                            for compensate in [false, true] {
+                                for seed in 0..self.seeds {
+                                    let jitter_kind = self.jitter_kind;
+                                    out.push(Cell {
+                                        latency,
+                                        jitter,
+                                        jitter_kind,
+                                        loss,
+                                        burst,
+                                        sigma,
+                                        seed,
+                                        compensate,
+                                    });
+                                }
                             }
                         }
                     }
@@ -79,10 +104,11 @@ impl StudyGrid {
 impl Cell {
     pub fn label(&self) -> String {
         format!(
-            "latency {} s, jitter {} s, loss {}, σ_n = {:e}, seed {}{}",
+            "latency {} s, jitter {} s, loss {} (bursts of {}), σ_n = {:e}, seed {}{}",
             self.latency,
             self.jitter,
             self.loss,
+            self.burst,
             self.sigma,
             self.seed,
             if self.compensate { ", compensated" } else { "" }
@@ -90,9 +116,9 @@ impl Cell {
     }
 }
 
-/// The system for one case: plant sensor σ and seed, command latency (and in real time jitter
-/// and loss) on the plant's receive side, the controller told the σ (Kalman) and, if asked,
-/// the delay.
+/// The system for one case: plant sensor σ and seed, the network on the plant's receive side
+/// (delay, jitter, loss and bursts, drawn from the case's seed; virtual time in lock-step, the
+/// wall clock in real time), the controller told the σ (Kalman) and, if asked, the delay.
 fn case(base: &System, c: &Cell, index: usize) -> Result<System, String> {
     let mut s = base.clone();
     s.compensate_delay = c.compensate;
@@ -100,19 +126,15 @@ fn case(base: &System, c: &Cell, index: usize) -> Result<System, String> {
     plant.parameters.insert("sigma_z".into(), toml::Value::Float(c.sigma));
     plant.parameters.insert("sigma_theta".into(), toml::Value::Float(c.sigma));
     plant.parameters.insert("seed".into(), toml::Value::Integer(c.seed as i64));
-    match s.mode {
-        Mode::Lockstep => {
-            if c.jitter > 0.0 || c.loss > 0.0 {
-                return Err("--jitter and --loss are real-time conditions: add --mode realtime".into());
-            }
-            plant.receive.delay_steps = (c.latency / s.step).round() as usize
-        }
-        Mode::Realtime => {
-            plant.receive.delay = c.latency / s.speed;
-            plant.receive.jitter = c.jitter / s.speed;
-            plant.receive.loss = c.loss;
-        }
-    }
+    plant.receive.delay_steps = 0;
+    plant.receive.network = Network {
+        delay: c.latency,
+        jitter: c.jitter,
+        jitter_kind: c.jitter_kind,
+        loss: c.loss,
+        burst: c.burst,
+        seed: c.seed,
+    };
     let floor = cosim::scenario::KALMAN_SIGMA_FLOOR;
     let controller = s.nodes.get_mut(CONTROLLER).ok_or("the study needs a `controller` node")?;
     controller.parameters.insert("sigma_z_model".into(), toml::Value::Float(c.sigma.max(floor)));
@@ -157,6 +179,15 @@ pub fn study(base: &System, grid: &StudyGrid, shard: Option<Shard>, resume: bool
         eprintln!("study {}/{}{eta}: {}", k + 1, todo.len(), c.label());
         let r = crate::run::run(&s, &dir.join(format!("run-{i:03}")))?;
         let summary = r.summary.ok_or("the study needs the plant and controller nodes")?;
+        // Real time against the prediction: the same settings and draws in virtual time.
+        let predicted = match s.mode {
+            Mode::Lockstep => None,
+            Mode::Realtime => {
+                let scenario = crate::delphin2::scenario_of(&s)?;
+                let rows = cosim::closed_loop::run_in_process(&scenario).map_err(|e| e.to_string())?;
+                Some(cosim::summarize(&scenario, &rows))
+            }
+        };
         let row = StudyRow {
             latency: c.latency,
             delay_steps: s.delay_into(PLANT),
@@ -169,6 +200,9 @@ pub fn study(base: &System, grid: &StudyGrid, shard: Option<Shard>, resume: bool
             lost: r.latency.lost,
             jitter: c.jitter,
             loss: c.loss,
+            burst: c.burst,
+            virtual_sigma_z: predicted.as_ref().map(|p| p.sigma_z),
+            virtual_sigma_du: predicted.as_ref().map(|p| p.sigma_du),
         };
         journal.append(i, &row).map_err(|e| e.to_string())?;
         rows.insert(i, row);
@@ -191,13 +225,142 @@ pub fn study(base: &System, grid: &StudyGrid, shard: Option<Shard>, resume: bool
     Ok(todo.len())
 }
 
-/// study.csv and the heat map of a whole study.
+/// study.csv and the heat map of a whole study; for a real-time study also validation.csv and
+/// validation.png (each setting against its virtual-time prediction).
 pub fn write_study(dir: &Path, grid: &StudyGrid, rows: &[StudyRow]) -> Result<(), String> {
     output::write_csv(&dir.join("study.csv"), rows).map_err(|e| e.to_string())?;
-    // The heat map is latency × σ_n at the first jitter and loss of the grid.
-    let plotted: Vec<StudyRow> =
-        rows.iter().filter(|r| r.jitter == grid.jitters[0] && r.loss == grid.losses[0]).cloned().collect();
-    heatmap(&dir.join("study.png"), &plotted, &grid.latencies, &grid.sigmas)
+    // The heat map is latency × σ_n at the first jitter, loss and burst length of the grid.
+    let plotted: Vec<StudyRow> = rows
+        .iter()
+        .filter(|r| r.jitter == grid.jitters[0] && r.loss == grid.losses[0] && r.burst == grid.bursts[0])
+        .cloned()
+        .collect();
+    let base: System = toml::from_str(&grid.system).map_err(|e| format!("the study's system: {e}"))?;
+    let feedback = crate::delphin2::scenario_of(&base)?.controller.feedback;
+    let network = if grid.jitters[0] > 0.0 || grid.losses[0] > 0.0 {
+        format!("; jitter {} s, loss {} (bursts of {})", grid.jitters[0], grid.losses[0], grid.bursts[0])
+    } else {
+        String::new()
+    };
+    let title = format!(
+        "{} feedback, {}: latency × noise (mean of {} seeds{network}; log colour scale)",
+        fmu_controller::Choice::name(feedback),
+        match base.mode {
+            Mode::Lockstep => "lock-step (virtual time)",
+            Mode::Realtime => "real time",
+        },
+        grid.seeds
+    );
+    heatmap(&dir.join("study.png"), &title, &plotted, &grid.latencies, &grid.sigmas)?;
+    if rows.iter().any(|r| r.virtual_sigma_z.is_some()) {
+        let v = validation(rows);
+        output::write_csv(&dir.join("validation.csv"), &v).map_err(|e| e.to_string())?;
+        validation_figure(&dir.join("validation.png"), &v)?;
+    }
+    Ok(())
+}
+
+/// A setting of a real-time study against its virtual-time prediction, over its seeds: means
+/// and spreads (two population standard deviations, run to run); `within` when the real-time
+/// mean is within its own spread of the prediction.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ValidationRow {
+    pub latency: f64,
+    pub jitter: f64,
+    pub loss: f64,
+    pub burst: f64,
+    pub sigma_noise: f64,
+    pub compensated: bool,
+    pub runs: usize,
+    pub realtime_sigma_z: f64,
+    pub realtime_spread_z: f64,
+    pub virtual_sigma_z: f64,
+    pub virtual_spread_z: f64,
+    pub within_z: bool,
+    pub realtime_sigma_du: f64,
+    pub realtime_spread_du: f64,
+    pub virtual_sigma_du: f64,
+    pub virtual_spread_du: f64,
+    pub within_du: bool,
+}
+
+fn validation(rows: &[StudyRow]) -> Vec<ValidationRow> {
+    let key = |r: &StudyRow| (r.latency, r.jitter, r.loss, r.burst, r.sigma_noise, r.compensated);
+    let mut keys = Vec::new();
+    for r in rows.iter().filter(|r| r.virtual_sigma_z.is_some()) {
+        if !keys.contains(&key(r)) {
+            keys.push(key(r));
+        }
+    }
+    let mean_spread = |v: &[f64]| {
+        let mean = v.iter().sum::<f64>() / v.len().max(1) as f64;
+        (mean, 2.0 * cosim::stats::population_std(v.iter().copied()))
+    };
+    keys.into_iter()
+        .map(|k| {
+            let group: Vec<&StudyRow> = rows.iter().filter(|r| key(r) == k && r.virtual_sigma_z.is_some()).collect();
+            let pick = |f: fn(&StudyRow) -> f64| mean_spread(&group.iter().map(|r| f(r)).collect::<Vec<f64>>());
+            let (rz, sz) = pick(|r| r.sigma_z);
+            let (vz, vsz) = pick(|r| r.virtual_sigma_z.unwrap_or(f64::NAN));
+            let (ru, su) = pick(|r| r.sigma_du);
+            let (vu, vsu) = pick(|r| r.virtual_sigma_du.unwrap_or(f64::NAN));
+            ValidationRow {
+                latency: k.0,
+                jitter: k.1,
+                loss: k.2,
+                burst: k.3,
+                sigma_noise: k.4,
+                compensated: k.5,
+                runs: group.len(),
+                realtime_sigma_z: rz,
+                realtime_spread_z: sz,
+                virtual_sigma_z: vz,
+                virtual_spread_z: vsz,
+                within_z: (rz - vz).abs() <= sz,
+                realtime_sigma_du: ru,
+                realtime_spread_du: su,
+                virtual_sigma_du: vu,
+                virtual_spread_du: vsu,
+                within_du: (ru - vu).abs() <= su,
+            }
+        })
+        .collect()
+}
+
+fn validation_figure(path: &Path, rows: &[ValidationRow]) -> Result<(), String> {
+    let label = |r: &ValidationRow| {
+        format!(
+            "{}+{}, {}, {:.0e}{}",
+            r.latency,
+            r.jitter,
+            r.loss,
+            r.sigma_noise,
+            if r.compensated { " c" } else { "" }
+        )
+    };
+    let panel = |pick: fn(&ValidationRow) -> cosim::plot::Comparison| rows.iter().map(pick).collect::<Vec<_>>();
+    let z = panel(|r| cosim::plot::Comparison {
+        label: String::new(),
+        realtime: (r.realtime_sigma_z, r.realtime_spread_z),
+        predicted: (r.virtual_sigma_z, r.virtual_spread_z),
+    });
+    let du = panel(|r| cosim::plot::Comparison {
+        label: String::new(),
+        realtime: (r.realtime_sigma_du, r.realtime_spread_du),
+        predicted: (r.virtual_sigma_du, r.virtual_spread_du),
+    });
+    let named = |mut v: Vec<cosim::plot::Comparison>| {
+        for (c, r) in v.iter_mut().zip(rows) {
+            c.label = label(r);
+        }
+        v
+    };
+    cosim::plot::validation(
+        path,
+        "Real time against the virtual-time prediction (same settings and seeds; bars: 2 s.d. over the runs)",
+        &[("σ_z [m]", named(z)), ("σ_Δu [N]", named(du))],
+    )
+    .map_err(|e| e.to_string())
 }
 
 /// `zenoh-bridge merge`: the shards of a study into the study.csv and study.png of the whole.
@@ -226,8 +389,8 @@ type StudyMetric = fn(&StudyRow) -> f64;
 
 /// Four panels (σ_z, σ_Δu) × (without, with compensation): cells coloured by log10 of the
 /// mean over seeds, value written in each.
-fn heatmap(path: &Path, rows: &[StudyRow], latencies: &[f64], sigmas: &[f64]) -> Result<(), String> {
-    cosim::plot::figure(path, (1200, 900), "Latency and noise study (mean of seeds, log colour scale)", |body| {
+fn heatmap(path: &Path, title: &str, rows: &[StudyRow], latencies: &[f64], sigmas: &[f64]) -> Result<(), String> {
+    cosim::plot::figure(path, (1300, 900), title, |body| {
         let panels = body.split_evenly((2, 2));
         let metrics: [(&str, StudyMetric); 2] = [("σ_z [m]", |r| r.sigma_z), ("σ_Δu [N]", |r| r.sigma_du)];
         for (i, area) in panels.iter().enumerate() {
@@ -245,7 +408,7 @@ fn heatmap(path: &Path, rows: &[StudyRow], latencies: &[f64], sigmas: &[f64]) ->
             cosim::plot::heat_panel(
                 area,
                 &caption,
-                (&x_names, "command latency (simulated time)"),
+                (&x_names, "network delay of the commands (simulated time)"),
                 (&y_names, "σ_n"),
                 &values,
                 None,

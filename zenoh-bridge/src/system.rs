@@ -38,13 +38,15 @@ pub struct Receive {
     pub delay_steps: usize,
     /// Real-time: fixed delay added to every sample [s of wall time].
     pub delay: f64,
-    /// Real-time: uniform jitter of ± jitter added to the delay [s].
+    /// Real-time: uniform jitter of ± jitter added to the delay [s of wall time].
     pub jitter: f64,
     /// Real-time: probability of dropping a sample.
     pub loss: f64,
-    /// Lock-step: the virtual-time network of `cosim run --delay` (delay in seconds, any
-    /// fraction of a step, jitter, loss, bursts, seed) on what this node receives: a sample
-    /// takes effect where it arrives inside a step, bit for bit as in `cosim`.
+    /// Both modes: the network of `cosim run --delay` (delay in seconds of simulated time, any
+    /// fraction of a step, jitter, loss, bursts, seed) on what this node receives; a sample
+    /// takes effect where it arrives inside a step. Lock-step flies it in virtual time, bit
+    /// for bit as `cosim`; real time waits each drawn delay out on the wall clock (÷ speed),
+    /// with the same draws for the same seed.
     #[serde(skip_serializing_if = "cosim::network::Network::is_ideal")]
     pub network: cosim::network::Network,
 }
@@ -244,8 +246,8 @@ impl System {
             if self.mode == Mode::Lockstep && (r.loss > 0.0 || r.delay > 0.0 || r.jitter > 0.0) {
                 return Err(format!("nodes.{name}.receive: lock-step takes `delay_steps` and `network`; delay, jitter and loss are real-time conditions"));
             }
-            if self.mode == Mode::Realtime && !r.network.is_ideal() {
-                return Err(format!("nodes.{name}.receive.network is virtual time (lock-step); in real time give delay, jitter and loss"));
+            if self.mode == Mode::Realtime && r.delay_steps > 0 {
+                return Err(format!("nodes.{name}.receive.delay_steps is a lock-step condition; in real time give network.delay (simulated s) or delay (wall s)"));
             }
             if let Some((what, v, why)) = r.network.invalid() {
                 return Err(format!("nodes.{name}.receive.network.{what} = {v} {why}"));
@@ -274,11 +276,15 @@ impl System {
         format!("{}/{node}/ready", self.prefix)
     }
 
-    /// The samples of delay on the command path into `node` (for delay compensation).
+    /// The samples of delay on the command path into `node` that a compensating controller is
+    /// told: the whole-sample delay and the network's delay, rounded to samples.
     pub fn delay_into(&self, node: &str) -> usize {
-        self.nodes.get(node).map_or(0, |n| match self.mode {
-            Mode::Lockstep => n.receive.delay_steps,
-            Mode::Realtime => (n.receive.delay * self.speed / self.step).round() as usize,
+        self.nodes.get(node).map_or(0, |n| {
+            let whole = match self.mode {
+                Mode::Lockstep => n.receive.delay_steps,
+                Mode::Realtime => (n.receive.delay * self.speed / self.step).round() as usize,
+            };
+            cosim::network::known_delay_steps(whole, n.receive.network.delay, self.step)
         })
     }
 }

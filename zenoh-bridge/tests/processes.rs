@@ -388,6 +388,35 @@ fn the_study_shows_latency_degrading_control_and_compensation_recovering_it() {
     assert!(out.join("study.png").exists());
 }
 
+#[test]
+fn a_lock_step_study_with_fractional_delay_jitter_and_bursts_is_cosim_bit_for_bit() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let sys = system("net-study", |t| t);
+    let out = temp("net-study");
+    ok(bridge()
+        .args(["study", "--system", sys.to_str().unwrap(), "--duration", "20", "--latency", "0.05"])
+        .args(["--jitter", "0.1", "--jitter-kind", "exponential", "--loss", "0.1", "--burst", "2"])
+        .args(["--sigma", "1e-3", "--seeds", "1", "--port-offset", "19", "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap());
+    std::fs::remove_file(sys).unwrap();
+    let r = csv_rows(&out.join("study.csv"));
+    assert_eq!(r.len(), 2, "{r:?}");
+    // The study's network draws come from the run's seed: cosim run with the same network.
+    let c = temp("net-study-cosim");
+    ok(cosim()
+        .args(["run", "--feedback", "polynomial", "--sigma", "1e-3", "--seed", "0", "--duration", "20"])
+        .args(["--delay", "0.05", "--jitter", "0.1", "--jitter-kind", "exponential", "--loss", "0.1", "--burst", "2"])
+        .args(["--network-seed", "0", "--out", c.to_str().unwrap()])
+        .output()
+        .unwrap());
+    let in_process = json(&c.join("summary.json"))["sigma_z"].as_f64().unwrap();
+    let uncompensated = r.iter().find(|x| !x.1).unwrap().2;
+    assert_eq!(uncompensated, in_process, "{r:?}");
+    // No real-time comparison in virtual time: the runs are the prediction.
+    assert!(!out.join("validation.csv").exists());
+}
+
 /// (latency, compensated, sigma_z) of each study.csv row.
 fn csv_rows(path: &Path) -> Vec<(f64, bool, f64)> {
     let text = std::fs::read_to_string(path).unwrap();
@@ -479,38 +508,37 @@ fn a_sharded_study_merges_into_the_single_one_and_a_finished_one_resumes_to_itse
 }
 
 #[test]
-fn a_real_time_study_has_jitter_and_loss_axes() {
+fn a_real_time_study_lands_within_its_spread_of_the_virtual_time_prediction() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let sys = system("rt-study", |t| t);
+    let sys = system("rt-study", |t| t.replace("feedback = \"polynomial\"", "feedback = \"kalman\""));
     let out = temp("rt-study");
     ok(bridge()
-        .args(["study", "--system", sys.to_str().unwrap(), "--mode", "realtime", "--speed", "10", "--duration", "10"])
-        .args([
-            "--latency",
-            "0",
-            "--jitter",
-            "0,0.2",
-            "--loss",
-            "0.1",
-            "--sigma",
-            "0",
-            "--seeds",
-            "1",
-            "--port-offset",
-            "18",
-        ])
-        .args(["--out", out.to_str().unwrap()])
+        .args(["study", "--system", sys.to_str().unwrap(), "--mode", "realtime", "--speed", "10", "--duration", "20"])
+        .args(["--latency", "0.05", "--jitter", "0.1", "--loss", "0.1", "--sigma", "1e-3", "--seeds", "3"])
+        .args(["--port-offset", "18", "--out", out.to_str().unwrap()])
         .output()
         .unwrap());
     std::fs::remove_file(sys).unwrap();
-    let text = std::fs::read_to_string(out.join("study.csv")).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
-    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
-    assert_eq!(rows.len(), 4, "2 jitters × 1 loss × 2 compensation");
-    let jitters: std::collections::BTreeSet<&str> = rows.iter().map(|r| r[col("jitter")]).collect();
-    assert_eq!(jitters.into_iter().collect::<Vec<_>>(), ["0.0", "0.2"]);
-    assert!(rows.iter().all(|r| r[col("loss")] == "0.1" && r[col("lost")].parse::<u64>().unwrap() > 0), "{text}");
-    assert!(out.join("study.png").exists());
+    let table = |name: &str| {
+        let text = std::fs::read_to_string(out.join(name)).unwrap();
+        let mut lines = text.lines().map(|l| l.split(',').map(str::to_string).collect::<Vec<_>>());
+        let header = lines.next().unwrap();
+        lines
+            .map(|r| header.iter().cloned().zip(r).collect::<std::collections::BTreeMap<String, String>>())
+            .collect::<Vec<_>>()
+    };
+    let runs = table("study.csv");
+    assert_eq!(runs.len(), 6, "3 seeds × 2 compensation");
+    // Every run lost commands to the network (10 % of 200) and has its virtual-time twin.
+    assert!(runs.iter().all(|r| r["lost"].parse::<u64>().unwrap() > 0 && !r["virtual_sigma_z"].is_empty()), "{runs:?}");
+    // Each setting's real-time mean lies within its run-to-run spread of the prediction.
+    let settings = table("validation.csv");
+    assert_eq!(settings.len(), 2, "{settings:?}");
+    for s in &settings {
+        assert_eq!(s["runs"], "3");
+        assert!(s["within_z"] == "true" && s["within_du"] == "true", "{s:?}");
+    }
+    for f in ["study.png", "validation.png"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
 }

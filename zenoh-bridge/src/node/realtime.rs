@@ -13,12 +13,11 @@ use crate::net::{self, Conditions, Payload};
 use super::{Node, NodeReport};
 
 /// The answer bookkeeping of the clocked node: when each own sample was published, which were
-/// answered, and the newest sample of each source with whether it is yet to be applied.
+/// answered, and the sequence number of the newest sample applied from each source.
 struct Answers {
     stamps: Vec<u64>,
     answered: Vec<bool>,
-    newest: BTreeMap<String, Payload>,
-    fresh: BTreeMap<String, bool>,
+    newest: BTreeMap<String, u64>,
 }
 
 impl Answers {
@@ -27,14 +26,14 @@ impl Answers {
             stamps: Vec::with_capacity(n as usize + 1),
             answered: vec![false; n as usize + 1],
             newest: BTreeMap::new(),
-            fresh: BTreeMap::new(),
         }
     }
 
     /// Books a sample from `source` released at tick `k`: if it answers one of this node's
     /// samples (same sequence number), its latency from that publication and whether it came
-    /// in time for the step after it; the newest sample of each source is kept to apply.
-    fn take(&mut self, report: &mut NodeReport, source: String, p: Payload, k: u64) {
+    /// in time for the step after it. Returns the sample if it is the newest of its source
+    /// (to apply), None if a newer one came first (stale).
+    fn take(&mut self, report: &mut NodeReport, source: String, p: Payload, k: u64) -> Option<Payload> {
         let seq = p.seq as usize;
         if let (Some(&stamp), Some(done)) = (self.stamps.get(seq), self.answered.get_mut(seq)) {
             if !*done {
@@ -45,19 +44,12 @@ impl Answers {
                 }
             }
         }
-        if self.newest.get(&source).is_none_or(|old| p.seq > old.seq) {
-            self.newest.insert(source.clone(), p);
-            self.fresh.insert(source, true);
+        if self.newest.get(&source).is_none_or(|&old| p.seq > old) {
+            self.newest.insert(source, p.seq);
+            Some(p)
+        } else {
+            None
         }
-    }
-
-    /// The newest sample of each source that has not been applied yet.
-    fn unapplied(&self) -> impl Iterator<Item = (&String, &Payload)> {
-        self.newest.iter().filter(|(source, _)| self.fresh.get(*source).copied().unwrap_or(false))
-    }
-
-    fn applied(&mut self) {
-        self.fresh.values_mut().for_each(|f| *f = false);
     }
 }
 
@@ -69,7 +61,7 @@ impl Node {
         let (n, dt, speed) = (self.system.samples() as u64, self.system.step, self.system.speed);
         let config = self.system.node(&self.name)?.clone();
         let mut conditions =
-            Conditions::new(&config.receive, self.system.seed ^ cosim::shard::fnv(self.name.as_bytes()));
+            Conditions::new(&config.receive, self.system.seed ^ cosim::shard::fnv(self.name.as_bytes()), speed);
         let mut fmu = self.start_fmu(0.0)?;
         let period = Duration::from_secs_f64(dt / speed);
         let mut answers = Answers::new(n);
@@ -90,7 +82,9 @@ impl Node {
                 }
                 match self.receive(Duration::from_millis(100))? {
                     Some((source, p)) if p.seq == 0 => {
-                        answers.take(&mut self.report, source, p, 0);
+                        // Through the injected network like every answer: it takes effect
+                        // where it arrives in the first step.
+                        conditions.arrive(source, p, Instant::now());
                         break;
                     }
                     Some(_) => {}
@@ -101,38 +95,13 @@ impl Node {
         let start = Instant::now();
         let mut last_answer = Instant::now();
         let mut holding_safe = false;
-        for k in 0..=n {
+        // Simulated time the FMU has been integrated to. A command is applied where it arrives
+        // inside a step (as the virtual-time network does): the FMU integrates up to the
+        // arrival, then flies the new command for the rest of the step.
+        let mut t_fmu = 0.0;
+        let mut any = false;
+        for k in 0..n {
             let t = k as f64 * dt;
-            let deadline = start + period * k as u32;
-            // Wait for the tick, taking in what arrives meanwhile (sample 0 is out already).
-            if k > 0 {
-                loop {
-                    let now = Instant::now();
-                    for (source, p) in conditions.release(now) {
-                        answers.take(&mut self.report, source, p, k);
-                    }
-                    if now >= deadline {
-                        break;
-                    }
-                    let until = conditions.next_release().map_or(deadline, |r| r.min(deadline));
-                    if let Some((source, p)) = self.receive(until.saturating_duration_since(now))? {
-                        conditions.arrive(source, p, Instant::now());
-                    }
-                }
-                if deadline.elapsed() > period {
-                    self.report.missed_deadlines += 1;
-                }
-                answers.stamps.push(self.publish(&mut fmu, k, t)?);
-            }
-            if k == n {
-                break;
-            }
-            let mut any = false;
-            for (source, p) in answers.unapplied() {
-                self.apply(&mut fmu, source, p)?;
-                any = true;
-            }
-            answers.applied();
             if any {
                 last_answer = Instant::now();
                 if holding_safe {
@@ -158,14 +127,49 @@ impl Node {
                     ),
                 );
             }
-            fmu.do_step(t, dt)?;
+            any = false;
+            let tick = start + period * k as u32;
+            let deadline = start + period * (k + 1) as u32;
+            // Until the next tick, apply what arrives where it arrives.
+            loop {
+                let now = Instant::now();
+                for (source, p) in conditions.release(now) {
+                    if let Some(p) = answers.take(&mut self.report, source.clone(), p, k + 1) {
+                        // Never past the step's end: that instant is published at the tick.
+                        let at = (t + now.saturating_duration_since(tick).as_secs_f64() * speed).min(t + dt);
+                        if at > t_fmu {
+                            fmu.do_step(t_fmu, at - t_fmu)?;
+                            t_fmu = at;
+                        }
+                        self.apply(&mut fmu, &source, &p)?;
+                        any = true;
+                    }
+                }
+                if now >= deadline {
+                    break;
+                }
+                let until = conditions.next_release().map_or(deadline, |r| r.min(deadline));
+                if let Some((source, p)) = self.receive(until.saturating_duration_since(now))? {
+                    conditions.arrive(source, p, Instant::now());
+                }
+            }
+            if deadline.elapsed() > period {
+                self.report.missed_deadlines += 1;
+            }
+            if t + dt > t_fmu {
+                fmu.do_step(t_fmu, t + dt - t_fmu)?;
+            }
+            t_fmu = t + dt;
+            answers.stamps.push(self.publish(&mut fmu, k + 1, t + dt)?);
         }
         // Answers still in flight are counted, not applied.
-        let grace = Instant::now() + Duration::from_secs_f64(config.receive.delay + config.receive.jitter + 0.3);
+        let network = &config.receive.network;
+        let in_flight = config.receive.delay + config.receive.jitter + (network.delay + 5.0 * network.jitter) / speed;
+        let grace = Instant::now() + Duration::from_secs_f64(in_flight + 0.3);
         while Instant::now() < grace {
             let now = Instant::now();
             for (source, p) in conditions.release(now) {
-                answers.take(&mut self.report, source, p, n + 1);
+                let _ = answers.take(&mut self.report, source, p, n + 1);
             }
             if let Some((source, p)) = self.receive(Duration::from_millis(10))? {
                 conditions.arrive(source, p, Instant::now());
@@ -182,8 +186,11 @@ impl Node {
     pub(super) fn realtime_driven(&mut self) -> Result<(), String> {
         let (n, dt) = (self.system.samples() as u64, self.system.step);
         let config = self.system.node(&self.name)?.clone();
-        let mut conditions =
-            Conditions::new(&config.receive, self.system.seed ^ cosim::shard::fnv(self.name.as_bytes()));
+        let mut conditions = Conditions::new(
+            &config.receive,
+            self.system.seed ^ cosim::shard::fnv(self.name.as_bytes()),
+            self.system.speed,
+        );
         let timeout = Duration::from_secs_f64(self.system.input_timeout);
         let mut fmu: Option<FmuInstance> = None;
         let mut next: u64 = 0;
