@@ -8,10 +8,12 @@
 //! left when there is no instance to log through) instead of undefined behaviour.
 
 use std::any::TypeId;
+use std::cell::Cell;
 use std::collections::HashMap;
 use std::ffi::{c_char, c_void, CStr};
 use std::hash::{BuildHasherDefault, Hasher};
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Mutex, OnceLock};
 
 use crate::instance::{Core, Instance, LogCategory};
@@ -93,14 +95,42 @@ pub fn unregister_instance<M: Model>(c: Handle) -> Option<Box<Instance<M>>> {
     let removed = !c.is_null()
         && registry(&INSTANCES)
             .lock()
-            .map(|mut live| holds::<M>(&live, c) && live.remove(&(c as usize)).is_some())
+            .map(|mut live| {
+                let removed = holds::<M>(&live, c) && live.remove(&(c as usize)).is_some();
+                // Counted under the lock, before the memory goes: no thread's memory of
+                // this handle is believed after this.
+                if removed {
+                    FREED.fetch_add(1, Ordering::AcqRel);
+                }
+                removed
+            })
             .unwrap_or(false);
     // SAFETY: it was live, so it is a Box<Instance<M>> from `register_instance`, freed once.
     removed.then(|| unsafe { Box::from_raw(c as *mut Instance<M>) })
 }
 
+/// How many instances have left the registry: a thread's memory of the last handle it found
+/// live holds only while this count is unchanged.
+static FREED: AtomicU64 = AtomicU64::new(0);
+
+thread_local! {
+    /// The last (handle, model, FREED) this thread found live: a master calls the same
+    /// instance many times in a row, and the registry's lock and lookup cost more than a small
+    /// fmi2GetReal.
+    static LAST_LIVE: Cell<Option<(usize, TypeId, u64)>> = const { Cell::new(None) };
+}
+
 fn is_live<M: Model>(c: Handle) -> bool {
-    registry(&INSTANCES).lock().map(|live| holds::<M>(&live, c)).unwrap_or(false)
+    let key = (c as usize, TypeId::of::<M>());
+    let freed = FREED.load(Ordering::Acquire);
+    if LAST_LIVE.with(|last| last.get() == Some((key.0, key.1, freed))) {
+        return true;
+    }
+    let live = registry(&INSTANCES).lock().map(|live| holds::<M>(&live, c)).unwrap_or(false);
+    if live {
+        LAST_LIVE.with(|last| last.set(Some((key.0, key.1, freed))));
+    }
+    live
 }
 
 /// Runs `body` on the instance behind `c` after the one check of the state table for `call`;

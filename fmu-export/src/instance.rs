@@ -176,12 +176,16 @@ impl<M: Model> Instance<M> {
 
     /// Sends one line to the environment's logger. Errors and warnings are always sent;
     /// other messages only while debug logging is on for their category.
+    #[inline]
     pub fn log(&self, status: Status, category: LogCategory, message: &str) {
-        let category = category as usize;
-        let is_problem = status != OK;
-        if !(is_problem || self.logging_on && self.categories[category]) {
-            return;
+        // Checked inline: every call traces itself, and logging is off in nearly every run.
+        if status != OK || self.logging_on && self.categories[category as usize] {
+            self.emit(status, category as usize, message);
         }
+    }
+
+    #[cold]
+    fn emit(&self, status: Status, category: usize, message: &str) {
         let category = CString::new(LOG_CATEGORIES[category].0).expect("no NUL in category names");
         match self.logger {
             Logger::Fmi2 { callback: Some(logger), environment } => {
@@ -205,6 +209,7 @@ impl<M: Model> Instance<M> {
         self.log(crate::entry::ERROR, LogCategory::Error, message);
     }
 
+    #[inline]
     pub fn trace(&self, message: &str) {
         self.log(OK, LogCategory::Calls, message);
     }
@@ -301,10 +306,17 @@ impl<M: Model> Instance<M> {
         M::variables().get(vr as usize).ok_or_else(|| format!("unknown value reference {vr}"))
     }
 
-    fn current_outputs(&mut self) -> Result<M::Outputs, String> {
-        if let Some(o) = self.core.outputs {
-            return Ok(o);
+    /// The outputs at the current point, evaluated once and kept until an input, a parameter
+    /// or the time changes.
+    fn current_outputs(&mut self) -> Result<&M::Outputs, String> {
+        if self.core.outputs.is_none() {
+            let o = self.evaluate_outputs()?;
+            self.core.outputs = Some(o);
         }
+        Ok(self.core.outputs.as_ref().expect("just set"))
+    }
+
+    fn evaluate_outputs(&mut self) -> Result<M::Outputs, String> {
         // Outputs exist once the model is built (a rule of the variable, not the function).
         if self.core.stage == Stage::Instantiated {
             return Err(
@@ -314,9 +326,7 @@ impl<M: Model> Instance<M> {
         let inputs = self.core.inputs;
         let (time, inputs_set) = (self.core.time, self.core.inputs_set);
         let model = self.ensure_model()?;
-        let o = model.outputs(&inputs, time, inputs_set).map_err(|e| e.to_string())?;
-        self.core.outputs = Some(o);
-        Ok(o)
+        model.outputs(&inputs, time, inputs_set).map_err(|e| e.to_string())
     }
 
     /// The value of the variable `vr`, of its own type.
@@ -329,9 +339,9 @@ impl<M: Model> Instance<M> {
             Access::UInt64Parameter { get, .. } => Scalar::UInt64(get(p)),
             Access::EnumerationParameter { get, .. } => Scalar::Enumeration(get(p)),
             Access::RealInput { get, .. } => Scalar::Float64(get(&self.core.inputs)),
-            Access::RealOutput { get, .. } => Scalar::Float64(get(&self.current_outputs()?)),
-            Access::IntegerOutput { get, .. } => Scalar::Int32(get(&self.current_outputs()?)),
-            Access::BooleanOutput { get, .. } => Scalar::Boolean(get(&self.current_outputs()?)),
+            Access::RealOutput { get, .. } => Scalar::Float64(get(self.current_outputs()?)),
+            Access::IntegerOutput { get, .. } => Scalar::Int32(get(self.current_outputs()?)),
+            Access::BooleanOutput { get, .. } => Scalar::Boolean(get(self.current_outputs()?)),
         })
     }
 
@@ -394,6 +404,7 @@ impl<M: Model> Instance<M> {
     }
 }
 
+#[inline]
 fn finite(name: &str, x: f64) -> Result<(), String> {
     if x.is_finite() {
         Ok(())

@@ -188,9 +188,9 @@ fn host_platform(version: FmiVersion) -> &'static str {
     }
 }
 
-/// The FMU at `path` as an archive without the other platforms' binaries, their compressed
-/// bytes copied as they are: the importer unpacks every entry, and the Windows DLLs are most
-/// of an FMU's bytes, unpacked for every sweep and never loaded on Linux (and the reverse).
+/// The FMU at `path` as an archive of what simulating it on this host needs, the compressed
+/// bytes copied as they are: the importer unpacks every entry, and the other platforms'
+/// binaries are most of an FMU's bytes, unpacked for every sweep and never loaded here.
 fn archive_for_this_host(path: &Path, platform: &str) -> Result<Vec<u8>, String> {
     let io = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
     let file = std::fs::File::open(path).map_err(|e| io(&e))?;
@@ -198,10 +198,14 @@ fn archive_for_this_host(path: &Path, platform: &str) -> Result<Vec<u8>, String>
     let mut out = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
     for i in 0..zip.len() {
         let entry = zip.by_index_raw(i).map_err(|e| io(&e))?;
+        // What a simulation reads: the model description, this platform's binary and the
+        // resources. Documentation, sources, other platforms and `extra/` (our reference
+        // trajectories, half a megabyte) would only be inflated and written to be ignored.
         let name = entry.name();
-        let other_platform =
-            name.strip_prefix("binaries/").is_some_and(|rest| !rest.starts_with(&format!("{platform}/")));
-        if !other_platform {
+        let needed = name == "modelDescription.xml"
+            || name.strip_prefix("binaries/").is_some_and(|rest| rest.starts_with(&format!("{platform}/")))
+            || name.starts_with("resources/");
+        if needed {
             out.raw_copy_file(entry).map_err(|e| io(&e))?;
         }
     }

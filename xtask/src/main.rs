@@ -224,10 +224,15 @@ fn write_zip(path: &Path, entries: Vec<(String, Vec<u8>)>) -> Result {
     let tmp = path.with_file_name(format!(".{name}.partial"));
     let file = std::fs::File::create(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
     let mut zip = zip::ZipWriter::new(file);
-    let options = zip::write::SimpleFileOptions::default()
+    let deflated = zip::write::SimpleFileOptions::default()
         .compression_method(zip::CompressionMethod::Deflated)
         .unix_permissions(0o644);
+    // The binaries are stored (the standard allows store and deflate): every importer unpacks
+    // the binary each time it loads the FMU, and inflating it was most of the cost of a load
+    // (a `cosim sweep --via-fmu` pays it per process, fmpy per simulation).
+    let stored = deflated.compression_method(zip::CompressionMethod::Stored);
     for (name, bytes) in entries {
+        let options = if name.starts_with("binaries/") { stored } else { deflated };
         zip.start_file(name.as_str(), options).map_err(|e| e.to_string())?;
         zip.write_all(&bytes).map_err(|e| e.to_string())?;
     }
