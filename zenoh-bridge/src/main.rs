@@ -175,6 +175,9 @@ enum Cmd {
         /// Continue from the runs already in OUT/study.journal.
         #[arg(long)]
         resume: bool,
+        /// Keep each run's own folder (OUT/run-NNN: trajectory, samples, logs, about 1 MB).
+        #[arg(long)]
+        keep_runs: bool,
         #[arg(long, default_value = "out/study")]
         out: PathBuf,
     },
@@ -262,7 +265,20 @@ fn main() -> ExitCode {
             }
             Ok(())
         })(),
-        Cmd::Study { system, latency, sigma, seeds, jitter, jitter_kind, loss, burst, shard, resume, out } => {
+        Cmd::Study {
+            system,
+            latency,
+            sigma,
+            seeds,
+            jitter,
+            jitter_kind,
+            loss,
+            burst,
+            shard,
+            resume,
+            keep_runs,
+            out,
+        } => {
             system.load().and_then(|s| {
                 let max = cosim::network::MAX_DELAY;
                 for (flag, values) in [("--latency", &latency), ("--jitter", &jitter)] {
@@ -279,7 +295,10 @@ fn main() -> ExitCode {
                 if seeds == 0 {
                     return Err(Failure::Invalid("--seeds must be at least 1".into()));
                 }
-                let text = toml::to_string(&s).map_err(|e| e.to_string())?;
+                // The grid's identity leaves the ports out: shards on one host run at different
+                // --port-offset and still merge.
+                let identity = Overrides { port_offset: 0, ..system.clone() }.load()?;
+                let text = toml::to_string(&identity).map_err(|e| e.to_string())?;
                 let grid = study::StudyGrid {
                     system: text,
                     latencies: latency,
@@ -290,7 +309,7 @@ fn main() -> ExitCode {
                     sigmas: sigma,
                     seeds,
                 };
-                let ran = study::study(&s, &grid, shard, resume, &out)?;
+                let ran = study::study(&s, &grid, shard, resume, keep_runs, &out)?;
                 println!("{ran} runs done; written to {}", out.join("study.csv").display());
                 Ok(())
             })

@@ -116,10 +116,14 @@ impl Cell {
     }
 }
 
+/// The ports a study's runs cycle through above the system's (`--port-offset` moves the base):
+/// studies side by side on one host (array tasks on one node) need bases this far apart.
+pub const STUDY_PORTS: u16 = 20;
+
 /// The system for one case: plant sensor σ and seed, the network on the plant's receive side
 /// (delay, jitter, loss and bursts, drawn from the case's seed; virtual time in lock-step, the
 /// wall clock in real time), the controller told the σ (Kalman) and, if asked, the delay.
-fn case(base: &System, c: &Cell, index: usize) -> Result<System, String> {
+fn case(base: &System, c: &Cell, port_shift: u16) -> Result<System, String> {
     let mut s = base.clone();
     s.compensate_delay = c.compensate;
     let plant = s.nodes.get_mut(PLANT).ok_or("the study needs a `plant` node")?;
@@ -139,19 +143,28 @@ fn case(base: &System, c: &Cell, index: usize) -> Result<System, String> {
     let controller = s.nodes.get_mut(CONTROLLER).ok_or("the study needs a `controller` node")?;
     controller.parameters.insert("sigma_z_model".into(), toml::Value::Float(c.sigma.max(floor)));
     controller.parameters.insert("sigma_theta_model".into(), toml::Value::Float(c.sigma.max(floor)));
-    // A fresh port per run, so a run never meets the sockets of the previous one.
-    crate::system::shift_ports(&mut s, index as u16 % 500)?;
+    // A fresh port for each run of this process, so a run never meets the sockets of the
+    // previous one; the cycle stays within STUDY_PORTS of the base.
+    crate::system::shift_ports(&mut s, port_shift)?;
     s.validate()?;
     Ok(s)
 }
 
 /// Runs the study (or slice `shard` of it), resuming from `dir`'s journal when asked; writes
-/// study.csv and study.png, or for a shard study.csv with a `cell` column and shard.json.
-pub fn study(base: &System, grid: &StudyGrid, shard: Option<Shard>, resume: bool, dir: &Path) -> Result<usize, String> {
+/// study.csv and study.png, or for a shard study.csv with a `cell` column and shard.json. Each
+/// run's own folder (`run-NNN`: trajectory, samples, logs) is kept only with `keep_runs`.
+pub fn study(
+    base: &System,
+    grid: &StudyGrid,
+    shard: Option<Shard>,
+    resume: bool,
+    keep_runs: bool,
+    dir: &Path,
+) -> Result<usize, String> {
     output::create_dir(dir).map_err(|e| e.to_string())?;
     let cells = grid.cells();
-    for (i, c) in cells.iter().enumerate() {
-        case(base, c, i)?; // validate every case before running any
+    for c in &cells {
+        case(base, c, 0)?; // validate every case before running any
     }
     // Every run costs about its wall time: the same in lock-step, duration/speed in real time.
     let mine = cosim::shard::cells_of(&vec![1.0; cells.len()], shard);
@@ -170,14 +183,15 @@ pub fn study(base: &System, grid: &StudyGrid, shard: Option<Shard>, resume: bool
     let start = std::time::Instant::now();
     for (k, &i) in todo.iter().enumerate() {
         let c = cells[i];
-        let s = case(base, &c, i)?;
+        let s = case(base, &c, (k % STUDY_PORTS as usize) as u16)?;
         let eta = if k == 0 {
             String::new()
         } else {
             format!(", ETA {:.0} s", start.elapsed().as_secs_f64() / k as f64 * (todo.len() - k) as f64)
         };
         eprintln!("study {}/{}{eta}: {}", k + 1, todo.len(), c.label());
-        let r = crate::run::run(&s, &dir.join(format!("run-{i:03}")))?;
+        let run_dir = dir.join(format!("run-{i:03}"));
+        let r = crate::run::run(&s, &run_dir)?;
         let summary = r.summary.ok_or("the study needs the plant and controller nodes")?;
         // Real time against the prediction: the same settings and draws in virtual time.
         let predicted = match s.mode {
@@ -205,6 +219,10 @@ pub fn study(base: &System, grid: &StudyGrid, shard: Option<Shard>, resume: bool
             virtual_sigma_du: predicted.as_ref().map(|p| p.sigma_du),
         };
         journal.append(i, &row).map_err(|e| e.to_string())?;
+        // The row is in the journal: the run's own files (about 1 MB) go unless asked for.
+        if !keep_runs {
+            std::fs::remove_dir_all(&run_dir).map_err(|e| format!("{}: {e}", run_dir.display()))?;
+        }
         rows.insert(i, row);
     }
     let rows: Vec<(usize, StudyRow)> = mine.iter().map(|c| (*c, rows[c].clone())).collect();
