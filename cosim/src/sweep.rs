@@ -150,20 +150,49 @@ impl Grid {
     }
 }
 
-/// Runs every scenario with `run` (in process or through FMUs), in parallel, in input
-/// order; `tick` is called once per finished run (the progress bar).
+/// Runs every scenario with `run` (in process or through FMUs), in parallel; the summaries in
+/// input order; `tick` is called once per finished run (the progress bar).
 pub fn run_all<F>(scenarios: &[Scenario], run: F, tick: &(dyn Fn() + Sync)) -> Result<Vec<Summary>, Error>
 where
     F: Fn(&Scenario) -> Result<Vec<crate::closed_loop::Row>, Error> + Sync,
 {
-    scenarios
-        .par_iter()
-        .map(|s| {
-            let rows = run(s)?;
-            tick();
-            Ok(summarize(s, &rows))
-        })
-        .collect()
+    in_spread_order(scenarios.len(), |i| {
+        let s = &scenarios[i];
+        let rows = run(s)?;
+        tick();
+        Ok(summarize(s, &rows))
+    })
+}
+
+/// The indices 0..n in an order that visits every part of a grid evenly: i·p mod n, for a p
+/// coprime with n near n/φ. Runs of a grid differ in cost by 20× and more (noisy difference
+/// feedback, a filter design search's short windows) and come grouped; taken in this order, a
+/// count-based ETA is right on average from the first tenth on, and the threads' shares hold
+/// the same mix of cheap and costly runs.
+pub fn spread(n: usize) -> Vec<usize> {
+    if n < 3 {
+        return (0..n).collect();
+    }
+    let gcd = |mut a: usize, mut b: usize| {
+        while b != 0 {
+            (a, b) = (b, a % b);
+        }
+        a
+    };
+    let mut p = (n as f64 / 1.618_033_988_749_895) as usize | 1;
+    while gcd(p, n) != 1 {
+        p += 1;
+    }
+    (0..n).map(|i| (i as u128 * p as u128 % n as u128) as usize).collect()
+}
+
+/// `job(i)` for every i in 0..n, in parallel and in [`spread`] order; the results in index
+/// order, or the first error.
+pub fn in_spread_order<T: Send>(n: usize, job: impl Fn(usize) -> Result<T, Error> + Sync) -> Result<Vec<T>, Error> {
+    let mut done: Vec<(usize, T)> =
+        spread(n).into_par_iter().map(|i| job(i).map(|t| (i, t))).collect::<Result<_, Error>>()?;
+    done.sort_unstable_by_key(|(i, _)| *i);
+    Ok(done.into_iter().map(|(_, t)| t).collect())
 }
 
 /// A sweep as a shard describes it: the base scenario and the grid around it.
@@ -229,8 +258,8 @@ pub fn cost(s: &Scenario) -> f64 {
     s.samples() as f64 * weight
 }
 
-/// Runs the `cells` of `cases` in parallel; `done` gets each finished cell's row as it
-/// finishes (the journal), `tick` counts it.
+/// Runs the `cells` of `cases` in parallel (in [`spread`] order); `done` gets each finished
+/// cell's row as it finishes (the journal), `tick` counts it; the rows in the order of `cells`.
 pub fn run_cells<F>(
     cases: &[Scenario],
     cells: &[usize],
@@ -241,16 +270,14 @@ pub fn run_cells<F>(
 where
     F: Fn(&Scenario) -> Result<Vec<crate::closed_loop::Row>, Error> + Sync,
 {
-    cells
-        .par_iter()
-        .map(|&c| {
-            let rows = run(&cases[c])?;
-            let row = SweepRow::from(&summarize(&cases[c], &rows));
-            done(c, &row)?;
-            tick();
-            Ok((c, row))
-        })
-        .collect()
+    in_spread_order(cells.len(), |k| {
+        let c = cells[k];
+        let rows = run(&cases[c])?;
+        let row = SweepRow::from(&summarize(&cases[c], &rows));
+        done(c, &row)?;
+        tick();
+        Ok((c, row))
+    })
 }
 
 /// Parses a σ list: `start:stop:step` (inclusive) or comma-separated values.
@@ -295,6 +322,22 @@ pub fn parse_delay_list(text: &str) -> Result<Vec<usize>, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_spread_order_is_a_permutation_that_mixes_the_grid() {
+        for n in [0, 1, 2, 3, 4, 10, 220, 4594, 4595, 10_000] {
+            let mut order = spread(n);
+            // The first tenth of the runs reaches into every tenth of the grid.
+            if n >= 100 {
+                let tenths: std::collections::BTreeSet<usize> = order[..n / 10].iter().map(|i| i * 10 / n).collect();
+                assert_eq!(tenths.len(), 10, "n = {n}");
+            }
+            order.sort_unstable();
+            assert_eq!(order, (0..n).collect::<Vec<_>>(), "n = {n}");
+        }
+        let squares = in_spread_order(50, |i| Ok(i * i)).unwrap();
+        assert_eq!(squares, (0..50).map(|i| i * i).collect::<Vec<_>>());
+    }
 
     #[test]
     fn sigma_ranges_are_exact_decimals() {

@@ -9,7 +9,6 @@ use std::path::Path;
 
 use fmu_controller::polynomial::PolyWeights;
 use fmu_controller::Feedback;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::closed_loop::Row;
@@ -182,14 +181,13 @@ pub fn compute(
     reference.set_sigma(0.0);
     let omega_b = bandwidth(&runner(&reference)?, base.run.z_ref)?;
     let cases = grid.cases(base)?;
-    let summaries: Vec<Summary> = cases
-        .par_iter()
-        .map(|s| {
-            let rows = runner(s)?;
-            tick();
-            Ok(summarize(s, &rows))
-        })
-        .collect::<Result<_, Error>>()?;
+    // The designs come ordered by window length, and short windows cost the QP many times
+    // more sweeps: run them spread so the progress line's ETA holds.
+    let summaries: Vec<Summary> = crate::sweep::in_spread_order(cases.len(), |i| {
+        let rows = runner(&cases[i])?;
+        tick();
+        Ok(summarize(&cases[i], &rows))
+    })?;
     let per_design = 1 + grid.sigmas.len() * grid.seeds as usize;
     let dt = base.controller.dt;
     let mut rows = Vec::new();
