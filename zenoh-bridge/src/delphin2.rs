@@ -55,23 +55,28 @@ fn outputs_of<M: Model>(payload: Option<&Payload>, absent: M::Outputs) -> M::Out
 
 /// The scenario a system amounts to, for the statistics of `summary.json`.
 pub fn scenario_of(system: &System) -> Result<Scenario, String> {
+    scenario_of_vehicle(system, PLANT, CONTROLLER)
+}
+
+/// The scenario of one vehicle of a system: its plant and controller nodes.
+pub fn scenario_of_vehicle(system: &System, plant_node: &str, controller_node: &str) -> Result<Scenario, String> {
     let mut s = Scenario::default();
     let table =
         |node: &str| system.nodes.get(node).map(|n| toml::Value::Table(n.parameters.clone().into_iter().collect()));
-    if let Some(t) = table(PLANT) {
-        s.plant = t.try_into().map_err(|e| format!("nodes.plant.parameters: {e}"))?;
+    if let Some(t) = table(plant_node) {
+        s.plant = t.try_into().map_err(|e| format!("nodes.{plant_node}.parameters: {e}"))?;
     }
-    if let Some(t) = table(CONTROLLER) {
-        s.controller = t.try_into().map_err(|e| format!("nodes.controller.parameters: {e}"))?;
+    if let Some(t) = table(controller_node) {
+        s.controller = t.try_into().map_err(|e| format!("nodes.{controller_node}.parameters: {e}"))?;
         for (input, target) in [("z_ref", &mut s.run.z_ref), ("theta_ref", &mut s.run.theta_ref)] {
-            if let Some(Wire::Constant(c)) = system.nodes[CONTROLLER].inputs.get(input) {
+            if let Some(Wire::Constant(c)) = system.nodes[controller_node].inputs.get(input) {
                 *target = *c;
             }
         }
     }
     s.controller.dt = system.step;
     s.run.duration = system.duration;
-    if let Ok(plant) = system.node(PLANT) {
+    if let Ok(plant) = system.node(plant_node) {
         // The whole-sample part of the delay (in real time the wall-clock delay, rounded),
         // and the network on top.
         s.run.delay_steps = match system.mode {
@@ -81,30 +86,28 @@ pub fn scenario_of(system: &System) -> Result<Scenario, String> {
         s.run.network = plant.receive.network;
     }
     if system.compensate_delay {
-        s.controller.delay_compensation = system.delay_into(PLANT);
+        s.controller.delay_compensation = system.delay_into(plant_node);
     }
     Ok(s)
 }
 
-/// For a system with a `plant` and a `controller` node: `trajectory.csv` and `summary.json` in
-/// the formats of `cosim run`, from the recorded samples (`find(node, seq)`). None for any other
-/// system, which gets only its per-node records.
+/// For one vehicle (a plant and a controller node): `trajectory.csv` and `summary.json` in the
+/// formats of `cosim run`, from the recorded samples (`find(node, seq)`), in `dir`.
 pub fn files<'a>(
     system: &System,
+    vehicle: &crate::fleet::Vehicle,
     find: &dyn Fn(&str, u64) -> Option<&'a Payload>,
     dir: &Path,
-) -> Result<Option<cosim::Summary>, String> {
-    if !(system.nodes.contains_key(PLANT) && system.nodes.contains_key(CONTROLLER)) {
-        return Ok(None);
-    }
-    let scenario = scenario_of(system)?;
+) -> Result<cosim::Summary, String> {
+    let (plant_node, controller_node) = (vehicle.plant.as_str(), vehicle.controller.as_str());
+    let scenario = scenario_of_vehicle(system, plant_node, controller_node)?;
     let n = system.samples() as u64;
     let mut rows = Vec::with_capacity(n as usize + 1);
     let mut missing_controller = 0;
     for k in 0..=n {
         // A gap (a sample the recorder never got) stays a gap: no row, never a guess.
-        let Some(plant) = find(PLANT, k) else { continue };
-        let c = find(CONTROLLER, k);
+        let Some(plant) = find(plant_node, k) else { continue };
+        let c = find(controller_node, k);
         if c.is_none() {
             missing_controller += 1;
         }
@@ -127,7 +130,8 @@ pub fn files<'a>(
     // Samples without a command (real time) are left out of the statistics, not filled.
     let answered: Vec<Row> = rows.iter().copied().filter(|r| r.dT_vf.is_finite()).collect();
     let summary = cosim::summarize(&scenario, if missing_controller > 0 { &answered } else { &rows });
+    output::create_dir(dir).map_err(|e| e.to_string())?;
     output::write_csv(&dir.join("trajectory.csv"), &rows).map_err(|e| e.to_string())?;
     output::write_json(&dir.join("summary.json"), &summary).map_err(|e| e.to_string())?;
-    Ok(Some(summary))
+    Ok(summary)
 }

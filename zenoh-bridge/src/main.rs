@@ -13,6 +13,8 @@
 
 mod bench;
 mod delphin2;
+mod fleet;
+mod fleet_bench;
 mod net;
 mod node;
 mod run;
@@ -95,7 +97,8 @@ impl Overrides {
 
 #[derive(Subcommand)]
 enum Cmd {
-    /// Run one node of the system in this process (on any host).
+    /// Run a node of the system in this process (on any host); `--node 'plant*'` runs every
+    /// node whose name starts with `plant` here, on one Zenoh session.
     Node {
         #[command(flatten)]
         system: Overrides,
@@ -107,7 +110,8 @@ enum Cmd {
         /// Join a running system (no start handshake).
         #[arg(long)]
         join: bool,
-        /// Write what the node saw (latencies, drops, log) to this JSON file.
+        /// Write what the node saw (latencies, drops, log) to this JSON file (`{node}` in the
+        /// path stands for each node's name).
         #[arg(long)]
         report: Option<PathBuf>,
     },
@@ -201,7 +205,14 @@ enum Cmd {
     Bench {
         #[command(flatten)]
         system: Overrides,
-        #[arg(long, default_value = "out/bench")]
+        /// Fleets of these many vehicles instead, in real time through one router: latency,
+        /// late and lost commands and CPU per vehicle for each (the system file is the template).
+        #[arg(long, value_delimiter = ',')]
+        fleet: Option<Vec<usize>>,
+        /// With --fleet: the sample rates [Hz] (the wall-clock speed is rate × step).
+        #[arg(long, value_delimiter = ',', default_value = "10")]
+        rates: Vec<f64>,
+        #[arg(long, default_value = "out/zenoh-bench")]
         out: PathBuf,
     },
 }
@@ -219,13 +230,37 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Cmd::Node { system, node, config, join, report } => (|| -> Result<(), Failure> {
             let s = system.load()?;
+            let names = fleet::matching(&s, &node).map_err(Failure::Invalid)?;
+            if names.len() > 1 && report.as_ref().is_some_and(|r| !r.to_string_lossy().contains("{node}")) {
+                return Err(Failure::Invalid(format!(
+                    "--node {node} runs {} nodes: give --report a path with {{node}} in it",
+                    names.len()
+                )));
+            }
             eprintln!("[{node}] {}", s.describe());
             let options = node::NodeOptions { join, zenoh_config: config };
-            let r = node::Node::new(s, &node, &options)?.run(&options);
-            if let (Some(path), Ok(r)) = (&report, &r) {
-                cosim::output::write_json(path, r).map_err(|e| e.to_string())?;
+            let results = if names.len() == 1 {
+                vec![(names[0].clone(), node::Node::new(s, &names[0], &options)?.run(&options))]
+            } else {
+                eprintln!("[{node}] {} nodes in this process on one session: {}", names.len(), names.join(", "));
+                node::run_nodes(&s, &names, &options)?
+            };
+            let mut failed = Vec::new();
+            for (name, r) in results {
+                match r {
+                    Ok(r) => {
+                        if let Some(path) = &report {
+                            let path = PathBuf::from(path.to_string_lossy().replace("{node}", &name));
+                            cosim::output::write_json(&path, &r).map_err(|e| e.to_string())?;
+                        }
+                    }
+                    Err(e) => failed.push(format!("{name}: {e}")),
+                }
             }
-            Ok(r.map(|_| ())?)
+            match failed.is_empty() {
+                true => Ok(()),
+                false => Err(Failure::Failed(failed.join("; "))),
+            }
         })(),
         Cmd::Run { system, out } => system.load().and_then(|s| {
             let r = run::run(&s, &out)?;
@@ -317,7 +352,37 @@ fn main() -> ExitCode {
         Cmd::Merge { dirs, out } => study::merge(&dirs, &out)
             .map(|n| println!("{n} runs written to {}", out.join("study.csv").display()))
             .map_err(Failure::Invalid),
-        Cmd::Bench { system, out } => system.load().and_then(|s| Ok(bench::bench(&s, &out)?)),
+        Cmd::Bench { system, fleet: Some(counts), rates, out } => (|| -> Result<(), Failure> {
+            if counts.is_empty() || counts.iter().any(|&n| !(1..=fleet::MAX_VEHICLES).contains(&n)) {
+                return Err(Failure::Invalid(format!("--fleet needs counts within 1 … {}", fleet::MAX_VEHICLES)));
+            }
+            if rates.is_empty() || rates.iter().any(|r| !(r.is_finite() && *r > 0.0)) {
+                return Err(Failure::Invalid("--rates needs rates > 0".into()));
+            }
+            let mut template = System::template(&system.system).map_err(Failure::Invalid)?;
+            if let Some(d) = system.duration {
+                template.duration = d;
+            }
+            let figures = fleet_bench::fleet_bench(&template, &counts, &rates, &out)?;
+            println!("vehicles  rate   p50 [ms]  p99 [ms]  max [ms]  p99/one  late  lost  CPU/vehicle");
+            for f in &figures {
+                println!(
+                    "{:>8}  {:>4}  {:>8.2}  {:>8.2}  {:>8.2}  {:>7.2}  {:>4}  {:>4}  {:>9.2}%",
+                    f.vehicles,
+                    f.rate_hz,
+                    f.p50_s * 1e3,
+                    f.p99_s * 1e3,
+                    f.max_s * 1e3,
+                    f.p99_over_one_vehicle,
+                    f.late,
+                    f.lost,
+                    f.cpu_per_vehicle_percent
+                );
+            }
+            println!("written to {}", out.join("bench.json").display());
+            Ok(())
+        })(),
+        Cmd::Bench { system, fleet: None, out, .. } => system.load().and_then(|s| Ok(bench::bench(&s, &out)?)),
         Cmd::Pong { listen, seconds } => bench::pong(&listen, seconds).map_err(Failure::Failed),
     };
     match result {

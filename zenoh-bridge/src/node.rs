@@ -66,6 +66,8 @@ pub struct Node {
     /// FMI 3.0 Boolean outputs.
     boolean_outputs: (Vec<String>, Vec<u32>),
     session: zenoh::Session,
+    /// Whether this node closes the session at its end (not when it shares its process's).
+    owns_session: bool,
     out: Out,
     /// Samples of the wired sources, by source name (one subscriber per source key, so a
     /// node never receives its own samples or those it does not read).
@@ -77,7 +79,16 @@ pub struct Node {
 }
 
 impl Node {
+    /// A node with a Zenoh session of its own.
     pub fn new(system: System, name: &str, options: &NodeOptions) -> Result<Self, String> {
+        let zenoh_config = options.zenoh_config.clone().or(system.zenoh_config(name));
+        let session = net::open(net::endpoints_of(&system, name, zenoh_config.as_deref())?)?;
+        Self::in_session(system, name, session, true)
+    }
+
+    /// A node on `session` (one session can carry every node of a process); `owned`: the node
+    /// closes it when its run ends.
+    pub fn in_session(system: System, name: &str, session: zenoh::Session, owned: bool) -> Result<Self, String> {
         let config = system.node(name)?.clone();
         let library = FmuLibrary::load(&system.fmu_path(name)?)?;
         let mut parameters = Vec::new();
@@ -128,8 +139,6 @@ impl Node {
             slot.1.push(vr);
         }
         let feedthrough = library.has_feedthrough();
-        let zenoh_config = options.zenoh_config.clone().or(system.zenoh_config(name));
-        let session = net::open(net::endpoints_of(&system, name, zenoh_config.as_deref())?)?;
         let (tx, inbox) = std::sync::mpsc::channel();
         let mut subscribers = Vec::new();
         for source in from.keys() {
@@ -157,6 +166,7 @@ impl Node {
             integer_outputs,
             boolean_outputs,
             session,
+            owns_session: owned,
             out,
             inbox,
             arrived_ns: 0,
@@ -282,9 +292,49 @@ impl Node {
                 }
             }
         }
-        let _ = self.session.close().wait();
+        if self.owns_session {
+            let _ = self.session.close().wait();
+        }
         result.map(|_| report)
     }
+}
+
+/// A node's name and its report, or why it failed.
+pub type NodeOutcome = (String, Result<NodeReport, String>);
+
+/// Several nodes in this process on one Zenoh session (a fleet's plants, say), each on a thread
+/// of its own: a node blocks while it waits for its inputs, so a pool smaller than the nodes
+/// would stall them. The session's endpoints are those of the first node (a fleet's nodes share
+/// them). Each node's report, or why it failed, by name.
+pub fn run_nodes(system: &System, names: &[String], options: &NodeOptions) -> Result<Vec<NodeOutcome>, String> {
+    let first = names.first().ok_or("no node to run")?;
+    let zenoh_config = options.zenoh_config.clone().or(system.zenoh_config(first));
+    let session = net::open(net::endpoints_of(system, first, zenoh_config.as_deref())?)?;
+    let nodes = names
+        .iter()
+        .map(|n| Node::in_session(system.clone(), n, session.clone(), false))
+        .collect::<Result<Vec<_>, _>>()?;
+    let reports = std::thread::scope(|scope| {
+        let running: Vec<_> = nodes
+            .into_iter()
+            .map(|node| {
+                let name = node.name.clone();
+                std::thread::Builder::new()
+                    .name(name.clone())
+                    .spawn_scoped(scope, move || node.run(options))
+                    .map(|h| (name, h))
+            })
+            .collect();
+        running
+            .into_iter()
+            .map(|r| match r {
+                Ok((name, h)) => (name, h.join().unwrap_or_else(|_| Err("the node's thread panicked".into()))),
+                Err(e) => ("?".into(), Err(format!("cannot start a node's thread: {e}"))),
+            })
+            .collect()
+    });
+    let _ = session.close().wait();
+    Ok(reports)
 }
 
 /// How long `receive` polls before it blocks.

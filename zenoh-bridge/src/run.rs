@@ -53,6 +53,39 @@ pub struct Latency {
     pub gaps: Vec<Gap>,
     /// Nodes whose end-of-run report never reached the recorder (killed, or cut off).
     pub reports_missing: Vec<String>,
+    /// A fleet: each vehicle's own figures (the ones above pool every vehicle's).
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub vehicles: BTreeMap<String, VehicleLatency>,
+}
+
+/// One vehicle's sensor-to-actuation figures, from its plant's report.
+#[derive(Debug, Clone, Serialize)]
+pub struct VehicleLatency {
+    pub p50: f64,
+    pub p90: f64,
+    pub p99: f64,
+    pub max: f64,
+    pub lost: u64,
+    pub late: u64,
+    pub dropped: u64,
+    pub missed_deadlines: u64,
+}
+
+/// A row of a fleet's `summary.csv`: a vehicle's statistics and latency.
+#[derive(Debug, Clone, Serialize)]
+pub struct FleetRow {
+    pub vehicle: String,
+    pub sigma_noise: f64,
+    pub seed: u64,
+    pub sigma_z: f64,
+    pub sigma_theta: f64,
+    pub sigma_du: f64,
+    pub z_final: f64,
+    pub p50: f64,
+    pub p99: f64,
+    pub max: f64,
+    pub lost: u64,
+    pub late: u64,
 }
 
 pub struct RunResult {
@@ -88,66 +121,107 @@ fn write_effective(system: &System, dir: &Path) -> Result<PathBuf, String> {
     Ok(path)
 }
 
-fn spawn(system_file: &Path, node: &str, dir: &Path) -> Result<Child, String> {
-    let log = std::fs::File::create(dir.join(format!("{node}.log"))).map_err(|e| e.to_string())?;
-    Command::new(std::env::current_exe().map_err(|e| e.to_string())?)
-        .args(["node", "--system"])
-        .arg(system_file)
-        .args(["--node", node, "--report"])
-        .arg(dir.join(format!("{node}.report.json")))
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(log)
-        .spawn()
-        .map_err(|e| format!("cannot start node {node}: {e}"))
+/// A process of `run`: the nodes it hosts (one, or a fleet's plants or controllers) and its log.
+struct Process {
+    nodes: Vec<String>,
+    log: PathBuf,
+    child: Child,
 }
 
-/// Runs the system, every node its own process, and writes the run's files into `dir`.
+fn spawn(system_file: &Path, pattern: &str, nodes: &[String], dir: &Path) -> Result<Process, String> {
+    let log = match nodes {
+        [one] => dir.join(format!("{one}.log")),
+        _ => dir.join(format!("{}-nodes.log", pattern.trim_end_matches('*'))),
+    };
+    let file = std::fs::File::create(&log).map_err(|e| e.to_string())?;
+    let child = Command::new(std::env::current_exe().map_err(|e| e.to_string())?)
+        .args(["node", "--system"])
+        .arg(system_file)
+        .args(["--node", pattern, "--report"])
+        .arg(dir.join("{node}.report.json"))
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(file)
+        .spawn()
+        .map_err(|e| format!("cannot start node {pattern}: {e}"))?;
+    Ok(Process { nodes: nodes.to_vec(), log, child })
+}
+
+/// A system written without any endpoint (every node a default peer) would never meet: its
+/// peers listen on ports nobody knows. `run` knows every node, so it wires them: the recorder
+/// listens on a free loopback port and every node connects to it (gossip then connects the
+/// nodes to each other). Returns that endpoint, or None when the file says how to meet.
+fn wire_locally(system: &mut System) -> Result<Option<String>, String> {
+    let silent = |listen: &[String], connect: &[String], config: &Option<PathBuf>| {
+        listen.is_empty() && connect.is_empty() && config.is_none()
+    };
+    let r = &system.recorder;
+    if system.router.is_some()
+        || !silent(&r.listen, &r.connect, &r.zenoh_config)
+        || !system.nodes.values().all(|n| silent(&n.listen, &n.connect, &n.zenoh_config))
+    {
+        return Ok(None);
+    }
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map_err(|e| format!("cannot find a free loopback port: {e}"))?
+        .port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    system.recorder.listen = vec![endpoint.clone()];
+    for n in system.nodes.values_mut() {
+        n.connect = vec![endpoint.clone()];
+    }
+    Ok(Some(endpoint))
+}
+
+/// Runs the system (every node, or every group of a fleet's numbered nodes, its own process)
+/// and writes the run's files into `dir`.
 pub fn run(system: &System, dir: &Path) -> Result<RunResult, String> {
     output::create_dir(dir).map_err(|e| e.to_string())?;
+    let mut system = system.clone();
+    if let Some(endpoint) = wire_locally(&mut system)? {
+        eprintln!("[run] the system file names no endpoints: the recorder listens on {endpoint} and every node connects to it");
+    }
+    let system = &system;
     let system_file = write_effective(system, dir)?;
     // The recorder subscribes before the nodes start, so it sees every sample.
     let recorder = Recorder::open(system, system.zenoh_config(RECORDER).as_deref())?;
-    let mut children = Vec::new();
-    for name in system.nodes.keys() {
+    let mut processes = Vec::new();
+    for (pattern, nodes) in crate::fleet::processes(system) {
         // A report left by an earlier run in this directory must not stand in for this one's.
-        let _ = std::fs::remove_file(dir.join(format!("{name}.report.json")));
-        children.push((name.clone(), spawn(&system_file, name, dir)?));
+        for name in &nodes {
+            let _ = std::fs::remove_file(dir.join(format!("{name}.report.json")));
+        }
+        processes.push(spawn(&system_file, &pattern, &nodes, dir)?);
     }
-    std::fs::write(
-        dir.join("pids.json"),
-        serde_json::to_vec(&children.iter().map(|(n, c)| (n.clone(), c.id())).collect::<Vec<_>>()).expect("serialises"),
-    )
-    .map_err(|e| e.to_string())?;
+    let pids: Vec<(String, u32)> =
+        processes.iter().flat_map(|p| p.nodes.iter().map(|n| (n.clone(), p.child.id()))).collect();
+    std::fs::write(dir.join("pids.json"), serde_json::to_vec(&pids).expect("serialises")).map_err(|e| e.to_string())?;
+    if processes.len() < system.nodes.len() {
+        eprintln!("[run] {} nodes in {} processes", system.nodes.len(), processes.len());
+    }
     let handshake = recorder.handshake(system);
     // Wait for the nodes; in real time a node that was killed is reported, not fatal, as long
-    // as the plant finishes.
+    // as the plants finish.
     let mut failures = Vec::new();
-    for (name, mut child) in children {
-        let status = child.wait().map_err(|e| e.to_string())?;
+    for p in &mut processes {
+        let status = p.child.wait().map_err(|e| e.to_string())?;
         if !status.success() {
-            failures.push((name, status));
+            failures.push((p.nodes.join(", "), p.nodes.iter().any(|n| n.starts_with(PLANT)), status, p.log.clone()));
         }
     }
     let mut record = recorder.collect(system, Duration::from_millis(500));
-    let log_tail = |name: &str| {
-        std::fs::read_to_string(dir.join(format!("{name}.log")))
-            .unwrap_or_default()
-            .lines()
-            .rev()
-            .take(3)
-            .collect::<Vec<_>>()
-            .join(" | ")
+    let log_tail = |log: &Path| {
+        std::fs::read_to_string(log).unwrap_or_default().lines().rev().take(3).collect::<Vec<_>>().join(" | ")
     };
     if let Err(e) = handshake {
-        return Err(format!(
-            "{e}; node logs: {}",
-            system.nodes.keys().map(|n| format!("{n}: {}", log_tail(n))).collect::<Vec<_>>().join("; ")
-        ));
+        let logs: Vec<String> =
+            processes.iter().map(|p| format!("{}: {}", p.nodes.join(", "), log_tail(&p.log))).collect();
+        return Err(format!("{e}; node logs: {}", logs.join("; ")));
     }
-    for (name, status) in &failures {
-        if system.mode == Mode::Lockstep || name == PLANT {
-            return Err(format!("node {name} failed ({status}): {}", log_tail(name)));
+    for (names, plant, status, log) in &failures {
+        if system.mode == Mode::Lockstep || *plant {
+            return Err(format!("node {names} failed ({status}): {}", log_tail(log)));
         }
     }
     // A report that did not come over the network is read from the node's file.
@@ -330,30 +404,83 @@ fn write_files(system: &System, record: &Record, dir: &Path) -> Result<RunResult
     let index: std::collections::HashMap<(&str, u64), &Payload> =
         samples.iter().map(|(n, p, _)| ((n.as_str(), p.seq), p)).collect();
     let find = |node: &str, seq: u64| index.get(&(node, seq)).copied();
-    // The Delphin2 loop gets the files of `cosim run`; any other system its per-node records.
-    let summary = delphin2::files(system, &find, dir)?;
+    // The Delphin2 loop gets the files of `cosim run`, a fleet those of each vehicle under
+    // vehicles/<name>/ and summary.csv; any other system its per-node records.
+    let vehicles = crate::fleet::vehicles(system);
+    let lockstep = system.mode == Mode::Lockstep;
+    let figures = |plants: &[&str]| {
+        let reports: Vec<NodeReport> =
+            plants.iter().map(|p| record.reports.get(*p).cloned().unwrap_or_default()).collect();
+        let mut lat: Vec<f64> = reports.iter().flat_map(|r| r.answered.iter().map(|(_, l)| *l)).collect();
+        lat.sort_by(f64::total_cmp);
+        let sum = |f: fn(&NodeReport) -> u64| reports.iter().map(f).sum::<u64>();
+        VehicleLatency {
+            p50: percentile(&lat, 0.5),
+            p90: percentile(&lat, 0.9),
+            p99: percentile(&lat, 0.99),
+            max: lat.last().copied().unwrap_or(f64::NAN),
+            lost: if lockstep { 0 } else { sum(|r| r.lost) },
+            late: sum(|r| r.late),
+            dropped: sum(|r| r.dropped.len() as u64),
+            missed_deadlines: sum(|r| r.missed_deadlines),
+        }
+    };
+    let mut summary = None;
+    let mut per_vehicle = BTreeMap::new();
+    match vehicles.as_slice() {
+        [v] if v.name.is_empty() => summary = Some(delphin2::files(system, v, &find, dir)?),
+        _ => {
+            let mut rows = Vec::new();
+            for v in &vehicles {
+                let s = delphin2::files(system, v, &find, &dir.join("vehicles").join(&v.name))?;
+                let l = figures(&[v.plant.as_str()]);
+                rows.push(FleetRow {
+                    vehicle: v.name.clone(),
+                    sigma_noise: s.sigma_noise,
+                    seed: s.seed,
+                    sigma_z: s.sigma_z,
+                    sigma_theta: s.sigma_theta,
+                    sigma_du: s.sigma_du,
+                    z_final: s.z_final,
+                    p50: l.p50,
+                    p99: l.p99,
+                    max: l.max,
+                    lost: l.lost,
+                    late: l.late,
+                });
+                per_vehicle.insert(v.name.clone(), l);
+            }
+            if !rows.is_empty() {
+                output::write_csv(&dir.join("summary.csv"), &rows).map_err(|e| e.to_string())?;
+            }
+        }
+    }
 
     // Latency on one clock, the plant's: from its publication of sample k to the arrival of
-    // the command computed from it (its own report), so it holds across hosts.
-    let report = record.reports.get(PLANT).cloned().unwrap_or_default();
-    let mut lat: Vec<f64> = report.answered.iter().map(|(_, l)| *l).collect();
-    lat.sort_by(f64::total_cmp);
+    // the command computed from it (its own report), so it holds across hosts; a fleet's
+    // pooled over its plants.
+    let plants: Vec<&str> = match vehicles.is_empty() {
+        true => vec![PLANT],
+        false => vehicles.iter().map(|v| v.plant.as_str()).collect(),
+    };
+    let pooled = figures(&plants);
     let missing = |node: &str| gaps.iter().filter(|g| g.node == node).map(|g| g.last - g.first + 1).sum::<u64>();
     let latency = Latency {
         mode: system.mode,
         speed: system.speed,
-        p50: percentile(&lat, 0.5),
-        p90: percentile(&lat, 0.9),
-        p99: percentile(&lat, 0.99),
-        max: lat.last().copied().unwrap_or(f64::NAN),
-        samples: n,
-        lost: if system.mode == Mode::Lockstep { 0 } else { report.lost },
-        late: report.late,
-        dropped: report.dropped.len() as u64,
-        missed_deadlines: report.missed_deadlines,
+        p50: pooled.p50,
+        p90: pooled.p90,
+        p99: pooled.p99,
+        max: pooled.max,
+        samples: n * plants.len() as u64,
+        lost: pooled.lost,
+        late: pooled.late,
+        dropped: pooled.dropped,
+        missed_deadlines: pooled.missed_deadlines,
         missing_samples: system.nodes.keys().map(|k| (k.clone(), missing(k))).collect(),
         gaps,
         reports_missing: system.nodes.keys().filter(|k| !record.reports.contains_key(*k)).cloned().collect(),
+        vehicles: per_vehicle,
     };
     output::write_json(&dir.join("latency.json"), &latency).map_err(|e| e.to_string())?;
     Ok(RunResult { summary, latency })

@@ -126,6 +126,9 @@ pub struct System {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub router: Option<String>,
     pub nodes: BTreeMap<String, NodeConfig>,
+    /// Vehicles made from the `plant` and `controller` nodes (expanded when the file is read).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fleet: Option<crate::fleet::Fleet>,
     #[serde(default)]
     pub recorder: RecorderConfig,
     /// Where the file was read from; FMU paths are relative to it.
@@ -153,8 +156,16 @@ fn default_input_timeout() -> f64 {
 pub const RECORDER: &str = "recorder";
 
 impl System {
-    /// Reads a system file; call [`validate`](Self::validate) once any overrides are applied.
+    /// Reads a system file, a `[fleet]` expanded to its vehicles; call
+    /// [`validate`](Self::validate) once any overrides are applied.
     pub fn from_file(path: &Path) -> Result<Self, String> {
+        let mut s = Self::template(path)?;
+        crate::fleet::expand(&mut s).map_err(|e| format!("invalid system file {}: {e}", path.display()))?;
+        Ok(s)
+    }
+
+    /// A system file as written, a `[fleet]` table not yet expanded.
+    pub fn template(path: &Path) -> Result<Self, String> {
         let text =
             std::fs::read_to_string(path).map_err(|e| format!("cannot read system file {}: {e}", path.display()))?;
         let mut s: System = toml::from_str(&text).map_err(|e| {

@@ -417,6 +417,52 @@ fn a_lock_step_study_with_fractional_delay_jitter_and_bursts_is_cosim_bit_for_bi
     assert!(!out.join("validation.csv").exists());
 }
 
+#[test]
+fn a_fleet_without_endpoints_meets_and_each_vehicle_is_its_own_cosim_run_bit_for_bit() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let sys = root().join(format!("target/test-systems/{}-fleet.toml", std::process::id()));
+    let text = std::fs::read_to_string(root().join("examples/fleet.toml"))
+        .unwrap()
+        .replace("\"../target/fmu/", "\"../fmu/")
+        .replace("count = 8", "count = 3");
+    std::fs::write(&sys, text).unwrap();
+    let out = temp("fleet");
+    let o = ok(bridge()
+        .args(["run", "--system", sys.to_str().unwrap(), "--duration", "30", "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap());
+    std::fs::remove_file(&sys).unwrap();
+    let said = String::from_utf8_lossy(&o.stderr);
+    assert!(said.contains("the system file names no endpoints") && said.contains("6 nodes in 2 processes"), "{said}");
+    // Six nodes, two processes (the plants in one, the controllers in the other).
+    let pids: Vec<(String, u32)> =
+        serde_json::from_str(&std::fs::read_to_string(out.join("pids.json")).unwrap()).unwrap();
+    assert_eq!(pids.len(), 6);
+    assert_eq!(pids.iter().map(|p| p.1).collect::<std::collections::BTreeSet<_>>().len(), 2);
+    // Vehicle i: seed i, σ_n spread from 0 to 1e-3; each equals cosim run of the same.
+    for (i, sigma) in [(0, "0"), (1, "0.0005"), (2, "0.001")] {
+        let c = temp(&format!("fleet-cosim-{i}"));
+        ok(cosim()
+            .args(["run", "--feedback", "kalman", "--sigma", sigma, "--seed", &i.to_string(), "--duration", "30"])
+            .args(["--out", c.to_str().unwrap()])
+            .output()
+            .unwrap());
+        let vehicle = out.join(format!("vehicles/vehicle{i}"));
+        for f in ["trajectory.csv", "summary.json"] {
+            assert!(
+                std::fs::read(c.join(f)).unwrap() == std::fs::read(vehicle.join(f)).unwrap(),
+                "vehicle{i}/{f} differs from cosim run"
+            );
+        }
+    }
+    let summary = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    assert_eq!(summary.lines().count(), 4, "{summary}");
+    assert!(summary.starts_with("vehicle,sigma_noise,seed,sigma_z"), "{summary}");
+    let lat = json(&out.join("latency.json"));
+    assert_eq!(lat["vehicles"].as_object().unwrap().len(), 3, "{lat}");
+    assert_eq!(lat["samples"], 900);
+}
+
 /// (latency, compensated, sigma_z) of each study.csv row.
 fn csv_rows(path: &Path) -> Vec<(f64, bool, f64)> {
     let text = std::fs::read_to_string(path).unwrap();

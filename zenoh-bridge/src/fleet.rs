@@ -1,0 +1,201 @@
+//! Fleets: a system file's `plant` and `controller` as the template of N vehicles. A `[fleet]`
+//! table expands them to `plant0`, `controller0`, … with each pair wired to itself, vehicle i's
+//! noise seeded `seed + i` and, if asked, its σ_n spread evenly over the fleet. The vehicles of
+//! a system (one for the plain loop, N for a fleet) are what the recorder writes files for.
+
+use serde::{Deserialize, Serialize};
+
+use crate::delphin2::{CONTROLLER, PLANT};
+use crate::system::{System, Wire};
+
+/// The `[fleet]` table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Fleet {
+    /// Vehicles, each a copy of the template's plant and controller.
+    pub count: usize,
+    /// Vehicle i's sensor noise is seeded `seed + i`.
+    #[serde(default)]
+    pub seed: u64,
+    /// σ_n of the first and of the last vehicle (both sensors, and the controller's noise
+    /// model), spread evenly in between; absent: the template's own.
+    #[serde(default)]
+    pub sigma: Option<[f64; 2]>,
+}
+
+/// Most vehicles a fleet takes: far beyond what one machine runs, a guard against a typo.
+pub const MAX_VEHICLES: usize = 10_000;
+
+/// One vehicle: its name (the folder of its files) and its two nodes.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Vehicle {
+    pub name: String,
+    pub plant: String,
+    pub controller: String,
+}
+
+/// Vehicle i's nodes.
+fn pair(i: usize) -> (String, String) {
+    (format!("{PLANT}{i}"), format!("{CONTROLLER}{i}"))
+}
+
+/// Expands `system.fleet` into its vehicles' nodes (and clears it, so the expanded system
+/// written for the nodes' processes is read as it is).
+pub fn expand(system: &mut System) -> Result<(), String> {
+    let Some(fleet) = system.fleet.take() else { return Ok(()) };
+    if !(1..=MAX_VEHICLES).contains(&fleet.count) {
+        return Err(format!("fleet.count = {} must be within 1 … {MAX_VEHICLES}", fleet.count));
+    }
+    if let Some([a, b]) = fleet.sigma {
+        if !(a.is_finite() && b.is_finite() && a >= 0.0 && b >= 0.0) {
+            return Err(format!("fleet.sigma = [{a}, {b}] must be two finite values >= 0"));
+        }
+    }
+    let mut template = Vec::new();
+    for name in [PLANT, CONTROLLER] {
+        let node = system.nodes.remove(name).ok_or_else(|| {
+            format!("a [fleet] needs the template nodes `{PLANT}` and `{CONTROLLER}`; there is no `{name}`")
+        })?;
+        if !node.listen.is_empty() || !node.connect.is_empty() {
+            return Err(format!("nodes.{name}: a fleet's nodes are wired by `run` (or a `router`), not by fixed endpoints: drop its `listen` and `connect`"));
+        }
+        template.push(node);
+    }
+    let floor = cosim::scenario::KALMAN_SIGMA_FLOOR;
+    for i in 0..fleet.count {
+        let (plant, controller) = pair(i);
+        let rename = |wire: &Wire| match wire {
+            Wire::From(src) => {
+                let (node, output) = src.split_once('.').unwrap_or((src, ""));
+                let node = match node {
+                    PLANT => plant.as_str(),
+                    CONTROLLER => controller.as_str(),
+                    other => other,
+                };
+                Wire::From(format!("{node}.{output}"))
+            }
+            c => c.clone(),
+        };
+        let mut nodes = template.clone();
+        for n in &mut nodes {
+            n.inputs = n.inputs.iter().map(|(k, w)| (k.clone(), rename(w))).collect();
+        }
+        let sigma =
+            fleet
+                .sigma
+                .map(|[a, b]| if fleet.count > 1 { a + (b - a) * i as f64 / (fleet.count - 1) as f64 } else { a });
+        let p = &mut nodes[0].parameters;
+        p.insert("seed".into(), toml::Value::Integer((fleet.seed + i as u64) as i64));
+        if let Some(s) = sigma {
+            p.insert("sigma_z".into(), toml::Value::Float(s));
+            p.insert("sigma_theta".into(), toml::Value::Float(s));
+            let c = &mut nodes[1].parameters;
+            c.insert("sigma_z_model".into(), toml::Value::Float(s.max(floor)));
+            c.insert("sigma_theta_model".into(), toml::Value::Float(s.max(floor)));
+        }
+        let mut nodes = nodes.into_iter();
+        system.nodes.insert(plant, nodes.next().expect("two"));
+        system.nodes.insert(controller, nodes.next().expect("two"));
+    }
+    Ok(())
+}
+
+/// The vehicles of a system: `plant` and `controller` (the plain loop, its files at the top of
+/// the run's folder: name ""), or each `plantI`/`controllerI` pair of a fleet.
+pub fn vehicles(system: &System) -> Vec<Vehicle> {
+    if system.nodes.contains_key(PLANT) && system.nodes.contains_key(CONTROLLER) {
+        return vec![Vehicle { name: String::new(), plant: PLANT.into(), controller: CONTROLLER.into() }];
+    }
+    (0..)
+        .map(pair)
+        .take_while(|(p, c)| system.nodes.contains_key(p) && system.nodes.contains_key(c))
+        .enumerate()
+        .map(|(i, (plant, controller))| Vehicle { name: format!("vehicle{i}"), plant, controller })
+        .collect()
+}
+
+/// The processes `run` starts: nodes that differ only by a trailing number share one
+/// (`plant*` hosts plant0 … plantN), every other node has its own. Each is (pattern, nodes).
+pub fn processes(system: &System) -> Vec<(String, Vec<String>)> {
+    let mut groups: std::collections::BTreeMap<String, Vec<String>> = std::collections::BTreeMap::new();
+    for name in system.nodes.keys() {
+        let stem = name.trim_end_matches(|c: char| c.is_ascii_digit());
+        let key = if stem.len() < name.len() && !stem.is_empty() { format!("{stem}*") } else { name.clone() };
+        groups.entry(key).or_default().push(name.clone());
+    }
+    groups.into_iter().collect()
+}
+
+/// The nodes a `--node` pattern names: a name, or a stem and `*` (any trailing characters).
+pub fn matching(system: &System, pattern: &str) -> Result<Vec<String>, String> {
+    let names: Vec<String> = match pattern.strip_suffix('*') {
+        Some(stem) => system.nodes.keys().filter(|n| n.starts_with(stem)).cloned().collect(),
+        None if system.nodes.contains_key(pattern) => vec![pattern.to_string()],
+        None => Vec::new(),
+    };
+    if names.is_empty() {
+        system.node(pattern)?; // the error that lists the nodes
+    }
+    Ok(names)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fleet(extra: &str) -> Result<System, String> {
+        let text = format!(
+            "[fleet]\n{extra}\n[nodes.plant]\nfmu = \"p.fmu\"\ninputs = {{ T_vf = \"controller.T_vf\" }}\n\
+             [nodes.controller]\nfmu = \"c.fmu\"\ninputs = {{ z = \"plant.z_meas\", z_ref = 1.0 }}\n"
+        );
+        let mut s: System = toml::from_str(&text).map_err(|e| e.to_string())?;
+        expand(&mut s)?;
+        s.validate().map(|_| s)
+    }
+
+    #[test]
+    fn a_fleet_expands_to_pairs_wired_to_themselves_with_their_seeds_and_sigmas() {
+        let s = fleet("count = 3\nseed = 10\nsigma = [0.0, 1e-3]").unwrap();
+        assert_eq!(
+            s.nodes.keys().collect::<Vec<_>>(),
+            ["controller0", "controller1", "controller2", "plant0", "plant1", "plant2"]
+        );
+        assert_eq!(s.nodes["controller2"].inputs["z"], Wire::From("plant2.z_meas".into()));
+        assert_eq!(s.nodes["controller2"].inputs["z_ref"], Wire::Constant(1.0));
+        assert_eq!(s.nodes["plant1"].inputs["T_vf"], Wire::From("controller1.T_vf".into()));
+        assert_eq!(s.nodes["plant1"].parameters["seed"], toml::Value::Integer(11));
+        assert_eq!(s.nodes["plant1"].parameters["sigma_z"], toml::Value::Float(5e-4));
+        assert_eq!(
+            s.nodes["controller0"].parameters["sigma_z_model"],
+            toml::Value::Float(cosim::scenario::KALMAN_SIGMA_FLOOR)
+        );
+        let v = vehicles(&s);
+        assert_eq!(v.len(), 3);
+        assert_eq!(
+            (v[2].name.as_str(), v[2].plant.as_str(), v[2].controller.as_str()),
+            ("vehicle2", "plant2", "controller2")
+        );
+        assert_eq!(
+            processes(&s),
+            [
+                (
+                    "controller*".to_string(),
+                    vec!["controller0".to_string(), "controller1".into(), "controller2".into()]
+                ),
+                ("plant*".to_string(), vec!["plant0".to_string(), "plant1".into(), "plant2".into()])
+            ]
+        );
+        assert_eq!(matching(&s, "plant*").unwrap().len(), 3);
+        assert_eq!(matching(&s, "plant1").unwrap(), ["plant1"]);
+        assert!(matching(&s, "plnt*").unwrap_err().contains("no node `plnt*`"));
+    }
+
+    #[test]
+    fn a_bad_fleet_is_a_clear_error() {
+        assert!(fleet("count = 0").unwrap_err().contains("fleet.count = 0"));
+        assert!(fleet("count = 2\nsigma = [-1.0, 0.0]").unwrap_err().contains("fleet.sigma"));
+        let text = "[fleet]\ncount = 2\n[nodes.plant]\nfmu = \"p.fmu\"\nlisten = [\"tcp/127.0.0.1:7447\"]\n[nodes.controller]\nfmu = \"c.fmu\"\n";
+        let mut s: System = toml::from_str(text).unwrap();
+        assert!(expand(&mut s).unwrap_err().contains("drop its `listen` and `connect`"));
+    }
+}
