@@ -114,6 +114,19 @@ pub fn vehicles(system: &System) -> Vec<Vehicle> {
         .collect()
 }
 
+/// Where in the period a fleet vehicle's real-time clock ticks, in [0, 1): i/N for node
+/// `stemI` of N nodes `stem0` … `stem(N-1)`; 0 for any other node.
+pub fn phase(system: &System, node: &str) -> f64 {
+    let stem = node.trim_end_matches(|c: char| c.is_ascii_digit());
+    let (Ok(i), false) = (node[stem.len()..].parse::<usize>(), stem.is_empty()) else { return 0.0 };
+    let n = (0..).take_while(|k| system.nodes.contains_key(&format!("{stem}{k}"))).count();
+    if i < n {
+        i as f64 / n as f64
+    } else {
+        0.0
+    }
+}
+
 /// The processes `run` starts: nodes that differ only by a trailing number share one
 /// (`plant*` hosts plant0 … plantN), every other node has its own. Each is (pattern, nodes).
 pub fn processes(system: &System) -> Vec<(String, Vec<String>)> {
@@ -186,6 +199,7 @@ mod tests {
             ]
         );
         assert_eq!(matching(&s, "plant*").unwrap().len(), 3);
+        assert_eq!([phase(&s, "plant0"), phase(&s, "plant2"), phase(&s, "controller1")], [0.0, 2.0 / 3.0, 1.0 / 3.0]);
         assert_eq!(matching(&s, "plant1").unwrap(), ["plant1"]);
         assert!(matching(&s, "plnt*").unwrap_err().contains("no node `plnt*`"));
     }

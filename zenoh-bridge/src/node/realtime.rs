@@ -92,7 +92,10 @@ impl Node {
                 }
             }
         }
-        let start = Instant::now();
+        // A fleet's clocks are spread over the period (vehicle i of N ticks i/N of a period
+        // later): ticking together, N plants' samples would queue behind each other in the
+        // sessions at every tick. Each vehicle's loop is the same; only its phase differs.
+        let start = Instant::now() + period.mul_f64(crate::fleet::phase(&self.system, &self.name));
         let mut last_answer = Instant::now();
         let mut holding_safe = false;
         // Simulated time the FMU has been integrated to. A command is applied where it arrives
