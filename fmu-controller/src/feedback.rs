@@ -4,7 +4,7 @@
 //! eq. 37), or a steady-state Kalman filter ([`crate::kalman`]).
 
 use fmu_export::Choice;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
 /// The feedback modes. In the FMU they are the Enumeration parameter `feedback`, 0–4.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
@@ -58,22 +58,8 @@ impl fmu_export::Choice for Feedback {
     }
 }
 
-/// Read by name (`"polynomial"`) or by the FMU's index (`2`).
-impl<'de> Deserialize<'de> for Feedback {
-    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        #[derive(Deserialize)]
-        #[serde(untagged)]
-        enum Repr {
-            Name(String),
-            Index(i64),
-        }
-        match Repr::deserialize(d)? {
-            Repr::Name(s) => Feedback::parse_name(&s),
-            Repr::Index(i) => Feedback::parse_index("feedback", i),
-        }
-        .map_err(serde::de::Error::custom)
-    }
-}
+// Read by name (`"polynomial"`) or by the FMU's index (`2`).
+fmu_export::deserialize_choice!(Feedback);
 
 impl std::fmt::Display for Feedback {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {

@@ -13,7 +13,7 @@
 
 use fmu_export::Choice;
 use nalgebra::{DMatrix, DVector};
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
 #[derive(Debug, Clone)]
 pub struct Hildreth {
@@ -44,7 +44,7 @@ pub struct QpReport {
 }
 
 /// Which QP solver enforces the limits.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum QpSolver {
     /// Hildreth's dual coordinate descent, the paper's method (stops at a tolerance).
@@ -73,6 +73,9 @@ impl fmu_export::Choice for QpSolver {
         }
     }
 }
+
+// By name (`"active-set"`) or index (`1`), as `feedback` is.
+fmu_export::deserialize_choice!(QpSolver);
 
 impl std::fmt::Display for QpSolver {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {

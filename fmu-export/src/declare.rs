@@ -127,6 +127,31 @@ macro_rules! uint64_parameter {
     };
 }
 
+/// `serde::Deserialize` for a [`Choice`]: by name (`"polynomial"`) or by index (`2`), the two
+/// ways a user may write it (a scenario, a system file, the FMU's Integer alias); an unknown
+/// name or index is an error that lists the valid ones. Serialise by name (`rename_all =
+/// "kebab-case"` gives the names of `Choice::name`).
+#[macro_export]
+macro_rules! deserialize_choice {
+    ($t:ty) => {
+        impl<'de> ::serde::Deserialize<'de> for $t {
+            fn deserialize<D: ::serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+                #[derive(::serde::Deserialize)]
+                #[serde(untagged)]
+                enum Repr {
+                    Name(String),
+                    Index(i64),
+                }
+                match Repr::deserialize(d)? {
+                    Repr::Name(s) => <$t as $crate::Choice>::parse_name(&s),
+                    Repr::Index(i) => <$t as $crate::Choice>::parse_index(<$t as $crate::Choice>::WHAT, i),
+                }
+                .map_err(::serde::de::Error::custom)
+            }
+        }
+    };
+}
+
 /// Declares an Enumeration parameter backed by a field of `Params` whose type is a [`Choice`].
 #[macro_export]
 macro_rules! choice_parameter {

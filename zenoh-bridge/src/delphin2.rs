@@ -58,6 +58,17 @@ pub fn scenario_of(system: &System) -> Result<Scenario, String> {
     scenario_of_vehicle(system, PLANT, CONTROLLER)
 }
 
+/// Every vehicle's parameters read and checked as its FMUs will take them, before any node is
+/// started: a run that would only fail at its end (a parameter the recorder cannot read) or in
+/// a node's log fails here, naming the node and the key.
+pub fn check_parameters(system: &System) -> Result<(), String> {
+    for v in crate::fleet::vehicles(system) {
+        let s = scenario_of_vehicle(system, &v.plant, &v.controller)?;
+        s.validate().map_err(|e| format!("nodes.{} / nodes.{}: {e}", v.plant, v.controller))?;
+    }
+    Ok(())
+}
+
 /// The scenario of one vehicle of a system: its plant and controller nodes.
 pub fn scenario_of_vehicle(system: &System, plant_node: &str, controller_node: &str) -> Result<Scenario, String> {
     let mut s = Scenario::default();

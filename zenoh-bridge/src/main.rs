@@ -91,6 +91,7 @@ impl Overrides {
         }
         system::shift_ports(&mut s, self.port_offset)?;
         s.validate().map_err(|e| format!("invalid system: {e}"))?;
+        delphin2::check_parameters(&s).map_err(|e| format!("invalid system: {e}"))?;
         Ok(s)
     }
 }
@@ -218,11 +219,7 @@ enum Cmd {
 }
 
 fn parse_mode(s: &str) -> Result<Mode, String> {
-    match s {
-        "lockstep" => Ok(Mode::Lockstep),
-        "realtime" => Ok(Mode::Realtime),
-        _ => Err(format!("unknown mode `{s}` (expected lockstep or realtime)")),
-    }
+    <Mode as fmu_export::Choice>::parse_name(s)
 }
 
 fn main() -> ExitCode {

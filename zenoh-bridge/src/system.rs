@@ -20,7 +20,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum Mode {
     /// Virtual time: a node steps when the inputs for that step have arrived.
@@ -29,6 +29,29 @@ pub enum Mode {
     /// Wall-clock paced; commands applied when they arrive.
     Realtime,
 }
+
+/// The one list of the modes' names (the system file, `--mode`, the logs).
+impl fmu_export::Choice for Mode {
+    const WHAT: &'static str = "mode";
+    const TYPE_NAME: &'static str = "Mode";
+    const ALL: &'static [Self] = &[Mode::Lockstep, Mode::Realtime];
+
+    fn name(self) -> &'static str {
+        match self {
+            Mode::Lockstep => "lockstep",
+            Mode::Realtime => "realtime",
+        }
+    }
+
+    fn describe(self) -> &'static str {
+        match self {
+            Mode::Lockstep => "virtual time: a node steps when the inputs for that step have arrived",
+            Mode::Realtime => "the wall clock: the plant ticks every step/speed seconds",
+        }
+    }
+}
+
+fmu_export::deserialize_choice!(Mode);
 
 /// Network conditions injected on receive, at the receiving node.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]

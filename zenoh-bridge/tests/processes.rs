@@ -344,6 +344,38 @@ fn a_bad_system_file_is_a_clear_error() {
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
+    // A parameter the models cannot take is refused before any node starts, naming it.
+    let sys =
+        system("bad-solver", |t| t.replace("sigma_theta_model = 1e-3 }", "sigma_theta_model = 1e-3, qp_solver = 7 }"));
+    let out = temp("bad-solver");
+    let o = bridge().args(["run", "--system", sys.to_str().unwrap(), "--out", out.to_str().unwrap()]).output().unwrap();
+    std::fs::remove_file(&sys).unwrap();
+    let said = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{said}");
+    assert!(said.contains("nodes.controller.parameters") && said.contains("qp_solver"), "{said}");
+    assert!(!out.join("pids.json").exists(), "a node was started");
+    // A node name that is not in the system is bad input too.
+    let sys = system("typo", |t| t);
+    let o = bridge().args(["node", "--system", sys.to_str().unwrap(), "--node", "typo"]).output().unwrap();
+    std::fs::remove_file(&sys).unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no node `typo`"));
+}
+
+#[test]
+fn a_choice_is_taken_by_name_or_index_and_the_run_records() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let sys = system("solver-index", |t| {
+        t.replace("sigma_theta_model = 1e-3 }", "sigma_theta_model = 1e-3, qp_solver = 1 }")
+    });
+    let out = temp("solver-index");
+    ok(bridge()
+        .args(["run", "--system", sys.to_str().unwrap(), "--duration", "10", "--port-offset", "22"])
+        .args(["--out", out.to_str().unwrap()])
+        .output()
+        .unwrap());
+    std::fs::remove_file(&sys).unwrap();
+    assert_eq!(json(&out.join("summary.json"))["qp_solver"], "active-set");
 }
 
 #[test]
