@@ -387,8 +387,7 @@ fn venv(requirements: &str) -> Result<PathBuf> {
     Ok(python)
 }
 
-/// `cargo fmt --check`, then every target of the workspace built with clippy's lints as errors
-/// (see [`linted_cargo`]).
+/// `cargo fmt --check` and clippy with warnings as errors, over every target.
 fn lint() -> Result {
     ensure_libclang()?;
     // A minimal toolchain profile has neither; rustup brings them.
@@ -397,25 +396,7 @@ fn lint() -> Result {
         run("rustup", &["component", "add", "rustfmt", "clippy"])?;
     }
     run(&cargo(), &["fmt", "--all", "--", "--check"]).map_err(|e| format!("{e}: run `cargo fmt --all`"))?;
-    linted_cargo(&["build", "--release", "--workspace", "--all-targets"])
-}
-
-/// A host cargo command whose workspace crates are compiled by clippy's driver with warnings
-/// denied: the lints of `cargo clippy -- -D warnings` while the crates are built for real. The
-/// lint and test phases run with the same driver and arguments, so the tests reuse what the
-/// lint phase built, where `cargo clippy` (a check of every crate, dependencies included) and
-/// then `cargo test` (a build of them) compiled the tree twice.
-fn linted_cargo(args: &[&str]) -> Result {
-    let sibling = Path::new(&cargo()).with_file_name("clippy-driver");
-    let driver = if sibling.exists() { sibling.display().to_string() } else { "clippy-driver".into() };
-    let mut command = Command::new(cargo());
-    command
-        .args(args)
-        .current_dir(root())
-        .env("RUSTC_WORKSPACE_WRAPPER", driver)
-        // How `cargo clippy -- -D warnings` hands its arguments to the driver.
-        .env("CLIPPY_ARGS", "-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__");
-    status(&mut command, "cargo (clippy-driver, -D warnings)", args)
+    run(&cargo(), &["clippy", "--release", "--workspace", "--all-targets", "--", "-D", "warnings"])
 }
 
 /// Says which phase of a task starts, so no minute of a long task passes in silence.
@@ -434,7 +415,7 @@ fn test() -> Result {
     phase(2, PHASES, "the FMUs for every platform", started);
     fmus(&platforms::ALL)?;
     phase(3, PHASES, "the Rust tests (unit, integration, benches as tests)", started);
-    linted_cargo(&["test", "--release", "--workspace", "--all-targets"])?;
+    run(&cargo(), &["test", "--release", "--workspace", "--all-targets"])?;
     phase(4, PHASES, "the win64 masters and the wine prefix", started);
     let platform_masters = wine::prepare()?;
     phase(5, PHASES, "pytest: fmpy, libcosim, the fuzzer, every platform", started);
