@@ -6,7 +6,8 @@
 #
 # Every run of a study is three processes talking over loopback ports. A study cycles its runs
 # through 20 ports above the system file's; each task moves that base by 20 × its array index,
-# so tasks that share a node never share a port (up to 2900 tasks per node).
+# so tasks that share a node never share a port (array indices up to about 2900, the ports
+# above the system file's 7447 running out there).
 #SBATCH --job-name=delphin2-study
 #SBATCH --cpus-per-task=2
 #SBATCH --time=04:00:00

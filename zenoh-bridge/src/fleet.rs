@@ -1,6 +1,7 @@
 //! Fleets: a system file's `plant` and `controller` as the template of N vehicles. A `[fleet]`
 //! table expands them to `plant0`, `controller0`, … with each pair wired to itself, vehicle i's
-//! noise seeded `seed + i` and, if asked, its σ_n spread evenly over the fleet. The vehicles of
+//! noise seeded `seed + i` (and its plant's network, if any, `network.seed + i`) and, if asked,
+//! its σ_n spread evenly over the fleet. The vehicles of
 //! a system (one for the plain loop, N for a fleet) are what the recorder writes files for.
 
 use serde::{Deserialize, Serialize};
@@ -84,6 +85,8 @@ pub fn expand(system: &mut System) -> Result<(), String> {
             fleet
                 .sigma
                 .map(|[a, b]| if fleet.count > 1 { a + (b - a) * i as f64 / (fleet.count - 1) as f64 } else { a });
+        // Each vehicle its own noise and its own network draws.
+        nodes[0].receive.network.seed = nodes[0].receive.network.seed.wrapping_add(i as u64);
         let p = &mut nodes[0].parameters;
         p.insert("seed".into(), toml::Value::Integer((fleet.seed + i as u64) as i64));
         if let Some(s) = sigma {
@@ -127,24 +130,49 @@ pub fn phase(system: &System, node: &str) -> f64 {
     }
 }
 
-/// The processes `run` starts: nodes that differ only by a trailing number share one
-/// (`plant*` hosts plant0 … plantN), every other node has its own. Each is (pattern, nodes).
+/// `name` as a stem and its trailing number (`plant12` → `plant`), if it has both.
+fn numbered(name: &str) -> Option<&str> {
+    let stem = name.trim_end_matches(|c: char| c.is_ascii_digit());
+    (!stem.is_empty() && stem.len() < name.len()).then_some(stem)
+}
+
+/// The processes `run` starts, each as (the `--node` argument, its nodes): nodes that differ
+/// only by a trailing number and reach the network alike (the same `listen`, `connect` and
+/// `zenoh_config`: one session serves them all) share one, `plant0,plant1,…`; every other node
+/// has its own.
 pub fn processes(system: &System) -> Vec<(String, Vec<String>)> {
     let mut groups: std::collections::BTreeMap<String, Vec<String>> = std::collections::BTreeMap::new();
     for name in system.nodes.keys() {
-        let stem = name.trim_end_matches(|c: char| c.is_ascii_digit());
-        let key = if stem.len() < name.len() && !stem.is_empty() { format!("{stem}*") } else { name.clone() };
+        let key = numbered(name).map_or_else(|| name.clone(), |stem| format!("{stem}*"));
         groups.entry(key).or_default().push(name.clone());
     }
-    groups.into_iter().collect()
+    let reach = |n: &str| {
+        let c = &system.nodes[n];
+        (c.listen.clone(), c.connect.clone(), c.zenoh_config.clone())
+    };
+    let mut out = Vec::new();
+    for (_, names) in groups {
+        if names.iter().all(|n| reach(n) == reach(&names[0])) {
+            out.push((names.join(","), names));
+        } else {
+            out.extend(names.into_iter().map(|n| (n.clone(), vec![n])));
+        }
+    }
+    out
 }
 
-/// The nodes a `--node` pattern names: a name, or a stem and `*` (any trailing characters).
+/// The nodes a `--node` argument names: a name, a comma-separated list of names, or a stem
+/// and `*` (every node of that stem and a trailing number: `plant*` is plant0, plant1, …).
 pub fn matching(system: &System, pattern: &str) -> Result<Vec<String>, String> {
     let names: Vec<String> = match pattern.strip_suffix('*') {
-        Some(stem) => system.nodes.keys().filter(|n| n.starts_with(stem)).cloned().collect(),
-        None if system.nodes.contains_key(pattern) => vec![pattern.to_string()],
-        None => Vec::new(),
+        Some(stem) => system.nodes.keys().filter(|n| numbered(n) == Some(stem)).cloned().collect(),
+        None => {
+            let listed: Vec<String> = pattern.split(',').map(str::to_string).collect();
+            for n in &listed {
+                system.node(n)?;
+            }
+            listed
+        }
     };
     if names.is_empty() {
         system.node(pattern)?; // the error that lists the nodes
@@ -192,16 +220,28 @@ mod tests {
             processes(&s),
             [
                 (
-                    "controller*".to_string(),
+                    "controller0,controller1,controller2".to_string(),
                     vec!["controller0".to_string(), "controller1".into(), "controller2".into()]
                 ),
-                ("plant*".to_string(), vec!["plant0".to_string(), "plant1".into(), "plant2".into()])
+                ("plant0,plant1,plant2".to_string(), vec!["plant0".to_string(), "plant1".into(), "plant2".into()])
             ]
         );
         assert_eq!(matching(&s, "plant*").unwrap().len(), 3);
+        assert_eq!(matching(&s, "plant0,plant2").unwrap(), ["plant0", "plant2"]);
+        assert!(matching(&s, "plant0,plant9").unwrap_err().contains("no node `plant9`"));
         assert_eq!([phase(&s, "plant0"), phase(&s, "plant2"), phase(&s, "controller1")], [0.0, 2.0 / 3.0, 1.0 / 3.0]);
         assert_eq!(matching(&s, "plant1").unwrap(), ["plant1"]);
         assert!(matching(&s, "plnt*").unwrap_err().contains("no node `plnt*`"));
+    }
+
+    #[test]
+    fn only_numbered_nodes_that_reach_the_network_alike_share_a_process() {
+        let text = "[nodes.plant]\nfmu = \"p.fmu\"\n[nodes.plant2]\nfmu = \"p.fmu\"\n[nodes.plant_log]\nfmu = \"p.fmu\"\n\
+                    [nodes.sensor1]\nfmu = \"s.fmu\"\nlisten = [\"tcp/127.0.0.1:7001\"]\n[nodes.sensor2]\nfmu = \"s.fmu\"\nlisten = [\"tcp/127.0.0.1:7002\"]\n";
+        let s: System = toml::from_str(text).unwrap();
+        let p: Vec<String> = processes(&s).into_iter().map(|(arg, _)| arg).collect();
+        assert_eq!(p, ["plant", "plant2", "plant_log", "sensor1", "sensor2"]);
+        assert_eq!(matching(&s, "plant*").unwrap(), ["plant2"]);
     }
 
     #[test]

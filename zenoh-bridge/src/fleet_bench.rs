@@ -23,8 +23,9 @@ pub struct FleetFigures {
     pub p50_s: f64,
     pub p99_s: f64,
     pub max_s: f64,
-    /// p99 over the p99 of one vehicle at the same rate, in this bench run.
-    pub p99_over_one_vehicle: f64,
+    /// p99 over the p99 of the first fleet size given (`--fleet 1,…`: one vehicle) at the
+    /// same rate, in this bench run.
+    pub p99_over_first: f64,
     pub late: u64,
     pub lost: u64,
     pub missed_deadlines: u64,
@@ -107,7 +108,7 @@ pub fn fleet_bench(
                     p50_s: l.p50,
                     p99_s: l.p99,
                     max_s: l.max,
-                    p99_over_one_vehicle: l.p99 / base,
+                    p99_over_first: l.p99 / base,
                     late: l.late,
                     lost: l.lost,
                     missed_deadlines: l.missed_deadlines,

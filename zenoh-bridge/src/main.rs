@@ -361,16 +361,16 @@ fn main() -> ExitCode {
                 template.duration = d;
             }
             let figures = fleet_bench::fleet_bench(&template, &counts, &rates, &out)?;
-            println!("vehicles  rate   p50 [ms]  p99 [ms]  max [ms]  p99/one  late  lost  CPU/vehicle");
+            println!("vehicles  rate   p50 [ms]  p99 [ms]  max [ms]  p99/first  late  lost  CPU/vehicle");
             for f in &figures {
                 println!(
-                    "{:>8}  {:>4}  {:>8.2}  {:>8.2}  {:>8.2}  {:>7.2}  {:>4}  {:>4}  {:>9.2}%",
+                    "{:>8}  {:>4}  {:>8.2}  {:>8.2}  {:>8.2}  {:>9.2}  {:>4}  {:>4}  {:>9.2}%",
                     f.vehicles,
                     f.rate_hz,
                     f.p50_s * 1e3,
                     f.p99_s * 1e3,
                     f.max_s * 1e3,
-                    f.p99_over_one_vehicle,
+                    f.p99_over_first,
                     f.late,
                     f.lost,
                     f.cpu_per_vehicle_percent

@@ -186,7 +186,11 @@ pub struct Conditions {
     receive: Receive,
     /// Wall seconds per simulated second of the network's delays (1 / speed).
     wall_per_sim: f64,
-    network: cosim::network::Channel,
+    /// A channel per source, each drawing the sequence lock-step's link for that source draws.
+    networks: BTreeMap<String, cosim::network::Channel>,
+    /// The last sequence number each source sent through: a copy sent again (the plant's
+    /// sample 0 until it is answered) is not a new sample and draws nothing.
+    newest: BTreeMap<String, u64>,
     rng: ChaCha8Rng,
     held: Vec<(Instant, String, Payload)>,
     pub dropped: Vec<u64>,
@@ -197,8 +201,8 @@ impl Conditions {
         Self {
             receive: receive.clone(),
             wall_per_sim: 1.0 / speed,
-            // The step only matters for `Channel::send`; `draw` gives seconds.
-            network: cosim::network::Channel::new(&receive.network, 1.0, 0),
+            networks: BTreeMap::new(),
+            newest: BTreeMap::new(),
             rng: ChaCha8Rng::seed_from_u64(seed),
             held: Vec::new(),
             dropped: Vec::new(),
@@ -210,7 +214,15 @@ impl Conditions {
     }
 
     pub fn arrive(&mut self, source: String, p: Payload, now: Instant) {
-        let Some(network_delay) = self.network.draw() else {
+        if self.newest.get(&source) == Some(&p.seq) {
+            return; // a copy of the sample just through
+        }
+        self.newest.insert(source.clone(), p.seq);
+        let network = &self.receive.network;
+        // The step only matters for `Channel::send`; `draw` gives seconds.
+        let channel =
+            self.networks.entry(source.clone()).or_insert_with(|| cosim::network::Channel::new(network, 1.0, 0));
+        let Some(network_delay) = channel.draw() else {
             self.dropped.push(p.seq);
             return;
         };

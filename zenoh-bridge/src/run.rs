@@ -131,7 +131,8 @@ struct Process {
 fn spawn(system_file: &Path, pattern: &str, nodes: &[String], dir: &Path) -> Result<Process, String> {
     let log = match nodes {
         [one] => dir.join(format!("{one}.log")),
-        _ => dir.join(format!("{}-nodes.log", pattern.trim_end_matches('*'))),
+        [first, ..] => dir.join(format!("{}-nodes.log", first.trim_end_matches(|c: char| c.is_ascii_digit()))),
+        [] => return Err("a process without nodes".into()),
     };
     let file = std::fs::File::create(&log).map_err(|e| e.to_string())?;
     let child = Command::new(std::env::current_exe().map_err(|e| e.to_string())?)
@@ -186,17 +187,30 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, String> {
     let system_file = write_effective(system, dir)?;
     // The recorder subscribes before the nodes start, so it sees every sample.
     let recorder = Recorder::open(system, system.zenoh_config(RECORDER).as_deref())?;
-    let mut processes = Vec::new();
-    for (pattern, nodes) in crate::fleet::processes(system) {
+    let mut processes: Vec<Process> = Vec::new();
+    // On an error before the nodes are waited for, the ones already started are stopped.
+    let stop = |processes: &mut Vec<Process>, e: String| {
+        for p in processes.iter_mut() {
+            let _ = p.child.kill();
+            let _ = p.child.wait();
+        }
+        e
+    };
+    for (arg, nodes) in crate::fleet::processes(system) {
         // A report left by an earlier run in this directory must not stand in for this one's.
         for name in &nodes {
             let _ = std::fs::remove_file(dir.join(format!("{name}.report.json")));
         }
-        processes.push(spawn(&system_file, &pattern, &nodes, dir)?);
+        match spawn(&system_file, &arg, &nodes, dir) {
+            Ok(p) => processes.push(p),
+            Err(e) => return Err(stop(&mut processes, e)),
+        }
     }
     let pids: Vec<(String, u32)> =
         processes.iter().flat_map(|p| p.nodes.iter().map(|n| (n.clone(), p.child.id()))).collect();
-    std::fs::write(dir.join("pids.json"), serde_json::to_vec(&pids).expect("serialises")).map_err(|e| e.to_string())?;
+    if let Err(e) = std::fs::write(dir.join("pids.json"), serde_json::to_vec(&pids).expect("serialises")) {
+        return Err(stop(&mut processes, e.to_string()));
+    }
     if processes.len() < system.nodes.len() {
         eprintln!("[run] {} nodes in {} processes", system.nodes.len(), processes.len());
     }
@@ -204,8 +218,12 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, String> {
     // Wait for the nodes; in real time a node that was killed is reported, not fatal, as long
     // as the plants finish.
     let mut failures = Vec::new();
-    for p in &mut processes {
-        let status = p.child.wait().map_err(|e| e.to_string())?;
+    let statuses: Vec<std::io::Result<std::process::ExitStatus>> =
+        processes.iter_mut().map(|p| p.child.wait()).collect();
+    if let Some(e) = statuses.iter().find_map(|s| s.as_ref().err().map(|e| e.to_string())) {
+        return Err(stop(&mut processes, e));
+    }
+    for (p, status) in processes.iter().zip(statuses.into_iter().flatten()) {
         if !status.success() {
             failures.push((p.nodes.join(", "), p.nodes.iter().any(|n| n.starts_with(PLANT)), status, p.log.clone()));
         }

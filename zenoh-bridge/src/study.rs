@@ -164,7 +164,8 @@ pub fn study(
     output::create_dir(dir).map_err(|e| e.to_string())?;
     let cells = grid.cells();
     for c in &cells {
-        case(base, c, 0)?; // validate every case before running any
+        // Validate every case before running any, at the highest port a run will take.
+        case(base, c, STUDY_PORTS - 1)?;
     }
     // Every run costs about its wall time: the same in lock-step, duration/speed in real time.
     let mine = cosim::shard::cells_of(&vec![1.0; cells.len()], shard);
@@ -294,12 +295,13 @@ pub struct ValidationRow {
     pub realtime_spread_z: f64,
     pub virtual_sigma_z: f64,
     pub virtual_spread_z: f64,
-    pub within_z: bool,
+    /// Empty with a single run (no spread to be within).
+    pub within_z: Option<bool>,
     pub realtime_sigma_du: f64,
     pub realtime_spread_du: f64,
     pub virtual_sigma_du: f64,
     pub virtual_spread_du: f64,
-    pub within_du: bool,
+    pub within_du: Option<bool>,
 }
 
 fn validation(rows: &[StudyRow]) -> Vec<ValidationRow> {
@@ -334,12 +336,12 @@ fn validation(rows: &[StudyRow]) -> Vec<ValidationRow> {
                 realtime_spread_z: sz,
                 virtual_sigma_z: vz,
                 virtual_spread_z: vsz,
-                within_z: (rz - vz).abs() <= sz,
+                within_z: (group.len() > 1).then_some((rz - vz).abs() <= sz),
                 realtime_sigma_du: ru,
                 realtime_spread_du: su,
                 virtual_sigma_du: vu,
                 virtual_spread_du: vsu,
-                within_du: (ru - vu).abs() <= su,
+                within_du: (group.len() > 1).then_some((ru - vu).abs() <= su),
             }
         })
         .collect()

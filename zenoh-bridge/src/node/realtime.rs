@@ -55,8 +55,9 @@ impl Answers {
 
 impl Node {
     /// Real time, for a node without feedthrough (the plant): a tick every dt/speed of wall
-    /// time; the newest answer that has arrived is applied at the next tick; without answers
-    /// for `hold_timeout` the safe inputs are applied until answers return.
+    /// time; an answer is applied where it arrives inside the step (the FMU integrated up to
+    /// that instant), a stale one dropped; without answers for `hold_timeout` the safe inputs
+    /// are applied until answers return.
     pub(super) fn realtime_clocked(&mut self) -> Result<(), String> {
         let (n, dt, speed) = (self.system.samples() as u64, self.system.step, self.system.speed);
         let config = self.system.node(&self.name)?.clone();
@@ -70,6 +71,7 @@ impl Node {
         // every 100 ms until then, in case a copy was lost (the controller answers the first
         // it gets and steps over the rest; the recorder keeps the first).
         answers.stamps.push(self.publish(&mut fmu, 0, 0.0)?);
+        let mut first_answer = None;
         if !self.wiring.from.is_empty() {
             let timeout = Duration::from_secs_f64(self.system.input_timeout);
             let waited = Instant::now();
@@ -82,9 +84,7 @@ impl Node {
                 }
                 match self.receive(Duration::from_millis(100))? {
                     Some((source, p)) if p.seq == 0 => {
-                        // Through the injected network like every answer: it takes effect
-                        // where it arrives in the first step.
-                        conditions.arrive(source, p, Instant::now());
+                        first_answer = Some((source, p));
                         break;
                     }
                     Some(_) => {}
@@ -96,6 +96,11 @@ impl Node {
         // later): ticking together, N plants' samples would queue behind each other in the
         // sessions at every tick. Each vehicle's loop is the same; only its phase differs.
         let start = Instant::now() + period.mul_f64(crate::fleet::phase(&self.system, &self.name));
+        // Sample 0's answer goes through the injected network like every answer, counted from
+        // the clock's start: it takes effect where it arrives in the first step.
+        if let Some((source, p)) = first_answer {
+            conditions.arrive(source, p, start);
+        }
         let mut last_answer = Instant::now();
         let mut holding_safe = false;
         // Simulated time the FMU has been integrated to. A command is applied where it arrives
