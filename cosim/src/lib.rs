@@ -1,6 +1,8 @@
 //! Co-simulation master for the Delphin2 depth/pitch MPC study: the closed loop of docs/model.md §3,
 //! scenarios, statistics, sweeps, the paper's figures, and the files they are written to.
 
+#![forbid(unsafe_code)]
+
 pub mod bench;
 pub mod closed_loop;
 pub mod margin;

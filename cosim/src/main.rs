@@ -1,6 +1,8 @@
 //! `cosim`: run the Delphin2 depth/pitch MPC closed loop, sweep noise levels, or regenerate
 //! the paper's figures. Invalid input exits with status 2 before anything is written.
 
+#![forbid(unsafe_code)]
+
 use std::path::PathBuf;
 use std::process::ExitCode;
 

@@ -163,10 +163,6 @@ pub fn compute(base: &Scenario, runner: Runner, how: &str, tick: &(dyn Fn() + Sy
 }
 
 impl Paper {
-    pub fn sweep_rows(&self) -> &[SweepRow] {
-        &self.sweep
-    }
-
     pub fn figure_summary(&self, name: &str) -> Option<&Summary> {
         self.figures.iter().find(|(f, _, _)| f.name == name).map(|(_, _, s)| s)
     }

@@ -247,11 +247,6 @@ impl Controller {
         self.pending.is_some()
     }
 
-    /// Discards an evaluation that was not committed.
-    pub fn discard(&mut self) {
-        self.pending = None;
-    }
-
     /// x_m(k) as the feedback mode sees it, and for the Kalman mode the corrected augmented
     /// state.
     fn feedback_state(&self, inp: &ControllerInputs) -> ([f64; 4], Option<[f64; 6]>) {

@@ -118,7 +118,6 @@ enum Import {
 pub struct FmuLibrary {
     path: PathBuf,
     import: Import,
-    model_name: String,
     model_identifier: String,
     /// (value reference, kind, causality) by name.
     variables: HashMap<String, (u32, Kind, String)>,
@@ -234,7 +233,7 @@ impl FmuLibrary {
         let archive = archive_for_this_host(path, host_platform(version))?;
         let cannot = |e: &dyn std::fmt::Display| format!("cannot load FMU {}: {e}", path.display());
         let mut variables = HashMap::new();
-        let (import, model_name, model_identifier) = match version {
+        let (import, model_identifier) = match version {
             FmiVersion::V2 => {
                 let import: Fmi2Import = fmi::import::new(std::io::Cursor::new(archive)).map_err(|e| cannot(&e))?;
                 let md = import.model_description();
@@ -251,8 +250,8 @@ impl FmuLibrary {
                     };
                     variables.insert(v.name.clone(), (v.value_reference, kind, v.causality.to_string()));
                 }
-                let (name, id) = (md.model_name.clone(), cs.model_identifier.clone());
-                (Import::V2(import), name, id)
+                let id = cs.model_identifier.clone();
+                (Import::V2(import), id)
             }
             FmiVersion::V3 => {
                 let import: Fmi3Import = fmi::import::new(std::io::Cursor::new(archive)).map_err(|e| cannot(&e))?;
@@ -282,14 +281,14 @@ impl FmuLibrary {
                 let mut resources = import.canonical_resource_path_string();
                 resources.push(std::path::MAIN_SEPARATOR);
                 let resources = CString::new(resources).map_err(|e| cannot(&e))?;
-                let (name, id) = (md.model_name.clone(), cs.model_identifier.clone());
-                (Import::V3 { _unpacked: Box::new(import), binding, token, resources }, name, id)
+                let id = cs.model_identifier.clone();
+                (Import::V3 { _unpacked: Box::new(import), binding, token, resources }, id)
             }
         };
         // `fmi-schema` reads an absent and an empty `dependencies` alike, so the attribute is
         // looked up in the XML itself.
         let feedthrough = outputs_depend_on_inputs(&xml);
-        Ok(Arc::new(Self { path: path.to_path_buf(), import, model_name, model_identifier, variables, feedthrough }))
+        Ok(Arc::new(Self { path: path.to_path_buf(), import, model_identifier, variables, feedthrough }))
     }
 
     pub fn version(&self) -> FmiVersion {
@@ -297,10 +296,6 @@ impl FmuLibrary {
             Import::V2(_) => FmiVersion::V2,
             Import::V3 { .. } => FmiVersion::V3,
         }
-    }
-
-    pub fn model_name(&self) -> &str {
-        &self.model_name
     }
 
     /// The co-simulation model identifier (the name of its shared library).
@@ -499,10 +494,6 @@ impl FmuInstance {
             Instance::V3 { ptr, .. } => ptr,
             Instance::V2(_) => std::ptr::null_mut(),
         }
-    }
-
-    pub fn library(&self) -> &Arc<FmuLibrary> {
-        &self.library
     }
 
     /// The value reference of `name`, which must be of type `kind`.

@@ -10,6 +10,8 @@
 //! - `cargo xtask golden` — rewrite tests/golden/ from the in-process runs (deliberately)
 //! - `cargo xtask lint`  — rustfmt and clippy, as `cargo xtask test` runs them first
 
+#![forbid(unsafe_code)]
+
 mod platforms;
 mod wine;
 

@@ -11,6 +11,8 @@
 //! zenoh-bridge bench  --system S.toml --out DIR
 //! ```
 
+#![forbid(unsafe_code)]
+
 mod bench;
 mod delphin2;
 mod fleet;
