@@ -194,6 +194,38 @@ fn via_fmu_without_the_fmus_is_a_clear_input_error() {
 }
 
 #[test]
+fn an_fmu_whose_binary_lacks_the_fmi_functions_is_refused_by_name_without_a_panic() {
+    let fmus = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/fmu");
+    assert!(fmus.join("Delphin2DepthPitch.fmu").exists(), "run `cargo xtask fmus` first (cargo xtask test does)");
+    let dir = temp_dir("broken-fmu");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::copy(fmus.join("MpcDepthPitch.fmu"), dir.join("MpcDepthPitch.fmu")).unwrap();
+    // The plant FMU with a real shared library in its place that exports no FMI function.
+    let mut original = zip::ZipArchive::new(std::fs::File::open(fmus.join("Delphin2DepthPitch.fmu")).unwrap()).unwrap();
+    let mut broken = zip::ZipWriter::new(std::fs::File::create(dir.join("Delphin2DepthPitch.fmu")).unwrap());
+    for i in 0..original.len() {
+        let entry = original.by_index_raw(i).unwrap();
+        if entry.name() == "binaries/linux64/Delphin2DepthPitch.so" {
+            drop(entry);
+            broken
+                .start_file("binaries/linux64/Delphin2DepthPitch.so", zip::write::SimpleFileOptions::default())
+                .unwrap();
+            std::io::Write::write_all(&mut broken, &std::fs::read("/lib/x86_64-linux-gnu/libm.so.6").unwrap()).unwrap();
+        } else {
+            broken.raw_copy_file(entry).unwrap();
+        }
+    }
+    broken.finish().unwrap();
+    let out = dir.join("out");
+    let o = cosim(&["run", "--via-fmu", "--fmu-dir", dir.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{err}");
+    assert!(err.contains("does not export fmi2Instantiate, fmi2FreeInstance"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!out.exists(), "files were written");
+}
+
+#[test]
 fn the_report_states_the_scenario_that_ran() {
     let dir = temp_dir("report-scenario");
     std::fs::create_dir_all(&dir).unwrap();

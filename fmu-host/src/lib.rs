@@ -224,6 +224,58 @@ fn fmi3_enumerations(xml: &str) -> Vec<(String, u32, String)> {
         .collect()
 }
 
+/// The FMI 2.0 functions this host calls that the binary does not export.
+fn missing_fmi2(b: &fmi::fmi2::binding::Fmi2Binding) -> Vec<&'static str> {
+    let mut missing = Vec::new();
+    macro_rules! need {
+        ($($f:ident),*) => { $( if b.$f.is_err() { missing.push(stringify!($f)); } )* };
+    }
+    need!(
+        fmi2Instantiate,
+        fmi2FreeInstance,
+        fmi2SetupExperiment,
+        fmi2EnterInitializationMode,
+        fmi2ExitInitializationMode,
+        fmi2DoStep,
+        fmi2GetReal,
+        fmi2SetReal,
+        fmi2GetInteger,
+        fmi2SetInteger,
+        fmi2FreeFMUstate
+    );
+    missing
+}
+
+/// The FMI 3.0 functions this host calls that the binary does not export.
+fn missing_fmi3(b: &fmi3::binding::Fmi3Binding) -> Vec<&'static str> {
+    let mut missing = Vec::new();
+    macro_rules! need {
+        ($($f:ident),*) => { $( if b.$f.is_err() { missing.push(stringify!($f)); } )* };
+    }
+    need!(
+        fmi3InstantiateCoSimulation,
+        fmi3FreeInstance,
+        fmi3EnterInitializationMode,
+        fmi3ExitInitializationMode,
+        fmi3DoStep,
+        fmi3GetFloat64,
+        fmi3SetFloat64,
+        fmi3GetInt32,
+        fmi3SetInt32,
+        fmi3SetInt64,
+        fmi3SetUInt64,
+        fmi3GetBoolean
+    );
+    missing
+}
+
+fn refuse_missing(path: &Path, missing: Vec<&str>) -> Result<(), String> {
+    match missing.is_empty() {
+        true => Ok(()),
+        false => Err(format!("{}: its binary does not export {}", path.display(), missing.join(", "))),
+    }
+}
+
 impl FmuLibrary {
     /// Loads an FMI 2.0 or FMI 3.0 co-simulation FMU (the version from its model description).
     pub fn load(path: &Path) -> Result<Arc<Self>, String> {
@@ -251,6 +303,10 @@ impl FmuLibrary {
                     variables.insert(v.name.clone(), (v.value_reference, kind, v.causality.to_string()));
                 }
                 let id = cs.model_identifier.clone();
+                // The importer binds each function lazily and panics on the first call of one
+                // the binary lacks: a broken FMU is refused here instead, naming them.
+                let binding = import.binding(&id).map_err(|e| cannot(&e))?;
+                refuse_missing(path, missing_fmi2(&binding))?;
                 (Import::V2(import), id)
             }
             FmiVersion::V3 => {
@@ -276,6 +332,7 @@ impl FmuLibrary {
                     variables.insert(name, (vr, Kind::Enumeration, causality));
                 }
                 let binding = import.binding(&cs.model_identifier).map_err(|e| cannot(&e))?;
+                refuse_missing(path, missing_fmi3(&binding))?;
                 let token = CString::new(md.instantiation_token.as_str()).map_err(|e| cannot(&e))?;
                 // The standard's resourcePath ends with a separator.
                 let mut resources = import.canonical_resource_path_string();
