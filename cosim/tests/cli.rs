@@ -223,6 +223,7 @@ fn an_fmu_whose_binary_lacks_the_fmi_functions_is_refused_by_name_without_a_pani
     assert!(err.contains("does not export fmi2Instantiate, fmi2FreeInstance"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
     assert!(!out.exists(), "files were written");
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
