@@ -224,13 +224,20 @@ fn fmi3_enumerations(xml: &str) -> Vec<(String, u32, String)> {
         .collect()
 }
 
+/// The functions of `$binding` among `$f…` that the binary does not export (a binding holds
+/// each as a `Result`).
+macro_rules! missing {
+    ($binding:expr; $($f:ident),* $(,)?) => {{
+        let b = $binding;
+        let mut missing = Vec::new();
+        $( if b.$f.is_err() { missing.push(stringify!($f)); } )*
+        missing
+    }};
+}
+
 /// The FMI 2.0 functions this host calls that the binary does not export.
 fn missing_fmi2(b: &fmi::fmi2::binding::Fmi2Binding) -> Vec<&'static str> {
-    let mut missing = Vec::new();
-    macro_rules! need {
-        ($($f:ident),*) => { $( if b.$f.is_err() { missing.push(stringify!($f)); } )* };
-    }
-    need!(
+    missing!(b;
         fmi2Instantiate,
         fmi2FreeInstance,
         fmi2SetupExperiment,
@@ -242,17 +249,12 @@ fn missing_fmi2(b: &fmi::fmi2::binding::Fmi2Binding) -> Vec<&'static str> {
         fmi2GetInteger,
         fmi2SetInteger,
         fmi2FreeFMUstate
-    );
-    missing
+    )
 }
 
 /// The FMI 3.0 functions this host calls that the binary does not export.
 fn missing_fmi3(b: &fmi3::binding::Fmi3Binding) -> Vec<&'static str> {
-    let mut missing = Vec::new();
-    macro_rules! need {
-        ($($f:ident),*) => { $( if b.$f.is_err() { missing.push(stringify!($f)); } )* };
-    }
-    need!(
+    missing!(b;
         fmi3InstantiateCoSimulation,
         fmi3FreeInstance,
         fmi3EnterInitializationMode,
@@ -265,8 +267,7 @@ fn missing_fmi3(b: &fmi3::binding::Fmi3Binding) -> Vec<&'static str> {
         fmi3SetInt64,
         fmi3SetUInt64,
         fmi3GetBoolean
-    );
-    missing
+    )
 }
 
 fn refuse_missing(path: &Path, missing: Vec<&str>) -> Result<(), String> {
