@@ -200,6 +200,43 @@ pub fn trajectory(path: &Path, title: &str, rows: &[Row]) -> Result<(), Error> {
     })
 }
 
+/// A sweep panel's chart: `name`'s caption, x over 0 … `x_max` with 2% margins, a log y axis
+/// over `(lo, hi)`, the mesh drawn with its axis descriptions. A macro, not a function: the
+/// chart borrows the panel for the backend's own lifetime, which a function's signature
+/// cannot name for a panel split off inside the figure's closure.
+macro_rules! log_sweep_panel {
+    ($area:expr, $name:expr, $x_max:expr, ($lo:expr, $hi:expr), $x_desc:expr, $y_desc:expr) => {{
+        let mut chart = ChartBuilder::on($area)
+            .caption(format!("{}: final 75% of each run", $name), (FONT, 20))
+            .margin(12)
+            .x_label_area_size(38)
+            .y_label_area_size(80)
+            .build_cartesian_2d(-0.02 * $x_max..$x_max * 1.02, ($lo..$hi).log_scale())?;
+        chart
+            .configure_mesh()
+            .x_desc($x_desc)
+            .y_desc($y_desc)
+            .label_style((FONT, 14))
+            .axis_desc_style((FONT, 15))
+            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .draw()?;
+        chart
+    }};
+}
+
+/// The log axis span of a metric's positive, finite values: half the smallest to `up` times
+/// the largest (1e-9 … 1 when there are none).
+fn positive_span(values: impl Iterator<Item = f64>, up: f64) -> (f64, f64) {
+    let (lo, hi) = values
+        .filter(|v| *v > 0.0 && v.is_finite())
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    if lo.is_finite() {
+        (lo / 2.0, hi * up)
+    } else {
+        (1e-9, 1.0)
+    }
+}
+
 /// σ_z, σ_θ and σ_Δu against σ_n on log y axes.
 pub fn sweep(path: &Path, title: &str, series: &[SweepSeries]) -> Result<(), Error> {
     figure(path, (1100, 1200), title, |body| {
@@ -212,29 +249,13 @@ pub fn sweep(path: &Path, title: &str, series: &[SweepSeries]) -> Result<(), Err
         let all = || series.iter().flat_map(|s| s.rows.iter());
         let x_max = all().map(|r| r.sigma_noise).fold(0.0f64, f64::max).max(1e-12) * 1e3;
         for (area, (name, y_desc, metric)) in areas.iter().zip(metrics) {
-            let positive = || all().map(|r| metric(r)).filter(|v| *v > 0.0 && v.is_finite());
-            let lo = positive().fold(f64::INFINITY, f64::min);
-            let hi = positive().fold(0.0f64, f64::max);
-            let (lo, hi) = if lo.is_finite() { (lo / 2.0, hi * 2.0) } else { (1e-9, 1.0) };
+            let (lo, hi) = positive_span(all().map(|r| metric(r)), 2.0);
             // Headroom above the data for the legend (upper right), so it never hides a line:
             // the legend's share of the plot's height, added on top of the log span.
             let legend_px = 22.0 * series.len() as f64 + 14.0;
             let plot_px = (area.dim_in_pixel().1 as f64 - 110.0).max(2.0 * legend_px);
             let hi = hi * (hi / lo).powf(legend_px / (plot_px - legend_px));
-            let mut chart = ChartBuilder::on(area)
-                .caption(format!("{name}: final 75% of each run"), (FONT, 20))
-                .margin(12)
-                .x_label_area_size(38)
-                .y_label_area_size(80)
-                .build_cartesian_2d(-0.02 * x_max..x_max * 1.02, (lo..hi).log_scale())?;
-            chart
-                .configure_mesh()
-                .x_desc("σ_n, measurement noise [×10⁻³]")
-                .y_desc(y_desc)
-                .label_style((FONT, 14))
-                .axis_desc_style((FONT, 15))
-                .y_label_formatter(&|v| format!("{v:.0e}"))
-                .draw()?;
+            let mut chart = log_sweep_panel!(area, name, x_max, (lo, hi), "σ_n, measurement noise [×10⁻³]", y_desc);
             for (i, s) in series.iter().enumerate() {
                 let color = COLORS[i % COLORS.len()];
                 let mut by_sigma: Vec<(f64, Vec<f64>)> = Vec::new();
@@ -484,24 +505,8 @@ pub fn sweep_delay(path: &Path, title: &str, rows: &[crate::sweep::SweepRow]) ->
             [("Depth", "σ_z [m]", |r| r.sigma_z), ("Thrust change", "σ_Δu [N]", |r| r.sigma_du)];
         let x_max = rows.iter().map(|r| r.network().0).fold(0.0f64, f64::max).max(1e-3);
         for (area, (name, y_desc, metric)) in areas.iter().zip(metrics) {
-            let positive = || rows.iter().map(metric).filter(|v| *v > 0.0 && v.is_finite());
-            let lo = positive().fold(f64::INFINITY, f64::min);
-            let hi = positive().fold(0.0f64, f64::max);
-            let (lo, hi) = if lo.is_finite() { (lo / 2.0, hi * 4.0) } else { (1e-9, 1.0) };
-            let mut chart = ChartBuilder::on(area)
-                .caption(format!("{name}: final 75% of each run"), (FONT, 20))
-                .margin(12)
-                .x_label_area_size(38)
-                .y_label_area_size(80)
-                .build_cartesian_2d(-0.02 * x_max..x_max * 1.02, (lo..hi).log_scale())?;
-            chart
-                .configure_mesh()
-                .x_desc("network delay τ [s]")
-                .y_desc(y_desc)
-                .label_style((FONT, 14))
-                .axis_desc_style((FONT, 15))
-                .y_label_formatter(&|v| format!("{v:.0e}"))
-                .draw()?;
+            let (lo, hi) = positive_span(rows.iter().map(metric), 4.0);
+            let mut chart = log_sweep_panel!(area, name, x_max, (lo, hi), "network delay τ [s]", y_desc);
             for (i, (mode, sigma, compensated)) in keys.iter().enumerate() {
                 let color = COLORS[i % COLORS.len()];
                 let mine: Vec<&crate::sweep::SweepRow> = rows
