@@ -234,7 +234,8 @@ pub unsafe fn string<'a>(ptr: *const c_char) -> Option<&'a str> {
     }
 }
 
-/// Reads one value per reference with `read` into `values`, which must hold as many.
+/// Reads `n` values, one per reference, into `values`: `fast` reads them all at once or says
+/// `false`, and then `read` answers the call value by value.
 ///
 /// # Safety
 ///
@@ -244,16 +245,21 @@ pub unsafe fn read_values<M: Model, T>(
     vr: *const u32,
     n: usize,
     values: *mut T,
+    fast: impl Fn(&mut Instance<M>, &[u32], &mut [T]) -> Result<bool, String>,
     read: impl Fn(&mut Instance<M>, u32) -> Result<T, String>,
 ) -> Result<Status, String> {
     let (vrs, out) = unsafe { (slice(vr, n, "valueReferences")?, slice_mut(values, n, "values")?) };
+    if fast(i, vrs, out)? {
+        return Ok(OK);
+    }
     for (v, o) in vrs.iter().zip(out.iter_mut()) {
         *o = read(i, *v)?;
     }
     Ok(OK)
 }
 
-/// Writes one value per reference with `write`.
+/// Writes `n` values, one per reference: `fast` writes them all or says `false`, and then
+/// `write` answers the call value by value.
 ///
 /// # Safety
 ///
@@ -263,9 +269,13 @@ pub unsafe fn write_values<M: Model, T: Copy>(
     vr: *const u32,
     n: usize,
     values: *const T,
+    fast: impl Fn(&mut Instance<M>, &[u32], &[T]) -> Result<bool, String>,
     write: impl Fn(&mut Instance<M>, u32, T) -> Result<(), String>,
 ) -> Result<Status, String> {
     let (vrs, vals) = unsafe { (slice(vr, n, "valueReferences")?, slice(values, n, "values")?) };
+    if fast(i, vrs, vals)? {
+        return Ok(OK);
+    }
     for (v, x) in vrs.iter().zip(vals) {
         write(i, *v, *x)?;
     }

@@ -329,6 +329,73 @@ impl<M: Model> Instance<M> {
         model.outputs(&inputs, time, inputs_set).map_err(|e| e.to_string())
     }
 
+    /// The fast path of fmi2GetReal and fmi3GetFloat64: each Float64 parameter, input or
+    /// output read straight from the declaration table, the outputs evaluated at most once.
+    /// `Ok(false)` at the first reference that is not such a variable (unknown, of another
+    /// type, FMI 3.0's `time`): the version's per-value path then answers the whole call, with
+    /// its own message.
+    pub fn read_float64s(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<bool, String> {
+        let table = M::variables();
+        let access = |vr: u32| table.get(vr as usize).map(|v| &v.access);
+        self.evaluate_if(vrs.iter().any(|&vr| matches!(access(vr), Some(Access::RealOutput { .. }))))?;
+        let (core, outputs) = (&self.core, self.core.outputs.as_ref());
+        for (&vr, o) in vrs.iter().zip(out.iter_mut()) {
+            *o = match (access(vr), outputs) {
+                (Some(Access::RealOutput { get, .. }), Some(outputs)) => get(outputs),
+                (Some(Access::RealInput { get, .. }), _) => get(&core.inputs),
+                (Some(Access::RealParameter { get, .. }), _) => get(&core.params),
+                _ => return Ok(false),
+            };
+        }
+        Ok(true)
+    }
+
+    /// [`Instance::read_float64s`] for Int32 outputs and parameters, and with `flags` (FMI
+    /// 2.0, whose flags are Integers) for Boolean outputs as 1 or 0.
+    pub fn read_int32s(&mut self, vrs: &[u32], out: &mut [i32], flags: bool) -> Result<bool, String> {
+        let table = M::variables();
+        let access = |vr: u32| table.get(vr as usize).map(|v| &v.access);
+        let is_output =
+            |vr: u32| matches!(access(vr), Some(Access::IntegerOutput { .. } | Access::BooleanOutput { .. }));
+        self.evaluate_if(vrs.iter().any(|&vr| is_output(vr)))?;
+        let (core, outputs) = (&self.core, self.core.outputs.as_ref());
+        for (&vr, o) in vrs.iter().zip(out.iter_mut()) {
+            *o = match (access(vr), outputs) {
+                (Some(Access::IntegerOutput { get, .. }), Some(outputs)) => get(outputs),
+                (Some(Access::BooleanOutput { get, .. }), Some(outputs)) if flags => i32::from(get(outputs)),
+                (Some(Access::IntegerParameter { get, .. }), _) => get(&core.params),
+                _ => return Ok(false),
+            };
+        }
+        Ok(true)
+    }
+
+    /// Evaluates the outputs at the current point if `needed` and not done yet (as
+    /// [`Instance::current_outputs`]), for a fast read to take several values from.
+    fn evaluate_if(&mut self, needed: bool) -> Result<(), String> {
+        if needed {
+            self.current_outputs()?;
+        }
+        Ok(())
+    }
+
+    /// The fast path of fmi2SetReal and fmi3SetFloat64 for inputs: `Ok(false)` at the first
+    /// reference that is not a Float64 input or value that is not finite, for the version's
+    /// per-value path to answer the whole call (setting an input twice changes nothing).
+    pub fn write_float64_inputs(&mut self, vrs: &[u32], values: &[f64]) -> Result<bool, String> {
+        for (&vr, &x) in vrs.iter().zip(values) {
+            match M::variables().get(vr as usize).map(|v| &v.access) {
+                Some(Access::RealInput { set, .. }) if x.is_finite() => set(&mut self.core.inputs, x),
+                _ => return Ok(false),
+            }
+        }
+        if !vrs.is_empty() {
+            self.core.inputs_set |= self.core.stage == Stage::Stepping;
+            self.core.outputs = None;
+        }
+        Ok(true)
+    }
+
     /// The value of the variable `vr`, of its own type.
     pub fn get(&mut self, vr: u32) -> Result<Scalar, String> {
         let v = self.variable(vr)?;

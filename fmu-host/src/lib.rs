@@ -12,12 +12,12 @@ use std::sync::{Arc, Mutex, OnceLock};
 
 use std::ffi::{CStr, CString};
 
+use fmi::fmi2;
 use fmi::fmi2::import::Fmi2Import;
-use fmi::fmi2::instance::{CoSimulation, Common, InstanceCS};
 use fmi::fmi2::schema::ScalarVariableElement;
 use fmi::fmi3;
 use fmi::fmi3::import::Fmi3Import;
-use fmi::traits::{FmiImport, FmiInstance, FmiStatus};
+use fmi::traits::{FmiImport, FmiStatus};
 use fmu_export::{Access, Model};
 use serde::Serialize;
 
@@ -98,14 +98,21 @@ impl std::fmt::Display for FmiVersion {
     }
 }
 
-/// The importer of one version: the `fmi` crate's, and for FMI 3.0 the library's C binding
-/// loaded through it (the crate's FMI 3.0 instance has no FMU-state calls and its logger
-/// cannot tell instances apart, so instances are made with the binding itself).
+/// The importer of one version: the `fmi` crate unpacks the archive and reads the model
+/// description; the library's C binding, loaded through it once, makes and drives every
+/// instance. (The crate's FMI 2.0 instance loads the library again for each instance, which
+/// cost more than a whole short run; its FMI 3.0 instance has no FMU-state calls and its
+/// logger cannot tell instances apart.)
 // One per library: the size of a variant costs nothing.
 #[allow(clippy::large_enum_variant)]
 enum Import {
-    V2(Fmi2Import),
     /// `_unpacked` owns the unpacked archive the binding's library was loaded from.
+    V2 {
+        _unpacked: Box<Fmi2Import>,
+        binding: fmi2::binding::Fmi2Binding,
+        guid: CString,
+        resources: CString,
+    },
     V3 {
         _unpacked: Box<Fmi3Import>,
         binding: fmi3::binding::Fmi3Binding,
@@ -308,7 +315,9 @@ impl FmuLibrary {
                 // the binary lacks: a broken FMU is refused here instead, naming them.
                 let binding = import.binding(&id).map_err(|e| cannot(&e))?;
                 refuse_missing(path, missing_fmi2(&binding))?;
-                (Import::V2(import), id)
+                let guid = CString::new(md.guid.as_str()).map_err(|e| cannot(&e))?;
+                let resources = CString::new(import.canonical_resource_path_string()).map_err(|e| cannot(&e))?;
+                (Import::V2 { _unpacked: Box::new(import), binding, guid, resources }, id)
             }
             FmiVersion::V3 => {
                 let import: Fmi3Import = fmi::import::new(std::io::Cursor::new(archive)).map_err(|e| cannot(&e))?;
@@ -351,7 +360,7 @@ impl FmuLibrary {
 
     pub fn version(&self) -> FmiVersion {
         match self.import {
-            Import::V2(_) => FmiVersion::V2,
+            Import::V2 { .. } => FmiVersion::V2,
             Import::V3 { .. } => FmiVersion::V3,
         }
     }
@@ -391,11 +400,31 @@ impl FmuLibrary {
         start_time: f64,
     ) -> Result<FmuInstance, String> {
         let instance = match &self.import {
-            Import::V2(import) => Instance::V2(
-                import
-                    .instantiate_cs(instance_name, false, false)
-                    .map_err(|e| format!("{instance_name}: fmi2Instantiate failed: {e}"))?,
-            ),
+            Import::V2 { binding, guid, resources, .. } => {
+                let name = CString::new(instance_name).map_err(|e| format!("{instance_name}: {e}"))?;
+                // The `fmi` crate's callbacks: its logger forwards to the `log` facade with the
+                // instance's name as target, which `FmuLog` keeps for that instance's errors.
+                let callbacks = Box::new(fmi2::CallbackFunctions::default());
+                // SAFETY: the strings are valid C strings that outlive the call; the callbacks
+                // are boxed and kept alive with the instance (the FMU may keep their address);
+                // `CallbackFunctions` is the `repr(C)` image of fmi2CallbackFunctions.
+                let ptr = unsafe {
+                    binding.fmi2Instantiate(
+                        name.as_ptr(),
+                        fmi2::binding::fmi2Type_fmi2CoSimulation,
+                        guid.as_ptr(),
+                        resources.as_ptr(),
+                        &*callbacks as *const fmi2::CallbackFunctions as *const fmi2::binding::fmi2CallbackFunctions,
+                        0,
+                        0,
+                    )
+                };
+                if ptr.is_null() {
+                    let why = last_message(instance_name).unwrap_or_default();
+                    return Err(format!("{instance_name}: fmi2Instantiate failed: {why}"));
+                }
+                Instance::V2 { ptr, _callbacks: callbacks }
+            }
             Import::V3 { binding, token, resources, .. } => {
                 let name = Box::new(CString::new(instance_name).map_err(|e| format!("{instance_name}: {e}"))?);
                 // SAFETY: the arguments are valid C strings that outlive the call; the
@@ -428,11 +457,13 @@ impl FmuLibrary {
             fmu.set(name, *value)?;
         }
         match fmu.instance {
-            Instance::V2(_) => {
-                let enter = FmiInstance::enter_initialization_mode(fmu.instance_v2()?, None, start_time, None);
-                fmu.check(enter, "fmi2EnterInitializationMode")?;
-                let exit = FmiInstance::exit_initialization_mode(fmu.instance_v2()?);
-                fmu.check(exit, "fmi2ExitInitializationMode")?;
+            Instance::V2 { .. } => {
+                // SAFETY (each call): the instance is live.
+                fmu.call2("fmi2SetupExperiment", |b, p| unsafe {
+                    b.fmi2SetupExperiment(p, 0, 0.0, start_time, 0, 0.0)
+                })?;
+                fmu.call2("fmi2EnterInitializationMode", |b, p| unsafe { b.fmi2EnterInitializationMode(p) })?;
+                fmu.call2("fmi2ExitInitializationMode", |b, p| unsafe { b.fmi2ExitInitializationMode(p) })?;
             }
             Instance::V3 { .. } => {
                 let b = fmu.binding3();
@@ -482,12 +513,10 @@ unsafe extern "C" fn log_fmi3(
 // One per instance, never in a collection: the size of a variant costs nothing.
 #[allow(clippy::large_enum_variant)]
 enum Instance {
-    V2(InstanceCS),
+    /// `_callbacks` are the instance's fmi2CallbackFunctions, alive as long as the instance.
+    V2 { ptr: fmi2::binding::fmi2Component, _callbacks: Box<fmi2::CallbackFunctions> },
     /// `_name` is the logger's environment, alive as long as the instance.
-    V3 {
-        ptr: fmi3::binding::fmi3Instance,
-        _name: Box<CString>,
-    },
+    V3 { ptr: fmi3::binding::fmi3Instance, _name: Box<CString> },
 }
 
 /// One running FMU instance.
@@ -503,14 +532,16 @@ unsafe impl Send for FmuInstance {}
 
 impl Drop for FmuInstance {
     fn drop(&mut self) {
-        if let Instance::V3 { ptr, .. } = self.instance {
-            // SAFETY: the instance was made by this binding and is freed once, here.
-            unsafe { self.binding3().fmi3FreeInstance(ptr) };
+        // SAFETY: the instance was made by this binding and is freed once, here.
+        match self.instance {
+            Instance::V2 { ptr, .. } => unsafe { self.binding2().fmi2FreeInstance(ptr) },
+            Instance::V3 { ptr, .. } => unsafe { self.binding3().fmi3FreeInstance(ptr) },
         }
     }
 }
 
 impl FmuInstance {
+    #[inline]
     fn check<T, E: std::fmt::Display>(&self, r: Result<T, E>, function: &str) -> Result<T, String> {
         r.map_err(|e| match last_message(&self.name) {
             Some(m) => format!("{}: {function} returned {e}: {m}", self.name),
@@ -518,12 +549,14 @@ impl FmuInstance {
         })
     }
 
+    #[inline]
     fn check3(&self, status: fmi3::binding::fmi3Status, function: &str) -> Result<(), String> {
         let r = fmi::fmi3::Fmi3Status::from(status).ok();
         self.check(r, function).map(|_| ())
     }
 
     /// One FMI 3.0 call on this instance through the library's binding, its status checked.
+    #[inline]
     fn call3(
         &self,
         function: &str,
@@ -533,24 +566,52 @@ impl FmuInstance {
         self.check3(status, function)
     }
 
-    fn instance_v2(&mut self) -> Result<&mut InstanceCS, String> {
-        match &mut self.instance {
-            Instance::V2(i) => Ok(i),
-            Instance::V3 { .. } => Err("not an FMI 2.0 instance".into()),
+    #[inline]
+    fn check2(&self, status: fmi2::binding::fmi2Status, function: &str) -> Result<(), String> {
+        let r = fmi2::Fmi2Status::from(status).ok();
+        self.check(r, function).map(|_| ())
+    }
+
+    /// One FMI 2.0 call on this instance through the library's binding, its status checked.
+    #[inline]
+    fn call2(
+        &self,
+        function: &str,
+        call: impl FnOnce(&fmi2::binding::Fmi2Binding, fmi2::binding::fmi2Component) -> fmi2::binding::fmi2Status,
+    ) -> Result<(), String> {
+        let status = call(self.binding2(), self.ptr2());
+        self.check2(status, function)
+    }
+
+    #[inline]
+    fn binding2(&self) -> &fmi2::binding::Fmi2Binding {
+        match &self.library.import {
+            Import::V2 { binding, .. } => binding,
+            Import::V3 { .. } => unreachable!("an FMI 2.0 instance comes from an FMI 2.0 library"),
         }
     }
 
+    #[inline]
+    fn ptr2(&self) -> fmi2::binding::fmi2Component {
+        match self.instance {
+            Instance::V2 { ptr, .. } => ptr,
+            Instance::V3 { .. } => std::ptr::null_mut(),
+        }
+    }
+
+    #[inline]
     fn binding3(&self) -> &fmi3::binding::Fmi3Binding {
         match &self.library.import {
             Import::V3 { binding, .. } => binding,
-            Import::V2(_) => unreachable!("an FMI 3.0 instance comes from an FMI 3.0 library"),
+            Import::V2 { .. } => unreachable!("an FMI 3.0 instance comes from an FMI 3.0 library"),
         }
     }
 
+    #[inline]
     fn ptr3(&self) -> fmi3::binding::fmi3Instance {
         match self.instance {
             Instance::V3 { ptr, .. } => ptr,
-            Instance::V2(_) => std::ptr::null_mut(),
+            Instance::V2 { .. } => std::ptr::null_mut(),
         }
     }
 
@@ -571,8 +632,9 @@ impl FmuInstance {
             (Kind::Real, Value::Real(v)) => self.set_reals(&[vr], &[v]),
             (Kind::Real, Value::Integer(v)) => self.set_reals(&[vr], &[v as f64]),
             (Kind::Integer | Kind::Enumeration, Value::Integer(v)) if !v3 => {
-                let r = self.instance_v2()?.set_integer(&[vr], &[as_i32(v)?]);
-                self.check(r, "fmi2SetInteger").map(|_| ())
+                let v = as_i32(v)?;
+                // SAFETY: the instance is live; one reference, one value.
+                self.call2("fmi2SetInteger", |b, p| unsafe { b.fmi2SetInteger(p, &vr, 1, &v) })
             }
             (Kind::Integer, Value::Integer(v)) => {
                 let v = i32::try_from(v).map_err(|_| format!("`{name}` = {v} does not fit an Int32"))?;
@@ -595,24 +657,29 @@ impl FmuInstance {
         }
     }
 
+    #[inline]
     pub fn set_reals(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), String> {
         match self.instance {
-            Instance::V2(ref mut i) => {
-                let r = i.set_real(vrs, values);
-                self.check(r, "fmi2SetReal").map(|_| ())
+            // SAFETY (each call below): the instance is live and the slices hold the counts given
+            // (FMI 2.0 takes one count: the lengths are checked equal first).
+            Instance::V2 { .. } => {
+                same_length(vrs.len(), values.len())?;
+                self.call2("fmi2SetReal", |b, p| unsafe { b.fmi2SetReal(p, vrs.as_ptr(), vrs.len(), values.as_ptr()) })
             }
-            // SAFETY (each call below): the instance is live and the slices hold the counts given.
             Instance::V3 { .. } => self.call3("fmi3SetFloat64", |b, p| unsafe {
                 b.fmi3SetFloat64(p, vrs.as_ptr(), vrs.len(), values.as_ptr(), values.len())
             }),
         }
     }
 
+    #[inline]
     pub fn get_reals(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), String> {
         match self.instance {
-            Instance::V2(ref mut i) => {
-                let r = i.get_real(vrs, values);
-                self.check(r, "fmi2GetReal").map(|_| ())
+            Instance::V2 { .. } => {
+                same_length(vrs.len(), values.len())?;
+                self.call2("fmi2GetReal", |b, p| unsafe {
+                    b.fmi2GetReal(p, vrs.as_ptr(), vrs.len(), values.as_mut_ptr())
+                })
             }
             Instance::V3 { .. } => self.call3("fmi3GetFloat64", |b, p| unsafe {
                 b.fmi3GetFloat64(p, vrs.as_ptr(), vrs.len(), values.as_mut_ptr(), values.len())
@@ -621,11 +688,14 @@ impl FmuInstance {
     }
 
     /// FMI 2.0 Integers (also its Enumerations and flags), FMI 3.0 Int32s.
+    #[inline]
     pub fn get_integers(&mut self, vrs: &[u32], values: &mut [i32]) -> Result<(), String> {
         match self.instance {
-            Instance::V2(ref mut i) => {
-                let r = i.get_integer(vrs, values);
-                self.check(r, "fmi2GetInteger").map(|_| ())
+            Instance::V2 { .. } => {
+                same_length(vrs.len(), values.len())?;
+                self.call2("fmi2GetInteger", |b, p| unsafe {
+                    b.fmi2GetInteger(p, vrs.as_ptr(), vrs.len(), values.as_mut_ptr())
+                })
             }
             Instance::V3 { .. } => self.call3("fmi3GetInt32", |b, p| unsafe {
                 b.fmi3GetInt32(p, vrs.as_ptr(), vrs.len(), values.as_mut_ptr(), values.len())
@@ -634,21 +704,21 @@ impl FmuInstance {
     }
 
     /// FMI 3.0 Booleans (FMI 2.0 FMUs declare their flags as Integers).
+    #[inline]
     pub fn get_booleans(&mut self, vrs: &[u32], values: &mut [bool]) -> Result<(), String> {
         match self.instance {
-            Instance::V2(_) => Err("FMI 2.0 flags are Integers: read them with get_integers".into()),
+            Instance::V2 { .. } => Err("FMI 2.0 flags are Integers: read them with get_integers".into()),
             Instance::V3 { .. } => self.call3("fmi3GetBoolean", |b, p| unsafe {
                 b.fmi3GetBoolean(p, vrs.as_ptr(), vrs.len(), values.as_mut_ptr(), values.len())
             }),
         }
     }
 
+    #[inline]
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), String> {
         match self.instance {
-            Instance::V2(ref mut i) => {
-                let r = i.do_step(t, h, true);
-                self.check(r, "fmi2DoStep").map(|_| ())
-            }
+            // SAFETY: the instance is live.
+            Instance::V2 { .. } => self.call2("fmi2DoStep", |b, p| unsafe { b.fmi2DoStep(p, t, h, 1) }),
             Instance::V3 { ptr, .. } => {
                 let (mut event, mut terminate, mut early, mut reached) = (false, false, false, t);
                 let status = unsafe {
@@ -664,6 +734,14 @@ impl FmuInstance {
                 Ok(())
             }
         }
+    }
+}
+
+/// FMI 2.0's get and set functions take one count for both arrays.
+fn same_length(references: usize, values: usize) -> Result<(), String> {
+    match references == values {
+        true => Ok(()),
+        false => Err(format!("{references} value references for {values} values")),
     }
 }
 

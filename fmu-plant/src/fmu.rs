@@ -101,11 +101,8 @@ impl Model for PlantFmu {
     }
 
     fn do_step(&mut self, inputs: &PlantInputs, _time: f64, h: f64) -> Result<(), PlantError> {
-        let mut next = self.0.clone();
-        next.set_input(inputs.T_vf, inputs.T_vr)?;
-        next.step(h)?;
-        self.0 = next;
-        Ok(())
+        // One transaction, without copying the plant (its RNG's buffer included) each step.
+        self.0.step_with(inputs.T_vf, inputs.T_vr, h)
     }
 
     fn memory(&self) -> Plant {

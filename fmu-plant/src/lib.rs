@@ -361,6 +361,14 @@ impl Plant {
         Ok(())
     }
 
+    /// [`Plant::set_input`] and [`Plant::step`] as one transaction: nothing changes unless
+    /// both succeed (the step commits nothing on failure; the input is put back).
+    pub fn step_with(&mut self, t_vf: f64, t_vr: f64, h: f64) -> Result<(), PlantError> {
+        let previous = self.input;
+        self.set_input(t_vf, t_vr)?;
+        self.step(h).inspect_err(|_| self.input = previous)
+    }
+
     /// Advances by `h` seconds in `substeps(h, max_step)` RK4 steps, then draws the sensor
     /// noise of the new communication point (z first, then θ).
     pub fn step(&mut self, h: f64) -> Result<(), PlantError> {
@@ -448,6 +456,21 @@ fn standard_normal_pair(rng: &mut ChaCha8Rng) -> [f64; 2] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_failed_step_with_changes_nothing() {
+        let mut plant = Plant::new(PlantParams { sigma_z: 1e-3, ..Default::default() }).unwrap();
+        plant.step_with(1.0, 2.0, 0.1).unwrap();
+        let before = plant.clone();
+        assert!(plant.step_with(5.0, 6.0, -1.0).is_err(), "a negative step is refused");
+        assert!(plant.step_with(f64::NAN, 6.0, 0.1).is_err(), "a NaN thrust is refused");
+        assert_eq!(plant, before, "neither the input nor the state moved");
+        let mut twin = before.clone();
+        twin.set_input(5.0, 6.0).unwrap();
+        twin.step(0.1).unwrap();
+        plant.step_with(5.0, 6.0, 0.1).unwrap();
+        assert_eq!(plant, twin, "a successful step_with is set_input then step");
+    }
 
     #[test]
     fn equilibrium_thrust_balances_buoyancy_and_moment() {

@@ -199,7 +199,11 @@ pub unsafe fn get_real<M: Model>(
     n: usize,
     values: *mut f64,
 ) -> fmi2Status {
-    unsafe { with_instance::<M, _>(c, Function::GetReal, |i| entry::read_values(i, vr, n, values, read_real)) }
+    unsafe {
+        with_instance::<M, _>(c, Function::GetReal, |i| {
+            entry::read_values(i, vr, n, values, Instance::read_float64s, read_real)
+        })
+    }
 }
 
 /// The body of the C entry point for `get_integer`: Integer, Enumeration (its index), the seed
@@ -214,7 +218,11 @@ pub unsafe fn get_integer<M: Model>(
     n: usize,
     values: *mut i32,
 ) -> fmi2Status {
-    unsafe { with_instance::<M, _>(c, Function::GetInteger, |i| entry::read_values(i, vr, n, values, read_integer)) }
+    unsafe {
+        with_instance::<M, _>(c, Function::GetInteger, |i| {
+            entry::read_values(i, vr, n, values, |i, v, o| i.read_int32s(v, o, true), read_integer)
+        })
+    }
 }
 
 /// The body of the C entry point for `set_real`.
@@ -230,7 +238,7 @@ pub unsafe fn set_real<M: Model>(
 ) -> fmi2Status {
     unsafe {
         with_instance::<M, _>(c, Function::SetReal, |i| {
-            entry::write_values(i, vr, n, values, |i, v, x| {
+            entry::write_values(i, vr, n, values, Instance::write_float64_inputs, |i, v, x| {
                 expect(i, v, &[ValueType::Float64], "Real")?;
                 i.set(v, Scalar::Float64(x))
             })
@@ -252,18 +260,25 @@ pub unsafe fn set_integer<M: Model>(
 ) -> fmi2Status {
     unsafe {
         with_instance::<M, _>(c, Function::SetInteger, |i| {
-            entry::write_values(i, vr, n, values, |i, v, x| {
-                let (name, t) = i.value_type(v)?;
-                let value = match t {
-                    ValueType::Int32 | ValueType::Boolean => Scalar::Int32(x),
-                    ValueType::Enumeration => Scalar::Enumeration(x.into()),
-                    ValueType::UInt64 => {
-                        Scalar::UInt64(u64::try_from(x).map_err(|_| format!("parameter `{name}` = {x} must be >= 0"))?)
-                    }
-                    ValueType::Float64 => return Err(mismatch(name, v, t, "Integer")),
-                };
-                i.set(v, value)
-            })
+            entry::write_values(
+                i,
+                vr,
+                n,
+                values,
+                |_, _, _| Ok(false),
+                |i, v, x| {
+                    let (name, t) = i.value_type(v)?;
+                    let value = match t {
+                        ValueType::Int32 | ValueType::Boolean => Scalar::Int32(x),
+                        ValueType::Enumeration => Scalar::Enumeration(x.into()),
+                        ValueType::UInt64 => Scalar::UInt64(
+                            u64::try_from(x).map_err(|_| format!("parameter `{name}` = {x} must be >= 0"))?,
+                        ),
+                        ValueType::Float64 => return Err(mismatch(name, v, t, "Integer")),
+                    };
+                    i.set(v, value)
+                },
+            )
         })
     }
 }

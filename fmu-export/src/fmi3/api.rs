@@ -203,12 +203,22 @@ pub trait Fmi3Value: Copy {
     const TYPE: ValueType;
     fn to_scalar(self) -> Scalar;
     fn from_scalar(s: Scalar) -> Option<Self>;
+    /// The instance's fast path for a get of this type, if it has one (see
+    /// [`Instance::read_float64s`]).
+    fn read_fast<M: Model>(_: &mut Instance<M>, _: &[u32], _: &mut [Self]) -> Result<bool, String> {
+        Ok(false)
+    }
+    /// The instance's fast path for a set of this type, if it has one.
+    fn write_fast<M: Model>(_: &mut Instance<M>, _: &[u32], _: &[Self]) -> Result<bool, String> {
+        Ok(false)
+    }
 }
 
 macro_rules! fmi3_value {
-    ($t:ty, $variant:ident, $vt:ident) => {
+    ($t:ty, $variant:ident, $vt:ident $(, { $($fast:item)* })?) => {
         impl Fmi3Value for $t {
             const TYPE: ValueType = ValueType::$vt;
+            $($($fast)*)?
             fn to_scalar(self) -> Scalar {
                 Scalar::$variant(self)
             }
@@ -221,8 +231,19 @@ macro_rules! fmi3_value {
         }
     };
 }
-fmi3_value!(f64, Float64, Float64);
-fmi3_value!(i32, Int32, Int32);
+fmi3_value!(f64, Float64, Float64, {
+    fn read_fast<M: Model>(i: &mut Instance<M>, vrs: &[u32], out: &mut [f64]) -> Result<bool, String> {
+        i.read_float64s(vrs, out)
+    }
+    fn write_fast<M: Model>(i: &mut Instance<M>, vrs: &[u32], values: &[f64]) -> Result<bool, String> {
+        i.write_float64_inputs(vrs, values)
+    }
+});
+fmi3_value!(i32, Int32, Int32, {
+    fn read_fast<M: Model>(i: &mut Instance<M>, vrs: &[u32], out: &mut [i32]) -> Result<bool, String> {
+        i.read_int32s(vrs, out, false)
+    }
+});
 fmi3_value!(u64, UInt64, UInt64);
 // An Enumeration's value is read and set as an Int64 (FMI 3.0 §2.2.6.2).
 fmi3_value!(i64, Enumeration, Enumeration);
@@ -269,7 +290,7 @@ pub unsafe fn get<M: Model, T: Fmi3Value>(
     unsafe {
         with_instance::<M, _>(c, Function::Get(function), |i| {
             scalars(n_vr, n_values)?;
-            entry::read_values(i, vr, n_vr, values, |i, v| {
+            entry::read_values(i, vr, n_vr, values, T::read_fast, |i, v| {
                 if v == TIME_VALUE_REFERENCE {
                     return T::from_scalar(Scalar::Float64(i.core.time))
                         .ok_or_else(|| format!("`time` is a Float64, not for {function}"));
@@ -298,7 +319,7 @@ pub unsafe fn set<M: Model, T: Fmi3Value>(
     unsafe {
         with_instance::<M, _>(c, Function::Set(function), |i| {
             scalars(n_vr, n_values)?;
-            entry::write_values(i, vr, n_vr, values, |i, v, x: T| {
+            entry::write_values(i, vr, n_vr, values, T::write_fast, |i, v, x: T| {
                 if v == TIME_VALUE_REFERENCE {
                     return Err("`time` is the independent variable and cannot be set".into());
                 }

@@ -1,0 +1,200 @@
+//! The FMU path against the in-process run: `cargo bench -p cosim --bench via_fmu` (needs
+//! `cargo xtask fmus`). For each feedback mode, the same 40 runs (σ_n = 1e-3, seeds 0–39,
+//! 120 s) are run in process and through the two FMI 2.0 FMUs, alternately, on one thread;
+//! the median of the passes is printed with the ratio (target: ≤ 1.15), then what one run and
+//! one FMI call cost on their own, which is where the difference goes. A JSON copy goes to
+//! `target/via_fmu.json`.
+
+use std::path::Path;
+use std::time::Instant;
+
+use cosim::scenario::Scenario;
+use cosim::via_fmu::FmuPair;
+use fmu_controller::{Choice, Feedback};
+use fmu_host::FmiVersion;
+
+const SEEDS: u64 = 40;
+const PASSES: usize = 7;
+const MODES: [Feedback; 4] = [Feedback::FullState, Feedback::Difference, Feedback::Polynomial, Feedback::Kalman];
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Seconds of one call of `f`, the median of `passes`.
+fn time(passes: usize, mut f: impl FnMut()) -> f64 {
+    median(
+        (0..passes)
+            .map(|_| {
+                let start = Instant::now();
+                f();
+                start.elapsed().as_secs_f64()
+            })
+            .collect(),
+    )
+}
+
+fn cases(feedback: Feedback) -> Vec<Scenario> {
+    (0..SEEDS)
+        .map(|seed| {
+            let mut s = Scenario::default();
+            s.set_feedback(feedback);
+            s.set_sigma(1e-3);
+            s.plant.seed = seed;
+            s
+        })
+        .collect()
+}
+
+fn main() {
+    // `cargo bench` passes `--bench`; a word names the parts to run (`sweep`, `run`, `calls`).
+    let parts: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with("--")).collect();
+    let part = |name: &str| parts.is_empty() || parts.iter().any(|p| p == name);
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/fmu");
+    let pair = match FmuPair::load(&dir, FmiVersion::V2) {
+        Ok(pair) => pair,
+        Err(e) => {
+            eprintln!("via_fmu: skipped: {e}");
+            return;
+        }
+    };
+    let mut report = serde_json::Map::new();
+    println!(
+        "{:<12} {:>12} {:>12} {:>7} {:>14} {:>14}",
+        "feedback", "in process", "via FMU", "ratio", "µs/sample in", "µs/sample FMU"
+    );
+    for feedback in MODES.into_iter().filter(|_| part("sweep")) {
+        let cases = cases(feedback);
+        let samples = cases.iter().map(|s| s.samples() as f64).sum::<f64>();
+        let (mut inside, mut outside) = (Vec::new(), Vec::new());
+        for _ in 0..PASSES {
+            inside.push(time(1, || {
+                for s in &cases {
+                    cosim::run_in_process(s).expect("in-process run");
+                }
+            }));
+            outside.push(time(1, || {
+                for s in &cases {
+                    pair.run(s).expect("FMU run");
+                }
+            }));
+        }
+        let ratios: Vec<f64> = inside.iter().zip(&outside).map(|(a, b)| b / a).collect();
+        let (a, b, r) = (median(inside), median(outside), median(ratios));
+        println!(
+            "{:<12} {:>10.1} ms {:>10.1} ms {:>7.3} {:>14.3} {:>14.3}",
+            feedback.name(),
+            a * 1e3,
+            b * 1e3,
+            r,
+            a / samples * 1e6,
+            b / samples * 1e6
+        );
+        report.insert(
+            feedback.name().into(),
+            serde_json::json!({"in_process_s": a, "via_fmu_s": b, "ratio": r, "runs": SEEDS, "samples": samples}),
+        );
+    }
+    // A run without its samples: what instantiating, setting the parameters and initialising
+    // both FMUs costs beside building the two models in process.
+    if part("run") {
+        one_sample_run(&pair, &mut report);
+    }
+    if part("calls") {
+        // One FMI call of each kind a sample makes, alone, on instances in step mode.
+        for (name, seconds) in per_call(&pair) {
+            println!("{name}: {:.1} ns", seconds * 1e9);
+            report.insert(format!("call_s {name}"), serde_json::json!(seconds));
+        }
+    }
+    let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/via_fmu.json");
+    let text = serde_json::to_string_pretty(&report).expect("report serialises");
+    if let Err(e) = std::fs::write(&out, text + "\n") {
+        eprintln!("via_fmu: {}: {e}", out.display());
+    }
+}
+
+/// A run without its samples: what instantiating, setting the parameters and initialising
+/// both FMUs costs beside building the two models in process.
+fn one_sample_run(pair: &FmuPair, report: &mut serde_json::Map<String, serde_json::Value>) {
+    let mut short = Scenario::default();
+    short.run.duration = short.controller.dt;
+    let setup_in = time(PASSES, || {
+        for _ in 0..100 {
+            cosim::run_in_process(&short).expect("in-process run");
+        }
+    }) / 100.0;
+    let setup_fmu = time(PASSES, || {
+        for _ in 0..100 {
+            pair.run(&short).expect("FMU run");
+        }
+    }) / 100.0;
+    println!("one run of one sample: {:.1} µs in process, {:.1} µs through the FMUs", setup_in * 1e6, setup_fmu * 1e6);
+    report.insert("one_sample_run_s".into(), serde_json::json!({"in_process": setup_in, "via_fmu": setup_fmu}));
+}
+
+/// The cost of each call a sample makes through the FMUs, timed alone (the reads after the
+/// first hit the FMU's cache of its outputs, so they time the call, not the model).
+fn per_call(pair: &FmuPair) -> Vec<(String, f64)> {
+    use cosim::closed_loop::{ControllerUnit, PlantUnit};
+    use cosim::via_fmu::{FmuController, FmuPlant};
+    use fmu_controller::fmu::ControllerFmu;
+    use fmu_host::{named_by, parameters_of};
+    use fmu_plant::fmu::PlantFmu;
+    const N: usize = 200_000;
+    let s = Scenario::default();
+    let pp = parameters_of(&s.plant, &pair.plant, &named_by::<PlantFmu>).expect("plant parameters");
+    let cp = parameters_of(&s.controller, &pair.controller, &named_by::<ControllerFmu>).expect("controller parameters");
+    let mut plant = FmuPlant::new(pair.plant.start("bench-plant", &pp, 0.0).expect("plant")).expect("plant binding");
+    let mut controller =
+        FmuController::new(pair.controller.start("bench-controller", &cp, 0.0).expect("controller")).expect("binding");
+    let o = plant.outputs().expect("plant outputs");
+    let inputs = cosim::closed_loop::wire(&o, s.controller.feedback, s.run.z_ref, s.run.theta_ref);
+    let each = |f: &mut dyn FnMut()| {
+        time(PASSES, || {
+            for _ in 0..N {
+                f();
+            }
+        }) / N as f64
+    };
+    let mut out = Vec::new();
+    let mut bare = pair.plant.start("bench-bare", &pp, 0.0).expect("plant");
+    out.push(("a call of no value (fmi2GetReal, 0)".into(), each(&mut || bare.get_reals(&[], &mut []).unwrap())));
+    out.push((
+        "plant outputs (fmi2GetReal, 6)".into(),
+        each(&mut || {
+            std::hint::black_box(plant.outputs().unwrap());
+        }),
+    ));
+    out.push(("plant inputs (fmi2SetReal, 2)".into(), each(&mut || plant.set_input([1.0, 2.0]).unwrap())));
+    out.push(("controller inputs (fmi2SetReal, 6)".into(), each(&mut || controller.set_inputs(&inputs).unwrap())));
+    controller.outputs().expect("controller outputs");
+    out.push((
+        "controller outputs, cached (fmi2GetReal 4 + fmi2GetInteger 3)".into(),
+        each(&mut || {
+            std::hint::black_box(controller.outputs().unwrap());
+        }),
+    ));
+    // A solve: the inputs alternate between two values, so every read evaluates the model.
+    let mut other = inputs;
+    other.z_meas += 1e-3;
+    let mut flip = false;
+    out.push((
+        "controller solve through the FMU (set 6 + get 4 + 3)".into(),
+        each(&mut || {
+            flip = !flip;
+            controller.set_inputs(if flip { &other } else { &inputs }).unwrap();
+            std::hint::black_box(controller.outputs().unwrap());
+        }),
+    ));
+    let mut c = fmu_controller::Controller::new(s.controller.clone()).expect("controller");
+    out.push((
+        "controller solve in process (evaluate)".into(),
+        each(&mut || {
+            flip = !flip;
+            std::hint::black_box(c.evaluate(if flip { &other } else { &inputs }).unwrap());
+        }),
+    ));
+    out
+}
