@@ -138,17 +138,11 @@ fn one_sample_run(pair: &FmuPair, report: &mut serde_json::Map<String, serde_jso
 /// first hit the FMU's cache of its outputs, so they time the call, not the model).
 fn per_call(pair: &FmuPair) -> Vec<(String, f64)> {
     use cosim::closed_loop::{ControllerUnit, PlantUnit};
-    use cosim::via_fmu::{FmuController, FmuPlant};
-    use fmu_controller::fmu::ControllerFmu;
-    use fmu_host::{named_by, parameters_of};
     use fmu_plant::fmu::PlantFmu;
     const N: usize = 200_000;
     let s = Scenario::default();
-    let pp = parameters_of(&s.plant, &pair.plant, &named_by::<PlantFmu>).expect("plant parameters");
-    let cp = parameters_of(&s.controller, &pair.controller, &named_by::<ControllerFmu>).expect("controller parameters");
-    let mut plant = FmuPlant::new(pair.plant.start("bench-plant", &pp, 0.0).expect("plant")).expect("plant binding");
-    let mut controller =
-        FmuController::new(pair.controller.start("bench-controller", &cp, 0.0).expect("controller")).expect("binding");
+    let mut plant = pair.start_plant("bench-plant", &s).expect("plant");
+    let mut controller = pair.start_controller("bench-controller", &s).expect("controller");
     let o = plant.outputs().expect("plant outputs");
     let inputs = cosim::closed_loop::wire(&o, s.controller.feedback, s.run.z_ref, s.run.theta_ref);
     let each = |f: &mut dyn FnMut()| {
@@ -159,7 +153,9 @@ fn per_call(pair: &FmuPair) -> Vec<(String, f64)> {
         }) / N as f64
     };
     let mut out = Vec::new();
-    let mut bare = pair.plant.start("bench-bare", &pp, 0.0).expect("plant");
+    let binding = fmu_host::Binding::<PlantFmu>::new(&pair.plant).expect("plant binding");
+    let mut bare =
+        pair.plant.start_with("bench-bare", 0.0, |fmu| binding.set_parameters(fmu, &s.plant)).expect("plant");
     out.push(("a call of no value (fmi2GetReal, 0)".into(), each(&mut || bare.get_reals(&[], &mut []).unwrap())));
     out.push((
         "plant outputs (fmi2GetReal, 6)".into(),

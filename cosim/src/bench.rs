@@ -9,10 +9,10 @@ use std::collections::BTreeMap;
 use std::time::Instant;
 
 use fmu_controller::Choice;
-use fmu_controller::{Controller, ControllerInputs, Feedback, QpSolver};
+use fmu_controller::{Controller, ControllerInputs, ControllerOutputs, Feedback, QpSolver};
 use serde::Serialize;
 
-use crate::closed_loop::{in_process_units, wire, ControllerUnit, PlantUnit};
+use crate::closed_loop::{in_process_units, run_recorded, ControllerUnit, InProcessController, UnitError};
 use crate::scenario::Scenario;
 use crate::Error;
 
@@ -39,6 +39,26 @@ pub struct Figures {
 /// mode → σ_n key → solver (or "max_command_difference_N") → figures.
 pub type Report = BTreeMap<String, BTreeMap<String, BTreeMap<String, serde_json::Value>>>;
 
+/// A controller that keeps every input it is given: the bench records its cases through the
+/// one closed loop, not a copy of it.
+struct Recording {
+    inner: InProcessController,
+    inputs: Vec<ControllerInputs>,
+}
+
+impl ControllerUnit for Recording {
+    fn set_inputs(&mut self, inputs: &ControllerInputs) -> Result<(), UnitError> {
+        self.inputs.push(*inputs);
+        self.inner.set_inputs(inputs)
+    }
+    fn outputs(&mut self) -> Result<ControllerOutputs, UnitError> {
+        self.inner.outputs()
+    }
+    fn do_step(&mut self, t: f64, h: f64) -> Result<(), UnitError> {
+        self.inner.do_step(t, h)
+    }
+}
+
 /// The controller inputs of the first `SAMPLES` samples of the base scenario's closed loop.
 fn record(base: &Scenario, feedback: Feedback, sigma: f64) -> Result<Vec<ControllerInputs>, Error> {
     let mut s = base.clone();
@@ -46,21 +66,14 @@ fn record(base: &Scenario, feedback: Feedback, sigma: f64) -> Result<Vec<Control
     s.set_sigma(sigma);
     s.plant.seed = 0;
     s.controller.qp_solver = QpSolver::Hildreth;
+    // SAMPLES − 1 steps: the loop sets the inputs of its last point too.
+    s.run.duration = (SAMPLES - 1) as f64 * s.controller.dt;
     s.validate()?;
-    let (mut plant, mut controller) = in_process_units(&s)?;
-    let dt = s.controller.dt;
-    let mut inputs = Vec::with_capacity(SAMPLES);
-    let sim = |e: String| Error::Argument(format!("bench recording: {e}"));
-    for k in 0..SAMPLES {
-        let i = wire(&plant.outputs().map_err(sim)?, feedback, s.run.z_ref, s.run.theta_ref);
-        controller.set_inputs(&i).map_err(sim)?;
-        let c = controller.outputs().map_err(sim)?;
-        plant.set_input([c.T_vf, c.T_vr]).map_err(sim)?;
-        plant.do_step(k as f64 * dt, dt).map_err(sim)?;
-        controller.do_step(k as f64 * dt, dt).map_err(sim)?;
-        inputs.push(i);
-    }
-    Ok(inputs)
+    let (mut plant, controller) = in_process_units(&s)?;
+    let mut recording = Recording { inner: controller, inputs: Vec::with_capacity(SAMPLES) };
+    run_recorded(&s, &mut plant, &mut recording)?;
+    recording.inputs.truncate(SAMPLES);
+    Ok(recording.inputs)
 }
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {
@@ -88,10 +101,14 @@ fn replay(
     let mut commands = Vec::with_capacity(inputs.len());
     let (mut max_active, mut constrained, mut unconverged) = (0, 0, 0);
     for pass in 0..passes {
-        let mut c = Controller::new(params.clone()).map_err(|e| Error::Argument(e.to_string()))?;
+        // The parameters were validated with the scenario: a failure here is the controller's.
+        let failed = |e: fmu_controller::ControllerError| {
+            Error::Sim(crate::SimError { unit: "controller", t: 0.0, message: e.to_string() })
+        };
+        let mut c = Controller::new(params.clone()).map_err(failed)?;
         for i in inputs {
             let start = Instant::now();
-            let o = c.evaluate(i).and_then(|_| c.commit()).map_err(|e| Error::Argument(e.to_string()))?;
+            let o = c.evaluate(i).and_then(|_| c.commit()).map_err(failed)?;
             times.push(start.elapsed().as_secs_f64() * 1e6);
             if pass == 0 {
                 commands.push([o.T_vf, o.T_vr]);

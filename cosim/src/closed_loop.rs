@@ -18,33 +18,44 @@ pub struct SimError {
     pub message: String,
 }
 
+/// Why a unit refused a call: the model's own error in process, the host's through an FMU.
+#[derive(Debug, thiserror::Error)]
+pub enum UnitError {
+    #[error(transparent)]
+    Plant(#[from] fmu_plant::PlantError),
+    #[error(transparent)]
+    Controller(#[from] fmu_controller::ControllerError),
+    #[error(transparent)]
+    Fmu(#[from] fmu_host::HostError),
+}
+
 /// The plant side of the loop.
 pub trait PlantUnit {
-    fn outputs(&mut self) -> Result<PlantOutputs, String>;
-    fn set_input(&mut self, u: [f64; 2]) -> Result<(), String>;
-    fn do_step(&mut self, t: f64, h: f64) -> Result<(), String>;
+    fn outputs(&mut self) -> Result<PlantOutputs, UnitError>;
+    fn set_input(&mut self, u: [f64; 2]) -> Result<(), UnitError>;
+    fn do_step(&mut self, t: f64, h: f64) -> Result<(), UnitError>;
 }
 
 /// The controller side of the loop: outputs are computed from the inputs set, and committed
 /// by `do_step`.
 pub trait ControllerUnit {
-    fn set_inputs(&mut self, inputs: &ControllerInputs) -> Result<(), String>;
-    fn outputs(&mut self) -> Result<ControllerOutputs, String>;
-    fn do_step(&mut self, t: f64, h: f64) -> Result<(), String>;
+    fn set_inputs(&mut self, inputs: &ControllerInputs) -> Result<(), UnitError>;
+    fn outputs(&mut self) -> Result<ControllerOutputs, UnitError>;
+    fn do_step(&mut self, t: f64, h: f64) -> Result<(), UnitError>;
 }
 
 /// The plant model run directly.
 pub struct InProcessPlant(pub Plant);
 
 impl PlantUnit for InProcessPlant {
-    fn outputs(&mut self) -> Result<PlantOutputs, String> {
+    fn outputs(&mut self) -> Result<PlantOutputs, UnitError> {
         Ok(self.0.outputs())
     }
-    fn set_input(&mut self, u: [f64; 2]) -> Result<(), String> {
-        self.0.set_input(u[0], u[1]).map_err(|e| e.to_string())
+    fn set_input(&mut self, u: [f64; 2]) -> Result<(), UnitError> {
+        Ok(self.0.set_input(u[0], u[1])?)
     }
-    fn do_step(&mut self, _t: f64, h: f64) -> Result<(), String> {
-        self.0.step(h).map_err(|e| e.to_string())
+    fn do_step(&mut self, _t: f64, h: f64) -> Result<(), UnitError> {
+        Ok(self.0.step(h)?)
     }
 }
 
@@ -61,16 +72,16 @@ impl InProcessController {
 }
 
 impl ControllerUnit for InProcessController {
-    fn set_inputs(&mut self, inputs: &ControllerInputs) -> Result<(), String> {
+    fn set_inputs(&mut self, inputs: &ControllerInputs) -> Result<(), UnitError> {
         self.inputs = *inputs;
         Ok(())
     }
-    fn outputs(&mut self) -> Result<ControllerOutputs, String> {
-        self.controller.evaluate(&self.inputs).map_err(|e| e.to_string())
+    fn outputs(&mut self) -> Result<ControllerOutputs, UnitError> {
+        Ok(self.controller.evaluate(&self.inputs)?)
     }
-    fn do_step(&mut self, _t: f64, _h: f64) -> Result<(), String> {
+    fn do_step(&mut self, _t: f64, _h: f64) -> Result<(), UnitError> {
         // The master read the outputs for these inputs, so this commits that evaluation.
-        self.controller.commit().map(|_| ()).map_err(|e| e.to_string())
+        Ok(self.controller.commit().map(|_| ())?)
     }
 }
 
@@ -201,8 +212,8 @@ pub fn run_recorded(
     let mut rows = Vec::with_capacity(n + 1);
     for k in 0..=n {
         let t = k as f64 * dt;
-        let plant_err = |message: String| SimError { unit: "plant", t, message };
-        let ctl_err = |message: String| SimError { unit: "controller", t, message };
+        let plant_err = |e: UnitError| SimError { unit: "plant", t, message: e.to_string() };
+        let ctl_err = |e: UnitError| SimError { unit: "controller", t, message: e.to_string() };
         let o = plant.outputs().map_err(plant_err)?;
         controller.set_inputs(&wire(&o, s.controller.feedback, s.run.z_ref, s.run.theta_ref)).map_err(ctl_err)?;
         let c = controller.outputs().map_err(ctl_err)?;

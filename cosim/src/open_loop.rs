@@ -75,7 +75,7 @@ pub fn drive(s: &Scenario, plant: &mut dyn PlantUnit, table: &[ThrustPoint]) -> 
     let mut rows = Vec::with_capacity(n + 1);
     for k in 0..=n {
         let t = k as f64 * dt;
-        let err = |message: String| SimError { unit: "plant", t, message };
+        let err = |e: crate::closed_loop::UnitError| SimError { unit: "plant", t, message: e.to_string() };
         let u = thrust_at(table, t);
         let o = plant.outputs().map_err(err)?;
         rows.push(PlantRow {

@@ -7,11 +7,11 @@ use std::sync::Arc;
 
 use fmu_controller::fmu::ControllerFmu;
 use fmu_controller::{ControllerInputs, ControllerOutputs};
-use fmu_host::{named_by, parameters_of, Binding, FmiVersion, FmuInstance, FmuLibrary};
+use fmu_host::{Binding, FmiVersion, FmuInstance, FmuLibrary, HostError};
 use fmu_plant::fmu::{PlantFmu, PlantInputs};
 use fmu_plant::PlantOutputs;
 
-use crate::closed_loop::{self, ControllerUnit, PlantUnit, Row};
+use crate::closed_loop::{self, ControllerUnit, PlantUnit, Row, UnitError};
 use crate::open_loop::{self, PlantRow, ThrustPoint};
 use crate::scenario::Scenario;
 use crate::Error;
@@ -19,11 +19,15 @@ use crate::Error;
 pub const PLANT_FMU: &str = "Delphin2DepthPitch.fmu";
 pub const CONTROLLER_FMU: &str = "MpcDepthPitch.fmu";
 
-/// The two FMUs, unpacked once and shared by every run of a sweep.
+/// The two FMUs, unpacked and bound to the model crates' structs once, shared by every run of
+/// a sweep.
 #[derive(Clone)]
 pub struct FmuPair {
     pub plant: Arc<FmuLibrary>,
     pub controller: Arc<FmuLibrary>,
+    /// Resolved once; each run takes a copy (its buffers are the run's own).
+    plant_binding: Arc<Binding<PlantFmu>>,
+    controller_binding: Arc<Binding<ControllerFmu>>,
 }
 
 impl FmuPair {
@@ -38,7 +42,8 @@ impl FmuPair {
                     path.display()
                 )));
             }
-            let library = FmuLibrary::load(&path).map_err(|why| Error::Io { path: path.display().to_string(), why })?;
+            let library = FmuLibrary::load(&path)
+                .map_err(|why| Error::Io { path: path.display().to_string(), why: why.to_string() })?;
             if library.version() != version {
                 return Err(Error::Argument(format!(
                     "{} is an {} FMU, not {version} (give --fmi or --fmu-dir to match)",
@@ -48,7 +53,14 @@ impl FmuPair {
             }
             Ok(library)
         };
-        Ok(Self { plant: load(PLANT_FMU)?, controller: load(CONTROLLER_FMU)? })
+        let (plant, controller) = (load(PLANT_FMU)?, load(CONTROLLER_FMU)?);
+        let bind = |e: HostError| Error::Argument(e.to_string());
+        Ok(Self {
+            plant_binding: Arc::new(Binding::new(&plant).map_err(bind)?),
+            controller_binding: Arc::new(Binding::new(&controller).map_err(bind)?),
+            plant,
+            controller,
+        })
     }
 
     /// One closed-loop run of `s` through fresh instances of both FMUs.
@@ -61,27 +73,39 @@ impl FmuPair {
         s.validate()?;
         static RUN: AtomicU64 = AtomicU64::new(0);
         let n = RUN.fetch_add(1, Ordering::Relaxed);
-        let sim = |message: String| Error::Sim(closed_loop::SimError { unit: "fmu", t: 0.0, message });
-        let plant_params = parameters_of(&s.plant, &self.plant, &named_by::<PlantFmu>).map_err(sim)?;
-        let controller_params =
-            parameters_of(&s.controller, &self.controller, &named_by::<ControllerFmu>).map_err(sim)?;
-        let mut plant =
-            FmuPlant::new(self.plant.start(&format!("plant-{n}"), &plant_params, 0.0).map_err(sim)?).map_err(sim)?;
-        let mut controller = FmuController::new(
-            self.controller.start(&format!("controller-{n}"), &controller_params, 0.0).map_err(sim)?,
-        )
-        .map_err(sim)?;
+        let mut plant = self.start_plant(&format!("plant-{n}"), s)?;
+        let mut controller = self.start_controller(&format!("controller-{n}"), s)?;
         Ok(closed_loop::run_recorded(s, &mut plant, &mut controller)?)
     }
 
     /// The plant FMU alone under a thrust table (see [`crate::open_loop`]).
     pub fn drive_plant(&self, s: &Scenario, table: &[ThrustPoint]) -> Result<Vec<PlantRow>, Error> {
         s.validate()?;
-        let sim = |message: String| Error::Sim(closed_loop::SimError { unit: "fmu", t: 0.0, message });
-        let params = parameters_of(&s.plant, &self.plant, &named_by::<PlantFmu>).map_err(sim)?;
-        let mut plant = FmuPlant::new(self.plant.start("plant-open-loop", &params, 0.0).map_err(sim)?).map_err(sim)?;
+        let mut plant = self.start_plant("plant-open-loop", s)?;
         Ok(open_loop::drive(s, &mut plant, table)?)
     }
+}
+
+impl FmuPair {
+    /// A fresh plant instance with the parameters of `s`, initialised at 0.
+    pub fn start_plant(&self, name: &str, s: &Scenario) -> Result<FmuPlant, Error> {
+        let binding = Binding::clone(&self.plant_binding);
+        let fmu = self.plant.start_with(name, 0.0, |fmu| binding.set_parameters(fmu, &s.plant)).map_err(setup)?;
+        Ok(FmuPlant { fmu, binding })
+    }
+
+    /// A fresh controller instance with the parameters of `s`, initialised at 0.
+    pub fn start_controller(&self, name: &str, s: &Scenario) -> Result<FmuController, Error> {
+        let binding = Binding::clone(&self.controller_binding);
+        let fmu =
+            self.controller.start_with(name, 0.0, |fmu| binding.set_parameters(fmu, &s.controller)).map_err(setup)?;
+        Ok(FmuController { fmu, binding })
+    }
+}
+
+/// A failure to instantiate or initialise an FMU, before the run's first sample.
+fn setup(e: HostError) -> Error {
+    Error::Sim(closed_loop::SimError { unit: "fmu", t: 0.0, message: e.to_string() })
 }
 
 /// The plant FMU, read and written through the plant crate's own variable table.
@@ -90,23 +114,17 @@ pub struct FmuPlant {
     binding: Binding<PlantFmu>,
 }
 
-impl FmuPlant {
-    pub fn new(fmu: FmuInstance) -> Result<Self, String> {
-        Ok(Self { binding: Binding::new(&fmu)?, fmu })
-    }
-}
-
 impl PlantUnit for FmuPlant {
-    fn outputs(&mut self) -> Result<PlantOutputs, String> {
+    fn outputs(&mut self) -> Result<PlantOutputs, UnitError> {
         let mut o = PlantOutputs::default();
         self.binding.read_outputs(&mut self.fmu, &mut o)?;
         Ok(o)
     }
-    fn set_input(&mut self, u: [f64; 2]) -> Result<(), String> {
-        self.binding.set_inputs(&mut self.fmu, &PlantInputs { T_vf: u[0], T_vr: u[1] })
+    fn set_input(&mut self, u: [f64; 2]) -> Result<(), UnitError> {
+        Ok(self.binding.set_inputs(&mut self.fmu, &PlantInputs { T_vf: u[0], T_vr: u[1] })?)
     }
-    fn do_step(&mut self, t: f64, h: f64) -> Result<(), String> {
-        self.fmu.do_step(t, h)
+    fn do_step(&mut self, t: f64, h: f64) -> Result<(), UnitError> {
+        Ok(self.fmu.do_step(t, h)?)
     }
 }
 
@@ -116,22 +134,16 @@ pub struct FmuController {
     binding: Binding<ControllerFmu>,
 }
 
-impl FmuController {
-    pub fn new(fmu: FmuInstance) -> Result<Self, String> {
-        Ok(Self { binding: Binding::new(&fmu)?, fmu })
-    }
-}
-
 impl ControllerUnit for FmuController {
-    fn set_inputs(&mut self, i: &ControllerInputs) -> Result<(), String> {
-        self.binding.set_inputs(&mut self.fmu, i)
+    fn set_inputs(&mut self, i: &ControllerInputs) -> Result<(), UnitError> {
+        Ok(self.binding.set_inputs(&mut self.fmu, i)?)
     }
-    fn outputs(&mut self) -> Result<ControllerOutputs, String> {
+    fn outputs(&mut self) -> Result<ControllerOutputs, UnitError> {
         let mut o = ControllerOutputs::default();
         self.binding.read_outputs(&mut self.fmu, &mut o)?;
         Ok(o)
     }
-    fn do_step(&mut self, t: f64, h: f64) -> Result<(), String> {
-        self.fmu.do_step(t, h)
+    fn do_step(&mut self, t: f64, h: f64) -> Result<(), UnitError> {
+        Ok(self.fmu.do_step(t, h)?)
     }
 }

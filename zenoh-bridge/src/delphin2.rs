@@ -27,9 +27,9 @@ pub const CONTROLLER: &str = "controller";
 pub fn named_parameter(library: &FmuLibrary, parameter: &str, text: &str) -> Result<i64, String> {
     let id = library.model_identifier();
     if id == ControllerFmu::INFO.model_identifier {
-        fmu_host::named_by::<ControllerFmu>(parameter, text)
+        Ok(fmu_host::named_by::<ControllerFmu>(parameter, text)?)
     } else if id == PlantFmu::INFO.model_identifier {
-        fmu_host::named_by::<PlantFmu>(parameter, text)
+        Ok(fmu_host::named_by::<PlantFmu>(parameter, text)?)
     } else {
         Err(format!("parameter `{parameter}` = {text:?} is not a number"))
     }

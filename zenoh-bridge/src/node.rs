@@ -233,7 +233,7 @@ impl Node {
             vrs.push(*vr);
             values.push(v);
         }
-        fmu.set_reals(&vrs, &values)
+        Ok(fmu.set_reals(&vrs, &values)?)
     }
 
     /// The next sample from a wired source, with its source's name.
