@@ -37,6 +37,24 @@ pub enum Error {
     Io { path: String, why: String },
 }
 
+/// A flag's text that does not parse: clap prints it as the reason the value was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct FlagError(pub String);
+
+// A flag's parser words its own message; `?` on one makes it the flag's error.
+impl From<String> for FlagError {
+    fn from(message: String) -> Self {
+        FlagError(message)
+    }
+}
+
+impl From<FlagError> for Error {
+    fn from(e: FlagError) -> Self {
+        Error::Argument(e.0)
+    }
+}
+
 impl Error {
     pub fn exit_code(&self) -> i32 {
         match self {

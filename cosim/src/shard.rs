@@ -31,14 +31,14 @@ pub struct Shard {
 }
 
 impl FromStr for Shard {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = crate::FlagError;
+    fn from_str(s: &str) -> Result<Self, crate::FlagError> {
         let bad = || format!("`{s}`: expected I/N with 0 <= I < N (e.g. 0/4)");
         let (i, n) = s.split_once('/').ok_or_else(bad)?;
         let (index, count): (usize, usize) =
             (i.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
         if count == 0 || index >= count {
-            return Err(bad());
+            return Err(bad().into());
         }
         Ok(Shard { index, count })
     }

@@ -281,20 +281,20 @@ where
 }
 
 /// Parses a σ list: `start:stop:step` (inclusive) or comma-separated values.
-pub fn parse_sigma_list(text: &str) -> Result<Vec<f64>, String> {
+pub fn parse_sigma_list(text: &str) -> Result<Vec<f64>, crate::FlagError> {
     let num = |s: &str| s.trim().parse::<f64>().map_err(|_| format!("`{s}` is not a number"));
     let values = if text.contains(':') {
         let parts: Vec<&str> = text.split(':').collect();
         let [start, stop, step] = parts[..] else {
-            return Err(format!("`{text}`: a range is start:stop:step"));
+            return Err(crate::FlagError(format!("`{text}`: a range is start:stop:step")));
         };
         let (start, stop, step) = (num(start)?, num(stop)?, num(step)?);
         if !(step > 0.0 && step.is_finite() && start.is_finite() && stop.is_finite() && stop >= start) {
-            return Err(format!("`{text}`: need start <= stop and step > 0"));
+            return Err(crate::FlagError(format!("`{text}`: need start <= stop and step > 0")));
         }
         let n = ((stop - start) / step + 1e-9).floor() as usize;
         if n > 10_000 {
-            return Err(format!("`{text}` has more than 10000 values"));
+            return Err(crate::FlagError(format!("`{text}` has more than 10000 values")));
         }
         // Round to 12 significant digits so 3·1e-4 is the double nearest 0.0003, as typed.
         (0..=n).map(|i| format!("{:.12e}", start + i as f64 * step).parse().expect("formatted float parses")).collect()
@@ -302,20 +302,24 @@ pub fn parse_sigma_list(text: &str) -> Result<Vec<f64>, String> {
         text.split(',').map(num).collect::<Result<Vec<_>, _>>()?
     };
     if let Some(bad) = values.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
-        return Err(format!("σ = {bad} must be finite and >= 0"));
+        return Err(crate::FlagError(format!("σ = {bad} must be finite and >= 0")));
     }
     Ok(values)
 }
 
 /// Parses a comma-separated list of feedback mode names.
-pub fn parse_feedback_list(text: &str) -> Result<Vec<Feedback>, String> {
-    text.split(',').map(|s| Feedback::parse_name(s.trim())).collect()
+pub fn parse_feedback_list(text: &str) -> Result<Vec<Feedback>, crate::FlagError> {
+    text.split(',').map(|s| Feedback::parse_name(s.trim()).map_err(|e| crate::FlagError(e.to_string()))).collect()
 }
 
 /// Parses a comma-separated list of delays in samples.
-pub fn parse_delay_list(text: &str) -> Result<Vec<usize>, String> {
+pub fn parse_delay_list(text: &str) -> Result<Vec<usize>, crate::FlagError> {
     text.split(',')
-        .map(|s| s.trim().parse::<usize>().map_err(|_| format!("delay `{s}` is not a whole number of samples")))
+        .map(|s| {
+            s.trim()
+                .parse::<usize>()
+                .map_err(|_| crate::FlagError(format!("delay `{s}` is not a whole number of samples")))
+        })
         .collect()
 }
 
@@ -348,7 +352,7 @@ mod tests {
         assert_eq!(parse_sigma_list("0,5e-4").unwrap(), vec![0.0, 5e-4]);
         assert!(parse_sigma_list("1:0:1").is_err());
         assert!(parse_sigma_list("-1").is_err());
-        assert!(parse_sigma_list("x").unwrap_err().contains("`x`"));
+        assert!(parse_sigma_list("x").unwrap_err().0.contains("`x`"));
     }
 
     #[test]
@@ -357,7 +361,7 @@ mod tests {
             parse_feedback_list("difference,polynomial").unwrap(),
             vec![Feedback::Difference, Feedback::Polynomial]
         );
-        assert!(parse_feedback_list("difference,magic").unwrap_err().contains("`magic`"));
+        assert!(parse_feedback_list("difference,magic").unwrap_err().0.contains("`magic`"));
     }
 }
 
@@ -411,11 +415,11 @@ pub fn series<'a>(grid: &Grid, rows: &'a [SweepRow]) -> Vec<SweepSeries<'a>> {
 }
 
 /// Parses `0,0.05,0.1`: non-negative numbers (seconds, or a fraction for `--loss`).
-pub fn parse_number_list(text: &str) -> Result<Vec<f64>, String> {
+pub fn parse_number_list(text: &str) -> Result<Vec<f64>, crate::FlagError> {
     text.split(',')
         .map(|s| match s.trim().parse::<f64>() {
             Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
-            _ => Err(format!("`{s}` is not a finite number >= 0")),
+            _ => Err(crate::FlagError(format!("`{s}` is not a finite number >= 0"))),
         })
         .collect()
 }

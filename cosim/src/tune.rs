@@ -336,17 +336,17 @@ fn heatmaps(path: &Path, tune: &Tune) -> Result<(), Error> {
 }
 
 /// Parses `A`, `A:B` (inclusive) or `A:B:STEP` as lengths or orders.
-pub fn parse_range(text: &str) -> Result<Vec<usize>, String> {
+pub fn parse_range(text: &str) -> Result<Vec<usize>, crate::FlagError> {
     let parts: Vec<&str> = text.split(':').map(str::trim).collect();
     let num = |s: &str| s.parse::<usize>().map_err(|_| format!("`{s}` in `{text}` is not a whole number"));
     let (lo, hi, step) = match parts.as_slice() {
         [a] => (num(a)?, num(a)?, 1),
         [a, b] => (num(a)?, num(b)?, 1),
         [a, b, c] => (num(a)?, num(b)?, num(c)?),
-        _ => return Err(format!("`{text}` is not A, A:B or A:B:STEP")),
+        _ => return Err(crate::FlagError(format!("`{text}` is not A, A:B or A:B:STEP"))),
     };
     if lo > hi || step == 0 || hi > 1000 {
-        return Err(format!("`{text}`: need A <= B <= 1000 and STEP >= 1"));
+        return Err(crate::FlagError(format!("`{text}`: need A <= B <= 1000 and STEP >= 1")));
     }
     Ok((lo..=hi).step_by(step).collect())
 }

@@ -25,6 +25,7 @@
 use nalgebra::DMatrix;
 
 use crate::qp::QpReport;
+use crate::ControllerError;
 
 /// Relative amount by which a constraint must be violated to be added.
 const FEASIBILITY: f64 = 1e-12;
@@ -125,9 +126,12 @@ impl ActiveSet {
     }
 
     /// Sets the warm start (a restored controller). Indices out of range are refused.
-    pub fn set_warm_start(&mut self, set: &[usize]) -> Result<(), String> {
+    pub fn set_warm_start(&mut self, set: &[usize]) -> Result<(), ControllerError> {
         if set.len() > self.n || set.iter().any(|&i| i >= self.rows) {
-            return Err(format!("active set {set:?} does not fit {} constraints of {} variables", self.rows, self.n));
+            return Err(ControllerError::BadState(format!(
+                "active set {set:?} does not fit {} constraints of {} variables",
+                self.rows, self.n
+            )));
         }
         self.warm.clear();
         self.warm.extend_from_slice(set);

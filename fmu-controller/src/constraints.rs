@@ -87,7 +87,7 @@ impl ThrustLimits {
     /// Whether [`set_warm_start`](Self::set_warm_start) would accept `active`, changing nothing.
     pub(crate) fn check_warm_start(&self, active: &[usize]) -> Result<(), ControllerError> {
         match &self.qp {
-            Qp::ActiveSet(a) => a.clone().set_warm_start(active).map_err(ControllerError::BadState),
+            Qp::ActiveSet(a) => a.clone().set_warm_start(active),
             Qp::Hildreth(_) if !active.is_empty() => {
                 Err(ControllerError::BadState("an active set for the Hildreth solver".into()))
             }
@@ -97,7 +97,7 @@ impl ThrustLimits {
 
     pub(crate) fn set_warm_start(&mut self, active: &[usize]) -> Result<(), ControllerError> {
         match &mut self.qp {
-            Qp::ActiveSet(a) => a.set_warm_start(active).map_err(ControllerError::BadState),
+            Qp::ActiveSet(a) => a.set_warm_start(active),
             Qp::Hildreth(_) => Ok(()),
         }
     }

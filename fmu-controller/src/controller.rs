@@ -97,7 +97,7 @@ impl Controller {
             ];
             Some(
                 kalman_gain(&aug, r, params.kalman_q_force, params.kalman_q_state)
-                    .map_err(|why| invalid("kalman_q_force", params.kalman_q_force, why))?,
+                    .map_err(|why| invalid("kalman_q_force", params.kalman_q_force, why.to_string()))?,
             )
         } else {
             None

@@ -14,9 +14,11 @@ thread_local! { static ALLOCS: Cell<usize> = const { Cell::new(0) }; }
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         ALLOCS.with(|c| c.set(c.get() + 1));
+        // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
         unsafe { System.dealloc(ptr, layout) }
     }
 }

@@ -3,6 +3,8 @@
 //! position in the table and its start value comes from the `Default` of the struct that holds
 //! it. The C dispatch, `modelDescription.xml` and the host-side readers all come from that line.
 
+use crate::error::ExportError;
+
 /// An Enumeration variable whose values name the variants of a Rust enum (a mode switch).
 ///
 /// `ALL` lists the variants in index order: the FMU's value of a variant is its position
@@ -34,14 +36,16 @@ pub trait Choice: Copy + PartialEq + Sized + 'static {
     }
 
     /// Parses a name, with a message that lists every name.
-    fn parse_name(s: &str) -> Result<Self, String> {
-        Self::from_name(s).ok_or_else(|| format!("unknown {} `{s}` (expected {})", Self::WHAT, Self::names()))
+    fn parse_name(s: &str) -> Result<Self, ExportError> {
+        Self::from_name(s)
+            .ok_or_else(|| ExportError::Argument(format!("unknown {} `{s}` (expected {})", Self::WHAT, Self::names())))
     }
 
     /// Parses an index, with a message that lists every index and its name; `what` names the
     /// value in the message (e.g. "parameter `feedback`").
-    fn parse_index(what: &str, i: i64) -> Result<Self, String> {
-        Self::from_index(i).ok_or_else(|| format!("{what} = {i} is not one of {}", Self::indices()))
+    fn parse_index(what: &str, i: i64) -> Result<Self, ExportError> {
+        Self::from_index(i)
+            .ok_or_else(|| ExportError::Argument(format!("{what} = {i} is not one of {}", Self::indices())))
     }
 
     /// "a, b or c".
@@ -98,8 +102,9 @@ macro_rules! count_parameter {
             $crate::Access::IntegerParameter {
                 get: |p| i32::try_from(p.$field).unwrap_or(i32::MAX),
                 set: |p, v| {
-                    p.$field = <$t>::try_from(v)
-                        .map_err(|_| format!("parameter `{}` = {v} must be >= 0", stringify!($field)))?;
+                    p.$field = <$t>::try_from(v).map_err(|_| {
+                        $crate::ExportError::Model(format!("parameter `{}` = {v} must be >= 0", stringify!($field)))
+                    })?;
                     Ok(())
                 },
             }

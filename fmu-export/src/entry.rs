@@ -16,6 +16,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Mutex, OnceLock};
 
+use crate::error::{refuse, ExportError};
 use crate::instance::{Core, Instance, LogCategory};
 use crate::stage::{Call, Stage};
 use crate::Model;
@@ -143,7 +144,7 @@ fn is_live<M: Model>(c: Handle) -> bool {
 pub unsafe fn with_instance<M: Model, C: Call>(
     c: Handle,
     call: C,
-    body: impl FnOnce(&mut Instance<M>) -> Result<Status, String>,
+    body: impl FnOnce(&mut Instance<M>) -> Result<Status, ExportError>,
 ) -> Status {
     let function_name = call.name();
     if c.is_null() {
@@ -193,12 +194,12 @@ pub fn guarded<T>(fallback: T, body: impl FnOnce() -> T) -> T {
 /// # Safety
 ///
 /// A non-NULL `ptr` is valid for reading `n` elements, as the standard requires of the caller.
-pub unsafe fn slice<'a, T>(ptr: *const T, n: usize, what: &str) -> Result<&'a [T], String> {
+pub unsafe fn slice<'a, T>(ptr: *const T, n: usize, what: &str) -> Result<&'a [T], ExportError> {
     if n == 0 {
         return Ok(&[]);
     }
     if ptr.is_null() {
-        return Err(format!("{what} is NULL with {n} elements"));
+        return refuse!(Argument, "{what} is NULL with {n} elements");
     }
     // SAFETY: the caller promises `n` valid elements behind a non-NULL pointer.
     Ok(unsafe { std::slice::from_raw_parts(ptr, n) })
@@ -209,12 +210,12 @@ pub unsafe fn slice<'a, T>(ptr: *const T, n: usize, what: &str) -> Result<&'a [T
 /// # Safety
 ///
 /// A non-NULL `ptr` is valid for writing `n` elements.
-pub unsafe fn slice_mut<'a, T>(ptr: *mut T, n: usize, what: &str) -> Result<&'a mut [T], String> {
+pub unsafe fn slice_mut<'a, T>(ptr: *mut T, n: usize, what: &str) -> Result<&'a mut [T], ExportError> {
     if n == 0 {
         return Ok(&mut []);
     }
     if ptr.is_null() {
-        return Err(format!("{what} is NULL with {n} elements"));
+        return refuse!(Argument, "{what} is NULL with {n} elements");
     }
     // SAFETY: as above, for writing.
     Ok(unsafe { std::slice::from_raw_parts_mut(ptr, n) })
@@ -245,9 +246,10 @@ pub unsafe fn read_values<M: Model, T>(
     vr: *const u32,
     n: usize,
     values: *mut T,
-    fast: impl Fn(&mut Instance<M>, &[u32], &mut [T]) -> Result<bool, String>,
-    read: impl Fn(&mut Instance<M>, u32) -> Result<T, String>,
-) -> Result<Status, String> {
+    fast: impl Fn(&mut Instance<M>, &[u32], &mut [T]) -> Result<bool, ExportError>,
+    read: impl Fn(&mut Instance<M>, u32) -> Result<T, ExportError>,
+) -> Result<Status, ExportError> {
+    // SAFETY: the pointer and count are the caller's, valid as the standard requires (# Safety).
     let (vrs, out) = unsafe { (slice(vr, n, "valueReferences")?, slice_mut(values, n, "values")?) };
     if fast(i, vrs, out)? {
         return Ok(OK);
@@ -269,9 +271,10 @@ pub unsafe fn write_values<M: Model, T: Copy>(
     vr: *const u32,
     n: usize,
     values: *const T,
-    fast: impl Fn(&mut Instance<M>, &[u32], &[T]) -> Result<bool, String>,
-    write: impl Fn(&mut Instance<M>, u32, T) -> Result<(), String>,
-) -> Result<Status, String> {
+    fast: impl Fn(&mut Instance<M>, &[u32], &[T]) -> Result<bool, ExportError>,
+    write: impl Fn(&mut Instance<M>, u32, T) -> Result<(), ExportError>,
+) -> Result<Status, ExportError> {
+    // SAFETY: the pointer and count are the caller's, valid as the standard requires (# Safety).
     let (vrs, vals) = unsafe { (slice(vr, n, "valueReferences")?, slice(values, n, "values")?) };
     if fast(i, vrs, vals)? {
         return Ok(OK);
@@ -284,14 +287,14 @@ pub unsafe fn write_values<M: Model, T: Copy>(
 
 const NOT_OURS: &str = "the FMU state was not made by this FMU's get or deserialize function, or is freed";
 
-fn check_state<M: Model>(state: StateHandle) -> Result<(), String> {
+fn check_state<M: Model>(state: StateHandle) -> Result<(), ExportError> {
     if state.is_null() {
-        return Err("the FMU state is NULL".into());
+        return refuse!(Argument, "the FMU state is NULL");
     }
     if registry(&STATES).lock().map(|live| holds::<M>(&live, state)).unwrap_or(false) {
         Ok(())
     } else {
-        Err(NOT_OURS.into())
+        Err(ExportError::State(NOT_OURS.into()))
     }
 }
 
@@ -309,6 +312,7 @@ fn register_state<M: Model>(core: Core<M>) -> StateHandle {
 ///
 /// `state` passed [`check_state`]: a live `Box<Core<M>>` of this library.
 unsafe fn saved<'a, M: Model>(state: StateHandle) -> &'a mut Core<M> {
+    // SAFETY: the caller checked `state` with `check_state` (this function's contract).
     unsafe { &mut *(state as *mut Core<M>) }
 }
 
@@ -318,15 +322,18 @@ unsafe fn saved<'a, M: Model>(state: StateHandle) -> &'a mut Core<M> {
 /// # Safety
 ///
 /// `state` is NULL (refused) or valid for reading and writing one pointer.
-pub unsafe fn get_state<M: Model>(i: &mut Instance<M>, state: *mut StateHandle) -> Result<Status, String> {
+pub unsafe fn get_state<M: Model>(i: &mut Instance<M>, state: *mut StateHandle) -> Result<Status, ExportError> {
     if state.is_null() {
-        return Err("the FMU state argument is NULL".into());
+        return refuse!(Argument, "the FMU state argument is NULL");
     }
+    // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
     let existing = unsafe { *state };
     if existing.is_null() {
+        // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
         unsafe { *state = register_state(i.core.clone()) };
     } else {
         check_state::<M>(existing)?;
+        // SAFETY: the state passed `check_state` just before: a live state of this library.
         *unsafe { saved::<M>(existing) } = i.core.clone();
     }
     Ok(OK)
@@ -337,8 +344,9 @@ pub unsafe fn get_state<M: Model>(i: &mut Instance<M>, state: *mut StateHandle) 
 /// # Safety
 ///
 /// `state` is any pointer: only a live state of `M` is dereferenced.
-pub unsafe fn set_state<M: Model>(i: &mut Instance<M>, state: StateHandle) -> Result<Status, String> {
+pub unsafe fn set_state<M: Model>(i: &mut Instance<M>, state: StateHandle) -> Result<Status, ExportError> {
     check_state::<M>(state)?;
+    // SAFETY: the state passed `check_state` just before: a live state of this library.
     i.core = unsafe { saved::<M>(state) }.clone();
     Ok(OK)
 }
@@ -348,10 +356,11 @@ pub unsafe fn set_state<M: Model>(i: &mut Instance<M>, state: StateHandle) -> Re
 /// # Safety
 ///
 /// `state` is NULL (refused) or valid for reading and writing one pointer.
-pub unsafe fn free_state<M: Model>(state: *mut StateHandle) -> Result<Status, String> {
+pub unsafe fn free_state<M: Model>(state: *mut StateHandle) -> Result<Status, ExportError> {
     if state.is_null() {
-        return Err("the FMU state argument is NULL".into());
+        return refuse!(Argument, "the FMU state argument is NULL");
     }
+    // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
     let s = unsafe { *state };
     if !s.is_null() {
         let removed = registry(&STATES)
@@ -359,10 +368,11 @@ pub unsafe fn free_state<M: Model>(state: *mut StateHandle) -> Result<Status, St
             .map(|mut live| holds::<M>(&live, s) && live.remove(&(s as usize)).is_some())
             .unwrap_or(false);
         if !removed {
-            return Err(NOT_OURS.into());
+            return Err(ExportError::State(NOT_OURS.into()));
         }
         // SAFETY: it was live, so it is ours and freed once here.
         drop(unsafe { Box::from_raw(s as *mut Core<M>) });
+        // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
         unsafe { *state = std::ptr::null_mut() };
     }
     Ok(OK)
@@ -373,11 +383,12 @@ pub unsafe fn free_state<M: Model>(state: *mut StateHandle) -> Result<Status, St
 /// # Safety
 ///
 /// `size` is NULL (refused) or valid for writing; `state` is any pointer (checked).
-pub unsafe fn serialized_size<M: Model>(state: StateHandle, size: *mut usize) -> Result<Status, String> {
+pub unsafe fn serialized_size<M: Model>(state: StateHandle, size: *mut usize) -> Result<Status, ExportError> {
     if size.is_null() {
-        return Err("size is NULL".into());
+        return refuse!(Argument, "size is NULL");
     }
     check_state::<M>(state)?;
+    // SAFETY: the state passed `check_state` just before: a live state of this library.
     unsafe { *size = saved::<M>(state).serialize()?.len() };
     Ok(OK)
 }
@@ -387,15 +398,18 @@ pub unsafe fn serialized_size<M: Model>(state: StateHandle, size: *mut usize) ->
 /// # Safety
 ///
 /// `buffer` is NULL (refused) or valid for writing `size` bytes; `state` is checked.
-pub unsafe fn serialize<M: Model>(state: StateHandle, buffer: *mut u8, size: usize) -> Result<Status, String> {
+pub unsafe fn serialize<M: Model>(state: StateHandle, buffer: *mut u8, size: usize) -> Result<Status, ExportError> {
     check_state::<M>(state)?;
+    // SAFETY: the state passed `check_state` just before: a live state of this library.
     let bytes = unsafe { saved::<M>(state) }.serialize()?;
     if bytes.len() != size {
-        return Err(format!(
+        return refuse!(
+            Argument,
             "size = {size}, but the state serialises to {} bytes (ask for the serialised size first)",
             bytes.len()
-        ));
+        );
     }
+    // SAFETY: the pointer and count are the caller's, valid as the standard requires (# Safety).
     unsafe { slice_mut(buffer, size, "serializedState")? }.copy_from_slice(&bytes);
     Ok(OK)
 }
@@ -407,16 +421,24 @@ pub unsafe fn serialize<M: Model>(state: StateHandle, buffer: *mut u8, size: usi
 ///
 /// `buffer` is NULL (refused unless `size` is 0) or valid for reading `size` bytes; `state` is
 /// NULL (refused) or valid for reading and writing one pointer.
-pub unsafe fn deserialize<M: Model>(buffer: *const u8, size: usize, state: *mut StateHandle) -> Result<Status, String> {
+pub unsafe fn deserialize<M: Model>(
+    buffer: *const u8,
+    size: usize,
+    state: *mut StateHandle,
+) -> Result<Status, ExportError> {
     if state.is_null() {
-        return Err("the FMU state argument is NULL".into());
+        return refuse!(Argument, "the FMU state argument is NULL");
     }
+    // SAFETY: the pointer and count are the caller's, valid as the standard requires (# Safety).
     let core = Core::<M>::deserialize(unsafe { slice(buffer, size, "serializedState")? })?;
+    // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
     let existing = unsafe { *state };
     if !existing.is_null() && check_state::<M>(existing).is_ok() {
+        // SAFETY: the state passed `check_state` just before: a live state of this library.
         *unsafe { saved::<M>(existing) } = core;
     } else {
         // A NULL (or anything not ours, which is left untouched): a new state.
+        // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
         unsafe { *state = register_state(core) };
     }
     Ok(OK)

@@ -2,7 +2,7 @@
 //! the value store its variables read and write, and logging through the environment's
 //! callback.
 //!
-//! Every operation returns `Result<_, String>`; the message is logged once where the call
+//! Every operation returns `Result<_, ExportError>`; the message is logged once where the call
 //! entered (`entry::with_instance`) and turned into an Error status, after which the instance
 //! is in the error state until reset or a set FMU state (FMI 2.0 §2.1.5, FMI 3.0 §2.3.1).
 
@@ -11,6 +11,7 @@ use std::ffi::CString;
 use serde::{Deserialize, Serialize};
 
 use crate::entry::{Status, OK};
+use crate::error::{refuse, ExportError};
 use crate::LOG_CATEGORIES;
 use crate::{fmi2, fmi3};
 use crate::{Access, Model, ValueType, Variable};
@@ -65,7 +66,7 @@ impl<M: Model> Core<M> {
         }
     }
 
-    pub fn serialize(&self) -> Result<Vec<u8>, String> {
+    pub fn serialize(&self) -> Result<Vec<u8>, ExportError> {
         let saved = SavedCore::<M> {
             format: format!("{}/{}", M::INFO.model_identifier, M::INFO.version),
             stage: self.stage,
@@ -79,33 +80,33 @@ impl<M: Model> Core<M> {
             start_time: self.start_time,
             inputs_set: self.inputs_set,
         };
-        serde_json::to_vec(&saved).map_err(|e| format!("cannot serialise the FMU state: {e}"))
+        serde_json::to_vec(&saved).map_err(|e| ExportError::State(format!("cannot serialise the FMU state: {e}")))
     }
 
-    pub fn deserialize(bytes: &[u8]) -> Result<Self, String> {
+    pub fn deserialize(bytes: &[u8]) -> Result<Self, ExportError> {
         let saved: SavedCore<M> = serde_json::from_slice(bytes)
-            .map_err(|e| format!("not a serialised {} state: {e}", M::INFO.model_identifier))?;
+            .map_err(|e| ExportError::State(format!("not a serialised {} state: {e}", M::INFO.model_identifier)))?;
         let expected = format!("{}/{}", M::INFO.model_identifier, M::INFO.version);
         if saved.format != expected {
-            return Err(format!("serialised state is for `{}`, this FMU is `{expected}`", saved.format));
+            return refuse!(State, "serialised state is for `{}`, this FMU is `{expected}`", saved.format);
         }
         if !(saved.time.is_finite() && saved.start_time.is_finite() && saved.time >= saved.start_time) {
-            return Err(format!("serialised state has time {} and start time {}", saved.time, saved.start_time));
+            return refuse!(State, "serialised state has time {} and start time {}", saved.time, saved.start_time);
         }
         for v in M::variables() {
             if let crate::Access::RealInput { get, .. } = &v.access {
                 let value = get(&saved.inputs);
                 if !value.is_finite() {
-                    return Err(format!("serialised input `{}` = {value} is not finite", v.name));
+                    return refuse!(State, "serialised input `{}` = {value} is not finite", v.name);
                 }
             }
         }
         let needs_model = matches!(saved.stage, Stage::Stepping | Stage::Terminated);
         let model = match saved.memory {
             // Restoring validates the parameters like the API does and rebuilds derived data.
-            Some(memory) => Some(M::restore(&saved.params, saved.start_time, memory).map_err(|e| e.to_string())?),
+            Some(memory) => Some(M::restore(&saved.params, saved.start_time, memory).map_err(ExportError::model)?),
             None if needs_model => {
-                return Err(format!("serialised state in stage {:?} has no model memory", saved.stage))
+                return refuse!(State, "serialised state in stage {:?} has no model memory", saved.stage)
             }
             None => None,
         };
@@ -194,11 +195,13 @@ impl<M: Model> Instance<M> {
                 // loggers (the C and Rust masters) print it as is, and loggers that cannot read
                 // varargs (fmpy's ctypes callback) still see the whole text.
                 let message = CString::new(message.replace('\0', " ").replace('%', "%%")).expect("NUL bytes replaced");
+                // SAFETY: the logger is the environment's callback from instantiation; every string is a valid C string for the call.
                 unsafe { logger(environment, self.name.as_ptr(), status, category.as_ptr(), message.as_ptr()) };
             }
             Logger::Fmi3 { callback: Some(logger), environment } => {
                 // FMI 3.0's callback takes the message as it is (no format string).
                 let message = CString::new(message.replace('\0', " ")).expect("NUL bytes replaced");
+                // SAFETY: the logger is the environment's callback from instantiation; every string is a valid C string for the call.
                 unsafe { logger(environment, status, category.as_ptr(), message.as_ptr()) };
             }
             _ => {}
@@ -214,11 +217,14 @@ impl<M: Model> Instance<M> {
         self.log(OK, LogCategory::Calls, message);
     }
 
-    pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Result<(), String> {
+    pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Result<(), ExportError> {
         let mut enabled = [categories.is_empty(); LOG_CATEGORIES.len()];
         for c in categories {
             let i = LOG_CATEGORIES.iter().position(|(n, _)| n == c).ok_or_else(|| {
-                format!("unknown log category `{c}` (declared: {})", LOG_CATEGORIES.map(|c| c.0).join(", "))
+                ExportError::Argument(format!(
+                    "unknown log category `{c}` (declared: {})",
+                    LOG_CATEGORIES.map(|c| c.0).join(", ")
+                ))
             })?;
             enabled[i] = true;
         }
@@ -227,13 +233,13 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
-    pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Result<(), String> {
+    pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Result<(), ExportError> {
         if !start.is_finite() {
-            return Err(format!("startTime = {start} is not finite"));
+            return refuse!(Argument, "startTime = {start} is not finite");
         }
         if let Some(stop) = stop {
             if !(stop.is_finite() && stop >= start) {
-                return Err(format!("stopTime = {stop} must be finite and >= startTime = {start}"));
+                return refuse!(Argument, "stopTime = {stop} must be finite and >= startTime = {start}");
             }
         }
         self.core.start_time = start;
@@ -242,23 +248,23 @@ impl<M: Model> Instance<M> {
     }
 
     /// Builds (or rebuilds) the model when parameters changed.
-    fn ensure_model(&mut self) -> Result<&mut M, String> {
+    fn ensure_model(&mut self) -> Result<&mut M, ExportError> {
         let core = &mut self.core;
         if core.model.is_none() || core.params_dirty {
-            core.model = Some(M::build(&core.params, core.start_time).map_err(|e| e.to_string())?);
+            core.model = Some(M::build(&core.params, core.start_time).map_err(ExportError::model)?);
             core.params_dirty = false;
             core.outputs = None;
         }
         Ok(core.model.as_mut().expect("just built"))
     }
 
-    pub fn enter_initialization_mode(&mut self) -> Result<(), String> {
+    pub fn enter_initialization_mode(&mut self) -> Result<(), ExportError> {
         self.ensure_model()?;
         self.core.stage = Stage::Initialization;
         Ok(())
     }
 
-    pub fn exit_initialization_mode(&mut self) -> Result<(), String> {
+    pub fn exit_initialization_mode(&mut self) -> Result<(), ExportError> {
         self.ensure_model()?;
         self.core.stage = Stage::Stepping;
         // Inputs set during initialisation are not the first sample's: the first outputs
@@ -268,7 +274,7 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
-    pub fn terminate(&mut self) -> Result<(), String> {
+    pub fn terminate(&mut self) -> Result<(), ExportError> {
         self.core.stage = Stage::Terminated;
         Ok(())
     }
@@ -278,19 +284,21 @@ impl<M: Model> Instance<M> {
         self.core = Core::new();
     }
 
-    pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), String> {
+    pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), ExportError> {
         if !(h.is_finite() && h > 0.0) {
-            return Err(format!("communicationStepSize = {h} must be finite and > 0"));
+            return refuse!(Argument, "communicationStepSize = {h} must be finite and > 0");
         }
         let now = self.core.time;
         if !t.is_finite() || (t - now).abs() > 1e-9 * now.abs().max(1.0) {
-            return Err(format!(
+            return refuse!(
+                Argument,
                 "currentCommunicationPoint = {t} does not continue from the last communication point {now}"
-            ));
+            );
         }
         let inputs = self.core.inputs;
-        let model = self.core.model.as_mut().ok_or("no model: initialisation did not complete")?;
-        model.do_step(&inputs, t, h).map_err(|e| e.to_string())?;
+        let model =
+            self.core.model.as_mut().ok_or(ExportError::NotNow("no model: initialisation did not complete".into()))?;
+        model.do_step(&inputs, t, h).map_err(ExportError::model)?;
         if let Some(warning) = model.warning() {
             let function = if self.is_fmi3() { "fmi3DoStep" } else { "fmi2DoStep" };
             self.log(crate::entry::WARNING, LogCategory::Warning, &format!("{function}: {warning}"));
@@ -301,14 +309,14 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
-    fn variable(&self, vr: u32) -> Result<&'static Variable<M>, String> {
+    fn variable(&self, vr: u32) -> Result<&'static Variable<M>, ExportError> {
         // A value reference is the variable's position in the table.
-        M::variables().get(vr as usize).ok_or_else(|| format!("unknown value reference {vr}"))
+        M::variables().get(vr as usize).ok_or_else(|| ExportError::Model(format!("unknown value reference {vr}")))
     }
 
     /// The outputs at the current point, evaluated once and kept until an input, a parameter
     /// or the time changes.
-    fn current_outputs(&mut self) -> Result<&M::Outputs, String> {
+    fn current_outputs(&mut self) -> Result<&M::Outputs, ExportError> {
         if self.core.outputs.is_none() {
             let o = self.evaluate_outputs()?;
             self.core.outputs = Some(o);
@@ -316,17 +324,17 @@ impl<M: Model> Instance<M> {
         Ok(self.core.outputs.as_ref().expect("just set"))
     }
 
-    fn evaluate_outputs(&mut self) -> Result<M::Outputs, String> {
+    fn evaluate_outputs(&mut self) -> Result<M::Outputs, ExportError> {
         // Outputs exist once the model is built (a rule of the variable, not the function).
         if self.core.stage == Stage::Instantiated {
-            return Err(
-                "reading an output is not allowed in state `instantiated` (enter initialisation mode first)".into()
-            );
+            return Err(ExportError::NotNow(
+                "reading an output is not allowed in state `instantiated` (enter initialisation mode first)".into(),
+            ));
         }
         let inputs = self.core.inputs;
         let (time, inputs_set) = (self.core.time, self.core.inputs_set);
         let model = self.ensure_model()?;
-        model.outputs(&inputs, time, inputs_set).map_err(|e| e.to_string())
+        model.outputs(&inputs, time, inputs_set).map_err(ExportError::model)
     }
 
     /// The fast path of fmi2GetReal and fmi3GetFloat64: each Float64 parameter, input or
@@ -334,7 +342,7 @@ impl<M: Model> Instance<M> {
     /// `Ok(false)` at the first reference that is not such a variable (unknown, of another
     /// type, FMI 3.0's `time`): the version's per-value path then answers the whole call, with
     /// its own message.
-    pub fn read_float64s(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<bool, String> {
+    pub fn read_float64s(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<bool, ExportError> {
         let table = M::variables();
         let access = |vr: u32| table.get(vr as usize).map(|v| &v.access);
         self.evaluate_if(vrs.iter().any(|&vr| matches!(access(vr), Some(Access::RealOutput { .. }))))?;
@@ -352,7 +360,7 @@ impl<M: Model> Instance<M> {
 
     /// [`Instance::read_float64s`] for Int32 outputs and parameters, and with `flags` (FMI
     /// 2.0, whose flags are Integers) for Boolean outputs as 1 or 0.
-    pub fn read_int32s(&mut self, vrs: &[u32], out: &mut [i32], flags: bool) -> Result<bool, String> {
+    pub fn read_int32s(&mut self, vrs: &[u32], out: &mut [i32], flags: bool) -> Result<bool, ExportError> {
         let table = M::variables();
         let access = |vr: u32| table.get(vr as usize).map(|v| &v.access);
         let is_output =
@@ -372,7 +380,7 @@ impl<M: Model> Instance<M> {
 
     /// Evaluates the outputs at the current point if `needed` and not done yet (as
     /// [`Instance::current_outputs`]), for a fast read to take several values from.
-    fn evaluate_if(&mut self, needed: bool) -> Result<(), String> {
+    fn evaluate_if(&mut self, needed: bool) -> Result<(), ExportError> {
         if needed {
             self.current_outputs()?;
         }
@@ -382,7 +390,7 @@ impl<M: Model> Instance<M> {
     /// The fast path of fmi2SetReal and fmi3SetFloat64 for inputs: `Ok(false)` at the first
     /// reference that is not a Float64 input or value that is not finite, for the version's
     /// per-value path to answer the whole call (setting an input twice changes nothing).
-    pub fn write_float64_inputs(&mut self, vrs: &[u32], values: &[f64]) -> Result<bool, String> {
+    pub fn write_float64_inputs(&mut self, vrs: &[u32], values: &[f64]) -> Result<bool, ExportError> {
         for (&vr, &x) in vrs.iter().zip(values) {
             match M::variables().get(vr as usize).map(|v| &v.access) {
                 Some(Access::RealInput { set, .. }) if x.is_finite() => set(&mut self.core.inputs, x),
@@ -397,7 +405,7 @@ impl<M: Model> Instance<M> {
     }
 
     /// The value of the variable `vr`, of its own type.
-    pub fn get(&mut self, vr: u32) -> Result<Scalar, String> {
+    pub fn get(&mut self, vr: u32) -> Result<Scalar, ExportError> {
         let v = self.variable(vr)?;
         let p = &self.core.params;
         Ok(match &v.access {
@@ -413,11 +421,11 @@ impl<M: Model> Instance<M> {
     }
 
     /// The variable `vr` and its type, for a version's API to convert a value to.
-    pub fn value_type(&self, vr: u32) -> Result<(&'static str, ValueType), String> {
+    pub fn value_type(&self, vr: u32) -> Result<(&'static str, ValueType), ExportError> {
         self.variable(vr).map(|v| (v.name, v.value_type()))
     }
 
-    fn parameter_settable(&self, name: &str) -> Result<(), String> {
+    fn parameter_settable(&self, name: &str) -> Result<(), ExportError> {
         match self.core.stage {
             Stage::Instantiated | Stage::Initialization => Ok(()),
             s => {
@@ -426,14 +434,14 @@ impl<M: Model> Instance<M> {
                 } else {
                     ("fmi2ExitInitializationMode", fmi2::state::stage_name(s))
                 };
-                Err(format!("parameter `{name}` is fixed: set it before {exit} (state is `{state}`)"))
+                refuse!(NotNow, "parameter `{name}` is fixed: set it before {exit} (state is `{state}`)")
             }
         }
     }
 
     /// Sets the variable `vr`; `value` is of the variable's own type (the version's API has
     /// converted it, see [`Instance::value_type`]). Only finite, valid values are committed.
-    pub fn set(&mut self, vr: u32, value: Scalar) -> Result<(), String> {
+    pub fn set(&mut self, vr: u32, value: Scalar) -> Result<(), ExportError> {
         let v = self.variable(vr)?;
         match (&v.access, value) {
             (Access::RealParameter { set, .. }, Scalar::Float64(x)) => {
@@ -461,9 +469,9 @@ impl<M: Model> Instance<M> {
                 return Ok(());
             }
             (Access::RealOutput { .. } | Access::IntegerOutput { .. } | Access::BooleanOutput { .. }, _) => {
-                return Err(format!("`{}` is an output and cannot be set", v.name))
+                return refuse!(Argument, "`{}` is an output and cannot be set", v.name)
             }
-            (_, other) => return Err(format!("`{}` (value reference {vr}) cannot take {other:?}", v.name)),
+            (_, other) => return refuse!(Argument, "`{}` (value reference {vr}) cannot take {other:?}", v.name),
         }
         self.core.params_dirty = true;
         self.core.outputs = None;
@@ -472,10 +480,10 @@ impl<M: Model> Instance<M> {
 }
 
 #[inline]
-fn finite(name: &str, x: f64) -> Result<(), String> {
+fn finite(name: &str, x: f64) -> Result<(), ExportError> {
     if x.is_finite() {
         Ok(())
     } else {
-        Err(format!("`{name}` = {x} is not a finite number"))
+        refuse!(Model, "`{name}` = {x} is not a finite number")
     }
 }

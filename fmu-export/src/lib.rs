@@ -20,6 +20,7 @@ mod declare;
 pub mod documentation;
 #[cfg(feature = "c-api")]
 mod entry;
+mod error;
 pub mod fmi2;
 pub mod fmi3;
 #[cfg(feature = "c-api")]
@@ -30,7 +31,9 @@ pub mod stage;
 mod tests;
 pub mod units;
 
+use crate::error::refuse;
 pub use declare::Choice;
+pub use error::ExportError;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 
@@ -58,7 +61,7 @@ pub struct Quantity {
 }
 
 /// Reads a choice parameter's Integer value from one of its names.
-pub type ParseName = fn(&str) -> Result<i32, String>;
+pub type ParseName = fn(&str) -> Result<i32, ExportError>;
 
 /// How a variable is read and written: the causality and the Rust field behind it.
 ///
@@ -68,24 +71,24 @@ pub type ParseName = fn(&str) -> Result<i32, String>;
 pub enum Access<M: Model> {
     RealParameter {
         get: fn(&M::Params) -> f64,
-        set: fn(&mut M::Params, f64) -> Result<(), String>,
+        set: fn(&mut M::Params, f64) -> Result<(), ExportError>,
     },
     /// A count: FMI 2.0 Integer, FMI 3.0 Int32.
     IntegerParameter {
         get: fn(&M::Params) -> i32,
-        set: fn(&mut M::Params, i32) -> Result<(), String>,
+        set: fn(&mut M::Params, i32) -> Result<(), ExportError>,
     },
     /// A 64-bit unsigned parameter (a seed): FMI 3.0 UInt64. FMI 2.0 has no such type, so
     /// there it is an Integer that takes 0 to 2³¹−1 and reads larger values as 2³¹−1.
     UInt64Parameter {
         get: fn(&M::Params) -> u64,
-        set: fn(&mut M::Params, u64) -> Result<(), String>,
+        set: fn(&mut M::Params, u64) -> Result<(), ExportError>,
     },
     /// A [`Choice`]: an Enumeration in both versions, its value the variant's index (set with
     /// fmi2SetInteger, fmi3SetInt64).
     EnumerationParameter {
         get: fn(&M::Params) -> i64,
-        set: fn(&mut M::Params, i64) -> Result<(), String>,
+        set: fn(&mut M::Params, i64) -> Result<(), ExportError>,
         enumeration: Enumeration,
     },
     RealInput {
@@ -204,14 +207,14 @@ fn format_real(x: f64) -> String {
 
 /// The value of the enumeration parameter `parameter` given by name (`"polynomial"`); the
 /// error says whether the name is unknown or the parameter takes no names.
-pub fn parse_named<M: Model>(parameter: &str, text: &str) -> Result<i32, String> {
+pub fn parse_named<M: Model>(parameter: &str, text: &str) -> Result<i32, ExportError> {
     let enumeration = M::variables().iter().find(|v| v.name == parameter).and_then(|v| match v.access {
         Access::EnumerationParameter { enumeration, .. } => Some(enumeration),
         _ => None,
     });
     match enumeration {
         Some(e) => (e.parse)(text),
-        None => Err(format!("parameter `{parameter}` = {text:?} is not a number")),
+        None => refuse!(Argument, "parameter `{parameter}` = {text:?} is not a number"),
     }
 }
 

@@ -2,6 +2,7 @@
 //! `fmi3::state`) says which of its functions may be called in which of these, and names them
 //! as its standard does.
 
+use crate::error::{refuse, ExportError};
 use serde::{Deserialize, Serialize};
 
 /// The instance states of co-simulation without event mode. `Stepping` is FMI 2.0's
@@ -31,11 +32,11 @@ pub trait Call: Copy {
     fn stage_name(stage: Stage) -> &'static str;
 
     /// Refuses the call in a state the table does not allow.
-    fn check(self, stage: Stage) -> Result<(), String> {
+    fn check(self, stage: Stage) -> Result<(), ExportError> {
         if self.allowed().contains(&stage) {
             Ok(())
         } else {
-            Err(format!("{} is not allowed in state `{}`", self.name(), Self::stage_name(stage)))
+            refuse!(NotNow, "{} is not allowed in state `{}`", self.name(), Self::stage_name(stage))
         }
     }
 }

@@ -111,20 +111,24 @@ fn callbacks() -> sys::fmi2CallbackFunctions {
 fn instantiate(cb: &sys::fmi2CallbackFunctions) -> sys::fmi2Component {
     let name = CString::new("i").unwrap();
     let guid = CString::new(crate::token::<M>()).unwrap();
+    // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
     unsafe { api::instantiate::<M>(name.as_ptr(), sys::fmi2Type_fmi2CoSimulation, guid.as_ptr(), null(), cb, 0, 0) }
 }
 
 fn get(c: sys::fmi2Component, vr: u32) -> (sys::fmi2Status, f64) {
     let mut v = [f64::NAN];
+    // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
     let s = unsafe { api::get_real::<M>(c, &vr, 1, v.as_mut_ptr()) };
     (s, v[0])
 }
 
 fn set(c: sys::fmi2Component, vr: u32, v: f64) -> sys::fmi2Status {
+    // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
     unsafe { api::set_real::<M>(c, &vr, 1, &v) }
 }
 
 fn start(c: sys::fmi2Component) {
+    // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
     unsafe {
         assert_eq!(api::setup_experiment::<M>(c, 0, 0.0, 0.0, 0, 0.0), OK);
         assert_eq!(api::enter_initialization_mode::<M>(c), OK);
@@ -137,6 +141,7 @@ fn calls_out_of_order_are_errors_and_reset_recovers() {
     let cb = callbacks();
     let c = instantiate(&cb);
     assert!(!c.is_null());
+    // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
     unsafe {
         assert_eq!(api::do_step::<M>(c, 0.0, 0.1, 1), ERROR, "doStep before initialisation");
         assert_eq!(api::do_step::<M>(c, 0.0, 0.1, 1), ERROR, "still in the error state");
@@ -163,6 +168,7 @@ fn calls_out_of_order_are_errors_and_reset_recovers() {
 fn invalid_parameters_fail_where_the_model_is_built() {
     let cb = callbacks();
     let c = instantiate(&cb);
+    // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
     unsafe {
         assert_eq!(set(c, 0, 11.0), OK, "set while instantiated; checked at the build");
         assert_eq!(api::setup_experiment::<M>(c, 0, 0.0, 0.0, 0, 0.0), OK);
@@ -177,6 +183,7 @@ fn states_round_trip_and_foreign_states_are_refused() {
     let (a, b) = (instantiate(&cb), instantiate(&cb));
     start(a);
     start(b);
+    // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
     unsafe {
         assert_eq!(set(a, 1, 1.0), OK);
         assert_eq!(api::do_step::<M>(a, 0.0, 0.5, 1), OK);
@@ -251,12 +258,16 @@ fn a_choice_parses_names_and_indices_with_messages_listing_all() {
     assert_eq!(Mode::Off.index(), 2);
     assert_eq!(Mode::parse_name("fast"), Ok(Mode::Fast));
     assert_eq!(Mode::parse_index("mode", 0), Ok(Mode::Slow));
-    assert_eq!(Mode::parse_name("warp").unwrap_err(), "unknown mode `warp` (expected slow, fast or off)");
+    let refused = |message: &str| crate::ExportError::Argument(message.into());
+    assert_eq!(Mode::parse_name("warp").unwrap_err(), refused("unknown mode `warp` (expected slow, fast or off)"));
     assert_eq!(
         Mode::parse_index("parameter `mode`", 3).unwrap_err(),
-        "parameter `mode` = 3 is not one of 0 (slow), 1 (fast), 2 (off)"
+        refused("parameter `mode` = 3 is not one of 0 (slow), 1 (fast), 2 (off)")
     );
-    assert_eq!(Mode::parse_index("mode", -1).unwrap_err(), "mode = -1 is not one of 0 (slow), 1 (fast), 2 (off)");
+    assert_eq!(
+        Mode::parse_index("mode", -1).unwrap_err(),
+        refused("mode = -1 is not one of 0 (slow), 1 (fast), 2 (off)")
+    );
 }
 
 mod fmi3 {
@@ -278,6 +289,7 @@ mod fmi3 {
     static LOG: Mutex<Vec<(usize, u32, String)>> = Mutex::new(Vec::new());
 
     unsafe extern "C" fn logger(env: *mut c_void, status: sys::fmi3Status, _: *const c_char, message: *const c_char) {
+        // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
         let text = unsafe { CStr::from_ptr(message) }.to_string_lossy().into_owned();
         LOG.lock().unwrap().push((env as usize, status, text));
     }
@@ -292,6 +304,7 @@ mod fmi3 {
 
     fn instantiate_with(env: usize, event_mode: bool, token: &str) -> sys::fmi3Instance {
         let (name, token) = (CString::new("i3").unwrap(), CString::new(token).unwrap());
+        // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
         unsafe {
             api::instantiate_co_simulation::<M>(
                 name.as_ptr(),
@@ -312,6 +325,7 @@ mod fmi3 {
 
     fn get(c: sys::fmi3Instance, vr: u32) -> (sys::fmi3Status, f64) {
         let mut v = [f64::NAN];
+        // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
         let s = unsafe { api::get::<M, f64>(c, "fmi3GetFloat64", &vr, 1, v.as_mut_ptr(), 1) };
         (s, v[0])
     }
@@ -319,6 +333,7 @@ mod fmi3 {
     fn step(c: sys::fmi3Instance, t: f64, h: f64) -> (sys::fmi3Status, [bool; 3], f64) {
         let (mut flags, mut reached) = ([true; 3], f64::NAN);
         let [a, b, d] = &mut flags;
+        // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
         let s = unsafe { api::do_step::<M>(c, t, h, false, a, b, d, &mut reached) };
         (s, flags, reached)
     }
@@ -327,6 +342,7 @@ mod fmi3 {
     fn the_fmi3_life_cycle_with_typed_access_and_the_out_arguments() {
         let c = instantiate(31, false);
         assert!(!c.is_null());
+        // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
         unsafe {
             assert_eq!(step(c, 0.0, 0.1).0, ERROR, "doStep in Instantiated");
             assert!(logged(31).iter().any(|m| m.contains("fmi3DoStep is not allowed in state `Instantiated`")));
@@ -381,6 +397,7 @@ mod fmi3 {
     #[test]
     fn fmi3_states_round_trip_and_do_step_out_arguments_may_not_be_null() {
         let c = instantiate(34, false);
+        // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
         unsafe {
             assert_eq!(api::enter_initialization_mode::<M>(c, false, 0.0, 0.0, false, 0.0), OK);
             assert_eq!(api::exit_initialization_mode::<M>(c), OK);

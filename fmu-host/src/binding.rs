@@ -9,7 +9,7 @@ use crate::{FmiVersion, FmuInstance, FmuLibrary, HostError, Kind, Value};
 /// an index, as every choice is written), from its declaration table: what a model calls its
 /// choices is the model's to say.
 pub fn named_by<M: Model>(parameter: &str, text: &str) -> Result<i64, HostError> {
-    fmu_export::parse_named::<M>(parameter, text).map(i64::from).map_err(HostError::Variable)
+    fmu_export::parse_named::<M>(parameter, text).map(i64::from).map_err(|e| HostError::Variable(e.to_string()))
 }
 
 /// An FMU bound to the Rust structs of the model crate `M` it was built from: the parameters,

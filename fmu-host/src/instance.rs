@@ -35,7 +35,9 @@ impl Drop for FmuInstance {
     fn drop(&mut self) {
         // SAFETY: the instance was made by this binding and is freed once, here.
         match self.instance {
+            // SAFETY: the instance was made by this binding and is freed once, here.
             Instance::V2 { ptr, .. } => unsafe { self.binding2().fmi2FreeInstance(ptr) },
+            // SAFETY: the instance was made by this binding and is freed once, here.
             Instance::V3 { ptr, .. } => unsafe { self.binding3().fmi3FreeInstance(ptr) },
         }
     }
@@ -82,14 +84,8 @@ impl FmuInstance {
         function: &str,
         call: impl FnOnce(&fmi3::binding::Fmi3Binding, fmi3::binding::fmi3Instance) -> fmi3::binding::fmi3Status,
     ) -> Result<(), HostError> {
-        let status = call(self.binding3(), self.ptr3());
-        self.check3(status, function)
-    }
-
-    #[inline]
-    fn check2(&self, status: fmi2::binding::fmi2Status, function: &str) -> Result<(), HostError> {
-        let r = fmi2::Fmi2Status::from(status).ok();
-        self.check(r, function).map(|_| ())
+        let status = fmi3::Fmi3Status::from(call(self.binding3(), self.ptr3()));
+        self.check(status.ok(), function).map(|_| ())
     }
 
     /// One FMI 2.0 call on this instance through the library's binding, its status checked.
@@ -99,8 +95,8 @@ impl FmuInstance {
         function: &str,
         call: impl FnOnce(&fmi2::binding::Fmi2Binding, fmi2::binding::fmi2Component) -> fmi2::binding::fmi2Status,
     ) -> Result<(), HostError> {
-        let status = call(self.binding2(), self.ptr2());
-        self.check2(status, function)
+        let status = fmi2::Fmi2Status::from(call(self.binding2(), self.ptr2()));
+        self.check(status.ok(), function).map(|_| ())
     }
 
     #[inline]
@@ -140,16 +136,21 @@ impl FmuInstance {
         // SAFETY (each call): the instance is live.
         match self.instance {
             Instance::V2 { .. } => {
+                // SAFETY: the instance is live (owned by `self`) and every pointer argument is valid for the call.
                 self.call2("fmi2SetupExperiment", |b, p| unsafe {
                     b.fmi2SetupExperiment(p, 0, 0.0, start_time, 0, 0.0)
                 })?;
+                // SAFETY: the instance is live (owned by `self`) and every pointer argument is valid for the call.
                 self.call2("fmi2EnterInitializationMode", |b, p| unsafe { b.fmi2EnterInitializationMode(p) })?;
+                // SAFETY: the instance is live (owned by `self`) and every pointer argument is valid for the call.
                 self.call2("fmi2ExitInitializationMode", |b, p| unsafe { b.fmi2ExitInitializationMode(p) })
             }
             Instance::V3 { .. } => {
+                // SAFETY: the instance is live (owned by `self`) and every pointer argument is valid for the call.
                 self.call3("fmi3EnterInitializationMode", |b, p| unsafe {
                     b.fmi3EnterInitializationMode(p, false, 0.0, start_time, false, 0.0)
                 })?;
+                // SAFETY: the instance is live (owned by `self`) and every pointer argument is valid for the call.
                 self.call3("fmi3ExitInitializationMode", |b, p| unsafe { b.fmi3ExitInitializationMode(p) })
             }
         }
@@ -187,6 +188,7 @@ impl FmuInstance {
             }
             // SAFETY (both calls): the instance is live; one reference, one value.
             (Kind::Enumeration, Value::Integer(v)) => {
+                // SAFETY: the instance is live (owned by `self`) and every pointer argument is valid for the call.
                 self.call3("fmi3SetInt64", |b, p| unsafe { b.fmi3SetInt64(p, &vr, 1, &v, 1) })
             }
             (Kind::UInt64, Value::Integer(v)) => {
@@ -194,6 +196,7 @@ impl FmuInstance {
                 self.set_at(vr, kind, name, Value::UInt64(v))
             }
             (Kind::UInt64, Value::UInt64(v)) => {
+                // SAFETY: the instance is live (owned by `self`) and every pointer argument is valid for the call.
                 self.call3("fmi3SetUInt64", |b, p| unsafe { b.fmi3SetUInt64(p, &vr, 1, &v, 1) })
             }
             (Kind::Integer, Value::UInt64(v)) => {
@@ -233,6 +236,7 @@ impl FmuInstance {
             Instance::V2 { .. } => {
                 Err(HostError::Variable("FMI 2.0 flags are Integers: read them with get_integers".into()))
             }
+            // SAFETY: the instance is live (owned by `self`) and every pointer argument is valid for the call.
             Instance::V3 { .. } => self.call3("fmi3GetBoolean", |b, p| unsafe {
                 b.fmi3GetBoolean(p, vrs.as_ptr(), vrs.len(), values.as_mut_ptr(), values.len())
             }),
@@ -246,6 +250,7 @@ impl FmuInstance {
             Instance::V2 { .. } => self.call2("fmi2DoStep", |b, p| unsafe { b.fmi2DoStep(p, t, h, 1) }),
             Instance::V3 { ptr, .. } => {
                 let (mut event, mut terminate, mut early, mut reached) = (false, false, false, t);
+                // SAFETY: the instance is live (owned by `self`) and every pointer argument is valid for the call.
                 let status = unsafe {
                     self.binding3().fmi3DoStep(ptr, t, h, true, &mut event, &mut terminate, &mut early, &mut reached)
                 };

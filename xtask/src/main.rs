@@ -20,6 +20,8 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 
+// The build tool's one error is its message for the developer who ran it: every failure exits
+// 1 with it, and nothing matches on a kind.
 type Result<T = ()> = std::result::Result<T, String>;
 
 fn root() -> PathBuf {

@@ -8,6 +8,7 @@ use serde::Serialize;
 use zenoh::Wait;
 
 use crate::delphin2::{CONTROLLER, PLANT};
+use crate::error::{as_failed, failed, BridgeError};
 use crate::system::{Mode, System};
 
 #[derive(Debug, Serialize)]
@@ -31,52 +32,52 @@ fn quantile(mut v: Vec<f64>, q: f64) -> f64 {
 
 /// Echoes `bench/ping` on `bench/pong` from its callback, as Zenoh's z_pong does; the
 /// other end of the bare ping-pong, in a process of its own.
-pub fn pong(listen: &str, seconds: f64) -> Result<(), String> {
+pub fn pong(listen: &str, seconds: f64) -> Result<(), BridgeError> {
     let session = crate::net::open(crate::net::Endpoints::Peer { listen: &[listen.to_string()], connect: &[] })?;
     let publisher = session
         .declare_publisher("bench/pong")
         .congestion_control(zenoh::qos::CongestionControl::Block)
         .wait()
-        .map_err(|e| e.to_string())?;
+        .map_err(as_failed)?;
     let _echo = session
         .declare_subscriber("bench/ping")
         .callback(move |s| {
             let _ = publisher.put(s.payload().clone()).wait();
         })
         .wait()
-        .map_err(|e| e.to_string())?;
+        .map_err(as_failed)?;
     std::thread::sleep(Duration::from_secs_f64(seconds));
     Ok(())
 }
 
 /// A bare Zenoh ping-pong across two processes on loopback TCP: 2000 round trips of a
 /// payload the size of a plant sample, answered from the pong's callback.
-fn ping_pong(port: u16) -> Result<Vec<f64>, String> {
+fn ping_pong(port: u16) -> Result<Vec<f64>, BridgeError> {
     let endpoint = format!("tcp/127.0.0.1:{port}");
-    let mut pong = std::process::Command::new(std::env::current_exe().map_err(|e| e.to_string())?)
+    let mut pong = std::process::Command::new(std::env::current_exe().map_err(as_failed)?)
         .args(["pong", "--listen", &endpoint, "--seconds", "30"])
         .spawn()
-        .map_err(|e| e.to_string())?;
+        .map_err(as_failed)?;
     std::thread::sleep(Duration::from_millis(500));
-    let result = (|| {
+    let result = (|| -> Result<Vec<f64>, BridgeError> {
         let a =
             crate::net::open(crate::net::Endpoints::Peer { listen: &[], connect: std::slice::from_ref(&endpoint) })?;
         let ping_pub = a
             .declare_publisher("bench/ping")
             .congestion_control(zenoh::qos::CongestionControl::Block)
             .wait()
-            .map_err(|e| e.to_string())?;
-        let pong_sub = a.declare_subscriber("bench/pong").wait().map_err(|e| e.to_string())?;
+            .map_err(as_failed)?;
+        let pong_sub = a.declare_subscriber("bench/pong").wait().map_err(as_failed)?;
         std::thread::sleep(Duration::from_millis(500));
         let payload = vec![b'x'; 200];
         let mut rtts = Vec::new();
         for i in 0..2200 {
             let start = Instant::now();
-            ping_pub.put(payload.clone()).wait().map_err(|e| e.to_string())?;
-            match pong_sub.recv_timeout(Duration::from_secs(2)).map_err(|e| e.to_string())? {
+            ping_pub.put(payload.clone()).wait().map_err(as_failed)?;
+            match pong_sub.recv_timeout(Duration::from_secs(2)).map_err(as_failed)? {
                 Some(_) if i >= 200 => rtts.push(start.elapsed().as_secs_f64()),
                 Some(_) => {}
-                None => return Err("ping-pong: no answer within 2 s".to_string()),
+                None => return Err(failed!("ping-pong: no answer within 2 s")),
             }
         }
         Ok(rtts)
@@ -86,8 +87,8 @@ fn ping_pong(port: u16) -> Result<Vec<f64>, String> {
     result
 }
 
-pub fn bench(system: &System, dir: &Path) -> Result<(), String> {
-    cosim::output::create_dir(dir).map_err(|e| e.to_string())?;
+pub fn bench(system: &System, dir: &Path) -> Result<(), BridgeError> {
+    cosim::output::create_dir(dir)?;
     let base_port = system
         .nodes
         .values()
@@ -102,11 +103,11 @@ pub fn bench(system: &System, dir: &Path) -> Result<(), String> {
     ls.mode = Mode::Lockstep;
     ls.duration = 60.0;
     crate::run::run(&ls, &dir.join("lockstep"))?;
-    let samples = std::fs::read_to_string(dir.join("lockstep/samples.csv")).map_err(|e| e.to_string())?;
+    let samples = std::fs::read_to_string(dir.join("lockstep/samples.csv")).map_err(as_failed)?;
     // By column name, so a new column in samples.csv cannot shift what is read.
     let mut lines = samples.lines();
     let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).ok_or(format!("samples.csv has no `{name}` column"));
+    let col = |name: &str| header.iter().position(|h| *h == name).ok_or(failed!("samples.csv has no `{name}` column"));
     let (node, seq, stamp) = (col("node")?, col("seq")?, col("stamp_ns")?);
     let mut plant_stamps: Vec<(u64, u64)> = lines
         .filter_map(|l| {
@@ -145,7 +146,7 @@ pub fn bench(system: &System, dir: &Path) -> Result<(), String> {
         realtime_1khz_ticks: fast.latency.samples,
         realtime_1khz_lost: fast.latency.lost,
     };
-    cosim::output::write_json(&dir.join("bench.json"), &b).map_err(|e| e.to_string())?;
+    cosim::output::write_json(&dir.join("bench.json"), &b)?;
     println!("{}", serde_json::to_string_pretty(&b).expect("serialises"));
     Ok(())
 }

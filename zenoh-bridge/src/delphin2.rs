@@ -15,6 +15,7 @@ use fmu_host::FmuLibrary;
 use fmu_plant::fmu::PlantFmu;
 use fmu_plant::PlantOutputs;
 
+use crate::error::{invalid, BridgeError};
 use crate::net::Payload;
 use crate::system::{System, Wire};
 
@@ -24,14 +25,14 @@ pub const CONTROLLER: &str = "controller";
 
 /// A parameter given by name in a system file (`feedback = "polynomial"`), for whichever of the
 /// two models `library` is; other FMUs take numbers only.
-pub fn named_parameter(library: &FmuLibrary, parameter: &str, text: &str) -> Result<i64, String> {
+pub fn named_parameter(library: &FmuLibrary, parameter: &str, text: &str) -> Result<i64, BridgeError> {
     let id = library.model_identifier();
     if id == ControllerFmu::INFO.model_identifier {
         Ok(fmu_host::named_by::<ControllerFmu>(parameter, text)?)
     } else if id == PlantFmu::INFO.model_identifier {
         Ok(fmu_host::named_by::<PlantFmu>(parameter, text)?)
     } else {
-        Err(format!("parameter `{parameter}` = {text:?} is not a number"))
+        Err(invalid!("parameter `{parameter}` = {text:?} is not a number"))
     }
 }
 
@@ -54,31 +55,31 @@ fn outputs_of<M: Model>(payload: Option<&Payload>, absent: M::Outputs) -> M::Out
 }
 
 /// The scenario a system amounts to, for the statistics of `summary.json`.
-pub fn scenario_of(system: &System) -> Result<Scenario, String> {
+pub fn scenario_of(system: &System) -> Result<Scenario, BridgeError> {
     scenario_of_vehicle(system, PLANT, CONTROLLER)
 }
 
 /// Every vehicle's parameters read and checked as its FMUs will take them, before any node is
 /// started: a run that would only fail at its end (a parameter the recorder cannot read) or in
 /// a node's log fails here, naming the node and the key.
-pub fn check_parameters(system: &System) -> Result<(), String> {
+pub fn check_parameters(system: &System) -> Result<(), BridgeError> {
     for v in crate::fleet::vehicles(system) {
         let s = scenario_of_vehicle(system, &v.plant, &v.controller)?;
-        s.validate().map_err(|e| format!("nodes.{} / nodes.{}: {e}", v.plant, v.controller))?;
+        s.validate().map_err(|e| invalid!("nodes.{} / nodes.{}: {e}", v.plant, v.controller))?;
     }
     Ok(())
 }
 
 /// The scenario of one vehicle of a system: its plant and controller nodes.
-pub fn scenario_of_vehicle(system: &System, plant_node: &str, controller_node: &str) -> Result<Scenario, String> {
+pub fn scenario_of_vehicle(system: &System, plant_node: &str, controller_node: &str) -> Result<Scenario, BridgeError> {
     let mut s = Scenario::default();
     let table =
         |node: &str| system.nodes.get(node).map(|n| toml::Value::Table(n.parameters.clone().into_iter().collect()));
     if let Some(t) = table(plant_node) {
-        s.plant = t.try_into().map_err(|e| format!("nodes.{plant_node}.parameters: {e}"))?;
+        s.plant = t.try_into().map_err(|e| invalid!("nodes.{plant_node}.parameters: {e}"))?;
     }
     if let Some(t) = table(controller_node) {
-        s.controller = t.try_into().map_err(|e| format!("nodes.{controller_node}.parameters: {e}"))?;
+        s.controller = t.try_into().map_err(|e| invalid!("nodes.{controller_node}.parameters: {e}"))?;
         for (input, target) in [("z_ref", &mut s.run.z_ref), ("theta_ref", &mut s.run.theta_ref)] {
             if let Some(Wire::Constant(c)) = system.nodes[controller_node].inputs.get(input) {
                 *target = *c;
@@ -109,7 +110,7 @@ pub fn files<'a>(
     vehicle: &crate::fleet::Vehicle,
     find: &dyn Fn(&str, u64) -> Option<&'a Payload>,
     dir: &Path,
-) -> Result<cosim::Summary, String> {
+) -> Result<cosim::Summary, BridgeError> {
     let (plant_node, controller_node) = (vehicle.plant.as_str(), vehicle.controller.as_str());
     let scenario = scenario_of_vehicle(system, plant_node, controller_node)?;
     let n = system.samples() as u64;
@@ -141,8 +142,8 @@ pub fn files<'a>(
     // Samples without a command (real time) are left out of the statistics, not filled.
     let answered: Vec<Row> = rows.iter().copied().filter(|r| r.dT_vf.is_finite()).collect();
     let summary = cosim::summarize(&scenario, if missing_controller > 0 { &answered } else { &rows });
-    output::create_dir(dir).map_err(|e| e.to_string())?;
-    output::write_csv(&dir.join("trajectory.csv"), &rows).map_err(|e| e.to_string())?;
-    output::write_json(&dir.join("summary.json"), &summary).map_err(|e| e.to_string())?;
+    output::create_dir(dir)?;
+    output::write_csv(&dir.join("trajectory.csv"), &rows)?;
+    output::write_json(&dir.join("summary.json"), &summary)?;
     Ok(summary)
 }

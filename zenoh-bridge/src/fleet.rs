@@ -7,6 +7,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::delphin2::{CONTROLLER, PLANT};
+use crate::error::{invalid, BridgeError};
 use crate::system::{System, Wire};
 
 /// The `[fleet]` table.
@@ -42,23 +43,23 @@ fn pair(i: usize) -> (String, String) {
 
 /// Expands `system.fleet` into its vehicles' nodes (and clears it, so the expanded system
 /// written for the nodes' processes is read as it is).
-pub fn expand(system: &mut System) -> Result<(), String> {
+pub fn expand(system: &mut System) -> Result<(), BridgeError> {
     let Some(fleet) = system.fleet.take() else { return Ok(()) };
     if !(1..=MAX_VEHICLES).contains(&fleet.count) {
-        return Err(format!("fleet.count = {} must be within 1 … {MAX_VEHICLES}", fleet.count));
+        return Err(invalid!("fleet.count = {} must be within 1 … {MAX_VEHICLES}", fleet.count));
     }
     if let Some([a, b]) = fleet.sigma {
         if !(a.is_finite() && b.is_finite() && a >= 0.0 && b >= 0.0) {
-            return Err(format!("fleet.sigma = [{a}, {b}] must be two finite values >= 0"));
+            return Err(invalid!("fleet.sigma = [{a}, {b}] must be two finite values >= 0"));
         }
     }
     let mut template = Vec::new();
     for name in [PLANT, CONTROLLER] {
         let node = system.nodes.remove(name).ok_or_else(|| {
-            format!("a [fleet] needs the template nodes `{PLANT}` and `{CONTROLLER}`; there is no `{name}`")
+            invalid!("a [fleet] needs the template nodes `{PLANT}` and `{CONTROLLER}`; there is no `{name}`")
         })?;
         if !node.listen.is_empty() || !node.connect.is_empty() {
-            return Err(format!("nodes.{name}: a fleet's nodes are wired by `run` (or a `router`), not by fixed endpoints: drop its `listen` and `connect`"));
+            return Err(invalid!("nodes.{name}: a fleet's nodes are wired by `run` (or a `router`), not by fixed endpoints: drop its `listen` and `connect`"));
         }
         template.push(node);
     }
@@ -163,7 +164,7 @@ pub fn processes(system: &System) -> Vec<(String, Vec<String>)> {
 
 /// The nodes a `--node` argument names: a name, a comma-separated list of names, or a stem
 /// and `*` (every node of that stem and a trailing number: `plant*` is plant0, plant1, …).
-pub fn matching(system: &System, pattern: &str) -> Result<Vec<String>, String> {
+pub fn matching(system: &System, pattern: &str) -> Result<Vec<String>, BridgeError> {
     let names: Vec<String> = match pattern.strip_suffix('*') {
         Some(stem) => system.nodes.keys().filter(|n| numbered(n) == Some(stem)).cloned().collect(),
         None => {
@@ -184,12 +185,12 @@ pub fn matching(system: &System, pattern: &str) -> Result<Vec<String>, String> {
 mod tests {
     use super::*;
 
-    fn fleet(extra: &str) -> Result<System, String> {
+    fn fleet(extra: &str) -> Result<System, BridgeError> {
         let text = format!(
             "[fleet]\n{extra}\n[nodes.plant]\nfmu = \"p.fmu\"\ninputs = {{ T_vf = \"controller.T_vf\" }}\n\
              [nodes.controller]\nfmu = \"c.fmu\"\ninputs = {{ z = \"plant.z_meas\", z_ref = 1.0 }}\n"
         );
-        let mut s: System = toml::from_str(&text).map_err(|e| e.to_string())?;
+        let mut s: System = toml::from_str(&text).map_err(|e| invalid!("{e}"))?;
         expand(&mut s)?;
         s.validate().map(|_| s)
     }
@@ -228,10 +229,10 @@ mod tests {
         );
         assert_eq!(matching(&s, "plant*").unwrap().len(), 3);
         assert_eq!(matching(&s, "plant0,plant2").unwrap(), ["plant0", "plant2"]);
-        assert!(matching(&s, "plant0,plant9").unwrap_err().contains("no node `plant9`"));
+        assert!(matching(&s, "plant0,plant9").unwrap_err().to_string().contains("no node `plant9`"));
         assert_eq!([phase(&s, "plant0"), phase(&s, "plant2"), phase(&s, "controller1")], [0.0, 2.0 / 3.0, 1.0 / 3.0]);
         assert_eq!(matching(&s, "plant1").unwrap(), ["plant1"]);
-        assert!(matching(&s, "plnt*").unwrap_err().contains("no node `plnt*`"));
+        assert!(matching(&s, "plnt*").unwrap_err().to_string().contains("no node `plnt*`"));
     }
 
     #[test]
@@ -246,10 +247,10 @@ mod tests {
 
     #[test]
     fn a_bad_fleet_is_a_clear_error() {
-        assert!(fleet("count = 0").unwrap_err().contains("fleet.count = 0"));
-        assert!(fleet("count = 2\nsigma = [-1.0, 0.0]").unwrap_err().contains("fleet.sigma"));
+        assert!(fleet("count = 0").unwrap_err().to_string().contains("fleet.count = 0"));
+        assert!(fleet("count = 2\nsigma = [-1.0, 0.0]").unwrap_err().to_string().contains("fleet.sigma"));
         let text = "[fleet]\ncount = 2\n[nodes.plant]\nfmu = \"p.fmu\"\nlisten = [\"tcp/127.0.0.1:7447\"]\n[nodes.controller]\nfmu = \"c.fmu\"\n";
         let mut s: System = toml::from_str(text).unwrap();
-        assert!(expand(&mut s).unwrap_err().contains("drop its `listen` and `connect`"));
+        assert!(expand(&mut s).unwrap_err().to_string().contains("drop its `listen` and `connect`"));
     }
 }

@@ -9,6 +9,7 @@ use std::time::Duration;
 
 use serde::Serialize;
 
+use crate::error::{as_failed, failed, BridgeError};
 use crate::fleet::Fleet;
 use crate::system::{Mode, System};
 
@@ -47,7 +48,7 @@ fn children_cpu() -> f64 {
 
 /// The template of the fleets: the system file as written (a `[fleet]` table or the plain
 /// loop), with `count` vehicles, real time at `rate` Hz, every node a client of `router`.
-fn fleet_system(template: &System, count: usize, rate: f64, router: &str) -> Result<System, String> {
+fn fleet_system(template: &System, count: usize, rate: f64, router: &str) -> Result<System, BridgeError> {
     let mut s = template.clone();
     let fleet = s.fleet.take().unwrap_or(Fleet { count, seed: 0, sigma: None });
     s.fleet = Some(Fleet { count, ..fleet });
@@ -70,24 +71,24 @@ pub fn fleet_bench(
     counts: &[usize],
     rates: &[f64],
     dir: &Path,
-) -> Result<Vec<FleetFigures>, String> {
-    cosim::output::create_dir(dir).map_err(|e| e.to_string())?;
+) -> Result<Vec<FleetFigures>, BridgeError> {
+    cosim::output::create_dir(dir)?;
     let port = std::net::TcpListener::bind("127.0.0.1:0")
         .and_then(|l| l.local_addr())
-        .map_err(|e| format!("cannot find a free loopback port: {e}"))?
+        .map_err(|e| failed!("cannot find a free loopback port: {e}"))?
         .port();
     let endpoint = format!("tcp/127.0.0.1:{port}");
     let wall = template.duration / (rates.iter().copied().fold(f64::INFINITY, f64::min) * template.step);
     let runs = (counts.len() * rates.len()) as f64;
-    let mut router = std::process::Command::new(std::env::current_exe().map_err(|e| e.to_string())?)
+    let mut router = std::process::Command::new(std::env::current_exe().map_err(as_failed)?)
         .args(["router", "--listen", &endpoint, "--duration"])
         .arg(format!("{}", (wall + 30.0) * runs + 30.0))
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()
-        .map_err(|e| format!("cannot start the router: {e}"))?;
+        .map_err(|e| failed!("cannot start the router: {e}"))?;
     std::thread::sleep(Duration::from_millis(500));
-    let result = (|| -> Result<Vec<FleetFigures>, String> {
+    let result = (|| -> Result<Vec<FleetFigures>, BridgeError> {
         let mut out = Vec::new();
         for &rate in rates {
             let mut one_p99 = None;
@@ -122,7 +123,6 @@ pub fn fleet_bench(
     let _ = router.kill();
     let _ = router.wait();
     let figures = result?;
-    cosim::output::write_json(&dir.join("bench.json"), &serde_json::json!({ "fleet": figures }))
-        .map_err(|e| e.to_string())?;
+    cosim::output::write_json(&dir.join("bench.json"), &serde_json::json!({ "fleet": figures })).map_err(as_failed)?;
     Ok(figures)
 }

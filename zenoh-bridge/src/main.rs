@@ -15,6 +15,7 @@
 
 mod bench;
 mod delphin2;
+mod error;
 mod fleet;
 mod fleet_bench;
 mod net;
@@ -29,6 +30,7 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand};
 use zenoh::Wait;
 
+use crate::error::{as_failed, failed, invalid, BridgeError};
 use crate::system::{Mode, System};
 
 #[derive(Parser)]
@@ -61,26 +63,9 @@ struct Overrides {
     port_offset: u16,
 }
 
-/// Why a command failed: invalid input (exit status 2; nothing ran) or a failure while running
-/// (exit status 1). The kind is decided where the error arises, never from its words.
-enum Failure {
-    Invalid(String),
-    Failed(String),
-}
-
-impl From<String> for Failure {
-    fn from(e: String) -> Self {
-        Failure::Failed(e)
-    }
-}
-
 impl Overrides {
     /// The system file with the flags applied, validated.
-    fn load(&self) -> Result<System, Failure> {
-        self.read().map_err(Failure::Invalid)
-    }
-
-    fn read(&self) -> Result<System, String> {
+    fn load(&self) -> Result<System, BridgeError> {
         let mut s = System::from_file(&self.system)?;
         if let Some(m) = self.mode {
             s.mode = m;
@@ -92,8 +77,8 @@ impl Overrides {
             s.duration = d;
         }
         system::shift_ports(&mut s, self.port_offset)?;
-        s.validate().map_err(|e| format!("invalid system: {e}"))?;
-        delphin2::check_parameters(&s).map_err(|e| format!("invalid system: {e}"))?;
+        s.validate().map_err(|e| invalid!("invalid system: {e}"))?;
+        delphin2::check_parameters(&s).map_err(|e| invalid!("invalid system: {e}"))?;
         Ok(s)
     }
 }
@@ -220,18 +205,18 @@ enum Cmd {
     },
 }
 
-fn parse_mode(s: &str) -> Result<Mode, String> {
+fn parse_mode(s: &str) -> Result<Mode, fmu_export::ExportError> {
     <Mode as fmu_export::Choice>::parse_name(s)
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Cmd::Node { system, node, config, join, report } => (|| -> Result<(), Failure> {
+        Cmd::Node { system, node, config, join, report } => (|| -> Result<(), BridgeError> {
             let s = system.load()?;
-            let names = fleet::matching(&s, &node).map_err(Failure::Invalid)?;
+            let names = fleet::matching(&s, &node)?;
             if names.len() > 1 && report.as_ref().is_some_and(|r| !r.to_string_lossy().contains("{node}")) {
-                return Err(Failure::Invalid(format!(
+                return Err(BridgeError::Invalid(format!(
                     "--node {node} runs {} nodes: give --report a path with {{node}} in it",
                     names.len()
                 )));
@@ -250,7 +235,7 @@ fn main() -> ExitCode {
                     Ok(r) => {
                         if let Some(path) = &report {
                             let path = PathBuf::from(path.to_string_lossy().replace("{node}", &name));
-                            cosim::output::write_json(&path, &r).map_err(|e| e.to_string())?;
+                            cosim::output::write_json(&path, &r)?;
                         }
                     }
                     Err(e) => failed.push(format!("{name}: {e}")),
@@ -258,7 +243,7 @@ fn main() -> ExitCode {
             }
             match failed.is_empty() {
                 true => Ok(()),
-                false => Err(Failure::Failed(failed.join("; "))),
+                false => Err(BridgeError::Failed(failed.join("; "))),
             }
         })(),
         Cmd::Run { system, out } => system.load().and_then(|s| {
@@ -277,21 +262,21 @@ fn main() -> ExitCode {
             println!("{}", serde_json::to_string_pretty(&r.latency).expect("serialises"));
             Ok(())
         }),
-        Cmd::Router { config, listen, duration } => (|| -> Result<(), Failure> {
+        Cmd::Router { config, listen, duration } => (|| -> Result<(), BridgeError> {
             let config = match config {
                 Some(path) => {
-                    zenoh::Config::from_file(&path).map_err(|e| format!("zenoh config {}: {e}", path.display()))?
+                    zenoh::Config::from_file(&path).map_err(|e| invalid!("zenoh config {}: {e}", path.display()))?
                 }
                 None => {
                     let mut c = zenoh::Config::default();
-                    c.insert_json5("mode", "\"router\"").map_err(|e| e.to_string())?;
-                    c.insert_json5("scouting/multicast/enabled", "false").map_err(|e| e.to_string())?;
+                    c.insert_json5("mode", "\"router\"").map_err(as_failed)?;
+                    c.insert_json5("scouting/multicast/enabled", "false").map_err(as_failed)?;
                     c.insert_json5("listen/endpoints", &serde_json::to_string(&listen).expect("serialises"))
-                        .map_err(|e| e.to_string())?;
+                        .map_err(as_failed)?;
                     c
                 }
             };
-            let session = zenoh::open(config).wait().map_err(|e| format!("cannot start the router: {e}"))?;
+            let session = zenoh::open(config).wait().map_err(|e| failed!("cannot start the router: {e}"))?;
             eprintln!("zenoh-bridge router {} is up", session.zid());
             let until = duration.map(|d| std::time::Instant::now() + std::time::Duration::from_secs_f64(d));
             while until.is_none_or(|u| std::time::Instant::now() < u) {
@@ -317,22 +302,22 @@ fn main() -> ExitCode {
                 let max = cosim::network::MAX_DELAY;
                 for (flag, values) in [("--latency", &latency), ("--jitter", &jitter)] {
                     if values.is_empty() || values.iter().any(|l| !(l.is_finite() && (0.0..=max).contains(l))) {
-                        return Err(Failure::Invalid(format!("{flag} needs values within 0 … {max} s")));
+                        return Err(BridgeError::Invalid(format!("{flag} needs values within 0 … {max} s")));
                     }
                 }
                 if loss.is_empty() || loss.iter().any(|l| !(0.0..1.0).contains(l)) {
-                    return Err(Failure::Invalid("--loss needs values in [0, 1)".into()));
+                    return Err(BridgeError::Invalid("--loss needs values in [0, 1)".into()));
                 }
                 if burst.is_empty() || burst.iter().any(|b| !(1.0..=1e6).contains(b)) {
-                    return Err(Failure::Invalid("--burst needs values within 1 … 1e6 commands".into()));
+                    return Err(BridgeError::Invalid("--burst needs values within 1 … 1e6 commands".into()));
                 }
                 if seeds == 0 {
-                    return Err(Failure::Invalid("--seeds must be at least 1".into()));
+                    return Err(BridgeError::Invalid("--seeds must be at least 1".into()));
                 }
                 // The grid's identity leaves the ports out: shards on one host run at different
                 // --port-offset and still merge.
                 let identity = Overrides { port_offset: 0, ..system.clone() }.load()?;
-                let text = toml::to_string(&identity).map_err(|e| e.to_string())?;
+                let text = toml::to_string(&identity).map_err(as_failed)?;
                 let grid = study::StudyGrid {
                     system: text,
                     latencies: latency,
@@ -348,17 +333,17 @@ fn main() -> ExitCode {
                 Ok(())
             })
         }
-        Cmd::Merge { dirs, out } => study::merge(&dirs, &out)
-            .map(|n| println!("{n} runs written to {}", out.join("study.csv").display()))
-            .map_err(Failure::Invalid),
-        Cmd::Bench { system, fleet: Some(counts), rates, out } => (|| -> Result<(), Failure> {
+        Cmd::Merge { dirs, out } => {
+            study::merge(&dirs, &out).map(|n| println!("{n} runs written to {}", out.join("study.csv").display()))
+        }
+        Cmd::Bench { system, fleet: Some(counts), rates, out } => (|| -> Result<(), BridgeError> {
             if counts.is_empty() || counts.iter().any(|&n| !(1..=fleet::MAX_VEHICLES).contains(&n)) {
-                return Err(Failure::Invalid(format!("--fleet needs counts within 1 … {}", fleet::MAX_VEHICLES)));
+                return Err(BridgeError::Invalid(format!("--fleet needs counts within 1 … {}", fleet::MAX_VEHICLES)));
             }
             if rates.is_empty() || rates.iter().any(|r| !(r.is_finite() && *r > 0.0)) {
-                return Err(Failure::Invalid("--rates needs rates > 0".into()));
+                return Err(BridgeError::Invalid("--rates needs rates > 0".into()));
             }
-            let mut template = System::template(&system.system).map_err(Failure::Invalid)?;
+            let mut template = System::template(&system.system)?;
             if let Some(d) = system.duration {
                 template.duration = d;
             }
@@ -381,18 +366,14 @@ fn main() -> ExitCode {
             println!("written to {}", out.join("bench.json").display());
             Ok(())
         })(),
-        Cmd::Bench { system, fleet: None, out, .. } => system.load().and_then(|s| Ok(bench::bench(&s, &out)?)),
-        Cmd::Pong { listen, seconds } => bench::pong(&listen, seconds).map_err(Failure::Failed),
+        Cmd::Bench { system, fleet: None, out, .. } => system.load().and_then(|s| bench::bench(&s, &out)),
+        Cmd::Pong { listen, seconds } => bench::pong(&listen, seconds),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(Failure::Invalid(e)) => {
+        Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::from(2)
-        }
-        Err(Failure::Failed(e)) => {
-            eprintln!("error: {e}");
-            ExitCode::from(1)
+            ExitCode::from(e.exit_code())
         }
     }
 }

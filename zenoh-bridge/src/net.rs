@@ -12,6 +12,7 @@ use zenoh::bytes::Encoding;
 use zenoh::qos::CongestionControl;
 use zenoh::{Config, Session, Wait};
 
+use crate::error::{as_failed, failed, invalid, BridgeError};
 use crate::system::{Receive, System, RECORDER};
 
 /// One sample of a node: all its outputs at one communication point.
@@ -46,10 +47,10 @@ pub fn is_loopback(endpoint: &str) -> bool {
 
 /// Checks that a peer can be reached by the peers it connects to: a peer that connects to
 /// another host but listens only on loopback gossips an address nobody there can reach.
-pub fn check_peer(who: &str, listen: &[String], connect: &[String]) -> Result<(), String> {
+pub fn check_peer(who: &str, listen: &[String], connect: &[String]) -> Result<(), BridgeError> {
     let remote: Vec<&String> = connect.iter().filter(|e| !is_loopback(e)).collect();
     if !remote.is_empty() && listen.iter().all(|e| is_loopback(e)) {
-        return Err(format!(
+        return Err(invalid!(
             "{who} connects to {} on another host but listens only on loopback{}: the other peers would be told an address they cannot reach; \
              set its `listen` to a routable address (e.g. [\"tcp/0.0.0.0:7448\"] or this host's address) or give the system a `router`",
             remote.iter().map(|e| e.as_str()).collect::<Vec<_>>().join(", "),
@@ -62,7 +63,7 @@ pub fn check_peer(who: &str, listen: &[String], connect: &[String]) -> Result<()
 /// The endpoints of a node's (or the recorder's) session: its json5 file if it names one
 /// (or `config` given on the command line), else the system's router, else its own
 /// listen/connect as a peer (refused when a peer would span hosts on loopback).
-pub fn endpoints_of<'a>(system: &'a System, who: &str, config: Option<&'a Path>) -> Result<Endpoints<'a>, String> {
+pub fn endpoints_of<'a>(system: &'a System, who: &str, config: Option<&'a Path>) -> Result<Endpoints<'a>, BridgeError> {
     if let Some(c) = config {
         return Ok(Endpoints::File(c));
     }
@@ -82,13 +83,13 @@ pub fn endpoints_of<'a>(system: &'a System, who: &str, config: Option<&'a Path>)
 
 /// Opens a session. With no config file, multicast scouting is off: nothing leaves the machine
 /// unless an endpoint says so.
-pub fn open(endpoints: Endpoints) -> Result<Session, String> {
+pub fn open(endpoints: Endpoints) -> Result<Session, BridgeError> {
     let set = |c: &mut Config, key: &str, value: String| {
-        c.insert_json5(key, &value).map_err(|e| format!("zenoh config {key}: {e}"))
+        c.insert_json5(key, &value).map_err(|e| failed!("zenoh config {key}: {e}"))
     };
     let config = match endpoints {
         Endpoints::File(path) => {
-            Config::from_file(path).map_err(|e| format!("zenoh config {}: {e}", path.display()))?
+            Config::from_file(path).map_err(|e| invalid!("zenoh config {}: {e}", path.display()))?
         }
         Endpoints::Router { endpoint, timeout } => {
             let mut c = Config::default();
@@ -101,7 +102,7 @@ pub fn open(endpoints: Endpoints) -> Result<Session, String> {
             set(&mut c, "connect/exit_on_failure", "true".into())?;
             return zenoh::open(c)
                 .wait()
-                .map_err(|e| format!("cannot reach the router {endpoint} within {timeout:.0} s: {e}"));
+                .map_err(|e| failed!("cannot reach the router {endpoint} within {timeout:.0} s: {e}"));
         }
         Endpoints::Peer { listen, connect } => {
             let mut c = Config::default();
@@ -115,7 +116,7 @@ pub fn open(endpoints: Endpoints) -> Result<Session, String> {
             c
         }
     };
-    zenoh::open(config).wait().map_err(|e| format!("cannot open a Zenoh session: {e}"))
+    zenoh::open(config).wait().map_err(|e| failed!("cannot open a Zenoh session: {e}"))
 }
 
 /// Publishes samples on a node's output key: JSON, reliable, blocking rather than dropping.
@@ -124,38 +125,38 @@ pub struct Out {
 }
 
 impl Out {
-    pub fn new(session: &Session, key: String) -> Result<Self, String> {
+    pub fn new(session: &Session, key: String) -> Result<Self, BridgeError> {
         let publisher = session
             .declare_publisher(key)
             .encoding(Encoding::APPLICATION_JSON)
             .congestion_control(CongestionControl::Block)
             .wait()
-            .map_err(|e| format!("cannot declare publisher: {e}"))?;
+            .map_err(|e| failed!("cannot declare publisher: {e}"))?;
         Ok(Self { publisher })
     }
 
-    pub fn put(&self, p: &Payload) -> Result<(), String> {
+    pub fn put(&self, p: &Payload) -> Result<(), BridgeError> {
         let bytes = serde_json::to_vec(p).expect("payload serialises");
-        self.publisher.put(bytes).wait().map_err(|e| format!("publish failed: {e}"))
+        self.publisher.put(bytes).wait().map_err(|e| failed!("publish failed: {e}"))
     }
 }
 
-pub fn decode(bytes: &[u8]) -> Result<Payload, String> {
-    serde_json::from_slice(bytes).map_err(|e| format!("bad payload: {e}"))
+pub fn decode(bytes: &[u8]) -> Result<Payload, BridgeError> {
+    serde_json::from_slice(bytes).map_err(|e| failed!("bad payload: {e}"))
 }
 
 /// The start handshake: announce `me` on its ready key until every participant has been
 /// heard, then keep announcing for `settle` so the last ones to start hear us too.
-pub fn handshake(session: &Session, system: &System, me: &str, timeout: Duration) -> Result<(), String> {
-    let sub = session.declare_subscriber(format!("{}/*/ready", system.prefix)).wait().map_err(|e| e.to_string())?;
-    let publisher = session.declare_publisher(system.ready_key(me)).wait().map_err(|e| e.to_string())?;
+pub fn handshake(session: &Session, system: &System, me: &str, timeout: Duration) -> Result<(), BridgeError> {
+    let sub = session.declare_subscriber(format!("{}/*/ready", system.prefix)).wait().map_err(as_failed)?;
+    let publisher = session.declare_publisher(system.ready_key(me)).wait().map_err(as_failed)?;
     let expected = system.participants();
     let mut heard = std::collections::BTreeSet::new();
     heard.insert(me.to_string());
     let start = Instant::now();
     let mut all_since: Option<Instant> = None;
     loop {
-        publisher.put(me.as_bytes().to_vec()).wait().map_err(|e| e.to_string())?;
+        publisher.put(me.as_bytes().to_vec()).wait().map_err(as_failed)?;
         let until = Instant::now() + Duration::from_millis(50);
         while let Ok(Some(s)) = sub.recv_timeout(until.saturating_duration_since(Instant::now())) {
             if let Some(name) = s.key_expr().as_str().rsplit('/').nth(1) {
@@ -170,7 +171,7 @@ pub fn handshake(session: &Session, system: &System, me: &str, timeout: Duration
         }
         if start.elapsed() > timeout {
             let missing: Vec<&String> = expected.iter().filter(|p| !heard.contains(*p)).collect();
-            return Err(format!(
+            return Err(failed!(
                 "{me}: no contact with {missing:?} after {:.0} s; check the endpoints and credentials",
                 timeout.as_secs_f64()
             ));
@@ -272,7 +273,7 @@ mod tests {
     #[test]
     fn a_peer_spanning_hosts_must_listen_on_a_routable_address() {
         let remote = vec!["tcp/10.200.0.2:7447".to_string()];
-        let e = check_peer("controller", &[], &remote).unwrap_err();
+        let e = check_peer("controller", &[], &remote).unwrap_err().to_string();
         assert!(e.contains("listens only on loopback") && e.contains("router"), "{e}");
         assert!(check_peer("controller", &["tcp/127.0.0.1:7448".into()], &remote).is_err());
         assert!(check_peer("controller", &["tcp/0.0.0.0:7448".into()], &remote).is_ok());

@@ -15,6 +15,7 @@ use fmu_host::{FmuInstance, FmuLibrary, Kind, Value};
 use serde::{Deserialize, Serialize};
 use zenoh::Wait;
 
+use crate::error::{failed, invalid, BridgeError};
 use crate::net::{self, Out, Payload};
 use crate::system::{Mode, System, Wire};
 
@@ -80,7 +81,7 @@ pub struct Node {
 
 impl Node {
     /// A node with a Zenoh session of its own.
-    pub fn new(system: System, name: &str, options: &NodeOptions) -> Result<Self, String> {
+    pub fn new(system: System, name: &str, options: &NodeOptions) -> Result<Self, BridgeError> {
         let zenoh_config = options.zenoh_config.clone().or(system.zenoh_config(name));
         let session = net::open(net::endpoints_of(&system, name, zenoh_config.as_deref())?)?;
         Self::in_session(system, name, session, true)
@@ -88,7 +89,7 @@ impl Node {
 
     /// A node on `session` (one session can carry every node of a process); `owned`: the node
     /// closes it when its run ends.
-    pub fn in_session(system: System, name: &str, session: zenoh::Session, owned: bool) -> Result<Self, String> {
+    pub fn in_session(system: System, name: &str, session: zenoh::Session, owned: bool) -> Result<Self, BridgeError> {
         let config = system.node(name)?.clone();
         let library = FmuLibrary::load(&system.fmu_path(name)?)?;
         let mut parameters = Vec::new();
@@ -114,7 +115,7 @@ impl Node {
         for (input, wire) in &config.inputs {
             let (vr, kind) = library.variable(input)?;
             if kind != Kind::Real {
-                return Err(format!("input `{input}` of {name} is not a Real"));
+                return Err(invalid!("input `{input}` of {name} is not a Real"));
             }
             match wire {
                 Wire::From(src) => {
@@ -150,7 +151,7 @@ impl Node {
                     let _ = tx.send((source_name.clone(), sample.payload().to_bytes().into_owned(), net::now_ns()));
                 })
                 .wait()
-                .map_err(|e| format!("cannot subscribe to {source}: {e}"))?;
+                .map_err(|e| failed!("cannot subscribe to {source}: {e}"))?;
             subscribers.push(sub);
         }
         let out = Out::new(&session, system.output_key(name))?;
@@ -179,7 +180,7 @@ impl Node {
         self.report.log.push(format!("t = {t:.2} s: {message}"));
     }
 
-    fn start_fmu(&self, start_time: f64) -> Result<FmuInstance, String> {
+    fn start_fmu(&self, start_time: f64) -> Result<FmuInstance, BridgeError> {
         let mut fmu = self.library.start(&self.name, &self.parameters, start_time)?;
         for (input, value) in &self.wiring.constants {
             fmu.set(input, Value::Real(*value))?;
@@ -190,13 +191,13 @@ impl Node {
             let mut dt = [0.0];
             fmu.get_reals(&[vr], &mut dt)?;
             if (dt[0] - self.system.step).abs() > 1e-9 * self.system.step {
-                return Err(format!("{}: the FMU's `dt` = {} s does not match the system's `step` = {} s; set both (parameters = {{ dt = {} }})", self.name, dt[0], self.system.step, self.system.step));
+                return Err(invalid!("{}: the FMU's `dt` = {} s does not match the system's `step` = {} s; set both (parameters = {{ dt = {} }})", self.name, dt[0], self.system.step, self.system.step));
             }
         }
         Ok(fmu)
     }
 
-    fn publish(&mut self, fmu: &mut FmuInstance, seq: u64, t: f64) -> Result<u64, String> {
+    fn publish(&mut self, fmu: &mut FmuInstance, seq: u64, t: f64) -> Result<u64, BridgeError> {
         let mut reals = vec![0.0; self.real_outputs.1.len()];
         let mut ints = vec![0i32; self.integer_outputs.1.len()];
         fmu.get_reals(&self.real_outputs.1, &mut reals)?;
@@ -224,12 +225,12 @@ impl Node {
     }
 
     /// Sets the inputs wired from `source` to the values of its sample.
-    fn apply(&self, fmu: &mut FmuInstance, source: &str, p: &Payload) -> Result<(), String> {
+    fn apply(&self, fmu: &mut FmuInstance, source: &str, p: &Payload) -> Result<(), BridgeError> {
         let Some(wires) = self.wiring.from.get(source) else { return Ok(()) };
         let mut vrs = Vec::with_capacity(wires.len());
         let mut values = Vec::with_capacity(wires.len());
         for (vr, output) in wires {
-            let v = *p.values.get(output).ok_or_else(|| format!("sample {} of {source} has no `{output}`", p.seq))?;
+            let v = *p.values.get(output).ok_or_else(|| failed!("sample {} of {source} has no `{output}`", p.seq))?;
             vrs.push(*vr);
             values.push(v);
         }
@@ -237,7 +238,7 @@ impl Node {
     }
 
     /// The next sample from a wired source, with its source's name.
-    fn receive(&mut self, timeout: Duration) -> Result<Option<(String, Payload)>, String> {
+    fn receive(&mut self, timeout: Duration) -> Result<Option<(String, Payload)>, BridgeError> {
         // In lock-step the answer usually comes within a couple of hundred microseconds:
         // poll briefly before sleeping, which saves the wake-up of a blocked thread per hop.
         // (Not in real time, where the nodes mostly wait for the clock.)
@@ -259,15 +260,15 @@ impl Node {
             Ok((source, bytes, arrived_ns)) => {
                 self.report.received += 1;
                 self.arrived_ns = arrived_ns;
-                let p = net::decode(&bytes).map_err(|e| format!("bad sample from {source}: {e}"))?;
+                let p = net::decode(&bytes).map_err(|e| failed!("bad sample from {source}: {e}"))?;
                 Ok(Some((source, p)))
             }
             Err(std::sync::mpsc::RecvTimeoutError::Timeout) => Ok(None),
-            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => Err("the subscribers are gone".into()),
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => Err(failed!("the subscribers are gone")),
         }
     }
 
-    pub fn run(mut self, options: &NodeOptions) -> Result<NodeReport, String> {
+    pub fn run(mut self, options: &NodeOptions) -> Result<NodeReport, BridgeError> {
         let timeout = Duration::from_secs_f64(self.system.input_timeout);
         if !options.join {
             net::handshake(&self.session, &self.system, &self.name, timeout)?;
@@ -300,14 +301,14 @@ impl Node {
 }
 
 /// A node's name and its report, or why it failed.
-pub type NodeOutcome = (String, Result<NodeReport, String>);
+pub type NodeOutcome = (String, Result<NodeReport, BridgeError>);
 
 /// Several nodes in this process on one Zenoh session (a fleet's plants, say), each on a thread
 /// of its own: a node blocks while it waits for its inputs, so a pool smaller than the nodes
 /// would stall them. The session's endpoints are those of the first node (a fleet's nodes share
 /// them). Each node's report, or why it failed, by name.
-pub fn run_nodes(system: &System, names: &[String], options: &NodeOptions) -> Result<Vec<NodeOutcome>, String> {
-    let first = names.first().ok_or("no node to run")?;
+pub fn run_nodes(system: &System, names: &[String], options: &NodeOptions) -> Result<Vec<NodeOutcome>, BridgeError> {
+    let first = names.first().ok_or(invalid!("no node to run"))?;
     let zenoh_config = options.zenoh_config.clone().or(system.zenoh_config(first));
     let session = net::open(net::endpoints_of(system, first, zenoh_config.as_deref())?)?;
     let nodes = names
@@ -328,8 +329,8 @@ pub fn run_nodes(system: &System, names: &[String], options: &NodeOptions) -> Re
         running
             .into_iter()
             .map(|r| match r {
-                Ok((name, h)) => (name, h.join().unwrap_or_else(|_| Err("the node's thread panicked".into()))),
-                Err(e) => ("?".into(), Err(format!("cannot start a node's thread: {e}"))),
+                Ok((name, h)) => (name, h.join().unwrap_or_else(|_| Err(failed!("the node's thread panicked")))),
+                Err(e) => ("?".into(), Err(failed!("cannot start a node's thread: {e}"))),
             })
             .collect()
     });
@@ -342,12 +343,12 @@ const SPIN: Duration = Duration::from_micros(300);
 
 /// A parameter from the system file: integers and floats as they are, a choice parameter (the
 /// controller's feedback mode) also by name.
-fn toml_value(library: &FmuLibrary, name: &str, v: &toml::Value) -> Result<Value, String> {
+fn toml_value(library: &FmuLibrary, name: &str, v: &toml::Value) -> Result<Value, BridgeError> {
     match v {
         toml::Value::Integer(i) => Ok(Value::Integer(*i)),
         toml::Value::Float(f) => Ok(Value::Real(*f)),
         toml::Value::Boolean(b) => Ok(Value::Integer(*b as i64)),
         toml::Value::String(s) => crate::delphin2::named_parameter(library, name, s).map(Value::Integer),
-        other => Err(format!("parameter `{name}` = {other} is not a number")),
+        other => Err(invalid!("parameter `{name}` = {other} is not a number")),
     }
 }

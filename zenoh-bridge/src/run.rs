@@ -12,6 +12,7 @@ use serde::Serialize;
 use zenoh::Wait;
 
 use crate::delphin2::{self, PLANT};
+use crate::error::{as_failed, failed, BridgeError};
 use crate::net::{self, Payload};
 use crate::node::NodeReport;
 use crate::system::{Mode, System, RECORDER};
@@ -103,21 +104,20 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
 }
 
 /// The system as the children will read it: overrides applied, paths absolute.
-fn write_effective(system: &System, dir: &Path) -> Result<PathBuf, String> {
+fn write_effective(system: &System, dir: &Path) -> Result<PathBuf, BridgeError> {
     let mut s = system.clone();
     for name in system.nodes.keys() {
         let path = system.fmu_path(name)?;
-        let absolute = std::path::absolute(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let absolute = std::path::absolute(&path).map_err(|e| failed!("{}: {e}", path.display()))?;
         s.nodes.get_mut(name).expect("exists").fmu = absolute;
         if let Some(c) = &system.nodes[name].zenoh_config {
             let c = if c.is_absolute() { c.clone() } else { system.dir.join(c) };
-            s.nodes.get_mut(name).expect("exists").zenoh_config =
-                Some(std::path::absolute(&c).map_err(|e| e.to_string())?);
+            s.nodes.get_mut(name).expect("exists").zenoh_config = Some(std::path::absolute(&c).map_err(as_failed)?);
         }
     }
     let path = dir.join("system.toml");
-    let text = toml::to_string(&s).map_err(|e| format!("cannot write the effective system: {e}"))?;
-    output::write_bytes(&path, text.as_bytes()).map_err(|e| e.to_string())?;
+    let text = toml::to_string(&s).map_err(|e| failed!("cannot write the effective system: {e}"))?;
+    output::write_bytes(&path, text.as_bytes())?;
     Ok(path)
 }
 
@@ -128,14 +128,14 @@ struct Process {
     child: Child,
 }
 
-fn spawn(system_file: &Path, pattern: &str, nodes: &[String], dir: &Path) -> Result<Process, String> {
+fn spawn(system_file: &Path, pattern: &str, nodes: &[String], dir: &Path) -> Result<Process, BridgeError> {
     let log = match nodes {
         [one] => dir.join(format!("{one}.log")),
         [first, ..] => dir.join(format!("{}-nodes.log", first.trim_end_matches(|c: char| c.is_ascii_digit()))),
-        [] => return Err("a process without nodes".into()),
+        [] => return Err(failed!("a process without nodes")),
     };
-    let file = std::fs::File::create(&log).map_err(|e| e.to_string())?;
-    let child = Command::new(std::env::current_exe().map_err(|e| e.to_string())?)
+    let file = std::fs::File::create(&log).map_err(as_failed)?;
+    let child = Command::new(std::env::current_exe().map_err(as_failed)?)
         .args(["node", "--system"])
         .arg(system_file)
         .args(["--node", pattern, "--report"])
@@ -144,7 +144,7 @@ fn spawn(system_file: &Path, pattern: &str, nodes: &[String], dir: &Path) -> Res
         .stdout(Stdio::null())
         .stderr(file)
         .spawn()
-        .map_err(|e| format!("cannot start node {pattern}: {e}"))?;
+        .map_err(|e| failed!("cannot start node {pattern}: {e}"))?;
     Ok(Process { nodes: nodes.to_vec(), log, child })
 }
 
@@ -152,7 +152,7 @@ fn spawn(system_file: &Path, pattern: &str, nodes: &[String], dir: &Path) -> Res
 /// peers listen on ports nobody knows. `run` knows every node, so it wires them: the recorder
 /// listens on a free loopback port and every node connects to it (gossip then connects the
 /// nodes to each other). Returns that endpoint, or None when the file says how to meet.
-fn wire_locally(system: &mut System) -> Result<Option<String>, String> {
+fn wire_locally(system: &mut System) -> Result<Option<String>, BridgeError> {
     let silent = |listen: &[String], connect: &[String], config: &Option<PathBuf>| {
         listen.is_empty() && connect.is_empty() && config.is_none()
     };
@@ -165,7 +165,7 @@ fn wire_locally(system: &mut System) -> Result<Option<String>, String> {
     }
     let port = std::net::TcpListener::bind("127.0.0.1:0")
         .and_then(|l| l.local_addr())
-        .map_err(|e| format!("cannot find a free loopback port: {e}"))?
+        .map_err(|e| failed!("cannot find a free loopback port: {e}"))?
         .port();
     let endpoint = format!("tcp/127.0.0.1:{port}");
     system.recorder.listen = vec![endpoint.clone()];
@@ -177,8 +177,8 @@ fn wire_locally(system: &mut System) -> Result<Option<String>, String> {
 
 /// Runs the system (every node, or every group of a fleet's numbered nodes, its own process)
 /// and writes the run's files into `dir`.
-pub fn run(system: &System, dir: &Path) -> Result<RunResult, String> {
-    output::create_dir(dir).map_err(|e| e.to_string())?;
+pub fn run(system: &System, dir: &Path) -> Result<RunResult, BridgeError> {
+    output::create_dir(dir)?;
     let mut system = system.clone();
     if let Some(endpoint) = wire_locally(&mut system)? {
         eprintln!("[run] the system file names no endpoints: the recorder listens on {endpoint} and every node connects to it");
@@ -189,7 +189,7 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, String> {
     let recorder = Recorder::open(system, system.zenoh_config(RECORDER).as_deref())?;
     let mut processes: Vec<Process> = Vec::new();
     // On an error before the nodes are waited for, the ones already started are stopped.
-    let stop = |processes: &mut Vec<Process>, e: String| {
+    let stop = |processes: &mut Vec<Process>, e: BridgeError| {
         for p in processes.iter_mut() {
             let _ = p.child.kill();
             let _ = p.child.wait();
@@ -209,7 +209,7 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, String> {
     let pids: Vec<(String, u32)> =
         processes.iter().flat_map(|p| p.nodes.iter().map(|n| (n.clone(), p.child.id()))).collect();
     if let Err(e) = std::fs::write(dir.join("pids.json"), serde_json::to_vec(&pids).expect("serialises")) {
-        return Err(stop(&mut processes, e.to_string()));
+        return Err(stop(&mut processes, as_failed(e)));
     }
     if processes.len() < system.nodes.len() {
         eprintln!("[run] {} nodes in {} processes", system.nodes.len(), processes.len());
@@ -220,7 +220,7 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, String> {
     let mut failures = Vec::new();
     let statuses: Vec<std::io::Result<std::process::ExitStatus>> =
         processes.iter_mut().map(|p| p.child.wait()).collect();
-    if let Some(e) = statuses.iter().find_map(|s| s.as_ref().err().map(|e| e.to_string())) {
+    if let Some(e) = statuses.iter().find_map(|s| s.as_ref().err().map(as_failed)) {
         return Err(stop(&mut processes, e));
     }
     for (p, status) in processes.iter().zip(statuses.into_iter().flatten()) {
@@ -235,11 +235,11 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, String> {
     if let Err(e) = handshake {
         let logs: Vec<String> =
             processes.iter().map(|p| format!("{}: {}", p.nodes.join(", "), log_tail(&p.log))).collect();
-        return Err(format!("{e}; node logs: {}", logs.join("; ")));
+        return Err(failed!("{e}; node logs: {}", logs.join("; ")));
     }
     for (names, plant, status, log) in &failures {
         if system.mode == Mode::Lockstep || *plant {
-            return Err(format!("node {names} failed ({status}): {}", log_tail(log)));
+            return Err(failed!("node {names} failed ({status}): {}", log_tail(log)));
         }
     }
     // A report that did not come over the network is read from the node's file.
@@ -256,8 +256,8 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, String> {
 /// `zenoh-bridge record`: the recorder alone, on any host: it joins the start handshake,
 /// records until every node has reported (or nothing arrived for `input_timeout`), and
 /// writes the files `run` writes.
-pub fn record(system: &System, config: Option<&Path>, dir: &Path) -> Result<RunResult, String> {
-    output::create_dir(dir).map_err(|e| e.to_string())?;
+pub fn record(system: &System, config: Option<&Path>, dir: &Path) -> Result<RunResult, BridgeError> {
+    output::create_dir(dir)?;
     write_effective(system, dir)?;
     let recorder = Recorder::open(system, config.map(Path::to_path_buf).or(system.zenoh_config(RECORDER)).as_deref())?;
     eprintln!("[recorder] {}", system.describe());
@@ -290,7 +290,7 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    pub fn open(system: &System, config: Option<&Path>) -> Result<Self, String> {
+    pub fn open(system: &System, config: Option<&Path>) -> Result<Self, BridgeError> {
         let session = net::open(net::endpoints_of(system, RECORDER, config)?)?;
         let (tx, events) = std::sync::mpsc::channel();
         let node_of = |key: &str| key.rsplit('/').nth(1).unwrap_or_default().to_string();
@@ -306,7 +306,7 @@ impl Recorder {
                     });
                 })
                 .wait()
-                .map_err(|e| e.to_string())?
+                .map_err(as_failed)?
         };
         let reports = session
             .declare_subscriber(format!("{}/*/report", system.prefix))
@@ -317,11 +317,11 @@ impl Recorder {
                 }
             })
             .wait()
-            .map_err(|e| e.to_string())?;
+            .map_err(as_failed)?;
         Ok(Self { session, events, _subscribers: vec![samples, reports] })
     }
 
-    pub fn handshake(&self, system: &System) -> Result<(), String> {
+    pub fn handshake(&self, system: &System) -> Result<(), BridgeError> {
         net::handshake(&self.session, system, RECORDER, Duration::from_secs_f64(system.input_timeout))
     }
 
@@ -401,9 +401,9 @@ fn gaps(system: &System, record: &Record) -> Vec<Gap> {
 }
 
 /// The files of a run from what the recorder took in.
-fn write_files(system: &System, record: &Record, dir: &Path) -> Result<RunResult, String> {
+fn write_files(system: &System, record: &Record, dir: &Path) -> Result<RunResult, BridgeError> {
     if let Some(e) = record.errors.first() {
-        return Err(format!("recorder: {e}"));
+        return Err(failed!("recorder: {e}"));
     }
     let samples = &record.samples;
     // Every sample with its sequence number.
@@ -411,7 +411,7 @@ fn write_files(system: &System, record: &Record, dir: &Path) -> Result<RunResult
         .iter()
         .map(|(n, p, r)| Recorded { node: n.clone(), seq: p.seq, t: p.t, stamp_ns: p.stamp_ns, received_ns: *r })
         .collect();
-    output::write_csv(&dir.join("samples.csv"), &recorded).map_err(|e| e.to_string())?;
+    output::write_csv(&dir.join("samples.csv"), &recorded)?;
     write_node_records(samples, system, dir)?;
     let gaps = gaps(system, record);
     for g in &gaps {
@@ -469,7 +469,7 @@ fn write_files(system: &System, record: &Record, dir: &Path) -> Result<RunResult
                 per_vehicle.insert(v.name.clone(), l);
             }
             if !rows.is_empty() {
-                output::write_csv(&dir.join("summary.csv"), &rows).map_err(|e| e.to_string())?;
+                output::write_csv(&dir.join("summary.csv"), &rows)?;
             }
         }
     }
@@ -500,26 +500,26 @@ fn write_files(system: &System, record: &Record, dir: &Path) -> Result<RunResult
         reports_missing: system.nodes.keys().filter(|k| !record.reports.contains_key(*k)).cloned().collect(),
         vehicles: per_vehicle,
     };
-    output::write_json(&dir.join("latency.json"), &latency).map_err(|e| e.to_string())?;
+    output::write_json(&dir.join("latency.json"), &latency)?;
     Ok(RunResult { summary, latency })
 }
 
 /// `<node>.csv` for every node: seq, t, stamps and every output it published, one row a sample.
-fn write_node_records(samples: &[(String, Payload, u64)], system: &System, dir: &Path) -> Result<(), String> {
+fn write_node_records(samples: &[(String, Payload, u64)], system: &System, dir: &Path) -> Result<(), BridgeError> {
     for node in system.nodes.keys() {
         let mine: Vec<&(String, Payload, u64)> = samples.iter().filter(|(n, _, _)| n == node).collect();
         let names: Vec<String> = mine.first().map(|(_, p, _)| p.values.keys().cloned().collect()).unwrap_or_default();
         let mut w = csv::Writer::from_writer(Vec::new());
         let mut header = vec!["seq".to_string(), "t".into(), "stamp_ns".into(), "received_ns".into()];
         header.extend(names.iter().cloned());
-        w.write_record(&header).map_err(|e| e.to_string())?;
+        w.write_record(&header).map_err(as_failed)?;
         for (_, p, received) in &mine {
             let mut record = vec![p.seq.to_string(), p.t.to_string(), p.stamp_ns.to_string(), received.to_string()];
             record.extend(names.iter().map(|k| p.values.get(k).map_or(String::new(), |v| v.to_string())));
-            w.write_record(&record).map_err(|e| e.to_string())?;
+            w.write_record(&record).map_err(as_failed)?;
         }
-        let bytes = w.into_inner().map_err(|e| e.to_string())?;
-        output::write_bytes(&dir.join(format!("{node}.csv")), &bytes).map_err(|e| e.to_string())?;
+        let bytes = w.into_inner().map_err(as_failed)?;
+        output::write_bytes(&dir.join(format!("{node}.csv")), &bytes)?;
     }
     Ok(())
 }

@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 use cosim::network::{JitterKind, Network};
 
 use crate::delphin2::{CONTROLLER, PLANT};
+use crate::error::{as_failed, failed, invalid, BridgeError};
 use crate::system::{Mode, System};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -123,10 +124,10 @@ pub const STUDY_PORTS: u16 = 20;
 /// The system for one case: plant sensor σ and seed, the network on the plant's receive side
 /// (delay, jitter, loss and bursts, drawn from the case's seed; virtual time in lock-step, the
 /// wall clock in real time), the controller told the σ (Kalman) and, if asked, the delay.
-fn case(base: &System, c: &Cell, port_shift: u16) -> Result<System, String> {
+fn case(base: &System, c: &Cell, port_shift: u16) -> Result<System, BridgeError> {
     let mut s = base.clone();
     s.compensate_delay = c.compensate;
-    let plant = s.nodes.get_mut(PLANT).ok_or("the study needs a `plant` node")?;
+    let plant = s.nodes.get_mut(PLANT).ok_or(invalid!("the study needs a `plant` node"))?;
     plant.parameters.insert("sigma_z".into(), toml::Value::Float(c.sigma));
     plant.parameters.insert("sigma_theta".into(), toml::Value::Float(c.sigma));
     plant.parameters.insert("seed".into(), toml::Value::Integer(c.seed as i64));
@@ -140,7 +141,7 @@ fn case(base: &System, c: &Cell, port_shift: u16) -> Result<System, String> {
         seed: c.seed,
     };
     let floor = cosim::scenario::KALMAN_SIGMA_FLOOR;
-    let controller = s.nodes.get_mut(CONTROLLER).ok_or("the study needs a `controller` node")?;
+    let controller = s.nodes.get_mut(CONTROLLER).ok_or(invalid!("the study needs a `controller` node"))?;
     controller.parameters.insert("sigma_z_model".into(), toml::Value::Float(c.sigma.max(floor)));
     controller.parameters.insert("sigma_theta_model".into(), toml::Value::Float(c.sigma.max(floor)));
     // A fresh port for each run of this process, so a run never meets the sockets of the
@@ -160,8 +161,8 @@ pub fn study(
     resume: bool,
     keep_runs: bool,
     dir: &Path,
-) -> Result<usize, String> {
-    output::create_dir(dir).map_err(|e| e.to_string())?;
+) -> Result<usize, BridgeError> {
+    output::create_dir(dir)?;
     let cells = grid.cells();
     for c in &cells {
         // Validate every case before running any, at the highest port a run will take.
@@ -171,7 +172,7 @@ pub fn study(
     let mine = cosim::shard::cells_of(&vec![1.0; cells.len()], shard);
     let hash = grid.hash();
     let (journal, done) =
-        Journal::open::<StudyRow>(&dir.join("study.journal"), &hash, shard, resume).map_err(|e| e.to_string())?;
+        Journal::open::<StudyRow>(&dir.join("study.journal"), &hash, shard, resume).map_err(as_failed)?;
     let mut rows: std::collections::BTreeMap<usize, StudyRow> = done.into_iter().collect();
     if resume {
         eprintln!(
@@ -193,13 +194,13 @@ pub fn study(
         eprintln!("study {}/{}{eta}: {}", k + 1, todo.len(), c.label());
         let run_dir = dir.join(format!("run-{i:03}"));
         let r = crate::run::run(&s, &run_dir)?;
-        let summary = r.summary.ok_or("the study needs the plant and controller nodes")?;
+        let summary = r.summary.ok_or(invalid!("the study needs the plant and controller nodes"))?;
         // Real time against the prediction: the same settings and draws in virtual time.
         let predicted = match s.mode {
             Mode::Lockstep => None,
             Mode::Realtime => {
                 let scenario = crate::delphin2::scenario_of(&s)?;
-                let rows = cosim::closed_loop::run_in_process(&scenario).map_err(|e| e.to_string())?;
+                let rows = cosim::closed_loop::run_in_process(&scenario)?;
                 Some(cosim::summarize(&scenario, &rows))
             }
         };
@@ -219,17 +220,17 @@ pub fn study(
             virtual_sigma_z: predicted.as_ref().map(|p| p.sigma_z),
             virtual_sigma_du: predicted.as_ref().map(|p| p.sigma_du),
         };
-        journal.append(i, &row).map_err(|e| e.to_string())?;
+        journal.append(i, &row).map_err(as_failed)?;
         // The row is in the journal: the run's own files (about 1 MB) go unless asked for.
         if !keep_runs {
-            std::fs::remove_dir_all(&run_dir).map_err(|e| format!("{}: {e}", run_dir.display()))?;
+            std::fs::remove_dir_all(&run_dir).map_err(|e| failed!("{}: {e}", run_dir.display()))?;
         }
         rows.insert(i, row);
     }
     let rows: Vec<(usize, StudyRow)> = mine.iter().map(|c| (*c, rows[c].clone())).collect();
     match shard {
         Some(sh) => {
-            cosim::shard::write_rows_with_cell(&dir.join("study.csv"), &rows).map_err(|e| e.to_string())?;
+            cosim::shard::write_rows_with_cell(&dir.join("study.csv"), &rows)?;
             let info = cosim::shard::ShardInfo {
                 grid_hash: hash,
                 shard: sh,
@@ -237,7 +238,7 @@ pub fn study(
                 shard_cells: mine,
                 grid: grid.clone(),
             };
-            output::write_json(&dir.join("shard.json"), &info).map_err(|e| e.to_string())?;
+            output::write_json(&dir.join("shard.json"), &info)?;
         }
         None => write_study(dir, grid, &rows.into_iter().map(|(_, r)| r).collect::<Vec<_>>())?,
     }
@@ -246,15 +247,15 @@ pub fn study(
 
 /// study.csv and the heat map of a whole study; for a real-time study also validation.csv and
 /// validation.png (each setting against its virtual-time prediction).
-pub fn write_study(dir: &Path, grid: &StudyGrid, rows: &[StudyRow]) -> Result<(), String> {
-    output::write_csv(&dir.join("study.csv"), rows).map_err(|e| e.to_string())?;
+pub fn write_study(dir: &Path, grid: &StudyGrid, rows: &[StudyRow]) -> Result<(), BridgeError> {
+    output::write_csv(&dir.join("study.csv"), rows)?;
     // The heat map is latency × σ_n at the first jitter, loss and burst length of the grid.
     let plotted: Vec<StudyRow> = rows
         .iter()
         .filter(|r| r.jitter == grid.jitters[0] && r.loss == grid.losses[0] && r.burst == grid.bursts[0])
         .cloned()
         .collect();
-    let base: System = toml::from_str(&grid.system).map_err(|e| format!("the study's system: {e}"))?;
+    let base: System = toml::from_str(&grid.system).map_err(|e| invalid!("the study's system: {e}"))?;
     let feedback = crate::delphin2::scenario_of(&base)?.controller.feedback;
     let network = if grid.jitters[0] > 0.0 || grid.losses[0] > 0.0 {
         format!("; jitter {} s, loss {} (bursts of {})", grid.jitters[0], grid.losses[0], grid.bursts[0])
@@ -273,7 +274,7 @@ pub fn write_study(dir: &Path, grid: &StudyGrid, rows: &[StudyRow]) -> Result<()
     heatmap(&dir.join("study.png"), &title, &plotted, &grid.latencies, &grid.sigmas)?;
     if rows.iter().any(|r| r.virtual_sigma_z.is_some()) {
         let v = validation(rows);
-        output::write_csv(&dir.join("validation.csv"), &v).map_err(|e| e.to_string())?;
+        output::write_csv(&dir.join("validation.csv"), &v)?;
         validation_figure(&dir.join("validation.png"), &v)?;
     }
     Ok(())
@@ -347,7 +348,7 @@ fn validation(rows: &[StudyRow]) -> Vec<ValidationRow> {
         .collect()
 }
 
-fn validation_figure(path: &Path, rows: &[ValidationRow]) -> Result<(), String> {
+fn validation_figure(path: &Path, rows: &[ValidationRow]) -> Result<(), BridgeError> {
     let label = |r: &ValidationRow| {
         format!(
             "{}+{}, {}, {:.0e}{}",
@@ -380,18 +381,17 @@ fn validation_figure(path: &Path, rows: &[ValidationRow]) -> Result<(), String> 
         "Real time against the virtual-time prediction (same settings and seeds; bars: 2 s.d. over the runs)",
         &[("σ_z [m]", named(z)), ("σ_Δu [N]", named(du))],
     )
-    .map_err(|e| e.to_string())
+    .map_err(as_failed)
 }
 
 /// `zenoh-bridge merge`: the shards of a study into the study.csv and study.png of the whole.
-pub fn merge(dirs: &[std::path::PathBuf], out: &Path) -> Result<usize, String> {
+pub fn merge(dirs: &[std::path::PathBuf], out: &Path) -> Result<usize, BridgeError> {
     let (grid, rows) = cosim::shard::merge::<StudyGrid, StudyRow>(
         dirs,
         |d| cosim::shard::read_rows_with_cell(&d.join("study.csv")),
         |g, c| g.cells().get(c).map(Cell::label).unwrap_or_default(),
-    )
-    .map_err(|e| e.to_string())?;
-    output::create_dir(out).map_err(|e| e.to_string())?;
+    )?;
+    output::create_dir(out)?;
     write_study(out, &grid, &rows)?;
     Ok(rows.len())
 }
@@ -409,7 +409,7 @@ type StudyMetric = fn(&StudyRow) -> f64;
 
 /// Four panels (σ_z, σ_Δu) × (without, with compensation): cells coloured by log10 of the
 /// mean over seeds, value written in each.
-fn heatmap(path: &Path, title: &str, rows: &[StudyRow], latencies: &[f64], sigmas: &[f64]) -> Result<(), String> {
+fn heatmap(path: &Path, title: &str, rows: &[StudyRow], latencies: &[f64], sigmas: &[f64]) -> Result<(), BridgeError> {
     cosim::plot::figure(path, (1300, 900), title, |body| {
         let panels = body.split_evenly((2, 2));
         let metrics: [(&str, StudyMetric); 2] = [("σ_z [m]", |r| r.sigma_z), ("σ_Δu [N]", |r| r.sigma_du)];
@@ -436,5 +436,5 @@ fn heatmap(path: &Path, title: &str, rows: &[StudyRow], latencies: &[f64], sigma
         }
         Ok(())
     })
-    .map_err(|e| e.to_string())
+    .map_err(as_failed)
 }

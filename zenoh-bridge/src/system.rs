@@ -18,6 +18,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use crate::error::{invalid, BridgeError};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
@@ -181,31 +182,31 @@ pub const RECORDER: &str = "recorder";
 impl System {
     /// Reads a system file, a `[fleet]` expanded to its vehicles; call
     /// [`validate`](Self::validate) once any overrides are applied.
-    pub fn from_file(path: &Path) -> Result<Self, String> {
+    pub fn from_file(path: &Path) -> Result<Self, BridgeError> {
         let mut s = Self::template(path)?;
-        crate::fleet::expand(&mut s).map_err(|e| format!("invalid system file {}: {e}", path.display()))?;
+        crate::fleet::expand(&mut s).map_err(|e| invalid!("invalid system file {}: {e}", path.display()))?;
         Ok(s)
     }
 
     /// A system file as written, a `[fleet]` table not yet expanded.
-    pub fn template(path: &Path) -> Result<Self, String> {
+    pub fn template(path: &Path) -> Result<Self, BridgeError> {
         let text =
-            std::fs::read_to_string(path).map_err(|e| format!("cannot read system file {}: {e}", path.display()))?;
+            std::fs::read_to_string(path).map_err(|e| invalid!("cannot read system file {}: {e}", path.display()))?;
         let mut s: System = toml::from_str(&text).map_err(|e| {
-            format!("invalid system file {}: {}", path.display(), cosim::scenario::toml_error(&text, &e))
+            invalid!("invalid system file {}: {}", path.display(), cosim::scenario::toml_error(&text, &e))
         })?;
         s.dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Ok(s)
     }
 
-    pub fn fmu_path(&self, node: &str) -> Result<PathBuf, String> {
+    pub fn fmu_path(&self, node: &str) -> Result<PathBuf, BridgeError> {
         let n = self.node(node)?;
         Ok(if n.fmu.is_absolute() { n.fmu.clone() } else { self.dir.join(&n.fmu) })
     }
 
-    pub fn node(&self, name: &str) -> Result<&NodeConfig, String> {
+    pub fn node(&self, name: &str) -> Result<&NodeConfig, BridgeError> {
         self.nodes.get(name).ok_or_else(|| {
-            format!(
+            invalid!(
                 "the system has no node `{name}` (nodes: {})",
                 self.nodes.keys().cloned().collect::<Vec<_>>().join(", ")
             )
@@ -216,34 +217,35 @@ impl System {
         (self.duration / self.step).round() as usize
     }
 
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), BridgeError> {
         if !(self.step.is_finite() && self.step > 0.0) {
-            return Err(format!("`step` = {} must be finite and > 0", self.step));
+            return Err(invalid!("`step` = {} must be finite and > 0", self.step));
         }
         let ratio = self.duration / self.step;
         if !(self.duration.is_finite() && self.duration > 0.0) || (ratio - ratio.round()).abs() > 1e-9 * ratio.max(1.0)
         {
-            return Err(format!(
+            return Err(invalid!(
                 "`duration` = {} must be > 0 and a whole number of steps of {}",
-                self.duration, self.step
+                self.duration,
+                self.step
             ));
         }
         if !(self.speed.is_finite() && self.speed > 0.0) {
-            return Err(format!("`speed` = {} must be finite and > 0", self.speed));
+            return Err(invalid!("`speed` = {} must be finite and > 0", self.speed));
         }
         if self.prefix.is_empty()
             || self.prefix.contains(['*', '$', '?', '#'])
             || self.prefix.starts_with('/')
             || self.prefix.ends_with('/')
         {
-            return Err(format!("`prefix` = {:?} is not a plain key expression", self.prefix));
+            return Err(invalid!("`prefix` = {:?} is not a plain key expression", self.prefix));
         }
         if self.nodes.is_empty() {
-            return Err("the system has no [nodes]".into());
+            return Err(invalid!("the system has no [nodes]"));
         }
         if let Some(router) = &self.router {
             if !router.contains('/') {
-                return Err(format!("`router` = {router:?}: expected an endpoint like \"tcp/HOST:7447\""));
+                return Err(invalid!("`router` = {router:?}: expected an endpoint like \"tcp/HOST:7447\""));
             }
             let peers = self.nodes.iter().map(|(n, c)| (n.as_str(), &c.listen, &c.connect)).chain(std::iter::once((
                 RECORDER,
@@ -252,42 +254,42 @@ impl System {
             )));
             for (name, listen, connect) in peers {
                 if !listen.is_empty() || !connect.is_empty() {
-                    return Err(format!("{name}: with `router` every node and the recorder are its clients; drop their `listen` and `connect`"));
+                    return Err(invalid!("{name}: with `router` every node and the recorder are its clients; drop their `listen` and `connect`"));
                 }
             }
         }
         for (name, n) in &self.nodes {
             if name == RECORDER || name.contains(['/', '*', '.']) {
-                return Err(format!("node name `{name}` is reserved or not a plain key chunk"));
+                return Err(invalid!("node name `{name}` is reserved or not a plain key chunk"));
             }
             for (input, wire) in &n.inputs {
                 if let Wire::From(src) = wire {
                     let (node, _) = src
                         .split_once('.')
-                        .ok_or_else(|| format!("nodes.{name}.inputs.{input} = {src:?}: expected \"node.output\""))?;
-                    self.node(node).map_err(|e| format!("nodes.{name}.inputs.{input}: {e}"))?;
+                        .ok_or_else(|| invalid!("nodes.{name}.inputs.{input} = {src:?}: expected \"node.output\""))?;
+                    self.node(node).map_err(|e| invalid!("nodes.{name}.inputs.{input}: {e}"))?;
                 }
             }
             let r = &n.receive;
             for (what, v) in [("delay", r.delay), ("jitter", r.jitter)] {
                 if !(v.is_finite() && v >= 0.0) {
-                    return Err(format!("nodes.{name}.receive.{what} = {v} must be finite and >= 0"));
+                    return Err(invalid!("nodes.{name}.receive.{what} = {v} must be finite and >= 0"));
                 }
             }
             if !(0.0..1.0).contains(&r.loss) {
-                return Err(format!("nodes.{name}.receive.loss = {} must be in [0, 1)", r.loss));
+                return Err(invalid!("nodes.{name}.receive.loss = {} must be in [0, 1)", r.loss));
             }
             if self.mode == Mode::Lockstep && (r.loss > 0.0 || r.delay > 0.0 || r.jitter > 0.0) {
-                return Err(format!("nodes.{name}.receive: lock-step takes `delay_steps` and `network`; delay, jitter and loss are real-time conditions"));
+                return Err(invalid!("nodes.{name}.receive: lock-step takes `delay_steps` and `network`; delay, jitter and loss are real-time conditions"));
             }
             if self.mode == Mode::Realtime && r.delay_steps > 0 {
-                return Err(format!("nodes.{name}.receive.delay_steps is a lock-step condition; in real time give network.delay (simulated s) or delay (wall s)"));
+                return Err(invalid!("nodes.{name}.receive.delay_steps is a lock-step condition; in real time give network.delay (simulated s) or delay (wall s)"));
             }
             if let Some((what, v, why)) = r.network.invalid() {
-                return Err(format!("nodes.{name}.receive.network.{what} = {v} {why}"));
+                return Err(invalid!("nodes.{name}.receive.network.{what} = {v} {why}"));
             }
             if !(n.hold_timeout.is_finite() && n.hold_timeout > 0.0) {
-                return Err(format!("nodes.{name}.hold_timeout = {} must be finite and > 0", n.hold_timeout));
+                return Err(invalid!("nodes.{name}.hold_timeout = {} must be finite and > 0", n.hold_timeout));
             }
         }
         Ok(())
@@ -353,11 +355,11 @@ impl System {
 }
 
 /// Adds `offset` to the port of every tcp/udp/tls endpoint of the system.
-pub fn shift_ports(s: &mut System, offset: u16) -> Result<(), String> {
-    let shift = |ep: &mut String| -> Result<(), String> {
+pub fn shift_ports(s: &mut System, offset: u16) -> Result<(), BridgeError> {
+    let shift = |ep: &mut String| -> Result<(), BridgeError> {
         if let Some((head, port)) = ep.rsplit_once(':') {
             if let Ok(p) = port.parse::<u16>() {
-                let shifted = p.checked_add(offset).ok_or_else(|| format!("port {p} + {offset} overflows"))?;
+                let shifted = p.checked_add(offset).ok_or_else(|| invalid!("port {p} + {offset} overflows"))?;
                 *ep = format!("{head}:{shifted}");
             }
         }
@@ -378,17 +380,17 @@ pub fn shift_ports(s: &mut System, offset: u16) -> Result<(), String> {
 mod tests {
     use super::*;
 
-    fn system(extra: &str) -> Result<System, String> {
+    fn system(extra: &str) -> Result<System, BridgeError> {
         let text = format!("{extra}\n[nodes.plant]\nfmu = \"p.fmu\"\nlisten = [\"tcp/127.0.0.1:7447\"]\n");
-        let s: System = toml::from_str(&text).map_err(|e| e.to_string())?;
+        let s: System = toml::from_str(&text).map_err(|e| invalid!("{e}"))?;
         s.validate().map(|_| s)
     }
 
     #[test]
     fn a_router_makes_every_node_its_client() {
-        let e = system("router = \"tcp/10.200.0.1:7447\"").unwrap_err();
+        let e = system("router = \"tcp/10.200.0.1:7447\"").unwrap_err().to_string();
         assert!(e.contains("drop their `listen` and `connect`"), "{e}");
-        assert!(system("router = \"10.200.0.1\"").unwrap_err().contains("expected an endpoint"));
+        assert!(system("router = \"10.200.0.1\"").unwrap_err().to_string().contains("expected an endpoint"));
         assert!(system("").is_ok());
     }
 
@@ -406,6 +408,6 @@ mod tests {
             s.nodes.get_mut("plant").unwrap().receive.loss = 0.1;
             s.validate().map(|_| s)
         });
-        assert!(e.unwrap_err().contains("real-time conditions"));
+        assert!(e.unwrap_err().to_string().contains("real-time conditions"));
     }
 }

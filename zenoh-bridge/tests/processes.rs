@@ -363,6 +363,25 @@ fn a_bad_system_file_is_a_clear_error() {
 }
 
 #[test]
+fn merge_exits_by_the_kind_of_its_error() {
+    // Not a study's shard: bad input (2). A shard that cannot be read: a failure (1).
+    let bad = temp("merge-bad");
+    std::fs::write(bad.join("shard.json"), "not json").unwrap();
+    let out = temp("merge-out");
+    let o = bridge().args(["merge", bad.to_str().unwrap(), "--out", out.to_str().unwrap()]).output().unwrap();
+    let said = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{said}");
+    assert!(said.contains("not a shard description"), "{said}");
+    let gone = bad.join("no-such-shard");
+    let o = bridge().args(["merge", gone.to_str().unwrap(), "--out", out.to_str().unwrap()]).output().unwrap();
+    let said = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{said}");
+    assert!(said.contains("shard.json"), "{said}");
+    let _ = std::fs::remove_dir_all(bad);
+    let _ = std::fs::remove_dir_all(out);
+}
+
+#[test]
 fn a_choice_is_taken_by_name_or_index_and_the_run_records() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let sys = system("solver-index", |t| {

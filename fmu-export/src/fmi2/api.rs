@@ -7,6 +7,7 @@ use std::ffi::{c_char, CString};
 use super::state::Function;
 use super::sys::{self, fmi2Boolean, fmi2Component, fmi2FMUstate, fmi2Status, fmi2ValueReference};
 use crate::entry::{self, guarded, slice, string, with_instance, DISCARD, ERROR, OK};
+use crate::error::{refuse, ExportError};
 use crate::instance::{Instance, LogCategory, Logger, Scalar};
 use crate::stage::Stage;
 use crate::{Model, ValueType};
@@ -43,6 +44,7 @@ pub unsafe fn instantiate<M: Model>(
         }
         // SAFETY: checked non-NULL; the table outlives the instance by the standard.
         let functions = unsafe { &*functions };
+        // SAFETY: a string argument is NULL or a NUL-terminated C string (the caller's contract, # Safety).
         let name_str = unsafe { string(name) }.unwrap_or("");
         let logger = Logger::Fmi2 { callback: functions.logger, environment: functions.componentEnvironment };
         let instance = Instance::<M>::new(CString::new(name_str).unwrap_or_default(), logger, logging_on != 0);
@@ -57,6 +59,7 @@ pub unsafe fn instantiate<M: Model>(
             return fail(format!("fmuType {kind} requested, but {id} implements co-simulation only"));
         }
         let expected = crate::token::<M>();
+        // SAFETY: a string argument is NULL or a NUL-terminated C string (the caller's contract, # Safety).
         match unsafe { string(guid) } {
             Some(g) if g == expected => {}
             Some(g) => {
@@ -101,11 +104,14 @@ pub unsafe fn set_debug_logging<M: Model>(
     n: usize,
     categories: *const sys::fmi2String,
 ) -> fmi2Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::SetDebugLogging, |i| {
             let cats = slice(categories, n, "categories")?;
-            let names: Vec<&str> =
-                cats.iter().map(|&p| string(p).ok_or("a category is NULL or not UTF-8")).collect::<Result<_, _>>()?;
+            let names: Vec<&str> = cats
+                .iter()
+                .map(|&p| string(p).ok_or(ExportError::Argument("a category is NULL or not UTF-8".into())))
+                .collect::<Result<_, _>>()?;
             i.set_debug_logging(on != 0, &names)?;
             Ok(OK)
         })
@@ -127,6 +133,7 @@ pub unsafe fn setup_experiment<M: Model>(
     stop_defined: fmi2Boolean,
     stop: f64,
 ) -> fmi2Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::SetupExperiment, |i| {
             i.setup_experiment(start, (stop_defined != 0).then_some(stop))?;
@@ -143,6 +150,7 @@ pub unsafe fn setup_experiment<M: Model>(
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn enter_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::EnterInitializationMode, |i| i.enter_initialization_mode().map(|_| OK))
     }
@@ -156,6 +164,7 @@ pub unsafe fn enter_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Statu
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn exit_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::ExitInitializationMode, |i| i.exit_initialization_mode().map(|_| OK)) }
 }
 
@@ -167,6 +176,7 @@ pub unsafe fn exit_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn terminate<M: Model>(c: fmi2Component) -> fmi2Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::Terminate, |i| i.terminate().map(|_| OK)) }
 }
 
@@ -178,6 +188,7 @@ pub unsafe fn terminate<M: Model>(c: fmi2Component) -> fmi2Status {
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn reset<M: Model>(c: fmi2Component) -> fmi2Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::Reset, |i| {
             i.reset();
@@ -199,6 +210,7 @@ pub unsafe fn get_real<M: Model>(
     n: usize,
     values: *mut f64,
 ) -> fmi2Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::GetReal, |i| {
             entry::read_values(i, vr, n, values, Instance::read_float64s, read_real)
@@ -218,6 +230,7 @@ pub unsafe fn get_integer<M: Model>(
     n: usize,
     values: *mut i32,
 ) -> fmi2Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::GetInteger, |i| {
             entry::read_values(i, vr, n, values, |i, v, o| i.read_int32s(v, o, true), read_integer)
@@ -236,6 +249,7 @@ pub unsafe fn set_real<M: Model>(
     n: usize,
     values: *const f64,
 ) -> fmi2Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::SetReal, |i| {
             entry::write_values(i, vr, n, values, Instance::write_float64_inputs, |i, v, x| {
@@ -258,6 +272,7 @@ pub unsafe fn set_integer<M: Model>(
     n: usize,
     values: *const i32,
 ) -> fmi2Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::SetInteger, |i| {
             entry::write_values(
@@ -272,9 +287,10 @@ pub unsafe fn set_integer<M: Model>(
                         ValueType::Int32 | ValueType::Boolean => Scalar::Int32(x),
                         ValueType::Enumeration => Scalar::Enumeration(x.into()),
                         ValueType::UInt64 => Scalar::UInt64(
-                            u64::try_from(x).map_err(|_| format!("parameter `{name}` = {x} must be >= 0"))?,
+                            u64::try_from(x)
+                                .map_err(|_| ExportError::Model(format!("parameter `{name}` = {x} must be >= 0")))?,
                         ),
-                        ValueType::Float64 => return Err(mismatch(name, v, t, "Integer")),
+                        ValueType::Float64 => return Err(ExportError::Argument(mismatch(name, v, t, "Integer"))),
                     };
                     i.set(v, value)
                 },
@@ -290,23 +306,23 @@ fn mismatch(name: &str, vr: u32, t: ValueType, asked: &str) -> String {
 }
 
 /// Refuses a variable whose type is not one of `types`.
-fn expect<M: Model>(i: &Instance<M>, vr: u32, types: &[ValueType], asked: &str) -> Result<(), String> {
+fn expect<M: Model>(i: &Instance<M>, vr: u32, types: &[ValueType], asked: &str) -> Result<(), ExportError> {
     let (name, t) = i.value_type(vr)?;
     if types.contains(&t) {
         Ok(())
     } else {
-        Err(mismatch(name, vr, t, asked))
+        Err(ExportError::Argument(mismatch(name, vr, t, asked)))
     }
 }
 
-fn read_real<M: Model>(i: &mut Instance<M>, vr: u32) -> Result<f64, String> {
+fn read_real<M: Model>(i: &mut Instance<M>, vr: u32) -> Result<f64, ExportError> {
     match i.get(vr)? {
         Scalar::Float64(x) => Ok(x),
-        _ => Err(mismatch(i.value_type(vr)?.0, vr, i.value_type(vr)?.1, "a Real")),
+        _ => Err(ExportError::Argument(mismatch(i.value_type(vr)?.0, vr, i.value_type(vr)?.1, "a Real"))),
     }
 }
 
-fn read_integer<M: Model>(i: &mut Instance<M>, vr: u32) -> Result<i32, String> {
+fn read_integer<M: Model>(i: &mut Instance<M>, vr: u32) -> Result<i32, ExportError> {
     expect(i, vr, &[ValueType::Int32, ValueType::UInt64, ValueType::Enumeration, ValueType::Boolean], "an Integer")?;
     Ok(match i.get(vr)? {
         Scalar::Int32(x) => x,
@@ -330,12 +346,13 @@ pub unsafe fn no_such_type<M: Model>(
     vr: *const fmi2ValueReference,
     n: usize,
 ) -> fmi2Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::Other(function), |_| {
             let vrs = slice(vr, n, "vr")?;
             match vrs.first() {
                 None => Ok(OK),
-                Some(v) => Err(format!("unknown value reference {v}: this FMU has no variables of that type")),
+                Some(v) => refuse!(Argument, "unknown value reference {v}: this FMU has no variables of that type"),
             }
         })
     }
@@ -349,7 +366,8 @@ pub unsafe fn no_such_type<M: Model>(
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn unsupported<M: Model>(c: fmi2Component, function: &'static str, why: &str) -> fmi2Status {
-    unsafe { with_instance::<M, _>(c, Function::Other(function), |_| Err(format!("not supported: {why}"))) }
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    unsafe { with_instance::<M, _>(c, Function::Other(function), |_| refuse!(Argument, "not supported: {why}")) }
 }
 
 /// The body of the C entry point for `do_step`.
@@ -360,6 +378,7 @@ pub unsafe fn unsupported<M: Model>(c: fmi2Component, function: &'static str, wh
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn do_step<M: Model>(c: fmi2Component, t: f64, h: f64, _no_prior: fmi2Boolean) -> fmi2Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::DoStep, |i| i.do_step(t, h).map(|_| OK)) }
 }
 
@@ -371,6 +390,7 @@ pub unsafe fn do_step<M: Model>(c: fmi2Component, t: f64, h: f64, _no_prior: fmi
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::GetFMUstate, |i| entry::get_state(i, state)) }
 }
 
@@ -382,6 +402,7 @@ pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::SetFMUstate, |i| entry::set_state(i, state)) }
 }
 
@@ -393,6 +414,7 @@ pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> 
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::FreeFMUstate, |_| entry::free_state::<M>(state)) }
 }
 
@@ -408,6 +430,7 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
     state: fmi2FMUstate,
     size: *mut usize,
 ) -> fmi2Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::SerializedFMUstateSize, |_| entry::serialized_size::<M>(state, size)) }
 }
 
@@ -424,6 +447,7 @@ pub unsafe fn serialize_fmu_state<M: Model>(
     buffer: *mut sys::fmi2Byte,
     size: usize,
 ) -> fmi2Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::SerializeFMUstate, |_| entry::serialize::<M>(state, buffer as *mut u8, size))
     }
@@ -442,6 +466,7 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
     size: usize,
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::DeSerializeFMUstate, |_| {
             entry::deserialize::<M>(buffer as *const u8, size, state)
@@ -457,6 +482,7 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, value: *mut fmi2Status) -> fmi2Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::GetStatus, |i| {
             if kind == sys::fmi2StatusKind_fmi2DoStepStatus && !value.is_null() {
@@ -482,6 +508,7 @@ pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, 
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, value: *mut f64) -> fmi2Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::GetRealStatus, |i| {
             if kind == sys::fmi2StatusKind_fmi2LastSuccessfulTime && !value.is_null() {
@@ -506,6 +533,7 @@ pub unsafe fn get_boolean_status<M: Model>(
     kind: sys::fmi2StatusKind,
     value: *mut fmi2Boolean,
 ) -> fmi2Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::GetBooleanStatus, |i| {
             if kind == sys::fmi2StatusKind_fmi2Terminated && !value.is_null() {
@@ -527,6 +555,7 @@ pub unsafe fn get_boolean_status<M: Model>(
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn no_status<M: Model>(c: fmi2Component, function: &'static str, kind: sys::fmi2StatusKind) -> fmi2Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::Other(function), |i| {
             i.log(DISCARD, LogCategory::Warning, &format!("{function}: status kind {kind} is not available"));

@@ -127,6 +127,6 @@ mod tests {
             assert!(f.check(Error).is_ok(), "{f:?}");
         }
         let e = Function::Terminate.check(Instantiated).unwrap_err();
-        assert_eq!(e, "fmi2Terminate is not allowed in state `instantiated`");
+        assert_eq!(e, crate::ExportError::NotNow("fmi2Terminate is not allowed in state `instantiated`".into()));
     }
 }

@@ -18,6 +18,7 @@ use super::description::TIME_VALUE_REFERENCE;
 use super::state::Function;
 use super::sys::{self, fmi3Boolean, fmi3FMUState, fmi3Instance, fmi3Status, fmi3ValueReference};
 use crate::entry::{self, guarded, slice, string, with_instance, OK};
+use crate::error::{refuse, ExportError};
 use crate::instance::{Instance, Logger, Scalar};
 use crate::{Model, ValueType};
 
@@ -46,6 +47,7 @@ pub unsafe fn instantiate_co_simulation<M: Model>(
     _intermediate_update: sys::fmi3IntermediateUpdateCallback,
 ) -> fmi3Instance {
     guarded(std::ptr::null_mut(), || {
+        // SAFETY: a string argument is NULL or a NUL-terminated C string (the caller's contract, # Safety).
         let name_str = unsafe { string(name) }.unwrap_or("");
         let logger = Logger::Fmi3 { callback: log_message, environment };
         let instance = Instance::<M>::new(CString::new(name_str).unwrap_or_default(), logger, logging_on);
@@ -68,6 +70,7 @@ pub unsafe fn instantiate_co_simulation<M: Model>(
             ));
         }
         let expected = crate::token::<M>();
+        // SAFETY: a string argument is NULL or a NUL-terminated C string (the caller's contract, # Safety).
         match unsafe { string(token) } {
             Some(t) if t == expected => {}
             Some(t) => {
@@ -95,6 +98,7 @@ pub unsafe fn instantiate_other<M: Model>(
     log_message: sys::fmi3LogMessageCallback,
 ) -> fmi3Instance {
     guarded(std::ptr::null_mut(), || {
+        // SAFETY: a string argument is NULL or a NUL-terminated C string (the caller's contract, # Safety).
         let name_str = unsafe { string(name) }.unwrap_or("");
         let logger = Logger::Fmi3 { callback: log_message, environment };
         let instance = Instance::<M>::new(CString::new(name_str).unwrap_or_default(), logger, false);
@@ -133,11 +137,14 @@ pub unsafe fn set_debug_logging<M: Model>(
     n: usize,
     categories: *const sys::fmi3String,
 ) -> fmi3Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::SetDebugLogging, |i| {
             let cats = slice(categories, n, "categories")?;
-            let names: Vec<&str> =
-                cats.iter().map(|&p| string(p).ok_or("a category is NULL or not UTF-8")).collect::<Result<_, _>>()?;
+            let names: Vec<&str> = cats
+                .iter()
+                .map(|&p| string(p).ok_or(ExportError::Argument("a category is NULL or not UTF-8".into())))
+                .collect::<Result<_, _>>()?;
             i.set_debug_logging(on, &names)?;
             Ok(OK)
         })
@@ -158,6 +165,7 @@ pub unsafe fn enter_initialization_mode<M: Model>(
     stop_defined: fmi3Boolean,
     stop: f64,
 ) -> fmi3Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::EnterInitializationMode, |i| {
             i.setup_experiment(start, stop_defined.then_some(stop))?;
@@ -172,6 +180,7 @@ pub unsafe fn enter_initialization_mode<M: Model>(
 ///
 /// See the module's safety section.
 pub unsafe fn exit_initialization_mode<M: Model>(c: fmi3Instance) -> fmi3Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::ExitInitializationMode, |i| i.exit_initialization_mode().map(|_| OK)) }
 }
 
@@ -181,6 +190,7 @@ pub unsafe fn exit_initialization_mode<M: Model>(c: fmi3Instance) -> fmi3Status 
 ///
 /// See the module's safety section.
 pub unsafe fn terminate<M: Model>(c: fmi3Instance) -> fmi3Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::Terminate, |i| i.terminate().map(|_| OK)) }
 }
 
@@ -190,6 +200,7 @@ pub unsafe fn terminate<M: Model>(c: fmi3Instance) -> fmi3Status {
 ///
 /// See the module's safety section.
 pub unsafe fn reset<M: Model>(c: fmi3Instance) -> fmi3Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::Reset, |i| {
             i.reset();
@@ -205,11 +216,11 @@ pub trait Fmi3Value: Copy {
     fn from_scalar(s: Scalar) -> Option<Self>;
     /// The instance's fast path for a get of this type, if it has one (see
     /// [`Instance::read_float64s`]).
-    fn read_fast<M: Model>(_: &mut Instance<M>, _: &[u32], _: &mut [Self]) -> Result<bool, String> {
+    fn read_fast<M: Model>(_: &mut Instance<M>, _: &[u32], _: &mut [Self]) -> Result<bool, ExportError> {
         Ok(false)
     }
     /// The instance's fast path for a set of this type, if it has one.
-    fn write_fast<M: Model>(_: &mut Instance<M>, _: &[u32], _: &[Self]) -> Result<bool, String> {
+    fn write_fast<M: Model>(_: &mut Instance<M>, _: &[u32], _: &[Self]) -> Result<bool, ExportError> {
         Ok(false)
     }
 }
@@ -232,15 +243,15 @@ macro_rules! fmi3_value {
     };
 }
 fmi3_value!(f64, Float64, Float64, {
-    fn read_fast<M: Model>(i: &mut Instance<M>, vrs: &[u32], out: &mut [f64]) -> Result<bool, String> {
+    fn read_fast<M: Model>(i: &mut Instance<M>, vrs: &[u32], out: &mut [f64]) -> Result<bool, ExportError> {
         i.read_float64s(vrs, out)
     }
-    fn write_fast<M: Model>(i: &mut Instance<M>, vrs: &[u32], values: &[f64]) -> Result<bool, String> {
+    fn write_fast<M: Model>(i: &mut Instance<M>, vrs: &[u32], values: &[f64]) -> Result<bool, ExportError> {
         i.write_float64_inputs(vrs, values)
     }
 });
 fmi3_value!(i32, Int32, Int32, {
-    fn read_fast<M: Model>(i: &mut Instance<M>, vrs: &[u32], out: &mut [i32]) -> Result<bool, String> {
+    fn read_fast<M: Model>(i: &mut Instance<M>, vrs: &[u32], out: &mut [i32]) -> Result<bool, ExportError> {
         i.read_int32s(vrs, out, false)
     }
 });
@@ -250,12 +261,16 @@ fmi3_value!(i64, Enumeration, Enumeration);
 fmi3_value!(bool, Boolean, Boolean);
 
 /// Refuses a variable of another type than `T`.
-fn expect<M: Model, T: Fmi3Value>(i: &Instance<M>, vr: u32, function: &str) -> Result<(), String> {
+fn expect<M: Model, T: Fmi3Value>(i: &Instance<M>, vr: u32, function: &str) -> Result<(), ExportError> {
     let (name, t) = i.value_type(vr)?;
     if t == T::TYPE {
         Ok(())
     } else {
-        Err(format!("`{name}` (value reference {vr}) is {} variable, not for {function}", article(super::type_of(t))))
+        refuse!(
+            Argument,
+            "`{name}` (value reference {vr}) is {} variable, not for {function}",
+            article(super::type_of(t))
+        )
     }
 }
 
@@ -265,11 +280,14 @@ fn article(type_name: &str) -> String {
 }
 
 /// Every variable here is a scalar, so a call passes one value per value reference.
-fn scalars(n_vr: usize, n_values: usize) -> Result<(), String> {
+fn scalars(n_vr: usize, n_values: usize) -> Result<(), ExportError> {
     if n_vr == n_values {
         Ok(())
     } else {
-        Err(format!("nValues = {n_values} with {n_vr} value references, but every variable of this FMU is a scalar"))
+        refuse!(
+            Argument,
+            "nValues = {n_values} with {n_vr} value references, but every variable of this FMU is a scalar"
+        )
     }
 }
 
@@ -287,13 +305,14 @@ pub unsafe fn get<M: Model, T: Fmi3Value>(
     values: *mut T,
     n_values: usize,
 ) -> fmi3Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::Get(function), |i| {
             scalars(n_vr, n_values)?;
             entry::read_values(i, vr, n_vr, values, T::read_fast, |i, v| {
                 if v == TIME_VALUE_REFERENCE {
                     return T::from_scalar(Scalar::Float64(i.core.time))
-                        .ok_or_else(|| format!("`time` is a Float64, not for {function}"));
+                        .ok_or_else(|| ExportError::Argument(format!("`time` is a Float64, not for {function}")));
                 }
                 expect::<M, T>(i, v, function)?;
                 Ok(T::from_scalar(i.get(v)?).expect("checked by `expect`"))
@@ -316,12 +335,13 @@ pub unsafe fn set<M: Model, T: Fmi3Value>(
     values: *const T,
     n_values: usize,
 ) -> fmi3Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::Set(function), |i| {
             scalars(n_vr, n_values)?;
             entry::write_values(i, vr, n_vr, values, T::write_fast, |i, v, x: T| {
                 if v == TIME_VALUE_REFERENCE {
-                    return Err("`time` is the independent variable and cannot be set".into());
+                    return refuse!(Argument, "`time` is the independent variable and cannot be set");
                 }
                 expect::<M, T>(i, v, function)?;
                 i.set(v, x.to_scalar())
@@ -341,10 +361,11 @@ pub unsafe fn no_such_type<M: Model>(
     vr: *const fmi3ValueReference,
     n_vr: usize,
 ) -> fmi3Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::Other(function), |_| match slice(vr, n_vr, "valueReferences")?.first() {
             None => Ok(OK),
-            Some(v) => Err(format!("unknown value reference {v}: this FMU has no variables of that type")),
+            Some(v) => refuse!(Argument, "unknown value reference {v}: this FMU has no variables of that type"),
         })
     }
 }
@@ -355,7 +376,8 @@ pub unsafe fn no_such_type<M: Model>(
 ///
 /// See the module's safety section.
 pub unsafe fn unsupported<M: Model>(c: fmi3Instance, function: &'static str, why: &str) -> fmi3Status {
-    unsafe { with_instance::<M, _>(c, Function::Other(function), |_| Err(format!("not supported: {why}"))) }
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    unsafe { with_instance::<M, _>(c, Function::Other(function), |_| refuse!(Argument, "not supported: {why}")) }
 }
 
 /// The body of fmi3DoStep. The step always completes (no event mode, no early return), so
@@ -376,6 +398,7 @@ pub unsafe fn do_step<M: Model>(
     early_return: *mut fmi3Boolean,
     last_successful_time: *mut f64,
 ) -> fmi3Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::DoStep, |i| {
             let outs = [
@@ -384,10 +407,10 @@ pub unsafe fn do_step<M: Model>(
                 (early_return, "earlyReturn"),
             ];
             if let Some((_, what)) = outs.iter().find(|(p, _)| p.is_null()) {
-                return Err(format!("{what} is NULL"));
+                return refuse!(Argument, "{what} is NULL");
             }
             if last_successful_time.is_null() {
-                return Err("lastSuccessfulTime is NULL".into());
+                return refuse!(Argument, "lastSuccessfulTime is NULL");
             }
             for (p, _) in outs {
                 *p = false;
@@ -405,6 +428,7 @@ pub unsafe fn do_step<M: Model>(
 ///
 /// See the module's safety section.
 pub unsafe fn get_fmu_state<M: Model>(c: fmi3Instance, state: *mut fmi3FMUState) -> fmi3Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::GetFMUState, |i| entry::get_state(i, state)) }
 }
 
@@ -414,6 +438,7 @@ pub unsafe fn get_fmu_state<M: Model>(c: fmi3Instance, state: *mut fmi3FMUState)
 ///
 /// See the module's safety section.
 pub unsafe fn set_fmu_state<M: Model>(c: fmi3Instance, state: fmi3FMUState) -> fmi3Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::SetFMUState, |i| entry::set_state(i, state)) }
 }
 
@@ -423,6 +448,7 @@ pub unsafe fn set_fmu_state<M: Model>(c: fmi3Instance, state: fmi3FMUState) -> f
 ///
 /// See the module's safety section.
 pub unsafe fn free_fmu_state<M: Model>(c: fmi3Instance, state: *mut fmi3FMUState) -> fmi3Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::FreeFMUState, |_| entry::free_state::<M>(state)) }
 }
 
@@ -436,6 +462,7 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
     state: fmi3FMUState,
     size: *mut usize,
 ) -> fmi3Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::SerializedFMUStateSize, |_| entry::serialized_size::<M>(state, size)) }
 }
 
@@ -450,6 +477,7 @@ pub unsafe fn serialize_fmu_state<M: Model>(
     buffer: *mut sys::fmi3Byte,
     size: usize,
 ) -> fmi3Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::SerializeFMUState, |_| entry::serialize::<M>(state, buffer, size)) }
 }
 
@@ -464,5 +492,6 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
     size: usize,
     state: *mut fmi3FMUState,
 ) -> fmi3Status {
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::DeserializeFMUState, |_| entry::deserialize::<M>(buffer, size, state)) }
 }

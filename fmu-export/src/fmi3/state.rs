@@ -113,6 +113,6 @@ mod tests {
             assert!(f.check(Error).is_ok(), "{f:?}");
         }
         let e = Function::Terminate.check(Instantiated).unwrap_err();
-        assert_eq!(e, "fmi3Terminate is not allowed in state `Instantiated`");
+        assert_eq!(e, crate::ExportError::NotNow("fmi3Terminate is not allowed in state `Instantiated`".into()));
     }
 }

@@ -11,10 +11,11 @@ use cosim::network::{Link, Network};
 use crate::net::Payload;
 
 use super::Node;
+use crate::error::{failed, BridgeError};
 
 impl Node {
     /// Virtual time: step k uses, from every source, its sample k − delay_steps.
-    pub(super) fn lockstep(&mut self) -> Result<(), String> {
+    pub(super) fn lockstep(&mut self) -> Result<(), BridgeError> {
         let receive = self.system.node(&self.name)?.receive.clone();
         if !receive.network.is_ideal() {
             return self.lockstep_network(&receive.network, receive.delay_steps);
@@ -43,7 +44,7 @@ impl Node {
                             break p;
                         }
                         if let Some(later) = pending.keys().find(|(s, seq)| s == source && *seq > need) {
-                            return Err(format!(
+                            return Err(failed!(
                                 "sample {need} of {source} never arrived (sample {} did): lost",
                                 later.1
                             ));
@@ -61,7 +62,7 @@ impl Node {
                             }
                             Some(_) => {}
                             None => {
-                                return Err(format!(
+                                return Err(failed!(
                                     "no sample {need} from {source} within {:.0} s",
                                     timeout.as_secs_f64()
                                 ))
@@ -85,7 +86,7 @@ impl Node {
     /// Lock-step with a virtual-time network on what this node receives: every source sample
     /// goes through its own [`Link`] in sequence order; step k waits for the samples that can
     /// arrive in it (sent at most k − ⌊delay_steps + delay/step⌋) and is split at each arrival.
-    fn lockstep_network(&mut self, network: &Network, delay_steps: usize) -> Result<(), String> {
+    fn lockstep_network(&mut self, network: &Network, delay_steps: usize) -> Result<(), BridgeError> {
         let (n, dt) = (self.system.samples() as u64, self.system.step);
         let timeout = Duration::from_secs_f64(self.system.input_timeout);
         let mut fmu = self.start_fmu(0.0)?;
@@ -118,7 +119,7 @@ impl Node {
                                     continue;
                                 }
                                 None => {
-                                    return Err(format!(
+                                    return Err(failed!(
                                         "no sample {seq} from {source} within {:.0} s",
                                         timeout.as_secs_f64()
                                     ))

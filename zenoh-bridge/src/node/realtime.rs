@@ -11,6 +11,7 @@ use fmu_host::{FmuInstance, Value};
 use crate::net::{self, Conditions, Payload};
 
 use super::{Node, NodeReport};
+use crate::error::{failed, BridgeError};
 
 /// The answer bookkeeping of the clocked node: when each own sample was published, which were
 /// answered, and the sequence number of the newest sample applied from each source.
@@ -58,7 +59,7 @@ impl Node {
     /// time; an answer is applied where it arrives inside the step (the FMU integrated up to
     /// that instant), a stale one dropped; without answers for `hold_timeout` the safe inputs
     /// are applied until answers return.
-    pub(super) fn realtime_clocked(&mut self) -> Result<(), String> {
+    pub(super) fn realtime_clocked(&mut self) -> Result<(), BridgeError> {
         let (n, dt, speed) = (self.system.samples() as u64, self.system.step, self.system.speed);
         let config = self.system.node(&self.name)?.clone();
         let mut conditions =
@@ -77,7 +78,7 @@ impl Node {
             let waited = Instant::now();
             loop {
                 if waited.elapsed() > timeout {
-                    return Err(format!(
+                    return Err(failed!(
                         "no answer to sample 0 within {:.0} s: is every node up?",
                         timeout.as_secs_f64()
                     ));
@@ -191,7 +192,7 @@ impl Node {
     /// Real time, for a node with feedthrough (the controller): driven by its inputs. Each
     /// sample that arrives is answered at once; samples that never came are stepped over with
     /// the inputs held. Starts at the first sample it sees, so it can join a running system.
-    pub(super) fn realtime_driven(&mut self) -> Result<(), String> {
+    pub(super) fn realtime_driven(&mut self) -> Result<(), BridgeError> {
         let (n, dt) = (self.system.samples() as u64, self.system.step);
         let config = self.system.node(&self.name)?.clone();
         let mut conditions = Conditions::new(
@@ -238,7 +239,7 @@ impl Node {
                 }
                 None if conditions.next_release().is_none() && last_input.elapsed() > timeout => {
                     self.report.dropped = conditions.dropped.clone();
-                    return Err(format!("no input for {:.0} s: giving up", timeout.as_secs_f64()));
+                    return Err(failed!("no input for {:.0} s: giving up", timeout.as_secs_f64()));
                 }
                 None => {}
             }
