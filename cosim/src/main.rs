@@ -65,19 +65,19 @@ struct MarginArgs {
     /// Seeds per delay tried (seeds 0..N); the mean σ_z over them is held to the bound.
     #[arg(long, default_value_t = 3)]
     seeds: u64,
-    /// Bound on the mean σ_z [m].
+    /// Bound on the mean σ_z \[m\].
     #[arg(long, default_value_t = 0.01)]
     bound: f64,
-    /// Largest delay tried [s].
+    /// Largest delay tried \[s\].
     #[arg(long, default_value_t = 2.0)]
     max_delay: f64,
-    /// Width of the final bracket [s].
+    /// Width of the final bracket \[s\].
     #[arg(long, default_value_t = 0.01)]
     resolution: f64,
     /// Also search with delay compensation (the controller told delay_steps + round(τ/dt) samples).
     #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
     compensate: bool,
-    /// Simulated time of each run [s].
+    /// Simulated time of each run \[s\].
     #[arg(long)]
     duration: Option<f64>,
 }
@@ -92,10 +92,10 @@ struct TuneArgs {
     /// Noise levels (each > 0); every design also flies once without noise.
     #[arg(long, default_value = "1e-3", value_parser = sweep::parse_sigma_list)]
     sigma: std::vec::Vec<f64>,
-    /// Depth window lengths [samples]: A, A:B or A:B:STEP.
+    /// Depth window lengths \[samples\]: A, A:B or A:B:STEP.
     #[arg(long, default_value = "3:40", value_parser = cosim::tune::parse_range)]
     len_z: std::vec::Vec<usize>,
-    /// Pitch window lengths [samples]: A, A:B or A:B:STEP.
+    /// Pitch window lengths \[samples\]: A, A:B or A:B:STEP.
     #[arg(long, default_value = "3:40", value_parser = cosim::tune::parse_range)]
     len_theta: std::vec::Vec<usize>,
     /// Polynomial orders: A, A:B or A:B:STEP (a length must exceed the order).
@@ -104,7 +104,7 @@ struct TuneArgs {
     /// Seeds per noisy case (the figures are their means).
     #[arg(long, default_value_t = 1)]
     seeds: u64,
-    /// Run length [s] (default: the scenario's).
+    /// Run length \[s\] (default: the scenario's).
     #[arg(long)]
     duration: Option<f64>,
 }
@@ -221,10 +221,10 @@ struct RunArgs {
 /// The network between controller and plant, in virtual time (see `applied.csv`).
 #[derive(Args)]
 struct NetworkArgs {
-    /// Delay of every command [s], any fraction of a sample (on top of --delay-steps).
+    /// Delay of every command \[s\], any fraction of a sample (on top of --delay-steps).
     #[arg(long, value_name = "S")]
     delay: Option<f64>,
-    /// Jitter on top of the delay [s]: a uniform law's width or an exponential's mean.
+    /// Jitter on top of the delay \[s\]: a uniform law's width or an exponential's mean.
     #[arg(long, value_name = "S")]
     jitter: Option<f64>,
     /// The jitter's law.
@@ -271,10 +271,10 @@ struct SweepArgs {
     /// Sweep with and without delay compensation (the controller told the delay).
     #[arg(long)]
     compensate: bool,
-    /// Comma-separated network delays [s], any fraction of a sample (see `cosim run --delay`).
+    /// Comma-separated network delays \[s\], any fraction of a sample (see `cosim run --delay`).
     #[arg(long, value_parser = sweep::parse_number_list)]
     delay: Option<std::vec::Vec<f64>>,
-    /// Comma-separated network jitters [s].
+    /// Comma-separated network jitters \[s\].
     #[arg(long, value_parser = sweep::parse_number_list)]
     jitter: Option<std::vec::Vec<f64>>,
     /// Comma-separated loss fractions, each in [0, 1).
@@ -287,7 +287,7 @@ struct SweepArgs {
     burst: Option<f64>,
     #[arg(long, value_name = "N")]
     network_seed: Option<u64>,
-    /// Simulated time of each run [s].
+    /// Simulated time of each run \[s\].
     #[arg(long)]
     duration: Option<f64>,
     /// Run only slice I of N (0-based, balanced by estimated cost): sweep.csv gets a `cell`
@@ -323,13 +323,13 @@ struct PlantArgs {
 /// The flags of one run that override its scenario.
 #[derive(Args)]
 struct OneRun {
-    /// Measurement noise σ_n on depth [m] and pitch [rad].
+    /// Measurement noise σ_n on depth \[m\] and pitch \[rad\].
     #[arg(long)]
     sigma: Option<f64>,
     /// Seed of the sensor noise.
     #[arg(long)]
     seed: Option<u64>,
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     #[arg(long)]
     duration: Option<f64>,
 }

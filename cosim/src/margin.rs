@@ -6,7 +6,8 @@
 //! A delay passes when, over the seeds, the mean σ_z (final 75% of each run) is at most the
 //! bound and every run ends settled: every value finite and the mean depth of its last
 //! quarter within [`SETTLED`] of the set-point (one sample's depth wanders by several σ_z
-//! under noise; the mean of a quarter does not, unless the loop drifts or oscillates). The bisection assumes that a delay passing means every
+//! under noise; the mean of a quarter does not, unless the loop drifts or oscillates). The
+//! bisection assumes that a delay passing means every
 //! shorter one passes (true of these loops: a longer delay only adds phase lag); it brackets
 //! the margin to `resolution`. With compensation the controller is told the delay in whole
 //! samples, delay_steps + round(τ/dt), the resolution its predictor has.
@@ -20,7 +21,7 @@ use crate::scenario::Scenario;
 use crate::stats::summarize;
 use crate::Error;
 
-/// How close to the set-point the mean depth of a run's last quarter must be [m] for the run
+/// How close to the set-point the mean depth of a run's last quarter must be \[m\] for the run
 /// to count as settled.
 pub const SETTLED: f64 = 0.05;
 
@@ -30,11 +31,11 @@ pub struct MarginSearch {
     pub feedback: Vec<Feedback>,
     pub sigma: Vec<f64>,
     pub seeds: Vec<u64>,
-    /// Bound on the mean σ_z [m].
+    /// Bound on the mean σ_z \[m\].
     pub bound: f64,
-    /// The largest delay tried [s]: a margin at least this long is reported as this.
+    /// The largest delay tried \[s\]: a margin at least this long is reported as this.
     pub max_delay: f64,
-    /// The bisection stops when the bracket is this narrow [s].
+    /// The bisection stops when the bracket is this narrow \[s\].
     pub resolution: f64,
     pub compensation: Vec<bool>,
 }
@@ -45,14 +46,14 @@ pub struct MarginRow {
     pub feedback: String,
     pub sigma_noise: f64,
     pub compensated: bool,
-    /// The largest delay that passes [s] (the bracket's lower end); 0 when even no delay fails.
+    /// The largest delay that passes \[s\] (the bracket's lower end); 0 when even no delay fails.
     pub margin: f64,
-    /// The shortest delay found to fail [s] (the bracket's upper end); empty when none up to
+    /// The shortest delay found to fail \[s\] (the bracket's upper end); empty when none up to
     /// `max_delay` fails.
     pub fails_at: Option<f64>,
     /// Whether the loop meets the bound without any delay.
     pub passes_without_delay: bool,
-    /// Mean σ_z at the margin [m].
+    /// Mean σ_z at the margin \[m\].
     pub sigma_z_at_margin: f64,
     pub bound: f64,
     pub runs: usize,

@@ -35,9 +35,9 @@ pub enum JitterKind {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Network {
-    /// Delay of every command [s], any fraction of a sample.
+    /// Delay of every command \[s\], any fraction of a sample.
     pub delay: f64,
-    /// Jitter on top of `delay` [s]: the width of the uniform law or the exponential's mean.
+    /// Jitter on top of `delay` \[s\]: the width of the uniform law or the exponential's mean.
     pub jitter: f64,
     pub jitter_kind: JitterKind,
     /// Long-run fraction of the commands lost, in [0, 1).
@@ -60,7 +60,7 @@ pub fn known_delay_steps(delay_steps: usize, delay: f64, dt: f64) -> usize {
     delay_steps + (delay / dt).round() as usize
 }
 
-/// Largest delay or jitter accepted [s]: an hour, far beyond any link and any run.
+/// Largest delay or jitter accepted \[s\]: an hour, far beyond any link and any run.
 pub const MAX_DELAY: f64 = 3600.0;
 
 impl Network {
@@ -120,7 +120,7 @@ impl Channel {
         (self.rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
 
-    /// The network delay of the next command [s], or None if it is lost: the draw that
+    /// The network delay of the next command \[s\], or None if it is lost: the draw that
     /// virtual time (`send`) and the real-time nodes (which wait it out on the wall clock)
     /// share, so the same seed gives both the same losses and delays.
     pub fn draw(&mut self) -> Option<f64> {

@@ -24,7 +24,7 @@ pub struct ModeCost {
     pub runs: usize,
     pub samples: usize,
     pub run_seconds: f64,
-    /// Samples per bin of [`SWEEP_BINS`], then between the last bin and the limit, then at it.
+    /// Samples per bin of `SWEEP_BINS`, then between the last bin and the limit, then at it.
     pub sweeps: [usize; BINS],
     /// The QP's iteration limit of these runs (the largest, if they differ).
     pub limit: usize,

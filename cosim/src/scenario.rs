@@ -25,11 +25,11 @@ use crate::network::Network;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RunParams {
-    /// Simulated time [s]; a whole number of controller samples.
+    /// Simulated time \[s\]; a whole number of controller samples.
     pub duration: f64,
-    /// Depth set-point [m].
+    /// Depth set-point \[m\].
     pub z_ref: f64,
-    /// Pitch set-point [rad].
+    /// Pitch set-point \[rad\].
     pub theta_ref: f64,
     /// The command computed at sample k reaches the plant at sample k + delay_steps (and
     /// the network's delay after that).

@@ -33,7 +33,7 @@ pub struct SweepRow {
     /// Share of the window's samples with an active constraint.
     #[serde(default)]
     pub constrained_fraction: f64,
-    /// The network's delay [s], jitter [s] and loss fraction (see `cosim run --delay`):
+    /// The network's delay \[s\], jitter \[s\] and loss fraction (see `cosim run --delay`):
     /// columns only in a sweep with a network ([`network_columns`]), so the files of the
     /// others stay as they were.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -90,7 +90,7 @@ pub struct Grid {
     pub delay_steps: Vec<usize>,
     /// With (true) and/or without (false) delay compensation.
     pub compensation: Vec<bool>,
-    /// The network's delays [s], jitters [s] and losses; empty: the base scenario's.
+    /// The network's delays \[s\], jitters \[s\] and losses; empty: the base scenario's.
     #[serde(default)]
     pub delay: Vec<f64>,
     #[serde(default)]

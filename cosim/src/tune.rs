@@ -56,7 +56,7 @@ pub struct TuneRow {
     pub settling_time: Option<f64>,
     /// The design's overshoot without noise: the criterion's constraint.
     pub overshoot_noise_free: f64,
-    /// Phase delay [s] at the vehicle's bandwidth of the depth and pitch value estimates and of
+    /// Phase delay \[s\] at the vehicle's bandwidth of the depth and pitch value estimates and of
     /// the heave- and pitch-rate estimates: what the filter costs in lag.
     pub lag_z: f64,
     pub lag_theta: f64,
@@ -131,7 +131,7 @@ impl TuneGrid {
     }
 }
 
-/// The vehicle's bandwidth [rad/s]: 1/t₆₃ of the noise-free full-state step response, t₆₃ the
+/// The vehicle's bandwidth \[rad/s\]: 1/t₆₃ of the noise-free full-state step response, t₆₃ the
 /// first time the depth covers 63.2% of the step (the time constant of a first-order fit).
 pub fn bandwidth(rows: &[Row], z_ref: f64) -> Result<f64, Error> {
     let z0 = rows.first().map_or(0.0, |r| r.z);
@@ -153,7 +153,7 @@ pub fn bandwidth(rows: &[Row], z_ref: f64) -> Result<f64, Error> {
 pub struct Tune {
     pub grid: TuneGrid,
     pub rows: Vec<TuneRow>,
-    /// The vehicle's bandwidth the lags are taken at [rad/s].
+    /// The vehicle's bandwidth the lags are taken at \[rad/s\].
     pub omega_b: f64,
     pub best: Option<TuneRow>,
     pub base: Scenario,

@@ -12,9 +12,9 @@ use crate::{Feedback, QpSolver};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ControllerParams {
-    /// Prediction horizon [samples].
+    /// Prediction horizon \[samples\].
     pub Np: usize,
-    /// Control horizon [samples].
+    /// Control horizon \[samples\].
     pub Nc: usize,
     /// Number of leading moves of ΔU the constraints apply to (0: unconstrained).
     pub constrained_moves: usize,
@@ -22,13 +22,13 @@ pub struct ControllerParams {
     pub feedback: Feedback,
     /// Weight on ΔU in the cost.
     pub r_w: f64,
-    /// Sample period [s].
+    /// Sample period \[s\].
     pub dt: f64,
     pub du_min: f64,
     pub du_max: f64,
     pub u_min: f64,
     pub u_max: f64,
-    /// Thrust on both thrusters before the first sample [N].
+    /// Thrust on both thrusters before the first sample \[N\].
     pub u_start: f64,
     pub qp_max_iter: usize,
     pub qp_tol: f64,
@@ -47,15 +47,15 @@ pub struct ControllerParams {
     pub x_Tvr: f64,
     pub z_g: f64,
     // Kalman tuning (feedback = kalman).
-    /// Depth measurement noise the filter assumes [m].
+    /// Depth measurement noise the filter assumes \[m\].
     pub sigma_z_model: f64,
-    /// Pitch measurement noise the filter assumes [rad].
+    /// Pitch measurement noise the filter assumes \[rad\].
     pub sigma_theta_model: f64,
-    /// Variance of thrust-like disturbance increments per sample [N²].
+    /// Variance of thrust-like disturbance increments per sample \[N²\].
     pub kalman_q_force: f64,
     /// Variance floor on every augmented state per sample.
     pub kalman_q_state: f64,
-    /// Known command delay [samples] to compensate (0: off): the state is predicted forward
+    /// Known command delay \[samples\] to compensate (0: off): the state is predicted forward
     /// over the commands still in flight before the QP is solved.
     pub delay_compensation: usize,
     /// Which QP solver enforces the limits (Hildreth, the paper's, by default).
@@ -297,7 +297,7 @@ fn yes() -> bool {
 /// a controller instance (FMU state save/restore and serialisation use it).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ControllerMemory {
-    /// Thrust applied over the last sample [N].
+    /// Thrust applied over the last sample \[N\].
     pub u_prev: [f64; 2],
     /// x_m(k−1) as the feedback mode built it; None before the first sample.
     pub prev_xm: Option<[f64; 4]>,

@@ -40,7 +40,7 @@ impl PolyWeights {
         self.p0.iter().map(|w| w * w).sum()
     }
 
-    /// The phase delay [s] of the fitted value at angular frequency `omega` [rad/s]: the fit is a
+    /// The phase delay \[s\] of the fitted value at angular frequency `omega` \[rad/s\]: the fit is a
     /// causal FIR filter `H(ω) = Σ p₀ᵢ e^(−jωi·dt)` of the samples, and a sinusoid comes out
     /// `−arg H(ω)/ω` late. A fit of order ≥ 1 follows ramps exactly, so the delay vanishes as
     /// ω → 0 and grows with ω and the length.
@@ -52,7 +52,7 @@ impl PolyWeights {
         -libm::atan2(im, re) / omega
     }
 
-    /// The phase delay [s] of the rate estimate at `omega` against the true derivative (whose
+    /// The phase delay \[s\] of the rate estimate at `omega` against the true derivative (whose
     /// phase leads the signal's by π/2). The fit runs backwards in time (sample i is i·dt in
     /// the past), so the rate is `−d₀·s` with the response `R(ω) = −Σ d₀ᵢ e^(−jωi·dt)`, and
     /// the delay is `−arg(R(ω)/(jω))/ω`.

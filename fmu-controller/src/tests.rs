@@ -11,6 +11,8 @@ use std::cell::Cell;
 /// Counts allocations per thread, so a test can assert that a sample allocates nothing.
 struct Counting;
 thread_local! { static ALLOCS: Cell<usize> = const { Cell::new(0) }; }
+// SAFETY: every call goes to the system allocator with the arguments it was given; the count
+// is a thread-local cell, which allocates nothing.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         ALLOCS.with(|c| c.set(c.get() + 1));

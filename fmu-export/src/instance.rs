@@ -195,13 +195,15 @@ impl<M: Model> Instance<M> {
                 // loggers (the C and Rust masters) print it as is, and loggers that cannot read
                 // varargs (fmpy's ctypes callback) still see the whole text.
                 let message = CString::new(message.replace('\0', " ").replace('%', "%%")).expect("NUL bytes replaced");
-                // SAFETY: the logger is the environment's callback from instantiation; every string is a valid C string for the call.
+                // SAFETY: the logger is the environment's callback from instantiation; every string
+                // is a valid C string for the call.
                 unsafe { logger(environment, self.name.as_ptr(), status, category.as_ptr(), message.as_ptr()) };
             }
             Logger::Fmi3 { callback: Some(logger), environment } => {
                 // FMI 3.0's callback takes the message as it is (no format string).
                 let message = CString::new(message.replace('\0', " ")).expect("NUL bytes replaced");
-                // SAFETY: the logger is the environment's callback from instantiation; every string is a valid C string for the call.
+                // SAFETY: the logger is the environment's callback from instantiation; every string
+                // is a valid C string for the call.
                 unsafe { logger(environment, status, category.as_ptr(), message.as_ptr()) };
             }
             _ => {}

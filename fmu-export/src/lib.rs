@@ -7,13 +7,13 @@
 //! `modelDescription.xml` ([`fmi2::description`], [`fmi3::description`]), the get/set dispatch
 //! of both C APIs, and what a host needs to read and write the model's structs by name (the
 //! names, and the getters and setters of [`Access`]; [`numbered`] gives the value references).
-//! The C entry points are stamped out by [`export_fmi2!`] and [`export_fmi3!`], which also
+//! The C entry points are stamped out by `export_fmi2!` and `export_fmi3!` (feature `c-api`), which also
 //! check at compile time that every exported function has the signature of the standard's
 //! header (via `fmi-sys`). One shared library can carry both: their symbols do not collide.
 //!
 //! The generic part — instance state machine, argument checks, logging through the
 //! environment's callback, FMU state save/restore/serialise, `catch_unwind` at every entry —
-//! lives in [`instance`] and `entry`, shared by both versions; what differs per version is its
+//! lives in `instance` and `entry`, shared by both versions; what differs per version is its
 //! state table (`fmi2::state`, `fmi3::state`), its C signatures (`api`) and its XML.
 
 mod declare;

@@ -57,6 +57,7 @@ pub struct FmuLibrary {
 // SAFETY: the FMI 3.0 binding is a table of function pointers into a loaded library; the
 // instances made through it are not shared (each `FmuInstance` is used by one thread at a time).
 unsafe impl Send for FmuLibrary {}
+// SAFETY: as for Send; what threads share is read-only after loading.
 unsafe impl Sync for FmuLibrary {}
 
 /// The functions of `$binding` among `$f…` that the binary does not export (a binding holds

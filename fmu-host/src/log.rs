@@ -63,12 +63,14 @@ pub(crate) unsafe extern "C" fn log_fmi3(
         // SAFETY: the environment is the CString `start` boxed for this instance; the strings
         // are C strings for the duration of the call.
         let name = unsafe { &*(environment as *const CString) }.to_string_lossy().into_owned();
-        // SAFETY: the environment is the instance's boxed CString (see `start_with`); the strings are C strings for the call.
+        // SAFETY: the environment is the instance's boxed CString (see `start_with`); the strings
+        // are C strings for the call.
         let text = unsafe { CStr::from_ptr(message) }.to_string_lossy().into_owned();
         let category = if category.is_null() {
             String::new()
         } else {
-            // SAFETY: the environment is the instance's boxed CString (see `start_with`); the strings are C strings for the call.
+            // SAFETY: the environment is the instance's boxed CString (see `start_with`); the
+            // strings are C strings for the call.
             unsafe { CStr::from_ptr(category) }.to_string_lossy().into_owned()
         };
         if status >= fmi3::binding::fmi3Status_fmi3Warning {

@@ -30,7 +30,7 @@ use rand_core::SeedableRng;
 use rand_distr::{Distribution, Open01};
 use serde::{Deserialize, Serialize};
 
-/// Smallest and largest accepted `max_step` [s].
+/// Smallest and largest accepted `max_step` \[s\].
 pub const MIN_MAX_STEP: f64 = 1e-6;
 pub const MAX_MAX_STEP: f64 = 10.0;
 /// Largest accepted sensor noise σ [m or rad]: far beyond any sensor, and small enough that
@@ -46,41 +46,41 @@ pub const MAX_SUBSTEPS: u64 = 1_000_000;
 pub struct PlantParams {
     /// Water density [kg/m³].
     pub rho: f64,
-    /// Displaced volume [m³].
+    /// Displaced volume \[m³\].
     pub V: f64,
-    /// Heave mass including added mass [kg].
+    /// Heave mass including added mass \[kg\].
     pub m_z: f64,
     /// Pitch inertia including added inertia [kg·m²].
     pub I_y: f64,
-    /// Weight [N].
+    /// Weight \[N\].
     pub W: f64,
-    /// Buoyancy [N].
+    /// Buoyancy \[N\].
     pub B: f64,
     /// Heave drag coefficient [-].
     pub C_Dw: f64,
     /// Pitch drag coefficient [-].
     pub C_Dq: f64,
-    /// Longitudinal position of the front thruster [m] (forward positive).
+    /// Longitudinal position of the front thruster \[m\] (forward positive).
     pub x_Tvf: f64,
-    /// Longitudinal position of the rear thruster [m].
+    /// Longitudinal position of the rear thruster \[m\].
     pub x_Tvr: f64,
-    /// Height of the centre of buoyancy above the centre of gravity [m].
+    /// Height of the centre of buoyancy above the centre of gravity \[m\].
     pub z_g: f64,
-    /// Initial depth [m].
+    /// Initial depth \[m\].
     pub z_start: f64,
-    /// Initial heave velocity [m/s].
+    /// Initial heave velocity \[m/s\].
     pub w_start: f64,
-    /// Initial pitch [rad].
+    /// Initial pitch \[rad\].
     pub theta_start: f64,
-    /// Initial pitch rate [rad/s].
+    /// Initial pitch rate \[rad/s\].
     pub q_start: f64,
-    /// Standard deviation of the depth sensor noise [m].
+    /// Standard deviation of the depth sensor noise \[m\].
     pub sigma_z: f64,
-    /// Standard deviation of the pitch sensor noise [rad].
+    /// Standard deviation of the pitch sensor noise \[rad\].
     pub sigma_theta: f64,
     /// Seed of the sensor noise generator.
     pub seed: u64,
-    /// Largest internal RK4 step [s].
+    /// Largest internal RK4 step \[s\].
     pub max_step: f64,
 }
 
@@ -344,12 +344,12 @@ impl Plant {
         self.input
     }
 
-    /// Simulated time since the start [s] (sum of the steps taken).
+    /// Simulated time since the start \[s\] (sum of the steps taken).
     pub fn time(&self) -> f64 {
         self.time
     }
 
-    /// Sets both thrusts [N]; held constant over the next step. Non-finite values are refused.
+    /// Sets both thrusts \[N\]; held constant over the next step. Non-finite values are refused.
     pub fn set_input(&mut self, t_vf: f64, t_vr: f64) -> Result<(), PlantError> {
         if !t_vf.is_finite() {
             return Err(PlantError::NonFiniteInput { name: "T_vf", value: t_vf });

@@ -391,7 +391,8 @@ fn venv(requirements: &str) -> Result<PathBuf> {
     Ok(python)
 }
 
-/// `cargo fmt --check` and clippy with warnings as errors, over every target.
+/// `cargo fmt --check`, clippy with warnings as errors over every target, and the API docs
+/// with warnings as errors (a broken intra-doc link, a unit in brackets read as one).
 fn lint() -> Result {
     ensure_libclang()?;
     // A minimal toolchain profile has neither; rustup brings them.
@@ -400,7 +401,11 @@ fn lint() -> Result {
         run("rustup", &["component", "add", "rustfmt", "clippy"])?;
     }
     run(&cargo(), &["fmt", "--all", "--", "--check"]).map_err(|e| format!("{e}: run `cargo fmt --all`"))?;
-    run(&cargo(), &["clippy", "--release", "--workspace", "--all-targets", "--", "-D", "warnings"])
+    run(&cargo(), &["clippy", "--release", "--workspace", "--all-targets", "--", "-D", "warnings"])?;
+    // The dependencies' metadata is the one clippy just checked, so this documents our crates.
+    let mut doc = Command::new(cargo());
+    doc.args(["doc", "--no-deps", "--workspace", "--release"]).env("RUSTDOCFLAGS", "-D warnings");
+    status(&mut doc, "cargo", &["doc", "--no-deps", "--workspace", "--release"])
 }
 
 /// Says which phase of a task starts, so no minute of a long task passes in silence.

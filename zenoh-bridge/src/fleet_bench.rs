@@ -34,7 +34,7 @@ pub struct FleetFigures {
     pub cpu_per_vehicle_percent: f64,
 }
 
-/// Children's CPU time so far [s] (user + system of the waited-for children), from
+/// Children's CPU time so far \[s\] (user + system of the waited-for children), from
 /// /proc/self/stat (fields 16 and 17, in clock ticks of 1/100 s on Linux).
 fn children_cpu() -> f64 {
     let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();

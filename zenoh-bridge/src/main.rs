@@ -1,11 +1,14 @@
 //! `zenoh-bridge`: FMI 2.0 and 3.0 co-simulation FMUs as Zenoh nodes, each in its own process.
 //!
 //! ```text
-//! zenoh-bridge node   --system S.toml --node NAME [--config zenoh.json5] [--join] [--mode …] [--speed X] [--duration T] [--port-offset N]
-//! zenoh-bridge record --system S.toml --out DIR [--config zenoh.json5] [--mode …] [--speed X] [--duration T] [--port-offset N]
+//! zenoh-bridge node   --system S.toml --node NAME [--config zenoh.json5] [--join] [--mode …]
+//! [--speed X] [--duration T] [--port-offset N]
+//! zenoh-bridge record --system S.toml --out DIR [--config zenoh.json5] [--mode …] [--speed X]
+//! [--duration T] [--port-offset N]
 //! zenoh-bridge run    --system S.toml [--mode lockstep|realtime] [--speed X] [--duration T] [--out DIR]
 //! zenoh-bridge router [--config zenoh.json5] [--listen ENDPOINT] (default tcp/0.0.0.0:7447)
-//! zenoh-bridge study  --system S.toml --latency LIST --sigma LIST --seeds N [--jitter LIST --loss LIST --burst LIST --mode realtime]
+//! zenoh-bridge study  --system S.toml --latency LIST --sigma LIST --seeds N [--jitter LIST --loss
+//! LIST --burst LIST --mode realtime]
 //!                     [--shard I/N] [--resume] --out DIR
 //! zenoh-bridge merge  DIR… --out DIR
 //! zenoh-bridge bench  --system S.toml --out DIR
@@ -55,7 +58,7 @@ struct Overrides {
     /// Real time: simulated seconds per wall-clock second.
     #[arg(long)]
     speed: Option<f64>,
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     #[arg(long)]
     duration: Option<f64>,
     /// Add this to every endpoint's port (several systems side by side on one machine).
@@ -157,7 +160,7 @@ enum Cmd {
         /// Long-run fractions of the commands lost, comma-separated.
         #[arg(long, value_delimiter = ',', default_value = "0")]
         loss: Vec<f64>,
-        /// Mean lengths of a burst of losses [commands] (1: independent losses), comma-separated.
+        /// Mean lengths of a burst of losses \[commands\] (1: independent losses), comma-separated.
         #[arg(long, value_delimiter = ',', default_value = "1")]
         burst: Vec<f64>,
         /// Run only slice I of N (0-based): study.csv gets a `cell` column, shard.json what
@@ -197,7 +200,7 @@ enum Cmd {
         /// late and lost commands and CPU per vehicle for each (the system file is the template).
         #[arg(long, value_delimiter = ',')]
         fleet: Option<Vec<usize>>,
-        /// With --fleet: the sample rates [Hz] (the wall-clock speed is rate × step).
+        /// With --fleet: the sample rates \[Hz\] (the wall-clock speed is rate × step).
         #[arg(long, value_delimiter = ',', default_value = "10")]
         rates: Vec<f64>,
         #[arg(long, default_value = "out/zenoh-bench")]

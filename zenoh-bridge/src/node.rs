@@ -38,7 +38,7 @@ pub struct NodeReport {
     /// Samples dropped by the injected loss, by sequence number.
     pub dropped: Vec<u64>,
     /// Sequence numbers of this node's own samples that were answered (a wired sample with the
-    /// same number arrived), and how long after publication [s]: sensor-to-actuation.
+    /// same number arrived), and how long after publication \[s\]: sensor-to-actuation.
     pub answered: Vec<(u64, f64)>,
     /// Own samples never answered before the end.
     pub lost: u64,

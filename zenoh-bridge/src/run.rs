@@ -32,7 +32,7 @@ pub struct Recorded {
 pub struct Latency {
     pub mode: Mode,
     pub speed: f64,
-    /// Sensor-to-actuation latency [s]: from the plant's publication of a sample to the
+    /// Sensor-to-actuation latency \[s\]: from the plant's publication of a sample to the
     /// arrival (after the injected conditions) of the command computed from it.
     pub p50: f64,
     pub p90: f64,
@@ -270,7 +270,7 @@ pub fn record(system: &System, config: Option<&Path>, dir: &Path) -> Result<RunR
 /// Everything the recorder took in.
 #[derive(Default)]
 pub struct Record {
-    /// (node, sample, arrival stamp [ns]) in arrival order.
+    /// (node, sample, arrival stamp \[ns\]) in arrival order.
     pub samples: Vec<(String, Payload, u64)>,
     pub reports: BTreeMap<String, NodeReport>,
     pub errors: Vec<String>,

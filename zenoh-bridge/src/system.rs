@@ -138,7 +138,7 @@ pub struct System {
     /// Seed of the injected jitter and loss.
     #[serde(default)]
     pub seed: u64,
-    /// Lock-step: how long a node waits for an input before it gives up [s].
+    /// Lock-step: how long a node waits for an input before it gives up \[s\].
     #[serde(default = "default_input_timeout")]
     pub input_timeout: f64,
     /// The controller node predicts over the command delay of the node it drives (sets the

@@ -104,7 +104,8 @@ pub unsafe fn set_debug_logging<M: Model>(
     n: usize,
     categories: *const sys::fmi2String,
 ) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::SetDebugLogging, |i| {
             let cats = slice(categories, n, "categories")?;
@@ -133,7 +134,8 @@ pub unsafe fn setup_experiment<M: Model>(
     stop_defined: fmi2Boolean,
     stop: f64,
 ) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::SetupExperiment, |i| {
             i.setup_experiment(start, (stop_defined != 0).then_some(stop))?;
@@ -150,7 +152,8 @@ pub unsafe fn setup_experiment<M: Model>(
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn enter_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::EnterInitializationMode, |i| i.enter_initialization_mode().map(|_| OK))
     }
@@ -164,7 +167,8 @@ pub unsafe fn enter_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Statu
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn exit_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::ExitInitializationMode, |i| i.exit_initialization_mode().map(|_| OK)) }
 }
 
@@ -176,7 +180,8 @@ pub unsafe fn exit_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn terminate<M: Model>(c: fmi2Component) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::Terminate, |i| i.terminate().map(|_| OK)) }
 }
 
@@ -188,7 +193,8 @@ pub unsafe fn terminate<M: Model>(c: fmi2Component) -> fmi2Status {
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn reset<M: Model>(c: fmi2Component) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::Reset, |i| {
             i.reset();
@@ -210,7 +216,8 @@ pub unsafe fn get_real<M: Model>(
     n: usize,
     values: *mut f64,
 ) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::GetReal, |i| {
             entry::read_values(i, vr, n, values, Instance::read_float64s, read_real)
@@ -230,7 +237,8 @@ pub unsafe fn get_integer<M: Model>(
     n: usize,
     values: *mut i32,
 ) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::GetInteger, |i| {
             entry::read_values(i, vr, n, values, |i, v, o| i.read_int32s(v, o, true), read_integer)
@@ -249,7 +257,8 @@ pub unsafe fn set_real<M: Model>(
     n: usize,
     values: *const f64,
 ) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::SetReal, |i| {
             entry::write_values(i, vr, n, values, Instance::write_float64_inputs, |i, v, x| {
@@ -272,7 +281,8 @@ pub unsafe fn set_integer<M: Model>(
     n: usize,
     values: *const i32,
 ) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::SetInteger, |i| {
             entry::write_values(
@@ -346,7 +356,8 @@ pub unsafe fn no_such_type<M: Model>(
     vr: *const fmi2ValueReference,
     n: usize,
 ) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::Other(function), |_| {
             let vrs = slice(vr, n, "vr")?;
@@ -366,7 +377,8 @@ pub unsafe fn no_such_type<M: Model>(
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn unsupported<M: Model>(c: fmi2Component, function: &'static str, why: &str) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::Other(function), |_| refuse!(Argument, "not supported: {why}")) }
 }
 
@@ -378,7 +390,8 @@ pub unsafe fn unsupported<M: Model>(c: fmi2Component, function: &'static str, wh
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn do_step<M: Model>(c: fmi2Component, t: f64, h: f64, _no_prior: fmi2Boolean) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::DoStep, |i| i.do_step(t, h).map(|_| OK)) }
 }
 
@@ -390,7 +403,8 @@ pub unsafe fn do_step<M: Model>(c: fmi2Component, t: f64, h: f64, _no_prior: fmi
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::GetFMUstate, |i| entry::get_state(i, state)) }
 }
 
@@ -402,7 +416,8 @@ pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::SetFMUstate, |i| entry::set_state(i, state)) }
 }
 
@@ -414,7 +429,8 @@ pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> 
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::FreeFMUstate, |_| entry::free_state::<M>(state)) }
 }
 
@@ -430,7 +446,8 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
     state: fmi2FMUstate,
     size: *mut usize,
 ) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::SerializedFMUstateSize, |_| entry::serialized_size::<M>(state, size)) }
 }
 
@@ -447,7 +464,8 @@ pub unsafe fn serialize_fmu_state<M: Model>(
     buffer: *mut sys::fmi2Byte,
     size: usize,
 ) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::SerializeFMUstate, |_| entry::serialize::<M>(state, buffer as *mut u8, size))
     }
@@ -466,7 +484,8 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
     size: usize,
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::DeSerializeFMUstate, |_| {
             entry::deserialize::<M>(buffer as *const u8, size, state)
@@ -482,7 +501,8 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, value: *mut fmi2Status) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::GetStatus, |i| {
             if kind == sys::fmi2StatusKind_fmi2DoStepStatus && !value.is_null() {
@@ -508,7 +528,8 @@ pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, 
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, value: *mut f64) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::GetRealStatus, |i| {
             if kind == sys::fmi2StatusKind_fmi2LastSuccessfulTime && !value.is_null() {
@@ -533,7 +554,8 @@ pub unsafe fn get_boolean_status<M: Model>(
     kind: sys::fmi2StatusKind,
     value: *mut fmi2Boolean,
 ) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::GetBooleanStatus, |i| {
             if kind == sys::fmi2StatusKind_fmi2Terminated && !value.is_null() {
@@ -555,7 +577,8 @@ pub unsafe fn get_boolean_status<M: Model>(
 /// this library returned (checked against the registry of live instances), and every other
 /// pointer is NULL (refused) or valid for the number of elements the standard gives it.
 pub unsafe fn no_status<M: Model>(c: fmi2Component, function: &'static str, kind: sys::fmi2StatusKind) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::Other(function), |i| {
             i.log(DISCARD, LogCategory::Warning, &format!("{function}: status kind {kind} is not available"));

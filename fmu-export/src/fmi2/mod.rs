@@ -1,4 +1,4 @@
-//! FMI 2.0 co-simulation: the state table, the C entry points' bodies, [`crate::export_fmi2!`]
+//! FMI 2.0 co-simulation: the state table, the C entry points' bodies, `export_fmi2!`
 //! and `modelDescription.xml`.
 
 #[cfg(feature = "c-api")]

@@ -137,7 +137,8 @@ pub unsafe fn set_debug_logging<M: Model>(
     n: usize,
     categories: *const sys::fmi3String,
 ) -> fmi3Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::SetDebugLogging, |i| {
             let cats = slice(categories, n, "categories")?;
@@ -165,7 +166,8 @@ pub unsafe fn enter_initialization_mode<M: Model>(
     stop_defined: fmi3Boolean,
     stop: f64,
 ) -> fmi3Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::EnterInitializationMode, |i| {
             i.setup_experiment(start, stop_defined.then_some(stop))?;
@@ -180,7 +182,8 @@ pub unsafe fn enter_initialization_mode<M: Model>(
 ///
 /// See the module's safety section.
 pub unsafe fn exit_initialization_mode<M: Model>(c: fmi3Instance) -> fmi3Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::ExitInitializationMode, |i| i.exit_initialization_mode().map(|_| OK)) }
 }
 
@@ -190,7 +193,8 @@ pub unsafe fn exit_initialization_mode<M: Model>(c: fmi3Instance) -> fmi3Status 
 ///
 /// See the module's safety section.
 pub unsafe fn terminate<M: Model>(c: fmi3Instance) -> fmi3Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::Terminate, |i| i.terminate().map(|_| OK)) }
 }
 
@@ -200,7 +204,8 @@ pub unsafe fn terminate<M: Model>(c: fmi3Instance) -> fmi3Status {
 ///
 /// See the module's safety section.
 pub unsafe fn reset<M: Model>(c: fmi3Instance) -> fmi3Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::Reset, |i| {
             i.reset();
@@ -305,7 +310,8 @@ pub unsafe fn get<M: Model, T: Fmi3Value>(
     values: *mut T,
     n_values: usize,
 ) -> fmi3Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::Get(function), |i| {
             scalars(n_vr, n_values)?;
@@ -335,7 +341,8 @@ pub unsafe fn set<M: Model, T: Fmi3Value>(
     values: *const T,
     n_values: usize,
 ) -> fmi3Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::Set(function), |i| {
             scalars(n_vr, n_values)?;
@@ -361,7 +368,8 @@ pub unsafe fn no_such_type<M: Model>(
     vr: *const fmi3ValueReference,
     n_vr: usize,
 ) -> fmi3Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::Other(function), |_| match slice(vr, n_vr, "valueReferences")?.first() {
             None => Ok(OK),
@@ -376,7 +384,8 @@ pub unsafe fn no_such_type<M: Model>(
 ///
 /// See the module's safety section.
 pub unsafe fn unsupported<M: Model>(c: fmi3Instance, function: &'static str, why: &str) -> fmi3Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::Other(function), |_| refuse!(Argument, "not supported: {why}")) }
 }
 
@@ -398,7 +407,8 @@ pub unsafe fn do_step<M: Model>(
     early_return: *mut fmi3Boolean,
     last_successful_time: *mut f64,
 ) -> fmi3Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe {
         with_instance::<M, _>(c, Function::DoStep, |i| {
             let outs = [
@@ -428,7 +438,8 @@ pub unsafe fn do_step<M: Model>(
 ///
 /// See the module's safety section.
 pub unsafe fn get_fmu_state<M: Model>(c: fmi3Instance, state: *mut fmi3FMUState) -> fmi3Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::GetFMUState, |i| entry::get_state(i, state)) }
 }
 
@@ -438,7 +449,8 @@ pub unsafe fn get_fmu_state<M: Model>(c: fmi3Instance, state: *mut fmi3FMUState)
 ///
 /// See the module's safety section.
 pub unsafe fn set_fmu_state<M: Model>(c: fmi3Instance, state: fmi3FMUState) -> fmi3Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::SetFMUState, |i| entry::set_state(i, state)) }
 }
 
@@ -448,7 +460,8 @@ pub unsafe fn set_fmu_state<M: Model>(c: fmi3Instance, state: fmi3FMUState) -> f
 ///
 /// See the module's safety section.
 pub unsafe fn free_fmu_state<M: Model>(c: fmi3Instance, state: *mut fmi3FMUState) -> fmi3Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::FreeFMUState, |_| entry::free_state::<M>(state)) }
 }
 
@@ -462,7 +475,8 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
     state: fmi3FMUState,
     size: *mut usize,
 ) -> fmi3Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::SerializedFMUStateSize, |_| entry::serialized_size::<M>(state, size)) }
 }
 
@@ -477,7 +491,8 @@ pub unsafe fn serialize_fmu_state<M: Model>(
     buffer: *mut sys::fmi3Byte,
     size: usize,
 ) -> fmi3Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::SerializeFMUState, |_| entry::serialize::<M>(state, buffer, size)) }
 }
 
@@ -492,6 +507,7 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
     size: usize,
     state: *mut fmi3FMUState,
 ) -> fmi3Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is checked against the registry before use.
+    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
+    // checked against the registry before use.
     unsafe { with_instance::<M, _>(c, Function::DeserializeFMUState, |_| entry::deserialize::<M>(buffer, size, state)) }
 }

@@ -1,4 +1,4 @@
-//! FMI 3.0 co-simulation: the state table, the C entry points' bodies, [`crate::export_fmi3!`]
+//! FMI 3.0 co-simulation: the state table, the C entry points' bodies, `export_fmi3!`
 //! and `modelDescription.xml`, from the same declarations as FMI 2.0.
 
 #[cfg(feature = "c-api")]
