@@ -62,6 +62,8 @@ pub fn known_delay_steps(delay_steps: usize, delay: f64, dt: f64) -> usize {
 
 /// Largest delay or jitter accepted \[s\]: an hour, far beyond any link and any run.
 pub const MAX_DELAY: f64 = 3600.0;
+/// The longest mean burst of losses, in commands.
+pub const MAX_BURST: f64 = 1e6;
 
 impl Network {
     /// No delay, no jitter, no loss: the loop of `delay_steps` alone.
@@ -79,8 +81,8 @@ impl Network {
         if !(self.loss.is_finite() && (0.0..1.0).contains(&self.loss)) {
             return Some(("loss", self.loss, "must be in [0, 1)".into()));
         }
-        if !(self.burst.is_finite() && (1.0..=1e6).contains(&self.burst)) {
-            return Some(("burst", self.burst, "must be within 1 … 1e6 commands".into()));
+        if !(self.burst.is_finite() && (1.0..=MAX_BURST).contains(&self.burst)) {
+            return Some(("burst", self.burst, format!("must be within 1 … {MAX_BURST:e} commands")));
         }
         None
     }

@@ -245,6 +245,17 @@ impl Paper {
             run.theta_ref,
             0.25 * run.duration
         );
+        self.step_responses(&mut r);
+        self.sigma_tables(&mut r);
+        self.at_fig_sigma(&mut r);
+        self.tune_section(&mut r);
+        self.claims(&mut r);
+        let _ = writeln!(r, "\n## Where the time went\n\n{}", self.profile.markdown(&self.how));
+        r
+    }
+
+    /// The table of the figures' step responses.
+    fn step_responses(&self, r: &mut String) {
         let _ = writeln!(r, "## Step responses (Figs. 3, 4, 7)\n");
         let _ = writeln!(r, "| figure | feedback | σ_n | z_final [m] | θ_final [rad] | overshoot | settling time [s] | σ_z [m] | σ_θ [rad] | σ_Δu [N] | max QP sweeps |");
         let _ = writeln!(r, "|---|---|---|---|---|---|---|---|---|---|---|");
@@ -266,6 +277,10 @@ impl Paper {
                 s.max_qp_iterations
             );
         }
+    }
+
+    /// σ_z, σ_θ and σ_Δu against σ_n, one table each, a column a series.
+    fn sigma_tables(&self, r: &mut String) {
         let _ = writeln!(r, "\n## σ against measurement noise (Figs. 5, 6), mean of seeds 0–{}\n", STUDY_SEEDS - 1);
         let metrics: [(&str, crate::sweep::Metric); 3] =
             [("σ_z [m]", |r| r.sigma_z), ("σ_θ [rad]", |r| r.sigma_theta), ("σ_Δu [N]", |r| r.sigma_du)];
@@ -281,10 +296,14 @@ impl Paper {
             }
             let _ = writeln!(r);
         }
+    }
+
+    /// What the modes do at the figures' noise level.
+    fn at_fig_sigma(&self, r: &mut String) {
         let m = |mode: Feedback, sigma, metric: fn(&SweepRow) -> f64| mean_of(&self.sweep, mode.name(), sigma, metric);
         let (z, du): (crate::sweep::Metric, crate::sweep::Metric) = (|r| r.sigma_z, |r| r.sigma_du);
         let (d, p, k) = (Feedback::Difference, Feedback::Polynomial, Feedback::Kalman);
-        let _ = writeln!(r, "## At σ_n = 1e-3\n");
+        let _ = writeln!(r, "## At σ_n = {FIG_SIGMA:e}\n");
         let _ = writeln!(
             r,
             "- Difference feedback is erratic: σ_z = {:.3e} m, {:.0} times its noise-free value ({:.3e} m).",
@@ -301,10 +320,6 @@ impl Paper {
         let _ = writeln!(r, "- The Kalman filter: σ_z {:.3e} m ({:.1} times below difference, {:.2} times below polynomial), σ_Δu {:.3e} N ({:.1} times below difference, {:.2} times below polynomial).", m(k, FIG_SIGMA, z), m(d, FIG_SIGMA, z) / m(k, FIG_SIGMA, z), m(p, FIG_SIGMA, z) / m(k, FIG_SIGMA, z), m(k, FIG_SIGMA, du), m(d, FIG_SIGMA, du) / m(k, FIG_SIGMA, du), m(p, FIG_SIGMA, du) / m(k, FIG_SIGMA, du));
         let pk = Feedback::PolyKalman;
         let _ = writeln!(r, "- Poly-Kalman (the Kalman filter on the polynomial filter's values): σ_z {:.3e} m, σ_Δu {:.3e} N ({:.2} and {:.2} times the Kalman filter's).", m(pk, FIG_SIGMA, z), m(pk, FIG_SIGMA, du), m(pk, FIG_SIGMA, z) / m(k, FIG_SIGMA, z), m(pk, FIG_SIGMA, du) / m(k, FIG_SIGMA, du));
-        self.tune_section(&mut r);
-        self.claims(&mut r);
-        let _ = writeln!(r, "\n## Where the time went\n\n{}", self.profile.markdown(&self.how));
-        r
     }
 
     /// The series of the σ tables: every study mode, then the tuned filter.

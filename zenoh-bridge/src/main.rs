@@ -17,6 +17,7 @@
 #![forbid(unsafe_code)]
 
 mod bench;
+mod commands;
 mod delphin2;
 mod error;
 mod fleet;
@@ -31,9 +32,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
-use zenoh::Wait;
 
-use crate::error::{as_failed, failed, invalid, BridgeError};
+use crate::error::{invalid, BridgeError};
 use crate::system::{Mode, System};
 
 #[derive(Parser)]
@@ -213,80 +213,16 @@ fn parse_mode(s: &str) -> Result<Mode, fmu_export::ExportError> {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
-    let result = match cli.command {
-        Cmd::Node { system, node, config, join, report } => (|| -> Result<(), BridgeError> {
-            let s = system.load()?;
-            let names = fleet::matching(&s, &node)?;
-            if names.len() > 1 && report.as_ref().is_some_and(|r| !r.to_string_lossy().contains("{node}")) {
-                return Err(BridgeError::Invalid(format!(
-                    "--node {node} runs {} nodes: give --report a path with {{node}} in it",
-                    names.len()
-                )));
-            }
-            eprintln!("[{node}] {}", s.describe());
+    let result = match Cli::parse().command {
+        Cmd::Node { system, node, config, join, report } => system.load().and_then(|s| {
             let options = node::NodeOptions { join, zenoh_config: config };
-            let results = if names.len() == 1 {
-                vec![(names[0].clone(), node::Node::new(s, &names[0], &options)?.run(&options))]
-            } else {
-                eprintln!("[{node}] {} nodes in this process on one session: {}", names.len(), names.join(", "));
-                node::run_nodes(&s, &names, &options)?
-            };
-            let mut failed = Vec::new();
-            for (name, r) in results {
-                match r {
-                    Ok(r) => {
-                        if let Some(path) = &report {
-                            let path = PathBuf::from(path.to_string_lossy().replace("{node}", &name));
-                            cosim::output::write_json(&path, &r)?;
-                        }
-                    }
-                    Err(e) => failed.push(format!("{name}: {e}")),
-                }
-            }
-            match failed.is_empty() {
-                true => Ok(()),
-                false => Err(BridgeError::Failed(failed.join("; "))),
-            }
-        })(),
-        Cmd::Run { system, out } => system.load().and_then(|s| {
-            let r = run::run(&s, &out)?;
-            if let Some(summary) = &r.summary {
-                println!("{}", serde_json::to_string_pretty(summary).expect("serialises"));
-            }
-            println!("{}", serde_json::to_string_pretty(&r.latency).expect("serialises"));
-            Ok(())
+            commands::node(s, &node, &options, report.as_deref())
         }),
-        Cmd::Record { system, config, out } => system.load().and_then(|s| {
-            let r = run::record(&s, config.as_deref(), &out)?;
-            if let Some(summary) = &r.summary {
-                println!("{}", serde_json::to_string_pretty(summary).expect("serialises"));
-            }
-            println!("{}", serde_json::to_string_pretty(&r.latency).expect("serialises"));
-            Ok(())
-        }),
-        Cmd::Router { config, listen, duration } => (|| -> Result<(), BridgeError> {
-            let config = match config {
-                Some(path) => {
-                    zenoh::Config::from_file(&path).map_err(|e| invalid!("zenoh config {}: {e}", path.display()))?
-                }
-                None => {
-                    let mut c = zenoh::Config::default();
-                    c.insert_json5("mode", "\"router\"").map_err(as_failed)?;
-                    c.insert_json5("scouting/multicast/enabled", "false").map_err(as_failed)?;
-                    c.insert_json5("listen/endpoints", &serde_json::to_string(&listen).expect("serialises"))
-                        .map_err(as_failed)?;
-                    c
-                }
-            };
-            let session = zenoh::open(config).wait().map_err(|e| failed!("cannot start the router: {e}"))?;
-            eprintln!("zenoh-bridge router {} is up", session.zid());
-            let until = duration.map(|d| std::time::Instant::now() + std::time::Duration::from_secs_f64(d));
-            while until.is_none_or(|u| std::time::Instant::now() < u) {
-                std::thread::sleep(std::time::Duration::from_millis(100));
-            }
-            Ok(())
-        })(),
+        Cmd::Run { system, out } => system.load().and_then(|s| run::run(&s, &out)).map(|r| commands::print_run(&r)),
+        Cmd::Record { system, config, out } => {
+            system.load().and_then(|s| run::record(&s, config.as_deref(), &out)).map(|r| commands::print_run(&r))
+        }
+        Cmd::Router { config, listen, duration } => commands::router(config.as_deref(), &listen, duration),
         Cmd::Study {
             system,
             latency,
@@ -300,75 +236,20 @@ fn main() -> ExitCode {
             resume,
             keep_runs,
             out,
-        } => {
-            system.load().and_then(|s| {
-                let max = cosim::network::MAX_DELAY;
-                for (flag, values) in [("--latency", &latency), ("--jitter", &jitter)] {
-                    if values.is_empty() || values.iter().any(|l| !(l.is_finite() && (0.0..=max).contains(l))) {
-                        return Err(BridgeError::Invalid(format!("{flag} needs values within 0 … {max} s")));
-                    }
+        } => system.load().and_then(|s| {
+            let identity = Overrides { port_offset: 0, ..system.clone() }.load()?;
+            let axes = commands::StudyAxes { latency, jitter, jitter_kind, loss, burst, sigma, seeds };
+            commands::study(&s, &identity, axes, commands::StudyRun { shard, resume, keep_runs, out: &out })
+        }),
+        Cmd::Merge { dirs, out } => commands::merge(&dirs, &out),
+        Cmd::Bench { system, fleet: Some(counts), rates, out } => {
+            System::template(&system.system).and_then(|mut template| {
+                if let Some(d) = system.duration {
+                    template.duration = d;
                 }
-                if loss.is_empty() || loss.iter().any(|l| !(0.0..1.0).contains(l)) {
-                    return Err(BridgeError::Invalid("--loss needs values in [0, 1)".into()));
-                }
-                if burst.is_empty() || burst.iter().any(|b| !(1.0..=1e6).contains(b)) {
-                    return Err(BridgeError::Invalid("--burst needs values within 1 … 1e6 commands".into()));
-                }
-                if seeds == 0 {
-                    return Err(BridgeError::Invalid("--seeds must be at least 1".into()));
-                }
-                // The grid's identity leaves the ports out: shards on one host run at different
-                // --port-offset and still merge.
-                let identity = Overrides { port_offset: 0, ..system.clone() }.load()?;
-                let text = toml::to_string(&identity).map_err(as_failed)?;
-                let grid = study::StudyGrid {
-                    system: text,
-                    latencies: latency,
-                    jitters: jitter,
-                    jitter_kind,
-                    losses: loss,
-                    bursts: burst,
-                    sigmas: sigma,
-                    seeds,
-                };
-                let ran = study::study(&s, &grid, shard, resume, keep_runs, &out)?;
-                println!("{ran} runs done; written to {}", out.join("study.csv").display());
-                Ok(())
+                commands::fleet_bench(&template, &counts, &rates, &out)
             })
         }
-        Cmd::Merge { dirs, out } => {
-            study::merge(&dirs, &out).map(|n| println!("{n} runs written to {}", out.join("study.csv").display()))
-        }
-        Cmd::Bench { system, fleet: Some(counts), rates, out } => (|| -> Result<(), BridgeError> {
-            if counts.is_empty() || counts.iter().any(|&n| !(1..=fleet::MAX_VEHICLES).contains(&n)) {
-                return Err(BridgeError::Invalid(format!("--fleet needs counts within 1 … {}", fleet::MAX_VEHICLES)));
-            }
-            if rates.is_empty() || rates.iter().any(|r| !(r.is_finite() && *r > 0.0)) {
-                return Err(BridgeError::Invalid("--rates needs rates > 0".into()));
-            }
-            let mut template = System::template(&system.system)?;
-            if let Some(d) = system.duration {
-                template.duration = d;
-            }
-            let figures = fleet_bench::fleet_bench(&template, &counts, &rates, &out)?;
-            println!("vehicles  rate   p50 [ms]  p99 [ms]  max [ms]  p99/first  late  lost  CPU/vehicle");
-            for f in &figures {
-                println!(
-                    "{:>8}  {:>4}  {:>8.2}  {:>8.2}  {:>8.2}  {:>9.2}  {:>4}  {:>4}  {:>9.2}%",
-                    f.vehicles,
-                    f.rate_hz,
-                    f.p50_s * 1e3,
-                    f.p99_s * 1e3,
-                    f.max_s * 1e3,
-                    f.p99_over_first,
-                    f.late,
-                    f.lost,
-                    f.cpu_per_vehicle_percent
-                );
-            }
-            println!("written to {}", out.join("bench.json").display());
-            Ok(())
-        })(),
         Cmd::Bench { system, fleet: None, out, .. } => system.load().and_then(|s| bench::bench(&s, &out)),
         Cmd::Pong { listen, seconds } => bench::pong(&listen, seconds),
     };

@@ -36,6 +36,8 @@ pub enum Endpoints<'a> {
     Router { endpoint: &'a str, timeout: f64 },
     /// A peer with these listen and connect endpoints.
     Peer { listen: &'a [String], connect: &'a [String] },
+    /// The system's router, listening on these endpoints.
+    Serve { listen: &'a [String] },
 }
 
 /// Whether an endpoint (`tcp/HOST:PORT`) names a loopback host.
@@ -103,6 +105,13 @@ pub fn open(endpoints: Endpoints) -> Result<Session, BridgeError> {
             return zenoh::open(c)
                 .wait()
                 .map_err(|e| failed!("cannot reach the router {endpoint} within {timeout:.0} s: {e}"));
+        }
+        Endpoints::Serve { listen } => {
+            let mut c = Config::default();
+            set(&mut c, "mode", "\"router\"".into())?;
+            set(&mut c, "scouting/multicast/enabled", "false".into())?;
+            set(&mut c, "listen/endpoints", serde_json::to_string(listen).expect("strings serialise"))?;
+            return zenoh::open(c).wait().map_err(|e| failed!("cannot start the router: {e}"));
         }
         Endpoints::Peer { listen, connect } => {
             let mut c = Config::default();

@@ -89,6 +89,26 @@ pub struct FleetRow {
     pub late: u64,
 }
 
+impl FleetRow {
+    /// The row of vehicle `name`: its closed loop's statistics and its plant's latencies.
+    fn new(name: &str, s: &cosim::Summary, l: &VehicleLatency) -> Self {
+        FleetRow {
+            vehicle: name.to_string(),
+            sigma_noise: s.sigma_noise,
+            seed: s.seed,
+            sigma_z: s.sigma_z,
+            sigma_theta: s.sigma_theta,
+            sigma_du: s.sigma_du,
+            z_final: s.z_final,
+            p50: l.p50,
+            p99: l.p99,
+            max: l.max,
+            lost: l.lost,
+            late: l.late,
+        }
+    }
+}
+
 pub struct RunResult {
     /// The statistics of `summary.json`, for a system with a `plant` and a `controller`.
     pub summary: Option<cosim::Summary>,
@@ -425,24 +445,7 @@ fn write_files(system: &System, record: &Record, dir: &Path) -> Result<RunResult
     // The Delphin2 loop gets the files of `cosim run`, a fleet those of each vehicle under
     // vehicles/<name>/ and summary.csv; any other system its per-node records.
     let vehicles = crate::fleet::vehicles(system);
-    let lockstep = system.mode == Mode::Lockstep;
-    let figures = |plants: &[&str]| {
-        let reports: Vec<NodeReport> =
-            plants.iter().map(|p| record.reports.get(*p).cloned().unwrap_or_default()).collect();
-        let mut lat: Vec<f64> = reports.iter().flat_map(|r| r.answered.iter().map(|(_, l)| *l)).collect();
-        lat.sort_by(f64::total_cmp);
-        let sum = |f: fn(&NodeReport) -> u64| reports.iter().map(f).sum::<u64>();
-        VehicleLatency {
-            p50: percentile(&lat, 0.5),
-            p90: percentile(&lat, 0.9),
-            p99: percentile(&lat, 0.99),
-            max: lat.last().copied().unwrap_or(f64::NAN),
-            lost: if lockstep { 0 } else { sum(|r| r.lost) },
-            late: sum(|r| r.late),
-            dropped: sum(|r| r.dropped.len() as u64),
-            missed_deadlines: sum(|r| r.missed_deadlines),
-        }
-    };
+    let figures = |plants: &[&str]| vehicle_latency(record, plants, system.mode == Mode::Lockstep);
     let mut summary = None;
     let mut per_vehicle = BTreeMap::new();
     match vehicles.as_slice() {
@@ -452,20 +455,7 @@ fn write_files(system: &System, record: &Record, dir: &Path) -> Result<RunResult
             for v in &vehicles {
                 let s = delphin2::files(system, v, &find, &dir.join("vehicles").join(&v.name))?;
                 let l = figures(&[v.plant.as_str()]);
-                rows.push(FleetRow {
-                    vehicle: v.name.clone(),
-                    sigma_noise: s.sigma_noise,
-                    seed: s.seed,
-                    sigma_z: s.sigma_z,
-                    sigma_theta: s.sigma_theta,
-                    sigma_du: s.sigma_du,
-                    z_final: s.z_final,
-                    p50: l.p50,
-                    p99: l.p99,
-                    max: l.max,
-                    lost: l.lost,
-                    late: l.late,
-                });
+                rows.push(FleetRow::new(&v.name, &s, &l));
                 per_vehicle.insert(v.name.clone(), l);
             }
             if !rows.is_empty() {
@@ -473,7 +463,6 @@ fn write_files(system: &System, record: &Record, dir: &Path) -> Result<RunResult
             }
         }
     }
-
     // Latency on one clock, the plant's: from its publication of sample k to the arrival of
     // the command computed from it (its own report), so it holds across hosts; a fleet's
     // pooled over its plants.
@@ -502,6 +491,24 @@ fn write_files(system: &System, record: &Record, dir: &Path) -> Result<RunResult
     };
     output::write_json(&dir.join("latency.json"), &latency)?;
     Ok(RunResult { summary, latency })
+}
+
+/// The latency figures of the plants `plants` from their own reports (pooled if several).
+fn vehicle_latency(record: &Record, plants: &[&str], lockstep: bool) -> VehicleLatency {
+    let reports: Vec<NodeReport> = plants.iter().map(|p| record.reports.get(*p).cloned().unwrap_or_default()).collect();
+    let mut lat: Vec<f64> = reports.iter().flat_map(|r| r.answered.iter().map(|(_, l)| *l)).collect();
+    lat.sort_by(f64::total_cmp);
+    let sum = |f: fn(&NodeReport) -> u64| reports.iter().map(f).sum::<u64>();
+    VehicleLatency {
+        p50: percentile(&lat, 0.5),
+        p90: percentile(&lat, 0.9),
+        p99: percentile(&lat, 0.99),
+        max: lat.last().copied().unwrap_or(f64::NAN),
+        lost: if lockstep { 0 } else { sum(|r| r.lost) },
+        late: sum(|r| r.late),
+        dropped: sum(|r| r.dropped.len() as u64),
+        missed_deadlines: sum(|r| r.missed_deadlines),
+    }
 }
 
 /// `<node>.csv` for every node: seq, t, stamps and every output it published, one row a sample.

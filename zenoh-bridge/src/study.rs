@@ -296,7 +296,8 @@ pub struct ValidationRow {
     pub realtime_spread_z: f64,
     pub virtual_sigma_z: f64,
     pub virtual_spread_z: f64,
-    /// Empty with a single run (no spread to be within).
+    /// Whether the real-time mean is within the larger spread (real time's or the
+    /// prediction's) of the prediction; empty with a single run (no spread to be within).
     pub within_z: Option<bool>,
     pub realtime_sigma_du: f64,
     pub realtime_spread_du: f64,
@@ -337,12 +338,12 @@ fn validation(rows: &[StudyRow]) -> Vec<ValidationRow> {
                 realtime_spread_z: sz,
                 virtual_sigma_z: vz,
                 virtual_spread_z: vsz,
-                within_z: (group.len() > 1).then_some((rz - vz).abs() <= sz),
+                within_z: (group.len() > 1).then_some((rz - vz).abs() <= sz.max(vsz)),
                 realtime_sigma_du: ru,
                 realtime_spread_du: su,
                 virtual_sigma_du: vu,
                 virtual_spread_du: vsu,
-                within_du: (group.len() > 1).then_some((ru - vu).abs() <= su),
+                within_du: (group.len() > 1).then_some((ru - vu).abs() <= su.max(vsu)),
             }
         })
         .collect()

@@ -12,6 +12,7 @@ use crate::net::{self, Conditions, Payload};
 
 use super::{Node, NodeReport};
 use crate::error::{failed, BridgeError};
+use crate::system::NodeConfig;
 
 /// The answer bookkeeping of the clocked node: when each own sample was published, which were
 /// answered, and the sequence number of the newest sample applied from each source.
@@ -71,28 +72,7 @@ impl Node {
         // meeting after the handshake) never trips the fail-safe. Sample 0 is published again
         // every 100 ms until then, in case a copy was lost (the controller answers the first
         // it gets and steps over the rest; the recorder keeps the first).
-        answers.stamps.push(self.publish(&mut fmu, 0, 0.0)?);
-        let mut first_answer = None;
-        if !self.wiring.from.is_empty() {
-            let timeout = Duration::from_secs_f64(self.system.input_timeout);
-            let waited = Instant::now();
-            loop {
-                if waited.elapsed() > timeout {
-                    return Err(failed!(
-                        "no answer to sample 0 within {:.0} s: is every node up?",
-                        timeout.as_secs_f64()
-                    ));
-                }
-                match self.receive(Duration::from_millis(100))? {
-                    Some((source, p)) if p.seq == 0 => {
-                        first_answer = Some((source, p));
-                        break;
-                    }
-                    Some(_) => {}
-                    None => answers.stamps[0] = self.publish(&mut fmu, 0, 0.0)?,
-                }
-            }
-        }
+        let first_answer = self.first_answer(&mut fmu, &mut answers)?;
         // A fleet's clocks are spread over the period (vehicle i of N ticks i/N of a period
         // later): ticking together, N plants' samples would queue behind each other in the
         // sessions at every tick. Each vehicle's loop is the same; only its phase differs.
@@ -171,7 +151,47 @@ impl Node {
             t_fmu = t + dt;
             answers.stamps.push(self.publish(&mut fmu, k + 1, t + dt)?);
         }
-        // Answers still in flight are counted, not applied.
+        self.count_in_flight(&config, &mut conditions, &mut answers)?;
+        self.report.lost = answers.answered[..n as usize].iter().filter(|a| !**a).count() as u64;
+        self.report.dropped = conditions.dropped.clone();
+        Ok(())
+    }
+
+    /// Publishes sample 0 and waits for its answer (none for a node without inputs),
+    /// publishing it again every 100 ms in case a copy was lost (the controller answers the
+    /// first it gets and steps over the rest; the recorder keeps the first).
+    fn first_answer(
+        &mut self,
+        fmu: &mut FmuInstance,
+        answers: &mut Answers,
+    ) -> Result<Option<(String, Payload)>, BridgeError> {
+        answers.stamps.push(self.publish(fmu, 0, 0.0)?);
+        if self.wiring.from.is_empty() {
+            return Ok(None);
+        }
+        let timeout = Duration::from_secs_f64(self.system.input_timeout);
+        let waited = Instant::now();
+        loop {
+            if waited.elapsed() > timeout {
+                return Err(failed!("no answer to sample 0 within {:.0} s: is every node up?", timeout.as_secs_f64()));
+            }
+            match self.receive(Duration::from_millis(100))? {
+                Some((source, p)) if p.seq == 0 => return Ok(Some((source, p))),
+                Some(_) => {}
+                None => answers.stamps[0] = self.publish(fmu, 0, 0.0)?,
+            }
+        }
+    }
+
+    /// After the last tick: the answers still in flight (delay, jitter and the wall clock's
+    /// slack) are counted, not applied.
+    fn count_in_flight(
+        &mut self,
+        config: &NodeConfig,
+        conditions: &mut Conditions,
+        answers: &mut Answers,
+    ) -> Result<(), BridgeError> {
+        let (n, speed) = (self.system.samples() as u64, self.system.speed);
         let network = &config.receive.network;
         let in_flight = config.receive.delay + config.receive.jitter + (network.delay + 5.0 * network.jitter) / speed;
         let grace = Instant::now() + Duration::from_secs_f64(in_flight + 0.3);
@@ -184,8 +204,6 @@ impl Node {
                 conditions.arrive(source, p, Instant::now());
             }
         }
-        self.report.lost = answers.answered[..n as usize].iter().filter(|a| !**a).count() as u64;
-        self.report.dropped = conditions.dropped.clone();
         Ok(())
     }
 

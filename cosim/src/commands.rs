@@ -1,0 +1,351 @@
+//! The body of each `cosim` subcommand, and the progress line the long ones show.
+
+use cosim::paper;
+use cosim::sweep::{self, Grid};
+use cosim::{open_loop, output, plot, shard, summarize, Error};
+use fmu_controller::Choice;
+use indicatif::{ProgressBar, ProgressStyle};
+
+use cosim::scenario::Scenario;
+use fmu_controller::QpSolver;
+
+use crate::args::*;
+
+/// A progress bar with an ETA on a terminal; on a pipe (a batch job's log), one line at every
+/// tenth of the runs instead.
+pub(crate) struct Progress {
+    bar: ProgressBar,
+    what: String,
+    len: usize,
+    done: std::sync::atomic::AtomicUsize,
+    pipe: bool,
+    start: std::time::Instant,
+}
+
+impl Progress {
+    pub(crate) fn inc(&self) {
+        self.bar.inc(1);
+        let k = self.done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        if self.pipe && (k * 10 / self.len.max(1) > (k - 1) * 10 / self.len.max(1) || k == self.len) {
+            let elapsed = self.start.elapsed().as_secs_f64();
+            let eta = elapsed / k as f64 * (self.len - k) as f64;
+            eprintln!("{}: {k}/{} runs, {elapsed:.0} s elapsed, ETA {eta:.0} s", self.what, self.len);
+        }
+    }
+
+    pub(crate) fn finish(&self) {
+        self.bar.finish();
+    }
+}
+
+pub(crate) fn progress(len: usize, what: &str) -> Progress {
+    use std::io::IsTerminal;
+    let pipe = !std::io::stderr().is_terminal();
+    let bar = if pipe { ProgressBar::hidden() } else { ProgressBar::new(len as u64) };
+    bar.set_style(
+        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} runs, {elapsed} elapsed, ETA {eta}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_message(what.to_string());
+    Progress { bar, what: what.to_string(), len, done: 0.into(), pipe, start: std::time::Instant::now() }
+}
+
+pub(crate) fn run(args: RunArgs) -> Result<(), Error> {
+    let mut s = base_scenario(&args.common)?;
+    if let Some(f) = args.feedback {
+        s.set_feedback(f);
+    }
+    args.one.apply(&mut s);
+    if let Some(d) = args.delay_steps {
+        s.run.delay_steps = d;
+    }
+    args.network.apply(&mut s.run.network);
+    s.validate()?;
+    let runner = Runner::new(&args.common)?;
+    let (rows, record) = runner.run_recorded(&s)?;
+    let summary = summarize(&s, &rows);
+    let out = &args.common.out;
+    output::create_dir(out)?;
+    output::write_csv(&out.join("trajectory.csv"), &rows)?;
+    // Each change of the command the plant flies, at the instant it took effect.
+    output::write_csv(&out.join("applied.csv"), &record.applied)?;
+    if !s.run.network.is_ideal() {
+        output::write_json(&out.join("network.json"), &record.network)?;
+    }
+    output::write_json(&out.join("summary.json"), &summary)?;
+    let title = format!(
+        "{} feedback, σ_n = {:e}, seed {}, delay {} samples",
+        summary.feedback, summary.sigma_noise, summary.seed, summary.delay_steps
+    );
+    plot::trajectory(&out.join("trajectory.png"), &title, &rows)?;
+    println!("{}", serde_json::to_string_pretty(&summary).expect("summary serialises"));
+    Ok(())
+}
+
+pub(crate) fn sweep_cmd(args: SweepArgs) -> Result<(), Error> {
+    let mut base = base_scenario(&args.common)?;
+    if let Some(d) = args.duration {
+        base.run.duration = d;
+    }
+    if args.seeds == 0 {
+        return Err(Error::Argument("--seeds must be at least 1".into()));
+    }
+    let net = &mut base.run.network;
+    net.jitter_kind = args.jitter_kind.unwrap_or(net.jitter_kind);
+    net.burst = args.burst.unwrap_or(net.burst);
+    net.seed = args.network_seed.unwrap_or(net.seed);
+    let grid = Grid {
+        feedback: args.feedback.clone(),
+        sigma: args.sigma.clone(),
+        seeds: (0..args.seeds).collect(),
+        delay_steps: args.delay_steps.clone().unwrap_or_else(|| vec![base.run.delay_steps]),
+        compensation: if args.compensate { vec![false, true] } else { vec![base.controller.delay_compensation > 0] },
+        delay: args.delay.clone().unwrap_or_default(),
+        jitter: args.jitter.clone().unwrap_or_default(),
+        loss: args.loss.clone().unwrap_or_default(),
+    };
+    let sweep_grid = sweep::SweepGrid { base, grid };
+    let cases = sweep_grid.cases()?;
+    let hash = sweep_grid.hash(&cases);
+    let mine = shard::cells_of(&cases.iter().map(sweep::cost).collect::<Vec<_>>(), args.shard);
+    let out = &args.common.out;
+    output::create_dir(out)?;
+    let (journal, done) =
+        shard::Journal::open::<sweep::SweepRow>(&out.join("sweep.journal"), &hash, args.shard, args.resume)?;
+    let have: std::collections::BTreeSet<usize> = done.iter().map(|(c, _)| *c).collect();
+    let todo: Vec<usize> = mine.iter().copied().filter(|c| !have.contains(c)).collect();
+    if args.resume {
+        eprintln!(
+            "resuming: {} of {} runs are in the journal, {} to go",
+            mine.len() - todo.len(),
+            mine.len(),
+            todo.len()
+        );
+    }
+    let runner = Runner::new(&args.common)?;
+    let bar = progress(todo.len(), "sweep");
+    let finished = sweep::run_cells(&cases, &todo, |s| runner.run(s), &|c, row| journal.append(c, row), &|| bar.inc())?;
+    bar.finish();
+    let mut rows: std::collections::BTreeMap<usize, sweep::SweepRow> = done.into_iter().collect();
+    rows.extend(finished);
+    let mut rows: Vec<(usize, sweep::SweepRow)> = mine.iter().map(|c| (*c, rows[c].clone())).collect();
+    let mut only_rows: Vec<sweep::SweepRow> = rows.iter().map(|(_, r)| r.clone()).collect();
+    sweep::network_columns(&mut only_rows);
+    for ((_, r), n) in rows.iter_mut().zip(only_rows) {
+        *r = n;
+    }
+    match args.shard {
+        Some(sh) => {
+            shard::write_rows_with_cell(&out.join("sweep.csv"), &rows)?;
+            let info = shard::ShardInfo {
+                grid_hash: hash,
+                shard: sh,
+                cells: cases.len(),
+                shard_cells: mine,
+                grid: sweep_grid,
+            };
+            output::write_json(&out.join("shard.json"), &info)?;
+            println!(
+                "shard {sh}: {} runs written to {} (merge the shards with `cosim merge`)",
+                rows.len(),
+                out.join("sweep.csv").display()
+            );
+        }
+        None => {
+            let rows: Vec<sweep::SweepRow> = rows.into_iter().map(|(_, r)| r).collect();
+            write_sweep(out, &sweep_grid.grid, &rows)?;
+        }
+    }
+    Ok(())
+}
+
+/// sweep.csv and sweep.png of a whole grid.
+pub(crate) fn write_sweep(out: &std::path::Path, grid: &Grid, rows: &[sweep::SweepRow]) -> Result<(), Error> {
+    // The shards of a merge each have the network columns or not; the whole has them if any does.
+    let mut rows = rows.to_vec();
+    sweep::network_columns(&mut rows);
+    let rows = &rows[..];
+    output::write_csv(&out.join("sweep.csv"), rows)?;
+    let series = sweep::series(grid, rows);
+    plot::sweep(&out.join("sweep.png"), "σ of depth, pitch and Δu against measurement noise", &series)?;
+    let mut delays: Vec<f64> = rows.iter().map(|r| r.network().0).collect();
+    delays.dedup();
+    if rows.iter().any(|r| r.delay.is_some()) && delays.len() > 1 {
+        plot::sweep_delay(&out.join("sweep_delay.png"), "σ of depth and Δu against the network delay", rows)?;
+    }
+    println!("{} runs written to {}", rows.len(), out.join("sweep.csv").display());
+    Ok(())
+}
+
+pub(crate) fn merge_cmd(args: MergeArgs) -> Result<(), Error> {
+    let (sweep_grid, rows) = shard::merge::<sweep::SweepGrid, sweep::SweepRow>(
+        &args.dirs,
+        |d| shard::read_rows_with_cell(&d.join("sweep.csv")),
+        |g, c| g.cases().ok().and_then(|cases| cases.get(c).map(sweep::label)).unwrap_or_default(),
+    )?;
+    // The grid rebuilt from the shards' description must be the one they ran.
+    let cases = sweep_grid.cases()?;
+    let hash = sweep_grid.hash(&cases);
+    let stated: shard::ShardInfo<serde_json::Value> = serde_json::from_str(
+        &std::fs::read_to_string(args.dirs[0].join("shard.json"))
+            .map_err(|e| Error::Io { path: args.dirs[0].display().to_string(), why: e.to_string() })?,
+    )
+    .map_err(|e| Error::Argument(e.to_string()))?;
+    if hash != stated.grid_hash {
+        return Err(Error::Argument(format!(
+            "the shards' grid rebuilds to hash {hash}, not the {} they ran (another version of cosim?)",
+            stated.grid_hash
+        )));
+    }
+    output::create_dir(&args.out)?;
+    write_sweep(&args.out, &sweep_grid.grid, &rows)
+}
+
+pub(crate) fn plant_cmd(args: PlantArgs) -> Result<(), Error> {
+    let mut s = base_scenario(&args.common)?;
+    args.one.apply(&mut s);
+    s.validate()?;
+    let table = open_loop::read_thrust_table(&args.thrust)?;
+    let rows = match Runner::new(&args.common)? {
+        Runner::InProcess => open_loop::drive_in_process(&s, &table)?,
+        Runner::Fmu(pair) => pair.drive_plant(&s, &table)?,
+    };
+    let out = &args.common.out;
+    output::create_dir(out)?;
+    output::write_csv(&out.join("plant.csv"), &rows)?;
+    println!("{} samples written to {}", rows.len(), out.join("plant.csv").display());
+    Ok(())
+}
+
+pub(crate) fn bench_cmd(args: BenchArgs) -> Result<(), Error> {
+    let base = match &args.scenario {
+        Some(path) => Scenario::from_toml_file(path)?,
+        None => Scenario::default(),
+    };
+    base.validate()?;
+    if args.passes == 0 {
+        return Err(Error::Argument("--passes must be at least 1".into()));
+    }
+    let report = cosim::bench::run(&base, args.passes)?;
+    output::create_dir(&args.out)?;
+    output::write_json(&args.out.join("bench.json"), &report)?;
+    println!("{:<11} {:>5} {:>10} {:>8} {:>8} {:>8} {:>6}", "mode", "σ_n", "solver", "median", "p90", "p99", "active");
+    for (mode, by_sigma) in &report {
+        for (sigma, cell) in by_sigma {
+            for &solver in QpSolver::ALL {
+                let f = &cell[solver.name()];
+                println!(
+                    "{mode:<11} {sigma:>5} {:>10} {:>6.2}µs {:>6.2}µs {:>6.2}µs {:>6}",
+                    solver.name(),
+                    f["median_us"].as_f64().unwrap_or(0.0),
+                    f["p90_us"].as_f64().unwrap_or(0.0),
+                    f["p99_us"].as_f64().unwrap_or(0.0),
+                    f["max_active"]
+                );
+            }
+        }
+    }
+    println!("written to {}", args.out.join("bench.json").display());
+    Ok(())
+}
+
+pub(crate) fn margin_cmd(args: MarginArgs) -> Result<(), Error> {
+    let mut base = base_scenario(&args.common)?;
+    if let Some(d) = args.duration {
+        base.run.duration = d;
+    }
+    let positive = |name: &str, v: f64| {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(Error::Argument(format!("--{name} = {v} must be finite and > 0")))
+        }
+    };
+    positive("bound", args.bound)?;
+    positive("resolution", args.resolution)?;
+    positive("max-delay", args.max_delay)?;
+    if args.max_delay > cosim::network::MAX_DELAY || args.seeds == 0 {
+        return Err(Error::Argument(format!(
+            "--max-delay must be at most {} s and --seeds at least 1",
+            cosim::network::MAX_DELAY
+        )));
+    }
+    let search = cosim::margin::MarginSearch {
+        feedback: args.feedback.clone(),
+        sigma: args.sigma.clone(),
+        seeds: (0..args.seeds).collect(),
+        bound: args.bound,
+        max_delay: args.max_delay,
+        resolution: args.resolution,
+        compensation: if args.compensate { vec![false, true] } else { vec![false] },
+    };
+    let runner = Runner::new(&args.common)?;
+    let cases = search.feedback.len() * search.sigma.len() * search.compensation.len();
+    let bar = progress(cases, "margin");
+    let rows = cosim::margin::compute(&base, &search, &|s| runner.run(s), &|| bar.inc())?;
+    bar.finish();
+    let out = &args.common.out;
+    output::create_dir(out)?;
+    output::write_csv(&out.join("margin.csv"), &rows)?;
+    let title = format!("Delay margin: mean σ_z ≤ {} m and settled ({} seeds)", args.bound, args.seeds);
+    plot::margin(&out.join("margin.png"), &title, &rows)?;
+    for r in &rows {
+        let fate = match (r.passes_without_delay, r.fails_at) {
+            (false, _) => format!("fails the bound without delay (σ_z = {:.4} m)", r.sigma_z_at_margin),
+            (true, None) => format!("≥ {} s (nothing up to it fails)", r.margin),
+            (true, Some(f)) => format!("{:.3} s (fails at {f:.3} s)", r.margin),
+        };
+        let comp = if r.compensated { ", compensated" } else { "" };
+        println!("{:<12} σ_n = {:<7e}{comp}: {fate}", r.feedback, r.sigma_noise);
+    }
+    Ok(())
+}
+
+pub(crate) fn tune_cmd(args: TuneArgs) -> Result<(), Error> {
+    let mut base = base_scenario(&args.common)?;
+    if let Some(d) = args.duration {
+        base.run.duration = d;
+    }
+    let grid = cosim::tune::TuneGrid {
+        sigmas: args.sigma,
+        len_z: args.len_z,
+        len_theta: args.len_theta,
+        orders: args.order,
+        seeds: args.seeds,
+    };
+    grid.validate()?;
+    let runner = Runner::new(&args.common)?;
+    let bar = progress(grid.runs(), "tune-filter");
+    let tune = cosim::tune::compute(&base, &grid, &|s| runner.run(s), &|| bar.inc())?;
+    bar.finish();
+    tune.write(&args.common.out)?;
+    println!(
+        "{} designs, bandwidth {:.4} rad/s; criterion: {}",
+        grid.designs().len(),
+        tune.omega_b,
+        cosim::tune::criterion(tune.criterion_sigma())
+    );
+    match &tune.best {
+        Some(b) => println!(
+            "best: order {}, poly_len_z {}, poly_len_theta {}: σ_z = {:.4e} m, σ_Δu = {:.4e} N, noise-free overshoot {:.1}% (best.toml)",
+            b.order, b.len_z, b.len_theta, b.sigma_z, b.sigma_du, 100.0 * b.overshoot_noise_free
+        ),
+        None => println!("no design meets the criterion (no best.toml)"),
+    }
+    println!("written to {}", args.common.out.display());
+    Ok(())
+}
+
+pub(crate) fn paper_cmd(args: PaperArgs) -> Result<(), Error> {
+    let base = base_scenario(&args.common)?;
+    base.validate()?;
+    let runner = Runner::new(&args.common)?;
+    let bar = progress(paper::runs(), "paper");
+    let result = paper::compute(&base, &|s| runner.run(s), runner.how(), &|| bar.inc())?;
+    bar.finish();
+    result.write(&args.common.out)?;
+    println!("{}", result.report());
+    println!("Figures, CSV and report.md written to {}", args.common.out.display());
+    Ok(())
+}

@@ -1,0 +1,161 @@
+//! The body of each subcommand: `main` parses the flags and turns the error's kind into the
+//! exit status; everything a command does is here, one function each.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use crate::error::{failed, invalid, BridgeError};
+use crate::system::System;
+use crate::{fleet, fleet_bench, net, node, run, study};
+
+/// `node`: one node of the system in this process, or every node `pattern` matches on one
+/// session; each node's report goes to `report` (`{node}` standing for its name).
+pub fn node(s: System, pattern: &str, options: &node::NodeOptions, report: Option<&Path>) -> Result<(), BridgeError> {
+    let names = fleet::matching(&s, pattern)?;
+    if names.len() > 1 && report.is_some_and(|r| !r.to_string_lossy().contains("{node}")) {
+        return Err(invalid!("--node {pattern} runs {} nodes: give --report a path with {{node}} in it", names.len()));
+    }
+    eprintln!("[{pattern}] {}", s.describe());
+    let results = if names.len() == 1 {
+        vec![(names[0].clone(), node::Node::new(s, &names[0], options)?.run(options))]
+    } else {
+        eprintln!("[{pattern}] {} nodes in this process on one session: {}", names.len(), names.join(", "));
+        node::run_nodes(&s, &names, options)?
+    };
+    let mut failures = Vec::new();
+    for (name, r) in results {
+        match r {
+            Ok(r) => {
+                if let Some(path) = report {
+                    let path = PathBuf::from(path.to_string_lossy().replace("{node}", &name));
+                    cosim::output::write_json(&path, &r)?;
+                }
+            }
+            Err(e) => failures.push(format!("{name}: {e}")),
+        }
+    }
+    match failures.is_empty() {
+        true => Ok(()),
+        false => Err(BridgeError::Failed(failures.join("; "))),
+    }
+}
+
+/// What `run` and `record` print: the summary of a closed loop, if the system is one, and the
+/// latencies.
+pub fn print_run(r: &run::RunResult) {
+    if let Some(summary) = &r.summary {
+        println!("{}", serde_json::to_string_pretty(summary).expect("serialises"));
+    }
+    println!("{}", serde_json::to_string_pretty(&r.latency).expect("serialises"));
+}
+
+/// `router`: a Zenoh router from `config`, or listening on `listen`, for `duration` seconds
+/// (until killed without one).
+pub fn router(config: Option<&Path>, listen: &[String], duration: Option<f64>) -> Result<(), BridgeError> {
+    let session = match config {
+        Some(path) => net::open(net::Endpoints::File(path))?,
+        None => net::open(net::Endpoints::Serve { listen })?,
+    };
+    eprintln!("zenoh-bridge router {} is up", session.zid());
+    let until = duration.map(|d| Instant::now() + Duration::from_secs_f64(d));
+    while until.is_none_or(|u| Instant::now() < u) {
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    Ok(())
+}
+
+/// The network axes of a study, checked before anything runs.
+pub struct StudyAxes {
+    pub latency: Vec<f64>,
+    pub jitter: Vec<f64>,
+    pub jitter_kind: cosim::network::JitterKind,
+    pub loss: Vec<f64>,
+    pub burst: Vec<f64>,
+    pub sigma: Vec<f64>,
+    pub seeds: u64,
+}
+
+impl StudyAxes {
+    fn check(&self) -> Result<(), BridgeError> {
+        let max = cosim::network::MAX_DELAY;
+        for (flag, values) in [("--latency", &self.latency), ("--jitter", &self.jitter)] {
+            if values.is_empty() || values.iter().any(|l| !(l.is_finite() && (0.0..=max).contains(l))) {
+                return Err(invalid!("{flag} needs values within 0 … {max} s"));
+            }
+        }
+        if self.loss.is_empty() || self.loss.iter().any(|l| !(0.0..1.0).contains(l)) {
+            return Err(invalid!("--loss needs values in [0, 1)"));
+        }
+        let max_burst = cosim::network::MAX_BURST;
+        if self.burst.is_empty() || self.burst.iter().any(|b| !(1.0..=max_burst).contains(b)) {
+            return Err(invalid!("--burst needs values within 1 … {max_burst:e} commands"));
+        }
+        if self.seeds == 0 {
+            return Err(invalid!("--seeds must be at least 1"));
+        }
+        Ok(())
+    }
+}
+
+/// How a study is run: which slice, whether it resumes or keeps each run's folder, and where.
+pub struct StudyRun<'a> {
+    pub shard: Option<cosim::shard::Shard>,
+    pub resume: bool,
+    pub keep_runs: bool,
+    pub out: &'a Path,
+}
+
+/// `study`: the system `s` over the axes; `identity` is the system the grid is known by (the
+/// ports left out, so shards run at different port offsets still merge).
+pub fn study(s: &System, identity: &System, axes: StudyAxes, how: StudyRun) -> Result<(), BridgeError> {
+    axes.check()?;
+    let text = toml::to_string(identity).map_err(|e| failed!("cannot write the study's system: {e}"))?;
+    let grid = study::StudyGrid {
+        system: text,
+        latencies: axes.latency,
+        jitters: axes.jitter,
+        jitter_kind: axes.jitter_kind,
+        losses: axes.loss,
+        bursts: axes.burst,
+        sigmas: axes.sigma,
+        seeds: axes.seeds,
+    };
+    let ran = study::study(s, &grid, how.shard, how.resume, how.keep_runs, how.out)?;
+    println!("{ran} runs done; written to {}", how.out.join("study.csv").display());
+    Ok(())
+}
+
+/// `merge`: the shards in `dirs` into the study of the whole grid in `out`.
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(), BridgeError> {
+    let n = study::merge(dirs, out)?;
+    println!("{n} runs written to {}", out.join("study.csv").display());
+    Ok(())
+}
+
+/// `bench --fleet`: fleets of `counts` vehicles at each of `rates`, the system file a template.
+pub fn fleet_bench(template: &System, counts: &[usize], rates: &[f64], out: &Path) -> Result<(), BridgeError> {
+    if counts.is_empty() || counts.iter().any(|&n| !(1..=fleet::MAX_VEHICLES).contains(&n)) {
+        return Err(invalid!("--fleet needs counts within 1 … {}", fleet::MAX_VEHICLES));
+    }
+    if rates.is_empty() || rates.iter().any(|r| !(r.is_finite() && *r > 0.0)) {
+        return Err(invalid!("--rates needs rates > 0"));
+    }
+    let figures = fleet_bench::fleet_bench(template, counts, rates, out)?;
+    println!("vehicles  rate   p50 [ms]  p99 [ms]  max [ms]  p99/first  late  lost  CPU/vehicle");
+    for f in &figures {
+        println!(
+            "{:>8}  {:>4}  {:>8.2}  {:>8.2}  {:>8.2}  {:>9.2}  {:>4}  {:>4}  {:>9.2}%",
+            f.vehicles,
+            f.rate_hz,
+            f.p50_s * 1e3,
+            f.p99_s * 1e3,
+            f.max_s * 1e3,
+            f.p99_over_first,
+            f.late,
+            f.lost,
+            f.cpu_per_vehicle_percent
+        );
+    }
+    println!("written to {}", out.join("bench.json").display());
+    Ok(())
+}
