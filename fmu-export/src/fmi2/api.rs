@@ -1,6 +1,13 @@
 //! The bodies of the FMI 2.0 C entry points, generic over the model: each converts the C
 //! arguments and runs in `entry::with_instance`, which checks the instance, the state table
 //! (`fmi2::state`) and catches panics.
+//!
+//! # Safety
+//!
+//! Every `pub unsafe fn` here takes the arguments of the FMI 2.0 C function of its name: an
+//! `fmi2Component` is NULL or any pointer (only a live instance of this model, checked against
+//! the registry, is dereferenced), and every other pointer is NULL (refused unless its count
+//! is 0) or valid for the number of elements the standard gives it.
 
 use std::ffi::{c_char, CString};
 
@@ -24,9 +31,7 @@ pub fn version() -> *const c_char {
 ///
 /// # Safety
 ///
-/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
-/// this library returned (checked against the registry of live instances), and every other
-/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+/// See the module's safety section.
 pub unsafe fn instantiate<M: Model>(
     name: sys::fmi2String,
     kind: sys::fmi2Type,
@@ -78,9 +83,7 @@ pub unsafe fn instantiate<M: Model>(
 ///
 /// # Safety
 ///
-/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
-/// this library returned (checked against the registry of live instances), and every other
-/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+/// See the module's safety section.
 pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
     guarded((), || match entry::unregister_instance::<M>(c) {
         Some(instance) => instance.trace("fmi2FreeInstance"),
@@ -95,9 +98,7 @@ pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
 ///
 /// # Safety
 ///
-/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
-/// this library returned (checked against the registry of live instances), and every other
-/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+/// See the module's safety section.
 pub unsafe fn set_debug_logging<M: Model>(
     c: fmi2Component,
     on: fmi2Boolean,
@@ -123,9 +124,7 @@ pub unsafe fn set_debug_logging<M: Model>(
 ///
 /// # Safety
 ///
-/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
-/// this library returned (checked against the registry of live instances), and every other
-/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+/// See the module's safety section.
 pub unsafe fn setup_experiment<M: Model>(
     c: fmi2Component,
     _tol_defined: fmi2Boolean,
@@ -148,9 +147,7 @@ pub unsafe fn setup_experiment<M: Model>(
 ///
 /// # Safety
 ///
-/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
-/// this library returned (checked against the registry of live instances), and every other
-/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+/// See the module's safety section.
 pub unsafe fn enter_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
@@ -163,9 +160,7 @@ pub unsafe fn enter_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Statu
 ///
 /// # Safety
 ///
-/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
-/// this library returned (checked against the registry of live instances), and every other
-/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+/// See the module's safety section.
 pub unsafe fn exit_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
@@ -176,9 +171,7 @@ pub unsafe fn exit_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status
 ///
 /// # Safety
 ///
-/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
-/// this library returned (checked against the registry of live instances), and every other
-/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+/// See the module's safety section.
 pub unsafe fn terminate<M: Model>(c: fmi2Component) -> fmi2Status {
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
@@ -189,9 +182,7 @@ pub unsafe fn terminate<M: Model>(c: fmi2Component) -> fmi2Status {
 ///
 /// # Safety
 ///
-/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
-/// this library returned (checked against the registry of live instances), and every other
-/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+/// See the module's safety section.
 pub unsafe fn reset<M: Model>(c: fmi2Component) -> fmi2Status {
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
@@ -207,9 +198,7 @@ pub unsafe fn reset<M: Model>(c: fmi2Component) -> fmi2Status {
 ///
 /// # Safety
 ///
-/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
-/// this library returned (checked against the registry of live instances), and every other
-/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+/// See the module's safety section.
 pub unsafe fn get_real<M: Model>(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
@@ -347,9 +336,7 @@ fn read_integer<M: Model>(i: &mut Instance<M>, vr: u32) -> Result<i32, ExportErr
 ///
 /// # Safety
 ///
-/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
-/// this library returned (checked against the registry of live instances), and every other
-/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+/// See the module's safety section.
 pub unsafe fn no_such_type<M: Model>(
     c: fmi2Component,
     function: &'static str,
@@ -373,9 +360,7 @@ pub unsafe fn no_such_type<M: Model>(
 ///
 /// # Safety
 ///
-/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
-/// this library returned (checked against the registry of live instances), and every other
-/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+/// See the module's safety section.
 pub unsafe fn unsupported<M: Model>(c: fmi2Component, function: &'static str, why: &str) -> fmi2Status {
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
@@ -386,9 +371,7 @@ pub unsafe fn unsupported<M: Model>(c: fmi2Component, function: &'static str, wh
 ///
 /// # Safety
 ///
-/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
-/// this library returned (checked against the registry of live instances), and every other
-/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+/// See the module's safety section.
 pub unsafe fn do_step<M: Model>(c: fmi2Component, t: f64, h: f64, _no_prior: fmi2Boolean) -> fmi2Status {
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
@@ -399,9 +382,7 @@ pub unsafe fn do_step<M: Model>(c: fmi2Component, t: f64, h: f64, _no_prior: fmi
 ///
 /// # Safety
 ///
-/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
-/// this library returned (checked against the registry of live instances), and every other
-/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+/// See the module's safety section.
 pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
@@ -412,9 +393,7 @@ pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate
 ///
 /// # Safety
 ///
-/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
-/// this library returned (checked against the registry of live instances), and every other
-/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+/// See the module's safety section.
 pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
@@ -425,9 +404,7 @@ pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> 
 ///
 /// # Safety
 ///
-/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
-/// this library returned (checked against the registry of live instances), and every other
-/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+/// See the module's safety section.
 pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
@@ -438,9 +415,7 @@ pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstat
 ///
 /// # Safety
 ///
-/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
-/// this library returned (checked against the registry of live instances), and every other
-/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+/// See the module's safety section.
 pub unsafe fn serialized_fmu_state_size<M: Model>(
     c: fmi2Component,
     state: fmi2FMUstate,
@@ -455,9 +430,7 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
 ///
 /// # Safety
 ///
-/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
-/// this library returned (checked against the registry of live instances), and every other
-/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+/// See the module's safety section.
 pub unsafe fn serialize_fmu_state<M: Model>(
     c: fmi2Component,
     state: fmi2FMUstate,
@@ -475,9 +448,7 @@ pub unsafe fn serialize_fmu_state<M: Model>(
 ///
 /// # Safety
 ///
-/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
-/// this library returned (checked against the registry of live instances), and every other
-/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+/// See the module's safety section.
 pub unsafe fn deserialize_fmu_state<M: Model>(
     c: fmi2Component,
     buffer: *const sys::fmi2Byte,
@@ -497,9 +468,7 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
 ///
 /// # Safety
 ///
-/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
-/// this library returned (checked against the registry of live instances), and every other
-/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+/// See the module's safety section.
 pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, value: *mut fmi2Status) -> fmi2Status {
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
@@ -524,9 +493,7 @@ pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, 
 ///
 /// # Safety
 ///
-/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
-/// this library returned (checked against the registry of live instances), and every other
-/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+/// See the module's safety section.
 pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, value: *mut f64) -> fmi2Status {
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
@@ -546,9 +513,7 @@ pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusK
 ///
 /// # Safety
 ///
-/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
-/// this library returned (checked against the registry of live instances), and every other
-/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+/// See the module's safety section.
 pub unsafe fn get_boolean_status<M: Model>(
     c: fmi2Component,
     kind: sys::fmi2StatusKind,
@@ -573,9 +538,7 @@ pub unsafe fn get_boolean_status<M: Model>(
 ///
 /// # Safety
 ///
-/// The arguments are those of the FMI 2.0 C function: an `fmi2Component` is NULL or a value
-/// this library returned (checked against the registry of live instances), and every other
-/// pointer is NULL (refused) or valid for the number of elements the standard gives it.
+/// See the module's safety section.
 pub unsafe fn no_status<M: Model>(c: fmi2Component, function: &'static str, kind: sys::fmi2StatusKind) -> fmi2Status {
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
