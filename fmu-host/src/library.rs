@@ -17,9 +17,8 @@ use crate::archive::{
     archive_for_this_host, fmi3_enumerations, fmi_version, host_platform, model_description_text,
     outputs_depend_on_inputs,
 };
-use crate::instance::{FmuInstance, Instance};
-use crate::log::{install_logger, last_message, log_fmi3};
-use crate::{FmiVersion, HostError, Kind, Value};
+use crate::log::install_logger;
+use crate::{FmiVersion, HostError, Kind};
 
 /// The importer of one version: the `fmi` crate unpacks the archive and reads the model
 /// description; the library's C binding, loaded through it once, makes and drives every
@@ -215,88 +214,5 @@ impl FmuLibrary {
     /// (FMI 2.0 §2.2.8, FMI 3.0 §2.4.8); `dependencies=""` means none.
     pub fn has_feedthrough(&self) -> bool {
         self.feedthrough
-    }
-
-    /// Instantiates, sets `parameters` by name, and initialises at `start_time`.
-    pub fn start(
-        self: &Arc<Self>,
-        instance_name: &str,
-        parameters: &[(String, Value)],
-        start_time: f64,
-    ) -> Result<FmuInstance, HostError> {
-        self.start_with(instance_name, start_time, |fmu| {
-            parameters.iter().try_for_each(|(name, value)| fmu.set(name, *value))
-        })
-    }
-
-    /// Instantiates, lets `set_parameters` set what it will (e.g. [`crate::Binding::set_parameters`]),
-    /// and initialises at `start_time`.
-    pub fn start_with(
-        self: &Arc<Self>,
-        instance_name: &str,
-        start_time: f64,
-        set_parameters: impl FnOnce(&mut FmuInstance) -> Result<(), HostError>,
-    ) -> Result<FmuInstance, HostError> {
-        let instance = match &self.import {
-            Import::V2 { binding, guid, resources, .. } => {
-                let name = CString::new(instance_name)
-                    .map_err(|e| HostError::Variable(format!("instance name {instance_name:?}: {e}")))?;
-                // The `fmi` crate's callbacks: its logger forwards to the `log` facade with the
-                // instance's name as target, which `FmuLog` keeps for that instance's errors.
-                let callbacks = Box::new(fmi2::CallbackFunctions::default());
-                // SAFETY: the strings are valid C strings that outlive the call; the callbacks
-                // are boxed and kept alive with the instance (the FMU may keep their address);
-                // `CallbackFunctions` is the `repr(C)` image of fmi2CallbackFunctions.
-                let ptr = unsafe {
-                    binding.fmi2Instantiate(
-                        name.as_ptr(),
-                        fmi2::binding::fmi2Type_fmi2CoSimulation,
-                        guid.as_ptr(),
-                        resources.as_ptr(),
-                        &*callbacks as *const fmi2::CallbackFunctions as *const fmi2::binding::fmi2CallbackFunctions,
-                        0,
-                        0,
-                    )
-                };
-                if ptr.is_null() {
-                    let why = last_message(instance_name).unwrap_or_default();
-                    return Err(HostError::Call(format!("{instance_name}: fmi2Instantiate failed: {why}")));
-                }
-                Instance::V2 { ptr, _callbacks: callbacks }
-            }
-            Import::V3 { binding, token, resources, .. } => {
-                let name = Box::new(
-                    CString::new(instance_name)
-                        .map_err(|e| HostError::Variable(format!("instance name {instance_name:?}: {e}")))?,
-                );
-                // SAFETY: the arguments are valid C strings that outlive the call; the
-                // environment is the instance's name, boxed and kept alive with the instance.
-                let ptr = unsafe {
-                    binding.fmi3InstantiateCoSimulation(
-                        name.as_ptr(),
-                        token.as_ptr(),
-                        resources.as_ptr(),
-                        false,
-                        false,
-                        false,
-                        false,
-                        std::ptr::null(),
-                        0,
-                        &*name as *const CString as *mut std::ffi::c_void,
-                        Some(log_fmi3),
-                        None,
-                    )
-                };
-                if ptr.is_null() {
-                    let why = last_message(instance_name).unwrap_or_default();
-                    return Err(HostError::Call(format!("{instance_name}: fmi3InstantiateCoSimulation failed: {why}")));
-                }
-                Instance::V3 { ptr, _name: name }
-            }
-        };
-        let mut fmu = FmuInstance { library: Arc::clone(self), instance, name: instance_name.to_string() };
-        set_parameters(&mut fmu)?;
-        fmu.initialize(start_time)?;
-        Ok(fmu)
     }
 }
