@@ -169,10 +169,11 @@ impl FmiVersion {
         }
     }
 
-    fn dir(self) -> PathBuf {
+    /// Where this version's FMUs go under `base`: FMI 2.0 in it, FMI 3.0 in `fmi3/`.
+    fn dir(self, base: &Path) -> PathBuf {
         match self {
-            FmiVersion::V2 => root().join("target/fmu"),
-            FmiVersion::V3 => root().join("target/fmu/fmi3"),
+            FmiVersion::V2 => base.to_path_buf(),
+            FmiVersion::V3 => base.join("fmi3"),
         }
     }
 
@@ -197,12 +198,12 @@ fn checked_binaries(fmu: &Fmu, platforms: &[Platform]) -> Result<Vec<(Platform, 
     Ok(binaries)
 }
 
-fn package(fmu: &Fmu, version: FmiVersion, binaries: &[(Platform, Vec<u8>)]) -> Result<PathBuf> {
+fn package(fmu: &Fmu, version: FmiVersion, binaries: &[(Platform, Vec<u8>)], base: &Path) -> Result<PathBuf> {
     let describer = Platform::Linux64.release_dir().join(fmu.describer);
     let describer = describer.to_str().ok_or("non-UTF-8 path")?;
     let xml = capture(describer, &["--fmi", version.number()])?;
     let html = capture(describer, &["--html"])?;
-    let dir = version.dir();
+    let dir = version.dir(base);
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let path = dir.join(format!("{}.fmu", fmu.identifier));
     let mut entries: Vec<(String, Vec<u8>)> = vec![("modelDescription.xml".into(), xml)];
@@ -249,15 +250,22 @@ fn write_zip(path: &Path, entries: Vec<(String, Vec<u8>)>) -> Result {
 /// `cargo xtask fmus [--platforms linux64,win64,aarch64-linux]`: both FMUs in FMI 2.0 and FMI 3.0 with a
 /// binary for each platform (default: all), and the SSP system that holds the FMI 2.0 pair.
 fn fmus(platforms: &[Platform]) -> Result {
+    let packaged = fmus_into(platforms, &root().join("target/fmu"))?;
+    // The SSP system holds the FMI 2.0 pair, which every SSP tool reads.
+    ssp(&packaged)
+}
+
+/// Both FMUs in both versions with a binary for each of `platforms`, under `base`; the FMI
+/// 2.0 pair's paths.
+fn fmus_into(platforms: &[Platform], base: &Path) -> Result<Vec<PathBuf>> {
     build_fmu_binaries(platforms)?;
     let mut packaged = Vec::new();
     for fmu in &FMUS {
         let binaries = checked_binaries(fmu, platforms)?;
-        packaged.push(package(fmu, FmiVersion::V2, &binaries)?);
-        package(fmu, FmiVersion::V3, &binaries)?;
+        packaged.push(package(fmu, FmiVersion::V2, &binaries, base)?);
+        package(fmu, FmiVersion::V3, &binaries, base)?;
     }
-    // The SSP system holds the FMI 2.0 pair, which every SSP tool reads.
-    ssp(&packaged)
+    Ok(packaged)
 }
 
 /// The value of `--platforms` in `args`, or every platform.
@@ -436,15 +444,21 @@ fn test() -> Result {
     status(&mut pytest, python, &args)
 }
 
+/// Where `cargo xtask paper` packages the FMUs it runs (this host's binary only).
+const PAPER_FMUS: &str = "target/fmu-paper";
+
 /// The main job: the paper's figures through the FMUs.
 fn paper(args: &[String]) -> Result {
     let started = std::time::Instant::now();
-    phase(1, 3, "the FMUs for every platform", started);
-    fmus(&platforms::ALL)?;
+    // The runs need this host's binary only: the other platforms' builds (each compiles every
+    // dependency again) are `cargo xtask fmus`'s, and its target/fmu is left as it is.
+    phase(1, 3, "the FMUs with this host's binary, in target/fmu-paper", started);
+    fmus_into(&[Platform::Linux64], &root().join(PAPER_FMUS))?;
     phase(2, 3, "the cosim program", started);
     run(&cargo(), &["build", "--release", "-p", "cosim"])?;
     phase(3, 3, "the paper's runs through the FMUs, figures and report", started);
-    let mut cosim = vec!["run", "--release", "--quiet", "-p", "cosim", "--", "paper", "--via-fmu"];
+    let mut cosim =
+        vec!["run", "--release", "--quiet", "-p", "cosim", "--", "paper", "--via-fmu", "--fmu-dir", PAPER_FMUS];
     let out =
         args.iter().position(|a| a == "--out").and_then(|i| args.get(i + 1)).map(String::as_str).unwrap_or("out/paper");
     cosim.extend(["--out", out]);
@@ -485,7 +499,7 @@ fn golden() -> Result {
 }
 
 fn usage() -> String {
-    "usage: cargo xtask <task>\n\n  fmus [--platforms linux64,win64,aarch64-linux]\n                       package target/fmu/Delphin2DepthPitch.fmu and MpcDepthPitch.fmu (FMI 2.0)\n                       and target/fmu/fmi3/ (FMI 3.0) with a binary for each platform (default:\n                       all; aarch64-linux in FMI 3.0 only)\n  test                 run every test (what CI runs)\n  paper [--out DIR]    package the FMUs and reproduce the paper through them (default out/paper)\n  golden               rewrite tests/golden/ from the in-process runs (a deliberate change only)\n  lint                 cargo fmt --check and clippy -D warnings (cargo xtask test runs it first)\n".into()
+    "usage: cargo xtask <task>\n\n  fmus [--platforms linux64,win64,aarch64-linux]\n                       package target/fmu/Delphin2DepthPitch.fmu and MpcDepthPitch.fmu (FMI 2.0)\n                       and target/fmu/fmi3/ (FMI 3.0) with a binary for each platform (default:\n                       all; aarch64-linux in FMI 3.0 only)\n  test                 run every test (what CI runs)\n  paper [--out DIR]    package the FMUs with this host's binary in target/fmu-paper and reproduce\n                       the paper through them (default out/paper)\n  golden               rewrite tests/golden/ from the in-process runs (a deliberate change only)\n  lint                 cargo fmt --check and clippy -D warnings (cargo xtask test runs it first)\n".into()
 }
 
 fn main() -> ExitCode {
