@@ -75,13 +75,7 @@ impl<M: Model> Binding<M> {
     /// of every call), failing if the FMU lacks one or declares it with another type.
     pub fn new(library: &FmuLibrary) -> Result<Self, HostError> {
         let v3 = library.version() == FmiVersion::V3;
-        let reference = |name: &str, kind: Kind| {
-            let (vr, k) = library.variable(name)?;
-            match k == kind {
-                true => Ok(vr),
-                false => Err(HostError::Variable(format!("`{name}` is {k:?}, expected {kind:?}"))),
-            }
-        };
+        let reference = |name: &str, kind: Kind| library.reference(name, kind);
         let mut b = Binding {
             parameters: Vec::new(),
             input_refs: Vec::new(),

@@ -84,8 +84,7 @@ impl FmuInstance {
         function: &str,
         call: impl FnOnce(&fmi3::binding::Fmi3Binding, fmi3::binding::fmi3Instance) -> fmi3::binding::fmi3Status,
     ) -> Result<(), HostError> {
-        let status = fmi3::Fmi3Status::from(call(self.binding3(), self.ptr3()));
-        self.check(status.ok(), function).map(|_| ())
+        self.check3(call(self.binding3(), self.ptr3()), function)
     }
 
     /// One FMI 2.0 call on this instance through the library's binding, its status checked.
@@ -154,15 +153,6 @@ impl FmuInstance {
                 self.call3("fmi3ExitInitializationMode", |b, p| unsafe { b.fmi3ExitInitializationMode(p) })
             }
         }
-    }
-
-    /// The value reference of `name`, which must be of type `kind`.
-    pub fn reference(&self, name: &str, kind: Kind) -> Result<u32, HostError> {
-        let (vr, k) = self.library.variable(name)?;
-        if k != kind {
-            return Err(HostError::Variable(format!("`{name}` is {k:?}, expected {kind:?}")));
-        }
-        Ok(vr)
     }
 
     /// Sets the variable `name` to `value`, converted to the type the FMU declares it with.

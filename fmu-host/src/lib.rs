@@ -37,13 +37,6 @@ pub enum HostError {
     Variable(String),
 }
 
-// For callers that still carry errors as text (the Zenoh nodes).
-impl From<HostError> for String {
-    fn from(e: HostError) -> Self {
-        e.to_string()
-    }
-}
-
 /// What a variable holds, in either version: FMI 2.0 Real / FMI 3.0 Float64, FMI 2.0 Integer
 /// / FMI 3.0 Int32, Enumeration (FMI 2.0 sets it as an Integer, FMI 3.0 as an Int64), FMI 3.0
 /// UInt64 and Boolean.

@@ -201,6 +201,15 @@ impl FmuLibrary {
             .ok_or_else(|| HostError::Variable(format!("{} has no variable `{name}`", self.path.display())))
     }
 
+    /// The value reference of `name`, which must be of type `kind`.
+    pub fn reference(&self, name: &str, kind: Kind) -> Result<u32, HostError> {
+        let (vr, k) = self.variable(name)?;
+        match k == kind {
+            true => Ok(vr),
+            false => Err(HostError::Variable(format!("`{name}` is {k:?}, expected {kind:?}"))),
+        }
+    }
+
     /// Names of the variables with the given causality ("input", "output", "parameter").
     pub fn names_with_causality(&self, causality: &str) -> Vec<String> {
         let mut named: Vec<(u32, &String)> =
