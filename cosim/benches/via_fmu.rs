@@ -48,9 +48,13 @@ fn cases(feedback: Feedback) -> Vec<Scenario> {
 }
 
 fn main() {
-    // `cargo bench` passes `--bench`; a word names the parts to run (`sweep`, `run`, `calls`).
-    let parts: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with("--")).collect();
-    let part = |name: &str| parts.is_empty() || parts.iter().any(|p| p == name);
+    // `cargo bench` passes `--bench`; a word names the parts to run (`sweep`, `run`, `calls`),
+    // and feedback names narrow the sweep to those modes.
+    let words: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with("--")).collect();
+    let (modes, parts): (Vec<&String>, Vec<&String>) =
+        words.iter().partition(|w| MODES.iter().any(|m| m.name() == w.as_str()));
+    let part = |name: &str| parts.is_empty() || parts.iter().any(|p| *p == name);
+    let chosen = |m: &Feedback| modes.is_empty() || modes.iter().any(|w| *w == m.name());
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/fmu");
     let pair = match FmuPair::load(&dir, FmiVersion::V2) {
         Ok(pair) => pair,
@@ -64,7 +68,7 @@ fn main() {
         "{:<12} {:>12} {:>12} {:>7} {:>14} {:>14}",
         "feedback", "in process", "via FMU", "ratio", "µs/sample in", "µs/sample FMU"
     );
-    for feedback in MODES.into_iter().filter(|_| part("sweep")) {
+    for feedback in MODES.into_iter().filter(|m| part("sweep") && chosen(m)) {
         let cases = cases(feedback);
         let samples = cases.iter().map(|s| s.samples() as f64).sum::<f64>();
         let (mut inside, mut outside) = (Vec::new(), Vec::new());
