@@ -310,9 +310,40 @@ impl ActiveSet {
         }
     }
 
+    /// The primal direction z = J₂ d₂ (zero when the normal of the new constraint depends on
+    /// the active ones: `full` is false).
+    fn primal_direction(&mut self, q: usize, full: bool) {
+        let n = self.n;
+        self.z.iter_mut().for_each(|v| *v = 0.0);
+        if full {
+            for c in q..n {
+                let dc = self.d[c];
+                for (zr, jr) in self.z.iter_mut().zip(&self.j[c * n..(c + 1) * n]) {
+                    *zr += jr * dc;
+                }
+            }
+        }
+    }
+
+    /// The partial step: the largest t keeping every active multiplier >= 0 along the dual
+    /// direction `r`, and the active constraint whose multiplier it brings to zero.
+    fn partial_step(&self, r: &[f64]) -> (f64, Option<usize>) {
+        let mut t1 = f64::INFINITY;
+        let mut drop = None;
+        for (i, &ri) in r.iter().enumerate() {
+            if ri > 0.0 {
+                let t = self.u[i] / ri;
+                if t < t1 {
+                    t1 = t;
+                    drop = Some(i);
+                }
+            }
+        }
+        (t1, drop)
+    }
+
     /// Replaces `x` (holding the unconstrained optimum x*) by the constrained optimum.
     pub fn solve(&mut self, x: &mut [f64], gamma: &[f64]) -> QpReport {
-        let n = self.n;
         self.j.copy_from_slice(&self.j0);
         self.active.clear();
         self.u.clear();
@@ -333,30 +364,11 @@ impl ActiveSet {
                 self.transformed_normal(p);
                 // Primal direction z = J₂ d₂, dual direction r = R⁻¹ d₁.
                 let full = self.independent();
-                self.z.iter_mut().for_each(|v| *v = 0.0);
-                if full {
-                    for c in q..n {
-                        let dc = self.d[c];
-                        for (zr, jr) in self.z.iter_mut().zip(&self.j[c * n..(c + 1) * n]) {
-                            *zr += jr * dc;
-                        }
-                    }
-                }
+                self.primal_direction(q, full);
                 let mut r = std::mem::take(&mut self.step);
                 r[..q].copy_from_slice(&self.d[..q]);
                 self.solve_r(&mut r);
-                // Partial step: the largest t keeping every active multiplier >= 0.
-                let mut t1 = f64::INFINITY;
-                let mut drop = None;
-                for i in 0..q {
-                    if r[i] > 0.0 {
-                        let t = self.u[i] / r[i];
-                        if t < t1 {
-                            t1 = t;
-                            drop = Some(i);
-                        }
-                    }
-                }
+                let (t1, drop) = self.partial_step(&r[..q]);
                 // Full step: the t that makes p hold with equality.
                 let s_p = gamma[p] - self.dot(p, x);
                 let znp: f64 = if full { -self.dot(p, &self.z) } else { 0.0 };

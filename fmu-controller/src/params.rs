@@ -1,6 +1,7 @@
 //! The controller's parameters with their defaults and validation, the errors, and the values it
 //! is given and returns at a sample.
 
+use fmu_export::first_failing;
 use serde::{Deserialize, Serialize};
 
 use crate::{Feedback, QpSolver};
@@ -134,9 +135,21 @@ pub const MAX_QP_ITER: usize = 1000;
 /// from inputs stays finite.
 pub const MAX_INPUT: f64 = 1e6;
 
+/// Further bounds on the parameters, each in the message that enforces it.
+pub const MAX_DELAY_COMPENSATION: usize = 1000;
+pub const MAX_POLY_ORDER: usize = 10;
+pub const MAX_POLY_LEN: usize = 1000;
+
 impl ControllerParams {
     /// Checks every parameter; the first invalid one is named in the error.
     pub fn validate(&self) -> Result<(), ControllerError> {
+        self.validate_horizons()?;
+        self.validate_reals()?;
+        self.validate_qp_and_filter()
+    }
+
+    /// Np, Nc and the constrained moves.
+    fn validate_horizons(&self) -> Result<(), ControllerError> {
         if self.Np == 0 || self.Np > MAX_NP {
             return Err(invalid(
                 "Np",
@@ -161,12 +174,15 @@ impl ControllerParams {
                 format!("must be <= Nc (Nc = {})", self.Nc),
             ));
         }
+        Ok(())
+    }
+
+    /// The weight, the sample period, the limits and the model's constants.
+    fn validate_reals(&self) -> Result<(), ControllerError> {
         let positive =
             [("r_w", self.r_w), ("dt", self.dt), ("qp_tol", self.qp_tol), ("m_z", self.m_z), ("I_y", self.I_y)];
-        for (name, v) in positive {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(invalid(name, v, "must be finite and > 0"));
-            }
+        if let Some((name, v)) = first_failing(&positive, |v| v.is_finite() && v > 0.0) {
+            return Err(invalid(name, v, "must be finite and > 0"));
         }
         let finite = [
             ("du_min", self.du_min),
@@ -178,17 +194,13 @@ impl ControllerParams {
             ("x_Tvr", self.x_Tvr),
             ("z_g", self.z_g),
         ];
-        for (name, v) in finite {
-            if !(v.is_finite() && v.abs() <= MAX_INPUT) {
-                return Err(invalid(name, v, "must be finite and within ±1e6"));
-            }
+        if let Some((name, v)) = first_failing(&finite, |v| v.is_finite() && v.abs() <= MAX_INPUT) {
+            return Err(invalid(name, v, format!("must be finite and within ±{MAX_INPUT:e}")));
         }
         let non_negative =
             [("W", self.W), ("k_z", self.k_z), ("k_q", self.k_q), ("kalman_q_force", self.kalman_q_force)];
-        for (name, v) in non_negative {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(invalid(name, v, "must be finite and >= 0"));
-            }
+        if let Some((name, v)) = first_failing(&non_negative, |v| v.is_finite() && v >= 0.0) {
+            return Err(invalid(name, v, "must be finite and >= 0"));
         }
         if self.du_min > self.du_max {
             return Err(invalid("du_min", self.du_min, format!("must be <= du_max ({})", self.du_max)));
@@ -196,8 +208,17 @@ impl ControllerParams {
         if self.u_min > self.u_max {
             return Err(invalid("u_min", self.u_min, format!("must be <= u_max ({})", self.u_max)));
         }
-        if self.delay_compensation > 1000 {
-            return Err(invalid("delay_compensation", self.delay_compensation, "must be <= 1000 samples"));
+        Ok(())
+    }
+
+    /// The delay compensation, the QP's sweeps, the polynomial filter and the observer.
+    fn validate_qp_and_filter(&self) -> Result<(), ControllerError> {
+        if self.delay_compensation > MAX_DELAY_COMPENSATION {
+            return Err(invalid(
+                "delay_compensation",
+                self.delay_compensation,
+                format!("must be <= {MAX_DELAY_COMPENSATION} samples"),
+            ));
         }
         if self.qp_max_iter == 0 || self.qp_max_iter > MAX_QP_ITER {
             return Err(invalid(
@@ -206,27 +227,29 @@ impl ControllerParams {
                 format!("must be in 1..={MAX_QP_ITER} (the bound keeps one sample under a second)"),
             ));
         }
-        if self.poly_order == 0 || self.poly_order > 10 {
-            return Err(invalid("poly_order", self.poly_order, "must be in 1..=10 (the filter needs a slope)"));
+        if self.poly_order == 0 || self.poly_order > MAX_POLY_ORDER {
+            return Err(invalid(
+                "poly_order",
+                self.poly_order,
+                format!("must be in 1..={MAX_POLY_ORDER} (the filter needs a slope)"),
+            ));
         }
-        for (name, len) in [("poly_len_z", self.poly_len_z), ("poly_len_theta", self.poly_len_theta)] {
-            if len < self.poly_order + 1 || len > 1000 {
-                return Err(invalid(
-                    name,
-                    len,
-                    format!("must be in poly_order+1 ..= 1000 (poly_order = {})", self.poly_order),
-                ));
-            }
+        let lengths = [("poly_len_z", self.poly_len_z), ("poly_len_theta", self.poly_len_theta)];
+        if let Some((name, len)) = first_failing(&lengths, |n| n > self.poly_order && n <= MAX_POLY_LEN) {
+            return Err(invalid(
+                name,
+                len,
+                format!("must be in poly_order+1 ..= {MAX_POLY_LEN} (poly_order = {})", self.poly_order),
+            ));
         }
-        if self.feedback.uses_observer() {
-            for (name, v) in [
-                ("sigma_z_model", self.sigma_z_model),
-                ("sigma_theta_model", self.sigma_theta_model),
-                ("kalman_q_state", self.kalman_q_state),
-            ] {
-                if !(v.is_finite() && v > 0.0) {
-                    return Err(invalid(name, v, "must be finite and > 0 for Kalman and poly-Kalman feedback"));
-                }
+        let observer = [
+            ("sigma_z_model", self.sigma_z_model),
+            ("sigma_theta_model", self.sigma_theta_model),
+            ("kalman_q_state", self.kalman_q_state),
+        ];
+        if let Some((name, v)) = first_failing(&observer, |v| v.is_finite() && v > 0.0) {
+            if self.feedback.uses_observer() {
+                return Err(invalid(name, v, "must be finite and > 0 for Kalman and poly-Kalman feedback"));
             }
         }
         Ok(())

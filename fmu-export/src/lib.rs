@@ -218,6 +218,12 @@ pub fn parse_named<M: Model>(parameter: &str, text: &str) -> Result<i32, ExportE
     }
 }
 
+/// The first named value of `values` that `ok` refuses: the one rule of a model's parameter
+/// checks ("every one of these must be finite and > 0"), whose error then names it.
+pub fn first_failing<'a, T: Copy>(values: &[(&'a str, T)], ok: impl Fn(T) -> bool) -> Option<(&'a str, T)> {
+    values.iter().copied().find(|&(_, v)| !ok(v))
+}
+
 /// The model's variables with their value references.
 pub fn numbered<M: Model>() -> impl Iterator<Item = (u32, &'static Variable<M>)> {
     M::variables().iter().enumerate().map(|(i, v)| (i as u32, v))

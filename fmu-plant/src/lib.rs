@@ -25,6 +25,7 @@
 
 pub mod fmu;
 
+use fmu_export::first_failing;
 use rand_chacha::ChaCha8Rng;
 use rand_core::SeedableRng;
 use rand_distr::{Distribution, Open01};
@@ -115,7 +116,7 @@ impl Default for PlantParams {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlantError {
     #[error("plant parameter `{name}` = {value} is invalid: {why}")]
-    InvalidParameter { name: &'static str, value: f64, why: &'static str },
+    InvalidParameter { name: &'static str, value: f64, why: String },
     #[error("plant input `{name}` = {value} is not a finite number")]
     NonFiniteInput { name: &'static str, value: f64 },
     #[error("communication step h = {0} must be finite and > 0")]
@@ -131,11 +132,10 @@ pub enum PlantError {
 impl PlantParams {
     /// Checks every parameter; the first invalid one is named in the error.
     pub fn validate(&self) -> Result<(), PlantError> {
+        let refuse = |name, value, why: &str| Err(PlantError::InvalidParameter { name, value, why: why.into() });
         let positive = [("rho", self.rho), ("V", self.V), ("m_z", self.m_z), ("I_y", self.I_y)];
-        for (name, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(PlantError::InvalidParameter { name, value, why: "must be finite and > 0" });
-            }
+        if let Some((name, value)) = first_failing(&positive, |v| v.is_finite() && v > 0.0) {
+            return refuse(name, value, "must be finite and > 0");
         }
         let non_negative = [
             ("W", self.W),
@@ -145,26 +145,19 @@ impl PlantParams {
             ("sigma_z", self.sigma_z),
             ("sigma_theta", self.sigma_theta),
         ];
-        for (name, value) in non_negative {
-            if !(value.is_finite() && value >= 0.0) {
-                return Err(PlantError::InvalidParameter { name, value, why: "must be finite and >= 0" });
-            }
+        if let Some((name, value)) = first_failing(&non_negative, |v| v.is_finite() && v >= 0.0) {
+            return refuse(name, value, "must be finite and >= 0");
         }
         if !(self.max_step.is_finite() && (MIN_MAX_STEP..=MAX_MAX_STEP).contains(&self.max_step)) {
-            return Err(PlantError::InvalidParameter {
-                name: "max_step",
-                value: self.max_step,
-                why: "must be in 1e-6 ..= 10 s (smaller sub-steps add no accuracy and would make a step take unbounded time)",
-            });
+            return refuse(
+                "max_step",
+                self.max_step,
+                &format!("must be in {MIN_MAX_STEP:e} ..= {MAX_MAX_STEP} s (smaller sub-steps add no accuracy and would make a step take unbounded time)"),
+            );
         }
-        for (name, value) in [("sigma_z", self.sigma_z), ("sigma_theta", self.sigma_theta)] {
-            if value > MAX_SIGMA {
-                return Err(PlantError::InvalidParameter {
-                    name,
-                    value,
-                    why: "must be <= 1000 (so that the measurement stays finite)",
-                });
-            }
+        let sigmas = [("sigma_z", self.sigma_z), ("sigma_theta", self.sigma_theta)];
+        if let Some((name, value)) = first_failing(&sigmas, |v| v <= MAX_SIGMA) {
+            return refuse(name, value, &format!("must be <= {MAX_SIGMA} (so that the measurement stays finite)"));
         }
         let finite = [
             ("x_Tvf", self.x_Tvf),
@@ -175,10 +168,8 @@ impl PlantParams {
             ("theta_start", self.theta_start),
             ("q_start", self.q_start),
         ];
-        for (name, value) in finite {
-            if !value.is_finite() {
-                return Err(PlantError::InvalidParameter { name, value, why: "must be finite" });
-            }
+        if let Some((name, value)) = first_failing(&finite, f64::is_finite) {
+            return refuse(name, value, "must be finite");
         }
         // The coefficients the equations of motion use must be finite too (a drag coefficient
         // of 1e307 overflows c_w, a mass of 1e-320 overflows 1/m_z).
@@ -190,14 +181,8 @@ impl PlantParams {
             ("z_g", self.z_g, self.z_g * self.W),
             ("W", self.W, self.W - self.B),
         ];
-        for (name, value, coefficient) in derived {
-            if !coefficient.is_finite() {
-                return Err(PlantError::InvalidParameter {
-                    name,
-                    value,
-                    why: "gives a non-finite coefficient of the equations of motion",
-                });
-            }
+        if let Some((name, value, _)) = derived.into_iter().find(|(_, _, coefficient)| !coefficient.is_finite()) {
+            return refuse(name, value, "gives a non-finite coefficient of the equations of motion");
         }
         Ok(())
     }

@@ -62,10 +62,10 @@ pub struct Node {
     parameters: Vec<(String, Value)>,
     wiring: Wiring,
     feedthrough: bool,
-    real_outputs: (Vec<String>, Vec<u32>),
-    integer_outputs: (Vec<String>, Vec<u32>),
+    real_outputs: Outputs,
+    integer_outputs: Outputs,
     /// FMI 3.0 Boolean outputs.
-    boolean_outputs: (Vec<String>, Vec<u32>),
+    boolean_outputs: Outputs,
     session: zenoh::Session,
     /// Whether this node closes the session at its end (not when it shares its process's).
     owns_session: bool,
@@ -77,6 +77,75 @@ pub struct Node {
     arrived_ns: u64,
     _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
     report: NodeReport,
+}
+
+/// A node's parameters as its FMU declares them; with the system's delay compensation, the
+/// delay of the command path into the nodes this one drives, for an FMU that can predict over
+/// it.
+fn parameters_of(
+    system: &System,
+    name: &str,
+    config: &crate::system::NodeConfig,
+    library: &FmuLibrary,
+) -> Result<Vec<(String, Value)>, BridgeError> {
+    let mut parameters = Vec::new();
+    for (k, v) in &config.parameters {
+        parameters.push((k.clone(), toml_value(library, k, v)?));
+    }
+    if system.compensate_delay && library.variable("delay_compensation").is_ok() {
+        let d = system
+            .nodes
+            .iter()
+            .filter(|(_, n)| {
+                n.inputs.values().any(|w| matches!(w, Wire::From(s) if s.starts_with(&format!("{name}."))))
+            })
+            .map(|(n, _)| system.delay_into(n))
+            .max()
+            .unwrap_or(0);
+        parameters.retain(|(k, _)| k != "delay_compensation");
+        parameters.push(("delay_compensation".into(), Value::Integer(d as i64)));
+    }
+    Ok(parameters)
+}
+
+/// Where each input comes from: another node's output, by source node, or a constant.
+fn wiring_of(name: &str, config: &crate::system::NodeConfig, library: &FmuLibrary) -> Result<Wiring, BridgeError> {
+    let mut from: BTreeMap<String, Vec<(u32, String)>> = BTreeMap::new();
+    let mut constants = Vec::new();
+    for (input, wire) in &config.inputs {
+        let (vr, kind) = library.variable(input)?;
+        if kind != Kind::Real {
+            return Err(invalid!("input `{input}` of {name} is not a Real"));
+        }
+        match wire {
+            Wire::From(src) => {
+                let (node, output) = src.split_once('.').expect("validated");
+                from.entry(node.to_string()).or_default().push((vr, output.to_string()));
+            }
+            Wire::Constant(c) => constants.push((input.clone(), *c)),
+        }
+    }
+    Ok(Wiring { from, constants })
+}
+
+/// The FMU's outputs (names and value references) by the type they are read as.
+type Outputs = (Vec<String>, Vec<u32>);
+
+fn outputs_of(library: &FmuLibrary) -> Result<(Outputs, Outputs, Outputs), BridgeError> {
+    let (mut real, mut integer, mut boolean) =
+        ((Vec::new(), Vec::new()), (Vec::new(), Vec::new()), (Vec::new(), Vec::new()));
+    for o in library.names_with_causality("output") {
+        let (vr, kind) = library.variable(&o)?;
+        let slot = match kind {
+            Kind::Real => &mut real,
+            // FMI 3.0 flags; a payload carries them as 1 and 0, like FMI 2.0's Integers.
+            Kind::Boolean => &mut boolean,
+            _ => &mut integer,
+        };
+        slot.0.push(o);
+        slot.1.push(vr);
+    }
+    Ok((real, integer, boolean))
 }
 
 impl Node {
@@ -92,57 +161,13 @@ impl Node {
     pub fn in_session(system: System, name: &str, session: zenoh::Session, owned: bool) -> Result<Self, BridgeError> {
         let config = system.node(name)?.clone();
         let library = FmuLibrary::load(&system.fmu_path(name)?)?;
-        let mut parameters = Vec::new();
-        for (k, v) in &config.parameters {
-            parameters.push((k.clone(), toml_value(&library, k, v)?));
-        }
-        if system.compensate_delay && library.variable("delay_compensation").is_ok() {
-            // Predict over the delay of the command path into the nodes this one drives.
-            let d = system
-                .nodes
-                .iter()
-                .filter(|(_, n)| {
-                    n.inputs.values().any(|w| matches!(w, Wire::From(s) if s.starts_with(&format!("{name}."))))
-                })
-                .map(|(n, _)| system.delay_into(n))
-                .max()
-                .unwrap_or(0);
-            parameters.retain(|(k, _)| k != "delay_compensation");
-            parameters.push(("delay_compensation".into(), Value::Integer(d as i64)));
-        }
-        let mut from: BTreeMap<String, Vec<(u32, String)>> = BTreeMap::new();
-        let mut constants = Vec::new();
-        for (input, wire) in &config.inputs {
-            let (vr, kind) = library.variable(input)?;
-            if kind != Kind::Real {
-                return Err(invalid!("input `{input}` of {name} is not a Real"));
-            }
-            match wire {
-                Wire::From(src) => {
-                    let (node, output) = src.split_once('.').expect("validated");
-                    from.entry(node.to_string()).or_default().push((vr, output.to_string()));
-                }
-                Wire::Constant(c) => constants.push((input.clone(), *c)),
-            }
-        }
-        let outputs = library.names_with_causality("output");
-        let (mut real_outputs, mut integer_outputs, mut boolean_outputs) =
-            ((Vec::new(), Vec::new()), (Vec::new(), Vec::new()), (Vec::new(), Vec::new()));
-        for o in outputs {
-            let (vr, kind) = library.variable(&o)?;
-            let slot = match kind {
-                Kind::Real => &mut real_outputs,
-                // FMI 3.0 flags; a payload carries them as 1 and 0, like FMI 2.0's Integers.
-                Kind::Boolean => &mut boolean_outputs,
-                _ => &mut integer_outputs,
-            };
-            slot.0.push(o);
-            slot.1.push(vr);
-        }
+        let parameters = parameters_of(&system, name, &config, &library)?;
+        let wiring = wiring_of(name, &config, &library)?;
+        let (real_outputs, integer_outputs, boolean_outputs) = outputs_of(&library)?;
         let feedthrough = library.has_feedthrough();
         let (tx, inbox) = std::sync::mpsc::channel();
         let mut subscribers = Vec::new();
-        for source in from.keys() {
+        for source in wiring.from.keys() {
             let (tx, source_name) = (tx.clone(), source.clone());
             let sub = session
                 .declare_subscriber(system.output_key(source))
@@ -161,7 +186,7 @@ impl Node {
             system,
             library,
             parameters,
-            wiring: Wiring { from, constants },
+            wiring,
             feedthrough,
             real_outputs,
             integer_outputs,

@@ -193,33 +193,7 @@ pub fn study(
         };
         eprintln!("study {}/{}{eta}: {}", k + 1, todo.len(), c.label());
         let run_dir = dir.join(format!("run-{i:03}"));
-        let r = crate::run::run(&s, &run_dir)?;
-        let summary = r.summary.ok_or(invalid!("the study needs the plant and controller nodes"))?;
-        // Real time against the prediction: the same settings and draws in virtual time.
-        let predicted = match s.mode {
-            Mode::Lockstep => None,
-            Mode::Realtime => {
-                let scenario = crate::delphin2::scenario_of(&s)?;
-                let rows = cosim::closed_loop::run_in_process(&scenario)?;
-                Some(cosim::summarize(&scenario, &rows))
-            }
-        };
-        let row = StudyRow {
-            latency: c.latency,
-            delay_steps: s.delay_into(PLANT),
-            sigma_noise: c.sigma,
-            seed: c.seed,
-            compensated: c.compensate,
-            sigma_z: summary.sigma_z,
-            sigma_theta: summary.sigma_theta,
-            sigma_du: summary.sigma_du,
-            lost: r.latency.lost,
-            jitter: c.jitter,
-            loss: c.loss,
-            burst: c.burst,
-            virtual_sigma_z: predicted.as_ref().map(|p| p.sigma_z),
-            virtual_sigma_du: predicted.as_ref().map(|p| p.sigma_du),
-        };
+        let row = run_cell(&s, &c, &run_dir)?;
         journal.append(i, &row).map_err(as_failed)?;
         // The row is in the journal: the run's own files (about 1 MB) go unless asked for.
         if !keep_runs {
@@ -229,20 +203,56 @@ pub fn study(
     }
     let rows: Vec<(usize, StudyRow)> = mine.iter().map(|c| (*c, rows[c].clone())).collect();
     match shard {
-        Some(sh) => {
-            cosim::shard::write_rows_with_cell(&dir.join("study.csv"), &rows)?;
-            let info = cosim::shard::ShardInfo {
-                grid_hash: hash,
-                shard: sh,
-                cells: cells.len(),
-                shard_cells: mine,
-                grid: grid.clone(),
-            };
-            output::write_json(&dir.join("shard.json"), &info)?;
-        }
+        Some(sh) => write_shard(dir, grid, sh, cells.len(), hash, mine, &rows)?,
         None => write_study(dir, grid, &rows.into_iter().map(|(_, r)| r).collect::<Vec<_>>())?,
     }
     Ok(todo.len())
+}
+
+/// One cell's run in `run_dir`, summarised as its row; a real-time run beside its prediction
+/// (the same settings and draws in virtual time).
+fn run_cell(s: &System, c: &Cell, run_dir: &Path) -> Result<StudyRow, BridgeError> {
+    let r = crate::run::run(s, run_dir)?;
+    let summary = r.summary.ok_or(invalid!("the study needs the plant and controller nodes"))?;
+    let predicted = match s.mode {
+        Mode::Lockstep => None,
+        Mode::Realtime => {
+            let scenario = crate::delphin2::scenario_of(s)?;
+            let rows = cosim::closed_loop::run_in_process(&scenario)?;
+            Some(cosim::summarize(&scenario, &rows))
+        }
+    };
+    Ok(StudyRow {
+        latency: c.latency,
+        delay_steps: s.delay_into(PLANT),
+        sigma_noise: c.sigma,
+        seed: c.seed,
+        compensated: c.compensate,
+        sigma_z: summary.sigma_z,
+        sigma_theta: summary.sigma_theta,
+        sigma_du: summary.sigma_du,
+        lost: r.latency.lost,
+        jitter: c.jitter,
+        loss: c.loss,
+        burst: c.burst,
+        virtual_sigma_z: predicted.as_ref().map(|p| p.sigma_z),
+        virtual_sigma_du: predicted.as_ref().map(|p| p.sigma_du),
+    })
+}
+
+/// A shard's study.csv (with its `cell` column) and shard.json, for `merge`.
+fn write_shard(
+    dir: &Path,
+    grid: &StudyGrid,
+    shard: Shard,
+    cells: usize,
+    grid_hash: String,
+    shard_cells: Vec<usize>,
+    rows: &[(usize, StudyRow)],
+) -> Result<(), BridgeError> {
+    cosim::shard::write_rows_with_cell(&dir.join("study.csv"), rows)?;
+    let info = cosim::shard::ShardInfo { grid_hash, shard, cells, shard_cells, grid: grid.clone() };
+    Ok(output::write_json(&dir.join("shard.json"), &info)?)
 }
 
 /// study.csv and the heat map of a whole study; for a real-time study also validation.csv and

@@ -192,27 +192,9 @@ pub(crate) fn items_xml(e: &crate::Enumeration) -> String {
         .collect()
 }
 
-/// The complete `modelDescription.xml`.
+/// The complete `modelDescription.xml`: what fmi-schema writes, then the patches it needs.
 pub fn model_description_xml<M: Model>() -> String {
     let info = M::INFO;
-    let vars = M::variables();
-    // ModelStructure indices are 1-based positions in ModelVariables.
-    let index_of = |i: usize| (i + 1) as u32;
-    let inputs: Vec<u32> = vars
-        .iter()
-        .enumerate()
-        .filter(|(_, v)| matches!(v.access, Access::RealInput { .. }))
-        .map(|(i, _)| index_of(i))
-        .collect();
-    let outputs: Vec<u32> =
-        vars.iter().enumerate().filter(|(_, v)| v.causality() == "output").map(|(i, _)| index_of(i)).collect();
-    let output_deps = if info.outputs_depend_on_inputs { inputs.clone() } else { Vec::new() };
-    let unknown = |index: u32, deps: &[u32]| schema::Fmi2VariableDependency {
-        index,
-        dependencies: deps.to_vec(),
-        dependencies_kind: Vec::new(),
-    };
-
     let md = schema::Fmi2ModelDescription {
         fmi_version: "2.0".into(),
         model_name: info.model_name.into(),
@@ -223,20 +205,7 @@ pub fn model_description_xml<M: Model>() -> String {
         generation_tool: Some(format!("fmu-export {}", env!("CARGO_PKG_VERSION"))),
         variable_naming_convention: Some("flat".into()),
         number_of_event_indicators: Some(0),
-        co_simulation: Some(schema::CoSimulation {
-            model_identifier: info.model_identifier.into(),
-            needs_execution_tool: Some(false),
-            can_handle_variable_communication_step_size: Some(info.can_handle_variable_communication_step_size),
-            can_interpolate_inputs: Some(false),
-            max_output_derivative_order: Some(0),
-            can_run_asynchronuously: Some(false),
-            can_be_instantiated_only_once_per_process: Some(false),
-            can_not_use_memory_management_functions: Some(true),
-            can_get_and_set_fmu_state: Some(true),
-            can_serialize_fmu_state: Some(true),
-            provides_directional_derivative: Some(false),
-            ..Default::default()
-        }),
+        co_simulation: Some(co_simulation(&info)),
         log_categories: Some(schema::LogCategories {
             categories: LOG_CATEGORIES
                 .iter()
@@ -260,17 +229,60 @@ pub fn model_description_xml<M: Model>() -> String {
                 .chain(crate::numbered::<M>().filter_map(|(vr, v)| integer_view(vr, v)))
                 .collect(),
         },
-        model_structure: schema::ModelStructure {
-            outputs: schema::Outputs { unknowns: outputs.iter().map(|&i| unknown(i, &output_deps)).collect() },
-            derivatives: schema::Derivatives::default(),
-            // Outputs are calculated in initialisation mode; dependencies absent = on all
-            // inputs and exact parameters, which is true.
-            initial_unknowns: schema::InitialUnknowns { unknowns: outputs.iter().map(|&i| unknown(i, &[])).collect() },
-        },
+        model_structure: model_structure::<M>(),
         ..Default::default()
     };
-    let mut xml = md.to_string().expect("the model description serialises");
+    patched::<M>(md.to_string().expect("the model description serialises"))
+}
 
+/// What the co-simulation FMU can do.
+fn co_simulation(info: &crate::ModelInfo) -> schema::CoSimulation {
+    schema::CoSimulation {
+        model_identifier: info.model_identifier.into(),
+        needs_execution_tool: Some(false),
+        can_handle_variable_communication_step_size: Some(info.can_handle_variable_communication_step_size),
+        can_interpolate_inputs: Some(false),
+        max_output_derivative_order: Some(0),
+        can_run_asynchronuously: Some(false),
+        can_be_instantiated_only_once_per_process: Some(false),
+        can_not_use_memory_management_functions: Some(true),
+        can_get_and_set_fmu_state: Some(true),
+        can_serialize_fmu_state: Some(true),
+        provides_directional_derivative: Some(false),
+        ..Default::default()
+    }
+}
+
+/// The outputs and what they depend on.
+fn model_structure<M: Model>() -> schema::ModelStructure {
+    let vars = M::variables();
+    // ModelStructure indices are 1-based positions in ModelVariables.
+    let index_of = |i: usize| (i + 1) as u32;
+    let inputs: Vec<u32> = vars
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| matches!(v.access, Access::RealInput { .. }))
+        .map(|(i, _)| index_of(i))
+        .collect();
+    let outputs: Vec<u32> =
+        vars.iter().enumerate().filter(|(_, v)| v.causality() == "output").map(|(i, _)| index_of(i)).collect();
+    let output_deps = if M::INFO.outputs_depend_on_inputs { inputs } else { Vec::new() };
+    let unknown = |index: u32, deps: &[u32]| schema::Fmi2VariableDependency {
+        index,
+        dependencies: deps.to_vec(),
+        dependencies_kind: Vec::new(),
+    };
+    schema::ModelStructure {
+        outputs: schema::Outputs { unknowns: outputs.iter().map(|&i| unknown(i, &output_deps)).collect() },
+        derivatives: schema::Derivatives::default(),
+        // Outputs are calculated in initialisation mode; dependencies absent = on all
+        // inputs and exact parameters, which is true.
+        initial_unknowns: schema::InitialUnknowns { unknowns: outputs.iter().map(|&i| unknown(i, &[])).collect() },
+    }
+}
+
+/// fmi-schema's serialisation made a valid FMI 2.0 model description.
+fn patched<M: Model>(mut xml: String) -> String {
     // Patch 1: the schema's element order.
     let qs = quantities::<M>();
     let units = unit_definitions!(schema, Fmi2Unit {}, &qs).to_string().expect("units serialise");
@@ -293,7 +305,7 @@ pub fn model_description_xml<M: Model>() -> String {
     xml.insert_str(at, &format!("{units}{types}"));
 
     // Patch 2: outputs without feedthrough depend on no input.
-    if !info.outputs_depend_on_inputs {
+    if !M::INFO.outputs_depend_on_inputs {
         let (head, tail) = xml.split_at(xml.find("<Outputs>").expect("outputs present"));
         let end = tail.find("</Outputs>").expect("outputs closed");
         let patched = tail[..end].replace("\"/>", "\" dependencies=\"\"/>");

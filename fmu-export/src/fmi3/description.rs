@@ -117,47 +117,15 @@ fn variable<M: Model>(vr: u32, v: &crate::Variable<M>) -> schema::Variable {
     }
 }
 
-/// The complete FMI 3.0 `modelDescription.xml`.
+/// The complete FMI 3.0 `modelDescription.xml`: what fmi-schema writes, with its Enumerations
+/// patched.
 pub fn model_description_xml<M: Model>() -> String {
     let info = M::INFO;
-    let numbered: Vec<_> = crate::numbered::<M>().collect();
-    let inputs: Vec<u32> =
-        numbered.iter().filter(|(_, v)| matches!(v.access, Access::RealInput { .. })).map(|(vr, _)| *vr).collect();
-    let outputs: Vec<u32> = numbered.iter().filter(|(_, v)| v.causality() == "output").map(|(vr, _)| *vr).collect();
-    // In FMI 3.0 dependencies are value references; an empty list is "on no input".
-    let output_deps = if info.outputs_depend_on_inputs { inputs.clone() } else { Vec::new() };
     // `time` is declared with the unit of seconds.
     let mut qs = quantities::<M>();
     if !qs.iter().any(|q| q.type_name == crate::units::TIME.type_name) {
         qs.push(&crate::units::TIME);
     }
-
-    let time = schema::FmiFloat64::new(
-        "time".into(),
-        TIME_VALUE_REFERENCE,
-        Some("Simulation time".into()),
-        schema::Causality::Independent,
-        schema::Variability::Continuous,
-        None,
-        None,
-    );
-    let mut variables = vec![schema::Variable::Float64(schema::FmiFloat64 {
-        declared_type: Some(crate::units::TIME.type_name.into()),
-        ..time
-    })];
-    variables.extend(numbered.iter().map(|(vr, v)| variable(*vr, v)));
-
-    let unknown = |vr: u32, deps: Option<Vec<u32>>| schema::Fmi3Unknown {
-        value_reference: vr,
-        dependencies: deps.map(AttrList),
-        ..Default::default()
-    };
-    let mut unknowns: Vec<schema::VariableDependency> =
-        outputs.iter().map(|&vr| schema::VariableDependency::Output(unknown(vr, Some(output_deps.clone())))).collect();
-    // Outputs are calculated in Initialization Mode from the inputs and exact parameters
-    // (dependencies absent = on all of them).
-    unknowns.extend(outputs.iter().map(|&vr| schema::VariableDependency::InitialUnknown(unknown(vr, None))));
-
     let md = schema::Fmi3ModelDescription {
         fmi_version: "3.0".into(),
         model_name: info.model_name.into(),
@@ -167,21 +135,7 @@ pub fn model_description_xml<M: Model>() -> String {
         version: Some(info.version.into()),
         generation_tool: Some(format!("fmu-export {}", env!("CARGO_PKG_VERSION"))),
         variable_naming_convention: Some("flat".into()),
-        co_simulation: Some(schema::Fmi3CoSimulation {
-            model_identifier: info.model_identifier.into(),
-            needs_execution_tool: Some(false),
-            can_be_instantiated_only_once_per_process: Some(false),
-            can_get_and_set_fmu_state: Some(true),
-            can_serialize_fmu_state: Some(true),
-            provides_directional_derivatives: Some(false),
-            provides_adjoint_derivatives: Some(false),
-            can_handle_variable_communication_step_size: Some(info.can_handle_variable_communication_step_size),
-            max_output_derivative_order: Some(0),
-            provides_intermediate_update: Some(false),
-            might_return_early_from_do_step: Some(false),
-            has_event_mode: Some(false),
-            ..Default::default()
-        }),
+        co_simulation: Some(co_simulation(&info)),
         unit_definitions: Some(unit_definitions!(schema, Fmi3Unit { annotations: None }, &qs)),
         type_definitions: Some(type_definitions::<M>(&qs)),
         log_categories: Some(schema::LogCategories {
@@ -200,17 +154,76 @@ pub fn model_description_xml<M: Model>() -> String {
             step_size: Some(info.default_step),
             ..Default::default()
         }),
-        model_variables: schema::ModelVariables { variables },
-        model_structure: schema::ModelStructure { unknowns },
+        model_variables: schema::ModelVariables { variables: variables::<M>() },
+        model_structure: schema::ModelStructure { unknowns: unknowns::<M>() },
         ..Default::default()
     };
     let mut xml = fmi_schema::serialize(&md, true).expect("the model description serialises");
     // The patch: Enumeration variables (see the module's text).
-    for (_, v) in &numbered {
+    for (_, v) in crate::numbered::<M>() {
         if let Access::EnumerationParameter { .. } = v.access {
             let int64 = format!("<Int64 name=\"{}\" ", xml_escape(v.name));
             xml = xml.replacen(&int64, &format!("<Enumeration name=\"{}\" ", xml_escape(v.name)), 1);
         }
     }
     format!("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n{}\n", xml.replace("><", ">\n<"))
+}
+
+/// What the co-simulation FMU can do.
+fn co_simulation(info: &crate::ModelInfo) -> schema::Fmi3CoSimulation {
+    schema::Fmi3CoSimulation {
+        model_identifier: info.model_identifier.into(),
+        needs_execution_tool: Some(false),
+        can_be_instantiated_only_once_per_process: Some(false),
+        can_get_and_set_fmu_state: Some(true),
+        can_serialize_fmu_state: Some(true),
+        provides_directional_derivatives: Some(false),
+        provides_adjoint_derivatives: Some(false),
+        can_handle_variable_communication_step_size: Some(info.can_handle_variable_communication_step_size),
+        max_output_derivative_order: Some(0),
+        provides_intermediate_update: Some(false),
+        might_return_early_from_do_step: Some(false),
+        has_event_mode: Some(false),
+        ..Default::default()
+    }
+}
+
+/// `time`, then the model's variables.
+fn variables<M: Model>() -> Vec<schema::Variable> {
+    let time = schema::FmiFloat64::new(
+        "time".into(),
+        TIME_VALUE_REFERENCE,
+        Some("Simulation time".into()),
+        schema::Causality::Independent,
+        schema::Variability::Continuous,
+        None,
+        None,
+    );
+    let mut variables = vec![schema::Variable::Float64(schema::FmiFloat64 {
+        declared_type: Some(crate::units::TIME.type_name.into()),
+        ..time
+    })];
+    variables.extend(crate::numbered::<M>().map(|(vr, v)| variable(vr, v)));
+    variables
+}
+
+/// The outputs and what they depend on, in Step Mode and in Initialization Mode.
+fn unknowns<M: Model>() -> Vec<schema::VariableDependency> {
+    let numbered: Vec<_> = crate::numbered::<M>().collect();
+    let inputs: Vec<u32> =
+        numbered.iter().filter(|(_, v)| matches!(v.access, Access::RealInput { .. })).map(|(vr, _)| *vr).collect();
+    let outputs: Vec<u32> = numbered.iter().filter(|(_, v)| v.causality() == "output").map(|(vr, _)| *vr).collect();
+    // In FMI 3.0 dependencies are value references; an empty list is "on no input".
+    let output_deps = if M::INFO.outputs_depend_on_inputs { inputs } else { Vec::new() };
+    let unknown = |vr: u32, deps: Option<Vec<u32>>| schema::Fmi3Unknown {
+        value_reference: vr,
+        dependencies: deps.map(AttrList),
+        ..Default::default()
+    };
+    let mut unknowns: Vec<schema::VariableDependency> =
+        outputs.iter().map(|&vr| schema::VariableDependency::Output(unknown(vr, Some(output_deps.clone())))).collect();
+    // Outputs are calculated in Initialization Mode from the inputs and exact parameters
+    // (dependencies absent = on all of them).
+    unknowns.extend(outputs.iter().map(|&vr| schema::VariableDependency::InitialUnknown(unknown(vr, None))));
+    unknowns
 }

@@ -55,6 +55,52 @@ impl Answers {
     }
 }
 
+/// The plant's fail-safe: the safe inputs applied once no command has arrived for
+/// `hold_timeout` of wall time, until commands return.
+struct FailSafe {
+    last_answer: Instant,
+    holding: bool,
+}
+
+impl FailSafe {
+    /// At the tick of time `t`, after a step in which a command arrived (`any`) or not.
+    fn update(
+        &mut self,
+        node: &mut Node,
+        fmu: &mut FmuInstance,
+        config: &NodeConfig,
+        t: f64,
+        any: bool,
+    ) -> Result<(), BridgeError> {
+        if any {
+            self.last_answer = Instant::now();
+            if self.holding {
+                self.holding = false;
+                node.log(t, "commands are back: applying them again".into());
+            }
+        } else if !self.holding
+            && self.last_answer.elapsed().as_secs_f64() >= config.hold_timeout
+            && !config.safe_inputs.is_empty()
+        {
+            self.holding = true;
+            for (input, v) in &config.safe_inputs {
+                fmu.set(input, Value::Real(*v))?;
+            }
+            let what: Vec<String> = config.safe_inputs.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+            node.log(
+                t,
+                format!(
+                    "no command for {:.2} s of wall time (hold_timeout {} s): applying the safe inputs {}",
+                    self.last_answer.elapsed().as_secs_f64(),
+                    config.hold_timeout,
+                    what.join(", ")
+                ),
+            );
+        }
+        Ok(())
+    }
+}
+
 impl Node {
     /// Real time, for a node without feedthrough (the plant): a tick every dt/speed of wall
     /// time; an answer is applied where it arrives inside the step (the FMU integrated up to
@@ -82,8 +128,7 @@ impl Node {
         if let Some((source, p)) = first_answer {
             conditions.arrive(source, p, start);
         }
-        let mut last_answer = Instant::now();
-        let mut holding_safe = false;
+        let mut fail_safe = FailSafe { last_answer: Instant::now(), holding: false };
         // Simulated time the FMU has been integrated to. A command is applied where it arrives
         // inside a step (as the virtual-time network does): the FMU integrates up to the
         // arrival, then flies the new command for the rest of the step.
@@ -91,31 +136,7 @@ impl Node {
         let mut any = false;
         for k in 0..n {
             let t = k as f64 * dt;
-            if any {
-                last_answer = Instant::now();
-                if holding_safe {
-                    holding_safe = false;
-                    self.log(t, "commands are back: applying them again".into());
-                }
-            } else if !holding_safe
-                && last_answer.elapsed().as_secs_f64() >= config.hold_timeout
-                && !config.safe_inputs.is_empty()
-            {
-                holding_safe = true;
-                for (input, v) in &config.safe_inputs {
-                    fmu.set(input, Value::Real(*v))?;
-                }
-                let what: Vec<String> = config.safe_inputs.iter().map(|(k, v)| format!("{k} = {v}")).collect();
-                self.log(
-                    t,
-                    format!(
-                        "no command for {:.2} s of wall time (hold_timeout {} s): applying the safe inputs {}",
-                        last_answer.elapsed().as_secs_f64(),
-                        config.hold_timeout,
-                        what.join(", ")
-                    ),
-                );
-            }
+            fail_safe.update(self, &mut fmu, &config, t, any)?;
             any = false;
             let tick = start + period * k as u32;
             let deadline = start + period * (k + 1) as u32;
