@@ -324,46 +324,7 @@ pub fn parse_delay_list(text: &str) -> Result<Vec<usize>, crate::FlagError> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_spread_order_is_a_permutation_that_mixes_the_grid() {
-        for n in [0, 1, 2, 3, 4, 10, 220, 4594, 4595, 10_000] {
-            let mut order = spread(n);
-            // The first tenth of the runs reaches into every tenth of the grid.
-            if n >= 100 {
-                let tenths: std::collections::BTreeSet<usize> = order[..n / 10].iter().map(|i| i * 10 / n).collect();
-                assert_eq!(tenths.len(), 10, "n = {n}");
-            }
-            order.sort_unstable();
-            assert_eq!(order, (0..n).collect::<Vec<_>>(), "n = {n}");
-        }
-        let squares = in_spread_order(50, |i| Ok(i * i)).unwrap();
-        assert_eq!(squares, (0..50).map(|i| i * i).collect::<Vec<_>>());
-    }
-
-    #[test]
-    fn sigma_ranges_are_exact_decimals() {
-        let v = parse_sigma_list("0:1e-3:1e-4").unwrap();
-        assert_eq!(v.len(), 11);
-        assert_eq!(v[3], 3e-4);
-        assert_eq!(v[10], 1e-3);
-        assert_eq!(parse_sigma_list("0,5e-4").unwrap(), vec![0.0, 5e-4]);
-        assert!(parse_sigma_list("1:0:1").is_err());
-        assert!(parse_sigma_list("-1").is_err());
-        assert!(parse_sigma_list("x").unwrap_err().0.contains("`x`"));
-    }
-
-    #[test]
-    fn feedback_lists() {
-        assert_eq!(
-            parse_feedback_list("difference,polynomial").unwrap(),
-            vec![Feedback::Difference, Feedback::Polynomial]
-        );
-        assert!(parse_feedback_list("difference,magic").unwrap_err().0.contains("`magic`"));
-    }
-}
+mod tests;
 
 /// The plotted series of a sweep: one per feedback mode, delay and compensation that has rows.
 /// (At delay 0 there is nothing to compensate, so "compensated" has no rows there and no
@@ -425,33 +386,4 @@ pub fn parse_number_list(text: &str) -> Result<Vec<f64>, crate::FlagError> {
 }
 
 #[cfg(test)]
-mod series_tests {
-    use super::*;
-    use crate::scenario::Scenario;
-
-    #[test]
-    fn a_compensated_sweep_draws_no_empty_series() {
-        let grid = Grid {
-            feedback: vec![Feedback::Polynomial],
-            sigma: vec![0.0],
-            seeds: vec![0],
-            delay_steps: vec![0, 2],
-            compensation: vec![false, true],
-            delay: vec![],
-            jitter: vec![],
-            loss: vec![],
-        };
-        let mut base = Scenario::default();
-        base.run.duration = 1.0;
-        let cases = grid.scenarios(&base).unwrap();
-        let summaries = run_all(&cases, crate::run_in_process, &|| {}).unwrap();
-        let rows: Vec<SweepRow> = summaries.iter().map(SweepRow::from).collect();
-        let series = series(&grid, &rows);
-        assert!(
-            series.iter().all(|s| !s.rows.is_empty()),
-            "{:?}",
-            series.iter().map(|s| (&s.label, s.rows.len())).collect::<Vec<_>>()
-        );
-        assert_eq!(series.len(), 3, "delay 0 once, delay 2 with and without compensation");
-    }
-}
+mod series_tests;

@@ -1,0 +1,96 @@
+//! The SSP system of the closed loop (DepthPitchLoop.ssp): both FMUs, their wiring and the paper's parameters.
+
+use super::*;
+use crate::package::{write_zip, FMUS};
+
+/// The closed loop as wired in the SSP system: (from component, connector, to component,
+/// connector). The paper scenario feeds the controller the measured depth and pitch; the rates
+/// are the true ones (only full-state feedback uses them).
+const SSP_CONNECTIONS: [(&str, &str, &str, &str); 6] = [
+    ("plant", "z_meas", "controller", "z_meas"),
+    ("plant", "theta_meas", "controller", "theta_meas"),
+    ("plant", "w", "controller", "w_meas"),
+    ("plant", "q", "controller", "q_meas"),
+    ("controller", "T_vf", "plant", "T_vf"),
+    ("controller", "T_vr", "plant", "T_vr"),
+];
+
+/// The paper's Fig. 7 scenario as each component's parameter set: (component, name, SSV type,
+/// value). The set-points are controller inputs that nothing is connected to.
+const SSP_PARAMETERS: [(&str, &str, &str, &str); 8] = [
+    ("plant", "sigma_z", "Real", "0.001"),
+    ("plant", "sigma_theta", "Real", "0.001"),
+    ("plant", "seed", "Integer", "0"),
+    // libcosim 0.11 reads no FMI 2.0 Enumeration: the mode goes to its Integer view (an alias).
+    ("controller", "feedback_index", "Integer", "2"),
+    ("controller", "sigma_z_model", "Real", "0.001"),
+    ("controller", "sigma_theta_model", "Real", "0.001"),
+    ("controller", "z_ref", "Real", "1"),
+    ("controller", "theta_ref", "Real", "0"),
+];
+
+/// `SystemStructure.ssd` (SSP 1.0) of the closed loop, with libcosim's fixed-step annotation
+/// (libcosim matches the prefixes `ssd:`, `ssc:`, `ssv:`, `osp:` literally).
+fn system_structure() -> String {
+    let components = [("plant", FMUS[0].identifier), ("controller", FMUS[1].identifier)];
+    let mut xml = String::from(concat!(
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n",
+        "<ssd:SystemStructureDescription name=\"DepthPitchLoop\" version=\"1.0\"\n",
+        "    xmlns:ssd=\"http://ssp-standard.org/SSP1/SystemStructureDescription\"\n",
+        "    xmlns:ssc=\"http://ssp-standard.org/SSP1/SystemStructureCommon\"\n",
+        "    xmlns:ssv=\"http://ssp-standard.org/SSP1/SystemStructureParameterValues\"\n",
+        "    xmlns:osp=\"http://opensimulationplatform.com/SSP/OSPAnnotations\">\n",
+        "  <ssd:System name=\"DepthPitchLoop\" description=\"Delphin2 depth/pitch plant and MPC controller in closed loop; parameters of the paper's Fig. 7 (polynomial feedback, sigma_n = 1e-3, seed 0)\">\n",
+        "    <ssd:Elements>\n",
+    ));
+    for (name, identifier) in components {
+        xml.push_str(&format!("      <ssd:Component name=\"{name}\" type=\"application/x-fmu-sharedlibrary\" source=\"resources/{identifier}.fmu\">\n        <ssd:Connectors>\n"));
+        for (from, out, to, input) in SSP_CONNECTIONS {
+            if from == name {
+                xml.push_str(&format!(
+                    "          <ssd:Connector name=\"{out}\" kind=\"output\"><ssc:Real/></ssd:Connector>\n"
+                ));
+            }
+            if to == name {
+                xml.push_str(&format!(
+                    "          <ssd:Connector name=\"{input}\" kind=\"input\"><ssc:Real/></ssd:Connector>\n"
+                ));
+            }
+        }
+        xml.push_str("        </ssd:Connectors>\n        <ssd:ParameterBindings>\n          <ssd:ParameterBinding>\n            <ssd:ParameterValues>\n              <ssv:ParameterSet version=\"1.0\" name=\"paper-fig7\">\n                <ssv:Parameters>\n");
+        for (component, parameter, kind, value) in SSP_PARAMETERS {
+            if component == name {
+                xml.push_str(&format!("                  <ssv:Parameter name=\"{parameter}\"><ssv:{kind} value=\"{value}\"/></ssv:Parameter>\n"));
+            }
+        }
+        xml.push_str("                </ssv:Parameters>\n              </ssv:ParameterSet>\n            </ssd:ParameterValues>\n          </ssd:ParameterBinding>\n        </ssd:ParameterBindings>\n      </ssd:Component>\n");
+    }
+    xml.push_str("    </ssd:Elements>\n    <ssd:Connections>\n");
+    for (from, out, to, input) in SSP_CONNECTIONS {
+        xml.push_str(&format!("      <ssd:Connection startElement=\"{from}\" startConnector=\"{out}\" endElement=\"{to}\" endConnector=\"{input}\"/>\n"));
+    }
+    xml.push_str(concat!(
+        "    </ssd:Connections>\n",
+        "  </ssd:System>\n",
+        "  <ssd:DefaultExperiment startTime=\"0\" stopTime=\"120\">\n",
+        "    <ssd:Annotations>\n",
+        "      <ssc:Annotation type=\"com.opensimulationplatform\">\n",
+        "        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize=\"0.1\"/></osp:Algorithm>\n",
+        "      </ssc:Annotation>\n",
+        "    </ssd:Annotations>\n",
+        "  </ssd:DefaultExperiment>\n",
+        "</ssd:SystemStructureDescription>\n",
+    ));
+    xml
+}
+
+/// `target/fmu/DepthPitchLoop.ssp`: the SSD at the root, both FMUs under resources/.
+pub(crate) fn ssp(fmus: &[PathBuf]) -> Result {
+    let mut entries: Vec<(String, Vec<u8>)> = vec![("SystemStructure.ssd".into(), system_structure().into_bytes())];
+    for path in fmus {
+        let name = path.file_name().and_then(|n| n.to_str()).ok_or("non-UTF-8 path")?;
+        entries
+            .push((format!("resources/{name}"), std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?));
+    }
+    write_zip(&root().join("target/fmu/DepthPitchLoop.ssp"), entries)
+}
