@@ -12,7 +12,7 @@
 //! the margin to `resolution`. With compensation the controller is told the delay in whole
 //! samples, delay_steps + round(τ/dt), the resolution its predictor has.
 
-use fmu_controller::{Choice, Feedback};
+use fmu_controller::Feedback;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -43,7 +43,7 @@ pub struct MarginSearch {
 /// One `margin.csv` row.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MarginRow {
-    pub feedback: String,
+    pub feedback: Feedback,
     pub sigma_noise: f64,
     pub compensated: bool,
     /// The largest delay that passes \[s\] (the bracket's lower end); 0 when even no delay fails.
@@ -96,7 +96,7 @@ fn margin_of(base: &Scenario, search: &MarginSearch, compensate: bool, runner: R
         trial(base, search, tau, compensate, runner)
     };
     let row = |margin, fails_at, passes_without_delay, sigma_z_at_margin, runs| MarginRow {
-        feedback: base.controller.feedback.name().to_string(),
+        feedback: base.controller.feedback,
         sigma_noise: base.sigma_noise(),
         compensated: compensate,
         margin,

@@ -6,7 +6,6 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use fmu_controller::Choice;
 use fmu_controller::Feedback;
 
 use crate::closed_loop::Row;
@@ -14,7 +13,7 @@ use crate::plot;
 use crate::profile::Profile;
 use crate::scenario::Scenario;
 use crate::stats::{summarize, Summary};
-use crate::sweep::{self, Grid, SweepRow, SweepSeries};
+use crate::sweep::{self, Grid, Series, SweepRow, SweepSeries};
 use crate::{output, Error};
 
 pub use crate::closed_loop::Runner;
@@ -26,8 +25,8 @@ pub fn study_sigmas() -> Vec<f64> {
 
 pub const STUDY_MODES: [Feedback; 4] =
     [Feedback::Difference, Feedback::Polynomial, Feedback::Kalman, Feedback::PolyKalman];
-/// The label of the tuned polynomial filter's rows in the sweep.
-pub const TUNED: &str = "polynomial-tuned";
+/// The tuned polynomial filter's rows in the sweep.
+pub const TUNED: Series = Series::TunedPolynomial;
 /// Where the paper calls σ_Δu linear in σ_n.
 pub const LINEAR_UP_TO: f64 = 0.6e-3;
 /// "Unacceptable" depth disturbance for the claims table: 1 cm (1% of the step).
@@ -55,9 +54,10 @@ pub fn runs() -> usize {
 pub const STUDY_SEEDS: u64 = 5;
 pub const FIG_SIGMA: f64 = 1e-3;
 
-/// Mean over seeds of one metric for one series (a feedback mode's name, or [`TUNED`]) and σ_n.
-fn mean_of(rows: &[SweepRow], label: &str, sigma: f64, metric: fn(&SweepRow) -> f64) -> f64 {
-    let v: Vec<f64> = rows.iter().filter(|r| r.feedback == label && r.sigma_noise == sigma).map(metric).collect();
+/// Mean over seeds of one metric for one series (a feedback mode, or [`TUNED`]) and σ_n.
+fn mean_of(rows: &[SweepRow], series: impl Into<Series>, sigma: f64, metric: fn(&SweepRow) -> f64) -> f64 {
+    let series = series.into();
+    let v: Vec<f64> = rows.iter().filter(|r| r.feedback == series && r.sigma_noise == sigma).map(metric).collect();
     v.iter().sum::<f64>() / v.len().max(1) as f64
 }
 
@@ -151,7 +151,7 @@ pub fn compute(base: &Scenario, runner: Runner, how: &str, tick: &(dyn Fn() + Sy
         );
         profile.phase("the tuned design (fig6_tuned, fig7_tuned)", runner, |runner| {
             for s in sweep::run_all(&tuned_cases, runner, tick)? {
-                sweep.push(SweepRow { feedback: TUNED.to_string(), ..SweepRow::from(&s) });
+                sweep.push(SweepRow { feedback: TUNED, ..SweepRow::from(&s) });
             }
             let rows = runner(&f.scenario)?;
             let summary = summarize(&f.scenario, &rows);
@@ -174,23 +174,22 @@ impl Paper {
             output::write_csv(&dir.join(format!("{}.csv", f.name)), rows)?;
             plot::trajectory(&dir.join(format!("{}.png", f.name)), &f.title, rows)?;
         }
-        let series = |labels: &[&str]| -> Vec<SweepSeries> {
-            labels
-                .iter()
-                .map(|&l| SweepSeries {
-                    label: l.to_string(),
-                    rows: self.sweep.iter().filter(|r| r.feedback == l).collect(),
+        let series = |of: &[Series]| -> Vec<SweepSeries> {
+            of.iter()
+                .map(|&s| SweepSeries {
+                    label: s.label().to_string(),
+                    rows: self.sweep.iter().filter(|r| r.feedback == s).collect(),
                 })
                 .collect()
         };
-        let study: Vec<&str> = STUDY_MODES.iter().map(|m| m.name()).collect();
-        let fig5: Vec<SweepRow> =
-            self.sweep.iter().filter(|r| r.feedback == Feedback::Difference.name()).cloned().collect();
+        let study: Vec<Series> = STUDY_MODES.map(Series::Mode).to_vec();
+        let difference = Series::Mode(Feedback::Difference);
+        let fig5: Vec<SweepRow> = self.sweep.iter().filter(|r| r.feedback == difference).cloned().collect();
         output::write_csv(&dir.join("fig5.csv"), &fig5)?;
         plot::sweep(
             &dir.join("fig5.png"),
             "fig5: σ of depth, pitch and Δu against measurement noise (difference feedback)",
-            &series(&[Feedback::Difference.name()]),
+            &series(&[difference]),
         )?;
         let (slope, intercept, _) = self.du_fit();
         plot::fig5_fit(
@@ -212,11 +211,11 @@ impl Paper {
             &dir.join("fig6_tuned.png"),
             "fig6_tuned: the paper's and the tuned polynomial filter against difference, Kalman, poly-Kalman",
             &series(&[
-                Feedback::Difference.name(),
-                Feedback::Polynomial.name(),
+                difference,
+                Feedback::Polynomial.into(),
                 TUNED,
-                Feedback::Kalman.name(),
-                Feedback::PolyKalman.name(),
+                Feedback::Kalman.into(),
+                Feedback::PolyKalman.into(),
             ]),
         )?;
         self.tune.write(&dir.join("tune"))?;

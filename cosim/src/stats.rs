@@ -1,7 +1,7 @@
 //! The study's statistics (docs/model.md §3): population standard deviations over the final 75% of a
 //! run, and the step-response figures of `summary.json`.
 
-use fmu_controller::Choice;
+use fmu_controller::{Choice, Feedback};
 use serde::{Deserialize, Serialize};
 
 use crate::closed_loop::Row;
@@ -20,7 +20,7 @@ pub fn population_std(values: impl Iterator<Item = f64> + Clone) -> f64 {
 /// `summary.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
-    pub feedback: String,
+    pub feedback: Feedback,
     pub sigma_noise: f64,
     pub seed: u64,
     pub duration: f64,
@@ -78,7 +78,7 @@ pub fn summarize(s: &Scenario, rows: &[Row]) -> Summary {
         (0.0, None)
     };
     Summary {
-        feedback: s.controller.feedback.name().to_string(),
+        feedback: s.controller.feedback,
         sigma_noise: s.sigma_noise(),
         seed: s.plant.seed,
         duration: s.run.duration,

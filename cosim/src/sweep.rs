@@ -18,10 +18,59 @@ pub struct SweepSeries<'a> {
 /// A statistic read off a sweep row (for tables and plots).
 pub type Metric = fn(&SweepRow) -> f64;
 
+/// What a sweep row's runs flew: a feedback mode as its parameters say, or the polynomial
+/// filter of the design the tuner found (`cosim paper`'s own series). Written by its label, the
+/// `feedback` column of `sweep.csv`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Series {
+    Mode(Feedback),
+    TunedPolynomial,
+}
+
+impl Series {
+    /// The label of [`Series::TunedPolynomial`]; a mode's is its name.
+    pub const TUNED_LABEL: &'static str = "polynomial-tuned";
+
+    pub fn label(self) -> &'static str {
+        match self {
+            Series::Mode(f) => f.name(),
+            Series::TunedPolynomial => Self::TUNED_LABEL,
+        }
+    }
+}
+
+impl From<Feedback> for Series {
+    fn from(f: Feedback) -> Self {
+        Series::Mode(f)
+    }
+}
+
+impl std::fmt::Display for Series {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.label())
+    }
+}
+
+impl Serialize for Series {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.label())
+    }
+}
+
+impl<'de> Deserialize<'de> for Series {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let label = String::deserialize(d)?;
+        if label == Self::TUNED_LABEL {
+            return Ok(Series::TunedPolynomial);
+        }
+        Feedback::parse_name(&label).map(Series::Mode).map_err(serde::de::Error::custom)
+    }
+}
+
 /// One `sweep.csv` row.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SweepRow {
-    pub feedback: String,
+    pub feedback: Series,
     pub sigma_noise: f64,
     pub seed: u64,
     pub sigma_z: f64,
@@ -65,7 +114,7 @@ pub fn network_columns(rows: &mut [SweepRow]) {
 impl From<&Summary> for SweepRow {
     fn from(s: &Summary) -> Self {
         Self {
-            feedback: s.feedback.clone(),
+            feedback: s.feedback.into(),
             sigma_noise: s.sigma_noise,
             seed: s.seed,
             sigma_z: s.sigma_z,
@@ -362,7 +411,7 @@ pub fn series<'a>(grid: &Grid, rows: &'a [SweepRow]) -> Vec<SweepSeries<'a>> {
                     let mine: Vec<&SweepRow> = rows
                         .iter()
                         .filter(|r| {
-                            r.feedback == f.name() && r.delay_steps == d && r.network() == network && r.compensated == c
+                            r.feedback == Series::Mode(*f) && r.delay_steps == d && r.network() == network && r.compensated == c
                         })
                         .collect();
                     if !mine.is_empty() {

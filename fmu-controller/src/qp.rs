@@ -79,7 +79,7 @@ fmu_export::deserialize_choice!(QpSolver);
 
 impl std::fmt::Display for QpSolver {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
+        f.pad(self.name())
     }
 }
 

@@ -67,7 +67,8 @@ impl Paper {
         for (name, metric) in metrics {
             let _ = writeln!(r, "### {name}\n");
             let labels = self.labels();
-            let _ = writeln!(r, "| σ_n | {} |", labels.join(" | "));
+            let names: Vec<&str> = labels.iter().map(|s| s.label()).collect();
+            let _ = writeln!(r, "| σ_n | {} |", names.join(" | "));
             let _ = writeln!(r, "|---|{}", "---|".repeat(labels.len()));
             for sigma in study_sigmas() {
                 let cells: Vec<String> =
@@ -80,7 +81,7 @@ impl Paper {
 
     /// What the modes do at the figures' noise level.
     fn at_fig_sigma(&self, r: &mut String) {
-        let m = |mode: Feedback, sigma, metric: fn(&SweepRow) -> f64| mean_of(&self.sweep, mode.name(), sigma, metric);
+        let m = |mode: Feedback, sigma, metric: fn(&SweepRow) -> f64| mean_of(&self.sweep, mode, sigma, metric);
         let (z, du): (crate::sweep::Metric, crate::sweep::Metric) = (|r| r.sigma_z, |r| r.sigma_du);
         let (d, p, k) = (Feedback::Difference, Feedback::Polynomial, Feedback::Kalman);
         let _ = writeln!(r, "## At σ_n = {FIG_SIGMA:e}\n");
@@ -103,18 +104,18 @@ impl Paper {
     }
 
     /// The series of the σ tables: every study mode, then the tuned filter.
-    fn labels(&self) -> Vec<&'static str> {
+    fn labels(&self) -> Vec<Series> {
         let tuned = self.tune.best.is_some().then_some(TUNED);
-        STUDY_MODES.iter().map(|m| m.name()).chain(tuned).collect()
+        STUDY_MODES.map(Series::Mode).into_iter().chain(tuned).collect()
     }
 
-    fn mean(&self, label: &str, sigma: f64, metric: fn(&SweepRow) -> f64) -> f64 {
-        mean_of(&self.sweep, label, sigma, metric)
+    fn mean(&self, series: impl Into<Series>, sigma: f64, metric: fn(&SweepRow) -> f64) -> f64 {
+        mean_of(&self.sweep, series, sigma, metric)
     }
 
     /// Per σ_n of difference feedback: (σ_n, mean σ_Δu, mean share of constrained samples).
     pub(super) fn difference_means(&self) -> Vec<(f64, f64, f64)> {
-        let d = Feedback::Difference.name();
+        let d = Feedback::Difference;
         study_sigmas()
             .into_iter()
             .map(|s| (s, self.mean(d, s, |r| r.sigma_du), self.mean(d, s, |r| r.constrained_fraction)))
@@ -183,7 +184,7 @@ impl Paper {
             }
         }
         let (dz, tz) = (
-            self.mean(Feedback::Difference.name(), FIG_SIGMA, |r| r.sigma_z),
+            self.mean(Feedback::Difference, FIG_SIGMA, |r| r.sigma_z),
             self.mean(TUNED, FIG_SIGMA, |r| r.sigma_z),
         );
         let _ = writeln!(
@@ -192,14 +193,14 @@ impl Paper {
             STUDY_SEEDS - 1,
             tz,
             dz / tz,
-            self.mean(Feedback::Polynomial.name(), FIG_SIGMA, |r| r.sigma_z) / tz,
+            self.mean(Feedback::Polynomial, FIG_SIGMA, |r| r.sigma_z) / tz,
             self.mean(TUNED, FIG_SIGMA, |r| r.sigma_du)
         );
     }
 
     /// "The paper says / we measure", one row per quantitative claim.
     fn claims(&self, r: &mut String) {
-        let (d, p) = (Feedback::Difference.name(), Feedback::Polynomial.name());
+        let (d, p) = (Series::Mode(Feedback::Difference), Series::Mode(Feedback::Polynomial));
         let z: fn(&SweepRow) -> f64 = |r| r.sigma_z;
         let th: fn(&SweepRow) -> f64 = |r| r.sigma_theta;
         let du: fn(&SweepRow) -> f64 = |r| r.sigma_du;
@@ -214,7 +215,7 @@ impl Paper {
         if let Some(s) = fig("fig3") {
             let _ = writeln!(r, "| §IV, Fig. 3 | depth \"converges quickly and smoothly to the set-point with minimal overshoot\" | overshoot {:.1}%, {}, z = {:.4} m at the end |", 100.0 * s.overshoot, settle(s), s.z_final);
         }
-        let first_above = |label: &str, metric: fn(&SweepRow) -> f64, limit: f64| {
+        let first_above = |label: Series, metric: fn(&SweepRow) -> f64, limit: f64| {
             sigmas.iter().copied().find(|&s| self.mean(label, s, metric) > limit)
         };
         let fmt = |s: Option<f64>| s.map_or("never, up to 1e-3".to_string(), |s| format!("{s:.1e}"));
@@ -234,7 +235,7 @@ impl Paper {
             }
         };
         let _ = writeln!(r, "| §V-A, Fig. 6 | with the filter σ_z and σ_θ \"are higher than the unfiltered case with σ_n below approximately 0.3×10⁻³\" | the paper's filter has the larger σ_z {}, the larger σ_θ {} |", worse_up_to(z), worse_up_to(th));
-        let ratio = |label: &str, metric: fn(&SweepRow) -> f64| {
+        let ratio = |label: Series, metric: fn(&SweepRow) -> f64| {
             self.mean(d, FIG_SIGMA, metric) / self.mean(label, FIG_SIGMA, metric)
         };
         let tuned_ratio = if self.tune.best.is_some() {

@@ -60,10 +60,10 @@ pub fn margin(path: &Path, title: &str, rows: &[crate::margin::MarginRow]) -> Re
             .label_style((FONT, 15))
             .axis_desc_style((FONT, 16))
             .draw()?;
-        let mut modes: Vec<&str> = Vec::new();
+        let mut modes: Vec<fmu_controller::Feedback> = Vec::new();
         for r in rows {
-            if !modes.contains(&r.feedback.as_str()) {
-                modes.push(&r.feedback);
+            if !modes.contains(&r.feedback) {
+                modes.push(r.feedback);
             }
         }
         for (i, mode) in modes.iter().enumerate() {
@@ -99,10 +99,10 @@ pub fn margin(path: &Path, title: &str, rows: &[crate::margin::MarginRow]) -> Re
 /// σ_z and σ_Δu against the network delay: a line per feedback mode, σ_n and compensation
 /// (the mean of the seeds; each seed a dot), from a sweep with a delay axis.
 pub fn sweep_delay(path: &Path, title: &str, rows: &[crate::sweep::SweepRow]) -> Result<(), Error> {
-    type Key = (String, u64, bool);
+    type Key = (crate::sweep::Series, u64, bool);
     let mut keys: Vec<Key> = Vec::new();
     for r in rows {
-        let key = (r.feedback.clone(), r.sigma_noise.to_bits(), r.compensated);
+        let key = (r.feedback, r.sigma_noise.to_bits(), r.compensated);
         if !keys.contains(&key) {
             keys.push(key);
         }
