@@ -36,8 +36,29 @@ pub struct Figures {
     pub unconverged: usize,
 }
 
-/// mode → σ_n key → solver (or "max_command_difference_N") → figures.
-pub type Report = BTreeMap<String, BTreeMap<String, BTreeMap<String, serde_json::Value>>>;
+/// One case of the table: both solvers on the same recorded inputs, and how far apart their
+/// commands came (fields in the order of the keys `bench.json` has always had).
+#[derive(Debug, Clone, Serialize)]
+pub struct Cell {
+    #[serde(rename = "active-set")]
+    pub active_set: Figures,
+    pub hildreth: Figures,
+    /// The largest difference of a thrust command between the two solvers \[N\].
+    #[serde(rename = "max_command_difference_N")]
+    pub max_command_difference: f64,
+}
+
+impl Cell {
+    pub fn of(&self, solver: QpSolver) -> &Figures {
+        match solver {
+            QpSolver::Hildreth => &self.hildreth,
+            QpSolver::ActiveSet => &self.active_set,
+        }
+    }
+}
+
+/// mode → σ_n key → the case.
+pub type Report = BTreeMap<String, BTreeMap<String, Cell>>;
 
 /// A controller that keeps every input it is given: the bench records its cases through the
 /// one closed loop, not a copy of it.
@@ -138,19 +159,10 @@ pub fn run(base: &Scenario, passes: usize) -> Result<Report, Error> {
         let by_sigma = report.entry(feedback.name().to_string()).or_default();
         for (key, sigma) in SIGMAS {
             let inputs = record(base, feedback, sigma)?;
-            let cell = by_sigma.entry(key.to_string()).or_default();
-            let mut commands = Vec::new();
-            for &solver in QpSolver::ALL {
-                let (figures, c) = replay(base, feedback, sigma, solver, &inputs, passes)?;
-                cell.insert(solver.name().to_string(), serde_json::to_value(figures).expect("figures serialise"));
-                commands.push(c);
-            }
-            let gap = commands[0]
-                .iter()
-                .zip(&commands[1])
-                .map(|(a, b)| (a[0] - b[0]).abs().max((a[1] - b[1]).abs()))
-                .fold(0.0, f64::max);
-            cell.insert("max_command_difference_N".into(), serde_json::json!(gap));
+            let (hildreth, h) = replay(base, feedback, sigma, QpSolver::Hildreth, &inputs, passes)?;
+            let (active_set, a) = replay(base, feedback, sigma, QpSolver::ActiveSet, &inputs, passes)?;
+            let gap = h.iter().zip(&a).map(|(h, a)| (h[0] - a[0]).abs().max((h[1] - a[1]).abs())).fold(0.0, f64::max);
+            by_sigma.insert(key.to_string(), Cell { active_set, hildreth, max_command_difference: gap });
         }
     }
     Ok(report)

@@ -234,14 +234,14 @@ pub(crate) fn bench_cmd(args: BenchArgs) -> Result<(), Error> {
     for (mode, by_sigma) in &report {
         for (sigma, cell) in by_sigma {
             for &solver in QpSolver::ALL {
-                let f = &cell[solver.name()];
+                let f = cell.of(solver);
                 println!(
                     "{mode:<11} {sigma:>5} {:>10} {:>6.2}µs {:>6.2}µs {:>6.2}µs {:>6}",
                     solver.name(),
-                    f["median_us"].as_f64().unwrap_or(0.0),
-                    f["p90_us"].as_f64().unwrap_or(0.0),
-                    f["p99_us"].as_f64().unwrap_or(0.0),
-                    f["max_active"]
+                    f.median_us,
+                    f.p90_us,
+                    f.p99_us,
+                    f.max_active
                 );
             }
         }

@@ -411,7 +411,10 @@ pub fn series<'a>(grid: &Grid, rows: &'a [SweepRow]) -> Vec<SweepSeries<'a>> {
                     let mine: Vec<&SweepRow> = rows
                         .iter()
                         .filter(|r| {
-                            r.feedback == Series::Mode(*f) && r.delay_steps == d && r.network() == network && r.compensated == c
+                            r.feedback == Series::Mode(*f)
+                                && r.delay_steps == d
+                                && r.network() == network
+                                && r.compensated == c
                         })
                         .collect();
                     if !mine.is_empty() {

@@ -183,10 +183,8 @@ impl Paper {
                 );
             }
         }
-        let (dz, tz) = (
-            self.mean(Feedback::Difference, FIG_SIGMA, |r| r.sigma_z),
-            self.mean(TUNED, FIG_SIGMA, |r| r.sigma_z),
-        );
+        let (dz, tz) =
+            (self.mean(Feedback::Difference, FIG_SIGMA, |r| r.sigma_z), self.mean(TUNED, FIG_SIGMA, |r| r.sigma_z));
         let _ = writeln!(
             r,
             "\nFlown with seeds 0–{} (fig6_tuned): σ_z = {:.3e} m at σ_n = 1e-3, {:.0} times below difference feedback and {:.1} times below the paper's design; σ_Δu = {:.3e} N.",
