@@ -147,16 +147,8 @@ pub unsafe fn with_instance<M: Model, C: Call>(
     body: impl FnOnce(&mut Instance<M>) -> Result<Status, ExportError>,
 ) -> Status {
     let function_name = call.name();
-    if c.is_null() {
-        eprintln!("{}: {function_name} called with a NULL instance", M::INFO.model_identifier);
-        return ERROR;
-    }
-    if !is_live::<M>(c) {
-        eprintln!(
-            "{}: {function_name} called with an instance that is not live (freed already, or not from this FMU's instantiate)",
-            M::INFO.model_identifier
-        );
-        return ERROR;
+    if c.is_null() || !is_live::<M>(c) {
+        return not_live::<M>(c, function_name);
     }
     // SAFETY: `c` came from `register_instance::<M>` (it is in the registry) and is not freed.
     let instance = unsafe { &mut *(c as *mut Instance<M>) };
@@ -182,6 +174,21 @@ pub unsafe fn with_instance<M: Model, C: Call>(
             FATAL
         }
     }
+}
+
+/// The answer to a call on a NULL or dead instance: there is no instance to log through, so
+/// the line goes to stderr.
+#[cold]
+fn not_live<M: Model>(c: Handle, function_name: &str) -> Status {
+    let model = M::INFO.model_identifier;
+    if c.is_null() {
+        eprintln!("{model}: {function_name} called with a NULL instance");
+    } else {
+        eprintln!(
+            "{model}: {function_name} called with an instance that is not live (freed already, or not from this FMU's instantiate)"
+        );
+    }
+    ERROR
 }
 
 /// Guards a function without an instance against panics.

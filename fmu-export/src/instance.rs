@@ -298,8 +298,11 @@ impl<M: Model> Instance<M> {
             );
         }
         let inputs = self.core.inputs;
-        let model =
-            self.core.model.as_mut().ok_or(ExportError::NotNow("no model: initialisation did not complete".into()))?;
+        let model = self
+            .core
+            .model
+            .as_mut()
+            .ok_or_else(|| ExportError::NotNow("no model: initialisation did not complete".into()))?;
         model.do_step(&inputs, t, h).map_err(ExportError::model)?;
         if let Some(warning) = model.warning() {
             let function = if self.is_fmi3() { "fmi3DoStep" } else { "fmi2DoStep" };

@@ -2,7 +2,7 @@
 //! `fmi3::state`) says which of its functions may be called in which of these, and names them
 //! as its standard does.
 
-use crate::error::{refuse, ExportError};
+use crate::error::ExportError;
 use serde::{Deserialize, Serialize};
 
 /// The instance states of co-simulation without event mode. `Stepping` is FMI 2.0's
@@ -32,11 +32,19 @@ pub trait Call: Copy {
     fn stage_name(stage: Stage) -> &'static str;
 
     /// Refuses the call in a state the table does not allow.
+    #[inline]
     fn check(self, stage: Stage) -> Result<(), ExportError> {
         if self.allowed().contains(&stage) {
             Ok(())
         } else {
-            refuse!(NotNow, "{} is not allowed in state `{}`", self.name(), Self::stage_name(stage))
+            Err(not_now(self.name(), Self::stage_name(stage)))
         }
     }
+}
+
+/// The refusal of a call in a state its table does not allow, apart from the check every call
+/// makes.
+#[cold]
+fn not_now(function: &str, stage: &str) -> ExportError {
+    ExportError::NotNow(format!("{function} is not allowed in state `{stage}`"))
 }

@@ -73,6 +73,10 @@ impl FmuInstance {
 
     #[inline]
     fn check3(&self, status: fmi3::binding::fmi3Status, function: &str) -> Result<(), HostError> {
+        // OK, the status of nearly every call, without the conversion of the others.
+        if status == fmi3::binding::fmi3Status_fmi3OK {
+            return Ok(());
+        }
         let r = fmi::fmi3::Fmi3Status::from(status).ok();
         self.check(r, function).map(|_| ())
     }
@@ -94,8 +98,12 @@ impl FmuInstance {
         function: &str,
         call: impl FnOnce(&fmi2::binding::Fmi2Binding, fmi2::binding::fmi2Component) -> fmi2::binding::fmi2Status,
     ) -> Result<(), HostError> {
-        let status = fmi2::Fmi2Status::from(call(self.binding2(), self.ptr2()));
-        self.check(status.ok(), function).map(|_| ())
+        let status = call(self.binding2(), self.ptr2());
+        // OK, the status of nearly every call, without the conversion of the others.
+        if status == fmi2::binding::fmi2Status_fmi2OK {
+            return Ok(());
+        }
+        self.check(fmi2::Fmi2Status::from(status).ok(), function).map(|_| ())
     }
 
     #[inline]

@@ -159,7 +159,7 @@ impl FmuLibrary {
                         V::Boolean(b) => (&b.name, b.value_reference, b.causality, Kind::Boolean),
                         _ => continue,
                     };
-                    let causality = causality.map_or("local".to_string(), |c| format!("{c:?}").to_lowercase());
+                    let causality = causality.map_or_else(|| "local".to_string(), |c| format!("{c:?}").to_lowercase());
                     variables.insert(name.clone(), (vr, kind, causality));
                 }
                 for (name, vr, causality) in fmi3_enumerations(&xml) {

@@ -173,5 +173,5 @@ pub(crate) fn platforms_of(args: &[String]) -> Result<Vec<Platform>> {
             return Err(format!("`cargo xtask fmus`: unknown argument `{a}`\n\n{}", usage()));
         }
     }
-    list.map_or(Ok(platforms::ALL.to_vec()), platforms::parse_list)
+    list.map_or_else(|| Ok(platforms::ALL.to_vec()), platforms::parse_list)
 }

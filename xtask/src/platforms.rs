@@ -85,7 +85,7 @@ impl Platform {
 
     /// What `--platforms` calls it: the FMI 2.0 folder, or FMI 3.0's tuple where FMI 2.0 has none.
     pub fn name(self) -> &'static str {
-        self.folder().unwrap_or(self.folder3())
+        self.folder().unwrap_or_else(|| self.folder3())
     }
 
     /// The folder under `binaries/` in FMI 2.0, if it names one.
@@ -257,7 +257,8 @@ impl Platform {
                 if let Some(tag) = glibc_tags(&tags).into_iter().find(|t| parse_version(t).is_none()) {
                     return Err(format!("{path} needs GLIBC_{tag}, which no glibc release promises"));
                 }
-                let newest = glibc_versions(&tags).into_iter().max().ok_or(format!("{path} needs no glibc at all?"))?;
+                let newest =
+                    glibc_versions(&tags).into_iter().max().ok_or_else(|| format!("{path} needs no glibc at all?"))?;
                 if newest > GLIBC_FLOOR {
                     return Err(format!(
                         "{path} needs GLIBC_{}.{}, newer than the {}.{} floor",

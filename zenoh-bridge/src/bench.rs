@@ -107,7 +107,9 @@ pub fn bench(system: &System, dir: &Path) -> Result<(), BridgeError> {
     // By column name, so a new column in samples.csv cannot shift what is read.
     let mut lines = samples.lines();
     let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).ok_or(failed!("samples.csv has no `{name}` column"));
+    let col = |name: &str| {
+        header.iter().position(|h| *h == name).ok_or_else(|| failed!("samples.csv has no `{name}` column"))
+    };
     let (node, seq, stamp) = (col("node")?, col("seq")?, col("stamp_ns")?);
     let mut plant_stamps: Vec<(u64, u64)> = lines
         .filter_map(|l| {

@@ -151,7 +151,7 @@ fn outputs_of(library: &FmuLibrary) -> Result<(Outputs, Outputs, Outputs), Bridg
 impl Node {
     /// A node with a Zenoh session of its own.
     pub fn new(system: System, name: &str, options: &NodeOptions) -> Result<Self, BridgeError> {
-        let zenoh_config = options.zenoh_config.clone().or(system.zenoh_config(name));
+        let zenoh_config = options.zenoh_config.clone().or_else(|| system.zenoh_config(name));
         let session = net::open(net::endpoints_of(&system, name, zenoh_config.as_deref())?)?;
         Self::in_session(system, name, session, true)
     }
@@ -333,8 +333,8 @@ pub type NodeOutcome = (String, Result<NodeReport, BridgeError>);
 /// would stall them. The session's endpoints are those of the first node (a fleet's nodes share
 /// them). Each node's report, or why it failed, by name.
 pub fn run_nodes(system: &System, names: &[String], options: &NodeOptions) -> Result<Vec<NodeOutcome>, BridgeError> {
-    let first = names.first().ok_or(invalid!("no node to run"))?;
-    let zenoh_config = options.zenoh_config.clone().or(system.zenoh_config(first));
+    let first = names.first().ok_or_else(|| invalid!("no node to run"))?;
+    let zenoh_config = options.zenoh_config.clone().or_else(|| system.zenoh_config(first));
     let session = net::open(net::endpoints_of(system, first, zenoh_config.as_deref())?)?;
     let nodes = names
         .iter()

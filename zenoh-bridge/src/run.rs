@@ -285,7 +285,8 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, BridgeError> {
 pub fn record(system: &System, config: Option<&Path>, dir: &Path) -> Result<RunResult, BridgeError> {
     output::create_dir(dir)?;
     write_effective(system, dir)?;
-    let recorder = Recorder::open(system, config.map(Path::to_path_buf).or(system.zenoh_config(RECORDER)).as_deref())?;
+    let recorder =
+        Recorder::open(system, config.map(Path::to_path_buf).or_else(|| system.zenoh_config(RECORDER)).as_deref())?;
     eprintln!("[recorder] {}", system.describe());
     recorder.handshake(system)?;
     eprintln!("[recorder] every node is up: recording");

@@ -129,7 +129,7 @@ pub const STUDY_PORTS: u16 = 20;
 fn case(base: &System, c: &Cell, port_shift: u16) -> Result<System, BridgeError> {
     let mut s = base.clone();
     s.compensate_delay = c.compensate;
-    let plant = s.nodes.get_mut(PLANT).ok_or(invalid!("the study needs a `plant` node"))?;
+    let plant = s.nodes.get_mut(PLANT).ok_or_else(|| invalid!("the study needs a `plant` node"))?;
     plant.parameters.insert("sigma_z".into(), toml::Value::Float(c.sigma));
     plant.parameters.insert("sigma_theta".into(), toml::Value::Float(c.sigma));
     plant.parameters.insert("seed".into(), toml::Value::Integer(c.seed as i64));
@@ -143,7 +143,7 @@ fn case(base: &System, c: &Cell, port_shift: u16) -> Result<System, BridgeError>
         seed: c.seed,
     };
     let floor = cosim::scenario::KALMAN_SIGMA_FLOOR;
-    let controller = s.nodes.get_mut(CONTROLLER).ok_or(invalid!("the study needs a `controller` node"))?;
+    let controller = s.nodes.get_mut(CONTROLLER).ok_or_else(|| invalid!("the study needs a `controller` node"))?;
     controller.parameters.insert("sigma_z_model".into(), toml::Value::Float(c.sigma.max(floor)));
     controller.parameters.insert("sigma_theta_model".into(), toml::Value::Float(c.sigma.max(floor)));
     // A fresh port for each run of this process, so a run never meets the sockets of the
@@ -215,7 +215,7 @@ pub fn study(
 /// (the same settings and draws in virtual time).
 fn run_cell(s: &System, c: &Cell, run_dir: &Path) -> Result<StudyRow, BridgeError> {
     let r = crate::run::run(s, run_dir)?;
-    let summary = r.summary.ok_or(invalid!("the study needs the plant and controller nodes"))?;
+    let summary = r.summary.ok_or_else(|| invalid!("the study needs the plant and controller nodes"))?;
     let predicted = match s.mode {
         Mode::Lockstep => None,
         Mode::Realtime => {

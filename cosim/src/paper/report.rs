@@ -40,7 +40,7 @@ impl Paper {
         let _ = writeln!(r, "| figure | feedback | σ_n | z_final [m] | θ_final [rad] | overshoot | settling time [s] | σ_z [m] | σ_θ [rad] | σ_Δu [N] | max QP sweeps |");
         let _ = writeln!(r, "|---|---|---|---|---|---|---|---|---|---|---|");
         for (f, _, s) in &self.figures {
-            let settle = s.settling_time.map_or("never".to_string(), |t| format!("{t:.1}"));
+            let settle = s.settling_time.map_or_else(|| "never".to_string(), |t| format!("{t:.1}"));
             let _ = writeln!(
                 r,
                 "| {} | {} | {:e} | {:.5} | {:.2e} | {:.2}% | {} | {:.3e} | {:.3e} | {:.3e} | {} |",
@@ -205,7 +205,7 @@ impl Paper {
         let sigmas = study_sigmas();
         let fig = |name: &str| self.figure_summary(name);
         let settle = |s: &Summary| {
-            s.settling_time.map_or("never settles (2% band)".to_string(), |t| format!("settles in {t:.1} s"))
+            s.settling_time.map_or_else(|| "never settles (2% band)".to_string(), |t| format!("settles in {t:.1} s"))
         };
         let _ = writeln!(r, "\n## The paper says / we measure\n");
         let _ = writeln!(r, "| § / figure | the paper says | we measure |");
@@ -216,7 +216,7 @@ impl Paper {
         let first_above = |label: Series, metric: fn(&SweepRow) -> f64, limit: f64| {
             sigmas.iter().copied().find(|&s| self.mean(label, s, metric) > limit)
         };
-        let fmt = |s: Option<f64>| s.map_or("never, up to 1e-3".to_string(), |s| format!("{s:.1e}"));
+        let fmt = |s: Option<f64>| s.map_or_else(|| "never, up to 1e-3".to_string(), |s| format!("{s:.1e}"));
         let _ = writeln!(r, "| §IV-B, Fig. 5 | σ_z and σ_θ \"start to increase to unacceptable levels when σ_n is above approximately 0.4×10⁻³\" | σ_z exceeds 1 cm from σ_n = {}, σ_θ exceeds 0.01 rad from {} (difference feedback, mean of seeds) |", fmt(first_above(d, z, UNACCEPTABLE_SIGMA_Z)), fmt(first_above(d, th, UNACCEPTABLE_SIGMA_THETA)));
         let (slope, intercept, r2) = self.du_fit();
         let means = self.difference_means();

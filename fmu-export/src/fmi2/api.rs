@@ -117,7 +117,7 @@ pub unsafe fn set_debug_logging<M: Model>(
             let cats = slice(categories, n, "categories")?;
             let names: Vec<&str> = cats
                 .iter()
-                .map(|&p| string(p).ok_or(ExportError::Argument("a category is NULL or not UTF-8".into())))
+                .map(|&p| string(p).ok_or_else(|| ExportError::Argument("a category is NULL or not UTF-8".into())))
                 .collect::<Result<_, _>>()?;
             i.set_debug_logging(on != 0, &names)?;
             Ok(OK)

@@ -11,6 +11,7 @@ impl<M: Model> Instance<M> {
 
     /// The outputs at the current point, evaluated once and kept until an input, a parameter
     /// or the time changes.
+    #[inline]
     fn current_outputs(&mut self) -> Result<&M::Outputs, ExportError> {
         if self.core.outputs.is_none() {
             let o = self.evaluate_outputs()?;
@@ -39,14 +40,12 @@ impl<M: Model> Instance<M> {
     /// its own message.
     pub fn read_float64s(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<bool, ExportError> {
         let table = M::variables();
-        let access = |vr: u32| table.get(vr as usize).map(|v| &v.access);
-        self.evaluate_if(vrs.iter().any(|&vr| matches!(access(vr), Some(Access::RealOutput { .. }))))?;
-        let (core, outputs) = (&self.core, self.core.outputs.as_ref());
         for (&vr, o) in vrs.iter().zip(out.iter_mut()) {
-            *o = match (access(vr), outputs) {
-                (Some(Access::RealOutput { get, .. }), Some(outputs)) => get(outputs),
-                (Some(Access::RealInput { get, .. }), _) => get(&core.inputs),
-                (Some(Access::RealParameter { get, .. }), _) => get(&core.params),
+            *o = match table.get(vr as usize).map(|v| &v.access) {
+                // The outputs are evaluated at the first one read, once (see current_outputs).
+                Some(Access::RealOutput { get, .. }) => get(self.current_outputs()?),
+                Some(Access::RealInput { get, .. }) => get(&self.core.inputs),
+                Some(Access::RealParameter { get, .. }) => get(&self.core.params),
                 _ => return Ok(false),
             };
         }
@@ -57,29 +56,15 @@ impl<M: Model> Instance<M> {
     /// 2.0, whose flags are Integers) for Boolean outputs as 1 or 0.
     pub fn read_int32s(&mut self, vrs: &[u32], out: &mut [i32], flags: bool) -> Result<bool, ExportError> {
         let table = M::variables();
-        let access = |vr: u32| table.get(vr as usize).map(|v| &v.access);
-        let is_output =
-            |vr: u32| matches!(access(vr), Some(Access::IntegerOutput { .. } | Access::BooleanOutput { .. }));
-        self.evaluate_if(vrs.iter().any(|&vr| is_output(vr)))?;
-        let (core, outputs) = (&self.core, self.core.outputs.as_ref());
         for (&vr, o) in vrs.iter().zip(out.iter_mut()) {
-            *o = match (access(vr), outputs) {
-                (Some(Access::IntegerOutput { get, .. }), Some(outputs)) => get(outputs),
-                (Some(Access::BooleanOutput { get, .. }), Some(outputs)) if flags => i32::from(get(outputs)),
-                (Some(Access::IntegerParameter { get, .. }), _) => get(&core.params),
+            *o = match table.get(vr as usize).map(|v| &v.access) {
+                Some(Access::IntegerOutput { get, .. }) => get(self.current_outputs()?),
+                Some(Access::BooleanOutput { get, .. }) if flags => i32::from(get(self.current_outputs()?)),
+                Some(Access::IntegerParameter { get, .. }) => get(&self.core.params),
                 _ => return Ok(false),
             };
         }
         Ok(true)
-    }
-
-    /// Evaluates the outputs at the current point if `needed` and not done yet (as
-    /// [`Instance::current_outputs`]), for a fast read to take several values from.
-    fn evaluate_if(&mut self, needed: bool) -> Result<(), ExportError> {
-        if needed {
-            self.current_outputs()?;
-        }
-        Ok(())
     }
 
     /// The fast path of fmi2SetReal and fmi3SetFloat64 for inputs: `Ok(false)` at the first
