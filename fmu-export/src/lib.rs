@@ -26,6 +26,8 @@ pub mod fmi3;
 #[cfg(feature = "c-api")]
 pub mod instance;
 #[cfg(feature = "c-api")]
+pub mod shared;
+#[cfg(feature = "c-api")]
 pub mod stage;
 #[cfg(all(test, feature = "c-api"))]
 mod tests;

@@ -31,6 +31,19 @@ pub trait Call: Copy {
     /// The state's name as the version's standard says it.
     fn stage_name(stage: Stage) -> &'static str;
 
+    /// The functions both versions have, for the entry points they share (`crate::shared`).
+    const EXIT_INITIALIZATION_MODE: Self;
+    const TERMINATE: Self;
+    const RESET: Self;
+    const GET_FMU_STATE: Self;
+    const SET_FMU_STATE: Self;
+    const FREE_FMU_STATE: Self;
+    const SERIALIZED_FMU_STATE_SIZE: Self;
+    const SERIALIZE_FMU_STATE: Self;
+    const DESERIALIZE_FMU_STATE: Self;
+    /// A function with nothing to act on here, by its C name.
+    fn other(name: &'static str) -> Self;
+
     /// Refuses the call in a state the table does not allow.
     #[inline]
     fn check(self, stage: Stage) -> Result<(), ExportError> {

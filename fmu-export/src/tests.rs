@@ -7,7 +7,9 @@ use std::ptr::{null, null_mut};
 
 use serde::{Deserialize, Serialize};
 
+use crate::fmi2::state::Function as Fmi2;
 use crate::fmi2::{api, sys};
+use crate::shared;
 use crate::units::DIMENSIONLESS;
 use crate::{Model, ModelInfo, Variable};
 
@@ -132,7 +134,7 @@ fn start(c: sys::fmi2Component) {
     unsafe {
         assert_eq!(api::setup_experiment::<M>(c, 0, 0.0, 0.0, 0, 0.0), OK);
         assert_eq!(api::enter_initialization_mode::<M>(c), OK);
-        assert_eq!(api::exit_initialization_mode::<M>(c), OK);
+        assert_eq!(shared::exit_initialization_mode::<M, Fmi2>(c), OK);
     }
 }
 
@@ -145,16 +147,16 @@ fn calls_out_of_order_are_errors_and_reset_recovers() {
     unsafe {
         assert_eq!(api::do_step::<M>(c, 0.0, 0.1, 1), ERROR, "doStep before initialisation");
         assert_eq!(api::do_step::<M>(c, 0.0, 0.1, 1), ERROR, "still in the error state");
-        assert_eq!(api::reset::<M>(c), OK);
+        assert_eq!(shared::reset::<M, Fmi2>(c), OK);
         start(c);
         assert_eq!(api::enter_initialization_mode::<M>(c), ERROR, "twice");
-        assert_eq!(api::reset::<M>(c), OK);
+        assert_eq!(shared::reset::<M, Fmi2>(c), OK);
         start(c);
         assert_eq!(set(c, 0, 3.0), ERROR, "a parameter after initialisation");
-        assert_eq!(api::reset::<M>(c), OK);
+        assert_eq!(shared::reset::<M, Fmi2>(c), OK);
         start(c);
         assert_eq!(set(c, 1, f64::NAN), ERROR, "a NaN input");
-        assert_eq!(api::reset::<M>(c), OK);
+        assert_eq!(shared::reset::<M, Fmi2>(c), OK);
         start(c);
         assert_eq!(get(c, 9).0, ERROR, "an unknown value reference");
         api::free_instance::<M>(c);
@@ -188,27 +190,27 @@ fn states_round_trip_and_foreign_states_are_refused() {
         assert_eq!(set(a, 1, 1.0), OK);
         assert_eq!(api::do_step::<M>(a, 0.0, 0.5, 1), OK);
         let mut state: sys::fmi2FMUstate = null_mut();
-        assert_eq!(api::get_fmu_state::<M>(a, &mut state), OK);
+        assert_eq!(shared::get_fmu_state::<M, Fmi2>(a, &mut state), OK);
         assert_eq!(api::do_step::<M>(a, 0.5, 0.5, 1), OK);
         assert_eq!(get(a, 2), (OK, 2.0));
         // Restored into another instance: it continues from x = 1 at t = 0.5.
-        assert_eq!(api::set_fmu_state::<M>(b, state), OK);
+        assert_eq!(shared::set_fmu_state::<M, Fmi2>(b, state), OK);
         assert_eq!(get(b, 2), (OK, 1.0));
         let mut size = 0usize;
-        assert_eq!(api::serialized_fmu_state_size::<M>(b, state, &mut size), OK);
+        assert_eq!(shared::serialized_fmu_state_size::<M, Fmi2>(b, state, &mut size), OK);
         let mut bytes = vec![0 as sys::fmi2Byte; size];
-        assert_eq!(api::serialize_fmu_state::<M>(b, state, bytes.as_mut_ptr(), size), OK);
+        assert_eq!(shared::serialize_fmu_state::<M, Fmi2>(b, state, bytes.as_mut_ptr() as *mut u8, size), OK);
         let mut copy: sys::fmi2FMUstate = null_mut();
-        assert_eq!(api::deserialize_fmu_state::<M>(b, bytes.as_ptr(), size, &mut copy), OK);
-        assert_eq!(api::set_fmu_state::<M>(a, copy), OK);
+        assert_eq!(shared::deserialize_fmu_state::<M, Fmi2>(b, bytes.as_ptr() as *const u8, size, &mut copy), OK);
+        assert_eq!(shared::set_fmu_state::<M, Fmi2>(a, copy), OK);
         assert_eq!(get(a, 2), (OK, 1.0));
         // A pointer that is not a live state of this library.
         let mut fake = 0u64;
-        assert_eq!(api::set_fmu_state::<M>(a, &mut fake as *mut u64 as sys::fmi2FMUstate), ERROR);
-        assert_eq!(api::free_fmu_state::<M>(b, &mut state), OK);
+        assert_eq!(shared::set_fmu_state::<M, Fmi2>(a, &mut fake as *mut u64 as sys::fmi2FMUstate), ERROR);
+        assert_eq!(shared::free_fmu_state::<M, Fmi2>(b, &mut state), OK);
         assert!(state.is_null());
-        assert_eq!(api::reset::<M>(b), OK);
-        assert_eq!(api::free_fmu_state::<M>(b, &mut copy), OK);
+        assert_eq!(shared::reset::<M, Fmi2>(b), OK);
+        assert_eq!(shared::free_fmu_state::<M, Fmi2>(b, &mut copy), OK);
         api::free_instance::<M>(a);
         api::free_instance::<M>(b);
     }
@@ -280,7 +282,9 @@ mod fmi3 {
     use super::M;
     use crate::fmi3::api;
     use crate::fmi3::description::TIME_VALUE_REFERENCE;
+    use crate::fmi3::state::Function as Fmi3;
     use crate::fmi3::sys;
+    use crate::shared;
 
     const OK: sys::fmi3Status = sys::fmi3Status_fmi3OK;
     const ERROR: sys::fmi3Status = sys::fmi3Status_fmi3Error;
@@ -346,14 +350,14 @@ mod fmi3 {
         unsafe {
             assert_eq!(step(c, 0.0, 0.1).0, ERROR, "doStep in Instantiated");
             assert!(logged(31).iter().any(|m| m.contains("fmi3DoStep is not allowed in state `Instantiated`")));
-            assert_eq!(api::reset::<M>(c), OK);
+            assert_eq!(shared::reset::<M, Fmi3>(c), OK);
             let seed = u64::MAX - 5;
             assert_eq!(api::set::<M, u64>(c, "fmi3SetUInt64", &4, 1, &seed, 1), OK, "the whole 64-bit range");
             assert_eq!(api::set::<M, i64>(c, "fmi3SetInt64", &3, 1, &2, 1), OK, "an Enumeration by index");
             assert_eq!(api::set::<M, i64>(c, "fmi3SetInt64", &3, 1, &3, 1), ERROR, "an index past the items");
-            assert_eq!(api::reset::<M>(c), OK);
+            assert_eq!(shared::reset::<M, Fmi3>(c), OK);
             assert_eq!(api::enter_initialization_mode::<M>(c, false, 0.0, 1.0, false, 0.0), OK);
-            assert_eq!(api::exit_initialization_mode::<M>(c), OK);
+            assert_eq!(shared::exit_initialization_mode::<M, Fmi3>(c), OK);
             assert_eq!(get(c, TIME_VALUE_REFERENCE), (OK, 1.0), "time starts at the start time");
             assert_eq!(api::set::<M, f64>(c, "fmi3SetFloat64", &1, 1, &1.0, 1), OK);
             assert_eq!(step(c, 1.0, 0.5), (OK, [false; 3], 1.5));
@@ -364,18 +368,18 @@ mod fmi3 {
             // A type another function's, nValues off, a fixed parameter, time set.
             let mut wide = [0i64; 2];
             assert_eq!(api::get::<M, i64>(c, "fmi3GetInt64", &2, 1, wide.as_mut_ptr(), 1), ERROR);
-            assert_eq!(api::reset::<M>(c), OK);
+            assert_eq!(shared::reset::<M, Fmi3>(c), OK);
             assert_eq!(api::enter_initialization_mode::<M>(c, false, 0.0, 0.0, false, 0.0), OK);
-            assert_eq!(api::exit_initialization_mode::<M>(c), OK);
+            assert_eq!(shared::exit_initialization_mode::<M, Fmi3>(c), OK);
             assert_eq!(api::get::<M, f64>(c, "fmi3GetFloat64", [0, 2].as_ptr(), 2, [0.0; 3].as_mut_ptr(), 3), ERROR);
-            assert_eq!(api::reset::<M>(c), OK);
+            assert_eq!(shared::reset::<M, Fmi3>(c), OK);
             assert_eq!(api::enter_initialization_mode::<M>(c, false, 0.0, 0.0, false, 0.0), OK);
-            assert_eq!(api::exit_initialization_mode::<M>(c), OK);
+            assert_eq!(shared::exit_initialization_mode::<M, Fmi3>(c), OK);
             assert_eq!(api::set::<M, f64>(c, "fmi3SetFloat64", &0, 1, &3.0, 1), ERROR, "k in Step Mode");
             assert!(logged(31)
                 .iter()
                 .any(|m| m.contains("set it before fmi3ExitInitializationMode (state is `Step Mode`)")));
-            assert_eq!(api::reset::<M>(c), OK);
+            assert_eq!(shared::reset::<M, Fmi3>(c), OK);
             assert_eq!(api::set::<M, f64>(c, "fmi3SetFloat64", &TIME_VALUE_REFERENCE, 1, &3.0, 1), ERROR);
             api::free_instance::<M>(c);
             api::free_instance::<M>(c); // twice: harmless
@@ -400,24 +404,24 @@ mod fmi3 {
         // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
         unsafe {
             assert_eq!(api::enter_initialization_mode::<M>(c, false, 0.0, 0.0, false, 0.0), OK);
-            assert_eq!(api::exit_initialization_mode::<M>(c), OK);
+            assert_eq!(shared::exit_initialization_mode::<M, Fmi3>(c), OK);
             assert_eq!(api::set::<M, f64>(c, "fmi3SetFloat64", &1, 1, &1.0, 1), OK);
             let mut state: sys::fmi3FMUState = null_mut();
-            assert_eq!(api::get_fmu_state::<M>(c, &mut state), OK);
+            assert_eq!(shared::get_fmu_state::<M, Fmi3>(c, &mut state), OK);
             let mut size = 0;
-            assert_eq!(api::serialized_fmu_state_size::<M>(c, state, &mut size), OK);
+            assert_eq!(shared::serialized_fmu_state_size::<M, Fmi3>(c, state, &mut size), OK);
             let mut bytes = vec![0u8; size];
-            assert_eq!(api::serialize_fmu_state::<M>(c, state, bytes.as_mut_ptr(), size), OK);
+            assert_eq!(shared::serialize_fmu_state::<M, Fmi3>(c, state, bytes.as_mut_ptr(), size), OK);
             assert_eq!(step(c, 0.0, 0.5).0, OK);
             let mut copy: sys::fmi3FMUState = null_mut();
-            assert_eq!(api::deserialize_fmu_state::<M>(c, bytes.as_ptr(), size, &mut copy), OK);
-            assert_eq!(api::set_fmu_state::<M>(c, copy), OK);
+            assert_eq!(shared::deserialize_fmu_state::<M, Fmi3>(c, bytes.as_ptr(), size, &mut copy), OK);
+            assert_eq!(shared::set_fmu_state::<M, Fmi3>(c, copy), OK);
             assert_eq!(get(c, 2), (OK, 0.0));
             assert_eq!(step(c, 0.0, 0.5), (OK, [false; 3], 0.5), "the restored run repeats");
             let mut reached = 0.0;
             assert_eq!(api::do_step::<M>(c, 0.5, 0.5, false, null_mut(), null_mut(), null_mut(), &mut reached), ERROR);
-            assert_eq!(api::free_fmu_state::<M>(c, &mut state), OK);
-            assert_eq!(api::free_fmu_state::<M>(c, &mut copy), OK);
+            assert_eq!(shared::free_fmu_state::<M, Fmi3>(c, &mut state), OK);
+            assert_eq!(shared::free_fmu_state::<M, Fmi3>(c, &mut copy), OK);
             api::free_instance::<M>(c);
         }
     }

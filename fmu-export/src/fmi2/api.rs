@@ -12,16 +12,14 @@
 use std::ffi::{c_char, CString};
 
 use super::state::Function;
-use super::sys::{self, fmi2Boolean, fmi2Component, fmi2FMUstate, fmi2Status, fmi2ValueReference};
+use super::sys::{self, fmi2Boolean, fmi2Component, fmi2Status, fmi2ValueReference};
 use crate::entry::{self, guarded, slice, string, with_instance, DISCARD, ERROR, OK};
 use crate::error::{refuse, ExportError};
 use crate::instance::{Instance, LogCategory, Logger, Scalar};
 use crate::stage::Stage;
 use crate::{Model, ValueType};
 
-mod fmu_state;
 mod values;
-pub use fmu_state::*;
 pub use values::*;
 
 pub fn types_platform() -> *const c_char {
@@ -159,55 +157,6 @@ pub unsafe fn enter_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Statu
     unsafe {
         with_instance::<M, _>(c, Function::EnterInitializationMode, |i| i.enter_initialization_mode().map(|_| OK))
     }
-}
-
-/// The body of the C entry point for `exit_initialization_mode`.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn exit_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe { with_instance::<M, _>(c, Function::ExitInitializationMode, |i| i.exit_initialization_mode().map(|_| OK)) }
-}
-
-/// The body of the C entry point for `terminate`.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn terminate<M: Model>(c: fmi2Component) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe { with_instance::<M, _>(c, Function::Terminate, |i| i.terminate().map(|_| OK)) }
-}
-
-/// The body of the C entry point for `reset`.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn reset<M: Model>(c: fmi2Component) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe {
-        with_instance::<M, _>(c, Function::Reset, |i| {
-            i.reset();
-            Ok(OK)
-        })
-    }
-}
-
-/// The body of the C entry point for `unsupported`.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn unsupported<M: Model>(c: fmi2Component, function: &'static str, why: &str) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe { with_instance::<M, _>(c, Function::Other(function), |_| refuse!(Argument, "not supported: {why}")) }
 }
 
 /// The body of the C entry point for `do_step`.

@@ -76,19 +76,19 @@ macro_rules! export_fmi2 {
 
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
-                unsafe { $crate::fmi2::api::exit_initialization_mode::<M>(c) }
+                unsafe { $crate::shared::exit_initialization_mode::<M, $crate::fmi2::state::Function>(c) }
             }
             const _: fmi2ExitInitializationModeTYPE = Some(fmi2ExitInitializationMode);
 
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
-                unsafe { $crate::fmi2::api::terminate::<M>(c) }
+                unsafe { $crate::shared::terminate::<M, $crate::fmi2::state::Function>(c) }
             }
             const _: fmi2TerminateTYPE = Some(fmi2Terminate);
 
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
-                unsafe { $crate::fmi2::api::reset::<M>(c) }
+                unsafe { $crate::shared::reset::<M, $crate::fmi2::state::Function>(c) }
             }
             const _: fmi2ResetTYPE = Some(fmi2Reset);
 
@@ -182,19 +182,19 @@ macro_rules! export_fmi2 {
 
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, s: *mut fmi2FMUstate) -> fmi2Status {
-                unsafe { $crate::fmi2::api::get_fmu_state::<M>(c, s) }
+                unsafe { $crate::shared::get_fmu_state::<M, $crate::fmi2::state::Function>(c, s) }
             }
             const _: fmi2GetFMUstateTYPE = Some(fmi2GetFMUstate);
 
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, s: fmi2FMUstate) -> fmi2Status {
-                unsafe { $crate::fmi2::api::set_fmu_state::<M>(c, s) }
+                unsafe { $crate::shared::set_fmu_state::<M, $crate::fmi2::state::Function>(c, s) }
             }
             const _: fmi2SetFMUstateTYPE = Some(fmi2SetFMUstate);
 
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, s: *mut fmi2FMUstate) -> fmi2Status {
-                unsafe { $crate::fmi2::api::free_fmu_state::<M>(c, s) }
+                unsafe { $crate::shared::free_fmu_state::<M, $crate::fmi2::state::Function>(c, s) }
             }
             const _: fmi2FreeFMUstateTYPE = Some(fmi2FreeFMUstate);
 
@@ -204,7 +204,7 @@ macro_rules! export_fmi2 {
                 s: fmi2FMUstate,
                 size: *mut usize,
             ) -> fmi2Status {
-                unsafe { $crate::fmi2::api::serialized_fmu_state_size::<M>(c, s, size) }
+                unsafe { $crate::shared::serialized_fmu_state_size::<M, $crate::fmi2::state::Function>(c, s, size) }
             }
             const _: fmi2SerializedFMUstateSizeTYPE = Some(fmi2SerializedFMUstateSize);
 
@@ -215,7 +215,9 @@ macro_rules! export_fmi2 {
                 buf: *mut fmi2Byte,
                 size: usize,
             ) -> fmi2Status {
-                unsafe { $crate::fmi2::api::serialize_fmu_state::<M>(c, s, buf, size) }
+                unsafe {
+                    $crate::shared::serialize_fmu_state::<M, $crate::fmi2::state::Function>(c, s, buf as *mut u8, size)
+                }
             }
             const _: fmi2SerializeFMUstateTYPE = Some(fmi2SerializeFMUstate);
 
@@ -226,7 +228,14 @@ macro_rules! export_fmi2 {
                 size: usize,
                 s: *mut fmi2FMUstate,
             ) -> fmi2Status {
-                unsafe { $crate::fmi2::api::deserialize_fmu_state::<M>(c, buf, size, s) }
+                unsafe {
+                    $crate::shared::deserialize_fmu_state::<M, $crate::fmi2::state::Function>(
+                        c,
+                        buf as *const u8,
+                        size,
+                        s,
+                    )
+                }
             }
             const _: fmi2DeSerializeFMUstateTYPE = Some(fmi2DeSerializeFMUstate);
 
@@ -241,7 +250,7 @@ macro_rules! export_fmi2 {
                 _du: *mut fmi2Real,
             ) -> fmi2Status {
                 unsafe {
-                    $crate::fmi2::api::unsupported::<M>(
+                    $crate::shared::unsupported::<M, $crate::fmi2::state::Function>(
                         c,
                         "fmi2GetDirectionalDerivative",
                         "providesDirectionalDerivative is false",
@@ -259,7 +268,7 @@ macro_rules! export_fmi2 {
                 _v: *const fmi2Real,
             ) -> fmi2Status {
                 unsafe {
-                    $crate::fmi2::api::unsupported::<M>(
+                    $crate::shared::unsupported::<M, $crate::fmi2::state::Function>(
                         c,
                         "fmi2SetRealInputDerivatives",
                         "canInterpolateInputs is false",
@@ -277,7 +286,7 @@ macro_rules! export_fmi2 {
                 _v: *mut fmi2Real,
             ) -> fmi2Status {
                 unsafe {
-                    $crate::fmi2::api::unsupported::<M>(
+                    $crate::shared::unsupported::<M, $crate::fmi2::state::Function>(
                         c,
                         "fmi2GetRealOutputDerivatives",
                         "maxOutputDerivativeOrder is 0",
@@ -300,7 +309,7 @@ macro_rules! export_fmi2 {
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
                 unsafe {
-                    $crate::fmi2::api::unsupported::<M>(
+                    $crate::shared::unsupported::<M, $crate::fmi2::state::Function>(
                         c,
                         "fmi2CancelStep",
                         "fmi2DoStep never returns fmi2Pending, so there is no step to cancel",

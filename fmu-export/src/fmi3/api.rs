@@ -16,15 +16,13 @@ use std::ffi::{c_char, CString};
 
 use super::description::TIME_VALUE_REFERENCE;
 use super::state::Function;
-use super::sys::{self, fmi3Boolean, fmi3FMUState, fmi3Instance, fmi3Status, fmi3ValueReference};
+use super::sys::{self, fmi3Boolean, fmi3Instance, fmi3Status, fmi3ValueReference};
 use crate::entry::{self, guarded, slice, string, with_instance, OK};
 use crate::error::{refuse, ExportError};
 use crate::instance::{Instance, Logger, Scalar};
 use crate::{Model, ValueType};
 
-mod fmu_state;
 mod values;
-pub use fmu_state::*;
 pub use values::*;
 
 pub fn version() -> *const c_char {
@@ -179,55 +177,6 @@ pub unsafe fn enter_initialization_mode<M: Model>(
             i.enter_initialization_mode().map(|_| OK)
         })
     }
-}
-
-/// The body of fmi3ExitInitializationMode: Step Mode follows, since there is no event mode.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn exit_initialization_mode<M: Model>(c: fmi3Instance) -> fmi3Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe { with_instance::<M, _>(c, Function::ExitInitializationMode, |i| i.exit_initialization_mode().map(|_| OK)) }
-}
-
-/// The body of fmi3Terminate.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn terminate<M: Model>(c: fmi3Instance) -> fmi3Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe { with_instance::<M, _>(c, Function::Terminate, |i| i.terminate().map(|_| OK)) }
-}
-
-/// The body of fmi3Reset.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn reset<M: Model>(c: fmi3Instance) -> fmi3Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe {
-        with_instance::<M, _>(c, Function::Reset, |i| {
-            i.reset();
-            Ok(OK)
-        })
-    }
-}
-
-/// A function of a capability the FMU does not declare: an error with the reason, in any state.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn unsupported<M: Model>(c: fmi3Instance, function: &'static str, why: &str) -> fmi3Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe { with_instance::<M, _>(c, Function::Other(function), |_| refuse!(Argument, "not supported: {why}")) }
 }
 
 /// The body of fmi3DoStep. The step always completes (no event mode, no early return), so
