@@ -55,6 +55,26 @@ pub trait Call: Copy {
     }
 }
 
+/// The [`Call`] constants of the functions both versions have, given as the version's own
+/// `Function` variants, in the order of the trait.
+macro_rules! shared_functions {
+    ($exit:ident, $terminate:ident, $reset:ident, $get:ident, $set:ident, $free:ident, $size:ident, $serialize:ident, $deserialize:ident) => {
+        const EXIT_INITIALIZATION_MODE: Self = Function::$exit;
+        const TERMINATE: Self = Function::$terminate;
+        const RESET: Self = Function::$reset;
+        const GET_FMU_STATE: Self = Function::$get;
+        const SET_FMU_STATE: Self = Function::$set;
+        const FREE_FMU_STATE: Self = Function::$free;
+        const SERIALIZED_FMU_STATE_SIZE: Self = Function::$size;
+        const SERIALIZE_FMU_STATE: Self = Function::$serialize;
+        const DESERIALIZE_FMU_STATE: Self = Function::$deserialize;
+        fn other(name: &'static str) -> Self {
+            Function::Other(name)
+        }
+    };
+}
+pub(crate) use shared_functions;
+
 /// The refusal of a call in a state its table does not allow, apart from the check every call
 /// makes.
 #[cold]

@@ -50,18 +50,17 @@ pub enum Function {
 use Stage::*;
 
 impl Call for Function {
-    const EXIT_INITIALIZATION_MODE: Self = Function::ExitInitializationMode;
-    const TERMINATE: Self = Function::Terminate;
-    const RESET: Self = Function::Reset;
-    const GET_FMU_STATE: Self = Function::GetFMUstate;
-    const SET_FMU_STATE: Self = Function::SetFMUstate;
-    const FREE_FMU_STATE: Self = Function::FreeFMUstate;
-    const SERIALIZED_FMU_STATE_SIZE: Self = Function::SerializedFMUstateSize;
-    const SERIALIZE_FMU_STATE: Self = Function::SerializeFMUstate;
-    const DESERIALIZE_FMU_STATE: Self = Function::DeSerializeFMUstate;
-    fn other(name: &'static str) -> Self {
-        Function::Other(name)
-    }
+    crate::stage::shared_functions!(
+        ExitInitializationMode,
+        Terminate,
+        Reset,
+        GetFMUstate,
+        SetFMUstate,
+        FreeFMUstate,
+        SerializedFMUstateSize,
+        SerializeFMUstate,
+        DeSerializeFMUstate
+    );
 
     fn stage_name(stage: Stage) -> &'static str {
         stage_name(stage)

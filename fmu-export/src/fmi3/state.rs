@@ -50,18 +50,17 @@ pub enum Function {
 use Stage::*;
 
 impl Call for Function {
-    const EXIT_INITIALIZATION_MODE: Self = Function::ExitInitializationMode;
-    const TERMINATE: Self = Function::Terminate;
-    const RESET: Self = Function::Reset;
-    const GET_FMU_STATE: Self = Function::GetFMUState;
-    const SET_FMU_STATE: Self = Function::SetFMUState;
-    const FREE_FMU_STATE: Self = Function::FreeFMUState;
-    const SERIALIZED_FMU_STATE_SIZE: Self = Function::SerializedFMUStateSize;
-    const SERIALIZE_FMU_STATE: Self = Function::SerializeFMUState;
-    const DESERIALIZE_FMU_STATE: Self = Function::DeserializeFMUState;
-    fn other(name: &'static str) -> Self {
-        Function::Other(name)
-    }
+    crate::stage::shared_functions!(
+        ExitInitializationMode,
+        Terminate,
+        Reset,
+        GetFMUState,
+        SetFMUState,
+        FreeFMUState,
+        SerializedFMUStateSize,
+        SerializeFMUState,
+        DeserializeFMUState
+    );
 
     fn stage_name(stage: Stage) -> &'static str {
         stage_name(stage)
