@@ -127,7 +127,8 @@ impl Journal {
             let first: Option<Header> = lines.next().and_then(|h| serde_json::from_str(h).ok());
             if first.as_ref() != Some(&header) {
                 return Err(Error::Argument(format!(
-                    "{} is the journal of another grid or shard; resume with the same arguments, or start afresh without --resume",
+                    "{} is the journal of another grid or shard; resume with the same arguments, or start afresh \
+                        without --resume",
                     path.display()
                 )));
             }

@@ -83,8 +83,11 @@ impl ControllerFmu {
 static VARIABLES: &[Variable<ControllerFmu>] = &[
     count_parameter!(Np: usize, "Prediction horizon [samples]"),
     count_parameter!(Nc: usize, "Control horizon [samples], at most Np"),
-    count_parameter!(constrained_moves: usize, "Number of leading moves of the control horizon the thrust constraints apply to (0: unconstrained, 1: as the vehicle code)"),
-    choice_parameter!(feedback: Feedback, "How the augmented state is built (the true state, difference derivatives, the paper's polynomial filter of eq. 37, a steady-state Kalman filter, or that filter on the polynomial filter's values)"),
+    count_parameter!(constrained_moves: usize, "Number of leading moves of the control horizon the thrust constraints \
+        apply to (0: unconstrained, 1: as the vehicle code)"),
+    choice_parameter!(feedback: Feedback, "How the augmented state is built (the true state, difference derivatives, \
+        the paper's polynomial filter of eq. 37, a steady-state Kalman filter, or that filter on the polynomial \
+        filter's values)"),
     real_parameter!(r_w, DIMENSIONLESS, "Weight on the thrust changes in the MPC cost"),
     real_parameter!(dt, TIME, "Controller sample period"),
     real_parameter!(du_min, FORCE, "Lower limit of the thrust change per sample and thruster"),

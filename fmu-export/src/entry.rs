@@ -185,7 +185,8 @@ fn not_live<M: Model>(c: Handle, function_name: &str) -> Status {
         eprintln!("{model}: {function_name} called with a NULL instance");
     } else {
         eprintln!(
-            "{model}: {function_name} called with an instance that is not live (freed already, or not from this FMU's instantiate)"
+            "{model}: {function_name} called with an instance that is not live (freed already, or not from this FMU's \
+                instantiate)"
         );
     }
     ERROR

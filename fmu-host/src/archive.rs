@@ -161,7 +161,10 @@ mod tests {
         assert!(!outputs_depend_on_inputs("<fmiModelDescription/>"));
         // FMI 3.0: <Output> elements, dependencies by value reference.
         let md3 = |outputs: &str| {
-            format!("<fmiModelDescription><ModelStructure>{outputs}<InitialUnknown valueReference=\"3\"/></ModelStructure></fmiModelDescription>")
+            format!(
+                "<fmiModelDescription><ModelStructure>{outputs}<InitialUnknown \
+                valueReference=\"3\"/></ModelStructure></fmiModelDescription>"
+            )
         };
         assert!(!outputs_depend_on_inputs(&md3(r#"<Output valueReference="3" dependencies=""/>"#)));
         assert!(outputs_depend_on_inputs(&md3(r#"<Output valueReference="3"/>"#)));

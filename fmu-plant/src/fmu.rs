@@ -77,7 +77,8 @@ impl Model for PlantFmu {
     const INFO: ModelInfo = ModelInfo {
         model_name: "Delphin2DepthPitch",
         model_identifier: "Delphin2DepthPitch",
-        description: "Nonlinear depth and pitch dynamics of the Delphin2 hover-capable AUV (Steenson et al.) with a seeded Gaussian depth/pitch sensor; RK4 with sub-steps",
+        description: "Nonlinear depth and pitch dynamics of the Delphin2 hover-capable AUV (Steenson et al.) with a \
+            seeded Gaussian depth/pitch sensor; RK4 with sub-steps",
         author: "Delphin2 MPC reference implementation",
         version: env!("CARGO_PKG_VERSION"),
         can_handle_variable_communication_step_size: true,

@@ -59,7 +59,10 @@ pub fn expand(system: &mut System) -> Result<(), BridgeError> {
             invalid!("a [fleet] needs the template nodes `{PLANT}` and `{CONTROLLER}`; there is no `{name}`")
         })?;
         if !node.listen.is_empty() || !node.connect.is_empty() {
-            return Err(invalid!("nodes.{name}: a fleet's nodes are wired by `run` (or a `router`), not by fixed endpoints: drop its `listen` and `connect`"));
+            return Err(invalid!(
+                "nodes.{name}: a fleet's nodes are wired by `run` (or a `router`), not by fixed \
+                endpoints: drop its `listen` and `connect`"
+            ));
         }
         template.push(node);
     }
@@ -249,7 +252,8 @@ mod tests {
     fn a_bad_fleet_is_a_clear_error() {
         assert!(fleet("count = 0").unwrap_err().to_string().contains("fleet.count = 0"));
         assert!(fleet("count = 2\nsigma = [-1.0, 0.0]").unwrap_err().to_string().contains("fleet.sigma"));
-        let text = "[fleet]\ncount = 2\n[nodes.plant]\nfmu = \"p.fmu\"\nlisten = [\"tcp/127.0.0.1:7447\"]\n[nodes.controller]\nfmu = \"c.fmu\"\n";
+        let text = "[fleet]\ncount = 2\n[nodes.plant]\nfmu = \"p.fmu\"\nlisten = \
+            [\"tcp/127.0.0.1:7447\"]\n[nodes.controller]\nfmu = \"c.fmu\"\n";
         let mut s: System = toml::from_str(text).unwrap();
         assert!(expand(&mut s).unwrap_err().to_string().contains("drop its `listen` and `connect`"));
     }

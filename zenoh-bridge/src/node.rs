@@ -216,7 +216,14 @@ impl Node {
             let mut dt = [0.0];
             fmu.get_reals(&[vr], &mut dt)?;
             if (dt[0] - self.system.step).abs() > 1e-9 * self.system.step {
-                return Err(invalid!("{}: the FMU's `dt` = {} s does not match the system's `step` = {} s; set both (parameters = {{ dt = {} }})", self.name, dt[0], self.system.step, self.system.step));
+                return Err(invalid!(
+                    "{}: the FMU's `dt` = {} s does not match the system's `step` = {} s; set both \
+                    (parameters = {{ dt = {} }})",
+                    self.name,
+                    dt[0],
+                    self.system.step,
+                    self.system.step
+                ));
             }
         }
         Ok(fmu)

@@ -207,7 +207,10 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, BridgeError> {
     output::create_dir(dir)?;
     let mut system = system.clone();
     if let Some(endpoint) = wire_locally(&mut system)? {
-        eprintln!("[run] the system file names no endpoints: the recorder listens on {endpoint} and every node connects to it");
+        eprintln!(
+            "[run] the system file names no endpoints: the recorder listens on {endpoint} and every node \
+            connects to it"
+        );
     }
     let system = &system;
     let system_file = write_effective(system, dir)?;

@@ -156,7 +156,8 @@ fn integer_view<M: Model>(value_reference: u32, v: &crate::Variable<M>) -> Optio
         name: integer_view_name(v.name),
         value_reference,
         description: Some(format!(
-            "`{}` as an Integer (the same variable, its {} by index: {}), for FMI 2.0 tools that do not read Enumerations",
+            "`{}` as an Integer (the same variable, its {} by index: {}), for FMI 2.0 tools that do not read \
+                Enumerations",
             v.name,
             enumeration.description,
             enumeration.items().map(|(i, n, _)| format!("{i} {n}")).collect::<Vec<_>>().join(", ")

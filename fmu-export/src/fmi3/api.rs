@@ -78,7 +78,8 @@ pub unsafe fn instantiate_co_simulation<M: Model>(
             Some(t) if t == expected => {}
             Some(t) => {
                 return fail(format!(
-                "instantiationToken {t} does not match this binary's {expected}; the modelDescription.xml belongs to another build"
+                "instantiationToken {t} does not match this binary's {expected}; the modelDescription.xml belongs to \
+                    another build"
             ))
             }
             None => return fail(format!("the instantiationToken is NULL or not UTF-8; this binary's is {expected}")),

@@ -18,7 +18,8 @@ fn non_version_glibc_tags_and_linked_in_math_are_found() {
 
 #[test]
 fn imports_of_one_dll_stop_at_the_blank_line() {
-    let listing = "\tDLL Name: msvcrt.dll\n\tvma:  Hint/Ord Member-Name Bound-To\n\t152564\t   84  exp\n\t152572\t   99  free\n\n\tDLL Name: KERNEL32.dll\n\t152586\t  121  Sleep\n";
+    let listing = "\tDLL Name: msvcrt.dll\n\tvma:  Hint/Ord Member-Name Bound-To\n\t152564\t   84  exp\n\t152572\t   \
+        99  free\n\n\tDLL Name: KERNEL32.dll\n\t152586\t  121  Sleep\n";
     assert_eq!(imported_functions(listing, "msvcrt.dll"), vec!["exp".to_string(), "free".to_string()]);
     assert_eq!(imported_dlls(listing), vec!["KERNEL32.dll".to_string(), "msvcrt.dll".to_string()]);
     assert!(is_windows_system_dll("KERNEL32.dll") && is_windows_system_dll("api-ms-win-core-synch-l1-2-0.dll"));
