@@ -13,8 +13,29 @@ use cosim::via_fmu::FmuPair;
 use fmu_controller::{Choice, Feedback};
 use fmu_host::FmiVersion;
 
-const SEEDS: u64 = 40;
-const PASSES: usize = 7;
+/// The full sizes under `cargo bench`; under `cargo test` (no `--bench`) each part runs once,
+/// small, as a check that it still runs, and writes no figures.
+static FULL: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+
+fn full() -> bool {
+    *FULL.get_or_init(|| std::env::args().any(|a| a == "--bench"))
+}
+
+fn seeds() -> u64 {
+    if full() {
+        40
+    } else {
+        2
+    }
+}
+
+fn passes() -> usize {
+    if full() {
+        7
+    } else {
+        1
+    }
+}
 const MODES: [Feedback; 4] = [Feedback::FullState, Feedback::Difference, Feedback::Polynomial, Feedback::Kalman];
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -36,7 +57,7 @@ fn time(passes: usize, mut f: impl FnMut()) -> f64 {
 }
 
 fn cases(feedback: Feedback) -> Vec<Scenario> {
-    (0..SEEDS)
+    (0..seeds())
         .map(|seed| {
             let mut s = Scenario::default();
             s.set_feedback(feedback);
@@ -72,7 +93,7 @@ fn main() {
         let cases = cases(feedback);
         let samples = cases.iter().map(|s| s.samples() as f64).sum::<f64>();
         let (mut inside, mut outside) = (Vec::new(), Vec::new());
-        for _ in 0..PASSES {
+        for _ in 0..passes() {
             inside.push(time(1, || {
                 for s in &cases {
                     cosim::run_in_process(s).expect("in-process run");
@@ -97,7 +118,7 @@ fn main() {
         );
         report.insert(
             feedback.name().into(),
-            serde_json::json!({"in_process_s": a, "via_fmu_s": b, "ratio": r, "runs": SEEDS, "samples": samples}),
+            serde_json::json!({"in_process_s": a, "via_fmu_s": b, "ratio": r, "runs": seeds(), "samples": samples}),
         );
     }
     // A run without its samples: what instantiating, setting the parameters and initialising
@@ -112,6 +133,9 @@ fn main() {
             report.insert(format!("call_s {name}"), serde_json::json!(seconds));
         }
     }
+    if !full() {
+        return;
+    }
     let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/via_fmu.json");
     let text = serde_json::to_string_pretty(&report).expect("report serialises");
     if let Err(e) = std::fs::write(&out, text + "\n") {
@@ -124,12 +148,12 @@ fn main() {
 fn one_sample_run(pair: &FmuPair, report: &mut serde_json::Map<String, serde_json::Value>) {
     let mut short = Scenario::default();
     short.run.duration = short.controller.dt;
-    let setup_in = time(PASSES, || {
+    let setup_in = time(passes(), || {
         for _ in 0..100 {
             cosim::run_in_process(&short).expect("in-process run");
         }
     }) / 100.0;
-    let setup_fmu = time(PASSES, || {
+    let setup_fmu = time(passes(), || {
         for _ in 0..100 {
             pair.run(&short).expect("FMU run");
         }
@@ -143,18 +167,18 @@ fn one_sample_run(pair: &FmuPair, report: &mut serde_json::Map<String, serde_jso
 fn per_call(pair: &FmuPair) -> Vec<(String, f64)> {
     use cosim::closed_loop::{ControllerUnit, PlantUnit};
     use fmu_plant::fmu::PlantFmu;
-    const N: usize = 200_000;
+    let n: usize = if full() { 200_000 } else { 1_000 };
     let s = Scenario::default();
     let mut plant = pair.start_plant("bench-plant", &s).expect("plant");
     let mut controller = pair.start_controller("bench-controller", &s).expect("controller");
     let o = plant.outputs().expect("plant outputs");
     let inputs = cosim::closed_loop::wire(&o, s.controller.feedback, s.run.z_ref, s.run.theta_ref);
     let each = |f: &mut dyn FnMut()| {
-        time(PASSES, || {
-            for _ in 0..N {
+        time(passes(), || {
+            for _ in 0..n {
                 f();
             }
-        }) / N as f64
+        }) / n as f64
     };
     let mut out = Vec::new();
     let binding = fmu_host::Binding::<PlantFmu>::new(&pair.plant).expect("plant binding");

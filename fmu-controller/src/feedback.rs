@@ -3,7 +3,6 @@
 //! difference derivatives, the paper's least-squares polynomial filter ([`crate::polynomial`],
 //! eq. 37), or a steady-state Kalman filter ([`crate::kalman`]).
 
-use fmu_export::Choice;
 use serde::Serialize;
 
 /// The feedback modes. In the FMU they are the Enumeration parameter `feedback`, 0–4.
@@ -31,45 +30,19 @@ impl Feedback {
     }
 }
 
-impl fmu_export::Choice for Feedback {
-    const WHAT: &'static str = "feedback mode";
-    const TYPE_NAME: &'static str = "FeedbackMode";
-    const ALL: &'static [Self] =
-        &[Feedback::FullState, Feedback::Difference, Feedback::Polynomial, Feedback::Kalman, Feedback::PolyKalman];
-
-    fn name(self) -> &'static str {
-        match self {
-            Feedback::FullState => "full-state",
-            Feedback::Difference => "difference",
-            Feedback::Polynomial => "polynomial",
-            Feedback::Kalman => "kalman",
-            Feedback::PolyKalman => "poly-kalman",
-        }
-    }
-
-    fn describe(self) -> &'static str {
-        match self {
-            Feedback::FullState => "The true depth, heave velocity, pitch and pitch rate",
-            Feedback::Difference => "Measured depth and pitch; rates by two-sample differences",
-            Feedback::Polynomial => "The paper's least-squares polynomial filter on the measured depth and pitch",
-            Feedback::Kalman => "A steady-state Kalman filter on the augmented model",
-            Feedback::PolyKalman => "The Kalman filter fed the polynomial filter's depth and pitch",
-        }
-    }
-}
-
 // Read by name (`"polynomial"`) or by the FMU's index (`2`).
-fmu_export::deserialize_choice!(Feedback);
-
-impl std::fmt::Display for Feedback {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.pad(self.name())
-    }
-}
+fmu_export::choices!(Feedback, what: "feedback mode", type_name: "FeedbackMode", {
+    FullState => "full-state", "The true depth, heave velocity, pitch and pitch rate";
+    Difference => "difference", "Measured depth and pitch; rates by two-sample differences";
+    Polynomial => "polynomial", "The paper's least-squares polynomial filter on the measured depth and pitch";
+    Kalman => "kalman", "A steady-state Kalman filter on the augmented model";
+    PolyKalman => "poly-kalman", "The Kalman filter fed the polynomial filter's depth and pitch";
+});
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use fmu_export::Choice;
 
     #[test]
     fn feedback_names_and_indices_round_trip() {

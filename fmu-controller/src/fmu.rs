@@ -259,9 +259,7 @@ const DOCUMENTATION: &str = r#"<h2>Model</h2>
 <p>What a master gets: a Gauss–Seidel master (read the plant, set the controller's inputs, read its outputs, step both) flies each command in the sample it was computed for. A Jacobi master (step every FMU, then read all outputs and set all inputs; libcosim's fixed-step algorithm) reads the controller before its inputs of the new sample are set, so it flies the held command of the previous sample: the loop has exactly one sample of command delay, and never flies a command computed from stale inputs.</p>"#;
 
 #[cfg(feature = "fmi-export")]
-fmu_export::export_fmi2!(ControllerFmu);
-#[cfg(feature = "fmi-export")]
-fmu_export::export_fmi3!(ControllerFmu);
+fmu_export::export_fmi!(ControllerFmu);
 
 #[cfg(test)]
 mod tests {

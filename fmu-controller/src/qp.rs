@@ -11,7 +11,6 @@
 //! Everything that depends only on E and M is built once by [`Hildreth::new`]; a solve
 //! allocates nothing.
 
-use fmu_export::Choice;
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
@@ -54,34 +53,11 @@ pub enum QpSolver {
     ActiveSet = 1,
 }
 
-impl fmu_export::Choice for QpSolver {
-    const WHAT: &'static str = "QP solver";
-    const TYPE_NAME: &'static str = "QpSolver";
-    const ALL: &'static [Self] = &[QpSolver::Hildreth, QpSolver::ActiveSet];
-
-    fn name(self) -> &'static str {
-        match self {
-            QpSolver::Hildreth => "hildreth",
-            QpSolver::ActiveSet => "active-set",
-        }
-    }
-
-    fn describe(self) -> &'static str {
-        match self {
-            QpSolver::Hildreth => "Hildreth's dual coordinate descent, the paper's; stops at qp_tol or qp_max_iter",
-            QpSolver::ActiveSet => "The exact dual active-set method of Goldfarb and Idnani, warm-started from the last sample's active set",
-        }
-    }
-}
-
 // By name (`"active-set"`) or index (`1`), as `feedback` is.
-fmu_export::deserialize_choice!(QpSolver);
-
-impl std::fmt::Display for QpSolver {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.pad(self.name())
-    }
-}
+fmu_export::choices!(QpSolver, what: "QP solver", type_name: "QpSolver", {
+    Hildreth => "hildreth", "Hildreth's dual coordinate descent, the paper's; stops at qp_tol or qp_max_iter";
+    ActiveSet => "active-set", "The exact dual active-set method of Goldfarb and Idnani, warm-started from the last sample's active set";
+});
 
 impl Hildreth {
     /// `e_inv` is E⁻¹ (E symmetric positive definite), `m` the constraint matrix.

@@ -132,6 +132,41 @@ macro_rules! uint64_parameter {
     };
 }
 
+/// A [`Choice`] from its one table, each variant once with its name and its description, and
+/// with it `serde::Deserialize` by name or index ([`deserialize_choice!`](crate::deserialize_choice)) and `Display` by
+/// name (padded as a `str` is). The enum itself, its derives and its serialised names
+/// (`rename_all`, which must give the same names) stay where it is declared.
+#[macro_export]
+macro_rules! choices {
+    ($t:ident, what: $what:literal, type_name: $type_name:literal, { $($variant:ident => $name:literal, $description:literal;)+ }) => {
+        impl $crate::Choice for $t {
+            const WHAT: &'static str = $what;
+            const TYPE_NAME: &'static str = $type_name;
+            const ALL: &'static [Self] = &[$($t::$variant),+];
+
+            fn name(self) -> &'static str {
+                match self {
+                    $($t::$variant => $name),+
+                }
+            }
+
+            fn describe(self) -> &'static str {
+                match self {
+                    $($t::$variant => $description),+
+                }
+            }
+        }
+
+        $crate::deserialize_choice!($t);
+
+        impl ::std::fmt::Display for $t {
+            fn fmt(&self, f: &mut ::std::fmt::Formatter<'_>) -> ::std::fmt::Result {
+                f.pad(<$t as $crate::Choice>::name(*self))
+            }
+        }
+    };
+}
+
 /// `serde::Deserialize` for a [`Choice`]: by name (`"polynomial"`) or by index (`2`), the two
 /// ways a user may write it (a scenario, a system file, the FMU's Integer alias); an unknown
 /// name or index is an error that lists the valid ones. Serialise by name (`rename_all =

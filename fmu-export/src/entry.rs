@@ -1,7 +1,7 @@
-//! What every C entry point of both versions goes through: the registries of live instances
-//! and FMU states, the one check of the state table where a call enters, `catch_unwind`, the
-//! mapping of `Result`s onto a status with one log line per failure, the pointer checks, and
-//! the FMU-state functions, whose rules FMI 2.0 and FMI 3.0 share.
+//! What every C entry point of both versions goes through: the registry of live instances, the
+//! one check of the state table where a call enters, `catch_unwind`, the mapping of `Result`s
+//! onto a status with one log line per failure, and the pointer checks. (The FMU states, whose
+//! rules both versions share, are in `shared`.)
 //!
 //! Instances are tracked in a registry of live handles, so a NULL, foreign or already freed
 //! instance pointer is answered with an error status (and a line on stderr, the only channel
@@ -17,26 +17,11 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Mutex, OnceLock};
 
 use crate::error::{refuse, ExportError};
-use crate::instance::{Core, Instance, LogCategory};
+use crate::instance::{Instance, LogCategory};
 use crate::stage::{Call, Stage};
 use crate::Model;
 
-/// A status of either version: fmi2Status and fmi3Status are both C enums (`c_uint`) that
-/// agree on OK, Warning, Discard, Error and Fatal.
-pub type Status = std::os::raw::c_uint;
-pub const OK: Status = 0;
-pub const WARNING: Status = 1;
-pub const DISCARD: Status = 2;
-pub const ERROR: Status = 3;
-pub const FATAL: Status = 4;
-const _: () = {
-    use fmi_sys::{fmi2, fmi3};
-    assert!(fmi2::fmi2Status_fmi2OK == OK && fmi3::fmi3Status_fmi3OK == OK);
-    assert!(fmi2::fmi2Status_fmi2Warning == WARNING && fmi3::fmi3Status_fmi3Warning == WARNING);
-    assert!(fmi2::fmi2Status_fmi2Discard == DISCARD && fmi3::fmi3Status_fmi3Discard == DISCARD);
-    assert!(fmi2::fmi2Status_fmi2Error == ERROR && fmi3::fmi3Status_fmi3Error == ERROR);
-    assert!(fmi2::fmi2Status_fmi2Fatal == FATAL && fmi3::fmi3Status_fmi3Fatal == FATAL);
-};
+pub use crate::error::{Status, DISCARD, ERROR, FATAL, OK};
 
 /// An instance handle of either version (fmi2Component, fmi3Instance: both `void*`).
 pub type Handle = *mut c_void;
@@ -46,7 +31,7 @@ pub type StateHandle = *mut c_void;
 /// Hashes an instance's address: a multiply and a fold, where SipHash cost more than the rest
 /// of a small fmi2GetReal (every call checks the registry).
 #[derive(Default)]
-struct AddressHasher(u64);
+pub(crate) struct AddressHasher(u64);
 
 impl Hasher for AddressHasher {
     fn finish(&self) -> u64 {
@@ -67,17 +52,16 @@ impl Hasher for AddressHasher {
 /// Live instances (or states) by address, with the model type that made each: one is only ever
 /// taken for that model (and so that `Instance<M>` type), even in a binary that links several
 /// models. Keyed by the address alone, which the cheap hasher is made for.
-type Live = HashMap<usize, TypeId, BuildHasherDefault<AddressHasher>>;
+pub(crate) type Live = HashMap<usize, TypeId, BuildHasherDefault<AddressHasher>>;
 
-fn registry(which: &'static OnceLock<Mutex<Live>>) -> &'static Mutex<Live> {
+pub(crate) fn registry(which: &'static OnceLock<Mutex<Live>>) -> &'static Mutex<Live> {
     which.get_or_init(|| Mutex::new(Live::default()))
 }
 
 static INSTANCES: OnceLock<Mutex<Live>> = OnceLock::new();
-static STATES: OnceLock<Mutex<Live>> = OnceLock::new();
 
 /// Whether `p` is live in `live` for model `M`.
-fn holds<M: Model>(live: &Live, p: *mut c_void) -> bool {
+pub(crate) fn holds<M: Model>(live: &Live, p: *mut c_void) -> bool {
     live.get(&(p as usize)) == Some(&TypeId::of::<M>())
 }
 
@@ -289,165 +273,6 @@ pub unsafe fn write_values<M: Model, T: Copy>(
     }
     for (v, x) in vrs.iter().zip(vals) {
         write(i, *v, *x)?;
-    }
-    Ok(OK)
-}
-
-const NOT_OURS: &str = "the FMU state was not made by this FMU's get or deserialize function, or is freed";
-
-fn check_state<M: Model>(state: StateHandle) -> Result<(), ExportError> {
-    if state.is_null() {
-        return refuse!(Argument, "the FMU state is NULL");
-    }
-    if registry(&STATES).lock().map(|live| holds::<M>(&live, state)).unwrap_or(false) {
-        Ok(())
-    } else {
-        Err(ExportError::State(NOT_OURS.into()))
-    }
-}
-
-fn register_state<M: Model>(core: Core<M>) -> StateHandle {
-    let state = Box::into_raw(Box::new(core)) as StateHandle;
-    if let Ok(mut live) = registry(&STATES).lock() {
-        live.insert(state as usize, TypeId::of::<M>());
-    }
-    state
-}
-
-/// The saved core behind a live state of `M`.
-///
-/// # Safety
-///
-/// `state` passed [`check_state`]: a live `Box<Core<M>>` of this library.
-unsafe fn saved<'a, M: Model>(state: StateHandle) -> &'a mut Core<M> {
-    // SAFETY: the caller checked `state` with `check_state` (this function's contract).
-    unsafe { &mut *(state as *mut Core<M>) }
-}
-
-/// get FMU state: a copy of the instance's core, into the state passed in if it is one of
-/// ours (the standard lets the master hand one back for reuse), else into a new one.
-///
-/// # Safety
-///
-/// `state` is NULL (refused) or valid for reading and writing one pointer.
-pub unsafe fn get_state<M: Model>(i: &mut Instance<M>, state: *mut StateHandle) -> Result<Status, ExportError> {
-    if state.is_null() {
-        return refuse!(Argument, "the FMU state argument is NULL");
-    }
-    // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
-    let existing = unsafe { *state };
-    if existing.is_null() {
-        // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
-        unsafe { *state = register_state(i.core.clone()) };
-    } else {
-        check_state::<M>(existing)?;
-        // SAFETY: the state passed `check_state` just before: a live state of this library.
-        *unsafe { saved::<M>(existing) } = i.core.clone();
-    }
-    Ok(OK)
-}
-
-/// set FMU state: the instance continues from a saved core.
-///
-/// # Safety
-///
-/// `state` is any pointer: only a live state of `M` is dereferenced.
-pub unsafe fn set_state<M: Model>(i: &mut Instance<M>, state: StateHandle) -> Result<Status, ExportError> {
-    check_state::<M>(state)?;
-    // SAFETY: the state passed `check_state` just before: a live state of this library.
-    i.core = unsafe { saved::<M>(state) }.clone();
-    Ok(OK)
-}
-
-/// free FMU state; a NULL state is nothing to free.
-///
-/// # Safety
-///
-/// `state` is NULL (refused) or valid for reading and writing one pointer.
-pub unsafe fn free_state<M: Model>(state: *mut StateHandle) -> Result<Status, ExportError> {
-    if state.is_null() {
-        return refuse!(Argument, "the FMU state argument is NULL");
-    }
-    // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
-    let s = unsafe { *state };
-    if !s.is_null() {
-        let removed = registry(&STATES)
-            .lock()
-            .map(|mut live| holds::<M>(&live, s) && live.remove(&(s as usize)).is_some())
-            .unwrap_or(false);
-        if !removed {
-            return Err(ExportError::State(NOT_OURS.into()));
-        }
-        // SAFETY: it was live, so it is ours and freed once here.
-        drop(unsafe { Box::from_raw(s as *mut Core<M>) });
-        // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
-        unsafe { *state = std::ptr::null_mut() };
-    }
-    Ok(OK)
-}
-
-/// The size of a state's serialisation.
-///
-/// # Safety
-///
-/// `size` is NULL (refused) or valid for writing; `state` is any pointer (checked).
-pub unsafe fn serialized_size<M: Model>(state: StateHandle, size: *mut usize) -> Result<Status, ExportError> {
-    if size.is_null() {
-        return refuse!(Argument, "size is NULL");
-    }
-    check_state::<M>(state)?;
-    // SAFETY: the state passed `check_state` just before: a live state of this library.
-    unsafe { *size = saved::<M>(state).serialize()?.len() };
-    Ok(OK)
-}
-
-/// Serialises a state into `buffer` of exactly `size` bytes.
-///
-/// # Safety
-///
-/// `buffer` is NULL (refused) or valid for writing `size` bytes; `state` is checked.
-pub unsafe fn serialize<M: Model>(state: StateHandle, buffer: *mut u8, size: usize) -> Result<Status, ExportError> {
-    check_state::<M>(state)?;
-    // SAFETY: the state passed `check_state` just before: a live state of this library.
-    let bytes = unsafe { saved::<M>(state) }.serialize()?;
-    if bytes.len() != size {
-        return refuse!(
-            Argument,
-            "size = {size}, but the state serialises to {} bytes (ask for the serialised size first)",
-            bytes.len()
-        );
-    }
-    // SAFETY: the pointer and count are the caller's, valid as the standard requires (# Safety).
-    unsafe { slice_mut(buffer, size, "serializedState")? }.copy_from_slice(&bytes);
-    Ok(OK)
-}
-
-/// Rebuilds a state from its serialisation, validated like the API validates values, into the
-/// state passed in if it is one of ours, else into a new one.
-///
-/// # Safety
-///
-/// `buffer` is NULL (refused unless `size` is 0) or valid for reading `size` bytes; `state` is
-/// NULL (refused) or valid for reading and writing one pointer.
-pub unsafe fn deserialize<M: Model>(
-    buffer: *const u8,
-    size: usize,
-    state: *mut StateHandle,
-) -> Result<Status, ExportError> {
-    if state.is_null() {
-        return refuse!(Argument, "the FMU state argument is NULL");
-    }
-    // SAFETY: the pointer and count are the caller's, valid as the standard requires (# Safety).
-    let core = Core::<M>::deserialize(unsafe { slice(buffer, size, "serializedState")? })?;
-    // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
-    let existing = unsafe { *state };
-    if !existing.is_null() && check_state::<M>(existing).is_ok() {
-        // SAFETY: the state passed `check_state` just before: a live state of this library.
-        *unsafe { saved::<M>(existing) } = core;
-    } else {
-        // A NULL (or anything not ours, which is left untouched): a new state.
-        // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
-        unsafe { *state = register_state(core) };
     }
     Ok(OK)
 }

@@ -4,6 +4,31 @@
 
 use std::fmt::Display;
 
+// The status codes, for the C API.
+#[cfg(feature = "c-api")]
+pub use status::*;
+
+#[cfg(feature = "c-api")]
+mod status {
+    /// A status of either version: fmi2Status and fmi3Status are both C enums (`c_uint`) that
+    /// agree on OK, Warning, Discard, Error and Fatal.
+    pub type Status = std::os::raw::c_uint;
+    pub const OK: Status = 0;
+    pub const WARNING: Status = 1;
+    pub const DISCARD: Status = 2;
+    pub const ERROR: Status = 3;
+    pub const FATAL: Status = 4;
+    // The headers agree.
+    const _: () = {
+        use fmi_sys::{fmi2, fmi3};
+        assert!(fmi2::fmi2Status_fmi2OK == OK && fmi3::fmi3Status_fmi3OK == OK);
+        assert!(fmi2::fmi2Status_fmi2Warning == WARNING && fmi3::fmi3Status_fmi3Warning == WARNING);
+        assert!(fmi2::fmi2Status_fmi2Discard == DISCARD && fmi3::fmi3Status_fmi3Discard == DISCARD);
+        assert!(fmi2::fmi2Status_fmi2Error == ERROR && fmi3::fmi3Status_fmi3Error == ERROR);
+        assert!(fmi2::fmi2Status_fmi2Fatal == FATAL && fmi3::fmi3Status_fmi3Fatal == FATAL);
+    };
+}
+
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ExportError {
     /// The call is not allowed in the instance's state, or a parameter is fixed by now.

@@ -10,8 +10,8 @@ use std::ffi::CString;
 
 use serde::{Deserialize, Serialize};
 
-use crate::entry::{Status, OK};
 use crate::error::{refuse, ExportError};
+use crate::error::{Status, OK};
 use crate::LOG_CATEGORIES;
 use crate::{fmi2, fmi3};
 use crate::{Access, Model, ValueType, Variable};
@@ -211,7 +211,7 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn error(&self, message: &str) {
-        self.log(crate::entry::ERROR, LogCategory::Error, message);
+        self.log(crate::error::ERROR, LogCategory::Error, message);
     }
 
     #[inline]
@@ -306,7 +306,7 @@ impl<M: Model> Instance<M> {
         model.do_step(&inputs, t, h).map_err(ExportError::model)?;
         if let Some(warning) = model.warning() {
             let function = if self.is_fmi3() { "fmi3DoStep" } else { "fmi2DoStep" };
-            self.log(crate::entry::WARNING, LogCategory::Warning, &format!("{function}: {warning}"));
+            self.log(crate::error::WARNING, LogCategory::Warning, &format!("{function}: {warning}"));
         }
         self.core.time = t + h;
         self.core.outputs = None;

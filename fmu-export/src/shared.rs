@@ -1,7 +1,8 @@
-//! The bodies of the C entry points whose rules FMI 2.0 and FMI 3.0 share — leaving
-//! initialisation, terminating, resetting, the FMU-state functions and a capability the FMU
-//! does not declare — generic over the version's function table `C` (its state table and its
-//! names), so each is written once. Both export macros call them.
+//! The bodies of the C entry points whose rules FMI 2.0 and FMI 3.0 share, generic over the
+//! version's function table `C` (its state table and its names), so each is written once:
+//! freeing an instance, debug logging, leaving initialisation, terminating, resetting, a
+//! capability the FMU does not declare, and the FMU-state functions with the registry of the
+//! states they hand out. Both export macros call them.
 //!
 //! # Safety
 //!
@@ -11,10 +12,57 @@
 //! against the registry, is dereferenced), and every other pointer is NULL (refused) or valid
 //! for what the standard gives it.
 
-use crate::entry::{self, with_instance, Handle, StateHandle, Status, OK};
-use crate::error::refuse;
+use std::any::TypeId;
+use std::ffi::c_char;
+use std::sync::{Mutex, OnceLock};
+
+use crate::entry::{
+    self, guarded, holds, registry, slice, slice_mut, string, with_instance, Handle, Live, StateHandle, Status, OK,
+};
+use crate::error::{refuse, ExportError};
+use crate::instance::{Core, Instance};
 use crate::stage::Call;
 use crate::Model;
+
+/// freeInstance; a NULL or dead instance is ignored with a line on stderr.
+///
+/// # Safety
+///
+/// See the module's safety section.
+pub unsafe fn free_instance<M: Model, C: Call>(c: Handle) {
+    guarded((), || match entry::unregister_instance::<M>(c) {
+        Some(instance) => instance.trace(C::FREE_INSTANCE),
+        None => {
+            let why = if c.is_null() { "a NULL instance" } else { "an instance that is not live (freed twice?)" };
+            eprintln!("{}: {} called with {why}; ignored", M::INFO.model_identifier, C::FREE_INSTANCE);
+        }
+    })
+}
+
+/// setDebugLogging: `on` for the `n` categories named (all of them when `n` is 0).
+///
+/// # Safety
+///
+/// See the module's safety section.
+pub unsafe fn set_debug_logging<M: Model, C: Call>(
+    c: Handle,
+    on: bool,
+    n: usize,
+    categories: *const *const c_char,
+) -> Status {
+    // SAFETY: as for `exit_initialization_mode`; `categories` holds `n` C strings.
+    unsafe {
+        with_instance::<M, C>(c, C::SET_DEBUG_LOGGING, |i| {
+            let cats = slice(categories, n, "categories")?;
+            let names: Vec<&str> = cats
+                .iter()
+                .map(|&p| string(p).ok_or_else(|| ExportError::Argument("a category is NULL or not UTF-8".into())))
+                .collect::<Result<_, _>>()?;
+            i.set_debug_logging(on, &names)?;
+            Ok(OK)
+        })
+    }
+}
 
 /// exitInitializationMode: step mode follows (neither version's FMU has an event mode).
 ///
@@ -69,7 +117,7 @@ pub unsafe fn unsupported<M: Model, C: Call>(c: Handle, function: &'static str, 
 /// See the module's safety section.
 pub unsafe fn get_fmu_state<M: Model, C: Call>(c: Handle, state: *mut StateHandle) -> Status {
     // SAFETY: as for `exit_initialization_mode`; `state` is checked by `get_state`.
-    unsafe { with_instance::<M, C>(c, C::GET_FMU_STATE, |i| entry::get_state(i, state)) }
+    unsafe { with_instance::<M, C>(c, C::GET_FMU_STATE, |i| get_state(i, state)) }
 }
 
 /// setFMUState.
@@ -79,7 +127,7 @@ pub unsafe fn get_fmu_state<M: Model, C: Call>(c: Handle, state: *mut StateHandl
 /// See the module's safety section.
 pub unsafe fn set_fmu_state<M: Model, C: Call>(c: Handle, state: StateHandle) -> Status {
     // SAFETY: as for `exit_initialization_mode`; `state` is checked against the registry.
-    unsafe { with_instance::<M, C>(c, C::SET_FMU_STATE, |i| entry::set_state(i, state)) }
+    unsafe { with_instance::<M, C>(c, C::SET_FMU_STATE, |i| set_state(i, state)) }
 }
 
 /// freeFMUState.
@@ -89,7 +137,7 @@ pub unsafe fn set_fmu_state<M: Model, C: Call>(c: Handle, state: StateHandle) ->
 /// See the module's safety section.
 pub unsafe fn free_fmu_state<M: Model, C: Call>(c: Handle, state: *mut StateHandle) -> Status {
     // SAFETY: as for `exit_initialization_mode`; `state` is checked against the registry.
-    unsafe { with_instance::<M, C>(c, C::FREE_FMU_STATE, |_| entry::free_state::<M>(state)) }
+    unsafe { with_instance::<M, C>(c, C::FREE_FMU_STATE, |_| free_state::<M>(state)) }
 }
 
 /// serializedFMUStateSize.
@@ -99,7 +147,7 @@ pub unsafe fn free_fmu_state<M: Model, C: Call>(c: Handle, state: *mut StateHand
 /// See the module's safety section.
 pub unsafe fn serialized_fmu_state_size<M: Model, C: Call>(c: Handle, state: StateHandle, size: *mut usize) -> Status {
     // SAFETY: as for `exit_initialization_mode`; `state` is checked against the registry.
-    unsafe { with_instance::<M, C>(c, C::SERIALIZED_FMU_STATE_SIZE, |_| entry::serialized_size::<M>(state, size)) }
+    unsafe { with_instance::<M, C>(c, C::SERIALIZED_FMU_STATE_SIZE, |_| serialized_size::<M>(state, size)) }
 }
 
 /// serializeFMUState into `buffer` of `size` bytes.
@@ -114,7 +162,7 @@ pub unsafe fn serialize_fmu_state<M: Model, C: Call>(
     size: usize,
 ) -> Status {
     // SAFETY: as for `exit_initialization_mode`; `state` is checked against the registry.
-    unsafe { with_instance::<M, C>(c, C::SERIALIZE_FMU_STATE, |_| entry::serialize::<M>(state, buffer, size)) }
+    unsafe { with_instance::<M, C>(c, C::SERIALIZE_FMU_STATE, |_| serialize::<M>(state, buffer, size)) }
 }
 
 /// deserializeFMUState from `buffer` of `size` bytes.
@@ -129,5 +177,169 @@ pub unsafe fn deserialize_fmu_state<M: Model, C: Call>(
     state: *mut StateHandle,
 ) -> Status {
     // SAFETY: as for `exit_initialization_mode`; the bytes are validated like the API's values.
-    unsafe { with_instance::<M, C>(c, C::DESERIALIZE_FMU_STATE, |_| entry::deserialize::<M>(buffer, size, state)) }
+    unsafe { with_instance::<M, C>(c, C::DESERIALIZE_FMU_STATE, |_| deserialize::<M>(buffer, size, state)) }
+}
+
+// The FMU states behind those functions: a registry of live ones, as of instances, so a NULL,
+// foreign or freed state is refused, and a state is a copy of an instance's core.
+
+static STATES: OnceLock<Mutex<Live>> = OnceLock::new();
+
+const NOT_OURS: &str = "the FMU state was not made by this FMU's get or deserialize function, or is freed";
+
+fn check_state<M: Model>(state: StateHandle) -> Result<(), ExportError> {
+    if state.is_null() {
+        return refuse!(Argument, "the FMU state is NULL");
+    }
+    if registry(&STATES).lock().map(|live| holds::<M>(&live, state)).unwrap_or(false) {
+        Ok(())
+    } else {
+        Err(ExportError::State(NOT_OURS.into()))
+    }
+}
+
+fn register_state<M: Model>(core: Core<M>) -> StateHandle {
+    let state = Box::into_raw(Box::new(core)) as StateHandle;
+    if let Ok(mut live) = registry(&STATES).lock() {
+        live.insert(state as usize, TypeId::of::<M>());
+    }
+    state
+}
+
+/// The saved core behind a live state of `M`.
+///
+/// # Safety
+///
+/// `state` passed [`check_state`]: a live `Box<Core<M>>` of this library.
+unsafe fn saved<'a, M: Model>(state: StateHandle) -> &'a mut Core<M> {
+    // SAFETY: the caller checked `state` with `check_state` (this function's contract).
+    unsafe { &mut *(state as *mut Core<M>) }
+}
+
+/// get FMU state: a copy of the instance's core, into the state passed in if it is one of
+/// ours (the standard lets the master hand one back for reuse), else into a new one.
+///
+/// # Safety
+///
+/// `state` is NULL (refused) or valid for reading and writing one pointer.
+unsafe fn get_state<M: Model>(i: &mut Instance<M>, state: *mut StateHandle) -> Result<Status, ExportError> {
+    if state.is_null() {
+        return refuse!(Argument, "the FMU state argument is NULL");
+    }
+    // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
+    let existing = unsafe { *state };
+    if existing.is_null() {
+        // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
+        unsafe { *state = register_state(i.core.clone()) };
+    } else {
+        check_state::<M>(existing)?;
+        // SAFETY: the state passed `check_state` just before: a live state of this library.
+        *unsafe { saved::<M>(existing) } = i.core.clone();
+    }
+    Ok(OK)
+}
+
+/// set FMU state: the instance continues from a saved core.
+///
+/// # Safety
+///
+/// `state` is any pointer: only a live state of `M` is dereferenced.
+unsafe fn set_state<M: Model>(i: &mut Instance<M>, state: StateHandle) -> Result<Status, ExportError> {
+    check_state::<M>(state)?;
+    // SAFETY: the state passed `check_state` just before: a live state of this library.
+    i.core = unsafe { saved::<M>(state) }.clone();
+    Ok(OK)
+}
+
+/// free FMU state; a NULL state is nothing to free.
+///
+/// # Safety
+///
+/// `state` is NULL (refused) or valid for reading and writing one pointer.
+unsafe fn free_state<M: Model>(state: *mut StateHandle) -> Result<Status, ExportError> {
+    if state.is_null() {
+        return refuse!(Argument, "the FMU state argument is NULL");
+    }
+    // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
+    let s = unsafe { *state };
+    if !s.is_null() {
+        let removed = registry(&STATES)
+            .lock()
+            .map(|mut live| holds::<M>(&live, s) && live.remove(&(s as usize)).is_some())
+            .unwrap_or(false);
+        if !removed {
+            return Err(ExportError::State(NOT_OURS.into()));
+        }
+        // SAFETY: it was live, so it is ours and freed once here.
+        drop(unsafe { Box::from_raw(s as *mut Core<M>) });
+        // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
+        unsafe { *state = std::ptr::null_mut() };
+    }
+    Ok(OK)
+}
+
+/// The size of a state's serialisation.
+///
+/// # Safety
+///
+/// `size` is NULL (refused) or valid for writing; `state` is any pointer (checked).
+unsafe fn serialized_size<M: Model>(state: StateHandle, size: *mut usize) -> Result<Status, ExportError> {
+    if size.is_null() {
+        return refuse!(Argument, "size is NULL");
+    }
+    check_state::<M>(state)?;
+    // SAFETY: the state passed `check_state` just before: a live state of this library.
+    unsafe { *size = saved::<M>(state).serialize()?.len() };
+    Ok(OK)
+}
+
+/// Serialises a state into `buffer` of exactly `size` bytes.
+///
+/// # Safety
+///
+/// `buffer` is NULL (refused) or valid for writing `size` bytes; `state` is checked.
+unsafe fn serialize<M: Model>(state: StateHandle, buffer: *mut u8, size: usize) -> Result<Status, ExportError> {
+    check_state::<M>(state)?;
+    // SAFETY: the state passed `check_state` just before: a live state of this library.
+    let bytes = unsafe { saved::<M>(state) }.serialize()?;
+    if bytes.len() != size {
+        return refuse!(
+            Argument,
+            "size = {size}, but the state serialises to {} bytes (ask for the serialised size first)",
+            bytes.len()
+        );
+    }
+    // SAFETY: the pointer and count are the caller's, valid as the standard requires (# Safety).
+    unsafe { slice_mut(buffer, size, "serializedState")? }.copy_from_slice(&bytes);
+    Ok(OK)
+}
+
+/// Rebuilds a state from its serialisation, validated like the API validates values, into the
+/// state passed in if it is one of ours, else into a new one.
+///
+/// # Safety
+///
+/// `buffer` is NULL (refused unless `size` is 0) or valid for reading `size` bytes; `state` is
+/// NULL (refused) or valid for reading and writing one pointer.
+unsafe fn deserialize<M: Model>(
+    buffer: *const u8,
+    size: usize,
+    state: *mut StateHandle,
+) -> Result<Status, ExportError> {
+    if state.is_null() {
+        return refuse!(Argument, "the FMU state argument is NULL");
+    }
+    // SAFETY: the pointer and count are the caller's, valid as the standard requires (# Safety).
+    let core = Core::<M>::deserialize(unsafe { slice(buffer, size, "serializedState")? })?;
+    // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
+    let existing = unsafe { *state };
+    if !existing.is_null() && check_state::<M>(existing).is_ok() {
+        // SAFETY: the state passed `check_state` just before: a live state of this library.
+        *unsafe { saved::<M>(existing) } = core;
+    } else {
+        // A NULL (or anything not ours, which is left untouched): a new state.
+        // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
+        unsafe { *state = register_state(core) };
+    }
+    Ok(OK)
 }

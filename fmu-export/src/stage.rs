@@ -32,6 +32,9 @@ pub trait Call: Copy {
     fn stage_name(stage: Stage) -> &'static str;
 
     /// The functions both versions have, for the entry points they share (`crate::shared`).
+    const SET_DEBUG_LOGGING: Self;
+    /// freeInstance's C name (it takes no state, so it has no entry in the table).
+    const FREE_INSTANCE: &'static str;
     const EXIT_INITIALIZATION_MODE: Self;
     const TERMINATE: Self;
     const RESET: Self;
@@ -58,7 +61,9 @@ pub trait Call: Copy {
 /// The [`Call`] constants of the functions both versions have, given as the version's own
 /// `Function` variants, in the order of the trait.
 macro_rules! shared_functions {
-    ($exit:ident, $terminate:ident, $reset:ident, $get:ident, $set:ident, $free:ident, $size:ident, $serialize:ident, $deserialize:ident) => {
+    ($free_instance:literal, $exit:ident, $terminate:ident, $reset:ident, $get:ident, $set:ident, $free:ident, $size:ident, $serialize:ident, $deserialize:ident) => {
+        const SET_DEBUG_LOGGING: Self = Function::SetDebugLogging;
+        const FREE_INSTANCE: &'static str = $free_instance;
         const EXIT_INITIALIZATION_MODE: Self = Function::$exit;
         const TERMINATE: Self = Function::$terminate;
         const RESET: Self = Function::$reset;

@@ -159,8 +159,8 @@ fn calls_out_of_order_are_errors_and_reset_recovers() {
         assert_eq!(shared::reset::<M, Fmi2>(c), OK);
         start(c);
         assert_eq!(get(c, 9).0, ERROR, "an unknown value reference");
-        api::free_instance::<M>(c);
-        api::free_instance::<M>(c); // twice: harmless
+        shared::free_instance::<M, Fmi2>(c);
+        shared::free_instance::<M, Fmi2>(c); // twice: harmless
         assert_eq!(api::do_step::<M>(c, 0.0, 0.1, 1), ERROR, "a freed instance");
         assert_eq!(api::do_step::<M>(null_mut(), 0.0, 0.1, 1), ERROR, "NULL");
     }
@@ -175,7 +175,7 @@ fn invalid_parameters_fail_where_the_model_is_built() {
         assert_eq!(set(c, 0, 11.0), OK, "set while instantiated; checked at the build");
         assert_eq!(api::setup_experiment::<M>(c, 0, 0.0, 0.0, 0, 0.0), OK);
         assert_eq!(api::enter_initialization_mode::<M>(c), ERROR);
-        api::free_instance::<M>(c);
+        shared::free_instance::<M, Fmi2>(c);
     }
 }
 
@@ -211,8 +211,8 @@ fn states_round_trip_and_foreign_states_are_refused() {
         assert!(state.is_null());
         assert_eq!(shared::reset::<M, Fmi2>(b), OK);
         assert_eq!(shared::free_fmu_state::<M, Fmi2>(b, &mut copy), OK);
-        api::free_instance::<M>(a);
-        api::free_instance::<M>(b);
+        shared::free_instance::<M, Fmi2>(a);
+        shared::free_instance::<M, Fmi2>(b);
     }
 }
 
@@ -381,8 +381,8 @@ mod fmi3 {
                 .any(|m| m.contains("set it before fmi3ExitInitializationMode (state is `Step Mode`)")));
             assert_eq!(shared::reset::<M, Fmi3>(c), OK);
             assert_eq!(api::set::<M, f64>(c, "fmi3SetFloat64", &TIME_VALUE_REFERENCE, 1, &3.0, 1), ERROR);
-            api::free_instance::<M>(c);
-            api::free_instance::<M>(c); // twice: harmless
+            shared::free_instance::<M, Fmi3>(c);
+            shared::free_instance::<M, Fmi3>(c); // twice: harmless
             assert_eq!(step(c, 0.0, 0.1).0, ERROR, "a freed instance");
         }
         // Each of the six refusals logged once, with this instance's environment.
@@ -422,7 +422,7 @@ mod fmi3 {
             assert_eq!(api::do_step::<M>(c, 0.5, 0.5, false, null_mut(), null_mut(), null_mut(), &mut reached), ERROR);
             assert_eq!(shared::free_fmu_state::<M, Fmi3>(c, &mut state), OK);
             assert_eq!(shared::free_fmu_state::<M, Fmi3>(c, &mut copy), OK);
-            api::free_instance::<M>(c);
+            shared::free_instance::<M, Fmi3>(c);
         }
     }
 

@@ -132,9 +132,7 @@ c_w = ½·ρ·V^(2/3)·C_Dw,   c_q = ½·ρ·V^(2/3)·C_Dq
 <p>Sensor: z_meas = z + n_z, θ_meas = θ + n_θ, Gaussian with standard deviations sigma_z and sigma_theta. A pair (z first) is drawn from one ChaCha8 generator seeded with <code>seed</code> at initialisation and at every communication point, so equal parameters, seed and step sequence give bit-identical outputs. The outputs do not depend on the inputs at the same communication point.</p>"#;
 
 #[cfg(feature = "fmi-export")]
-fmu_export::export_fmi2!(PlantFmu);
-#[cfg(feature = "fmi-export")]
-fmu_export::export_fmi3!(PlantFmu);
+fmu_export::export_fmi!(PlantFmu);
 
 #[cfg(test)]
 mod tests {

@@ -1,7 +1,7 @@
 //! The Delphin2 loop on the bridge: what the generic nodes and recorder need to know of this
 //! project's two models, in one place. The node names of the loop, the scenario a system amounts
-//! to, the files of `cosim run` from a record, and the names the controller's choice parameters
-//! take in a system file. The study (`study.rs`) sweeps this loop.
+//! to, the files of `cosim run` from a record, the names the controller's choice parameters
+//! take in a system file, the delay it compensates and the sample period it must keep. The study (`study.rs`) sweeps this loop.
 
 use std::path::Path;
 
@@ -11,7 +11,7 @@ use cosim::scenario::Scenario;
 use fmu_controller::fmu::ControllerFmu;
 use fmu_controller::ControllerOutputs;
 use fmu_export::{Access, Model};
-use fmu_host::FmuLibrary;
+use fmu_host::{FmuInstance, FmuLibrary, Kind, Value};
 use fmu_plant::fmu::PlantFmu;
 use fmu_plant::PlantOutputs;
 
@@ -22,6 +22,46 @@ use crate::system::{System, Wire};
 /// The node names of the Delphin2 loop.
 pub const PLANT: &str = "plant";
 pub const CONTROLLER: &str = "controller";
+
+/// What a node of this project's models takes from the system rather than from its own
+/// parameters: with the system's delay compensation, an FMU that can predict over a known delay
+/// (the controller's `delay_compensation`) gets the delay of the command path into the nodes it
+/// drives.
+pub fn system_parameters(system: &System, name: &str, library: &FmuLibrary, parameters: &mut Vec<(String, Value)>) {
+    const DELAY_COMPENSATION: &str = "delay_compensation";
+    if system.compensate_delay && library.variable(DELAY_COMPENSATION).is_ok() {
+        let drives = |n: &crate::system::NodeConfig| {
+            n.inputs.values().any(|w| matches!(w, Wire::From(s) if s.starts_with(&format!("{name}."))))
+        };
+        let d = system.nodes.iter().filter(|(_, n)| drives(n)).map(|(n, _)| system.delay_into(n)).max().unwrap_or(0);
+        parameters.retain(|(k, _)| k != DELAY_COMPENSATION);
+        parameters.push((DELAY_COMPENSATION.into(), Value::Integer(d as i64)));
+    }
+}
+
+/// A sampled FMU (one with a `dt` parameter, the controller) must sample at the system's step,
+/// or lock-step would ask it to skip samples or step between them.
+pub fn check_sample_period(
+    system: &System,
+    name: &str,
+    library: &FmuLibrary,
+    fmu: &mut FmuInstance,
+) -> Result<(), BridgeError> {
+    if let Ok((vr, Kind::Real)) = library.variable("dt") {
+        let mut dt = [0.0];
+        fmu.get_reals(&[vr], &mut dt)?;
+        if (dt[0] - system.step).abs() > 1e-9 * system.step {
+            return Err(invalid!(
+                "{name}: the FMU's `dt` = {} s does not match the system's `step` = {} s; set both \
+                (parameters = {{ dt = {} }})",
+                dt[0],
+                system.step,
+                system.step
+            ));
+        }
+    }
+    Ok(())
+}
 
 /// A parameter given by name in a system file (`feedback = "polynomial"`), for whichever of the
 /// two models `library` is; other FMUs take numbers only.

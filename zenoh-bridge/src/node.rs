@@ -79,9 +79,8 @@ pub struct Node {
     report: NodeReport,
 }
 
-/// A node's parameters as its FMU declares them; with the system's delay compensation, the
-/// delay of the command path into the nodes this one drives, for an FMU that can predict over
-/// it.
+/// A node's parameters as its FMU declares them, with what the models of this project take
+/// from the system itself (see [`crate::delphin2::system_parameters`]).
 fn parameters_of(
     system: &System,
     name: &str,
@@ -92,19 +91,7 @@ fn parameters_of(
     for (k, v) in &config.parameters {
         parameters.push((k.clone(), toml_value(library, k, v)?));
     }
-    if system.compensate_delay && library.variable("delay_compensation").is_ok() {
-        let d = system
-            .nodes
-            .iter()
-            .filter(|(_, n)| {
-                n.inputs.values().any(|w| matches!(w, Wire::From(s) if s.starts_with(&format!("{name}."))))
-            })
-            .map(|(n, _)| system.delay_into(n))
-            .max()
-            .unwrap_or(0);
-        parameters.retain(|(k, _)| k != "delay_compensation");
-        parameters.push(("delay_compensation".into(), Value::Integer(d as i64)));
-    }
+    crate::delphin2::system_parameters(system, name, library, &mut parameters);
     Ok(parameters)
 }
 
@@ -210,22 +197,7 @@ impl Node {
         for (input, value) in &self.wiring.constants {
             fmu.set(input, Value::Real(*value))?;
         }
-        // A sampled FMU (one with a `dt` parameter, the controller) must sample at the
-        // system's step, or lock-step would ask it to skip samples or step between them.
-        if let Ok((vr, Kind::Real)) = self.library.variable("dt") {
-            let mut dt = [0.0];
-            fmu.get_reals(&[vr], &mut dt)?;
-            if (dt[0] - self.system.step).abs() > 1e-9 * self.system.step {
-                return Err(invalid!(
-                    "{}: the FMU's `dt` = {} s does not match the system's `step` = {} s; set both \
-                    (parameters = {{ dt = {} }})",
-                    self.name,
-                    dt[0],
-                    self.system.step,
-                    self.system.step
-                ));
-            }
-        }
+        crate::delphin2::check_sample_period(&self.system, &self.name, &self.library, &mut fmu)?;
         Ok(fmu)
     }
 

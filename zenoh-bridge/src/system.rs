@@ -31,28 +31,11 @@ pub enum Mode {
     Realtime,
 }
 
-/// The one list of the modes' names (the system file, `--mode`, the logs).
-impl fmu_export::Choice for Mode {
-    const WHAT: &'static str = "mode";
-    const TYPE_NAME: &'static str = "Mode";
-    const ALL: &'static [Self] = &[Mode::Lockstep, Mode::Realtime];
-
-    fn name(self) -> &'static str {
-        match self {
-            Mode::Lockstep => "lockstep",
-            Mode::Realtime => "realtime",
-        }
-    }
-
-    fn describe(self) -> &'static str {
-        match self {
-            Mode::Lockstep => "virtual time: a node steps when the inputs for that step have arrived",
-            Mode::Realtime => "the wall clock: the plant ticks every step/speed seconds",
-        }
-    }
-}
-
-fmu_export::deserialize_choice!(Mode);
+// The one list of the modes' names (the system file, `--mode`, the logs).
+fmu_export::choices!(Mode, what: "mode", type_name: "Mode", {
+    Lockstep => "lockstep", "virtual time: a node steps when the inputs for that step have arrived";
+    Realtime => "realtime", "the wall clock: the plant ticks every step/speed seconds";
+});
 
 /// Network conditions injected on receive, at the receiving node.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]

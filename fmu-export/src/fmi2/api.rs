@@ -82,47 +82,6 @@ pub unsafe fn instantiate<M: Model>(
     })
 }
 
-/// The body of the C entry point for `free_instance`.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
-    guarded((), || match entry::unregister_instance::<M>(c) {
-        Some(instance) => instance.trace("fmi2FreeInstance"),
-        None => {
-            let why = if c.is_null() { "a NULL instance" } else { "an instance that is not live (freed twice?)" };
-            eprintln!("{}: fmi2FreeInstance called with {why}; ignored", M::INFO.model_identifier);
-        }
-    })
-}
-
-/// The body of the C entry point for `set_debug_logging`.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn set_debug_logging<M: Model>(
-    c: fmi2Component,
-    on: fmi2Boolean,
-    n: usize,
-    categories: *const sys::fmi2String,
-) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe {
-        with_instance::<M, _>(c, Function::SetDebugLogging, |i| {
-            let cats = slice(categories, n, "categories")?;
-            let names: Vec<&str> = cats
-                .iter()
-                .map(|&p| string(p).ok_or_else(|| ExportError::Argument("a category is NULL or not UTF-8".into())))
-                .collect::<Result<_, _>>()?;
-            i.set_debug_logging(on != 0, &names)?;
-            Ok(OK)
-        })
-    }
-}
-
 /// The body of the C entry point for `setup_experiment`.
 ///
 /// # Safety

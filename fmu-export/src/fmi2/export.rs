@@ -1,6 +1,16 @@
 //! [`export_fmi2!`]: the C entry points of FMI 2.0 co-simulation for a model type, each a thin
 //! call into [`crate::fmi2::api`], checked against the header's function types from `fmi-sys`.
 
+/// Both versions' C APIs for a model type: [`export_fmi2!`] and
+/// [`export_fmi3!`](crate::export_fmi3). One library serves FMI 2.0 and FMI 3.0 importers.
+#[macro_export]
+macro_rules! export_fmi {
+    ($model:ty) => {
+        $crate::export_fmi2!($model);
+        $crate::export_fmi3!($model);
+    };
+}
+
 /// Stamps out every function of the FMI 2.0 common and co-simulation API for a model type,
 /// each a thin call into [`api`], and checks each against the header's function type.
 #[macro_export]
@@ -29,7 +39,7 @@ macro_rules! export_fmi2 {
                 n: usize,
                 cats: *const fmi2String,
             ) -> fmi2Status {
-                unsafe { $crate::fmi2::api::set_debug_logging::<M>(c, on, n, cats) }
+                unsafe { $crate::shared::set_debug_logging::<M, $crate::fmi2::state::Function>(c, on != 0, n, cats) }
             }
             const _: fmi2SetDebugLoggingTYPE = Some(fmi2SetDebugLogging);
 
@@ -51,7 +61,7 @@ macro_rules! export_fmi2 {
 
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
-                unsafe { $crate::fmi2::api::free_instance::<M>(c) }
+                unsafe { $crate::shared::free_instance::<M, $crate::fmi2::state::Function>(c) }
             }
             const _: fmi2FreeInstanceTYPE = Some(fmi2FreeInstance);
 

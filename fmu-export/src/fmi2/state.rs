@@ -51,6 +51,7 @@ use Stage::*;
 
 impl Call for Function {
     crate::stage::shared_functions!(
+        "fmi2FreeInstance",
         ExitInitializationMode,
         Terminate,
         Reset,

@@ -115,47 +115,6 @@ pub unsafe fn instantiate_other<M: Model>(
     })
 }
 
-/// The body of fmi3FreeInstance.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn free_instance<M: Model>(c: fmi3Instance) {
-    guarded((), || match entry::unregister_instance::<M>(c) {
-        Some(instance) => instance.trace("fmi3FreeInstance"),
-        None => {
-            let why = if c.is_null() { "a NULL instance" } else { "an instance that is not live (freed twice?)" };
-            eprintln!("{}: fmi3FreeInstance called with {why}; ignored", M::INFO.model_identifier);
-        }
-    })
-}
-
-/// The body of fmi3SetDebugLogging.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn set_debug_logging<M: Model>(
-    c: fmi3Instance,
-    on: fmi3Boolean,
-    n: usize,
-    categories: *const sys::fmi3String,
-) -> fmi3Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe {
-        with_instance::<M, _>(c, Function::SetDebugLogging, |i| {
-            let cats = slice(categories, n, "categories")?;
-            let names: Vec<&str> = cats
-                .iter()
-                .map(|&p| string(p).ok_or_else(|| ExportError::Argument("a category is NULL or not UTF-8".into())))
-                .collect::<Result<_, _>>()?;
-            i.set_debug_logging(on, &names)?;
-            Ok(OK)
-        })
-    }
-}
-
 /// The body of fmi3EnterInitializationMode: the experiment's start (and stop) and then
 /// Initialization Mode, which FMI 2.0 splits into two calls.
 ///

@@ -69,6 +69,20 @@ fn variable<M: Model>(vr: u32, v: &crate::Variable<M>) -> schema::Variable {
     };
     let fixed = (Causality::Parameter, Variability::Fixed, Some(Initial::Exact));
     let output = (Causality::Output, Variability::Discrete, Some(Initial::Calculated));
+    // A fixed parameter of schema type `$t` (variant `$variant`), started at its default.
+    macro_rules! fixed_parameter {
+        ($variant:ident, $t:ident, $start:expr) => {
+            schema::Variable::$variant(schema::$t::new(
+                name,
+                vr,
+                description,
+                fixed.0,
+                fixed.1,
+                Some(vec![$start]),
+                fixed.2,
+            ))
+        };
+    }
     match &v.access {
         Access::RealParameter { get, .. } => float(fixed.0, fixed.1, Some(get(&params)), fixed.2),
         Access::RealInput { get, .. } => float(Causality::Input, Variability::Continuous, Some(get(&inputs)), None),
@@ -76,24 +90,8 @@ fn variable<M: Model>(vr: u32, v: &crate::Variable<M>) -> schema::Variable {
             let variability = if *discrete { Variability::Discrete } else { Variability::Continuous };
             float(Causality::Output, variability, None, Some(Initial::Calculated))
         }
-        Access::IntegerParameter { get, .. } => schema::Variable::Int32(schema::FmiInt32::new(
-            name,
-            vr,
-            description,
-            fixed.0,
-            fixed.1,
-            Some(vec![get(&params)]),
-            fixed.2,
-        )),
-        Access::UInt64Parameter { get, .. } => schema::Variable::UInt64(schema::FmiUInt64::new(
-            name,
-            vr,
-            description,
-            fixed.0,
-            fixed.1,
-            Some(vec![get(&params)]),
-            fixed.2,
-        )),
+        Access::IntegerParameter { get, .. } => fixed_parameter!(Int32, FmiInt32, get(&params)),
+        Access::UInt64Parameter { get, .. } => fixed_parameter!(UInt64, FmiUInt64, get(&params)),
         Access::EnumerationParameter { get, enumeration, .. } => {
             // Written as an Int64 and renamed in `model_description_xml`.
             let mut e =

@@ -24,7 +24,7 @@ macro_rules! export_fmi3 {
 
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3SetDebugLogging(instance: fmi3Instance, loggingOn: fmi3Boolean, nCategories: usize, categories: *const fmi3String) -> fmi3Status {
-                unsafe { $crate::fmi3::api::set_debug_logging::<M>(instance, loggingOn, nCategories, categories) }
+                unsafe { $crate::shared::set_debug_logging::<M, $crate::fmi3::state::Function>(instance, loggingOn, nCategories, categories) }
             }
             const _: fmi3SetDebugLoggingTYPE = Some(fmi3SetDebugLogging);
 
@@ -48,7 +48,7 @@ macro_rules! export_fmi3 {
 
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3FreeInstance(instance: fmi3Instance) {
-                unsafe { $crate::fmi3::api::free_instance::<M>(instance) }
+                unsafe { $crate::shared::free_instance::<M, $crate::fmi3::state::Function>(instance) }
             }
             const _: fmi3FreeInstanceTYPE = Some(fmi3FreeInstance);
 

@@ -51,6 +51,7 @@ use Stage::*;
 
 impl Call for Function {
     crate::stage::shared_functions!(
+        "fmi3FreeInstance",
         ExitInitializationMode,
         Terminate,
         Reset,
