@@ -229,10 +229,9 @@ impl Paper {
 
     /// "The paper says / we measure", one row per quantitative claim.
     fn claims(&self, r: &mut String) {
-        let (d, p) = (Series::Mode(Feedback::Difference), Series::Mode(Feedback::Polynomial));
+        let d = Series::Mode(Feedback::Difference);
         let z: fn(&SweepRow) -> f64 = |r| r.sigma_z;
         let th: fn(&SweepRow) -> f64 = |r| r.sigma_theta;
-        let du: fn(&SweepRow) -> f64 = |r| r.sigma_du;
         let sigmas = study_sigmas();
         let fig = |name: &str| self.figure_summary(name);
         let settle = |s: &Summary| {
@@ -278,6 +277,20 @@ impl Paper {
             100.0 * at(0.6e-3),
             100.0 * at(1e-3)
         );
+        self.claims_of_the_filter(r);
+    }
+
+    /// The rows of the claims table about the paper's filter (Figs. 6 and 7, §VI).
+    fn claims_of_the_filter(&self, r: &mut String) {
+        let (d, p) = (Series::Mode(Feedback::Difference), Series::Mode(Feedback::Polynomial));
+        let z: fn(&SweepRow) -> f64 = |r| r.sigma_z;
+        let th: fn(&SweepRow) -> f64 = |r| r.sigma_theta;
+        let du: fn(&SweepRow) -> f64 = |r| r.sigma_du;
+        let sigmas = study_sigmas();
+        let fig = |name: &str| self.figure_summary(name);
+        let settle = |s: &Summary| {
+            s.settling_time.map_or_else(|| "never settles (2% band)".to_string(), |t| format!("settles in {t:.1} s"))
+        };
         // From the smallest σ_n > 0 up, as long as the paper's filter is the worse of the two.
         let worse_up_to = |metric: fn(&SweepRow) -> f64| {
             let worse = |s: &f64| self.mean(p, *s, metric) > self.mean(d, *s, metric);
