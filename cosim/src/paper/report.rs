@@ -2,6 +2,16 @@
 
 use super::*;
 
+/// The statistics the claims are about.
+const SIGMA_Z: crate::sweep::Metric = |r| r.sigma_z;
+const SIGMA_THETA: crate::sweep::Metric = |r| r.sigma_theta;
+const SIGMA_DU: crate::sweep::Metric = |r| r.sigma_du;
+
+/// How a step response settles, in the claims table's words.
+fn settle(s: &Summary) -> String {
+    s.settling_time.map_or_else(|| "never settles (2% band)".to_string(), |t| format!("settles in {t:.1} s"))
+}
+
 impl Paper {
     pub fn report(&self) -> String {
         let mut r = String::new();
@@ -230,17 +240,12 @@ impl Paper {
     /// "The paper says / we measure", one row per quantitative claim.
     fn claims(&self, r: &mut String) {
         let d = Series::Mode(Feedback::Difference);
-        let z: fn(&SweepRow) -> f64 = |r| r.sigma_z;
-        let th: fn(&SweepRow) -> f64 = |r| r.sigma_theta;
+        let (z, th) = (SIGMA_Z, SIGMA_THETA);
         let sigmas = study_sigmas();
-        let fig = |name: &str| self.figure_summary(name);
-        let settle = |s: &Summary| {
-            s.settling_time.map_or_else(|| "never settles (2% band)".to_string(), |t| format!("settles in {t:.1} s"))
-        };
         let _ = writeln!(r, "\n## The paper says / we measure\n");
         let _ = writeln!(r, "| § / figure | the paper says | we measure |");
         let _ = writeln!(r, "|---|---|---|");
-        if let Some(s) = fig("fig3") {
+        if let Some(s) = self.figure_summary("fig3") {
             let _ = writeln!(
                 r,
                 "| §IV, Fig. 3 | depth \"converges quickly and smoothly to the set-point with minimal \
@@ -283,14 +288,8 @@ impl Paper {
     /// The rows of the claims table about the paper's filter (Figs. 6 and 7, §VI).
     fn claims_of_the_filter(&self, r: &mut String) {
         let (d, p) = (Series::Mode(Feedback::Difference), Series::Mode(Feedback::Polynomial));
-        let z: fn(&SweepRow) -> f64 = |r| r.sigma_z;
-        let th: fn(&SweepRow) -> f64 = |r| r.sigma_theta;
-        let du: fn(&SweepRow) -> f64 = |r| r.sigma_du;
+        let (z, th, du) = (SIGMA_Z, SIGMA_THETA, SIGMA_DU);
         let sigmas = study_sigmas();
-        let fig = |name: &str| self.figure_summary(name);
-        let settle = |s: &Summary| {
-            s.settling_time.map_or_else(|| "never settles (2% band)".to_string(), |t| format!("settles in {t:.1} s"))
-        };
         // From the smallest σ_n > 0 up, as long as the paper's filter is the worse of the two.
         let worse_up_to = |metric: fn(&SweepRow) -> f64| {
             let worse = |s: &f64| self.mean(p, *s, metric) > self.mean(d, *s, metric);
@@ -332,8 +331,8 @@ impl Paper {
             ratio(p, z).log10(),
             ratio(p, du).log10()
         );
-        if let (Some(f3), Some(f7)) = (fig("fig3"), fig("fig7")) {
-            let tuned = fig("fig7_tuned").map_or(String::new(), |t7| {
+        if let (Some(f3), Some(f7)) = (self.figure_summary("fig3"), self.figure_summary("fig7")) {
+            let tuned = self.figure_summary("fig7_tuned").map_or(String::new(), |t7| {
                 format!(
                     "; tuned design: overshoot {:.1}%, {}, z = {:.3} m",
                     100.0 * t7.overshoot,
