@@ -21,17 +21,18 @@ pub const SAMPLES: usize = 1000;
 /// The noise levels, keyed as in bench.json.
 pub const SIGMAS: [(&str, f64); 2] = [("0", 0.0), ("1e-3", 1e-3)];
 
-/// Timings of one solver on one case.
+/// Timings of one solver on one case, the fields in the (alphabetical) order of `bench.json`'s
+/// keys.
 #[derive(Debug, Clone, Serialize)]
 pub struct Figures {
+    /// Samples with any active constraint.
+    pub constrained_samples: usize,
+    /// Most constraints active at once.
+    pub max_active: usize,
+    pub max_us: f64,
     pub median_us: f64,
     pub p90_us: f64,
     pub p99_us: f64,
-    pub max_us: f64,
-    /// Most constraints active at once.
-    pub max_active: usize,
-    /// Samples with any active constraint.
-    pub constrained_samples: usize,
     /// Samples where the QP stopped at its iteration limit.
     pub unconverged: usize,
 }

@@ -1,6 +1,7 @@
 //! PNG figures: a trajectory in four panels (as the paper's Figs. 3, 4 and 7) and a σ-vs-noise
-//! sweep in three panels on log axes (Figs. 5 and 6). Text uses the embedded DejaVu Sans, so
-//! no system font is needed.
+//! sweep in three panels on log axes (Figs. 5 and 6); the heat maps (`heat`) and the other
+//! figures (`figures`: Fig. 5's fit, the delay margin, the delay sweep, the real-time
+//! validation). Text uses the embedded DejaVu Sans, so no system font is needed.
 
 use std::path::Path;
 

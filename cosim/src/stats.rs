@@ -1,7 +1,7 @@
 //! The study's statistics (docs/model.md §3): population standard deviations over the final 75% of a
 //! run, and the step-response figures of `summary.json`.
 
-use fmu_controller::{Choice, Feedback};
+use fmu_controller::{Feedback, QpSolver};
 use serde::{Deserialize, Serialize};
 
 use crate::closed_loop::Row;
@@ -41,7 +41,7 @@ pub struct Summary {
     pub settling_time: Option<f64>,
     pub max_qp_iterations: usize,
     /// The QP solver, and the samples where it stopped at its iteration limit.
-    pub qp_solver: String,
+    pub qp_solver: QpSolver,
     pub qp_unconverged: usize,
     /// Share of the samples in the statistics window with at least one active constraint
     /// (where the limits, not the unconstrained optimum, set the command).
@@ -94,7 +94,7 @@ pub fn summarize(s: &Scenario, rows: &[Row]) -> Summary {
         overshoot,
         settling_time,
         max_qp_iterations: rows.iter().map(|r| r.qp_iterations).max().unwrap_or(0),
-        qp_solver: s.controller.qp_solver.name().to_string(),
+        qp_solver: s.controller.qp_solver,
         qp_unconverged: rows.iter().filter(|r| !r.qp_converged).count(),
         constrained_fraction: w.iter().filter(|r| r.active_constraints > 0).count() as f64 / w.len().max(1) as f64,
         network: s.run.network,

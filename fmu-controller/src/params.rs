@@ -247,8 +247,8 @@ impl ControllerParams {
             ("sigma_theta_model", self.sigma_theta_model),
             ("kalman_q_state", self.kalman_q_state),
         ];
-        if let Some((name, v)) = first_failing(&observer, |v| v.is_finite() && v > 0.0) {
-            if self.feedback.uses_observer() {
+        if self.feedback.uses_observer() {
+            if let Some((name, v)) = first_failing(&observer, |v| v.is_finite() && v > 0.0) {
                 return Err(invalid(name, v, "must be finite and > 0 for Kalman and poly-Kalman feedback"));
             }
         }

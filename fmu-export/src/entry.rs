@@ -21,7 +21,7 @@ use crate::instance::{Instance, LogCategory};
 use crate::stage::{Call, Stage};
 use crate::Model;
 
-pub use crate::error::{Status, DISCARD, ERROR, FATAL, OK};
+use crate::error::{Status, ERROR, FATAL, OK};
 
 /// An instance handle of either version (fmi2Component, fmi3Instance: both `void*`).
 pub type Handle = *mut c_void;

@@ -10,8 +10,7 @@ use std::ffi::CString;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{refuse, ExportError};
-use crate::error::{Status, OK};
+use crate::error::{refuse, ExportError, Status, OK};
 use crate::LOG_CATEGORIES;
 use crate::{fmi2, fmi3};
 use crate::{Access, Model, ValueType, Variable};

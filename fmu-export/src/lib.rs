@@ -12,9 +12,10 @@
 //! header (via `fmi-sys`). One shared library can carry both: their symbols do not collide.
 //!
 //! The generic part — instance state machine, argument checks, logging through the
-//! environment's callback, FMU state save/restore/serialise, `catch_unwind` at every entry —
-//! lives in `instance` and `entry`, shared by both versions; what differs per version is its
-//! state table (`fmi2::state`, `fmi3::state`), its C signatures (`api`) and its XML.
+//! environment's callback, `catch_unwind` at every entry — lives in `instance` and `entry`, and
+//! the entry points whose rules both versions share (FMU state save/restore/serialise among
+//! them) in `shared`; what differs per version is its state table (`fmi2::state`,
+//! `fmi3::state`), its C signatures (`api`) and its XML.
 
 mod declare;
 pub mod documentation;

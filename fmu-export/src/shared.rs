@@ -8,7 +8,7 @@
 //!
 //! Every `pub unsafe fn` here takes the arguments of the C function of its name in either
 //! version (both versions' instance, FMU-state and status types are `void*`, `void*` and a C
-//! enum): the instance is NULL or any pointer (only a live instance of this model, checked
+//! enum; the export macros convert a Boolean to `bool` and a byte pointer to `u8`): the instance is NULL or any pointer (only a live instance of this model, checked
 //! against the registry, is dereferenced), and every other pointer is NULL (refused) or valid
 //! for what the standard gives it.
 
@@ -17,9 +17,9 @@ use std::ffi::c_char;
 use std::sync::{Mutex, OnceLock};
 
 use crate::entry::{
-    self, guarded, holds, registry, slice, slice_mut, string, with_instance, Handle, Live, StateHandle, Status, OK,
+    self, guarded, holds, registry, slice, slice_mut, string, with_instance, Handle, Live, StateHandle,
 };
-use crate::error::{refuse, ExportError};
+use crate::error::{refuse, ExportError, Status, OK};
 use crate::instance::{Core, Instance};
 use crate::stage::Call;
 use crate::Model;
@@ -176,7 +176,7 @@ pub unsafe fn deserialize_fmu_state<M: Model, C: Call>(
     size: usize,
     state: *mut StateHandle,
 ) -> Status {
-    // SAFETY: as for `exit_initialization_mode`; the bytes are validated like the API's values.
+    // SAFETY: as for `exit_initialization_mode`; `buffer` and `state` are checked by `deserialize`.
     unsafe { with_instance::<M, C>(c, C::DESERIALIZE_FMU_STATE, |_| deserialize::<M>(buffer, size, state)) }
 }
 
@@ -226,7 +226,7 @@ unsafe fn get_state<M: Model>(i: &mut Instance<M>, state: *mut StateHandle) -> R
     if state.is_null() {
         return refuse!(Argument, "the FMU state argument is NULL");
     }
-    // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
+    // SAFETY: the pointer was checked non-NULL above and is valid for reading and writing, as the standard requires.
     let existing = unsafe { *state };
     if existing.is_null() {
         // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
@@ -260,7 +260,7 @@ unsafe fn free_state<M: Model>(state: *mut StateHandle) -> Result<Status, Export
     if state.is_null() {
         return refuse!(Argument, "the FMU state argument is NULL");
     }
-    // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
+    // SAFETY: the pointer was checked non-NULL above and is valid for reading and writing, as the standard requires.
     let s = unsafe { *state };
     if !s.is_null() {
         let removed = registry(&STATES)
@@ -331,7 +331,7 @@ unsafe fn deserialize<M: Model>(
     }
     // SAFETY: the pointer and count are the caller's, valid as the standard requires (# Safety).
     let core = Core::<M>::deserialize(unsafe { slice(buffer, size, "serializedState")? })?;
-    // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
+    // SAFETY: the pointer was checked non-NULL above and is valid for reading and writing, as the standard requires.
     let existing = unsafe { *state };
     if !existing.is_null() && check_state::<M>(existing).is_ok() {
         // SAFETY: the state passed `check_state` just before: a live state of this library.

@@ -390,6 +390,21 @@ mod fmi3 {
     }
 
     #[test]
+    fn a_get_that_cannot_have_its_outputs_fails_on_them_first() {
+        // An unknown reference before an output, in Instantiated: the outputs' refusal is the
+        // error, as when every get evaluated them before reading a value.
+        let c = instantiate(34, false);
+        let mut v = [0.0; 2];
+        // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
+        let s = unsafe { api::get::<M, f64>(c, "fmi3GetFloat64", [99, 2].as_ptr(), 2, v.as_mut_ptr(), 2) };
+        assert_eq!(s, ERROR);
+        assert_eq!(logged(34).len(), 1, "{:?}", logged(34));
+        assert!(logged(34)[0].contains("reading an output is not allowed in state `instantiated`"), "{:?}", logged(34));
+        // SAFETY: test code: the instance is live.
+        unsafe { shared::free_instance::<M, Fmi3>(c) };
+    }
+
+    #[test]
     fn event_mode_and_a_stale_token_are_refused_at_instantiation() {
         assert!(instantiate(32, true).is_null());
         assert!(logged(32).iter().any(|m| m.contains("hasEventMode is false")));

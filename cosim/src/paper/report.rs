@@ -79,7 +79,7 @@ impl Paper {
     fn sigma_tables(&self, r: &mut String) {
         let _ = writeln!(r, "\n## σ against measurement noise (Figs. 5, 6), mean of seeds 0–{}\n", STUDY_SEEDS - 1);
         let metrics: [(&str, crate::sweep::Metric); 3] =
-            [("σ_z [m]", |r| r.sigma_z), ("σ_θ [rad]", |r| r.sigma_theta), ("σ_Δu [N]", |r| r.sigma_du)];
+            [("σ_z [m]", SIGMA_Z), ("σ_θ [rad]", SIGMA_THETA), ("σ_Δu [N]", SIGMA_DU)];
         for (name, metric) in metrics {
             let _ = writeln!(r, "### {name}\n");
             let labels = self.labels();
@@ -98,7 +98,7 @@ impl Paper {
     /// What the modes do at the figures' noise level.
     fn at_fig_sigma(&self, r: &mut String) {
         let m = |mode: Feedback, sigma, metric: fn(&SweepRow) -> f64| mean_of(&self.sweep, mode, sigma, metric);
-        let (z, du): (crate::sweep::Metric, crate::sweep::Metric) = (|r| r.sigma_z, |r| r.sigma_du);
+        let (z, du) = (SIGMA_Z, SIGMA_DU);
         let (d, p, k) = (Feedback::Difference, Feedback::Polynomial, Feedback::Kalman);
         let _ = writeln!(r, "## At σ_n = {FIG_SIGMA:e}\n");
         let _ = writeln!(
@@ -152,7 +152,7 @@ impl Paper {
         let d = Feedback::Difference;
         study_sigmas()
             .into_iter()
-            .map(|s| (s, self.mean(d, s, |r| r.sigma_du), self.mean(d, s, |r| r.constrained_fraction)))
+            .map(|s| (s, self.mean(d, s, SIGMA_DU), self.mean(d, s, |r| r.constrained_fraction)))
             .collect()
     }
 
@@ -223,8 +223,7 @@ impl Paper {
                 );
             }
         }
-        let (dz, tz) =
-            (self.mean(Feedback::Difference, FIG_SIGMA, |r| r.sigma_z), self.mean(TUNED, FIG_SIGMA, |r| r.sigma_z));
+        let (dz, tz) = (self.mean(Feedback::Difference, FIG_SIGMA, SIGMA_Z), self.mean(TUNED, FIG_SIGMA, SIGMA_Z));
         let _ = writeln!(
             r,
             "\nFlown with seeds 0–{} (fig6_tuned): σ_z = {:.3e} m at σ_n = 1e-3, {:.0} times below difference \
@@ -232,8 +231,8 @@ impl Paper {
             STUDY_SEEDS - 1,
             tz,
             dz / tz,
-            self.mean(Feedback::Polynomial, FIG_SIGMA, |r| r.sigma_z) / tz,
-            self.mean(TUNED, FIG_SIGMA, |r| r.sigma_du)
+            self.mean(Feedback::Polynomial, FIG_SIGMA, SIGMA_Z) / tz,
+            self.mean(TUNED, FIG_SIGMA, SIGMA_DU)
         );
     }
 

@@ -13,8 +13,9 @@ use std::ffi::{c_char, CString};
 
 use super::state::Function;
 use super::sys::{self, fmi2Boolean, fmi2Component, fmi2Status, fmi2ValueReference};
-use crate::entry::{self, guarded, slice, string, with_instance, DISCARD, ERROR, OK};
+use crate::entry::{self, guarded, slice, string, with_instance};
 use crate::error::{refuse, ExportError};
+use crate::error::{DISCARD, ERROR, OK};
 use crate::instance::{Instance, LogCategory, Logger, Scalar};
 use crate::stage::Stage;
 use crate::{Model, ValueType};

@@ -1,5 +1,6 @@
 //! [`export_fmi2!`]: the C entry points of FMI 2.0 co-simulation for a model type, each a thin
-//! call into [`crate::fmi2::api`], checked against the header's function types from `fmi-sys`.
+//! call into [`crate::fmi2::api`] or [`crate::shared`], checked against the header's function
+//! types from `fmi-sys`.
 
 /// Both versions' C APIs for a model type: [`export_fmi2!`] and
 /// [`export_fmi3!`](crate::export_fmi3). One library serves FMI 2.0 and FMI 3.0 importers.
@@ -12,7 +13,8 @@ macro_rules! export_fmi {
 }
 
 /// Stamps out every function of the FMI 2.0 common and co-simulation API for a model type,
-/// each a thin call into [`api`], and checks each against the header's function type.
+/// each a thin call into [`api`] or [`crate::shared`], and checks each against the header's
+/// function type.
 #[macro_export]
 macro_rules! export_fmi2 {
     ($model:ty) => {

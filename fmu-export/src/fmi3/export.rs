@@ -1,12 +1,14 @@
 //! [`export_fmi3!`]: every C entry point of FMI 3.0 for a model type, each a thin call into
-//! [`crate::fmi3::api`], checked against the header's function types from `fmi-sys`.
+//! [`crate::fmi3::api`] or [`crate::shared`], checked against the header's function types from
+//! `fmi-sys`.
 //!
 //! All 75 functions of the standard's headers are exported, those of Model Exchange and
 //! Scheduled Execution too (they fail with the reason): importers such as fmpy resolve every
 //! symbol when they load the library.
 
 /// Stamps out every function of the FMI 3.0 API for a model type, each a thin call into
-/// [`crate::fmi3::api`], and checks each against the header's function type.
+/// [`crate::fmi3::api`] or [`crate::shared`], and checks each against the header's function
+/// type.
 #[macro_export]
 macro_rules! export_fmi3 {
     ($model:ty) => {

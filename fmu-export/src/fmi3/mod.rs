@@ -6,6 +6,7 @@ pub mod api;
 pub mod description;
 #[cfg(feature = "c-api")]
 mod export;
+#[cfg(feature = "c-api")]
 mod export_values;
 #[cfg(feature = "c-api")]
 pub mod state;

@@ -7,7 +7,7 @@
 //! — is checked where variables are read and written.
 //!
 //! Configuration Mode, Event Mode and Intermediate Update Mode are never entered, so their
-//! functions fail in every state with the reason (see `api::unsupported`).
+//! functions fail in every state with the reason (see `shared::unsupported`).
 
 use crate::stage::{Call, Stage, ANY};
 

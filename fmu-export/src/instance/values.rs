@@ -40,13 +40,13 @@ impl<M: Model> Instance<M> {
     /// its own message.
     pub fn read_float64s(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<bool, ExportError> {
         let table = M::variables();
-        for (&vr, o) in vrs.iter().zip(out.iter_mut()) {
+        for (i, (&vr, o)) in vrs.iter().zip(out.iter_mut()).enumerate() {
             *o = match table.get(vr as usize).map(|v| &v.access) {
                 // The outputs are evaluated at the first one read, once (see current_outputs).
                 Some(Access::RealOutput { get, .. }) => get(self.current_outputs()?),
                 Some(Access::RealInput { get, .. }) => get(&self.core.inputs),
                 Some(Access::RealParameter { get, .. }) => get(&self.core.params),
-                _ => return Ok(false),
+                _ => return self.give_up(&vrs[i..], |a| matches!(a, Access::RealOutput { .. })),
             };
         }
         Ok(true)
@@ -56,15 +56,31 @@ impl<M: Model> Instance<M> {
     /// 2.0, whose flags are Integers) for Boolean outputs as 1 or 0.
     pub fn read_int32s(&mut self, vrs: &[u32], out: &mut [i32], flags: bool) -> Result<bool, ExportError> {
         let table = M::variables();
-        for (&vr, o) in vrs.iter().zip(out.iter_mut()) {
+        for (i, (&vr, o)) in vrs.iter().zip(out.iter_mut()).enumerate() {
             *o = match table.get(vr as usize).map(|v| &v.access) {
                 Some(Access::IntegerOutput { get, .. }) => get(self.current_outputs()?),
                 Some(Access::BooleanOutput { get, .. }) if flags => i32::from(get(self.current_outputs()?)),
                 Some(Access::IntegerParameter { get, .. }) => get(&self.core.params),
-                _ => return Ok(false),
+                _ => {
+                    let is_output =
+                        |a: &Access<M>| matches!(a, Access::IntegerOutput { .. } | Access::BooleanOutput { .. });
+                    return self.give_up(&vrs[i..], is_output);
+                }
             };
         }
         Ok(true)
+    }
+
+    /// A fast read hands the call to the per-value path at a reference it cannot take. If one
+    /// of the `rest` is an output, the outputs are evaluated first, so a call that cannot have
+    /// them fails on that (not allowed yet, or the model's own error) before any reference's
+    /// error, as it did when every read evaluated them up front.
+    #[cold]
+    fn give_up(&mut self, rest: &[u32], is_output: impl Fn(&Access<M>) -> bool) -> Result<bool, ExportError> {
+        if rest.iter().any(|&vr| M::variables().get(vr as usize).is_some_and(|v| is_output(&v.access))) {
+            self.current_outputs()?;
+        }
+        Ok(false)
     }
 
     /// The fast path of fmi2SetReal and fmi3SetFloat64 for inputs: `Ok(false)` at the first
