@@ -228,6 +228,17 @@ macro_rules! log_sweep_panel {
     }};
 }
 
+/// The name of the category at axis position `v` of a categorical axis (categories at 0, 1,
+/// 2, …), or nothing between them.
+fn category_at(v: f64, name: impl Fn(usize) -> Option<String>) -> String {
+    let i = v.round();
+    if (v - i).abs() < 1e-9 && i >= 0.0 {
+        name(i as usize).unwrap_or_default()
+    } else {
+        String::new()
+    }
+}
+
 /// The log axis span of a metric's positive, finite values: half the smallest to `up` times
 /// the largest (1e-9 … 1 when there are none).
 fn positive_span(values: impl Iterator<Item = f64>, up: f64) -> (f64, f64) {

@@ -180,14 +180,7 @@ pub fn validation(path: &Path, title: &str, panels: &[(&str, Vec<Comparison>)]) 
                 .x_label_area_size(60)
                 .y_label_area_size(80)
                 .build_cartesian_2d(-0.5..n as f64 - 0.5, y)?;
-            let label = |v: &f64| {
-                let i = v.round();
-                if (v - i).abs() < 1e-9 && i >= 0.0 {
-                    items.get(i as usize).map(|c| c.label.clone()).unwrap_or_default()
-                } else {
-                    String::new()
-                }
-            };
+            let label = |v: &f64| category_at(*v, |i| items.get(i).map(|c| c.label.clone()));
             chart
                 .configure_mesh()
                 .disable_x_mesh()

@@ -64,14 +64,7 @@ pub fn heat_panel(
         .x_label_area_size(40)
         .y_label_area_size(60)
         .build_cartesian_2d(-0.5..nx as f64 - 0.5, -0.5..ny as f64 - 0.5)?;
-    let label = |v: &f64, names: &[String]| {
-        let i = v.round();
-        if (v - i).abs() < 1e-9 && i >= 0.0 {
-            names.get(i as usize).cloned().unwrap_or_default()
-        } else {
-            String::new()
-        }
-    };
+    let label = |v: &f64, names: &[String]| category_at(*v, |i| names.get(i).cloned());
     chart
         .configure_mesh()
         .disable_mesh()
