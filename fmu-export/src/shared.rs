@@ -21,7 +21,7 @@ use crate::entry::{
 };
 use crate::error::{refuse, ExportError, Status, OK};
 use crate::instance::{Core, Instance};
-use crate::stage::Call;
+use crate::stage::{Call, Common};
 use crate::Model;
 
 /// freeInstance; a NULL or dead instance is ignored with a line on stderr.
@@ -31,10 +31,14 @@ use crate::Model;
 /// See the module's safety section.
 pub unsafe fn free_instance<M: Model, C: Call>(c: Handle) {
     guarded((), || match entry::unregister_instance::<M>(c) {
-        Some(instance) => instance.trace(C::FREE_INSTANCE),
+        Some(instance) => instance.trace(C::common(Common::FreeInstance).name()),
         None => {
             let why = if c.is_null() { "a NULL instance" } else { "an instance that is not live (freed twice?)" };
-            eprintln!("{}: {} called with {why}; ignored", M::INFO.model_identifier, C::FREE_INSTANCE);
+            eprintln!(
+                "{}: {} called with {why}; ignored",
+                M::INFO.model_identifier,
+                C::common(Common::FreeInstance).name()
+            );
         }
     })
 }
@@ -52,7 +56,7 @@ pub unsafe fn set_debug_logging<M: Model, C: Call>(
 ) -> Status {
     // SAFETY: as for `exit_initialization_mode`; `categories` holds `n` C strings.
     unsafe {
-        with_instance::<M, C>(c, C::SET_DEBUG_LOGGING, |i| {
+        with_instance::<M, C>(c, C::common(Common::SetDebugLogging), |i| {
             let cats = slice(categories, n, "categories")?;
             let names: Vec<&str> = cats
                 .iter()
@@ -72,7 +76,11 @@ pub unsafe fn set_debug_logging<M: Model, C: Call>(
 pub unsafe fn exit_initialization_mode<M: Model, C: Call>(c: Handle) -> Status {
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
-    unsafe { with_instance::<M, C>(c, C::EXIT_INITIALIZATION_MODE, |i| i.exit_initialization_mode().map(|_| OK)) }
+    unsafe {
+        with_instance::<M, C>(c, C::common(Common::ExitInitializationMode), |i| {
+            i.exit_initialization_mode().map(|_| OK)
+        })
+    }
 }
 
 /// terminate.
@@ -82,7 +90,7 @@ pub unsafe fn exit_initialization_mode<M: Model, C: Call>(c: Handle) -> Status {
 /// See the module's safety section.
 pub unsafe fn terminate<M: Model, C: Call>(c: Handle) -> Status {
     // SAFETY: as for `exit_initialization_mode`.
-    unsafe { with_instance::<M, C>(c, C::TERMINATE, |i| i.terminate().map(|_| OK)) }
+    unsafe { with_instance::<M, C>(c, C::common(Common::Terminate), |i| i.terminate().map(|_| OK)) }
 }
 
 /// reset: back to the state right after instantiation, with default values.
@@ -93,7 +101,7 @@ pub unsafe fn terminate<M: Model, C: Call>(c: Handle) -> Status {
 pub unsafe fn reset<M: Model, C: Call>(c: Handle) -> Status {
     // SAFETY: as for `exit_initialization_mode`.
     unsafe {
-        with_instance::<M, C>(c, C::RESET, |i| {
+        with_instance::<M, C>(c, C::common(Common::Reset), |i| {
             i.reset();
             Ok(OK)
         })
@@ -117,7 +125,7 @@ pub unsafe fn unsupported<M: Model, C: Call>(c: Handle, function: &'static str, 
 /// See the module's safety section.
 pub unsafe fn get_fmu_state<M: Model, C: Call>(c: Handle, state: *mut StateHandle) -> Status {
     // SAFETY: as for `exit_initialization_mode`; `state` is checked by `get_state`.
-    unsafe { with_instance::<M, C>(c, C::GET_FMU_STATE, |i| get_state(i, state)) }
+    unsafe { with_instance::<M, C>(c, C::common(Common::GetFmuState), |i| get_state(i, state)) }
 }
 
 /// setFMUState.
@@ -127,7 +135,7 @@ pub unsafe fn get_fmu_state<M: Model, C: Call>(c: Handle, state: *mut StateHandl
 /// See the module's safety section.
 pub unsafe fn set_fmu_state<M: Model, C: Call>(c: Handle, state: StateHandle) -> Status {
     // SAFETY: as for `exit_initialization_mode`; `state` is checked against the registry.
-    unsafe { with_instance::<M, C>(c, C::SET_FMU_STATE, |i| set_state(i, state)) }
+    unsafe { with_instance::<M, C>(c, C::common(Common::SetFmuState), |i| set_state(i, state)) }
 }
 
 /// freeFMUState.
@@ -137,7 +145,7 @@ pub unsafe fn set_fmu_state<M: Model, C: Call>(c: Handle, state: StateHandle) ->
 /// See the module's safety section.
 pub unsafe fn free_fmu_state<M: Model, C: Call>(c: Handle, state: *mut StateHandle) -> Status {
     // SAFETY: as for `exit_initialization_mode`; `state` is checked against the registry.
-    unsafe { with_instance::<M, C>(c, C::FREE_FMU_STATE, |_| free_state::<M>(state)) }
+    unsafe { with_instance::<M, C>(c, C::common(Common::FreeFmuState), |_| free_state::<M>(state)) }
 }
 
 /// serializedFMUStateSize.
@@ -147,7 +155,9 @@ pub unsafe fn free_fmu_state<M: Model, C: Call>(c: Handle, state: *mut StateHand
 /// See the module's safety section.
 pub unsafe fn serialized_fmu_state_size<M: Model, C: Call>(c: Handle, state: StateHandle, size: *mut usize) -> Status {
     // SAFETY: as for `exit_initialization_mode`; `state` is checked against the registry.
-    unsafe { with_instance::<M, C>(c, C::SERIALIZED_FMU_STATE_SIZE, |_| serialized_size::<M>(state, size)) }
+    unsafe {
+        with_instance::<M, C>(c, C::common(Common::SerializedFmuStateSize), |_| serialized_size::<M>(state, size))
+    }
 }
 
 /// serializeFMUState into `buffer` of `size` bytes.
@@ -162,7 +172,7 @@ pub unsafe fn serialize_fmu_state<M: Model, C: Call>(
     size: usize,
 ) -> Status {
     // SAFETY: as for `exit_initialization_mode`; `state` is checked against the registry.
-    unsafe { with_instance::<M, C>(c, C::SERIALIZE_FMU_STATE, |_| serialize::<M>(state, buffer, size)) }
+    unsafe { with_instance::<M, C>(c, C::common(Common::SerializeFmuState), |_| serialize::<M>(state, buffer, size)) }
 }
 
 /// deserializeFMUState from `buffer` of `size` bytes.
@@ -177,7 +187,9 @@ pub unsafe fn deserialize_fmu_state<M: Model, C: Call>(
     state: *mut StateHandle,
 ) -> Status {
     // SAFETY: as for `exit_initialization_mode`; `buffer` and `state` are checked by `deserialize`.
-    unsafe { with_instance::<M, C>(c, C::DESERIALIZE_FMU_STATE, |_| deserialize::<M>(buffer, size, state)) }
+    unsafe {
+        with_instance::<M, C>(c, C::common(Common::DeserializeFmuState), |_| deserialize::<M>(buffer, size, state))
+    }
 }
 
 // The FMU states behind those functions: a registry of live ones, as of instances, so a NULL,

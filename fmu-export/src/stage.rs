@@ -18,8 +18,103 @@ pub enum Stage {
     Error,
 }
 
+impl Stage {
+    /// Its name as each standard says it: FMI 2.0's, FMI 3.0's.
+    pub fn names(self) -> [&'static str; 2] {
+        match self {
+            Stage::Instantiated => ["instantiated", "Instantiated"],
+            Stage::Initialization => ["initialization mode", "Initialization Mode"],
+            Stage::Stepping => ["stepping (slave initialized)", "Step Mode"],
+            Stage::Terminated => ["terminated", "Terminated"],
+            Stage::Error => ["error", "error (after a call returned fmi3Error)"],
+        }
+    }
+}
+
 pub const ANY: &[Stage] =
     &[Stage::Instantiated, Stage::Initialization, Stage::Stepping, Stage::Terminated, Stage::Error];
+
+/// The functions both versions have. The same states allow each in both (FMI 3.0's Step Mode
+/// is FMI 2.0's stepping: without event mode it follows initialisation directly); only the C
+/// name differs, and for the FMU-state functions its spelling too.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Common {
+    SetDebugLogging,
+    /// Takes no state (the instance is gone after it); named in its log line.
+    FreeInstance,
+    EnterInitializationMode,
+    ExitInitializationMode,
+    DoStep,
+    Terminate,
+    Reset,
+    GetFmuState,
+    SetFmuState,
+    FreeFmuState,
+    SerializedFmuStateSize,
+    SerializeFmuState,
+    DeserializeFmuState,
+}
+
+use Stage::*;
+
+impl Common {
+    /// The states it may be called in.
+    pub fn allowed(self) -> &'static [Stage] {
+        match self {
+            Common::EnterInitializationMode => &[Instantiated],
+            Common::ExitInitializationMode => &[Initialization],
+            Common::DoStep | Common::Terminate => &[Stepping],
+            // After an error only the functions that inspect or restore work, and these do.
+            Common::SetDebugLogging
+            | Common::FreeInstance
+            | Common::Reset
+            | Common::GetFmuState
+            | Common::SetFmuState
+            | Common::FreeFmuState
+            | Common::SerializedFmuStateSize
+            | Common::SerializeFmuState
+            | Common::DeserializeFmuState => ANY,
+        }
+    }
+
+    /// Its C name in FMI 2.0 and in FMI 3.0.
+    pub fn names(self) -> [&'static str; 2] {
+        match self {
+            Common::SetDebugLogging => ["fmi2SetDebugLogging", "fmi3SetDebugLogging"],
+            Common::FreeInstance => ["fmi2FreeInstance", "fmi3FreeInstance"],
+            Common::EnterInitializationMode => ["fmi2EnterInitializationMode", "fmi3EnterInitializationMode"],
+            Common::ExitInitializationMode => ["fmi2ExitInitializationMode", "fmi3ExitInitializationMode"],
+            Common::DoStep => ["fmi2DoStep", "fmi3DoStep"],
+            Common::Terminate => ["fmi2Terminate", "fmi3Terminate"],
+            Common::Reset => ["fmi2Reset", "fmi3Reset"],
+            Common::GetFmuState => ["fmi2GetFMUstate", "fmi3GetFMUState"],
+            Common::SetFmuState => ["fmi2SetFMUstate", "fmi3SetFMUState"],
+            Common::FreeFmuState => ["fmi2FreeFMUstate", "fmi3FreeFMUState"],
+            Common::SerializedFmuStateSize => ["fmi2SerializedFMUstateSize", "fmi3SerializedFMUStateSize"],
+            Common::SerializeFmuState => ["fmi2SerializeFMUstate", "fmi3SerializeFMUState"],
+            Common::DeserializeFmuState => ["fmi2DeSerializeFMUstate", "fmi3DeserializeFMUState"],
+        }
+    }
+}
+
+/// A function called on an instance of one version: one both versions have, one of the
+/// version's own (`O`), or one with nothing to act on here, in any state (a function this FMU
+/// does not implement, a capability or a variable type it lacks), by its C name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Function<O> {
+    Common(Common),
+    Own(O),
+    Other(&'static str),
+}
+
+/// A version's own functions, with the states that allow each and its C name.
+pub trait Own: Copy {
+    /// The version's column in the tables both share (`Common::names`, `Stage::names`): 0 for
+    /// FMI 2.0, 1 for FMI 3.0.
+    const VERSION: usize;
+    fn allowed(self) -> &'static [Stage];
+    fn name(self) -> &'static str;
+}
 
 /// A function of one version's API, checked against that version's state table where it
 /// enters.
@@ -30,20 +125,8 @@ pub trait Call: Copy {
     fn allowed(self) -> &'static [Stage];
     /// The state's name as the version's standard says it.
     fn stage_name(stage: Stage) -> &'static str;
-
-    /// The functions both versions have, for the entry points they share (`crate::shared`).
-    const SET_DEBUG_LOGGING: Self;
-    /// freeInstance's C name (it takes no state, so it has no entry in the table).
-    const FREE_INSTANCE: &'static str;
-    const EXIT_INITIALIZATION_MODE: Self;
-    const TERMINATE: Self;
-    const RESET: Self;
-    const GET_FMU_STATE: Self;
-    const SET_FMU_STATE: Self;
-    const FREE_FMU_STATE: Self;
-    const SERIALIZED_FMU_STATE_SIZE: Self;
-    const SERIALIZE_FMU_STATE: Self;
-    const DESERIALIZE_FMU_STATE: Self;
+    /// A function both versions have, for the entry points they share (`crate::shared`).
+    fn common(function: Common) -> Self;
     /// A function with nothing to act on here, by its C name.
     fn other(name: &'static str) -> Self;
 
@@ -58,31 +141,60 @@ pub trait Call: Copy {
     }
 }
 
-/// The [`Call`] constants of the functions both versions have, given as the version's own
-/// `Function` variants, in the order of the trait.
-macro_rules! shared_functions {
-    ($free_instance:literal, $exit:ident, $terminate:ident, $reset:ident, $get:ident, $set:ident, $free:ident, $size:ident, $serialize:ident, $deserialize:ident) => {
-        const SET_DEBUG_LOGGING: Self = Function::SetDebugLogging;
-        const FREE_INSTANCE: &'static str = $free_instance;
-        const EXIT_INITIALIZATION_MODE: Self = Function::$exit;
-        const TERMINATE: Self = Function::$terminate;
-        const RESET: Self = Function::$reset;
-        const GET_FMU_STATE: Self = Function::$get;
-        const SET_FMU_STATE: Self = Function::$set;
-        const FREE_FMU_STATE: Self = Function::$free;
-        const SERIALIZED_FMU_STATE_SIZE: Self = Function::$size;
-        const SERIALIZE_FMU_STATE: Self = Function::$serialize;
-        const DESERIALIZE_FMU_STATE: Self = Function::$deserialize;
-        fn other(name: &'static str) -> Self {
-            Function::Other(name)
+impl<O: Own> Call for Function<O> {
+    fn name(self) -> &'static str {
+        match self {
+            Function::Common(c) => c.names()[O::VERSION],
+            Function::Own(o) => o.name(),
+            Function::Other(name) => name,
         }
-    };
+    }
+
+    fn allowed(self) -> &'static [Stage] {
+        match self {
+            Function::Common(c) => c.allowed(),
+            Function::Own(o) => o.allowed(),
+            Function::Other(_) => ANY,
+        }
+    }
+
+    fn stage_name(stage: Stage) -> &'static str {
+        stage.names()[O::VERSION]
+    }
+
+    fn common(function: Common) -> Self {
+        Function::Common(function)
+    }
+
+    fn other(name: &'static str) -> Self {
+        Function::Other(name)
+    }
 }
-pub(crate) use shared_functions;
 
 /// The refusal of a call in a state its table does not allow, apart from the check every call
 /// makes.
 #[cold]
 fn not_now(function: &str, stage: &str) -> ExportError {
     ExportError::NotNow(format!("{function} is not allowed in state `{stage}`"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shared_table_follows_both_standards() {
+        // Only stepping steps and terminates (FMI 3.0 without event mode alike); only
+        // instantiated enters initialisation; after an error only the functions that inspect
+        // or restore work; each version names a function and a state its own way.
+        type V2 = Function<crate::fmi2::state::Own>;
+        assert_eq!(Common::DoStep.allowed(), &[Stepping]);
+        assert!(V2::Common(Common::EnterInitializationMode).check(Initialization).is_err());
+        for c in [Common::Reset, Common::SetFmuState, Common::GetFmuState, Common::SetDebugLogging] {
+            assert!(V2::Common(c).check(Error).is_ok(), "{c:?}");
+        }
+        let e = V2::Common(Common::Terminate).check(Instantiated).unwrap_err();
+        assert_eq!(e, ExportError::NotNow("fmi2Terminate is not allowed in state `instantiated`".into()));
+        assert_eq!(Common::GetFmuState.names(), ["fmi2GetFMUstate", "fmi3GetFMUState"]);
+    }
 }

@@ -11,13 +11,13 @@
 
 use std::ffi::{c_char, CString};
 
-use super::state::Function;
+use super::state::{Function, Own};
 use super::sys::{self, fmi2Boolean, fmi2Component, fmi2Status, fmi2ValueReference};
 use crate::entry::{self, guarded, slice, string, with_instance};
 use crate::error::{refuse, ExportError};
 use crate::error::{DISCARD, ERROR, OK};
 use crate::instance::{Instance, LogCategory, Logger, Scalar};
-use crate::stage::Stage;
+use crate::stage::{Common, Stage};
 use crate::{Model, ValueType};
 
 mod values;
@@ -99,7 +99,7 @@ pub unsafe fn setup_experiment<M: Model>(
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::SetupExperiment, |i| {
+        with_instance::<M, _>(c, Function::Own(Own::SetupExperiment), |i| {
             i.setup_experiment(start, (stop_defined != 0).then_some(stop))?;
             Ok(OK)
         })
@@ -115,7 +115,9 @@ pub unsafe fn enter_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Statu
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::EnterInitializationMode, |i| i.enter_initialization_mode().map(|_| OK))
+        with_instance::<M, _>(c, Function::Common(Common::EnterInitializationMode), |i| {
+            i.enter_initialization_mode().map(|_| OK)
+        })
     }
 }
 
@@ -127,7 +129,7 @@ pub unsafe fn enter_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Statu
 pub unsafe fn do_step<M: Model>(c: fmi2Component, t: f64, h: f64, _no_prior: fmi2Boolean) -> fmi2Status {
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
-    unsafe { with_instance::<M, _>(c, Function::DoStep, |i| i.do_step(t, h).map(|_| OK)) }
+    unsafe { with_instance::<M, _>(c, Function::Common(Common::DoStep), |i| i.do_step(t, h).map(|_| OK)) }
 }
 
 /// The body of the C entry point for `get_status`.
@@ -139,7 +141,7 @@ pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, 
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::GetStatus, |i| {
+        with_instance::<M, _>(c, Function::Own(Own::GetStatus), |i| {
             if kind == sys::fmi2StatusKind_fmi2DoStepStatus && !value.is_null() {
                 // Steps are synchronous: the last one has finished with its returned status.
                 *value = if i.core.stage == Stage::Error { ERROR } else { OK };
@@ -164,7 +166,7 @@ pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusK
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::GetRealStatus, |i| {
+        with_instance::<M, _>(c, Function::Own(Own::GetRealStatus), |i| {
             if kind == sys::fmi2StatusKind_fmi2LastSuccessfulTime && !value.is_null() {
                 *value = i.core.time;
                 return Ok(OK);
@@ -188,7 +190,7 @@ pub unsafe fn get_boolean_status<M: Model>(
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::GetBooleanStatus, |i| {
+        with_instance::<M, _>(c, Function::Own(Own::GetBooleanStatus), |i| {
             if kind == sys::fmi2StatusKind_fmi2Terminated && !value.is_null() {
                 // The models never ask the master to stop.
                 *value = 0;

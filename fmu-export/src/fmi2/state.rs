@@ -5,116 +5,50 @@
 //! initialisation, outputs exist once the model is built — is checked where variables are
 //! read and written.
 
-use crate::stage::{Call, Stage, ANY};
+use crate::stage::{Stage, ANY};
+use Stage::*;
 
-/// A state as FMI 2.0 names it.
-pub fn stage_name(stage: Stage) -> &'static str {
-    match stage {
-        Stage::Instantiated => "instantiated",
-        Stage::Initialization => "initialization mode",
-        Stage::Stepping => "stepping (slave initialized)",
-        Stage::Terminated => "terminated",
-        Stage::Error => "error",
-    }
-}
+/// The functions called on an instance of this version.
+pub type Function = crate::stage::Function<Own>;
 
-/// The functions called on an instance (fmi2Instantiate and fmi2FreeInstance have none yet
-/// or any more, and take no state).
+/// The functions FMI 3.0 does not have (its typed Get and Set stand for these).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Function {
-    SetDebugLogging,
+pub enum Own {
     SetupExperiment,
-    EnterInitializationMode,
-    ExitInitializationMode,
-    Terminate,
-    Reset,
     GetReal,
     GetInteger,
     SetReal,
     SetInteger,
-    DoStep,
-    GetFMUstate,
-    SetFMUstate,
-    FreeFMUstate,
-    SerializedFMUstateSize,
-    SerializeFMUstate,
-    DeSerializeFMUstate,
     GetStatus,
     GetRealStatus,
     GetBooleanStatus,
-    /// A function with nothing to act on here, in any state: one this FMU does not implement,
-    /// Boolean and String access (it has no such variables), the status kinds it lacks.
-    Other(&'static str),
 }
 
-use Stage::*;
-
-impl Call for Function {
-    crate::stage::shared_functions!(
-        "fmi2FreeInstance",
-        ExitInitializationMode,
-        Terminate,
-        Reset,
-        GetFMUstate,
-        SetFMUstate,
-        FreeFMUstate,
-        SerializedFMUstateSize,
-        SerializeFMUstate,
-        DeSerializeFMUstate
-    );
-
-    fn stage_name(stage: Stage) -> &'static str {
-        stage_name(stage)
-    }
+impl crate::stage::Own for Own {
+    const VERSION: usize = 0;
 
     fn allowed(self) -> &'static [Stage] {
         match self {
-            Function::SetupExperiment | Function::EnterInitializationMode => &[Instantiated],
-            Function::ExitInitializationMode => &[Initialization],
-            Function::Terminate | Function::DoStep => &[Stepping],
+            Own::SetupExperiment => &[Instantiated],
             // Inputs until the end of stepping; parameters only before initialisation ends
             // (checked per variable).
-            Function::SetReal | Function::SetInteger => &[Instantiated, Initialization, Stepping],
+            Own::SetReal | Own::SetInteger => &[Instantiated, Initialization, Stepping],
             // Parameters can always be read; outputs once the model is built (per variable).
-            Function::GetReal | Function::GetInteger => ANY,
-            Function::SetDebugLogging
-            | Function::Reset
-            | Function::GetFMUstate
-            | Function::SetFMUstate
-            | Function::FreeFMUstate
-            | Function::SerializedFMUstateSize
-            | Function::SerializeFMUstate
-            | Function::DeSerializeFMUstate
-            | Function::GetStatus
-            | Function::GetRealStatus
-            | Function::GetBooleanStatus
-            | Function::Other(_) => ANY,
+            Own::GetReal | Own::GetInteger => ANY,
+            Own::GetStatus | Own::GetRealStatus | Own::GetBooleanStatus => ANY,
         }
     }
 
     fn name(self) -> &'static str {
         match self {
-            Function::SetDebugLogging => "fmi2SetDebugLogging",
-            Function::SetupExperiment => "fmi2SetupExperiment",
-            Function::EnterInitializationMode => "fmi2EnterInitializationMode",
-            Function::ExitInitializationMode => "fmi2ExitInitializationMode",
-            Function::Terminate => "fmi2Terminate",
-            Function::Reset => "fmi2Reset",
-            Function::GetReal => "fmi2GetReal",
-            Function::GetInteger => "fmi2GetInteger",
-            Function::SetReal => "fmi2SetReal",
-            Function::SetInteger => "fmi2SetInteger",
-            Function::DoStep => "fmi2DoStep",
-            Function::GetFMUstate => "fmi2GetFMUstate",
-            Function::SetFMUstate => "fmi2SetFMUstate",
-            Function::FreeFMUstate => "fmi2FreeFMUstate",
-            Function::SerializedFMUstateSize => "fmi2SerializedFMUstateSize",
-            Function::SerializeFMUstate => "fmi2SerializeFMUstate",
-            Function::DeSerializeFMUstate => "fmi2DeSerializeFMUstate",
-            Function::GetStatus => "fmi2GetStatus",
-            Function::GetRealStatus => "fmi2GetRealStatus",
-            Function::GetBooleanStatus => "fmi2GetBooleanStatus",
-            Function::Other(name) => name,
+            Own::SetupExperiment => "fmi2SetupExperiment",
+            Own::GetReal => "fmi2GetReal",
+            Own::GetInteger => "fmi2GetInteger",
+            Own::SetReal => "fmi2SetReal",
+            Own::SetInteger => "fmi2SetInteger",
+            Own::GetStatus => "fmi2GetStatus",
+            Own::GetRealStatus => "fmi2GetRealStatus",
+            Own::GetBooleanStatus => "fmi2GetBooleanStatus",
         }
     }
 }
@@ -122,24 +56,22 @@ impl Call for Function {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::stage::Call;
 
     #[test]
-    fn the_table_follows_the_standard() {
-        // Only stepping steps and terminates; only instantiated sets up and enters
-        // initialisation; after an error only the functions that inspect or restore work.
-        assert_eq!(Function::DoStep.allowed(), &[Stepping]);
-        assert!(Function::EnterInitializationMode.check(Initialization).is_err());
-        assert!(Function::SetReal.check(Error).is_err() && Function::SetReal.check(Terminated).is_err());
-        for f in [
-            Function::Reset,
-            Function::SetFMUstate,
-            Function::GetFMUstate,
-            Function::GetReal,
-            Function::SetDebugLogging,
-        ] {
-            assert!(f.check(Error).is_ok(), "{f:?}");
-        }
-        let e = Function::Terminate.check(Instantiated).unwrap_err();
-        assert_eq!(e, crate::ExportError::NotNow("fmi2Terminate is not allowed in state `instantiated`".into()));
+    fn its_own_functions_follow_the_standard() {
+        // Only instantiated sets up; inputs are set until stepping ends; reads work after an
+        // error; a refusal names the state as FMI 2.0 does.
+        assert!(Function::Own(Own::SetupExperiment).check(Initialization).is_err());
+        let set = Function::Own(Own::SetReal);
+        assert!(set.check(Error).is_err() && set.check(Terminated).is_err() && set.check(Stepping).is_ok());
+        assert!(Function::Own(Own::GetReal).check(Error).is_ok());
+        let e = Function::Own(Own::SetupExperiment).check(Stepping).unwrap_err();
+        assert_eq!(
+            e,
+            crate::ExportError::NotNow(
+                "fmi2SetupExperiment is not allowed in state `stepping (slave initialized)`".into()
+            )
+        );
     }
 }

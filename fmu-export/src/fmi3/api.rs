@@ -15,12 +15,13 @@
 use std::ffi::{c_char, CString};
 
 use super::description::TIME_VALUE_REFERENCE;
-use super::state::Function;
+use super::state::{Function, Own};
 use super::sys::{self, fmi3Boolean, fmi3Instance, fmi3Status, fmi3ValueReference};
 use crate::entry::{self, guarded, slice, string, with_instance};
 use crate::error::OK;
 use crate::error::{refuse, ExportError};
 use crate::instance::{Instance, Logger, Scalar};
+use crate::stage::Common;
 use crate::{Model, ValueType};
 
 mod values;
@@ -133,7 +134,7 @@ pub unsafe fn enter_initialization_mode<M: Model>(
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::EnterInitializationMode, |i| {
+        with_instance::<M, _>(c, Function::Common(Common::EnterInitializationMode), |i| {
             i.setup_experiment(start, stop_defined.then_some(stop))?;
             i.enter_initialization_mode().map(|_| OK)
         })
@@ -161,7 +162,7 @@ pub unsafe fn do_step<M: Model>(
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::DoStep, |i| {
+        with_instance::<M, _>(c, Function::Common(Common::DoStep), |i| {
             let outs = [
                 (event_handling_needed, "eventHandlingNeeded"),
                 (terminate_simulation, "terminateSimulation"),

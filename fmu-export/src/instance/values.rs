@@ -126,9 +126,9 @@ impl<M: Model> Instance<M> {
             Stage::Instantiated | Stage::Initialization => Ok(()),
             s => {
                 let (exit, state) = if self.is_fmi3() {
-                    ("fmi3ExitInitializationMode", fmi3::state::stage_name(s))
+                    ("fmi3ExitInitializationMode", s.names()[1])
                 } else {
-                    ("fmi2ExitInitializationMode", fmi2::state::stage_name(s))
+                    ("fmi2ExitInitializationMode", s.names()[0])
                 };
                 refuse!(NotNow, "parameter `{name}` is fixed: set it before {exit} (state is `{state}`)")
             }

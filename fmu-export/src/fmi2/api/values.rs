@@ -17,7 +17,7 @@ pub unsafe fn get_real<M: Model>(
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::GetReal, |i| {
+        with_instance::<M, _>(c, Function::Own(Own::GetReal), |i| {
             entry::read_values(i, vr, n, values, Instance::read_float64s, read_real)
         })
     }
@@ -38,7 +38,7 @@ pub unsafe fn get_integer<M: Model>(
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::GetInteger, |i| {
+        with_instance::<M, _>(c, Function::Own(Own::GetInteger), |i| {
             entry::read_values(i, vr, n, values, |i, v, o| i.read_int32s(v, o, true), read_integer)
         })
     }
@@ -58,7 +58,7 @@ pub unsafe fn set_real<M: Model>(
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::SetReal, |i| {
+        with_instance::<M, _>(c, Function::Own(Own::SetReal), |i| {
             entry::write_values(i, vr, n, values, Instance::write_float64_inputs, |i, v, x| {
                 expect(i, v, &[ValueType::Float64], "Real")?;
                 i.set(v, Scalar::Float64(x))
@@ -82,7 +82,7 @@ pub unsafe fn set_integer<M: Model>(
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::SetInteger, |i| {
+        with_instance::<M, _>(c, Function::Own(Own::SetInteger), |i| {
             entry::write_values(
                 i,
                 vr,

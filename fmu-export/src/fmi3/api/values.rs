@@ -103,7 +103,7 @@ pub unsafe fn get<M: Model, T: Fmi3Value>(
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::Get(function), |i| {
+        with_instance::<M, _>(c, Function::Own(Own::Get(function)), |i| {
             scalars(n_vr, n_values)?;
             entry::read_values(i, vr, n_vr, values, T::read_fast, |i, v| {
                 if v == TIME_VALUE_REFERENCE {
@@ -134,7 +134,7 @@ pub unsafe fn set<M: Model, T: Fmi3Value>(
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::Set(function), |i| {
+        with_instance::<M, _>(c, Function::Own(Own::Set(function)), |i| {
             scalars(n_vr, n_values)?;
             entry::write_values(i, vr, n_vr, values, T::write_fast, |i, v, x: T| {
                 if v == TIME_VALUE_REFERENCE {
