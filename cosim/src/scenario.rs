@@ -42,7 +42,14 @@ pub struct RunParams {
 
 impl Default for RunParams {
     fn default() -> Self {
-        Self { duration: 120.0, z_ref: 1.0, theta_ref: 0.0, delay_steps: 0, network: Network::default() }
+        let run = delphin2_facts::RUN;
+        Self {
+            duration: run.stop - run.start,
+            z_ref: run.z_ref,
+            theta_ref: run.theta_ref,
+            delay_steps: 0,
+            network: Network::default(),
+        }
     }
 }
 

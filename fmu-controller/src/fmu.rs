@@ -147,19 +147,13 @@ impl Model for ControllerFmu {
     type Memory = ControllerFmuMemory;
     type Error = ControllerFmuError;
 
-    const INFO: ModelInfo = ModelInfo {
-        model_name: "MpcDepthPitch",
-        model_identifier: "MpcDepthPitch",
-        description: "Model-predictive depth and pitch controller of the Delphin2 AUV (Steenson et al.): embedded integrator, Hildreth QP for the thrust limits, difference/polynomial/Kalman feedback",
-        author: "Delphin2 MPC reference implementation",
-        version: env!("CARGO_PKG_VERSION"),
-        can_handle_variable_communication_step_size: true,
-        outputs_depend_on_inputs: true,
-        default_start: 0.0,
-        default_stop: 120.0,
-        default_step: 0.1,
-        documentation_html: DOCUMENTATION,
-    };
+    const INFO: ModelInfo = delphin2_facts::model_info(
+        "MpcDepthPitch",
+        "Model-predictive depth and pitch controller of the Delphin2 AUV (Steenson et al.): embedded integrator, Hildreth QP for the thrust limits, \
+            difference/polynomial/Kalman feedback",
+        true,
+        DOCUMENTATION,
+    );
 
     fn variables() -> &'static [Variable<Self>] {
         VARIABLES

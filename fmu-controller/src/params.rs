@@ -1,6 +1,7 @@
 //! The controller's parameters with their defaults and validation, the errors, and the values it
 //! is given and returns at a sample.
 
+use delphin2_facts::{vehicle, RUN};
 use fmu_export::first_failing;
 use serde::{Deserialize, Serialize};
 
@@ -71,7 +72,7 @@ impl Default for ControllerParams {
             constrained_moves: 8,
             feedback: Feedback::FullState,
             r_w: 4.0,
-            dt: 0.1,
+            dt: RUN.step,
             du_min: -2.0,
             du_max: 2.0,
             u_min: 0.7,
@@ -82,14 +83,14 @@ impl Default for ControllerParams {
             poly_len_z: 8,
             poly_len_theta: 5,
             poly_order: 2,
-            m_z: 167.5,
-            I_y: 70.0,
-            W: 540.0,
+            m_z: vehicle::M_Z,
+            I_y: vehicle::I_Y,
+            W: vehicle::W,
             k_z: 27.1,
             k_q: 2.3,
-            x_Tvf: 0.55,
-            x_Tvr: -0.49,
-            z_g: 0.011,
+            x_Tvf: vehicle::X_TVF,
+            x_Tvr: vehicle::X_TVR,
+            z_g: vehicle::Z_G,
             sigma_z_model: 1e-3,
             sigma_theta_model: 1e-3,
             kalman_q_force: 1e-2,
@@ -271,7 +272,7 @@ pub struct ControllerInputs {
 
 impl Default for ControllerInputs {
     fn default() -> Self {
-        Self { z_meas: 0.0, theta_meas: 0.0, w_meas: 0.0, q_meas: 0.0, z_ref: 1.0, theta_ref: 0.0 }
+        Self { z_meas: 0.0, theta_meas: 0.0, w_meas: 0.0, q_meas: 0.0, z_ref: RUN.z_ref, theta_ref: RUN.theta_ref }
     }
 }
 

@@ -74,20 +74,13 @@ impl Model for PlantFmu {
     type Memory = Plant;
     type Error = PlantError;
 
-    const INFO: ModelInfo = ModelInfo {
-        model_name: "Delphin2DepthPitch",
-        model_identifier: "Delphin2DepthPitch",
-        description: "Nonlinear depth and pitch dynamics of the Delphin2 hover-capable AUV (Steenson et al.) with a \
+    const INFO: ModelInfo = delphin2_facts::model_info(
+        "Delphin2DepthPitch",
+        "Nonlinear depth and pitch dynamics of the Delphin2 hover-capable AUV (Steenson et al.) with a \
             seeded Gaussian depth/pitch sensor; RK4 with sub-steps",
-        author: "Delphin2 MPC reference implementation",
-        version: env!("CARGO_PKG_VERSION"),
-        can_handle_variable_communication_step_size: true,
-        outputs_depend_on_inputs: false,
-        default_start: 0.0,
-        default_stop: 120.0,
-        default_step: 0.1,
-        documentation_html: DOCUMENTATION,
-    };
+        false,
+        DOCUMENTATION,
+    );
 
     fn variables() -> &'static [Variable<Self>] {
         VARIABLES

@@ -88,18 +88,19 @@ pub struct PlantParams {
 #[allow(non_snake_case)]
 impl Default for PlantParams {
     fn default() -> Self {
+        use delphin2_facts::vehicle::*;
         Self {
-            rho: 1000.0,
-            V: 0.08,
-            m_z: 167.5,
-            I_y: 70.0,
-            W: 540.0,
-            B: 545.0,
-            C_Dw: 3.28,
-            C_Dq: 3.0,
-            x_Tvf: 0.55,
-            x_Tvr: -0.49,
-            z_g: 0.011,
+            rho: RHO,
+            V,
+            m_z: M_Z,
+            I_y: I_Y,
+            W,
+            B,
+            C_Dw: C_DW,
+            C_Dq: C_DQ,
+            x_Tvf: X_TVF,
+            x_Tvr: X_TVR,
+            z_g: Z_G,
             z_start: 0.0,
             w_start: 0.0,
             theta_start: 0.0,

@@ -69,17 +69,23 @@ fn system_structure() -> String {
     for (from, out, to, input) in SSP_CONNECTIONS {
         xml.push_str(&format!("      <ssd:Connection startElement=\"{from}\" startConnector=\"{out}\" endElement=\"{to}\" endConnector=\"{input}\"/>\n"));
     }
-    xml.push_str(concat!(
-        "    </ssd:Connections>\n",
-        "  </ssd:System>\n",
-        "  <ssd:DefaultExperiment startTime=\"0\" stopTime=\"120\">\n",
-        "    <ssd:Annotations>\n",
-        "      <ssc:Annotation type=\"com.opensimulationplatform\">\n",
-        "        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize=\"0.1\"/></osp:Algorithm>\n",
-        "      </ssc:Annotation>\n",
-        "    </ssd:Annotations>\n",
-        "  </ssd:DefaultExperiment>\n",
-        "</ssd:SystemStructureDescription>\n",
+    let run = delphin2_facts::RUN;
+    xml.push_str(&format!(
+        concat!(
+            "    </ssd:Connections>\n",
+            "  </ssd:System>\n",
+            "  <ssd:DefaultExperiment startTime=\"{start}\" stopTime=\"{stop}\">\n",
+            "    <ssd:Annotations>\n",
+            "      <ssc:Annotation type=\"com.opensimulationplatform\">\n",
+            "        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize=\"{step}\"/></osp:Algorithm>\n",
+            "      </ssc:Annotation>\n",
+            "    </ssd:Annotations>\n",
+            "  </ssd:DefaultExperiment>\n",
+            "</ssd:SystemStructureDescription>\n",
+        ),
+        start = run.start,
+        stop = run.stop,
+        step = run.step,
     ));
     xml
 }

@@ -147,10 +147,10 @@ fn default_prefix() -> String {
     "auv/delphin2".into()
 }
 fn default_step() -> f64 {
-    0.1
+    delphin2_facts::RUN.step
 }
 fn default_duration() -> f64 {
-    120.0
+    delphin2_facts::RUN.stop - delphin2_facts::RUN.start
 }
 fn one() -> f64 {
     1.0
