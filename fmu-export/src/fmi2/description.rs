@@ -14,7 +14,7 @@ use std::collections::BTreeMap;
 use fmi_schema::fmi2 as schema;
 use hard_xml::XmlWrite;
 
-use crate::{token as guid, xml_escape, Access, Model, Quantity, LOG_CATEGORIES};
+use crate::{token as guid, xml_escape, Access, Model, Quantity};
 
 pub(crate) fn quantities<M: Model>() -> Vec<&'static Quantity> {
     let mut seen: BTreeMap<&str, &'static Quantity> = BTreeMap::new();
@@ -32,6 +32,43 @@ pub(crate) fn units(qs: &[&'static Quantity]) -> Vec<&'static crate::Unit> {
     }
     units.into_values().collect()
 }
+
+/// What both versions' model descriptions say alike, set on `$md` (either version's
+/// fmi-schema type, whose fields have the same names): the model's name, description, author
+/// and version, the generating tool, the flat naming convention, the log categories and the
+/// default experiment.
+macro_rules! common_description {
+    ($schema:ident, $md:ident, $info:expr) => {{
+        let info: &$crate::ModelInfo = $info;
+        $md.model_name = info.model_name.into();
+        $md.description = Some(info.description.into());
+        $md.author = Some(info.author.into());
+        $md.version = Some(info.version.into());
+        $md.generation_tool = Some(format!("fmu-export {}", env!("CARGO_PKG_VERSION")));
+        $md.variable_naming_convention = Some("flat".into());
+        $md.log_categories = Some($schema::LogCategories {
+            categories: $crate::LOG_CATEGORIES
+                .iter()
+                .map(|(name, description)| {
+                    // FMI 3.0's categories have annotations too; FMI 2.0's have nothing more.
+                    #[allow(clippy::needless_update)]
+                    $schema::Category {
+                        name: name.to_string(),
+                        description: Some(description.to_string()),
+                        ..Default::default()
+                    }
+                })
+                .collect(),
+        });
+        $md.default_experiment = Some($schema::DefaultExperiment {
+            start_time: Some(info.default_start),
+            stop_time: Some(info.default_stop),
+            step_size: Some(info.default_step),
+            ..Default::default()
+        });
+    }};
+}
+pub(crate) use common_description;
 
 /// `UnitDefinitions` in either version's schema types, whose fields have the same names.
 macro_rules! unit_definitions {
@@ -196,32 +233,11 @@ pub(crate) fn items_xml(e: &crate::Enumeration) -> String {
 /// The complete `modelDescription.xml`: what fmi-schema writes, then the patches it needs.
 pub fn model_description_xml<M: Model>() -> String {
     let info = M::INFO;
-    let md = schema::Fmi2ModelDescription {
+    let mut md = schema::Fmi2ModelDescription {
         fmi_version: "2.0".into(),
-        model_name: info.model_name.into(),
         guid: guid::<M>(),
-        description: Some(info.description.into()),
-        author: Some(info.author.into()),
-        version: Some(info.version.into()),
-        generation_tool: Some(format!("fmu-export {}", env!("CARGO_PKG_VERSION"))),
-        variable_naming_convention: Some("flat".into()),
         number_of_event_indicators: Some(0),
         co_simulation: Some(co_simulation(&info)),
-        log_categories: Some(schema::LogCategories {
-            categories: LOG_CATEGORIES
-                .iter()
-                .map(|(name, description)| schema::Category {
-                    name: name.to_string(),
-                    description: Some(description.to_string()),
-                })
-                .collect(),
-        }),
-        default_experiment: Some(schema::DefaultExperiment {
-            start_time: Some(info.default_start),
-            stop_time: Some(info.default_stop),
-            step_size: Some(info.default_step),
-            tolerance: None,
-        }),
         model_variables: schema::ModelVariables {
             // The Integer views of the enumerations go last, so the positions ModelStructure
             // refers to stay those of the table.
@@ -233,6 +249,7 @@ pub fn model_description_xml<M: Model>() -> String {
         model_structure: model_structure::<M>(),
         ..Default::default()
     };
+    common_description!(schema, md, &info);
     patched::<M>(md.to_string().expect("the model description serialises"))
 }
 

@@ -9,8 +9,8 @@
 use fmi_schema::fmi3 as schema;
 use fmi_schema::utils::AttrList;
 
-use crate::fmi2::description::{enumerations, quantities, unit_definitions};
-use crate::{token, xml_escape, Access, Model, LOG_CATEGORIES};
+use crate::fmi2::description::{common_description, enumerations, quantities, unit_definitions};
+use crate::{token, xml_escape, Access, Model};
 
 /// The value reference of `time`, the independent variable FMI 3.0 requires to be declared.
 /// The model's own variables are numbered from 0 by their position in the table, so this one
@@ -124,38 +124,17 @@ pub fn model_description_xml<M: Model>() -> String {
     if !qs.iter().any(|q| q.type_name == crate::units::TIME.type_name) {
         qs.push(&crate::units::TIME);
     }
-    let md = schema::Fmi3ModelDescription {
+    let mut md = schema::Fmi3ModelDescription {
         fmi_version: "3.0".into(),
-        model_name: info.model_name.into(),
         instantiation_token: token::<M>(),
-        description: Some(info.description.into()),
-        author: Some(info.author.into()),
-        version: Some(info.version.into()),
-        generation_tool: Some(format!("fmu-export {}", env!("CARGO_PKG_VERSION"))),
-        variable_naming_convention: Some("flat".into()),
         co_simulation: Some(co_simulation(&info)),
         unit_definitions: Some(unit_definitions!(schema, Fmi3Unit { annotations: None }, &qs)),
         type_definitions: Some(type_definitions::<M>(&qs)),
-        log_categories: Some(schema::LogCategories {
-            categories: LOG_CATEGORIES
-                .iter()
-                .map(|(name, description)| schema::Category {
-                    name: name.to_string(),
-                    description: Some(description.to_string()),
-                    annotations: None,
-                })
-                .collect(),
-        }),
-        default_experiment: Some(schema::DefaultExperiment {
-            start_time: Some(info.default_start),
-            stop_time: Some(info.default_stop),
-            step_size: Some(info.default_step),
-            ..Default::default()
-        }),
         model_variables: schema::ModelVariables { variables: variables::<M>() },
         model_structure: schema::ModelStructure { unknowns: unknowns::<M>() },
         ..Default::default()
     };
+    common_description!(schema, md, &info);
     let mut xml = fmi_schema::serialize(&md, true).expect("the model description serialises");
     // The patch: Enumeration variables (see the module's text).
     for (_, v) in crate::numbered::<M>() {
