@@ -24,6 +24,33 @@ use crate::system::{System, Wire};
 pub const PLANT: &str = "plant";
 pub const CONTROLLER: &str = "controller";
 
+/// One vehicle: its name (the folder of its files) and its two nodes.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Vehicle {
+    pub name: String,
+    pub plant: String,
+    pub controller: String,
+}
+
+/// Vehicle i's nodes in a fleet.
+pub fn vehicle_nodes(i: usize) -> (String, String) {
+    (format!("{PLANT}{i}"), format!("{CONTROLLER}{i}"))
+}
+
+/// The vehicles of a system: `plant` and `controller` (the plain loop, its files at the top of
+/// the run's folder: name ""), or each `plantI`/`controllerI` pair of a fleet.
+pub fn vehicles(system: &System) -> Vec<Vehicle> {
+    if system.nodes.contains_key(PLANT) && system.nodes.contains_key(CONTROLLER) {
+        return vec![Vehicle { name: String::new(), plant: PLANT.into(), controller: CONTROLLER.into() }];
+    }
+    (0..)
+        .map(vehicle_nodes)
+        .take_while(|(p, c)| system.nodes.contains_key(p) && system.nodes.contains_key(c))
+        .enumerate()
+        .map(|(i, (plant, controller))| Vehicle { name: format!("vehicle{i}"), plant, controller })
+        .collect()
+}
+
 /// What a node of this project's models takes from the system rather than from its own
 /// parameters: with the system's delay compensation, an FMU that can predict over a known delay
 /// (the controller's `delay_compensation`) gets the delay of the command path into the nodes it
@@ -104,7 +131,7 @@ pub fn scenario_of(system: &System) -> Result<Scenario, BridgeError> {
 /// started: a run that would only fail at its end (a parameter the recorder cannot read) or in
 /// a node's log fails here, naming the node and the key.
 pub fn check_parameters(system: &System) -> Result<(), BridgeError> {
-    for v in crate::fleet::vehicles(system) {
+    for v in vehicles(system) {
         let s = scenario_of_vehicle(system, &v.plant, &v.controller)?;
         s.validate().map_err(|e| invalid!("nodes.{} / nodes.{}: {e}", v.plant, v.controller))?;
     }
@@ -148,7 +175,7 @@ pub fn scenario_of_vehicle(system: &System, plant_node: &str, controller_node: &
 /// formats of `cosim run`, from the recorded samples (`find(node, seq)`), in `dir`.
 pub fn files<'a>(
     system: &System,
-    vehicle: &crate::fleet::Vehicle,
+    vehicle: &Vehicle,
     find: &dyn Fn(&str, u64) -> Option<&'a Payload>,
     dir: &Path,
 ) -> Result<cosim::Summary, BridgeError> {

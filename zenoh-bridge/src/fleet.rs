@@ -4,41 +4,21 @@
 //! its σ_n spread evenly over the fleet. The vehicles of
 //! a system (one for the plain loop, N for a fleet) are what the recorder writes files for.
 
-use serde::{Deserialize, Serialize};
+use std::path::Path;
 
-use crate::delphin2::{CONTROLLER, PLANT};
+use crate::delphin2::{vehicle_nodes, CONTROLLER, PLANT};
 use crate::error::{invalid, BridgeError};
 use crate::system::{System, Wire};
-
-/// The `[fleet]` table.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Fleet {
-    /// Vehicles, each a copy of the template's plant and controller.
-    pub count: usize,
-    /// Vehicle i's sensor noise is seeded `seed + i`.
-    #[serde(default)]
-    pub seed: u64,
-    /// σ_n of the first and of the last vehicle (both sensors, and the controller's noise
-    /// model), spread evenly in between; absent: the template's own.
-    #[serde(default)]
-    pub sigma: Option<[f64; 2]>,
-}
 
 /// Most vehicles a fleet takes: far beyond what one machine runs, a guard against a typo.
 pub const MAX_VEHICLES: usize = 10_000;
 
-/// One vehicle: its name (the folder of its files) and its two nodes.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Vehicle {
-    pub name: String,
-    pub plant: String,
-    pub controller: String,
-}
-
-/// Vehicle i's nodes.
-fn pair(i: usize) -> (String, String) {
-    (format!("{PLANT}{i}"), format!("{CONTROLLER}{i}"))
+/// Reads a system file, its `[fleet]` expanded to its vehicles; call
+/// [`System::validate`] once any overrides are applied.
+pub fn read(path: &Path) -> Result<System, BridgeError> {
+    let mut s = System::template(path)?;
+    expand(&mut s).map_err(|e| invalid!("invalid system file {}: {e}", path.display()))?;
+    Ok(s)
 }
 
 /// Expands `system.fleet` into its vehicles' nodes (and clears it, so the expanded system
@@ -68,7 +48,7 @@ pub fn expand(system: &mut System) -> Result<(), BridgeError> {
     }
     let floor = cosim::scenario::KALMAN_SIGMA_FLOOR;
     for i in 0..fleet.count {
-        let (plant, controller) = pair(i);
+        let (plant, controller) = vehicle_nodes(i);
         let rename = |wire: &Wire| match wire {
             Wire::From(src) => {
                 let (node, output) = src.split_once('.').unwrap_or((src, ""));
@@ -105,20 +85,6 @@ pub fn expand(system: &mut System) -> Result<(), BridgeError> {
         system.nodes.insert(controller, nodes.next().expect("two"));
     }
     Ok(())
-}
-
-/// The vehicles of a system: `plant` and `controller` (the plain loop, its files at the top of
-/// the run's folder: name ""), or each `plantI`/`controllerI` pair of a fleet.
-pub fn vehicles(system: &System) -> Vec<Vehicle> {
-    if system.nodes.contains_key(PLANT) && system.nodes.contains_key(CONTROLLER) {
-        return vec![Vehicle { name: String::new(), plant: PLANT.into(), controller: CONTROLLER.into() }];
-    }
-    (0..)
-        .map(pair)
-        .take_while(|(p, c)| system.nodes.contains_key(p) && system.nodes.contains_key(c))
-        .enumerate()
-        .map(|(i, (plant, controller))| Vehicle { name: format!("vehicle{i}"), plant, controller })
-        .collect()
 }
 
 /// Where in the period a fleet vehicle's real-time clock ticks, in [0, 1): i/N for node
@@ -187,6 +153,7 @@ pub fn matching(system: &System, pattern: &str) -> Result<Vec<String>, BridgeErr
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::delphin2::vehicles;
 
     fn fleet(extra: &str) -> Result<System, BridgeError> {
         let text = format!(

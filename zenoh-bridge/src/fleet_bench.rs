@@ -10,7 +10,7 @@ use std::time::Duration;
 use serde::Serialize;
 
 use crate::error::{as_failed, failed, BridgeError};
-use crate::fleet::Fleet;
+use crate::system::Fleet;
 use crate::system::{Mode, System};
 
 /// One fleet run of the benchmark.

@@ -69,7 +69,7 @@ struct Overrides {
 impl Overrides {
     /// The system file with the flags applied, validated.
     fn load(&self) -> Result<System, BridgeError> {
-        let mut s = System::from_file(&self.system)?;
+        let mut s = fleet::read(&self.system)?;
         if let Some(m) = self.mode {
             s.mode = m;
         }

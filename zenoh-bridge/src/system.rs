@@ -135,12 +135,28 @@ pub struct System {
     pub nodes: BTreeMap<String, NodeConfig>,
     /// Vehicles made from the `plant` and `controller` nodes (expanded when the file is read).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub fleet: Option<crate::fleet::Fleet>,
+    pub fleet: Option<Fleet>,
     #[serde(default)]
     pub recorder: RecorderConfig,
     /// Where the file was read from; FMU paths are relative to it.
     #[serde(skip)]
     pub dir: PathBuf,
+}
+
+/// The `[fleet]` table: vehicles made from the `plant` and `controller` nodes (the expansion is
+/// `fleet::expand`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Fleet {
+    /// Vehicles, each a copy of the template's plant and controller.
+    pub count: usize,
+    /// Vehicle i's sensor noise is seeded `seed + i`.
+    #[serde(default)]
+    pub seed: u64,
+    /// σ_n of the first and of the last vehicle (both sensors, and the controller's noise
+    /// model), spread evenly in between; absent: the template's own.
+    #[serde(default)]
+    pub sigma: Option<[f64; 2]>,
 }
 
 fn default_prefix() -> String {
@@ -163,14 +179,6 @@ fn default_input_timeout() -> f64 {
 pub const RECORDER: &str = "recorder";
 
 impl System {
-    /// Reads a system file, a `[fleet]` expanded to its vehicles; call
-    /// [`validate`](Self::validate) once any overrides are applied.
-    pub fn from_file(path: &Path) -> Result<Self, BridgeError> {
-        let mut s = Self::template(path)?;
-        crate::fleet::expand(&mut s).map_err(|e| invalid!("invalid system file {}: {e}", path.display()))?;
-        Ok(s)
-    }
-
     /// A system file as written, a `[fleet]` table not yet expanded.
     pub fn template(path: &Path) -> Result<Self, BridgeError> {
         let text =
