@@ -15,19 +15,36 @@ const SSP_CONNECTIONS: [(&str, &str, &str, &str); 6] = [
     ("controller", "T_vr", "plant", "T_vr"),
 ];
 
+/// A parameter's SSV type (its element name in the parameter set).
+#[derive(Clone, Copy)]
+enum Ssv {
+    Real,
+    Integer,
+}
+
 /// The paper's Fig. 7 scenario as each component's parameter set: (component, name, SSV type,
-/// value). The set-points are controller inputs that nothing is connected to.
-const SSP_PARAMETERS: [(&str, &str, &str, &str); 8] = [
-    ("plant", "sigma_z", "Real", "0.001"),
-    ("plant", "sigma_theta", "Real", "0.001"),
-    ("plant", "seed", "Integer", "0"),
+/// value); the controller's set-points follow (see [`parameters`]).
+const SSP_PARAMETERS: [(&str, &str, Ssv, &str); 6] = [
+    ("plant", "sigma_z", Ssv::Real, "0.001"),
+    ("plant", "sigma_theta", Ssv::Real, "0.001"),
+    ("plant", "seed", Ssv::Integer, "0"),
     // libcosim 0.11 reads no FMI 2.0 Enumeration: the mode goes to its Integer view (an alias).
-    ("controller", "feedback_index", "Integer", "2"),
-    ("controller", "sigma_z_model", "Real", "0.001"),
-    ("controller", "sigma_theta_model", "Real", "0.001"),
-    ("controller", "z_ref", "Real", "1"),
-    ("controller", "theta_ref", "Real", "0"),
+    ("controller", "feedback_index", Ssv::Integer, "2"),
+    ("controller", "sigma_z_model", Ssv::Real, "0.001"),
+    ("controller", "sigma_theta_model", Ssv::Real, "0.001"),
 ];
+
+/// Every parameter of the system: the table, then the paper's set-points, controller inputs
+/// that nothing is connected to.
+fn parameters() -> Vec<(&'static str, &'static str, Ssv, String)> {
+    let run = delphin2_facts::RUN;
+    let set_points = [("z_ref", run.z_ref), ("theta_ref", run.theta_ref)];
+    SSP_PARAMETERS
+        .iter()
+        .map(|&(component, name, kind, value)| (component, name, kind, value.to_string()))
+        .chain(set_points.map(|(name, value)| ("controller", name, Ssv::Real, value.to_string())))
+        .collect()
+}
 
 /// `SystemStructure.ssd` (SSP 1.0) of the closed loop, with libcosim's fixed-step annotation
 /// (libcosim matches the prefixes `ssd:`, `ssc:`, `ssv:`, `osp:` literally).
@@ -58,8 +75,12 @@ fn system_structure() -> String {
             }
         }
         xml.push_str("        </ssd:Connectors>\n        <ssd:ParameterBindings>\n          <ssd:ParameterBinding>\n            <ssd:ParameterValues>\n              <ssv:ParameterSet version=\"1.0\" name=\"paper-fig7\">\n                <ssv:Parameters>\n");
-        for (component, parameter, kind, value) in SSP_PARAMETERS {
+        for (component, parameter, kind, value) in parameters() {
             if component == name {
+                let kind = match kind {
+                    Ssv::Real => "Real",
+                    Ssv::Integer => "Integer",
+                };
                 xml.push_str(&format!("                  <ssv:Parameter name=\"{parameter}\"><ssv:{kind} value=\"{value}\"/></ssv:Parameter>\n"));
             }
         }
