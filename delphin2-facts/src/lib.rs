@@ -9,9 +9,10 @@
 
 #![forbid(unsafe_code)]
 
-/// The Delphin2's constants (Table I of the paper). The plant is built from all of them; the
-/// controller's linear prediction model starts from the masses, the weight, the thrusters'
-/// positions and the metacentric height.
+/// The Delphin2's constants: Table I of the paper, and z_g, which the paper leaves out, from the
+/// vehicle's public controller code (docs/model.md §1). The plant is built from all of them; the
+/// controller's linear prediction model starts from the heave mass, the pitch inertia, the
+/// weight, the thrusters' positions and z_g.
 pub mod vehicle {
     /// Water density [kg/m³].
     pub const RHO: f64 = 1000.0;
@@ -33,7 +34,7 @@ pub mod vehicle {
     pub const X_TVF: f64 = 0.55;
     /// Longitudinal position of the rear thruster \[m\].
     pub const X_TVR: f64 = -0.49;
-    /// Height of the centre of buoyancy above the centre of gravity \[m\].
+    /// Height of the centre of buoyancy above the centre of gravity \[m\] (not in Table I).
     pub const Z_G: f64 = 0.011;
 }
 
@@ -54,8 +55,9 @@ pub struct Run {
 pub const RUN: Run = Run { start: 0.0, stop: 120.0, step: 0.1, z_ref: 1.0, theta_ref: 0.0 };
 
 /// The model description's facts both FMUs share (author, version, variable step size, the
-/// paper's run as the default experiment) around each FMU's own name, description, direct
-/// feedthrough and documentation.
+/// paper's run as the default experiment) around each FMU's own identifier (also its model
+/// name), description, direct feedthrough and documentation. The version is this crate's,
+/// which is every crate's: the workspace's.
 #[cfg(feature = "model-info")]
 pub const fn model_info(
     model_identifier: &'static str,

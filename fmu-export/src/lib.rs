@@ -14,8 +14,8 @@
 //! The generic part — instance state machine, argument checks, logging through the
 //! environment's callback, `catch_unwind` at every entry — lives in `instance` and `entry`, and
 //! the entry points whose rules both versions share (FMU state save/restore/serialise among
-//! them) in `shared`; what differs per version is its state table (`fmi2::state`,
-//! `fmi3::state`), its C signatures (`api`) and its XML.
+//! them) in `shared`; what differs per version is the state table of its own functions
+//! (`fmi2::state`, `fmi3::state`), its C signatures (`api`) and its XML.
 
 mod declare;
 pub mod documentation;

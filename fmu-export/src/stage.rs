@@ -1,6 +1,7 @@
-//! The instance states both FMI versions share. Each version's state table (`fmi2::state`,
-//! `fmi3::state`) says which of its functions may be called in which of these, and names them
-//! as its standard does.
+//! The instance states both FMI versions share and each version's names for them; the functions
+//! both versions have (`Common`: the states that allow each, and both C names); and the generic
+//! `Function<O>` a call is checked as, where `O` is a version's own functions (`fmi2::state`,
+//! `fmi3::state`: their states and names).
 
 use crate::error::ExportError;
 use serde::{Deserialize, Serialize};
@@ -17,6 +18,10 @@ pub enum Stage {
     Terminated,
     Error,
 }
+
+/// The column of each version in the tables both share ([`Stage::names`], [`Common::names`]).
+pub const FMI2: usize = 0;
+pub const FMI3: usize = 1;
 
 impl Stage {
     /// Its name as each standard says it: FMI 2.0's, FMI 3.0's.
@@ -40,7 +45,8 @@ pub const ANY: &[Stage] =
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Common {
     SetDebugLogging,
-    /// Takes no state (the instance is gone after it); named in its log line.
+    /// Here for its name (the log line of a free): it takes no state, so no call is ever
+    /// checked against it.
     FreeInstance,
     EnterInitializationMode,
     ExitInitializationMode,
@@ -108,9 +114,8 @@ pub enum Function<O> {
 }
 
 /// A version's own functions, with the states that allow each and its C name.
-pub trait Own: Copy {
-    /// The version's column in the tables both share (`Common::names`, `Stage::names`): 0 for
-    /// FMI 2.0, 1 for FMI 3.0.
+pub trait OwnFunctions: Copy {
+    /// The version's column in the tables both share: [`FMI2`] or [`FMI3`].
     const VERSION: usize;
     fn allowed(self) -> &'static [Stage];
     fn name(self) -> &'static str;
@@ -141,7 +146,7 @@ pub trait Call: Copy {
     }
 }
 
-impl<O: Own> Call for Function<O> {
+impl<O: OwnFunctions> Call for Function<O> {
     fn name(self) -> &'static str {
         match self {
             Function::Common(c) => c.names()[O::VERSION],

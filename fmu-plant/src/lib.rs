@@ -88,19 +88,19 @@ pub struct PlantParams {
 #[allow(non_snake_case)]
 impl Default for PlantParams {
     fn default() -> Self {
-        use delphin2_facts::vehicle::*;
+        use delphin2_facts::vehicle;
         Self {
-            rho: RHO,
-            V,
-            m_z: M_Z,
-            I_y: I_Y,
-            W,
-            B,
-            C_Dw: C_DW,
-            C_Dq: C_DQ,
-            x_Tvf: X_TVF,
-            x_Tvr: X_TVR,
-            z_g: Z_G,
+            rho: vehicle::RHO,
+            V: vehicle::V,
+            m_z: vehicle::M_Z,
+            I_y: vehicle::I_Y,
+            W: vehicle::W,
+            B: vehicle::B,
+            C_Dw: vehicle::C_DW,
+            C_Dq: vehicle::C_DQ,
+            x_Tvf: vehicle::X_TVF,
+            x_Tvr: vehicle::X_TVR,
+            z_g: vehicle::Z_G,
             z_start: 0.0,
             w_start: 0.0,
             theta_start: 0.0,

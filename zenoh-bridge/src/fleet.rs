@@ -1,8 +1,8 @@
 //! Fleets: a system file's `plant` and `controller` as the template of N vehicles. A `[fleet]`
 //! table expands them to `plant0`, `controller0`, … with each pair wired to itself, vehicle i's
 //! noise seeded `seed + i` (and its plant's network, if any, `network.seed + i`) and, if asked,
-//! its σ_n spread evenly over the fleet. The vehicles of
-//! a system (one for the plain loop, N for a fleet) are what the recorder writes files for.
+//! its σ_n spread evenly over the fleet. `read` reads a system file with its fleet expanded;
+//! the vehicles of a system and their node names are `delphin2.rs`'s (`vehicles`).
 
 use std::path::Path;
 

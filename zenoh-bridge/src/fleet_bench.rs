@@ -10,8 +10,7 @@ use std::time::Duration;
 use serde::Serialize;
 
 use crate::error::{as_failed, failed, BridgeError};
-use crate::system::Fleet;
-use crate::system::{Mode, System};
+use crate::system::{Fleet, Mode, System};
 
 /// One fleet run of the benchmark.
 #[derive(Debug, Clone, Serialize)]

@@ -133,7 +133,7 @@ pub struct System {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub router: Option<String>,
     pub nodes: BTreeMap<String, NodeConfig>,
-    /// Vehicles made from the `plant` and `controller` nodes (expanded when the file is read).
+    /// Vehicles made from the `plant` and `controller` nodes (expanded by `fleet::read`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fleet: Option<Fleet>,
     #[serde(default)]

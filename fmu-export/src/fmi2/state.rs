@@ -1,5 +1,6 @@
-//! The FMI 2.0 co-simulation state machine in one table (the standard's Fig. 5 and its table
-//! of callable functions): which instance states each function may be called in. Every call
+//! The FMI 2.0 co-simulation state machine (the standard's Fig. 5 and its table of callable
+//! functions) for the functions only this version has: which instance states each may be
+//! called in. Those both versions have are one table, `stage::Common`. Every call
 //! on an instance is checked against it once, where it enters (`entry::with_instance`). What
 //! depends on the variable rather than the function — parameters are fixed after
 //! initialisation, outputs exist once the model is built — is checked where variables are
@@ -11,7 +12,9 @@ use Stage::*;
 /// The functions called on an instance of this version.
 pub type Function = crate::stage::Function<Own>;
 
-/// The functions FMI 3.0 does not have (its typed Get and Set stand for these).
+/// The functions FMI 3.0 does not have: its typed Get and Set stand for the Real and Integer
+/// access, its fmi3EnterInitializationMode takes the experiment's times, and it has no status
+/// functions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Own {
     SetupExperiment,
@@ -24,8 +27,8 @@ pub enum Own {
     GetBooleanStatus,
 }
 
-impl crate::stage::Own for Own {
-    const VERSION: usize = 0;
+impl crate::stage::OwnFunctions for Own {
+    const VERSION: usize = crate::stage::FMI2;
 
     fn allowed(self) -> &'static [Stage] {
         match self {

@@ -1,7 +1,7 @@
-//! The FMI 3.0 co-simulation state machine in one table (the standard's state diagram for
-//! co-simulation and its table of callable functions), for an FMU without event mode, early
-//! return, clocks or structural parameters: which instance states each function may be called
-//! in. Every call on an instance is checked against it once, where it enters
+//! The FMI 3.0 co-simulation state machine (the standard's state diagram for co-simulation and
+//! its table of callable functions), for an FMU without event mode, early return, clocks or
+//! structural parameters, for the functions only this version has: which instance states each
+//! may be called in. Those both versions have are one table, `stage::Common`. Every call on an instance is checked against it once, where it enters
 //! (`entry::with_instance`). As in FMI 2.0, what depends on the variable rather than the
 //! function — parameters are fixed after initialisation, outputs exist once the model is built
 //! — is checked where variables are read and written.
@@ -24,8 +24,8 @@ pub enum Own {
     Set(&'static str),
 }
 
-impl crate::stage::Own for Own {
-    const VERSION: usize = 1;
+impl crate::stage::OwnFunctions for Own {
+    const VERSION: usize = crate::stage::FMI3;
 
     fn allowed(self) -> &'static [Stage] {
         match self {

@@ -2,6 +2,7 @@
 //! versions and the fast paths of Float64 and Int32 calls, from the model's declaration table.
 
 use super::*;
+use crate::stage::{self, Common};
 
 impl<M: Model> Instance<M> {
     fn variable(&self, vr: u32) -> Result<&'static Variable<M>, ExportError> {
@@ -125,11 +126,8 @@ impl<M: Model> Instance<M> {
         match self.core.stage {
             Stage::Instantiated | Stage::Initialization => Ok(()),
             s => {
-                let (exit, state) = if self.is_fmi3() {
-                    ("fmi3ExitInitializationMode", s.names()[1])
-                } else {
-                    ("fmi2ExitInitializationMode", s.names()[0])
-                };
+                let version = if self.is_fmi3() { stage::FMI3 } else { stage::FMI2 };
+                let (exit, state) = (Common::ExitInitializationMode.names()[version], s.names()[version]);
                 refuse!(NotNow, "parameter `{name}` is fixed: set it before {exit} (state is `{state}`)")
             }
         }
