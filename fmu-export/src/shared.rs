@@ -8,9 +8,10 @@
 //!
 //! Every `pub unsafe fn` here takes the arguments of the C function of its name in either
 //! version (both versions' instance, FMU-state and status types are `void*`, `void*` and a C
-//! enum; the export macros convert a Boolean to `bool` and a byte pointer to `u8`): the instance is NULL or any pointer (only a live instance of this model, checked
-//! against the registry, is dereferenced), and every other pointer is NULL (refused) or valid
-//! for what the standard gives it.
+//! enum; the export macros convert a Boolean to `bool` and a byte pointer to `u8`): the
+//! instance is NULL or any pointer (only a live instance of this model, checked against the
+//! registry, is dereferenced), and every other pointer is NULL (refused) or valid for what the
+//! standard gives it.
 
 use std::any::TypeId;
 use std::ffi::c_char;
@@ -30,15 +31,12 @@ use crate::Model;
 ///
 /// See the module's safety section.
 pub unsafe fn free_instance<M: Model, C: Call>(c: Handle) {
+    let function = C::common(Common::FreeInstance).name();
     guarded((), || match entry::unregister_instance::<M>(c) {
-        Some(instance) => instance.trace(C::common(Common::FreeInstance).name()),
+        Some(instance) => instance.trace(function),
         None => {
             let why = if c.is_null() { "a NULL instance" } else { "an instance that is not live (freed twice?)" };
-            eprintln!(
-                "{}: {} called with {why}; ignored",
-                M::INFO.model_identifier,
-                C::common(Common::FreeInstance).name()
-            );
+            eprintln!("{}: {function} called with {why}; ignored", M::INFO.model_identifier);
         }
     })
 }
