@@ -10,6 +10,17 @@
 //!
 //! Everything that depends only on E and M is built once by [`Hildreth::new`]; a solve
 //! allocates nothing.
+//!
+//! Nearly all of a solve is keeping Hλ current, one column of H per changed λ_i. Two things
+//! make that cheap without changing a bit of the answer:
+//! - The thrust limits come in pairs of opposite rows (`ΔU ≤ max`, `−ΔU ≤ −min`). Where a row of
+//!   M is exactly the negation of an earlier one, so is its row of H (checked, not assumed),
+//!   and then its entry of Hλ is exactly the negation of the earlier row's at every step:
+//!   IEEE rounding is symmetric, `(−a) + δ·(−h) = −(a + δ·h)`. Only the first row of each
+//!   pair is kept, which halves the work.
+//! - H's columns over those rows are stored contiguously, so the update is a plain slice loop
+//!   the compiler vectorises (each element is its own multiply and add, as before, so the
+//!   order of the floating-point operations is unchanged).
 
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
@@ -18,16 +29,23 @@ use serde::Serialize;
 pub struct Hildreth {
     /// M, rows are constraints.
     m: DMatrix<f64>,
-    /// H = M E⁻¹ Mᵀ.
-    h: DMatrix<f64>,
     /// E⁻¹ Mᵀ, to map the multipliers back onto the primal solution.
     einv_mt: DMatrix<f64>,
+    /// H's diagonal.
+    h_diag: Vec<f64>,
+    /// Per constraint: the kept row whose entry of Hλ is its own (`false`) or its negation
+    /// (`true`).
+    row_of: Vec<(usize, bool)>,
+    /// H's columns over the kept rows, column after column (`kept` values each).
+    h_kept: Vec<f64>,
+    kept: usize,
     max_sweeps: usize,
     tol: f64,
     // Scratch, sized once.
     lambda: DVector<f64>,
     k: DVector<f64>,
-    h_lambda: DVector<f64>,
+    /// Hλ over the kept rows.
+    h_lambda: Vec<f64>,
 }
 
 /// What a solve did.
@@ -65,15 +83,35 @@ impl Hildreth {
         let einv_mt = e_inv * m.transpose();
         let h = &m * &einv_mt;
         let rows = m.nrows();
+        let negates = |r: usize, p: usize| {
+            m.row(r).iter().zip(m.row(p).iter()).all(|(a, b)| *a == -*b)
+                && h.row(r).iter().zip(h.row(p).iter()).all(|(a, b)| *a == -*b)
+        };
+        let mut kept_rows: Vec<usize> = Vec::new();
+        let mut row_of = Vec::with_capacity(rows);
+        for r in 0..rows {
+            match kept_rows.iter().position(|&p| negates(r, p)) {
+                Some(slot) => row_of.push((slot, true)),
+                None => {
+                    row_of.push((kept_rows.len(), false));
+                    kept_rows.push(r);
+                }
+            }
+        }
+        let kept = kept_rows.len();
+        let h_kept = (0..rows).flat_map(|i| kept_rows.iter().map(move |&p| (p, i))).map(|(p, i)| h[(p, i)]).collect();
         Self {
+            h_diag: (0..rows).map(|i| h[(i, i)]).collect(),
             m,
-            h,
             einv_mt,
+            row_of,
+            h_kept,
+            kept,
             max_sweeps,
             tol,
             lambda: DVector::zeros(rows),
             k: DVector::zeros(rows),
-            h_lambda: DVector::zeros(rows),
+            h_lambda: vec![0.0; kept],
         }
     }
 
@@ -91,21 +129,29 @@ impl Hildreth {
         }
         self.lambda.fill(0.0);
         self.h_lambda.fill(0.0);
-        let n = self.lambda.len();
+        let kept = self.kept;
         let mut report = QpReport::default();
         for sweep in 1..=self.max_sweeps {
             let mut change = 0.0;
-            for i in 0..n {
-                let hii = self.h[(i, i)];
+            for (i, (&(row, negated), &hii)) in self.row_of.iter().zip(&self.h_diag).enumerate() {
                 let old = self.lambda[i];
+                let h_lambda_i = if negated { -self.h_lambda[row] } else { self.h_lambda[row] };
                 // Minimise over λ_i with the others fixed: λ_i = max(0, −(K_i + Σ_{j≠i} H_ij λ_j) / H_ii).
-                let others = self.h_lambda[i] - hii * old;
-                let new = (-(self.k[i] + others) / hii).max(0.0);
+                let others = h_lambda_i - hii * old;
+                let pull = self.k[i] + others;
+                // A zero multiplier whose constraint holds stays zero: the division would give
+                // −pull/H_ii ≤ 0, clipped to 0 (or −0, equal to 0). Skipping it is exact and
+                // spares a division's latency for most constraints in most sweeps.
+                if old == 0.0 && pull >= 0.0 && hii > 0.0 {
+                    continue;
+                }
+                let new = (-pull / hii).max(0.0);
                 if new != old {
                     let delta = new - old;
                     self.lambda[i] = new;
                     // Keep Hλ current by its column; zero multipliers that stay zero cost nothing.
-                    for (hl, hji) in self.h_lambda.iter_mut().zip(self.h.column(i).iter()) {
+                    let column = &self.h_kept[i * kept..(i + 1) * kept];
+                    for (hl, hji) in self.h_lambda.iter_mut().zip(column) {
                         *hl += delta * hji;
                     }
                     change += delta * delta;
@@ -172,6 +218,76 @@ mod tests {
             }
         }
         assert!(checked_active > 10, "the test data never activated constraints");
+    }
+
+    /// Hildreth's procedure as written before the paired rows and the contiguous columns: the
+    /// whole of H, every row's Hλ kept on its own.
+    fn reference_solve(e_inv: &DMatrix<f64>, m: &DMatrix<f64>, x: &mut DVector<f64>, gamma: &DVector<f64>) -> QpReport {
+        let einv_mt = e_inv * m.transpose();
+        let h = m * &einv_mt;
+        let n = m.nrows();
+        let mut k = gamma.clone();
+        k.gemv(-1.0, m, x, 1.0);
+        if k.iter().all(|&v| v >= 0.0) {
+            return QpReport { sweeps: 0, active: 0, converged: true };
+        }
+        let (mut lambda, mut h_lambda) = (DVector::<f64>::zeros(n), DVector::<f64>::zeros(n));
+        let mut report = QpReport::default();
+        for sweep in 1..=100 {
+            let mut change = 0.0;
+            for i in 0..n {
+                let (hii, old) = (h[(i, i)], lambda[i]);
+                let new = (-(k[i] + (h_lambda[i] - hii * old)) / hii).max(0.0);
+                if new != old {
+                    let delta = new - old;
+                    lambda[i] = new;
+                    for (hl, hji) in h_lambda.iter_mut().zip(h.column(i).iter()) {
+                        *hl += delta * hji;
+                    }
+                    change += delta * delta;
+                }
+            }
+            report.sweeps = sweep;
+            if change < 1e-8 {
+                report.converged = true;
+                break;
+            }
+        }
+        x.gemv(-1.0, &einv_mt, &lambda, 1.0);
+        report.active = lambda.iter().filter(|&&l| l > 0.0).count();
+        report
+    }
+
+    #[test]
+    fn paired_rows_give_the_reference_answer_bit_for_bit() {
+        // The controller's limits: 4 blocks of rows, the second and fourth the negations of the
+        // first and third.
+        let m = crate::constraints::constraint_matrix(8, 8);
+        let mut solved_constrained = 0;
+        for seed in 0..40 {
+            let (e, f, _, _) = random_qp(seed, 16, 1);
+            let e_inv = e.clone().try_inverse().unwrap();
+            let mut s = seed + 1000;
+            let gamma = DVector::from_fn(m.nrows(), |_, _| 0.05 + 0.3 * lcg(&mut s).abs());
+            let mut qp = Hildreth::new(&e_inv, m.clone(), 100, 1e-8);
+            assert_eq!(qp.kept, m.nrows() / 2, "every negated row is paired");
+            let (mut x, mut x_ref) = (-&e_inv * &f, -&e_inv * &f);
+            let report = qp.solve(&mut x, &gamma);
+            let expected = reference_solve(&e_inv, &m, &mut x_ref, &gamma);
+            assert_eq!(report, expected, "seed {seed}");
+            let bits = |v: &DVector<f64>| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&x), bits(&x_ref), "seed {seed}");
+            solved_constrained += usize::from(report.sweeps > 0);
+        }
+        assert!(solved_constrained > 20, "the test data rarely activated constraints: {solved_constrained}");
+    }
+
+    #[test]
+    fn only_a_row_negating_an_earlier_one_is_paired() {
+        // Row 1 negates row 0 in M, so it is paired; row 2 is unrelated and kept.
+        let m = DMatrix::from_row_slice(3, 2, &[1.0, 0.5, -1.0, -0.5, 0.25, 1.0]);
+        let qp = Hildreth::new(&DMatrix::identity(2, 2), m, 10, 1e-8);
+        assert_eq!(qp.row_of, vec![(0, false), (0, true), (1, false)]);
     }
 
     #[test]
