@@ -22,6 +22,8 @@
 //!   the compiler vectorises (each element is its own multiply and add, as before, so the
 //!   order of the floating-point operations is unchanged).
 
+use std::collections::HashMap;
+
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
@@ -83,16 +85,20 @@ impl Hildreth {
         let einv_mt = e_inv * m.transpose();
         let h = &m * &einv_mt;
         let rows = m.nrows();
-        let negates = |r: usize, p: usize| {
-            m.row(r).iter().zip(m.row(p).iter()).all(|(a, b)| *a == -*b)
-                && h.row(r).iter().zip(h.row(p).iter()).all(|(a, b)| *a == -*b)
-        };
+        // A row's partner is found by the bit pattern of its negation (one lookup a row, not a
+        // search of the rows kept so far), then checked row for row in H as well.
+        // −0 and 0 are one key, as they are equal.
+        let key = |x: f64| if x == 0.0 { 0 } else { x.to_bits() };
+        let bits = |r: usize, sign: f64| m.row(r).iter().map(|x| key(sign * x)).collect::<Vec<u64>>();
+        let negates_in_h = |r: usize, p: usize| h.row(r).iter().zip(h.row(p).iter()).all(|(a, b)| *a == -*b);
+        let mut kept_by_bits: HashMap<Vec<u64>, usize> = HashMap::with_capacity(rows);
         let mut kept_rows: Vec<usize> = Vec::new();
         let mut row_of = Vec::with_capacity(rows);
         for r in 0..rows {
-            match kept_rows.iter().position(|&p| negates(r, p)) {
-                Some(slot) => row_of.push((slot, true)),
-                None => {
+            match kept_by_bits.get(&bits(r, -1.0)) {
+                Some(&slot) if negates_in_h(r, kept_rows[slot]) => row_of.push((slot, true)),
+                _ => {
+                    kept_by_bits.entry(bits(r, 1.0)).or_insert(kept_rows.len());
                     row_of.push((kept_rows.len(), false));
                     kept_rows.push(r);
                 }

@@ -12,7 +12,9 @@ impl<M: Model> Instance<M> {
 
     /// The outputs at the current point, evaluated once and kept until an input, a parameter
     /// or the time changes.
-    #[inline]
+    // Always inlined (and the evaluation never): a read of many outputs pays a test per value
+    // here, not a call that returns its result through memory.
+    #[inline(always)]
     fn current_outputs(&mut self) -> Result<&M::Outputs, ExportError> {
         if self.core.outputs.is_none() {
             let o = self.evaluate_outputs()?;
@@ -21,6 +23,7 @@ impl<M: Model> Instance<M> {
         Ok(self.core.outputs.as_ref().expect("just set"))
     }
 
+    #[inline(never)]
     fn evaluate_outputs(&mut self) -> Result<M::Outputs, ExportError> {
         // Outputs exist once the model is built (a rule of the variable, not the function).
         if self.core.stage == Stage::Instantiated {
