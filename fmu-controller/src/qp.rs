@@ -16,7 +16,9 @@
 //! - The thrust limits come in pairs of opposite rows (`ΔU ≤ max`, `−ΔU ≤ −min`). Where a row of
 //!   M is exactly the negation of an earlier one, so is its row of H (checked, not assumed),
 //!   and then its entry of Hλ is exactly the negation of the earlier row's at every step:
-//!   IEEE rounding is symmetric, `(−a) + δ·(−h) = −(a + δ·h)`. Only the first row of each
+//!   IEEE rounding is symmetric, `(−a) + δ·(−h) = −(a + δ·h)`. (Zeros excepted: a sum that
+//!   starts at +0 is never −0, so the negation is taken as `0 − a`, which is +0 there and
+//!   exactly −a elsewhere.) Only the first row of each
 //!   pair is kept, which halves the work.
 //! - H's columns over those rows are stored contiguously, so the update is a plain slice loop
 //!   the compiler vectorises (each element is its own multiply and add, as before, so the
@@ -141,7 +143,7 @@ impl Hildreth {
             let mut change = 0.0;
             for (i, (&(row, negated), &hii)) in self.row_of.iter().zip(&self.h_diag).enumerate() {
                 let old = self.lambda[i];
-                let h_lambda_i = if negated { -self.h_lambda[row] } else { self.h_lambda[row] };
+                let h_lambda_i = if negated { 0.0 - self.h_lambda[row] } else { self.h_lambda[row] };
                 // Minimise over λ_i with the others fixed: λ_i = max(0, −(K_i + Σ_{j≠i} H_ij λ_j) / H_ii).
                 let others = h_lambda_i - hii * old;
                 let pull = self.k[i] + others;
@@ -227,17 +229,22 @@ mod tests {
     }
 
     /// Hildreth's procedure as written before the paired rows and the contiguous columns: the
-    /// whole of H, every row's Hλ kept on its own.
-    fn reference_solve(e_inv: &DMatrix<f64>, m: &DMatrix<f64>, x: &mut DVector<f64>, gamma: &DVector<f64>) -> QpReport {
+    /// whole of H, every row's Hλ kept on its own. Returns the report and the multipliers.
+    fn reference_solve(
+        e_inv: &DMatrix<f64>,
+        m: &DMatrix<f64>,
+        x: &mut DVector<f64>,
+        gamma: &DVector<f64>,
+    ) -> (QpReport, DVector<f64>) {
         let einv_mt = e_inv * m.transpose();
         let h = m * &einv_mt;
         let n = m.nrows();
         let mut k = gamma.clone();
         k.gemv(-1.0, m, x, 1.0);
-        if k.iter().all(|&v| v >= 0.0) {
-            return QpReport { sweeps: 0, active: 0, converged: true };
-        }
         let (mut lambda, mut h_lambda) = (DVector::<f64>::zeros(n), DVector::<f64>::zeros(n));
+        if k.iter().all(|&v| v >= 0.0) {
+            return (QpReport { sweeps: 0, active: 0, converged: true }, lambda);
+        }
         let mut report = QpReport::default();
         for sweep in 1..=100 {
             let mut change = 0.0;
@@ -261,17 +268,23 @@ mod tests {
         }
         x.gemv(-1.0, &einv_mt, &lambda, 1.0);
         report.active = lambda.iter().filter(|&&l| l > 0.0).count();
-        report
+        (report, lambda)
+    }
+
+    fn bits(v: &DVector<f64>) -> Vec<u64> {
+        v.iter().map(|x| x.to_bits()).collect()
     }
 
     #[test]
     fn paired_rows_give_the_reference_answer_bit_for_bit() {
         // The controller's limits: 4 blocks of rows, the second and fourth the negations of the
-        // first and third.
+        // first and third (and the first move's rate and thrust rows equal). A dense E gives a
+        // dense H; E = I a sparse one, whose zeros take the signed-zero and skip paths.
         let m = crate::constraints::constraint_matrix(8, 8);
         let mut solved_constrained = 0;
-        for seed in 0..40 {
+        for seed in 0..80 {
             let (e, f, _, _) = random_qp(seed, 16, 1);
+            let e = if seed % 2 == 0 { e } else { DMatrix::identity(16, 16) };
             let e_inv = e.clone().try_inverse().unwrap();
             let mut s = seed + 1000;
             let gamma = DVector::from_fn(m.nrows(), |_, _| 0.05 + 0.3 * lcg(&mut s).abs());
@@ -279,21 +292,25 @@ mod tests {
             assert_eq!(qp.kept, m.nrows() / 2, "every negated row is paired");
             let (mut x, mut x_ref) = (-&e_inv * &f, -&e_inv * &f);
             let report = qp.solve(&mut x, &gamma);
-            let expected = reference_solve(&e_inv, &m, &mut x_ref, &gamma);
+            let (expected, lambda) = reference_solve(&e_inv, &m, &mut x_ref, &gamma);
             assert_eq!(report, expected, "seed {seed}");
-            let bits = |v: &DVector<f64>| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&x), bits(&x_ref), "seed {seed}");
-            solved_constrained += usize::from(report.sweeps > 0);
+            if report.sweeps > 0 {
+                assert_eq!(bits(qp.multipliers()), bits(&lambda), "seed {seed}");
+                solved_constrained += 1;
+            }
         }
-        assert!(solved_constrained > 20, "the test data rarely activated constraints: {solved_constrained}");
+        assert!(solved_constrained > 40, "the test data rarely activated constraints: {solved_constrained}");
     }
 
     #[test]
     fn only_a_row_negating_an_earlier_one_is_paired() {
-        // Row 1 negates row 0 in M, so it is paired; row 2 is unrelated and kept.
-        let m = DMatrix::from_row_slice(3, 2, &[1.0, 0.5, -1.0, -0.5, 0.25, 1.0]);
+        // Row 1 negates row 0 in M, so it is paired; row 2 is unrelated and kept; row 3 repeats
+        // row 0 and is kept on its own; row 4 negates row 0 (and so row 3) and pairs with the
+        // first; a zero with either sign is one key.
+        let m = DMatrix::from_row_slice(5, 2, &[1.0, 0.0, -1.0, -0.0, 0.25, 1.0, 1.0, 0.0, -1.0, 0.0]);
         let qp = Hildreth::new(&DMatrix::identity(2, 2), m, 10, 1e-8);
-        assert_eq!(qp.row_of, vec![(0, false), (0, true), (1, false)]);
+        assert_eq!(qp.row_of, vec![(0, false), (0, true), (1, false), (2, false), (0, true)]);
     }
 
     #[test]
