@@ -11,18 +11,19 @@
 //! Everything that depends only on E and M is built once by [`Hildreth::new`]; a solve
 //! allocates nothing.
 //!
-//! Nearly all of a solve is keeping Hλ current, one column of H per changed λ_i. Two things
+//! Nearly all of a solve is keeping Hλ current, one column of H per changed λ_i. Three things
 //! make that cheap without changing a bit of the answer:
 //! - The thrust limits come in pairs of opposite rows (`ΔU ≤ max`, `−ΔU ≤ −min`). Where a row of
 //!   M is exactly the negation of an earlier one, so is its row of H (checked, not assumed),
 //!   and then its entry of Hλ is exactly the negation of the earlier row's at every step:
 //!   IEEE rounding is symmetric, `(−a) + δ·(−h) = −(a + δ·h)`. (Zeros excepted: a sum that
 //!   starts at +0 is never −0, so the negation is taken as `0 − a`, which is +0 there and
-//!   exactly −a elsewhere.) Only the first row of each
-//!   pair is kept, which halves the work.
+//!   exactly −a elsewhere.) Only the first row of each pair is kept, which halves the work.
 //! - H's columns over those rows are stored contiguously, so the update is a plain slice loop
 //!   the compiler vectorises (each element is its own multiply and add, as before, so the
 //!   order of the floating-point operations is unchanged).
+//! - A zero multiplier whose constraint holds skips its division, whose result would be
+//!   clipped to zero.
 
 use std::collections::HashMap;
 
