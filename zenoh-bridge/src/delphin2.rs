@@ -1,8 +1,9 @@
 //! The Delphin2 loop on the bridge: what the generic nodes and recorder need to know of this
 //! project's two models, in one place. The node names of the loop and the vehicles of a system
-//! (one loop, or a fleet's numbered pairs), the scenario a system amounts to, the files of `cosim run` from a record, the names the controller's choice parameters
-//! take in a system file, the delay it compensates and the sample period it must keep. The
-//! study (`study.rs`) sweeps this loop.
+//! (one loop, or a fleet's numbered pairs), the scenario a system amounts to, the files of
+//! `cosim run` from a record, the names the controller's choice parameters take in a system
+//! file, the delay it compensates and the sample period it must keep. The study (`study.rs`)
+//! sweeps this loop.
 
 use std::path::Path;
 

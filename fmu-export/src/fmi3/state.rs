@@ -1,10 +1,11 @@
 //! The FMI 3.0 co-simulation state machine (the standard's state diagram for co-simulation and
 //! its table of callable functions), for an FMU without event mode, early return, clocks or
 //! structural parameters, for the functions only this version has: which instance states each
-//! may be called in. Those both versions have are one table, `stage::Common`. Every call on an instance is checked against it once, where it enters
-//! (`entry::with_instance`). As in FMI 2.0, what depends on the variable rather than the
-//! function — parameters are fixed after initialisation, outputs exist once the model is built
-//! — is checked where variables are read and written.
+//! may be called in. Those both versions have are one table, `stage::Common`. Every call on an
+//! instance is checked against it once, where it enters (`entry::with_instance`). As in FMI
+//! 2.0, what depends on the variable rather than the function — parameters are fixed after
+//! initialisation, outputs exist once the model is built — is checked where variables are read
+//! and written.
 //!
 //! Configuration Mode, Event Mode and Intermediate Update Mode are never entered, so their
 //! functions fail in every state with the reason (see `shared::unsupported`).
