@@ -41,9 +41,8 @@ pub struct Hildreth {
     /// Per constraint: the kept row whose entry of Hλ is its own (`false`) or its negation
     /// (`true`).
     row_of: Vec<(usize, bool)>,
-    /// H's columns over the kept rows, column after column (`kept` values each).
+    /// H's columns over the kept rows, column after column (`h_lambda.len()` values each).
     h_kept: Vec<f64>,
-    kept: usize,
     max_sweeps: usize,
     tol: f64,
     // Scratch, sized once.
@@ -115,7 +114,6 @@ impl Hildreth {
             einv_mt,
             row_of,
             h_kept,
-            kept,
             max_sweeps,
             tol,
             lambda: DVector::zeros(rows),
@@ -138,7 +136,7 @@ impl Hildreth {
         }
         self.lambda.fill(0.0);
         self.h_lambda.fill(0.0);
-        let kept = self.kept;
+        let kept = self.h_lambda.len();
         let mut report = QpReport::default();
         for sweep in 1..=self.max_sweeps {
             let mut change = 0.0;
@@ -290,7 +288,7 @@ mod tests {
             let mut s = seed + 1000;
             let gamma = DVector::from_fn(m.nrows(), |_, _| 0.05 + 0.3 * lcg(&mut s).abs());
             let mut qp = Hildreth::new(&e_inv, m.clone(), 100, 1e-8);
-            assert_eq!(qp.kept, m.nrows() / 2, "every negated row is paired");
+            assert_eq!(qp.h_lambda.len(), m.nrows() / 2, "every negated row is paired");
             let (mut x, mut x_ref) = (-&e_inv * &f, -&e_inv * &f);
             let report = qp.solve(&mut x, &gamma);
             let (expected, lambda) = reference_solve(&e_inv, &m, &mut x_ref, &gamma);
