@@ -1,9 +1,11 @@
 //! The FMU path against the in-process run: `cargo bench -p cosim --bench via_fmu` (needs
 //! `cargo xtask fmus`). For each feedback mode, the same 40 runs (σ_n = 1e-3, seeds 0–39,
 //! 120 s) are run in process and through the two FMI 2.0 FMUs, alternately, on one thread;
-//! the median of the passes is printed with the ratio (target: ≤ 1.15), then what one run and
-//! one FMI call cost on their own, which is where the difference goes. A JSON copy goes to
-//! `target/via_fmu.json`.
+//! the median of the passes is printed with the ratio (target: ≤ 1.15). Between the two, the
+//! same runs go through the FMUs' own Rust layers in process (`layers`: the models' `Model`
+//! wrappers, then the `Instance`s, without the C ABI), and each layer's extra is printed in ns
+//! a sample: where the FMU path's extra cost sits. Then what one run and one FMI call cost on
+//! their own. A JSON copy goes to `target/via_fmu.json`.
 
 use std::path::Path;
 use std::time::Instant;
@@ -12,6 +14,9 @@ use cosim::scenario::Scenario;
 use cosim::via_fmu::FmuPair;
 use fmu_controller::{Choice, Feedback};
 use fmu_host::FmiVersion;
+
+#[path = "via_fmu/layers.rs"]
+mod layers;
 
 /// The full sizes under `cargo bench`; under `cargo test` (no `--bench`) each part runs once,
 /// small, as a check that it still runs, and writes no figures.
@@ -86,39 +91,55 @@ fn main() {
     };
     let mut report = serde_json::Map::new();
     println!(
-        "{:<12} {:>12} {:>12} {:>7} {:>14} {:>14}",
-        "feedback", "in process", "via FMU", "ratio", "µs/sample in", "µs/sample FMU"
+        "{:<12} {:>12} {:>12} {:>12} {:>12} {:>7} {:>8} {:>8} {:>8}",
+        "feedback", "in process", "Model", "Instance", "via FMU", "ratio", "+Model", "+Inst.", "+C/host"
     );
     for feedback in MODES.into_iter().filter(|m| part("sweep") && chosen(m)) {
         let cases = cases(feedback);
         let samples = cases.iter().map(|s| s.samples() as f64).sum::<f64>();
-        let (mut inside, mut outside) = (Vec::new(), Vec::new());
-        for _ in 0..passes() {
-            inside.push(time(1, || {
-                for s in &cases {
-                    cosim::run_in_process(s).expect("in-process run");
-                }
-            }));
-            outside.push(time(1, || {
-                for s in &cases {
-                    pair.run(s).expect("FMU run");
-                }
-            }));
+        // The layers run the same loop: their rows are the in-process rows, bit for bit.
+        for s in cases.iter().take(1) {
+            let rows = cosim::run_in_process(s).expect("in-process run");
+            assert_eq!(layers::run_models(s).expect("Model run"), rows, "{}: the Model layer", feedback.name());
+            assert_eq!(
+                layers::run_instances(s).expect("Instance run"),
+                rows,
+                "{}: the Instance layer",
+                feedback.name()
+            );
         }
-        let ratios: Vec<f64> = inside.iter().zip(&outside).map(|(a, b)| b / a).collect();
-        let (a, b, r) = (median(inside), median(outside), median(ratios));
+        let mut passes_of: [Vec<f64>; 4] = Default::default();
+        for _ in 0..passes() {
+            passes_of[0]
+                .push(time(1, || cases.iter().for_each(|s| drop(cosim::run_in_process(s).expect("in-process run")))));
+            passes_of[1].push(time(1, || cases.iter().for_each(|s| drop(layers::run_models(s).expect("Model run")))));
+            passes_of[2]
+                .push(time(1, || cases.iter().for_each(|s| drop(layers::run_instances(s).expect("Instance run")))));
+            passes_of[3].push(time(1, || cases.iter().for_each(|s| drop(pair.run(s).expect("FMU run")))));
+        }
+        let ratios: Vec<f64> = passes_of[0].iter().zip(&passes_of[3]).map(|(a, b)| b / a).collect();
+        let r = median(ratios);
+        let [a, m, i, b] = passes_of.map(median);
+        // The extra of each layer over the one inside it, in ns a sample.
+        let ns = |x: f64| x / samples * 1e9;
         println!(
-            "{:<12} {:>10.1} ms {:>10.1} ms {:>7.3} {:>14.3} {:>14.3}",
+            "{:<12} {:>9.1} ms {:>9.1} ms {:>9.1} ms {:>9.1} ms {:>7.3} {:>8.0} {:>8.0} {:>8.0}",
             feedback.name(),
             a * 1e3,
+            m * 1e3,
+            i * 1e3,
             b * 1e3,
             r,
-            a / samples * 1e6,
-            b / samples * 1e6
+            ns(m - a),
+            ns(i - m),
+            ns(b - i)
         );
         report.insert(
             feedback.name().into(),
-            serde_json::json!({"in_process_s": a, "via_fmu_s": b, "ratio": r, "runs": seeds(), "samples": samples}),
+            serde_json::json!({
+                "in_process_s": a, "model_layer_s": m, "instance_layer_s": i, "via_fmu_s": b, "ratio": r,
+                "runs": seeds(), "samples": samples
+            }),
         );
     }
     // A run without its samples: what instantiating, setting the parameters and initialising
