@@ -125,39 +125,52 @@ fn is_live<M: Model>(c: Handle) -> bool {
 /// # Safety
 ///
 /// `c` is NULL or any pointer: only a live instance of `M` (in the registry) is dereferenced.
+#[inline]
 pub unsafe fn with_instance<M: Model, C: Call>(
     c: Handle,
     call: C,
     body: impl FnOnce(&mut Instance<M>) -> Result<Status, ExportError>,
 ) -> Status {
-    let function_name = call.name();
+    // Inlined into each entry point, so `call` is a constant there and its state check folds
+    // to a compare or two; the failures are handled out of line.
     if c.is_null() || !is_live::<M>(c) {
-        return not_live::<M>(c, function_name);
+        return not_live::<M>(c, call.name());
     }
     // SAFETY: `c` came from `register_instance::<M>` (it is in the registry) and is not freed.
     let instance = unsafe { &mut *(c as *mut Instance<M>) };
-    instance.trace(function_name);
+    if instance.traces() {
+        instance.trace(call.name());
+    }
     let checked = |instance: &mut Instance<M>| call.check(instance.core.stage).and_then(|_| body(instance));
     match catch_unwind(AssertUnwindSafe(|| checked(instance))) {
         Ok(Ok(status)) => status,
-        Ok(Err(message)) => {
-            instance.error(&format!("{function_name}: {message}"));
-            instance.core.stage = Stage::Error;
-            ERROR
-        }
-        Err(_) => {
-            // A panic is a bug in the model; the instance cannot be trusted any more.
-            let _ = catch_unwind(AssertUnwindSafe(|| {
-                instance.log(
-                    FATAL,
-                    LogCategory::Error,
-                    &format!("{function_name}: internal error (panic); the instance is unusable"),
-                )
-            }));
-            instance.core.stage = Stage::Error;
-            FATAL
-        }
+        Ok(Err(message)) => failed(instance, call.name(), message),
+        Err(_) => panicked(instance, call.name()),
     }
+}
+
+/// A call that failed: logged, and the instance enters the error state.
+#[cold]
+#[inline(never)]
+fn failed<M: Model>(instance: &mut Instance<M>, function_name: &str, message: ExportError) -> Status {
+    instance.error(&format!("{function_name}: {message}"));
+    instance.core.stage = Stage::Error;
+    ERROR
+}
+
+/// A call that panicked: a bug in the model, so the instance cannot be trusted any more.
+#[cold]
+#[inline(never)]
+fn panicked<M: Model>(instance: &mut Instance<M>, function_name: &str) -> Status {
+    let _ = catch_unwind(AssertUnwindSafe(|| {
+        instance.log(
+            FATAL,
+            LogCategory::Error,
+            &format!("{function_name}: internal error (panic); the instance is unusable"),
+        )
+    }));
+    instance.core.stage = Stage::Error;
+    FATAL
 }
 
 /// The answer to a call on a NULL or dead instance: there is no instance to log through, so

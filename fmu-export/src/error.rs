@@ -47,7 +47,9 @@ pub enum ExportError {
 }
 
 impl ExportError {
-    /// The model's own error, as the model words it.
+    /// The model's own error, as the model words it (out of line, as [`cold`] is).
+    #[cold]
+    #[inline(never)]
     pub fn model(e: impl Display) -> Self {
         ExportError::Model(e.to_string())
     }
@@ -56,8 +58,16 @@ impl ExportError {
 /// `Err(ExportError::$kind(format!(…)))`.
 macro_rules! refuse {
     ($kind:ident, $($t:tt)*) => {
-        Err($crate::error::ExportError::$kind(format!($($t)*)))
+        Err($crate::error::cold(|| $crate::error::ExportError::$kind(format!($($t)*))))
     };
+}
+
+/// Makes a refusal's error out of line: its formatting stays out of the hot functions that
+/// check and refuse (every entry point), which are then smaller and faster when nothing fails.
+#[cold]
+#[inline(never)]
+pub(crate) fn cold<T>(make: impl FnOnce() -> T) -> T {
+    make()
 }
 
 pub(crate) use refuse;

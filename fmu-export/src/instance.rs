@@ -213,6 +213,12 @@ impl<M: Model> Instance<M> {
         self.log(crate::error::ERROR, LogCategory::Error, message);
     }
 
+    /// Whether calls are traced: logging on, and its `logAll` category enabled.
+    #[inline]
+    pub fn traces(&self) -> bool {
+        self.logging_on && self.categories[LogCategory::Calls as usize]
+    }
+
     #[inline]
     pub fn trace(&self, message: &str) {
         self.log(OK, LogCategory::Calls, message);
@@ -249,14 +255,24 @@ impl<M: Model> Instance<M> {
     }
 
     /// Builds (or rebuilds) the model when parameters changed.
+    #[inline]
     fn ensure_model(&mut self) -> Result<&mut M, ExportError> {
-        let core = &mut self.core;
-        if core.model.is_none() || core.params_dirty {
-            core.model = Some(M::build(&core.params, core.start_time).map_err(ExportError::model)?);
-            core.params_dirty = false;
-            core.outputs = None;
+        if self.core.model.is_none() || self.core.params_dirty {
+            self.build_model()?;
         }
-        Ok(core.model.as_mut().expect("just built"))
+        Ok(self.core.model.as_mut().expect("just built"))
+    }
+
+    /// Out of the path of every read and step: a model is built once, or when a parameter
+    /// changed.
+    #[cold]
+    #[inline(never)]
+    fn build_model(&mut self) -> Result<(), ExportError> {
+        let core = &mut self.core;
+        core.model = Some(M::build(&core.params, core.start_time).map_err(ExportError::model)?);
+        core.params_dirty = false;
+        core.outputs = None;
+        Ok(())
     }
 
     pub fn enter_initialization_mode(&mut self) -> Result<(), ExportError> {
