@@ -65,10 +65,17 @@ macro_rules! array_call {
 impl FmuInstance {
     #[inline]
     fn check<T, E: std::fmt::Display>(&self, r: Result<T, E>, function: &str) -> Result<T, HostError> {
-        r.map_err(|e| match last_message(&self.name) {
+        r.map_err(|e| self.refused(function, e))
+    }
+
+    /// The error of a call the FMU refused, with its last log line: out of the calls' path.
+    #[cold]
+    #[inline(never)]
+    fn refused(&self, function: &str, e: impl std::fmt::Display) -> HostError {
+        match last_message(&self.name) {
             Some(m) => HostError::Call(format!("{}: {function} returned {e}: {m}", self.name)),
             None => HostError::Call(format!("{}: {function} returned {e}", self.name)),
-        })
+        }
     }
 
     #[inline]
@@ -266,11 +273,18 @@ impl FmuInstance {
 }
 
 /// FMI 2.0's get and set functions take one count for both arrays.
+#[inline]
 fn same_length(references: usize, values: usize) -> Result<(), HostError> {
     match references == values {
         true => Ok(()),
-        false => Err(HostError::Variable(format!("{references} value references for {values} values"))),
+        false => Err(lengths_differ(references, values)),
     }
+}
+
+#[cold]
+#[inline(never)]
+fn lengths_differ(references: usize, values: usize) -> HostError {
+    HostError::Variable(format!("{references} value references for {values} values"))
 }
 
 // Instances are made here, beside what they are, so the library knows nothing of them.
