@@ -47,7 +47,7 @@ pub enum ExportError {
 }
 
 impl ExportError {
-    /// The model's own error, as the model words it (out of line, as [`cold`] is).
+    /// The model's own error, as the model words it (built out of line, as every refusal is).
     #[cold]
     #[inline(never)]
     pub fn model(e: impl Display) -> Self {
