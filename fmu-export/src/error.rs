@@ -47,7 +47,8 @@ pub enum ExportError {
 }
 
 impl ExportError {
-    /// The model's own error, as the model words it (built out of line, as every refusal is).
+    /// The model's own error, as the model words it (built out of line, as `refuse!` builds
+    /// its errors).
     #[cold]
     #[inline(never)]
     pub fn model(e: impl Display) -> Self {
@@ -55,7 +56,7 @@ impl ExportError {
     }
 }
 
-/// `Err(ExportError::$kind(format!(…)))`.
+/// `Err(ExportError::$kind(format!(…)))`, the error built out of line by [`cold`].
 macro_rules! refuse {
     ($kind:ident, $($t:tt)*) => {
         Err($crate::error::cold(|| $crate::error::ExportError::$kind(format!($($t)*))))

@@ -178,7 +178,8 @@ impl<M: Model> Instance<M> {
     /// other messages only while debug logging is on for their category.
     #[inline]
     pub fn log(&self, status: Status, category: LogCategory, message: &str) {
-        // Checked inline: every call traces itself, and logging is off in nearly every run.
+        // Checked inline: logging is off in nearly every run (a call tests `traces` before it
+        // names itself for its trace).
         if status != OK || self.logging_on && self.categories[category as usize] {
             self.emit(status, category as usize, message);
         }

@@ -2,7 +2,8 @@
 //! can be split by layer: the models' FMU wrappers (`Model`: the controller's grid detection
 //! and solve reuse), then the instance (`Instance`: value tables, cached outputs, the time
 //! checks of doStep). What remains beside the FMU path is the C entry (registry, state table,
-//! `catch_unwind`) and the host's side of each call.
+//! `catch_unwind`), the host's side of each call, and each run's instantiation and parameter
+//! calls, which these runs do not make (they set the parameters directly).
 
 use std::ffi::CString;
 
@@ -66,6 +67,8 @@ impl ControllerUnit for ModelController {
 
 /// One run of `s` through the two `Model` wrappers.
 pub fn run_models(s: &Scenario) -> Result<Vec<Row>, UnitError> {
+    // Checked as the in-process and FMU runs check it, so no layer is charged for it.
+    s.validate().map_err(failed)?;
     let mut plant = ModelPlant { model: PlantFmu::build(&s.plant, 0.0)?, inputs: PlantInputs::default(), time: 0.0 };
     let mut controller = ModelController {
         model: ControllerFmu::build(&s.controller, 0.0).map_err(failed)?,
@@ -121,19 +124,24 @@ impl<M: Model> InstanceUnit<M> {
                 *value = get(inputs);
             }
         }
-        self.instance.write_float64_inputs(&self.inputs, &self.input_values).map_err(failed)?;
-        Ok(())
+        // The fast path takes every finite input; the C path's per-value fallback is not copied.
+        let taken = self.instance.write_float64_inputs(&self.inputs, &self.input_values).map_err(failed)?;
+        taken.then_some(()).ok_or_else(|| failed("an input the fast path refused"))
     }
 
     fn read(&mut self, outputs: &mut M::Outputs) -> Result<(), UnitError> {
-        self.instance.read_float64s(&self.reals, &mut self.real_values).map_err(failed)?;
+        if !self.instance.read_float64s(&self.reals, &mut self.real_values).map_err(failed)? {
+            return Err(failed("a Real output the fast path refused"));
+        }
         for (&value, &vr) in self.real_values.iter().zip(&self.reals) {
             if let Access::RealOutput { set, .. } = M::variables()[vr as usize].access {
                 set(outputs, value);
             }
         }
         if !self.integers.is_empty() {
-            self.instance.read_int32s(&self.integers, &mut self.integer_values, true).map_err(failed)?;
+            if !self.instance.read_int32s(&self.integers, &mut self.integer_values, true).map_err(failed)? {
+                return Err(failed("an Integer output the fast path refused"));
+            }
             for (&value, &vr) in self.integer_values.iter().zip(&self.integers) {
                 match M::variables()[vr as usize].access {
                     Access::IntegerOutput { set, .. } => set(outputs, value),
@@ -176,6 +184,7 @@ impl ControllerUnit for InstanceUnit<ControllerFmu> {
 
 /// One run of `s` through two `Instance`s, without the C ABI.
 pub fn run_instances(s: &Scenario) -> Result<Vec<Row>, UnitError> {
+    s.validate().map_err(failed)?;
     let mut plant = InstanceUnit::<PlantFmu>::new(&s.plant)?;
     let mut controller = InstanceUnit::<ControllerFmu>::new(&s.controller)?;
     cosim::closed_loop::run(s, &mut plant, &mut controller).map_err(failed)
