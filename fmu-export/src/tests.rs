@@ -217,6 +217,32 @@ fn states_round_trip_and_foreign_states_are_refused() {
 }
 
 #[test]
+fn many_instances_are_each_reached_and_foreign_or_freed_handles_refused() {
+    let cb = callbacks();
+    // Many live at once, called in turn (each call finds another instance than the last).
+    let many: Vec<_> = (0..300).map(|_| instantiate(&cb)).collect();
+    assert!(many.iter().all(|c| !c.is_null()));
+    many.iter().for_each(|&c| start(c));
+    for (i, &c) in many.iter().enumerate().rev() {
+        assert_eq!(set(c, 1, i as f64), OK);
+    }
+    for (i, &c) in many.iter().enumerate() {
+        // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
+        assert_eq!(unsafe { api::do_step::<M>(c, 0.0, 0.5, 1) }, OK);
+        assert_eq!(get(c, 2), (OK, 2.0 * 0.5 * i as f64), "instance {i}");
+    }
+    // Pointers that are no instance of ours: a heap address, an instance's address plus one.
+    let foreign = Box::into_raw(Box::new([0u64; 8])) as sys::fmi2Component;
+    assert_eq!(get(foreign, 2).0, ERROR);
+    assert_eq!(get((many[0] as usize + 1) as sys::fmi2Component, 2).0, ERROR);
+    // SAFETY: made by Box::into_raw above and never kept by the FMU.
+    drop(unsafe { Box::from_raw(foreign as *mut [u64; 8]) });
+    // SAFETY: test code: each handle is freed once.
+    many.iter().for_each(|&c| unsafe { shared::free_instance::<M, Fmi2>(c) });
+    assert!(many.iter().all(|&c| get(c, 2).0 == ERROR), "freed");
+}
+
+#[test]
 fn value_references_are_positions_and_names_are_the_fields() {
     let numbered: Vec<(u32, &str)> = crate::numbered::<M>().map(|(vr, v)| (vr, v.name)).collect();
     assert_eq!(numbered, [(0, "k"), (1, "u"), (2, "y"), (3, "mode"), (4, "seed"), (5, "positive")]);
