@@ -180,7 +180,7 @@ impl<M: Model> Instance<M> {
     pub fn log(&self, status: Status, category: LogCategory, message: &str) {
         // Checked inline: logging is off in nearly every run (a call tests `traces` before it
         // names itself for its trace).
-        if status != OK || self.logging_on && self.categories[category as usize] {
+        if status != OK || self.logs(category) {
             self.emit(status, category as usize, message);
         }
     }
@@ -214,10 +214,17 @@ impl<M: Model> Instance<M> {
         self.log(crate::error::ERROR, LogCategory::Error, message);
     }
 
-    /// Whether calls are traced: logging on, and its `logAll` category enabled.
+    /// Whether a message of `category` that is not a failure is logged: debug logging on, and
+    /// the category enabled.
+    #[inline]
+    fn logs(&self, category: LogCategory) -> bool {
+        self.logging_on && self.categories[category as usize]
+    }
+
+    /// Whether calls are traced (the `logAll` category).
     #[inline]
     pub fn traces(&self) -> bool {
-        self.logging_on && self.categories[LogCategory::Calls as usize]
+        self.logs(LogCategory::Calls)
     }
 
     #[inline]
