@@ -79,15 +79,25 @@ pub fn run_models(s: &Scenario) -> Result<Vec<Row>, UnitError> {
 }
 
 /// An `Instance` in step mode, read and written through its value tables as the C functions
-/// do, and the value references of its inputs and outputs (their positions in the table).
+/// do, and, as `fmu_host::Binding` holds them, the value references of its inputs and outputs
+/// (their positions in the table) with their accessors, resolved once.
 pub struct InstanceUnit<M: Model> {
     instance: Instance<M>,
     inputs: Vec<u32>,
+    input_getters: Vec<fn(&M::Inputs) -> f64>,
     input_values: Vec<f64>,
     reals: Vec<u32>,
+    real_setters: Vec<fn(&mut M::Outputs, f64)>,
     real_values: Vec<f64>,
     integers: Vec<u32>,
+    integer_setters: Vec<IntegerSetter<M>>,
     integer_values: Vec<i32>,
+}
+
+/// An Integer output, or in FMI 2.0 a flag (an Integer, 1 or 0), as `Binding` reads them.
+enum IntegerSetter<M: Model> {
+    Count(fn(&mut M::Outputs, i32)),
+    Flag(fn(&mut M::Outputs, bool)),
 }
 
 impl<M: Model> InstanceUnit<M> {
@@ -98,31 +108,49 @@ impl<M: Model> InstanceUnit<M> {
         instance.setup_experiment(0.0, None).map_err(failed)?;
         instance.enter_initialization_mode().map_err(failed)?;
         instance.exit_initialization_mode().map_err(failed)?;
-        let (mut inputs, mut reals, mut integers) = (Vec::new(), Vec::new(), Vec::new());
+        let mut unit = Self {
+            instance,
+            inputs: Vec::new(),
+            input_getters: Vec::new(),
+            input_values: Vec::new(),
+            reals: Vec::new(),
+            real_setters: Vec::new(),
+            real_values: Vec::new(),
+            integers: Vec::new(),
+            integer_setters: Vec::new(),
+            integer_values: Vec::new(),
+        };
         for (vr, v) in M::variables().iter().enumerate() {
+            let vr = vr as u32;
             match v.access {
-                Access::RealInput { .. } => inputs.push(vr as u32),
-                Access::RealOutput { .. } => reals.push(vr as u32),
-                Access::IntegerOutput { .. } | Access::BooleanOutput { .. } => integers.push(vr as u32),
+                Access::RealInput { get, .. } => {
+                    unit.inputs.push(vr);
+                    unit.input_getters.push(get);
+                }
+                Access::RealOutput { set, .. } => {
+                    unit.reals.push(vr);
+                    unit.real_setters.push(set);
+                }
+                Access::IntegerOutput { set, .. } => {
+                    unit.integers.push(vr);
+                    unit.integer_setters.push(IntegerSetter::Count(set));
+                }
+                Access::BooleanOutput { set, .. } => {
+                    unit.integers.push(vr);
+                    unit.integer_setters.push(IntegerSetter::Flag(set));
+                }
                 _ => {}
             }
         }
-        Ok(Self {
-            instance,
-            input_values: vec![0.0; inputs.len()],
-            real_values: vec![0.0; reals.len()],
-            integer_values: vec![0; integers.len()],
-            inputs,
-            reals,
-            integers,
-        })
+        unit.input_values = vec![0.0; unit.inputs.len()];
+        unit.real_values = vec![0.0; unit.reals.len()];
+        unit.integer_values = vec![0; unit.integers.len()];
+        Ok(unit)
     }
 
     fn write(&mut self, inputs: &M::Inputs) -> Result<(), UnitError> {
-        for (value, &vr) in self.input_values.iter_mut().zip(&self.inputs) {
-            if let Access::RealInput { get, .. } = M::variables()[vr as usize].access {
-                *value = get(inputs);
-            }
+        for (value, get) in self.input_values.iter_mut().zip(&self.input_getters) {
+            *value = get(inputs);
         }
         // The fast path takes every finite input; the C path's per-value fallback is not copied.
         let taken = self.instance.write_float64_inputs(&self.inputs, &self.input_values).map_err(failed)?;
@@ -133,20 +161,17 @@ impl<M: Model> InstanceUnit<M> {
         if !self.instance.read_float64s(&self.reals, &mut self.real_values).map_err(failed)? {
             return Err(failed("a Real output the fast path refused"));
         }
-        for (&value, &vr) in self.real_values.iter().zip(&self.reals) {
-            if let Access::RealOutput { set, .. } = M::variables()[vr as usize].access {
-                set(outputs, value);
-            }
+        for (&value, set) in self.real_values.iter().zip(&self.real_setters) {
+            set(outputs, value);
         }
         if !self.integers.is_empty() {
             if !self.instance.read_int32s(&self.integers, &mut self.integer_values, true).map_err(failed)? {
                 return Err(failed("an Integer output the fast path refused"));
             }
-            for (&value, &vr) in self.integer_values.iter().zip(&self.integers) {
-                match M::variables()[vr as usize].access {
-                    Access::IntegerOutput { set, .. } => set(outputs, value),
-                    Access::BooleanOutput { set, .. } => set(outputs, value != 0),
-                    _ => {}
+            for (&value, set) in self.integer_values.iter().zip(&self.integer_setters) {
+                match set {
+                    IntegerSetter::Count(set) => set(outputs, value),
+                    IntegerSetter::Flag(set) => set(outputs, value != 0),
                 }
             }
         }
