@@ -12,21 +12,20 @@ pub fn named_by<M: Model>(parameter: &str, text: &str) -> Result<i64, HostError>
     fmu_export::parse_named::<M>(parameter, text).map(i64::from).map_err(|e| HostError::Variable(e.to_string()))
 }
 
-/// An FMU bound to the Rust structs of the model crate `M` it was built from: the parameters,
-/// inputs, Real outputs and Integer and Boolean outputs of `M`'s declaration table, resolved once
-/// to the FMU's value references, with buffers sized once, so a step moves whole structs and
-/// allocates nothing. Resolved from the library, it serves every instance of it.
-#[derive(Clone)]
-pub struct Binding<M: Model> {
-    /// Each parameter: where it is in the FMU, and how its value is read from `M::Params`.
-    parameters: Vec<(u32, Kind, &'static str, ParameterGetter<M>)>,
+/// The inputs and outputs of the model crate `M`'s declaration table, in the table's order, as
+/// the accessors that move them between `M`'s structs and flat value arrays, each with its value
+/// reference, and the arrays sized once: what a host needs to move whole structs through an
+/// instance with one call a type. [`Binding`] resolves them in an FMU; a caller that drives an
+/// `fmu_export` instance directly resolves them to the table's own positions.
+pub struct Ports<M: Model> {
     input_refs: Vec<u32>,
     input_getters: Vec<fn(&M::Inputs) -> f64>,
     input_values: Vec<f64>,
     real_refs: Vec<u32>,
     real_setters: Vec<fn(&mut M::Outputs, f64)>,
     real_values: Vec<f64>,
-    /// The Integer outputs, and in FMI 2.0 the flags too (Integers there, 1 or 0): one call.
+    /// The Integer outputs, and with `flags_as_integers` (FMI 2.0) the flags too (Integers
+    /// there, 1 or 0): one call.
     integer_refs: Vec<u32>,
     integer_setters: Vec<IntegerSetter<M>>,
     integer_values: Vec<i32>,
@@ -34,6 +33,140 @@ pub struct Binding<M: Model> {
     boolean_refs: Vec<u32>,
     boolean_setters: Vec<fn(&mut M::Outputs, bool)>,
     boolean_values: Vec<bool>,
+}
+
+// Function pointers and numbers only: a derive would ask `M: Clone` of the model.
+impl<M: Model> Clone for Ports<M> {
+    fn clone(&self) -> Self {
+        Self {
+            input_refs: self.input_refs.clone(),
+            input_getters: self.input_getters.clone(),
+            input_values: self.input_values.clone(),
+            real_refs: self.real_refs.clone(),
+            real_setters: self.real_setters.clone(),
+            real_values: self.real_values.clone(),
+            integer_refs: self.integer_refs.clone(),
+            integer_setters: self.integer_setters.clone(),
+            integer_values: self.integer_values.clone(),
+            boolean_refs: self.boolean_refs.clone(),
+            boolean_setters: self.boolean_setters.clone(),
+            boolean_values: self.boolean_values.clone(),
+        }
+    }
+}
+
+impl<M: Model> Ports<M> {
+    /// Resolves each input and output of `M`'s table with `reference` (its name and the kind it
+    /// is read as); Boolean outputs are read as Integers with `flags_as_integers`.
+    pub fn resolve<E>(
+        flags_as_integers: bool,
+        mut reference: impl FnMut(&'static str, Kind) -> Result<u32, E>,
+    ) -> Result<Self, E> {
+        let mut ports = Ports {
+            input_refs: Vec::new(),
+            input_getters: Vec::new(),
+            input_values: Vec::new(),
+            real_refs: Vec::new(),
+            real_setters: Vec::new(),
+            real_values: Vec::new(),
+            integer_refs: Vec::new(),
+            integer_setters: Vec::new(),
+            integer_values: Vec::new(),
+            boolean_refs: Vec::new(),
+            boolean_setters: Vec::new(),
+            boolean_values: Vec::new(),
+        };
+        for v in M::variables() {
+            match &v.access {
+                Access::RealInput { get, .. } => {
+                    ports.input_refs.push(reference(v.name, Kind::Real)?);
+                    ports.input_getters.push(*get);
+                }
+                Access::RealOutput { set, .. } => {
+                    ports.real_refs.push(reference(v.name, Kind::Real)?);
+                    ports.real_setters.push(*set);
+                }
+                Access::IntegerOutput { set, .. } => {
+                    ports.integer_refs.push(reference(v.name, Kind::Integer)?);
+                    ports.integer_setters.push(IntegerSetter::Count(*set));
+                }
+                Access::BooleanOutput { set, .. } if flags_as_integers => {
+                    ports.integer_refs.push(reference(v.name, Kind::Integer)?);
+                    ports.integer_setters.push(IntegerSetter::Flag(*set));
+                }
+                Access::BooleanOutput { set, .. } => {
+                    ports.boolean_refs.push(reference(v.name, Kind::Boolean)?);
+                    ports.boolean_setters.push(*set);
+                }
+                _ => {}
+            }
+        }
+        ports.input_values = vec![0.0; ports.input_refs.len()];
+        ports.real_values = vec![0.0; ports.real_refs.len()];
+        ports.integer_values = vec![0; ports.integer_refs.len()];
+        ports.boolean_values = vec![false; ports.boolean_refs.len()];
+        Ok(ports)
+    }
+
+    /// The inputs of `inputs` as one set call takes them: the value references and the values.
+    pub fn gather_inputs(&mut self, inputs: &M::Inputs) -> (&[u32], &[f64]) {
+        for (value, get) in self.input_values.iter_mut().zip(&self.input_getters) {
+            *value = get(inputs);
+        }
+        (&self.input_refs, &self.input_values)
+    }
+
+    /// The Real outputs' value references and the buffer one get call fills, for
+    /// [`Ports::scatter_reals`].
+    pub fn reals(&mut self) -> (&[u32], &mut [f64]) {
+        (&self.real_refs, &mut self.real_values)
+    }
+
+    /// The Integer outputs (and flags, see [`Ports::resolve`]) as [`Ports::reals`]; empty if the
+    /// model has none.
+    pub fn integers(&mut self) -> (&[u32], &mut [i32]) {
+        (&self.integer_refs, &mut self.integer_values)
+    }
+
+    /// The Boolean outputs as [`Ports::reals`]; empty unless they are read as Booleans.
+    pub fn booleans(&mut self) -> (&[u32], &mut [bool]) {
+        (&self.boolean_refs, &mut self.boolean_values)
+    }
+
+    /// Copies the Reals read into `outputs`.
+    pub fn scatter_reals(&self, outputs: &mut M::Outputs) {
+        for (value, set) in self.real_values.iter().zip(&self.real_setters) {
+            set(outputs, *value);
+        }
+    }
+
+    /// Copies the Integers read into `outputs` (a flag is 1 or 0 there).
+    pub fn scatter_integers(&self, outputs: &mut M::Outputs) {
+        for (value, set) in self.integer_values.iter().zip(&self.integer_setters) {
+            match set {
+                IntegerSetter::Count(set) => set(outputs, *value),
+                IntegerSetter::Flag(set) => set(outputs, *value != 0),
+            }
+        }
+    }
+
+    /// Copies the Booleans read into `outputs`.
+    pub fn scatter_booleans(&self, outputs: &mut M::Outputs) {
+        for (value, set) in self.boolean_values.iter().zip(&self.boolean_setters) {
+            set(outputs, *value);
+        }
+    }
+}
+
+/// An FMU bound to the Rust structs of the model crate `M` it was built from: the parameters and
+/// the [`Ports`] of `M`'s declaration table, resolved once to the FMU's value references, so a
+/// step moves whole structs and allocates nothing. Resolved from the library, it serves every
+/// instance of it.
+#[derive(Clone)]
+pub struct Binding<M: Model> {
+    /// Each parameter: where it is in the FMU, and how its value is read from `M::Params`.
+    parameters: Vec<(u32, Kind, &'static str, ParameterGetter<M>)>,
+    ports: Ports<M>,
 }
 
 enum IntegerSetter<M: Model> {
@@ -75,56 +208,19 @@ impl<M: Model> Binding<M> {
     /// of every call), failing if the FMU lacks one or declares it with another type.
     pub fn new(library: &FmuLibrary) -> Result<Self, HostError> {
         let v3 = library.version() == FmiVersion::V3;
-        let reference = |name: &str, kind: Kind| library.reference(name, kind);
-        let mut b = Binding {
-            parameters: Vec::new(),
-            input_refs: Vec::new(),
-            input_getters: Vec::new(),
-            input_values: Vec::new(),
-            real_refs: Vec::new(),
-            real_setters: Vec::new(),
-            real_values: Vec::new(),
-            integer_refs: Vec::new(),
-            integer_setters: Vec::new(),
-            integer_values: Vec::new(),
-            boolean_refs: Vec::new(),
-            boolean_setters: Vec::new(),
-            boolean_values: Vec::new(),
-        };
+        let ports = Ports::resolve(!v3, |name, kind| library.reference(name, kind))?;
+        let mut b = Binding { parameters: Vec::new(), ports };
         for v in M::variables() {
             match &v.access {
-                Access::RealInput { get, .. } => {
-                    b.input_refs.push(reference(v.name, Kind::Real)?);
-                    b.input_getters.push(*get);
-                }
-                Access::RealOutput { set, .. } => {
-                    b.real_refs.push(reference(v.name, Kind::Real)?);
-                    b.real_setters.push(*set);
-                }
-                Access::IntegerOutput { set, .. } => {
-                    b.integer_refs.push(reference(v.name, Kind::Integer)?);
-                    b.integer_setters.push(IntegerSetter::Count(*set));
-                }
-                Access::BooleanOutput { set, .. } if v3 => {
-                    b.boolean_refs.push(reference(v.name, Kind::Boolean)?);
-                    b.boolean_setters.push(*set);
-                }
-                Access::BooleanOutput { set, .. } => {
-                    b.integer_refs.push(reference(v.name, Kind::Integer)?);
-                    b.integer_setters.push(IntegerSetter::Flag(*set));
-                }
                 Access::RealParameter { get, .. } => b.parameter(library, v.name, ParameterGetter::Real(*get))?,
                 Access::IntegerParameter { get, .. } => b.parameter(library, v.name, ParameterGetter::Integer(*get))?,
                 Access::UInt64Parameter { get, .. } => b.parameter(library, v.name, ParameterGetter::UInt64(*get))?,
                 Access::EnumerationParameter { get, .. } => {
                     b.parameter(library, v.name, ParameterGetter::Choice(*get))?
                 }
+                _ => {}
             }
         }
-        b.input_values = vec![0.0; b.input_refs.len()];
-        b.real_values = vec![0.0; b.real_refs.len()];
-        b.integer_values = vec![0; b.integer_refs.len()];
-        b.boolean_values = vec![false; b.boolean_refs.len()];
         Ok(b)
     }
 
@@ -156,33 +252,25 @@ impl<M: Model> Binding<M> {
 
     /// Sets every input of `inputs` with one set call.
     pub fn set_inputs(&mut self, fmu: &mut FmuInstance, inputs: &M::Inputs) -> Result<(), HostError> {
-        for (value, get) in self.input_values.iter_mut().zip(&self.input_getters) {
-            *value = get(inputs);
-        }
-        fmu.set_reals(&self.input_refs, &self.input_values)
+        let (refs, values) = self.ports.gather_inputs(inputs);
+        fmu.set_reals(refs, values)
     }
 
     /// Reads every output into `outputs`: one get of the Reals, then one of the Integers and
     /// one of the Booleans if the model has such outputs.
     pub fn read_outputs(&mut self, fmu: &mut FmuInstance, outputs: &mut M::Outputs) -> Result<(), HostError> {
-        fmu.get_reals(&self.real_refs, &mut self.real_values)?;
-        for (value, set) in self.real_values.iter().zip(&self.real_setters) {
-            set(outputs, *value);
+        let (refs, values) = self.ports.reals();
+        fmu.get_reals(refs, values)?;
+        self.ports.scatter_reals(outputs);
+        let (refs, values) = self.ports.integers();
+        if !refs.is_empty() {
+            fmu.get_integers(refs, values)?;
+            self.ports.scatter_integers(outputs);
         }
-        if !self.integer_refs.is_empty() {
-            fmu.get_integers(&self.integer_refs, &mut self.integer_values)?;
-            for (value, set) in self.integer_values.iter().zip(&self.integer_setters) {
-                match set {
-                    IntegerSetter::Count(set) => set(outputs, *value),
-                    IntegerSetter::Flag(set) => set(outputs, *value != 0),
-                }
-            }
-        }
-        if !self.boolean_refs.is_empty() {
-            fmu.get_booleans(&self.boolean_refs, &mut self.boolean_values)?;
-            for (value, set) in self.boolean_values.iter().zip(&self.boolean_setters) {
-                set(outputs, *value);
-            }
+        let (refs, values) = self.ports.booleans();
+        if !refs.is_empty() {
+            fmu.get_booleans(refs, values)?;
+            self.ports.scatter_booleans(outputs);
         }
         Ok(())
     }

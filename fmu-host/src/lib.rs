@@ -18,7 +18,7 @@ mod instance;
 mod library;
 mod log;
 
-pub use binding::{named_by, Binding};
+pub use binding::{named_by, Binding, Ports};
 pub use instance::FmuInstance;
 pub use library::FmuLibrary;
 

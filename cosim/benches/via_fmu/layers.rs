@@ -12,8 +12,8 @@ use cosim::scenario::Scenario;
 use fmu_controller::fmu::ControllerFmu;
 use fmu_controller::{ControllerInputs, ControllerOutputs};
 use fmu_export::instance::{Instance, Logger};
-use fmu_export::{Access, Model};
-use fmu_host::HostError;
+use fmu_export::Model;
+use fmu_host::{HostError, Ports};
 use fmu_plant::fmu::{PlantFmu, PlantInputs};
 use fmu_plant::PlantOutputs;
 
@@ -79,25 +79,11 @@ pub fn run_models(s: &Scenario) -> Result<Vec<Row>, UnitError> {
 }
 
 /// An `Instance` in step mode, read and written through its value tables as the C functions
-/// do, and, as `fmu_host::Binding` holds them, the value references of its inputs and outputs
-/// (their positions in the table) with their accessors, resolved once.
+/// do, with the host's [`Ports`] (what `fmu_host::Binding` holds) resolved once to the table's
+/// positions, which are the value references.
 pub struct InstanceUnit<M: Model> {
     instance: Instance<M>,
-    inputs: Vec<u32>,
-    input_getters: Vec<fn(&M::Inputs) -> f64>,
-    input_values: Vec<f64>,
-    reals: Vec<u32>,
-    real_setters: Vec<fn(&mut M::Outputs, f64)>,
-    real_values: Vec<f64>,
-    integers: Vec<u32>,
-    integer_setters: Vec<IntegerSetter<M>>,
-    integer_values: Vec<i32>,
-}
-
-/// An Integer output, or in FMI 2.0 a flag (an Integer, 1 or 0), as `Binding` reads them.
-enum IntegerSetter<M: Model> {
-    Count(fn(&mut M::Outputs, i32)),
-    Flag(fn(&mut M::Outputs, bool)),
+    ports: Ports<M>,
 }
 
 impl<M: Model> InstanceUnit<M> {
@@ -108,72 +94,32 @@ impl<M: Model> InstanceUnit<M> {
         instance.setup_experiment(0.0, None).map_err(failed)?;
         instance.enter_initialization_mode().map_err(failed)?;
         instance.exit_initialization_mode().map_err(failed)?;
-        let mut unit = Self {
-            instance,
-            inputs: Vec::new(),
-            input_getters: Vec::new(),
-            input_values: Vec::new(),
-            reals: Vec::new(),
-            real_setters: Vec::new(),
-            real_values: Vec::new(),
-            integers: Vec::new(),
-            integer_setters: Vec::new(),
-            integer_values: Vec::new(),
+        let position = |name: &str, _| {
+            let at = M::variables().iter().position(|v| v.name == name);
+            at.map(|vr| vr as u32).ok_or_else(|| failed(format!("no variable `{name}`")))
         };
-        for (vr, v) in M::variables().iter().enumerate() {
-            let vr = vr as u32;
-            match v.access {
-                Access::RealInput { get, .. } => {
-                    unit.inputs.push(vr);
-                    unit.input_getters.push(get);
-                }
-                Access::RealOutput { set, .. } => {
-                    unit.reals.push(vr);
-                    unit.real_setters.push(set);
-                }
-                Access::IntegerOutput { set, .. } => {
-                    unit.integers.push(vr);
-                    unit.integer_setters.push(IntegerSetter::Count(set));
-                }
-                Access::BooleanOutput { set, .. } => {
-                    unit.integers.push(vr);
-                    unit.integer_setters.push(IntegerSetter::Flag(set));
-                }
-                _ => {}
-            }
-        }
-        unit.input_values = vec![0.0; unit.inputs.len()];
-        unit.real_values = vec![0.0; unit.reals.len()];
-        unit.integer_values = vec![0; unit.integers.len()];
-        Ok(unit)
+        Ok(Self { instance, ports: Ports::resolve(true, position)? })
     }
 
     fn write(&mut self, inputs: &M::Inputs) -> Result<(), UnitError> {
-        for (value, get) in self.input_values.iter_mut().zip(&self.input_getters) {
-            *value = get(inputs);
-        }
+        let (refs, values) = self.ports.gather_inputs(inputs);
         // The fast path takes every finite input; the C path's per-value fallback is not copied.
-        let taken = self.instance.write_float64_inputs(&self.inputs, &self.input_values).map_err(failed)?;
+        let taken = self.instance.write_float64_inputs(refs, values).map_err(failed)?;
         taken.then_some(()).ok_or_else(|| failed("an input the fast path refused"))
     }
 
     fn read(&mut self, outputs: &mut M::Outputs) -> Result<(), UnitError> {
-        if !self.instance.read_float64s(&self.reals, &mut self.real_values).map_err(failed)? {
+        let (refs, values) = self.ports.reals();
+        if !self.instance.read_float64s(refs, values).map_err(failed)? {
             return Err(failed("a Real output the fast path refused"));
         }
-        for (&value, set) in self.real_values.iter().zip(&self.real_setters) {
-            set(outputs, value);
-        }
-        if !self.integers.is_empty() {
-            if !self.instance.read_int32s(&self.integers, &mut self.integer_values, true).map_err(failed)? {
+        self.ports.scatter_reals(outputs);
+        let (refs, values) = self.ports.integers();
+        if !refs.is_empty() {
+            if !self.instance.read_int32s(refs, values, true).map_err(failed)? {
                 return Err(failed("an Integer output the fast path refused"));
             }
-            for (&value, set) in self.integer_values.iter().zip(&self.integer_setters) {
-                match set {
-                    IntegerSetter::Count(set) => set(outputs, value),
-                    IntegerSetter::Flag(set) => set(outputs, value != 0),
-                }
-            }
+            self.ports.scatter_integers(outputs);
         }
         Ok(())
     }
