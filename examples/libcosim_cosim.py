@@ -114,7 +114,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--ssp", help="run this .ssp (otherwise the FMUs of --fmu-dir by the API)")
     ap.add_argument("--fmu-dir", default="target/fmu")
-    ap.add_argument("--feedback", help="a name of the controller's `feedback` parameter; default: polynomial (the .ssp's own)")
+    ap.add_argument("--feedback",
+                    help="a name of the controller's `feedback` parameter; default: polynomial (the .ssp's own)")
     ap.add_argument("--sigma", type=float, default=1e-3)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--duration", type=float, default=120.0)

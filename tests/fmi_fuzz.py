@@ -107,7 +107,8 @@ class Fmu:
                 setattr(self, name[4:], f)
             return
         sig = {
-            "fmi3InstantiateCoSimulation": (vp, [C.c_char_p, C.c_char_p, C.c_char_p, b, b, b, b, p(u), s, vp, LOGGER3, vp]),
+            "fmi3InstantiateCoSimulation":
+                (vp, [C.c_char_p, C.c_char_p, C.c_char_p, b, b, b, b, p(u), s, vp, LOGGER3, vp]),
             "fmi3InstantiateModelExchange": (vp, [C.c_char_p, C.c_char_p, C.c_char_p, b, b, vp, LOGGER3]),
             "fmi3FreeInstance": (None, [vp]),
             "fmi3EnterInitializationMode": (i, [vp, b, d_, d_, b, d_]), "fmi3ExitInitializationMode": (i, [vp]),
@@ -116,7 +117,8 @@ class Fmu:
             "fmi3GetFloat64": (i, [vp, p(u), s, p(d_), s]), "fmi3SetFloat64": (i, [vp, p(u), s, p(d_), s]),
             "fmi3GetInt32": (i, [vp, p(u), s, p(C.c_int32), s]), "fmi3SetInt32": (i, [vp, p(u), s, p(C.c_int32), s]),
             "fmi3GetInt64": (i, [vp, p(u), s, p(C.c_int64), s]), "fmi3SetInt64": (i, [vp, p(u), s, p(C.c_int64), s]),
-            "fmi3GetUInt64": (i, [vp, p(u), s, p(C.c_uint64), s]), "fmi3SetUInt64": (i, [vp, p(u), s, p(C.c_uint64), s]),
+            "fmi3GetUInt64": (i, [vp, p(u), s, p(C.c_uint64), s]),
+            "fmi3SetUInt64": (i, [vp, p(u), s, p(C.c_uint64), s]),
             "fmi3GetBoolean": (i, [vp, p(u), s, p(b), s]),
             "fmi3DoStep": (i, [vp, d_, d_, b, p(b), p(b), p(b), p(d_)]),
             "fmi3GetFMUState": (i, [vp, p(vp)]), "fmi3SetFMUState": (i, [vp, vp]),
@@ -218,7 +220,9 @@ class Walk:
     def call(self, inst, name, *args, must_fail=False, logs=True):
         self.calls += 1
         self.counts[name] += 1
-        what = f"{inst.fmu.identifier if inst else '-'}.{name}{tuple(round(a, 6) if isinstance(a, float) else a for a in args if not isinstance(a, (C._Pointer, C.Array, bytes)) and not hasattr(a, '_type_'))}"
+        shown = tuple(round(a, 6) if isinstance(a, float) else a for a in args
+                      if not isinstance(a, (C._Pointer, C.Array, bytes)) and not hasattr(a, '_type_'))
+        what = f"{inst.fmu.identifier if inst else '-'}.{name}{shown}"
         self.recent.append(what)
         if self.trace:
             print(what, flush=True)
@@ -304,7 +308,8 @@ class Walk:
     def step(self, inst, h, t=None):
         t = inst.time if t is None else t
         dt = self.parameter(inst, "dt") if inst.fmu.identifier == "MpcDepthPitch" else None
-        must_fail = inst.stage != STEPPING or not (math.isfinite(h) and h > 0) or abs(t - inst.time) > 1e-9 * max(1, abs(inst.time))
+        off_point = abs(t - inst.time) > 1e-9 * max(1, abs(inst.time))
+        must_fail = inst.stage != STEPPING or not (math.isfinite(h) and h > 0) or off_point
         if inst.fmu.identifier == "Delphin2DepthPitch":
             must_fail |= h > 1e6 * self.parameter(inst, "max_step") * 1.000001   # 10⁶ sub-steps
         elif dt > 0:   # (a dt <= 0 was refused when the model was built)
@@ -316,7 +321,8 @@ class Walk:
         if inst.fmu.version == 3:
             _, flags, reached = inst.fmu.last_step
             if status == OK and (any(flags) or reached != t + h):
-                raise Broken(f"{inst.fmu.identifier}.fmi3DoStep({t}, {h}) said event/terminate/early {flags}, reached {reached}")
+                raise Broken(f"{inst.fmu.identifier}.fmi3DoStep({t}, {h}) said event/terminate/early {flags}, "
+                             f"reached {reached}")
         return status
 
     def transition(self, inst, name, after, must_fail=False):
@@ -356,7 +362,8 @@ class Walk:
         if inst.stage == STEPPING:
             if r < 0.35:
                 vrs = f.refs("input", "Real")
-                values = [self.rng.uniform(-1, 2) for _ in vrs] if self.rng.random() < 0.8 else self.real_values(len(vrs))
+                plain = self.rng.random() < 0.8
+                values = [self.rng.uniform(-1, 2) for _ in vrs] if plain else self.real_values(len(vrs))
                 return self.set_reals(inst, vrs, values)
             if r < 0.6:
                 return self.get_reals(inst, f.refs("output", "Real"))[0]
@@ -394,7 +401,8 @@ class Walk:
             outs = f.refs("output", "Real")
             return self.set_reals(inst, outs[:1], [1.0])
         if 6 <= r <= 8:   # a transition, perhaps from the wrong state
-            name, allowed, after = [("EnterInitializationMode", INSTANTIATED, INIT), ("ExitInitializationMode", INIT, STEPPING),
+            name, allowed, after = [("EnterInitializationMode", INSTANTIATED, INIT),
+                                    ("ExitInitializationMode", INIT, STEPPING),
                                     ("Terminate", STEPPING, TERMINATED)][r - 6]
             return self.transition(inst, name, after, must_fail=inst.stage != allowed)
         if r == 9:   # an FMU state of the other FMU, or a pointer that was never a state
@@ -433,7 +441,8 @@ class Walk:
             status = self.call(inst, "fmi3GetFloat64", (C.c_uint * 1)(f.time_vr), 1, out, 1)
             if status == OK and out[0] != inst.time and inst.stage != FAILED:
                 raise Broken(f"{f.identifier}: time reads {out[0]}, the instance is at {inst.time}")
-            return self.call(inst, "fmi3SetFloat64", (C.c_uint * 1)(f.time_vr), 1, (C.c_double * 1)(1.0), 1, must_fail=True)
+            return self.call(inst, "fmi3SetFloat64", (C.c_uint * 1)(f.time_vr), 1, (C.c_double * 1)(1.0), 1,
+                             must_fail=True)
         if r == 4:   # event mode asked for at instantiation, or model exchange
             if self.rng.random() < 0.5:
                 return self.instantiate(f, must_fail=True, event_mode=True)
@@ -475,7 +484,8 @@ class Walk:
             return None
         restored = C.c_void_p()
         if self.call(inst, "DeSerializeFMUstate", blob, len(blob), C.byref(restored)) != OK:
-            raise Broken(f"{inst.fmu.identifier}: its own serialised state (stage {inst.stage}) is refused: {self.log[-1:]}\n{blob[:2000]!r}")
+            raise Broken(f"{inst.fmu.identifier}: its own serialised state (stage {inst.stage}) is refused: "
+                         f"{self.log[-1:]}\n{blob[:2000]!r}")
         inst.states.append(restored)
         stage, time = inst.stage, inst.time
         plan = [(self.rng.uniform(-1, 2), self.rng.choice([0.1, 0.05])) for _ in range(self.rng.randrange(1, 6))]

@@ -90,7 +90,8 @@ def test_simulate_fmu_runs_the_plant_alone_with_an_input_table(fmus):
 
 def test_simulate_fmu_runs_the_controller_alone_with_a_table_of_measurements(fmus):
     # The vehicle "sits" at 0.5 m: the controller pushes down, within its limits.
-    table = np.array([(0.0, 0.5, 0.0), (10.0, 0.5, 0.0)], dtype=[("time", float), ("z_meas", float), ("theta_meas", float)])
+    table = np.array([(0.0, 0.5, 0.0), (10.0, 0.5, 0.0)],
+                     dtype=[("time", float), ("z_meas", float), ("theta_meas", float)])
     result = simulate_fmu(fmus[1], start_values={"feedback": 1}, input=table, stop_time=10.0, output_interval=0.1)
     t_vf, t_vr = result["T_vf"], result["T_vr"]
     # simulate_fmu records the outputs after each doStep, before it sets the next sample's

@@ -109,7 +109,8 @@ def test_fmi2_gives_each_enumeration_an_integer_view_for_tools_without_enumerati
     finally:
         shutil.rmtree(directory, ignore_errors=True)
     # FMI 3.0 tools read Enumerations: no view there.
-    assert "feedback_index" not in {x.name for x in read_model_description(fmus[1].replace("/fmu/", "/fmu/fmi3/")).modelVariables}
+    fmi3_controller = read_model_description(fmus[1].replace("/fmu/", "/fmu/fmi3/"))
+    assert "feedback_index" not in {x.name for x in fmi3_controller.modelVariables}
 
 
 def test_fmpy_info_reads_the_fmi3_pair_with_both_platforms(fmus3):
@@ -165,7 +166,8 @@ def test_do_step_reports_a_completed_step_and_time_follows(plant):
     plant.init()
     assert plant.fmu.getFloat64([plant.vr["time"]]) == [0.0]
     for k in range(3):
-        event, terminate, early, reached = plant.fmu.doStep(currentCommunicationPoint=0.1 * k, communicationStepSize=0.1)
+        event, terminate, early, reached = plant.fmu.doStep(currentCommunicationPoint=0.1 * k,
+                                                            communicationStepSize=0.1)
         assert (event, terminate, early) == (False, False, False)
         assert reached == 0.1 * k + 0.1
     assert plant.fmu.getFloat64([plant.vr["time"]]) == [reached]

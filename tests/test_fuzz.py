@@ -18,7 +18,8 @@ def walk(seed, calls=CALLS, fmi=2):
                          capture_output=True, text=True, timeout=600)
     if run.returncode < 0:
         pytest.fail(f"batch {seed} crashed with signal {-run.returncode}; replay with "
-                    f"`python tests/fmi_fuzz.py --fmi {fmi} --seed {seed} --calls {calls} --trace`\n{run.stderr[-2000:]}")
+                    f"`python tests/fmi_fuzz.py --fmi {fmi} --seed {seed} --calls {calls} --trace`\n"
+                    f"{run.stderr[-2000:]}")
     assert run.returncode == 0, run.stdout[-4000:]
     m = re.search(r"calls=(\d+) digest=([0-9a-f]+)", run.stdout)
     assert m, run.stdout

@@ -51,7 +51,11 @@ pub(crate) struct MarginArgs {
     #[command(flatten)]
     pub(crate) common: Common,
     /// Comma-separated feedback modes.
-    #[arg(long, default_value = "full-state,difference,polynomial,kalman,poly-kalman", value_parser = sweep::parse_feedback_list)]
+    #[arg(
+        long,
+        default_value = "full-state,difference,polynomial,kalman,poly-kalman",
+        value_parser = sweep::parse_feedback_list
+    )]
     pub(crate) feedback: std::vec::Vec<Feedback>,
     /// Noise levels: start:stop:step or a comma-separated list.
     #[arg(long, default_value = "0,0.3e-3,1e-3", value_parser = sweep::parse_sigma_list)]

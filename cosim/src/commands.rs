@@ -327,10 +327,13 @@ pub(crate) fn tune_cmd(args: TuneArgs) -> Result<(), Error> {
         cosim::tune::criterion(tune.criterion_sigma())
     );
     match &tune.best {
-        Some(b) => println!(
-            "best: order {}, poly_len_z {}, poly_len_theta {}: σ_z = {:.4e} m, σ_Δu = {:.4e} N, noise-free overshoot {:.1}% (best.toml)",
+        Some(b) => {
+            println!(
+            "best: order {}, poly_len_z {}, poly_len_theta {}: σ_z = {:.4e} m, σ_Δu = {:.4e} N, noise-free overshoot \
+             {:.1}% (best.toml)",
             b.order, b.len_z, b.len_theta, b.sigma_z, b.sigma_du, 100.0 * b.overshoot_noise_free
-        ),
+        )
+        }
         None => println!("no design meets the criterion (no best.toml)"),
     }
     println!("written to {}", args.common.out.display());

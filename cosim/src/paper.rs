@@ -146,7 +146,8 @@ pub fn compute(base: &Scenario, runner: Runner, how: &str, tick: &(dyn Fn() + Sy
         f.scenario.set_sigma(FIG_SIGMA);
         f.scenario.plant.seed = 0;
         f.title = format!(
-            "fig7_tuned: measurement noise, tuned polynomial filter (order {}, lengths {} and {}; σ_n = {FIG_SIGMA:e}, seed 0)",
+            "fig7_tuned: measurement noise, tuned polynomial filter (order {}, lengths {} and {}; σ_n = {FIG_SIGMA:e}, \
+             seed 0)",
             b.order, b.len_z, b.len_theta
         );
         profile.phase("the tuned design (fig6_tuned, fig7_tuned)", runner, |runner| {

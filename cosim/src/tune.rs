@@ -137,7 +137,8 @@ pub fn bandwidth(rows: &[Row], z_ref: f64) -> Result<f64, Error> {
     let z0 = rows.first().map_or(0.0, |r| r.z);
     if (z_ref - z0).abs() < 1e-6 {
         return Err(Error::Argument(format!(
-            "the scenario starts at its depth set-point (z = {z0} m): there is no step to take the vehicle's bandwidth from"
+            "the scenario starts at its depth set-point (z = {z0} m): there is no step to take the vehicle's bandwidth \
+             from"
         )));
     }
     let t63 = rows
@@ -258,7 +259,9 @@ impl Tune {
             Some(s) => {
                 let b = self.best.as_ref().expect("a best design");
                 let text = format!(
-                    "# The best polynomial filter of `cosim tune-filter`: {}.\n# order {}, poly_len_z {}, poly_len_theta {}: σ_z = {:.4e} m, σ_Δu = {:.4e} N at σ_n = {:e}; noise-free overshoot {:.1}%.\n# Fly it with `cosim run --scenario best.toml --sigma {:e}`.\n\n{}",
+                    "# The best polynomial filter of `cosim tune-filter`: {}.\n# order {}, poly_len_z {}, \
+                     poly_len_theta {}: σ_z = {:.4e} m, σ_Δu = {:.4e} N at σ_n = {:e}; noise-free overshoot {:.1}%.\n# \
+                     Fly it with `cosim run --scenario best.toml --sigma {:e}`.\n\n{}",
                     criterion(self.criterion_sigma()),
                     b.order,
                     b.len_z,

@@ -110,7 +110,12 @@ static VARIABLES: &[Variable<ControllerFmu>] = &[
     real_parameter!(z_g, LENGTH, "Controller model: centre of gravity below centre of buoyancy"),
     real_parameter!(sigma_z_model, DEPTH, "Kalman filter: assumed depth measurement noise (standard deviation)"),
     real_parameter!(sigma_theta_model, ANGLE, "Kalman filter: assumed pitch measurement noise (standard deviation)"),
-    real_parameter!(kalman_q_force, FORCE_VARIANCE, "Kalman filter: variance of thrust-like disturbance increments per sample"),
+    real_parameter!(
+        kalman_q_force,
+        FORCE_VARIANCE,
+        "Kalman filter: variance of thrust-like disturbance increments per \
+                                                     sample"
+    ),
     real_parameter!(kalman_q_state, DIMENSIONLESS, "Kalman filter: variance floor on every augmented state per sample"),
     real_input!(z_meas, DEPTH, "Measured depth (positive down); the true depth for full-state feedback"),
     real_input!(theta_meas, ANGLE, "Measured pitch (positive nose up); the true pitch for full-state feedback"),
@@ -124,9 +129,14 @@ static VARIABLES: &[Variable<ControllerFmu>] = &[
     real_output!(dT_vr, FORCE, discrete = true, "Change of the rear thruster command at this sample"),
     count_output!(qp_iterations, "Hildreth dual sweeps at this sample (0: the unconstrained optimum was feasible)"),
     count_output!(active_constraints, "Constraints with a positive multiplier at this sample"),
-    count_parameter!(delay_compensation: usize, "Known command delay in samples to compensate by predicting the state over the commands in flight (0: off)"),
+    count_parameter!(delay_compensation: usize, "Known command delay in samples to compensate by predicting the state \
+                                                 over the commands in flight (0: off)"),
     choice_parameter!(qp_solver: QpSolver, "QP solver for the thrust limits"),
-    flag_output!(qp_converged, "1 when the QP met its stopping rule at this sample, 0 when it stopped at its iteration limit (the command is then the best iterate, clipped onto the limits)"),
+    flag_output!(
+        qp_converged,
+        "1 when the QP met its stopping rule at this sample, 0 when it stopped at its iteration \
+                                limit (the command is then the best iterate, clipped onto the limits)"
+    ),
 ];
 
 /// Why the controller FMU refused a call.
@@ -134,7 +144,10 @@ static VARIABLES: &[Variable<ControllerFmu>] = &[
 pub enum ControllerFmuError {
     #[error(transparent)]
     Controller(#[from] ControllerError),
-    #[error("a step of {h} s from t = {time} would skip the controller sample at t = {next_time} (dt = {dt} s); make the communication step at most the distance to the next sample")]
+    #[error(
+        "a step of {h} s from t = {time} would skip the controller sample at t = {next_time} (dt = {dt} s); make \
+             the communication step at most the distance to the next sample"
+    )]
     SkipsSample { h: f64, time: f64, next_time: f64, dt: f64 },
     #[error("saved controller state holds a non-finite command {0:?}")]
     NonFiniteCommand(ControllerOutputs),
@@ -149,7 +162,8 @@ impl Model for ControllerFmu {
 
     const INFO: ModelInfo = delphin2_facts::model_info(
         "MpcDepthPitch",
-        "Model-predictive depth and pitch controller of the Delphin2 AUV (Steenson et al.): embedded integrator, Hildreth QP for the thrust limits, \
+        "Model-predictive depth and pitch controller of the Delphin2 AUV (Steenson et al.): embedded integrator, \
+         Hildreth QP for the thrust limits, \
             difference/polynomial/Kalman feedback",
         true,
         DOCUMENTATION,
@@ -213,7 +227,8 @@ impl Model for ControllerFmu {
                         QpSolver::ActiveSet => "found the limits inconsistent or stopped at its step limit".to_string(),
                     };
                     self.warning = Some(format!(
-                        "the QP {why} at t = {time}; the command is its best iterate clipped onto the limits (qp_converged = 0 marks each such sample; this is said once a run)"
+                        "the QP {why} at t = {time}; the command is its best iterate clipped onto the limits \
+                         (qp_converged = 0 marks each such sample; this is said once a run)"
                     ));
                 }
             }
@@ -246,11 +261,28 @@ impl Model for ControllerFmu {
 }
 
 /// The model section of `documentation/index.html` (the variable table is generated).
-const DOCUMENTATION: &str = r#"<h2>Model</h2>
-<p>MPC with an embedded integrator (paper §II): the linear model A_m, B_m with linear damping k_z, k_q is discretised with a zero-order hold at dt, augmented with the outputs (eqs. 7–8), and the cost (R_s − Y)ᵀ(R_s − Y) + r_w·ΔUᵀΔU over Np samples and Nc moves is minimised. Thrust limits u_min ≤ u ≤ u_max and rate limits du_min ≤ Δu ≤ du_max on the first constrained_moves moves are enforced with Hildreth's procedure.</p>
-<p>Feedback (parameter <code>feedback</code>): 0 full state (z_meas, w_meas, theta_meas, q_meas are the true states); 1 difference derivatives of z_meas and theta_meas; 2 the paper's least-squares polynomial filter (order poly_order over poly_len_z / poly_len_theta samples, eq. 37); 3 a steady-state Kalman filter on the augmented model; 4 poly-Kalman: that Kalman filter fed the polynomial filter's values of depth and pitch, with a measurement variance reduced by the filter's Σp₀ᵢ².</p>
-<p>Sampling: the controller samples at communication points on its grid t0 + k·dt. At a grid point its outputs are the command of the sample it will commit. Until an input is set at that point (in step mode) they hold the last committed command, the zero-order hold of a digital controller: u_start before the first sample, and inputs set during initialisation mode do not count. Once an input is set there, the outputs are the solve from the inputs then current (direct feedthrough; setting inputs again recomputes them), and the next fmi2DoStep commits exactly that solve. If no input was set, fmi2DoStep commits the solve from the inputs it has. Between grid points the outputs hold. A doStep that would skip a grid point is refused with fmi2Error.</p>
-<p>What a master gets: a Gauss–Seidel master (read the plant, set the controller's inputs, read its outputs, step both) flies each command in the sample it was computed for. A Jacobi master (step every FMU, then read all outputs and set all inputs; libcosim's fixed-step algorithm) reads the controller before its inputs of the new sample are set, so it flies the held command of the previous sample: the loop has exactly one sample of command delay, and never flies a command computed from stale inputs.</p>"#;
+const DOCUMENTATION: &str = "<h2>Model</h2>
+<p>MPC with an embedded integrator (paper §II): the linear model A_m, B_m with linear damping k_z, k_q is discretised \
+with a zero-order hold at dt, augmented with the outputs (eqs. 7–8), and the cost (R_s − Y)ᵀ(R_s − Y) + r_w·ΔUᵀΔU over \
+Np samples and Nc moves is minimised. Thrust limits u_min ≤ u ≤ u_max and rate limits du_min ≤ Δu ≤ du_max on the \
+first constrained_moves moves are enforced with Hildreth's procedure.</p>
+<p>Feedback (parameter <code>feedback</code>): 0 full state (z_meas, w_meas, theta_meas, q_meas are the true states); \
+1 difference derivatives of z_meas and theta_meas; 2 the paper's least-squares polynomial filter (order poly_order \
+over poly_len_z / poly_len_theta samples, eq. 37); 3 a steady-state Kalman filter on the augmented model; 4 \
+poly-Kalman: that Kalman filter fed the polynomial filter's values of depth and pitch, with a measurement variance \
+reduced by the filter's Σp₀ᵢ².</p>
+<p>Sampling: the controller samples at communication points on its grid t0 + k·dt. At a grid point its outputs are the \
+command of the sample it will commit. Until an input is set at that point (in step mode) they hold the last committed \
+command, the zero-order hold of a digital controller: u_start before the first sample, and inputs set during \
+initialisation mode do not count. Once an input is set there, the outputs are the solve from the inputs then current \
+(direct feedthrough; setting inputs again recomputes them), and the next fmi2DoStep commits exactly that solve. If no \
+input was set, fmi2DoStep commits the solve from the inputs it has. Between grid points the outputs hold. A doStep \
+that would skip a grid point is refused with fmi2Error.</p>
+<p>What a master gets: a Gauss–Seidel master (read the plant, set the controller's inputs, read its outputs, step \
+both) flies each command in the sample it was computed for. A Jacobi master (step every FMU, then read all outputs and \
+set all inputs; libcosim's fixed-step algorithm) reads the controller before its inputs of the new sample are set, so \
+it flies the held command of the previous sample: the loop has exactly one sample of command delay, and never flies a \
+command computed from stale inputs.</p>";
 
 #[cfg(feature = "fmi-export")]
 fmu_export::export_fmi!(ControllerFmu);

@@ -107,7 +107,8 @@ pub enum ControllerError {
     InvalidParameter { name: &'static str, value: String, why: String },
     #[error("controller input `{name}` = {value} is not a finite number")]
     NonFiniteInput { name: &'static str, value: f64 },
-    #[error("controller input `{name}` = {value} is outside ±{max:e} (not a measurement of this vehicle)", max = MAX_INPUT)]
+    #[error("controller input `{name}` = {value} is outside ±{max:e} (not a measurement of this \
+             vehicle)", max = MAX_INPUT)]
     InputOutOfRange { name: &'static str, value: f64 },
     #[error("the sample from these inputs is not finite ({0}); nothing was committed")]
     NonFiniteResult(&'static str),

@@ -78,7 +78,8 @@ pub enum QpSolver {
 // By name (`"active-set"`) or index (`1`), as `feedback` is.
 fmu_export::choices!(QpSolver, what: "QP solver", type_name: "QpSolver", {
     Hildreth => "hildreth", "Hildreth's dual coordinate descent, the paper's; stops at qp_tol or qp_max_iter";
-    ActiveSet => "active-set", "The exact dual active-set method of Goldfarb and Idnani, warm-started from the last sample's active set";
+    ActiveSet => "active-set", "The exact dual active-set method of Goldfarb and Idnani, warm-started from the last \
+                                sample's active set";
 });
 
 impl Hildreth {

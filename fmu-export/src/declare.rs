@@ -138,7 +138,12 @@ macro_rules! uint64_parameter {
 /// (`rename_all`, which must give the same names) stay where it is declared.
 #[macro_export]
 macro_rules! choices {
-    ($t:ident, what: $what:literal, type_name: $type_name:literal, { $($variant:ident => $name:literal, $description:literal;)+ }) => {
+    (
+        $t:ident,
+        what: $what:literal,
+        type_name: $type_name:literal,
+        { $($variant:ident => $name:literal, $description:literal;)+ }
+    ) => {
         impl $crate::Choice for $t {
             const WHAT: &'static str = $what;
             const TYPE_NAME: &'static str = $type_name;

@@ -25,17 +25,24 @@ pub fn documentation_html<M: Model>() -> String {
             _ => q.unit.name.to_string(),
         });
         rows.push_str(&format!(
-            "<tr><td><code>{}</code></td><td>{}</td><td>{causality}</td><td>{kind}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
-            xml_escape(v.name), vr, xml_escape(&unit), xml_escape(&start), xml_escape(v.description)
+            "<tr><td><code>{}</code></td><td>{}</td><td>{causality}</td><td>{kind}</td><td>{}</td><td>{}</td><td>{}\
+             </td></tr>\n",
+            xml_escape(v.name),
+            vr,
+            xml_escape(&unit),
+            xml_escape(&start),
+            xml_escape(v.description)
         ));
     }
     format!(
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta \
             charset=\"utf-8\"><title>{name}</title>\n<style>body{{font-family:sans-serif;max-width:60em;margin:2em \
             auto;line-height:1.4}}table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:.2em \
-            .5em;text-align:left;vertical-align:top}}</style></head>\n<body><h1>{name}</h1>\n<p>{desc}</p>\n{intro_html}\n<h2>Variables</h2>\n<table><tr><th>name</th><th>value \
+            .5em;text-align:left;vertical-align:top}}</style></head>\n<body><h1>{name}</h1>\n<p>{desc}\
+            </p>\n{intro_html}\n<h2>Variables</h2>\n<table><tr><th>name</th><th>value \
             reference</th><th>causality</th><th>type (FMI 2.0 / \
-            3.0)</th><th>unit</th><th>start</th><th>description</th></tr>\n{rows}</table>\n<h2>Co-simulation</h2><p>FMI \
+            3.0)</th><th>unit</th><th>start</th><th>description</th></tr>\n{rows}</table>\n<h2>Co-simulation</h2>\
+            <p>FMI \
             2.0 and FMI 3.0 co-simulation (one archive each, the same binaries); default experiment {start}–{stop} s \
             with a step of {step} s. canHandleVariableCommunicationStepSize = {var}, FMU state get/set/serialise, \
             canBeInstantiatedOnlyOncePerProcess = false. GUID and instantiationToken {guid}.</p>\n</body></html>\n",

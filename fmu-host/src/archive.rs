@@ -152,7 +152,10 @@ mod tests {
     #[test]
     fn an_absent_dependencies_attribute_means_every_input() {
         let md = |unknowns: &str| {
-            format!("<fmiModelDescription><ModelStructure><Outputs>{unknowns}</Outputs></ModelStructure></fmiModelDescription>")
+            format!(
+                "<fmiModelDescription><ModelStructure><Outputs>{unknowns}</Outputs></ModelStructure>\
+                 </fmiModelDescription>"
+            )
         };
         assert!(!outputs_depend_on_inputs(&md(r#"<Unknown index="3" dependencies=""/>"#)));
         assert!(outputs_depend_on_inputs(&md(r#"<Unknown index="3"/>"#)));
@@ -174,7 +177,8 @@ mod tests {
     #[test]
     fn fmi3_enumeration_variables_are_read_from_the_xml() {
         let xml = r#"<ModelVariables><Float64 name="x" valueReference="0"/>
-<Enumeration name="feedback" valueReference="3" causality="parameter" variability="fixed" declaredType="FeedbackMode" start="0"/>
+<Enumeration name="feedback" valueReference="3" causality="parameter" variability="fixed"
+ declaredType="FeedbackMode" start="0"/>
 <Enumeration name='mode' valueReference='7'/></ModelVariables>"#;
         assert_eq!(
             fmi3_enumerations(xml),

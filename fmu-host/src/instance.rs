@@ -262,7 +262,8 @@ impl FmuInstance {
                 self.check3(status, "fmi3DoStep")?;
                 if event || terminate || early {
                     return Err(HostError::Call(format!(
-                        "{}: fmi3DoStep from t = {t} asked for event handling, termination or returned early (at {reached}), which this master does not do",
+                        "{}: fmi3DoStep from t = {t} asked for event handling, termination or returned early (at \
+                         {reached}), which this master does not do",
                         self.name
                     )));
                 }

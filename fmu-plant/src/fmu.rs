@@ -112,8 +112,9 @@ impl Model for PlantFmu {
 }
 
 /// The model section of `documentation/index.html` (the variable table is generated).
-const DOCUMENTATION: &str = r#"<h2>Model</h2>
-<p>States x = [z, w, θ, q]: depth (positive down), heave velocity, pitch (positive nose up), pitch rate. Inputs: front and rear vertical tunnel thrusters T_vf, T_vr (positive down).</p>
+const DOCUMENTATION: &str = "<h2>Model</h2>
+<p>States x = [z, w, θ, q]: depth (positive down), heave velocity, pitch (positive nose up), pitch rate. Inputs: front \
+and rear vertical tunnel thrusters T_vf, T_vr (positive down).</p>
 <pre>
 ż = w
 ẇ = ((T_vf + T_vr)·cos θ + (W − B) − c_w·|w|·w) / m_z
@@ -121,8 +122,15 @@ const DOCUMENTATION: &str = r#"<h2>Model</h2>
 q̇ = (−x_Tvf·T_vf − x_Tvr·T_vr − z_g·W·sin θ − c_q·|q|·q) / I_y
 c_w = ½·ρ·V^(2/3)·C_Dw,   c_q = ½·ρ·V^(2/3)·C_Dq
 </pre>
-<p>The printed eq. (27) of the paper (L. V. Steenson et al., <i>Effect of measurement noise on the performance of a depth and pitch controller using MPC</i>) has sign slips that would make the restoring moment and the damping destabilising; the signs above agree with the paper's linear model (32) and the vehicle's public controller code. z_g = 0.011 m is taken from that code. Integration: classic RK4, a communication step h split into ceil(h/max_step) equal sub-steps.</p>
-<p>Sensor: z_meas = z + n_z, θ_meas = θ + n_θ, Gaussian with standard deviations sigma_z and sigma_theta. A pair (z first) is drawn from one ChaCha8 generator seeded with <code>seed</code> at initialisation and at every communication point, so equal parameters, seed and step sequence give bit-identical outputs. The outputs do not depend on the inputs at the same communication point.</p>"#;
+<p>The printed eq. (27) of the paper (L. V. Steenson et al., <i>Effect of measurement noise on the performance of a \
+depth and pitch controller using MPC</i>) has sign slips that would make the restoring moment and the damping \
+destabilising; the signs above agree with the paper's linear model (32) and the vehicle's public controller code. z_g \
+= 0.011 m is taken from that code. Integration: classic RK4, a communication step h split into ceil(h/max_step) equal \
+sub-steps.</p>
+<p>Sensor: z_meas = z + n_z, θ_meas = θ + n_θ, Gaussian with standard deviations sigma_z and sigma_theta. A pair (z \
+first) is drawn from one ChaCha8 generator seeded with <code>seed</code> at initialisation and at every communication \
+point, so equal parameters, seed and step sequence give bit-identical outputs. The outputs do not depend on the inputs \
+at the same communication point.</p>";
 
 #[cfg(feature = "fmi-export")]
 fmu_export::export_fmi!(PlantFmu);

@@ -124,7 +124,10 @@ pub enum PlantError {
     InvalidStep(f64),
     #[error("the plant state became non-finite; the step was rejected and the state kept")]
     Diverged,
-    #[error("a step of h = {h} s needs {needed} sub-steps of at most max_step = {max_step} s; at most {MAX_SUBSTEPS} are allowed per step (it keeps one call bounded): make the step shorter or max_step larger")]
+    #[error(
+        "a step of h = {h} s needs {needed} sub-steps of at most max_step = {max_step} s; at most {MAX_SUBSTEPS} \
+             are allowed per step (it keeps one call bounded): make the step shorter or max_step larger"
+    )]
     StepTooLong { h: f64, max_step: f64, needed: f64 },
     #[error("saved plant state is invalid: {0}")]
     BadState(String),
@@ -153,7 +156,10 @@ impl PlantParams {
             return refuse(
                 "max_step",
                 self.max_step,
-                &format!("must be in {MIN_MAX_STEP:e} ..= {MAX_MAX_STEP} s (smaller sub-steps add no accuracy and would make a step take unbounded time)"),
+                &format!(
+                    "must be in {MIN_MAX_STEP:e} ..= {MAX_MAX_STEP} s (smaller sub-steps add no accuracy and \
+                          would make a step take unbounded time)"
+                ),
             );
         }
         let sigmas = [("sigma_z", self.sigma_z), ("sigma_theta", self.sigma_theta)];

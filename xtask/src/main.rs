@@ -237,7 +237,14 @@ fn golden() -> Result {
 }
 
 fn usage() -> String {
-    "usage: cargo xtask <task>\n\n  fmus [--platforms linux64,win64,aarch64-linux]\n                       package target/fmu/Delphin2DepthPitch.fmu and MpcDepthPitch.fmu (FMI 2.0)\n                       and target/fmu/fmi3/ (FMI 3.0) with a binary for each platform (default:\n                       all; aarch64-linux in FMI 3.0 only)\n  test                 run every test (what CI runs)\n  paper [--out DIR]    package the FMUs with this host's binary in target/fmu-paper and reproduce\n                       the paper through them (default out/paper)\n  golden               rewrite tests/golden/ from the in-process runs (a deliberate change only)\n  lint                 cargo fmt --check and clippy -D warnings (cargo xtask test runs it first)\n".into()
+    "usage: cargo xtask <task>\n\n  fmus [--platforms linux64,win64,aarch64-linux]\n                       package \
+     target/fmu/Delphin2DepthPitch.fmu and MpcDepthPitch.fmu (FMI 2.0)\n                       and target/fmu/fmi3/ \
+     (FMI 3.0) with a binary for each platform (default:\n                       all; aarch64-linux in FMI 3.0 \
+     only)\n  test                 run every test (what CI runs)\n  paper [--out DIR]    package the FMUs with this \
+     host's binary in target/fmu-paper and reproduce\n                       the paper through them (default \
+     out/paper)\n  golden               rewrite tests/golden/ from the in-process runs (a deliberate change only)\n  \
+     lint                 cargo fmt --check and clippy -D warnings (cargo xtask test runs it first)\n"
+        .into()
 }
 
 fn main() -> ExitCode {

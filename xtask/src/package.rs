@@ -34,14 +34,28 @@ pub(crate) const FMUS: [Fmu; 2] = [
         library: "fmu_plant",
         describer: "plant-model-description",
         references: &["thrust_table.csv", "plant_thrust_table.csv"],
-        reference_readme: "Reference results of Delphin2DepthPitch.\n\nplant_thrust_table.csv: the plant alone, default parameters, sigma_z = sigma_theta = 1e-3, seed = 0,\nstepped every 0.1 s from 0 to 60 s with the thrusts of thrust_table.csv (each row held until the next).\nColumns: t, the thrusts applied over the step from t, and the outputs at t. Floats are written in the\nshortest form that reads back to the same bits: a master that reproduces this file exactly runs the FMU\nas its authors do.\n",
+        reference_readme: "Reference results of Delphin2DepthPitch.\n\nplant_thrust_table.csv: the plant alone, \
+                           default parameters, sigma_z = sigma_theta = 1e-3, seed = 0,\nstepped every 0.1 s from 0 to \
+                           60 s with the thrusts of thrust_table.csv (each row held until the next).\nColumns: t, the \
+                           thrusts applied over the step from t, and the outputs at t. Floats are written in \
+                           the\nshortest form that reads back to the same bits: a master that reproduces this file \
+                           exactly runs the FMU\nas its authors do.\n",
     },
     Fmu {
         identifier: "MpcDepthPitch",
         library: "fmu_controller",
         describer: "controller-model-description",
         references: &["full_state_noise_free.csv", "polynomial_sigma_1e-3_seed_0.csv"],
-        reference_readme: "Reference results of MpcDepthPitch in closed loop with Delphin2DepthPitch (default parameters, 0.1 s,\n0 to 120 s, depth step to z_ref = 1 m, theta_ref = 0), Gauss-Seidel order: read the plant, set the\ncontroller's inputs, read its command, set it on the plant, step the plant, step the controller.\n\nfull_state_noise_free.csv: feedback = 0 (full state: the true z, w, theta, q), no measurement noise.\npolynomial_sigma_1e-3_seed_0.csv: feedback = 2 (polynomial filter on z_meas, theta_meas), plant\nsigma_z = sigma_theta = 1e-3, seed = 0.\n\nColumns: t, plant outputs at t, set-points, the controller's command computed at t (T_vf, T_vr, dT_vf,\ndT_vr) and qp_iterations. Floats are written in the shortest form that reads back to the same bits.\nA Jacobi master (every FMU steps, then outputs are passed on) gives the same loop with one sample of\ncommand delay instead.\n",
+        reference_readme: "Reference results of MpcDepthPitch in closed loop with Delphin2DepthPitch (default \
+                           parameters, 0.1 s,\n0 to 120 s, depth step to z_ref = 1 m, theta_ref = 0), Gauss-Seidel \
+                           order: read the plant, set the\ncontroller's inputs, read its command, set it on the plant, \
+                           step the plant, step the controller.\n\nfull_state_noise_free.csv: feedback = 0 (full \
+                           state: the true z, w, theta, q), no measurement noise.\npolynomial_sigma_1e-3_seed_0.csv: \
+                           feedback = 2 (polynomial filter on z_meas, theta_meas), plant\nsigma_z = sigma_theta = \
+                           1e-3, seed = 0.\n\nColumns: t, plant outputs at t, set-points, the controller's command \
+                           computed at t (T_vf, T_vr, dT_vf,\ndT_vr) and qp_iterations. Floats are written in the \
+                           shortest form that reads back to the same bits.\nA Jacobi master (every FMU steps, then \
+                           outputs are passed on) gives the same loop with one sample of\ncommand delay instead.\n",
     },
 ];
 

@@ -56,11 +56,14 @@ const PLATFORM_MATH: [&str; 56] = [
 fn exported_by_macros() -> Vec<&'static str> {
     const FMI2: &str = include_str!("../../fmu-export/src/fmi2/export.rs");
     const FMI3: &str = include_str!("../../fmu-export/src/fmi3/export.rs");
-    const FMI3_VALUES: &str = include_str!("../../fmu-export/src/fmi3/export_values.rs");
+    const FMI3_GET: &str = include_str!("../../fmu-export/src/fmi3/export_get.rs");
+    const FMI3_SET: &str = include_str!("../../fmu-export/src/fmi3/export_set.rs");
+    const FMI3_UNSUPPORTED: &str = include_str!("../../fmu-export/src/fmi3/export_unsupported.rs");
     let names = |text: &'static str| -> Vec<&'static str> {
         text.split("extern \"C\" fn ").skip(1).filter_map(|rest| rest.split('(').next()).collect()
     };
-    let (fmi2, fmi3) = (names(FMI2), [names(FMI3), names(FMI3_VALUES)].concat());
+    let fmi3 = [names(FMI3), names(FMI3_GET), names(FMI3_SET), names(FMI3_UNSUPPORTED)].concat();
+    let fmi2 = names(FMI2);
     assert_eq!((fmi2.len(), fmi3.len()), (34, 75), "the export macros' functions");
     fmi2.into_iter().chain(fmi3).collect()
 }

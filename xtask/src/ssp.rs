@@ -57,11 +57,15 @@ fn system_structure() -> String {
         "    xmlns:ssc=\"http://ssp-standard.org/SSP1/SystemStructureCommon\"\n",
         "    xmlns:ssv=\"http://ssp-standard.org/SSP1/SystemStructureParameterValues\"\n",
         "    xmlns:osp=\"http://opensimulationplatform.com/SSP/OSPAnnotations\">\n",
-        "  <ssd:System name=\"DepthPitchLoop\" description=\"Delphin2 depth/pitch plant and MPC controller in closed loop; parameters of the paper's Fig. 7 (polynomial feedback, sigma_n = 1e-3, seed 0)\">\n",
+        "  <ssd:System name=\"DepthPitchLoop\" description=\"Delphin2 depth/pitch plant and MPC controller in closed \
+         loop; parameters of the paper's Fig. 7 (polynomial feedback, sigma_n = 1e-3, seed 0)\">\n",
         "    <ssd:Elements>\n",
     ));
     for (name, identifier) in components {
-        xml.push_str(&format!("      <ssd:Component name=\"{name}\" type=\"application/x-fmu-sharedlibrary\" source=\"resources/{identifier}.fmu\">\n        <ssd:Connectors>\n"));
+        xml.push_str(&format!(
+            "      <ssd:Component name=\"{name}\" type=\"application/x-fmu-sharedlibrary\" \
+                               source=\"resources/{identifier}.fmu\">\n        <ssd:Connectors>\n"
+        ));
         for (from, out, to, input) in SSP_CONNECTIONS {
             if from == name {
                 xml.push_str(&format!(
@@ -74,21 +78,35 @@ fn system_structure() -> String {
                 ));
             }
         }
-        xml.push_str("        </ssd:Connectors>\n        <ssd:ParameterBindings>\n          <ssd:ParameterBinding>\n            <ssd:ParameterValues>\n              <ssv:ParameterSet version=\"1.0\" name=\"paper-fig7\">\n                <ssv:Parameters>\n");
+        xml.push_str(
+            "        </ssd:Connectors>\n        <ssd:ParameterBindings>\n          \
+                      <ssd:ParameterBinding>\n            <ssd:ParameterValues>\n              <ssv:ParameterSet \
+                      version=\"1.0\" name=\"paper-fig7\">\n                <ssv:Parameters>\n",
+        );
         for (component, parameter, kind, value) in parameters() {
             if component == name {
                 let kind = match kind {
                     Ssv::Real => "Real",
                     Ssv::Integer => "Integer",
                 };
-                xml.push_str(&format!("                  <ssv:Parameter name=\"{parameter}\"><ssv:{kind} value=\"{value}\"/></ssv:Parameter>\n"));
+                xml.push_str(&format!(
+                    "                  <ssv:Parameter name=\"{parameter}\"><ssv:{kind} \
+                                       value=\"{value}\"/></ssv:Parameter>\n"
+                ));
             }
         }
-        xml.push_str("                </ssv:Parameters>\n              </ssv:ParameterSet>\n            </ssd:ParameterValues>\n          </ssd:ParameterBinding>\n        </ssd:ParameterBindings>\n      </ssd:Component>\n");
+        xml.push_str(
+            "                </ssv:Parameters>\n              </ssv:ParameterSet>\n            \
+                      </ssd:ParameterValues>\n          </ssd:ParameterBinding>\n        \
+                      </ssd:ParameterBindings>\n      </ssd:Component>\n",
+        );
     }
     xml.push_str("    </ssd:Elements>\n    <ssd:Connections>\n");
     for (from, out, to, input) in SSP_CONNECTIONS {
-        xml.push_str(&format!("      <ssd:Connection startElement=\"{from}\" startConnector=\"{out}\" endElement=\"{to}\" endConnector=\"{input}\"/>\n"));
+        xml.push_str(&format!(
+            "      <ssd:Connection startElement=\"{from}\" startConnector=\"{out}\" \
+                               endElement=\"{to}\" endConnector=\"{input}\"/>\n"
+        ));
     }
     let run = delphin2_facts::RUN;
     xml.push_str(&format!(

@@ -207,8 +207,10 @@ mod tests {
 
     #[test]
     fn only_numbered_nodes_that_reach_the_network_alike_share_a_process() {
-        let text = "[nodes.plant]\nfmu = \"p.fmu\"\n[nodes.plant2]\nfmu = \"p.fmu\"\n[nodes.plant_log]\nfmu = \"p.fmu\"\n\
-                    [nodes.sensor1]\nfmu = \"s.fmu\"\nlisten = [\"tcp/127.0.0.1:7001\"]\n[nodes.sensor2]\nfmu = \"s.fmu\"\nlisten = [\"tcp/127.0.0.1:7002\"]\n";
+        let text = "[nodes.plant]\nfmu = \"p.fmu\"\n[nodes.plant2]\nfmu = \"p.fmu\"\n[nodes.plant_log]\nfmu \
+                    = \"p.fmu\"\n\
+                    [nodes.sensor1]\nfmu = \"s.fmu\"\nlisten = [\"tcp/127.0.0.1:7001\"]\n[nodes.sensor2]\nfmu \
+                    = \"s.fmu\"\nlisten = [\"tcp/127.0.0.1:7002\"]\n";
         let s: System = toml::from_str(text).unwrap();
         let p: Vec<String> = processes(&s).into_iter().map(|(arg, _)| arg).collect();
         assert_eq!(p, ["plant", "plant2", "plant_log", "sensor1", "sensor2"]);

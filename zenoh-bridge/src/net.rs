@@ -53,8 +53,10 @@ pub fn check_peer(who: &str, listen: &[String], connect: &[String]) -> Result<()
     let remote: Vec<&String> = connect.iter().filter(|e| !is_loopback(e)).collect();
     if !remote.is_empty() && listen.iter().all(|e| is_loopback(e)) {
         return Err(invalid!(
-            "{who} connects to {} on another host but listens only on loopback{}: the other peers would be told an address they cannot reach; \
-             set its `listen` to a routable address (e.g. [\"tcp/0.0.0.0:7448\"] or this host's address) or give the system a `router`",
+            "{who} connects to {} on another host but listens only on loopback{}: the other peers would be told an \
+             address they cannot reach; \
+             set its `listen` to a routable address (e.g. [\"tcp/0.0.0.0:7448\"] or this host's address) or give the \
+             system a `router`",
             remote.iter().map(|e| e.as_str()).collect::<Vec<_>>().join(", "),
             if listen.is_empty() { " (none set: a free loopback port)" } else { "" }
         ));

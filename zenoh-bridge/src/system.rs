@@ -245,7 +245,10 @@ impl System {
             )));
             for (name, listen, connect) in peers {
                 if !listen.is_empty() || !connect.is_empty() {
-                    return Err(invalid!("{name}: with `router` every node and the recorder are its clients; drop their `listen` and `connect`"));
+                    return Err(invalid!(
+                        "{name}: with `router` every node and the recorder are its clients; drop their \
+                                         `listen` and `connect`"
+                    ));
                 }
             }
         }
@@ -271,10 +274,16 @@ impl System {
                 return Err(invalid!("nodes.{name}.receive.loss = {} must be in [0, 1)", r.loss));
             }
             if self.mode == Mode::Lockstep && (r.loss > 0.0 || r.delay > 0.0 || r.jitter > 0.0) {
-                return Err(invalid!("nodes.{name}.receive: lock-step takes `delay_steps` and `network`; delay, jitter and loss are real-time conditions"));
+                return Err(invalid!(
+                    "nodes.{name}.receive: lock-step takes `delay_steps` and `network`; delay, jitter \
+                                     and loss are real-time conditions"
+                ));
             }
             if self.mode == Mode::Realtime && r.delay_steps > 0 {
-                return Err(invalid!("nodes.{name}.receive.delay_steps is a lock-step condition; in real time give network.delay (simulated s) or delay (wall s)"));
+                return Err(invalid!(
+                    "nodes.{name}.receive.delay_steps is a lock-step condition; in real time give \
+                                     network.delay (simulated s) or delay (wall s)"
+                ));
             }
             if let Some((what, v, why)) = r.network.invalid() {
                 return Err(invalid!("nodes.{name}.receive.network.{what} = {v} {why}"));

@@ -247,7 +247,12 @@ fn real_time_across_hosts_survives_a_dead_link_a_killed_controller_and_a_router_
     let trajectory = std::fs::read_to_string(o.join("trajectory.csv")).unwrap();
     assert_eq!(trajectory.lines().count() as u64, plant_rows + 1, "one row per recorded plant sample");
     eprintln!(
-        "faults across namespaces: lost {lost}, late {}, missing plant {} controller {controller_missing}, gaps {}, p50 {:.2} ms, p99 {:.2} ms",
-        lat["late"], lat["missing_samples"]["plant"], lat["gaps"], lat["p50"].as_f64().unwrap() * 1e3, lat["p99"].as_f64().unwrap() * 1e3
+        "faults across namespaces: lost {lost}, late {}, missing plant {} controller {controller_missing}, gaps {}, \
+         p50 {:.2} ms, p99 {:.2} ms",
+        lat["late"],
+        lat["missing_samples"]["plant"],
+        lat["gaps"],
+        lat["p50"].as_f64().unwrap() * 1e3,
+        lat["p99"].as_f64().unwrap() * 1e3
     );
 }

@@ -121,7 +121,8 @@ impl Cluster {
              StateSaveLocation={}\nSlurmdSpoolDir={}\nSlurmctldPidFile={}\nSlurmdPidFile={}\n\
              SlurmctldLogFile={}\nSlurmdLogFile={}\nProctrackType=proctrack/pgid\nTaskPlugin=task/none\n\
              SelectType=select/cons_tres\nSelectTypeParameters=CR_Core\nMpiDefault=none\nReturnToService=2\n\
-             SlurmdParameters=config_overrides\nJobCompType=jobcomp/none\nAccountingStorageType=accounting_storage/none\n\
+             SlurmdParameters=config_overrides\nJobCompType=jobcomp/none\n\
+             AccountingStorageType=accounting_storage/none\n\
              JobAcctGatherType=jobacct_gather/none\nSwitchType=switch/none\n\
              NodeName={host} NodeAddr=127.0.0.1 CPUs=4 State=UNKNOWN\n\
              PartitionName=test Nodes={host} Default=YES MaxTime=INFINITE State=UP\n",

@@ -25,26 +25,99 @@ macro_rules! export_fmi3 {
             const _: fmi3GetVersionTYPE = Some(fmi3GetVersion);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetDebugLogging(instance: fmi3Instance, loggingOn: fmi3Boolean, nCategories: usize, categories: *const fmi3String) -> fmi3Status {
-                unsafe { $crate::shared::set_debug_logging::<M, $crate::fmi3::state::Function>(instance, loggingOn, nCategories, categories) }
+            pub unsafe extern "C" fn fmi3SetDebugLogging(
+                instance: fmi3Instance,
+                loggingOn: fmi3Boolean,
+                nCategories: usize,
+                categories: *const fmi3String,
+            ) -> fmi3Status {
+                unsafe {
+                    $crate::shared::set_debug_logging::<M, $crate::fmi3::state::Function>(
+                        instance,
+                        loggingOn,
+                        nCategories,
+                        categories,
+                    )
+                }
             }
             const _: fmi3SetDebugLoggingTYPE = Some(fmi3SetDebugLogging);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3InstantiateModelExchange(instanceName: fmi3String, instantiationToken: fmi3String, resourcePath: fmi3String, visible: fmi3Boolean, loggingOn: fmi3Boolean, instanceEnvironment: fmi3InstanceEnvironment, logMessage: fmi3LogMessageCallback) -> fmi3Instance {
-                unsafe { $crate::fmi3::api::instantiate_other::<M>("fmi3InstantiateModelExchange", instanceName, instanceEnvironment, logMessage) }
+            pub unsafe extern "C" fn fmi3InstantiateModelExchange(
+                instanceName: fmi3String,
+                instantiationToken: fmi3String,
+                resourcePath: fmi3String,
+                visible: fmi3Boolean,
+                loggingOn: fmi3Boolean,
+                instanceEnvironment: fmi3InstanceEnvironment,
+                logMessage: fmi3LogMessageCallback,
+            ) -> fmi3Instance {
+                unsafe {
+                    $crate::fmi3::api::instantiate_other::<M>(
+                        "fmi3InstantiateModelExchange",
+                        instanceName,
+                        instanceEnvironment,
+                        logMessage,
+                    )
+                }
             }
             const _: fmi3InstantiateModelExchangeTYPE = Some(fmi3InstantiateModelExchange);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3InstantiateCoSimulation(instanceName: fmi3String, instantiationToken: fmi3String, resourcePath: fmi3String, visible: fmi3Boolean, loggingOn: fmi3Boolean, eventModeUsed: fmi3Boolean, earlyReturnAllowed: fmi3Boolean, requiredIntermediateVariables: *const fmi3ValueReference, nRequiredIntermediateVariables: usize, instanceEnvironment: fmi3InstanceEnvironment, logMessage: fmi3LogMessageCallback, intermediateUpdate: fmi3IntermediateUpdateCallback) -> fmi3Instance {
-                unsafe { $crate::fmi3::api::instantiate_co_simulation::<M>(instanceName, instantiationToken, resourcePath, visible, loggingOn, eventModeUsed, earlyReturnAllowed, requiredIntermediateVariables, nRequiredIntermediateVariables, instanceEnvironment, logMessage, intermediateUpdate) }
+            pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
+                instanceName: fmi3String,
+                instantiationToken: fmi3String,
+                resourcePath: fmi3String,
+                visible: fmi3Boolean,
+                loggingOn: fmi3Boolean,
+                eventModeUsed: fmi3Boolean,
+                earlyReturnAllowed: fmi3Boolean,
+                requiredIntermediateVariables: *const fmi3ValueReference,
+                nRequiredIntermediateVariables: usize,
+                instanceEnvironment: fmi3InstanceEnvironment,
+                logMessage: fmi3LogMessageCallback,
+                intermediateUpdate: fmi3IntermediateUpdateCallback,
+            ) -> fmi3Instance {
+                unsafe {
+                    $crate::fmi3::api::instantiate_co_simulation::<M>(
+                        instanceName,
+                        instantiationToken,
+                        resourcePath,
+                        visible,
+                        loggingOn,
+                        eventModeUsed,
+                        earlyReturnAllowed,
+                        requiredIntermediateVariables,
+                        nRequiredIntermediateVariables,
+                        instanceEnvironment,
+                        logMessage,
+                        intermediateUpdate,
+                    )
+                }
             }
             const _: fmi3InstantiateCoSimulationTYPE = Some(fmi3InstantiateCoSimulation);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(instanceName: fmi3String, instantiationToken: fmi3String, resourcePath: fmi3String, visible: fmi3Boolean, loggingOn: fmi3Boolean, instanceEnvironment: fmi3InstanceEnvironment, logMessage: fmi3LogMessageCallback, clockUpdate: fmi3ClockUpdateCallback, lockPreemption: fmi3LockPreemptionCallback, unlockPreemption: fmi3UnlockPreemptionCallback) -> fmi3Instance {
-                unsafe { $crate::fmi3::api::instantiate_other::<M>("fmi3InstantiateScheduledExecution", instanceName, instanceEnvironment, logMessage) }
+            pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
+                instanceName: fmi3String,
+                instantiationToken: fmi3String,
+                resourcePath: fmi3String,
+                visible: fmi3Boolean,
+                loggingOn: fmi3Boolean,
+                instanceEnvironment: fmi3InstanceEnvironment,
+                logMessage: fmi3LogMessageCallback,
+                clockUpdate: fmi3ClockUpdateCallback,
+                lockPreemption: fmi3LockPreemptionCallback,
+                unlockPreemption: fmi3UnlockPreemptionCallback,
+            ) -> fmi3Instance {
+                unsafe {
+                    $crate::fmi3::api::instantiate_other::<M>(
+                        "fmi3InstantiateScheduledExecution",
+                        instanceName,
+                        instanceEnvironment,
+                        logMessage,
+                    )
+                }
             }
             const _: fmi3InstantiateScheduledExecutionTYPE = Some(fmi3InstantiateScheduledExecution);
 
@@ -55,8 +128,24 @@ macro_rules! export_fmi3 {
             const _: fmi3FreeInstanceTYPE = Some(fmi3FreeInstance);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3EnterInitializationMode(instance: fmi3Instance, toleranceDefined: fmi3Boolean, tolerance: fmi3Float64, startTime: fmi3Float64, stopTimeDefined: fmi3Boolean, stopTime: fmi3Float64) -> fmi3Status {
-                unsafe { $crate::fmi3::api::enter_initialization_mode::<M>(instance, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime) }
+            pub unsafe extern "C" fn fmi3EnterInitializationMode(
+                instance: fmi3Instance,
+                toleranceDefined: fmi3Boolean,
+                tolerance: fmi3Float64,
+                startTime: fmi3Float64,
+                stopTimeDefined: fmi3Boolean,
+                stopTime: fmi3Float64,
+            ) -> fmi3Status {
+                unsafe {
+                    $crate::fmi3::api::enter_initialization_mode::<M>(
+                        instance,
+                        toleranceDefined,
+                        tolerance,
+                        startTime,
+                        stopTimeDefined,
+                        stopTime,
+                    )
+                }
             }
             const _: fmi3EnterInitializationModeTYPE = Some(fmi3EnterInitializationMode);
 
@@ -68,7 +157,13 @@ macro_rules! export_fmi3 {
 
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3EnterEventMode(instance: fmi3Instance) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3EnterEventMode", "hasEventMode is false: the FMU is in Step Mode from fmi3ExitInitializationMode on") }
+                unsafe {
+                    $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(
+                        instance,
+                        "fmi3EnterEventMode",
+                        "hasEventMode is false: the FMU is in Step Mode from fmi3ExitInitializationMode on",
+                    )
+                }
             }
             const _: fmi3EnterEventModeTYPE = Some(fmi3EnterEventMode);
 
@@ -85,22 +180,50 @@ macro_rules! export_fmi3 {
             const _: fmi3ResetTYPE = Some(fmi3Reset);
 
             // The Get and Set functions of every type, stamped out by the same rule.
-            $crate::export_fmi3_values!();
+            $crate::export_fmi3_get!();
+            $crate::export_fmi3_set!();
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetNumberOfVariableDependencies(instance: fmi3Instance, valueReference: fmi3ValueReference, nDependencies: *mut usize) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3GetNumberOfVariableDependencies", "providesPerElementDependencies is false (the dependencies are in the model description)") }
+            pub unsafe extern "C" fn fmi3GetNumberOfVariableDependencies(
+                instance: fmi3Instance,
+                valueReference: fmi3ValueReference,
+                nDependencies: *mut usize,
+            ) -> fmi3Status {
+                unsafe {
+                    $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(
+                        instance,
+                        "fmi3GetNumberOfVariableDependencies",
+                        "providesPerElementDependencies is false (the dependencies are in the model description)",
+                    )
+                }
             }
             const _: fmi3GetNumberOfVariableDependenciesTYPE = Some(fmi3GetNumberOfVariableDependencies);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetVariableDependencies(instance: fmi3Instance, dependent: fmi3ValueReference, elementIndicesOfDependent: *mut usize, independents: *mut fmi3ValueReference, elementIndicesOfIndependents: *mut usize, dependencyKinds: *mut fmi3DependencyKind, nDependencies: usize) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3GetVariableDependencies", "providesPerElementDependencies is false (the dependencies are in the model description)") }
+            pub unsafe extern "C" fn fmi3GetVariableDependencies(
+                instance: fmi3Instance,
+                dependent: fmi3ValueReference,
+                elementIndicesOfDependent: *mut usize,
+                independents: *mut fmi3ValueReference,
+                elementIndicesOfIndependents: *mut usize,
+                dependencyKinds: *mut fmi3DependencyKind,
+                nDependencies: usize,
+            ) -> fmi3Status {
+                unsafe {
+                    $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(
+                        instance,
+                        "fmi3GetVariableDependencies",
+                        "providesPerElementDependencies is false (the dependencies are in the model description)",
+                    )
+                }
             }
             const _: fmi3GetVariableDependenciesTYPE = Some(fmi3GetVariableDependencies);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetFMUState(instance: fmi3Instance, FMUState: *mut fmi3FMUState) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3GetFMUState(
+                instance: fmi3Instance,
+                FMUState: *mut fmi3FMUState,
+            ) -> fmi3Status {
                 unsafe { $crate::shared::get_fmu_state::<M, $crate::fmi3::state::Function>(instance, FMUState) }
             }
             const _: fmi3GetFMUStateTYPE = Some(fmi3GetFMUState);
@@ -112,196 +235,169 @@ macro_rules! export_fmi3 {
             const _: fmi3SetFMUStateTYPE = Some(fmi3SetFMUState);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3FreeFMUState(instance: fmi3Instance, FMUState: *mut fmi3FMUState) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3FreeFMUState(
+                instance: fmi3Instance,
+                FMUState: *mut fmi3FMUState,
+            ) -> fmi3Status {
                 unsafe { $crate::shared::free_fmu_state::<M, $crate::fmi3::state::Function>(instance, FMUState) }
             }
             const _: fmi3FreeFMUStateTYPE = Some(fmi3FreeFMUState);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SerializedFMUStateSize(instance: fmi3Instance, FMUState: fmi3FMUState, size: *mut usize) -> fmi3Status {
-                unsafe { $crate::shared::serialized_fmu_state_size::<M, $crate::fmi3::state::Function>(instance, FMUState, size) }
+            pub unsafe extern "C" fn fmi3SerializedFMUStateSize(
+                instance: fmi3Instance,
+                FMUState: fmi3FMUState,
+                size: *mut usize,
+            ) -> fmi3Status {
+                unsafe {
+                    $crate::shared::serialized_fmu_state_size::<M, $crate::fmi3::state::Function>(
+                        instance, FMUState, size,
+                    )
+                }
             }
             const _: fmi3SerializedFMUStateSizeTYPE = Some(fmi3SerializedFMUStateSize);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SerializeFMUState(instance: fmi3Instance, FMUState: fmi3FMUState, serializedState: *mut fmi3Byte, size: usize) -> fmi3Status {
-                unsafe { $crate::shared::serialize_fmu_state::<M, $crate::fmi3::state::Function>(instance, FMUState, serializedState, size) }
+            pub unsafe extern "C" fn fmi3SerializeFMUState(
+                instance: fmi3Instance,
+                FMUState: fmi3FMUState,
+                serializedState: *mut fmi3Byte,
+                size: usize,
+            ) -> fmi3Status {
+                unsafe {
+                    $crate::shared::serialize_fmu_state::<M, $crate::fmi3::state::Function>(
+                        instance,
+                        FMUState,
+                        serializedState,
+                        size,
+                    )
+                }
             }
             const _: fmi3SerializeFMUStateTYPE = Some(fmi3SerializeFMUState);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3DeserializeFMUState(instance: fmi3Instance, serializedState: *const fmi3Byte, size: usize, FMUState: *mut fmi3FMUState) -> fmi3Status {
-                unsafe { $crate::shared::deserialize_fmu_state::<M, $crate::fmi3::state::Function>(instance, serializedState, size, FMUState) }
+            pub unsafe extern "C" fn fmi3DeserializeFMUState(
+                instance: fmi3Instance,
+                serializedState: *const fmi3Byte,
+                size: usize,
+                FMUState: *mut fmi3FMUState,
+            ) -> fmi3Status {
+                unsafe {
+                    $crate::shared::deserialize_fmu_state::<M, $crate::fmi3::state::Function>(
+                        instance,
+                        serializedState,
+                        size,
+                        FMUState,
+                    )
+                }
             }
             const _: fmi3DeserializeFMUStateTYPE = Some(fmi3DeserializeFMUState);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetDirectionalDerivative(instance: fmi3Instance, unknowns: *const fmi3ValueReference, nUnknowns: usize, knowns: *const fmi3ValueReference, nKnowns: usize, seed: *const fmi3Float64, nSeed: usize, sensitivity: *mut fmi3Float64, nSensitivity: usize) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3GetDirectionalDerivative", "providesDirectionalDerivatives is false") }
+            pub unsafe extern "C" fn fmi3GetDirectionalDerivative(
+                instance: fmi3Instance,
+                unknowns: *const fmi3ValueReference,
+                nUnknowns: usize,
+                knowns: *const fmi3ValueReference,
+                nKnowns: usize,
+                seed: *const fmi3Float64,
+                nSeed: usize,
+                sensitivity: *mut fmi3Float64,
+                nSensitivity: usize,
+            ) -> fmi3Status {
+                unsafe {
+                    $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(
+                        instance,
+                        "fmi3GetDirectionalDerivative",
+                        "providesDirectionalDerivatives is false",
+                    )
+                }
             }
             const _: fmi3GetDirectionalDerivativeTYPE = Some(fmi3GetDirectionalDerivative);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetAdjointDerivative(instance: fmi3Instance, unknowns: *const fmi3ValueReference, nUnknowns: usize, knowns: *const fmi3ValueReference, nKnowns: usize, seed: *const fmi3Float64, nSeed: usize, sensitivity: *mut fmi3Float64, nSensitivity: usize) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3GetAdjointDerivative", "providesAdjointDerivatives is false") }
+            pub unsafe extern "C" fn fmi3GetAdjointDerivative(
+                instance: fmi3Instance,
+                unknowns: *const fmi3ValueReference,
+                nUnknowns: usize,
+                knowns: *const fmi3ValueReference,
+                nKnowns: usize,
+                seed: *const fmi3Float64,
+                nSeed: usize,
+                sensitivity: *mut fmi3Float64,
+                nSensitivity: usize,
+            ) -> fmi3Status {
+                unsafe {
+                    $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(
+                        instance,
+                        "fmi3GetAdjointDerivative",
+                        "providesAdjointDerivatives is false",
+                    )
+                }
             }
             const _: fmi3GetAdjointDerivativeTYPE = Some(fmi3GetAdjointDerivative);
 
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3EnterConfigurationMode(instance: fmi3Instance) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3EnterConfigurationMode", "the FMU has no structural parameters") }
-            }
-            const _: fmi3EnterConfigurationModeTYPE = Some(fmi3EnterConfigurationMode);
-
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3ExitConfigurationMode(instance: fmi3Instance) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3ExitConfigurationMode", "the FMU has no structural parameters") }
-            }
-            const _: fmi3ExitConfigurationModeTYPE = Some(fmi3ExitConfigurationMode);
-
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetIntervalDecimal(instance: fmi3Instance, valueReferences: *const fmi3ValueReference, nValueReferences: usize, intervals: *mut fmi3Float64, qualifiers: *mut fmi3IntervalQualifier) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3GetIntervalDecimal", "the FMU has no clocks") }
-            }
-            const _: fmi3GetIntervalDecimalTYPE = Some(fmi3GetIntervalDecimal);
-
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetIntervalFraction(instance: fmi3Instance, valueReferences: *const fmi3ValueReference, nValueReferences: usize, counters: *mut fmi3UInt64, resolutions: *mut fmi3UInt64, qualifiers: *mut fmi3IntervalQualifier) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3GetIntervalFraction", "the FMU has no clocks") }
-            }
-            const _: fmi3GetIntervalFractionTYPE = Some(fmi3GetIntervalFraction);
-
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetShiftDecimal(instance: fmi3Instance, valueReferences: *const fmi3ValueReference, nValueReferences: usize, shifts: *mut fmi3Float64) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3GetShiftDecimal", "the FMU has no clocks") }
-            }
-            const _: fmi3GetShiftDecimalTYPE = Some(fmi3GetShiftDecimal);
-
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetShiftFraction(instance: fmi3Instance, valueReferences: *const fmi3ValueReference, nValueReferences: usize, counters: *mut fmi3UInt64, resolutions: *mut fmi3UInt64) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3GetShiftFraction", "the FMU has no clocks") }
-            }
-            const _: fmi3GetShiftFractionTYPE = Some(fmi3GetShiftFraction);
-
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetIntervalDecimal(instance: fmi3Instance, valueReferences: *const fmi3ValueReference, nValueReferences: usize, intervals: *const fmi3Float64) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3SetIntervalDecimal", "the FMU has no clocks") }
-            }
-            const _: fmi3SetIntervalDecimalTYPE = Some(fmi3SetIntervalDecimal);
-
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetIntervalFraction(instance: fmi3Instance, valueReferences: *const fmi3ValueReference, nValueReferences: usize, counters: *const fmi3UInt64, resolutions: *const fmi3UInt64) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3SetIntervalFraction", "the FMU has no clocks") }
-            }
-            const _: fmi3SetIntervalFractionTYPE = Some(fmi3SetIntervalFraction);
-
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetShiftDecimal(instance: fmi3Instance, valueReferences: *const fmi3ValueReference, nValueReferences: usize, shifts: *const fmi3Float64) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3SetShiftDecimal", "the FMU has no clocks") }
-            }
-            const _: fmi3SetShiftDecimalTYPE = Some(fmi3SetShiftDecimal);
-
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetShiftFraction(instance: fmi3Instance, valueReferences: *const fmi3ValueReference, nValueReferences: usize, counters: *const fmi3UInt64, resolutions: *const fmi3UInt64) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3SetShiftFraction", "the FMU has no clocks") }
-            }
-            const _: fmi3SetShiftFractionTYPE = Some(fmi3SetShiftFraction);
-
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3EvaluateDiscreteStates(instance: fmi3Instance) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3EvaluateDiscreteStates", "providesEvaluateDiscreteStates is false") }
-            }
-            const _: fmi3EvaluateDiscreteStatesTYPE = Some(fmi3EvaluateDiscreteStates);
-
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3UpdateDiscreteStates(instance: fmi3Instance, discreteStatesNeedUpdate: *mut fmi3Boolean, terminateSimulation: *mut fmi3Boolean, nominalsOfContinuousStatesChanged: *mut fmi3Boolean, valuesOfContinuousStatesChanged: *mut fmi3Boolean, nextEventTimeDefined: *mut fmi3Boolean, nextEventTime: *mut fmi3Float64) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3UpdateDiscreteStates", "hasEventMode is false") }
-            }
-            const _: fmi3UpdateDiscreteStatesTYPE = Some(fmi3UpdateDiscreteStates);
-
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3EnterContinuousTimeMode(instance: fmi3Instance) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3EnterContinuousTimeMode", "the FMU implements co-simulation only") }
-            }
-            const _: fmi3EnterContinuousTimeModeTYPE = Some(fmi3EnterContinuousTimeMode);
-
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3CompletedIntegratorStep(instance: fmi3Instance, noSetFMUStatePriorToCurrentPoint: fmi3Boolean, enterEventMode: *mut fmi3Boolean, terminateSimulation: *mut fmi3Boolean) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3CompletedIntegratorStep", "the FMU implements co-simulation only") }
-            }
-            const _: fmi3CompletedIntegratorStepTYPE = Some(fmi3CompletedIntegratorStep);
-
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetTime(instance: fmi3Instance, time: fmi3Float64) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3SetTime", "the FMU implements co-simulation only") }
-            }
-            const _: fmi3SetTimeTYPE = Some(fmi3SetTime);
-
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetContinuousStates(instance: fmi3Instance, continuousStates: *const fmi3Float64, nContinuousStates: usize) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3SetContinuousStates", "the FMU implements co-simulation only") }
-            }
-            const _: fmi3SetContinuousStatesTYPE = Some(fmi3SetContinuousStates);
-
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetContinuousStateDerivatives(instance: fmi3Instance, derivatives: *mut fmi3Float64, nContinuousStates: usize) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3GetContinuousStateDerivatives", "the FMU implements co-simulation only") }
-            }
-            const _: fmi3GetContinuousStateDerivativesTYPE = Some(fmi3GetContinuousStateDerivatives);
-
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetEventIndicators(instance: fmi3Instance, eventIndicators: *mut fmi3Float64, nEventIndicators: usize) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3GetEventIndicators", "the FMU implements co-simulation only") }
-            }
-            const _: fmi3GetEventIndicatorsTYPE = Some(fmi3GetEventIndicators);
-
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetContinuousStates(instance: fmi3Instance, continuousStates: *mut fmi3Float64, nContinuousStates: usize) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3GetContinuousStates", "the FMU implements co-simulation only") }
-            }
-            const _: fmi3GetContinuousStatesTYPE = Some(fmi3GetContinuousStates);
-
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetNominalsOfContinuousStates(instance: fmi3Instance, nominals: *mut fmi3Float64, nContinuousStates: usize) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3GetNominalsOfContinuousStates", "the FMU implements co-simulation only") }
-            }
-            const _: fmi3GetNominalsOfContinuousStatesTYPE = Some(fmi3GetNominalsOfContinuousStates);
-
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetNumberOfEventIndicators(instance: fmi3Instance, nEventIndicators: *mut usize) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3GetNumberOfEventIndicators", "the FMU implements co-simulation only") }
-            }
-            const _: fmi3GetNumberOfEventIndicatorsTYPE = Some(fmi3GetNumberOfEventIndicators);
-
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetNumberOfContinuousStates(instance: fmi3Instance, nContinuousStates: *mut usize) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3GetNumberOfContinuousStates", "the FMU implements co-simulation only") }
-            }
-            const _: fmi3GetNumberOfContinuousStatesTYPE = Some(fmi3GetNumberOfContinuousStates);
+            // The functions of the modes and interfaces this FMU does not have, each failing with
+            // the reason.
+            $crate::export_fmi3_unsupported!();
 
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3EnterStepMode(instance: fmi3Instance) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3EnterStepMode", "hasEventMode is false: the FMU is in Step Mode from fmi3ExitInitializationMode on, never in Event Mode") }
+                unsafe {
+                    $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(
+                        instance,
+                        "fmi3EnterStepMode",
+                        "hasEventMode is false: the FMU is in Step Mode from fmi3ExitInitializationMode on, \
+                         never in Event Mode",
+                    )
+                }
             }
             const _: fmi3EnterStepModeTYPE = Some(fmi3EnterStepMode);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetOutputDerivatives(instance: fmi3Instance, valueReferences: *const fmi3ValueReference, nValueReferences: usize, orders: *const fmi3Int32, values: *mut fmi3Float64, nValues: usize) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3GetOutputDerivatives", "maxOutputDerivativeOrder is 0") }
+            pub unsafe extern "C" fn fmi3GetOutputDerivatives(
+                instance: fmi3Instance,
+                valueReferences: *const fmi3ValueReference,
+                nValueReferences: usize,
+                orders: *const fmi3Int32,
+                values: *mut fmi3Float64,
+                nValues: usize,
+            ) -> fmi3Status {
+                unsafe {
+                    $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(
+                        instance,
+                        "fmi3GetOutputDerivatives",
+                        "maxOutputDerivativeOrder is 0",
+                    )
+                }
             }
             const _: fmi3GetOutputDerivativesTYPE = Some(fmi3GetOutputDerivatives);
 
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3DoStep(instance: fmi3Instance, currentCommunicationPoint: fmi3Float64, communicationStepSize: fmi3Float64, noSetFMUStatePriorToCurrentPoint: fmi3Boolean, eventHandlingNeeded: *mut fmi3Boolean, terminateSimulation: *mut fmi3Boolean, earlyReturn: *mut fmi3Boolean, lastSuccessfulTime: *mut fmi3Float64) -> fmi3Status {
-                unsafe { $crate::fmi3::api::do_step::<M>(instance, currentCommunicationPoint, communicationStepSize, noSetFMUStatePriorToCurrentPoint, eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime) }
+            pub unsafe extern "C" fn fmi3DoStep(
+                instance: fmi3Instance,
+                currentCommunicationPoint: fmi3Float64,
+                communicationStepSize: fmi3Float64,
+                noSetFMUStatePriorToCurrentPoint: fmi3Boolean,
+                eventHandlingNeeded: *mut fmi3Boolean,
+                terminateSimulation: *mut fmi3Boolean,
+                earlyReturn: *mut fmi3Boolean,
+                lastSuccessfulTime: *mut fmi3Float64,
+            ) -> fmi3Status {
+                unsafe {
+                    $crate::fmi3::api::do_step::<M>(
+                        instance,
+                        currentCommunicationPoint,
+                        communicationStepSize,
+                        noSetFMUStatePriorToCurrentPoint,
+                        eventHandlingNeeded,
+                        terminateSimulation,
+                        earlyReturn,
+                        lastSuccessfulTime,
+                    )
+                }
             }
             const _: fmi3DoStepTYPE = Some(fmi3DoStep);
-
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3ActivateModelPartition(instance: fmi3Instance, clockReference: fmi3ValueReference, activationTime: fmi3Float64) -> fmi3Status {
-                unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, "fmi3ActivateModelPartition", "the FMU implements co-simulation only") }
-            }
-            const _: fmi3ActivateModelPartitionTYPE = Some(fmi3ActivateModelPartition);
         };
     };
 }

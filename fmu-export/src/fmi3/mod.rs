@@ -7,7 +7,11 @@ pub mod description;
 #[cfg(feature = "c-api")]
 mod export;
 #[cfg(feature = "c-api")]
-mod export_values;
+mod export_get;
+#[cfg(feature = "c-api")]
+mod export_set;
+#[cfg(feature = "c-api")]
+mod export_unsupported;
 #[cfg(feature = "c-api")]
 pub mod state;
 

@@ -285,15 +285,22 @@ fn wrong_credentials_are_refused() {
     let port = 7447 + 15;
     std::fs::write(
         dir.join("router.json5"),
-        format!(r#"{{ mode: "router", listen: {{ endpoints: ["tcp/127.0.0.1:{port}"] }}, scouting: {{ multicast: {{ enabled: false }} }},
-            transport: {{ auth: {{ usrpwd: {{ user: "router", password: "routerpw", dictionary_file: "{}" }} }} }} }}"#, dir.join("credentials.txt").display()),
+        format!(
+            r#"{{ mode: "router", listen: {{ endpoints: ["tcp/127.0.0.1:{port}"] }},
+            scouting: {{ multicast: {{ enabled: false }} }},
+            transport: {{ auth: {{ usrpwd: {{ user: "router", password: "routerpw", dictionary_file: "{}" }} }} }} }}"#,
+            dir.join("credentials.txt").display()
+        ),
     )
     .unwrap();
     for pw in ["secret", "wrong"] {
         std::fs::write(
             dir.join(format!("{pw}.json5")),
-            format!(r#"{{ mode: "client", connect: {{ endpoints: ["tcp/127.0.0.1:{port}"] }}, scouting: {{ multicast: {{ enabled: false }} }},
-                transport: {{ auth: {{ usrpwd: {{ user: "auv", password: "{pw}" }} }} }} }}"#),
+            format!(
+                r#"{{ mode: "client", connect: {{ endpoints: ["tcp/127.0.0.1:{port}"] }},
+                scouting: {{ multicast: {{ enabled: false }} }},
+                transport: {{ auth: {{ usrpwd: {{ user: "auv", password: "{pw}" }} }} }} }}"#
+            ),
         )
         .unwrap();
     }
