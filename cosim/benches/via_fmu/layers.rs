@@ -94,11 +94,11 @@ impl<M: Model> InstanceUnit<M> {
         instance.setup_experiment(0.0, None).map_err(failed)?;
         instance.enter_initialization_mode().map_err(failed)?;
         instance.exit_initialization_mode().map_err(failed)?;
-        let position = |name: &str, _| {
-            let at = M::variables().iter().position(|v| v.name == name);
-            at.map(|vr| vr as u32).ok_or_else(|| failed(format!("no variable `{name}`")))
+        let reference = |name: &str, _| {
+            let found = fmu_export::numbered::<M>().find(|(_, v)| v.name == name);
+            found.map(|(vr, _)| vr).ok_or_else(|| failed(format!("no variable `{name}`")))
         };
-        Ok(Self { instance, ports: Ports::resolve(true, position)? })
+        Ok(Self { instance, ports: Ports::resolve(true, reference)? })
     }
 
     fn write(&mut self, inputs: &M::Inputs) -> Result<(), UnitError> {
