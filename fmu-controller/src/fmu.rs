@@ -113,8 +113,7 @@ static VARIABLES: &[Variable<ControllerFmu>] = &[
     real_parameter!(
         kalman_q_force,
         FORCE_VARIANCE,
-        "Kalman filter: variance of thrust-like disturbance increments per \
-                                                     sample"
+        "Kalman filter: variance of thrust-like disturbance increments per sample"
     ),
     real_parameter!(kalman_q_state, DIMENSIONLESS, "Kalman filter: variance floor on every augmented state per sample"),
     real_input!(z_meas, DEPTH, "Measured depth (positive down); the true depth for full-state feedback"),
@@ -134,8 +133,8 @@ static VARIABLES: &[Variable<ControllerFmu>] = &[
     choice_parameter!(qp_solver: QpSolver, "QP solver for the thrust limits"),
     flag_output!(
         qp_converged,
-        "1 when the QP met its stopping rule at this sample, 0 when it stopped at its iteration \
-                                limit (the command is then the best iterate, clipped onto the limits)"
+        "1 when the QP met its stopping rule at this sample, 0 when it stopped at its iteration limit (the command is \
+         then the best iterate, clipped onto the limits)"
     ),
 ];
 
@@ -146,7 +145,7 @@ pub enum ControllerFmuError {
     Controller(#[from] ControllerError),
     #[error(
         "a step of {h} s from t = {time} would skip the controller sample at t = {next_time} (dt = {dt} s); make \
-             the communication step at most the distance to the next sample"
+         the communication step at most the distance to the next sample"
     )]
     SkipsSample { h: f64, time: f64, next_time: f64, dt: f64 },
     #[error("saved controller state holds a non-finite command {0:?}")]
