@@ -10,6 +10,7 @@ use cosim::scenario::Scenario;
 use fmu_controller::QpSolver;
 
 use crate::args::*;
+use cosim::output::file;
 
 /// A progress bar with an ETA on a terminal; on a pipe (a batch job's log), one line at every
 /// tenth of the runs instead.
@@ -67,18 +68,18 @@ pub(crate) fn run(args: RunArgs) -> Result<(), Error> {
     let summary = summarize(&s, &rows);
     let out = &args.common.out;
     output::create_dir(out)?;
-    output::write_csv(&out.join("trajectory.csv"), &rows)?;
+    output::write_csv(&out.join(file::TRAJECTORY), &rows)?;
     // Each change of the command the plant flies, at the instant it took effect.
-    output::write_csv(&out.join("applied.csv"), &record.applied)?;
+    output::write_csv(&out.join(file::APPLIED), &record.applied)?;
     if !s.run.network.is_ideal() {
-        output::write_json(&out.join("network.json"), &record.network)?;
+        output::write_json(&out.join(file::NETWORK), &record.network)?;
     }
-    output::write_json(&out.join("summary.json"), &summary)?;
+    output::write_json(&out.join(file::SUMMARY), &summary)?;
     let title = format!(
         "{} feedback, σ_n = {:e}, seed {}, delay {} samples",
         summary.feedback, summary.sigma_noise, summary.seed, summary.delay_steps
     );
-    plot::trajectory(&out.join("trajectory.png"), &title, &rows)?;
+    plot::trajectory(&out.join(file::TRAJECTORY_PLOT), &title, &rows)?;
     println!("{}", serde_json::to_string_pretty(&summary).expect("summary serialises"));
     Ok(())
 }
@@ -137,7 +138,7 @@ pub(crate) fn sweep_cmd(args: SweepArgs) -> Result<(), Error> {
     }
     match args.shard {
         Some(sh) => {
-            shard::write_rows_with_cell(&out.join("sweep.csv"), &rows)?;
+            shard::write_rows_with_cell(&out.join(file::SWEEP), &rows)?;
             let info = shard::ShardInfo {
                 grid_hash: hash,
                 shard: sh,
@@ -145,11 +146,11 @@ pub(crate) fn sweep_cmd(args: SweepArgs) -> Result<(), Error> {
                 shard_cells: mine,
                 grid: sweep_grid,
             };
-            output::write_json(&out.join("shard.json"), &info)?;
+            output::write_json(&out.join(file::SHARD), &info)?;
             println!(
                 "shard {sh}: {} runs written to {} (merge the shards with `cosim merge`)",
                 rows.len(),
-                out.join("sweep.csv").display()
+                out.join(file::SWEEP).display()
             );
         }
         None => {
@@ -166,29 +167,29 @@ pub(crate) fn write_sweep(out: &std::path::Path, grid: &Grid, rows: &[sweep::Swe
     let mut rows = rows.to_vec();
     sweep::network_columns(&mut rows);
     let rows = &rows[..];
-    output::write_csv(&out.join("sweep.csv"), rows)?;
+    output::write_csv(&out.join(file::SWEEP), rows)?;
     let series = sweep::series(grid, rows);
-    plot::sweep(&out.join("sweep.png"), "σ of depth, pitch and Δu against measurement noise", &series)?;
+    plot::sweep(&out.join(file::SWEEP_PLOT), "σ of depth, pitch and Δu against measurement noise", &series)?;
     let mut delays: Vec<f64> = rows.iter().map(|r| r.network().0).collect();
     delays.dedup();
     if rows.iter().any(|r| r.delay.is_some()) && delays.len() > 1 {
-        plot::sweep_delay(&out.join("sweep_delay.png"), "σ of depth and Δu against the network delay", rows)?;
+        plot::sweep_delay(&out.join(file::SWEEP_DELAY_PLOT), "σ of depth and Δu against the network delay", rows)?;
     }
-    println!("{} runs written to {}", rows.len(), out.join("sweep.csv").display());
+    println!("{} runs written to {}", rows.len(), out.join(file::SWEEP).display());
     Ok(())
 }
 
 pub(crate) fn merge_cmd(args: MergeArgs) -> Result<(), Error> {
     let (sweep_grid, rows) = shard::merge::<sweep::SweepGrid, sweep::SweepRow>(
         &args.dirs,
-        |d| shard::read_rows_with_cell(&d.join("sweep.csv")),
+        |d| shard::read_rows_with_cell(&d.join(file::SWEEP)),
         |g, c| g.cases().ok().and_then(|cases| cases.get(c).map(sweep::label)).unwrap_or_default(),
     )?;
     // The grid rebuilt from the shards' description must be the one they ran.
     let cases = sweep_grid.cases()?;
     let hash = sweep_grid.hash(&cases);
     let stated: shard::ShardInfo<serde_json::Value> = serde_json::from_str(
-        &std::fs::read_to_string(args.dirs[0].join("shard.json"))
+        &std::fs::read_to_string(args.dirs[0].join(file::SHARD))
             .map_err(|e| Error::Io { path: args.dirs[0].display().to_string(), why: e.to_string() })?,
     )
     .map_err(|e| Error::Argument(e.to_string()))?;
@@ -213,8 +214,8 @@ pub(crate) fn plant_cmd(args: PlantArgs) -> Result<(), Error> {
     };
     let out = &args.common.out;
     output::create_dir(out)?;
-    output::write_csv(&out.join("plant.csv"), &rows)?;
-    println!("{} samples written to {}", rows.len(), out.join("plant.csv").display());
+    output::write_csv(&out.join(file::PLANT), &rows)?;
+    println!("{} samples written to {}", rows.len(), out.join(file::PLANT).display());
     Ok(())
 }
 
@@ -229,7 +230,7 @@ pub(crate) fn bench_cmd(args: BenchArgs) -> Result<(), Error> {
     }
     let report = cosim::bench::run(&base, args.passes)?;
     output::create_dir(&args.out)?;
-    output::write_json(&args.out.join("bench.json"), &report)?;
+    output::write_json(&args.out.join(file::BENCH), &report)?;
     println!("{:<11} {:>5} {:>10} {:>8} {:>8} {:>8} {:>6}", "mode", "σ_n", "solver", "median", "p90", "p99", "active");
     for (mode, by_sigma) in &report {
         for (sigma, cell) in by_sigma {
@@ -246,7 +247,7 @@ pub(crate) fn bench_cmd(args: BenchArgs) -> Result<(), Error> {
             }
         }
     }
-    println!("written to {}", args.out.join("bench.json").display());
+    println!("written to {}", args.out.join(file::BENCH).display());
     Ok(())
 }
 
@@ -287,9 +288,9 @@ pub(crate) fn margin_cmd(args: MarginArgs) -> Result<(), Error> {
     bar.finish();
     let out = &args.common.out;
     output::create_dir(out)?;
-    output::write_csv(&out.join("margin.csv"), &rows)?;
+    output::write_csv(&out.join(file::MARGIN), &rows)?;
     let title = format!("Delay margin: mean σ_z ≤ {} m and settled ({} seeds)", args.bound, args.seeds);
-    plot::margin(&out.join("margin.png"), &title, &rows)?;
+    plot::margin(&out.join(file::MARGIN_PLOT), &title, &rows)?;
     for r in &rows {
         let fate = match (r.passes_without_delay, r.fails_at) {
             (false, _) => format!("fails the bound without delay (σ_z = {:.4} m)", r.sigma_z_at_margin),

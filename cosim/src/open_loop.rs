@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use fmu_plant::Plant;
+use fmu_plant::{Plant, PlantOutputs};
 use serde::{Deserialize, Serialize};
 
 use crate::closed_loop::{InProcessPlant, PlantUnit, SimError};
@@ -20,20 +20,11 @@ pub struct ThrustPoint {
     pub T_vr: f64,
 }
 
-/// One row of `plant.csv`: the inputs applied over the step from `t` and the outputs at `t`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[allow(non_snake_case)]
-pub struct PlantRow {
-    pub t: f64,
-    pub T_vf: f64,
-    pub T_vr: f64,
-    pub z: f64,
-    pub w: f64,
-    pub theta: f64,
-    pub q: f64,
-    pub z_meas: f64,
-    pub theta_meas: f64,
-}
+/// One row of `plant.csv`: the thrusts applied over the step from `t` and the plant's outputs
+/// at `t`. Two structs side by side rather than one inside the other: csv writes the header
+/// of a tuple from its structs' field names (`t,T_vf,T_vr,z,w,…`) but none for a nested one.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PlantRow(pub ThrustPoint, pub PlantOutputs);
 
 /// Reads a thrust table (CSV with the columns `t, T_vf, T_vr`, times strictly increasing and
 /// the first at 0).
@@ -78,17 +69,7 @@ pub fn drive(s: &Scenario, plant: &mut dyn PlantUnit, table: &[ThrustPoint]) -> 
         let err = |e: crate::closed_loop::UnitError| SimError { unit: "plant", t, message: e.to_string() };
         let u = thrust_at(table, t);
         let o = plant.outputs().map_err(err)?;
-        rows.push(PlantRow {
-            t,
-            T_vf: u[0],
-            T_vr: u[1],
-            z: o.z,
-            w: o.w,
-            theta: o.theta,
-            q: o.q,
-            z_meas: o.z_meas,
-            theta_meas: o.theta_meas,
-        });
+        rows.push(PlantRow(ThrustPoint { t, T_vf: u[0], T_vr: u[1] }, o));
         if k == n {
             break;
         }

@@ -7,6 +7,67 @@ use serde::Serialize;
 
 use crate::Error;
 
+/// The name of every file the two programs write, each written here once: the commands, the
+/// bridge and the tests take them from here.
+pub mod file {
+    /// `cosim run`, `zenoh-bridge run`: one row a sample (time, the plant's outputs, the set-points, the command).
+    pub const TRAJECTORY: &str = "trajectory.csv";
+    /// `cosim run`: the trajectory's plot.
+    pub const TRAJECTORY_PLOT: &str = "trajectory.png";
+    /// `cosim run`: the command the plant was given at each step (after any delay or loss).
+    pub const APPLIED: &str = "applied.csv";
+    /// `cosim run` with a network model: what the link did to each command.
+    pub const NETWORK: &str = "network.json";
+    /// `cosim run`, `zenoh-bridge run`: the run's statistics.
+    pub const SUMMARY: &str = "summary.json";
+    /// `cosim sweep` (and each shard's, with a `cell` column): one row a run.
+    pub const SWEEP: &str = "sweep.csv";
+    /// `cosim sweep`: σ against the measurement noise.
+    pub const SWEEP_PLOT: &str = "sweep.png";
+    /// `cosim sweep` over delays: σ against the delay.
+    pub const SWEEP_DELAY_PLOT: &str = "sweep_delay.png";
+    /// A shard's directory: which cells of which grid it ran.
+    pub const SHARD: &str = "shard.json";
+    /// `cosim plant`: the applied thrusts and the plant's outputs at every sample.
+    pub const PLANT: &str = "plant.csv";
+    /// `cosim margin`: one row a delay.
+    pub const MARGIN: &str = "margin.csv";
+    /// `cosim margin`: its plot.
+    pub const MARGIN_PLOT: &str = "margin.png";
+    /// `cosim tune-filter`: one row a design and noise level.
+    pub const TUNE: &str = "tune.csv";
+    /// `cosim tune-filter`: its heat maps.
+    pub const TUNE_PLOT: &str = "tune.png";
+    /// `cosim bench`, `zenoh-bridge bench`: the timings.
+    pub const BENCH: &str = "bench.json";
+    /// `zenoh-bridge study`: one row a run.
+    pub const STUDY: &str = "study.csv";
+    /// `zenoh-bridge study`: its heat map.
+    pub const STUDY_PLOT: &str = "study.png";
+    /// `zenoh-bridge study` with validation: the network model against the real link.
+    pub const VALIDATION: &str = "validation.csv";
+    /// Its plot.
+    pub const VALIDATION_PLOT: &str = "validation.png";
+    /// `zenoh-bridge run`: every published sample of every node.
+    pub const SAMPLES: &str = "samples.csv";
+    /// `zenoh-bridge run` of a fleet: one row a vehicle.
+    pub const FLEET_SUMMARY: &str = "summary.csv";
+    /// `zenoh-bridge run`: the messages' latencies and losses.
+    pub const LATENCY: &str = "latency.json";
+    /// `zenoh-bridge run`: the nodes' process ids while they run.
+    pub const PIDS: &str = "pids.json";
+
+    /// The file a `cosim` subcommand writes its samples to: what a golden file holds.
+    pub fn samples_of(subcommand: &str) -> Option<&'static str> {
+        match subcommand {
+            "run" => Some(TRAJECTORY),
+            "plant" => Some(PLANT),
+            "tune-filter" => Some(TUNE),
+            _ => None,
+        }
+    }
+}
+
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
     move |e| Error::Io { path: path.display().to_string(), why: e.to_string() }
 }

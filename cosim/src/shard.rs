@@ -21,6 +21,7 @@ use std::sync::Mutex;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
+use crate::output::file;
 use crate::Error;
 
 /// Slice `index` of `count` (0-based).
@@ -188,7 +189,7 @@ pub fn merge<G: DeserializeOwned + Clone, T>(
 ) -> Result<(G, Vec<T>), Error> {
     let mut infos: Vec<(PathBuf, ShardInfo<G>)> = Vec::new();
     for d in dirs {
-        let path = d.join("shard.json");
+        let path = d.join(file::SHARD);
         let text = std::fs::read_to_string(&path)
             .map_err(|e| Error::Io { path: path.display().to_string(), why: e.to_string() })?;
         let info: ShardInfo<G> = serde_json::from_str(&text)

@@ -12,6 +12,7 @@ use fmu_controller::Feedback;
 use serde::{Deserialize, Serialize};
 
 use crate::closed_loop::Row;
+use crate::output::file;
 use crate::scenario::Scenario;
 use crate::stats::{summarize, Summary};
 use crate::{output, plot, Error};
@@ -252,8 +253,8 @@ impl Tune {
     /// `tune.csv`, `tune.png` and, if a design meets the criterion, `best.toml`.
     pub fn write(&self, dir: &Path) -> Result<(), Error> {
         output::create_dir(dir)?;
-        output::write_csv(&dir.join("tune.csv"), &self.rows)?;
-        heatmaps(&dir.join("tune.png"), self)?;
+        output::write_csv(&dir.join(file::TUNE), &self.rows)?;
+        heatmaps(&dir.join(file::TUNE_PLOT), self)?;
         let best = dir.join("best.toml");
         match self.best_scenario() {
             Some(s) => {

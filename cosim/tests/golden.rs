@@ -63,31 +63,31 @@ fn cases() -> Vec<(String, Vec<String>)> {
         .collect()
 }
 
-/// The file a `cosim` subcommand writes its samples to.
-fn written_file(args: &[String]) -> &'static str {
-    match args[0].as_str() {
-        "run" => "trajectory.csv",
-        "plant" => "plant.csv",
-        "tune-filter" => "tune.csv",
-        other => panic!("no golden output for `cosim {other}`"),
-    }
-}
+/// Set by `cargo xtask golden`: the test then first rewrites each golden file from the
+/// in-process run, and holds every other path to the new file.
+const REWRITE: &str = "COSIM_REWRITE_GOLDEN";
 
 #[test]
 fn every_golden_file_in_process_and_through_the_fmus() {
     let cases = cases();
     assert_eq!(cases.len(), 4, "the plant alone, two closed loops and the tuner");
     for (file, args) in &cases {
+        let written = cosim::output::file::samples_of(&args[0])
+            .unwrap_or_else(|| panic!("{file}: `cosim {}` writes no golden file", args[0]));
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        if std::env::var_os(REWRITE).is_some() {
+            let path = root().join("tests/golden").join(file);
+            std::fs::write(&path, cosim_output(&args, false, written)).unwrap();
+            eprintln!("rewrote {}", path.display());
+        }
         let expected = golden(file);
         // Samples, or for the tuner 4 designs, each without noise and at one σ_n.
-        let rows = match args[0].as_str() {
+        let rows = match args[0] {
             "plant" => 601,
             "tune-filter" => 8,
             _ => 1201,
         };
         assert_eq!(expected.lines().count(), rows + 1, "{file}: header + {rows} rows");
-        let written = written_file(args);
-        let args: Vec<&str> = args.iter().map(String::as_str).collect();
         for via_fmu in [false, true] {
             let actual = cosim_output(&args, via_fmu, written);
             assert_same(&format!("{file} (via_fmu = {via_fmu})"), &actual, &expected);

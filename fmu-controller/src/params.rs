@@ -181,26 +181,15 @@ impl ControllerParams {
 
     /// The weight, the sample period, the limits and the model's constants.
     fn validate_reals(&self) -> Result<(), ControllerError> {
-        let positive =
-            [("r_w", self.r_w), ("dt", self.dt), ("qp_tol", self.qp_tol), ("m_z", self.m_z), ("I_y", self.I_y)];
+        let positive = fmu_export::named!(self.{r_w, dt, qp_tol, m_z, I_y});
         if let Some((name, v)) = first_failing(&positive, |v| v.is_finite() && v > 0.0) {
             return Err(invalid(name, v, "must be finite and > 0"));
         }
-        let finite = [
-            ("du_min", self.du_min),
-            ("du_max", self.du_max),
-            ("u_min", self.u_min),
-            ("u_max", self.u_max),
-            ("u_start", self.u_start),
-            ("x_Tvf", self.x_Tvf),
-            ("x_Tvr", self.x_Tvr),
-            ("z_g", self.z_g),
-        ];
+        let finite = fmu_export::named!(self.{du_min, du_max, u_min, u_max, u_start, x_Tvf, x_Tvr, z_g});
         if let Some((name, v)) = first_failing(&finite, |v| v.is_finite() && v.abs() <= MAX_INPUT) {
             return Err(invalid(name, v, format!("must be finite and within ±{MAX_INPUT:e}")));
         }
-        let non_negative =
-            [("W", self.W), ("k_z", self.k_z), ("k_q", self.k_q), ("kalman_q_force", self.kalman_q_force)];
+        let non_negative = fmu_export::named!(self.{W, k_z, k_q, kalman_q_force});
         if let Some((name, v)) = first_failing(&non_negative, |v| v.is_finite() && v >= 0.0) {
             return Err(invalid(name, v, "must be finite and >= 0"));
         }
@@ -236,7 +225,7 @@ impl ControllerParams {
                 format!("must be in 1..={MAX_POLY_ORDER} (the filter needs a slope)"),
             ));
         }
-        let lengths = [("poly_len_z", self.poly_len_z), ("poly_len_theta", self.poly_len_theta)];
+        let lengths = fmu_export::named!(self.{poly_len_z, poly_len_theta});
         if let Some((name, len)) = first_failing(&lengths, |n| n > self.poly_order && n <= MAX_POLY_LEN) {
             return Err(invalid(
                 name,
@@ -244,11 +233,7 @@ impl ControllerParams {
                 format!("must be in poly_order+1 ..= {MAX_POLY_LEN} (poly_order = {})", self.poly_order),
             ));
         }
-        let observer = [
-            ("sigma_z_model", self.sigma_z_model),
-            ("sigma_theta_model", self.sigma_theta_model),
-            ("kalman_q_state", self.kalman_q_state),
-        ];
+        let observer = fmu_export::named!(self.{sigma_z_model, sigma_theta_model, kalman_q_state});
         if self.feedback.uses_observer() {
             if let Some((name, v)) = first_failing(&observer, |v| v.is_finite() && v > 0.0) {
                 return Err(invalid(name, v, "must be finite and > 0 for Kalman and poly-Kalman feedback"));
@@ -279,14 +264,7 @@ impl Default for ControllerInputs {
 
 impl ControllerInputs {
     pub fn validate(&self) -> Result<(), ControllerError> {
-        let all = [
-            ("z_meas", self.z_meas),
-            ("theta_meas", self.theta_meas),
-            ("w_meas", self.w_meas),
-            ("q_meas", self.q_meas),
-            ("z_ref", self.z_ref),
-            ("theta_ref", self.theta_ref),
-        ];
+        let all = fmu_export::named!(self.{z_meas, theta_meas, w_meas, q_meas, z_ref, theta_ref});
         for (name, value) in all {
             if !value.is_finite() {
                 return Err(ControllerError::NonFiniteInput { name, value });

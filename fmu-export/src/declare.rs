@@ -72,15 +72,17 @@ macro_rules! __variable {
     };
 }
 
-/// Declares a Real parameter backed by the field of `Params` of the same name.
+/// A parameter of `Params` that is stored as it is given (a Real, a 64-bit seed): its
+/// `Access` variant, a getter that reads the field and a setter that writes it.
+#[doc(hidden)]
 #[macro_export]
-macro_rules! real_parameter {
-    ($field:ident, $q:expr, $desc:literal) => {
+macro_rules! __stored_parameter {
+    ($field:ident, $quantity:expr, $desc:literal, $variant:ident) => {
         $crate::__variable!(
             $field,
-            Some(&$q),
+            $quantity,
             $desc,
-            $crate::Access::RealParameter {
+            $crate::Access::$variant {
                 get: |p| p.$field,
                 set: |p, v| {
                     p.$field = v;
@@ -88,6 +90,14 @@ macro_rules! real_parameter {
                 },
             }
         )
+    };
+}
+
+/// Declares a Real parameter backed by the field of `Params` of the same name.
+#[macro_export]
+macro_rules! real_parameter {
+    ($field:ident, $q:expr, $desc:literal) => {
+        $crate::__stored_parameter!($field, Some(&$q), $desc, RealParameter)
     };
 }
 
@@ -117,18 +127,7 @@ macro_rules! count_parameter {
 #[macro_export]
 macro_rules! uint64_parameter {
     ($field:ident, $desc:literal) => {
-        $crate::__variable!(
-            $field,
-            None,
-            $desc,
-            $crate::Access::UInt64Parameter {
-                get: |p| p.$field,
-                set: |p, v| {
-                    p.$field = v;
-                    Ok(())
-                },
-            }
-        )
+        $crate::__stored_parameter!($field, None, $desc, UInt64Parameter)
     };
 }
 

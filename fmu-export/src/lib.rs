@@ -221,6 +221,15 @@ pub fn parse_named<M: Model>(parameter: &str, text: &str) -> Result<i32, ExportE
     }
 }
 
+/// `named!(p.{a, b})` is `[("a", p.a), ("b", p.b)]`: the fields a check names, each written
+/// once, so a message cannot name one field and check another.
+#[macro_export]
+macro_rules! named {
+    ($owner:ident . { $($field:ident),+ $(,)? }) => {
+        [$((stringify!($field), $owner.$field)),+]
+    };
+}
+
 /// The first named value of `values` that `ok` refuses: the one rule of a model's parameter
 /// checks ("every one of these must be finite and > 0"), whose error then names it.
 pub fn first_failing<'a, T: Copy>(values: &[(&'a str, T)], ok: impl Fn(T) -> bool) -> Option<(&'a str, T)> {

@@ -33,12 +33,11 @@ unsafe impl Send for FmuInstance {}
 
 impl Drop for FmuInstance {
     fn drop(&mut self) {
-        // SAFETY: the instance was made by this binding and is freed once, here.
         match self.instance {
             // SAFETY: the instance was made by this binding and is freed once, here.
-            Instance::V2 { ptr, .. } => unsafe { self.binding2().fmi2FreeInstance(ptr) },
+            Instance::V2 { ptr, .. } => unsafe { self.v2().0.fmi2FreeInstance(ptr) },
             // SAFETY: the instance was made by this binding and is freed once, here.
-            Instance::V3 { ptr, .. } => unsafe { self.binding3().fmi3FreeInstance(ptr) },
+            Instance::V3 { ptr, .. } => unsafe { self.v3().0.fmi3FreeInstance(ptr) },
         }
     }
 }
@@ -95,7 +94,8 @@ impl FmuInstance {
         function: &str,
         call: impl FnOnce(&fmi3::binding::Fmi3Binding, fmi3::binding::fmi3Instance) -> fmi3::binding::fmi3Status,
     ) -> Result<(), HostError> {
-        self.check3(call(self.binding3(), self.ptr3()), function)
+        let (binding, ptr) = self.v3();
+        self.check3(call(binding, ptr), function)
     }
 
     /// One FMI 2.0 call on this instance through the library's binding, its status checked.
@@ -105,7 +105,8 @@ impl FmuInstance {
         function: &str,
         call: impl FnOnce(&fmi2::binding::Fmi2Binding, fmi2::binding::fmi2Component) -> fmi2::binding::fmi2Status,
     ) -> Result<(), HostError> {
-        let status = call(self.binding2(), self.ptr2());
+        let (binding, ptr) = self.v2();
+        let status = call(binding, ptr);
         // OK, the status of nearly every call, without the conversion of the others.
         if status == fmi2::binding::fmi2Status_fmi2OK {
             return Ok(());
@@ -113,35 +114,21 @@ impl FmuInstance {
         self.check(fmi2::Fmi2Status::from(status).ok(), function).map(|_| ())
     }
 
+    /// The FMI 2.0 binding and the instance's pointer, in one match.
     #[inline]
-    fn binding2(&self) -> &fmi2::binding::Fmi2Binding {
-        match &self.library.import {
-            Import::V2 { binding, .. } => binding,
-            Import::V3 { .. } => unreachable!("an FMI 2.0 instance comes from an FMI 2.0 library"),
+    fn v2(&self) -> (&fmi2::binding::Fmi2Binding, fmi2::binding::fmi2Component) {
+        match (&self.library.import, &self.instance) {
+            (Import::V2 { binding, .. }, Instance::V2 { ptr, .. }) => (binding, *ptr),
+            _ => unreachable!("an FMI 2.0 instance comes from an FMI 2.0 library"),
         }
     }
 
+    /// The FMI 3.0 binding and the instance's pointer.
     #[inline]
-    fn ptr2(&self) -> fmi2::binding::fmi2Component {
-        match self.instance {
-            Instance::V2 { ptr, .. } => ptr,
-            Instance::V3 { .. } => std::ptr::null_mut(),
-        }
-    }
-
-    #[inline]
-    fn binding3(&self) -> &fmi3::binding::Fmi3Binding {
-        match &self.library.import {
-            Import::V3 { binding, .. } => binding,
-            Import::V2 { .. } => unreachable!("an FMI 3.0 instance comes from an FMI 3.0 library"),
-        }
-    }
-
-    #[inline]
-    fn ptr3(&self) -> fmi3::binding::fmi3Instance {
-        match self.instance {
-            Instance::V3 { ptr, .. } => ptr,
-            Instance::V2 { .. } => std::ptr::null_mut(),
+    fn v3(&self) -> (&fmi3::binding::Fmi3Binding, fmi3::binding::fmi3Instance) {
+        match (&self.library.import, &self.instance) {
+            (Import::V3 { binding, .. }, Instance::V3 { ptr, .. }) => (binding, *ptr),
+            _ => unreachable!("an FMI 3.0 instance comes from an FMI 3.0 library"),
         }
     }
 
@@ -257,7 +244,7 @@ impl FmuInstance {
                 let (mut event, mut terminate, mut early, mut reached) = (false, false, false, t);
                 // SAFETY: the instance is live (owned by `self`) and every pointer argument is valid for the call.
                 let status = unsafe {
-                    self.binding3().fmi3DoStep(ptr, t, h, true, &mut event, &mut terminate, &mut early, &mut reached)
+                    self.v3().0.fmi3DoStep(ptr, t, h, true, &mut event, &mut terminate, &mut early, &mut reached)
                 };
                 self.check3(status, "fmi3DoStep")?;
                 if event || terminate || early {

@@ -137,18 +137,11 @@ impl PlantParams {
     /// Checks every parameter; the first invalid one is named in the error.
     pub fn validate(&self) -> Result<(), PlantError> {
         let refuse = |name, value, why: &str| Err(PlantError::InvalidParameter { name, value, why: why.into() });
-        let positive = [("rho", self.rho), ("V", self.V), ("m_z", self.m_z), ("I_y", self.I_y)];
+        let positive = fmu_export::named!(self.{rho, V, m_z, I_y});
         if let Some((name, value)) = first_failing(&positive, |v| v.is_finite() && v > 0.0) {
             return refuse(name, value, "must be finite and > 0");
         }
-        let non_negative = [
-            ("W", self.W),
-            ("B", self.B),
-            ("C_Dw", self.C_Dw),
-            ("C_Dq", self.C_Dq),
-            ("sigma_z", self.sigma_z),
-            ("sigma_theta", self.sigma_theta),
-        ];
+        let non_negative = fmu_export::named!(self.{W, B, C_Dw, C_Dq, sigma_z, sigma_theta});
         if let Some((name, value)) = first_failing(&non_negative, |v| v.is_finite() && v >= 0.0) {
             return refuse(name, value, "must be finite and >= 0");
         }
@@ -162,19 +155,11 @@ impl PlantParams {
                 ),
             );
         }
-        let sigmas = [("sigma_z", self.sigma_z), ("sigma_theta", self.sigma_theta)];
+        let sigmas = fmu_export::named!(self.{sigma_z, sigma_theta});
         if let Some((name, value)) = first_failing(&sigmas, |v| v <= MAX_SIGMA) {
             return refuse(name, value, &format!("must be <= {MAX_SIGMA} (so that the measurement stays finite)"));
         }
-        let finite = [
-            ("x_Tvf", self.x_Tvf),
-            ("x_Tvr", self.x_Tvr),
-            ("z_g", self.z_g),
-            ("z_start", self.z_start),
-            ("w_start", self.w_start),
-            ("theta_start", self.theta_start),
-            ("q_start", self.q_start),
-        ];
+        let finite = fmu_export::named!(self.{x_Tvf, x_Tvr, z_g, z_start, w_start, theta_start, q_start});
         if let Some((name, value)) = first_failing(&finite, f64::is_finite) {
             return refuse(name, value, "must be finite");
         }

@@ -204,36 +204,15 @@ fn paper(args: &[String]) -> Result {
 }
 
 /// Rewrites the golden files of tests/golden/cases.txt from the in-process runs. Only for a
-/// deliberate change of behaviour: the commit that does it says why.
+/// deliberate change of behaviour: the commit that does it says why. The golden test does the
+/// writing (it alone reads cases.txt and knows which file each subcommand writes), and then
+/// holds the FMUs of this host to the new files as always.
 fn golden() -> Result {
-    run(&cargo(), &["build", "--release", "-p", "cosim"])?;
-    let dir = root().join("tests/golden");
-    let cases = std::fs::read_to_string(dir.join("cases.txt")).map_err(|e| format!("tests/golden/cases.txt: {e}"))?;
-    let scratch = root().join("target/golden");
-    let cosim = root().join("target/release/cosim");
-    let cosim = cosim.to_str().ok_or("non-UTF-8 path")?;
-    for line in cases.lines().filter(|l| !l.trim().is_empty() && !l.starts_with('#')) {
-        let (file, command) =
-            line.split_once(':').ok_or_else(|| format!("tests/golden/cases.txt: `{line}` is not `file: command`"))?;
-        let mut args: Vec<&str> = command.split_whitespace().collect();
-        let written = match args.first() {
-            Some(&"run") => "trajectory.csv",
-            Some(&"plant") => "plant.csv",
-            Some(&"tune-filter") => "tune.csv",
-            _ => {
-                return Err(format!(
-                    "tests/golden/cases.txt: `{line}`: only `run`, `plant` and `tune-filter` write golden files"
-                ))
-            }
-        };
-        let out = scratch.join(file.trim());
-        let out_str = out.to_str().ok_or("non-UTF-8 path")?.to_string();
-        args.extend(["--out", &out_str]);
-        capture(cosim, &args)?;
-        std::fs::copy(out.join(written), dir.join(file.trim())).map_err(|e| format!("{}: {e}", file.trim()))?;
-        eprintln!("xtask: wrote tests/golden/{}", file.trim());
-    }
-    Ok(())
+    fmus(&[Platform::Linux64])?;
+    let args = ["test", "--release", "-p", "cosim", "--test", "golden", "--", "--nocapture"];
+    let mut test = Command::new(cargo());
+    test.args(args).current_dir(root()).env("COSIM_REWRITE_GOLDEN", "1");
+    status(&mut test, "cargo", &args)
 }
 
 fn usage() -> String {

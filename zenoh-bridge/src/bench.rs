@@ -10,6 +10,7 @@ use zenoh::Wait;
 use crate::delphin2::{CONTROLLER, PLANT};
 use crate::error::{as_failed, failed, BridgeError};
 use crate::system::{Mode, System};
+use cosim::output::file;
 
 #[derive(Debug, Serialize)]
 struct Bench {
@@ -148,7 +149,7 @@ pub fn bench(system: &System, dir: &Path) -> Result<(), BridgeError> {
         realtime_1khz_ticks: fast.latency.samples,
         realtime_1khz_lost: fast.latency.lost,
     };
-    cosim::output::write_json(&dir.join("bench.json"), &b)?;
+    cosim::output::write_json(&dir.join(file::BENCH), &b)?;
     println!("{}", serde_json::to_string_pretty(&b).expect("serialises"));
     Ok(())
 }

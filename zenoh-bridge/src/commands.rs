@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 use crate::error::{failed, invalid, BridgeError};
 use crate::system::System;
 use crate::{fleet, fleet_bench, net, node, run, study};
+use cosim::output::file;
 
 /// `node`: one node of the system in this process, or every node `pattern` matches on one
 /// session; each node's report goes to `report` (`{node}` standing for its name).
@@ -121,14 +122,14 @@ pub fn study(s: &System, identity: &System, axes: StudyAxes, how: StudyRun) -> R
         seeds: axes.seeds,
     };
     let ran = study::study(s, &grid, how.shard, how.resume, how.keep_runs, how.out)?;
-    println!("{ran} runs done; written to {}", how.out.join("study.csv").display());
+    println!("{ran} runs done; written to {}", how.out.join(file::STUDY).display());
     Ok(())
 }
 
 /// `merge`: the shards in `dirs` into the study of the whole grid in `out`.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(), BridgeError> {
     let n = study::merge(dirs, out)?;
-    println!("{n} runs written to {}", out.join("study.csv").display());
+    println!("{n} runs written to {}", out.join(file::STUDY).display());
     Ok(())
 }
 
@@ -156,6 +157,6 @@ pub fn fleet_bench(template: &System, counts: &[usize], rates: &[f64], out: &Pat
             f.cpu_per_vehicle_percent
         );
     }
-    println!("written to {}", out.join("bench.json").display());
+    println!("written to {}", out.join(file::BENCH).display());
     Ok(())
 }

@@ -20,6 +20,7 @@ use fmu_plant::PlantOutputs;
 use crate::error::{invalid, BridgeError};
 use crate::net::Payload;
 use crate::system::{System, Wire};
+use cosim::output::file;
 
 /// The node names of the Delphin2 loop.
 pub const PLANT: &str = "plant";
@@ -212,7 +213,7 @@ pub fn files<'a>(
     let answered: Vec<Row> = rows.iter().copied().filter(|r| r.dT_vf.is_finite()).collect();
     let summary = cosim::summarize(&scenario, if missing_controller > 0 { &answered } else { &rows });
     output::create_dir(dir)?;
-    output::write_csv(&dir.join("trajectory.csv"), &rows)?;
-    output::write_json(&dir.join("summary.json"), &summary)?;
+    output::write_csv(&dir.join(file::TRAJECTORY), &rows)?;
+    output::write_json(&dir.join(file::SUMMARY), &summary)?;
     Ok(summary)
 }

@@ -11,6 +11,7 @@ use serde::Serialize;
 
 use crate::error::{as_failed, failed, BridgeError};
 use crate::system::{Fleet, Mode, System};
+use cosim::output::file;
 
 /// One fleet run of the benchmark.
 #[derive(Debug, Clone, Serialize)]
@@ -122,6 +123,6 @@ pub fn fleet_bench(
     let _ = router.kill();
     let _ = router.wait();
     let figures = result?;
-    cosim::output::write_json(&dir.join("bench.json"), &serde_json::json!({ "fleet": figures })).map_err(as_failed)?;
+    cosim::output::write_json(&dir.join(file::BENCH), &serde_json::json!({ "fleet": figures })).map_err(as_failed)?;
     Ok(figures)
 }

@@ -19,6 +19,7 @@ use crate::system::{Mode, System, RECORDER};
 
 mod files;
 mod recorder;
+use cosim::output::file;
 use files::{read_report, write_files};
 use recorder::gaps;
 pub use recorder::{Gap, Record, Recorder};
@@ -237,7 +238,7 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, BridgeError> {
     }
     let pids: Vec<(String, u32)> =
         processes.iter().flat_map(|p| p.nodes.iter().map(|n| (n.clone(), p.child.id()))).collect();
-    if let Err(e) = std::fs::write(dir.join("pids.json"), serde_json::to_vec(&pids).expect("serialises")) {
+    if let Err(e) = std::fs::write(dir.join(file::PIDS), serde_json::to_vec(&pids).expect("serialises")) {
         return Err(stop(&mut processes, as_failed(e)));
     }
     if processes.len() < system.nodes.len() {

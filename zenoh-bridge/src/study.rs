@@ -14,6 +14,7 @@ use cosim::network::{JitterKind, Network};
 use crate::delphin2::{CONTROLLER, PLANT};
 use crate::error::{as_failed, failed, invalid, BridgeError};
 use crate::system::{Mode, System};
+use cosim::output::file;
 
 mod validation;
 
@@ -252,15 +253,15 @@ fn write_shard(
     shard_cells: Vec<usize>,
     rows: &[(usize, StudyRow)],
 ) -> Result<(), BridgeError> {
-    cosim::shard::write_rows_with_cell(&dir.join("study.csv"), rows)?;
+    cosim::shard::write_rows_with_cell(&dir.join(file::STUDY), rows)?;
     let info = cosim::shard::ShardInfo { grid_hash, shard, cells, shard_cells, grid: grid.clone() };
-    Ok(output::write_json(&dir.join("shard.json"), &info)?)
+    Ok(output::write_json(&dir.join(file::SHARD), &info)?)
 }
 
 /// study.csv and the heat map of a whole study; for a real-time study also validation.csv and
 /// validation.png (each setting against its virtual-time prediction).
 pub fn write_study(dir: &Path, grid: &StudyGrid, rows: &[StudyRow]) -> Result<(), BridgeError> {
-    output::write_csv(&dir.join("study.csv"), rows)?;
+    output::write_csv(&dir.join(file::STUDY), rows)?;
     // The heat map is latency × σ_n at the first jitter, loss and burst length of the grid.
     let plotted: Vec<StudyRow> = rows
         .iter()
@@ -283,11 +284,11 @@ pub fn write_study(dir: &Path, grid: &StudyGrid, rows: &[StudyRow]) -> Result<()
         },
         grid.seeds
     );
-    heatmap(&dir.join("study.png"), &title, &plotted, &grid.latencies, &grid.sigmas)?;
+    heatmap(&dir.join(file::STUDY_PLOT), &title, &plotted, &grid.latencies, &grid.sigmas)?;
     if rows.iter().any(|r| r.virtual_sigma_z.is_some()) {
         let v = validation::rows_of(rows);
-        output::write_csv(&dir.join("validation.csv"), &v)?;
-        validation::figure(&dir.join("validation.png"), &v)?;
+        output::write_csv(&dir.join(file::VALIDATION), &v)?;
+        validation::figure(&dir.join(file::VALIDATION_PLOT), &v)?;
     }
     Ok(())
 }
@@ -296,7 +297,7 @@ pub fn write_study(dir: &Path, grid: &StudyGrid, rows: &[StudyRow]) -> Result<()
 pub fn merge(dirs: &[std::path::PathBuf], out: &Path) -> Result<usize, BridgeError> {
     let (grid, rows) = cosim::shard::merge::<StudyGrid, StudyRow>(
         dirs,
-        |d| cosim::shard::read_rows_with_cell(&d.join("study.csv")),
+        |d| cosim::shard::read_rows_with_cell(&d.join(file::STUDY)),
         |g, c| g.cells().get(c).map(Cell::label).unwrap_or_default(),
     )?;
     output::create_dir(out)?;

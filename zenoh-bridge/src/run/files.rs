@@ -1,4 +1,5 @@
 use super::*;
+use cosim::output::file;
 
 /// The files of a run from what the recorder took in.
 pub(super) fn write_files(system: &System, record: &Record, dir: &Path) -> Result<RunResult, BridgeError> {
@@ -11,7 +12,7 @@ pub(super) fn write_files(system: &System, record: &Record, dir: &Path) -> Resul
         .iter()
         .map(|(n, p, r)| Recorded { node: n.clone(), seq: p.seq, t: p.t, stamp_ns: p.stamp_ns, received_ns: *r })
         .collect();
-    output::write_csv(&dir.join("samples.csv"), &recorded)?;
+    output::write_csv(&dir.join(file::SAMPLES), &recorded)?;
     write_node_records(samples, system, dir)?;
     let gaps = gaps(system, record);
     for g in &gaps {
@@ -39,7 +40,7 @@ pub(super) fn write_files(system: &System, record: &Record, dir: &Path) -> Resul
                 per_vehicle.insert(v.name.clone(), l);
             }
             if !rows.is_empty() {
-                output::write_csv(&dir.join("summary.csv"), &rows)?;
+                output::write_csv(&dir.join(file::FLEET_SUMMARY), &rows)?;
             }
         }
     }
@@ -69,7 +70,7 @@ pub(super) fn write_files(system: &System, record: &Record, dir: &Path) -> Resul
         reports_missing: system.nodes.keys().filter(|k| !record.reports.contains_key(*k)).cloned().collect(),
         vehicles: per_vehicle,
     };
-    output::write_json(&dir.join("latency.json"), &latency)?;
+    output::write_json(&dir.join(file::LATENCY), &latency)?;
     Ok(RunResult { summary, latency })
 }
 
