@@ -76,6 +76,10 @@ pub enum ScenarioError {
 
 /// Longest run accepted, in samples (a typo of a few zeros should not fill the disk).
 pub const MAX_SAMPLES: usize = 10_000_000;
+/// The longest command delay a scenario may ask for, in samples: the delay line is allocated
+/// whole at the start (a typo of many digits must not exhaust memory), and 10⁴ s at the
+/// paper's 0.1 s is far beyond any network.
+pub const MAX_DELAY_STEPS: usize = 100_000;
 
 impl Scenario {
     pub fn from_toml_file(path: &std::path::Path) -> Result<Self, ScenarioError> {
@@ -152,11 +156,11 @@ impl Scenario {
         if let Some((name, v, why)) = r.network.invalid() {
             return Err(run_err(name, v, &why));
         }
-        if r.delay_steps > 100_000 {
+        if r.delay_steps > MAX_DELAY_STEPS {
             return Err(ScenarioError::Run {
                 name: "delay_steps",
                 value: r.delay_steps.to_string(),
-                why: "must be <= 100000".into(),
+                why: format!("must be <= {MAX_DELAY_STEPS}"),
             });
         }
         Ok(())

@@ -7,6 +7,18 @@ const SIGMA_Z: crate::sweep::Metric = |r| r.sigma_z;
 const SIGMA_THETA: crate::sweep::Metric = |r| r.sigma_theta;
 const SIGMA_DU: crate::sweep::Metric = |r| r.sigma_du;
 
+/// The noise levels at which the claims table gives the share of constrained samples.
+const CONSTRAINED_AT: [f64; 4] = [0.0, 0.3e-3, LINEAR_UP_TO, FIG_SIGMA];
+
+/// A noise level as the paper writes it, in thousandths: "0.6e-3", "1e-3" ("0" for none).
+fn milli(sigma: f64) -> String {
+    if sigma == 0.0 {
+        return "0".into();
+    }
+    // Rounded to 1e-9 of a thousandth, so that 0.6e-3 · 1e3 prints as 0.6.
+    format!("{}e-3", (sigma * 1e12).round() / 1e9)
+}
+
 /// How a step response settles, in the claims table's words.
 fn settle(s: &Summary) -> String {
     s.settling_time.map_or_else(|| "never settles (2% band)".to_string(), |t| format!("settles in {t:.1} s"))
@@ -226,10 +238,11 @@ impl Paper {
         let (dz, tz) = (self.mean(Feedback::Difference, FIG_SIGMA, SIGMA_Z), self.mean(TUNED, FIG_SIGMA, SIGMA_Z));
         let _ = writeln!(
             r,
-            "\nFlown with seeds 0–{} (fig6_tuned): σ_z = {:.3e} m at σ_n = 1e-3, {:.0} times below difference \
+            "\nFlown with seeds 0–{} (fig6_tuned): σ_z = {:.3e} m at σ_n = {}, {:.0} times below difference \
                 feedback and {:.1} times below the paper's design; σ_Δu = {:.3e} N.",
             STUDY_SEEDS - 1,
             tz,
+            milli(FIG_SIGMA),
             dz / tz,
             self.mean(Feedback::Polynomial, FIG_SIGMA, SIGMA_Z) / tz,
             self.mean(TUNED, FIG_SIGMA, SIGMA_DU)
@@ -257,12 +270,14 @@ impl Paper {
         let first_above = |label: Series, metric: fn(&SweepRow) -> f64, limit: f64| {
             sigmas.iter().copied().find(|&s| self.mean(label, s, metric) > limit)
         };
-        let fmt = |s: Option<f64>| s.map_or_else(|| "never, up to 1e-3".to_string(), |s| format!("{s:.1e}"));
+        let fmt =
+            |s: Option<f64>| s.map_or_else(|| format!("never, up to {}", milli(FIG_SIGMA)), |s| format!("{s:.1e}"));
         let _ = writeln!(
             r,
             "| §IV-B, Fig. 5 | σ_z and σ_θ \"start to increase to unacceptable levels when σ_n is \
-            above approximately 0.4×10⁻³\" | σ_z exceeds 1 cm from σ_n = {}, σ_θ exceeds 0.01 rad from {} (difference \
-            feedback, mean of seeds) |",
+            above approximately 0.4×10⁻³\" | σ_z exceeds {} cm from σ_n = {}, σ_θ exceeds {UNACCEPTABLE_SIGMA_THETA} rad from {} \
+            (difference feedback, mean of seeds) |",
+            100.0 * UNACCEPTABLE_SIGMA_Z,
             fmt(first_above(d, z, UNACCEPTABLE_SIGMA_Z)),
             fmt(first_above(d, th, UNACCEPTABLE_SIGMA_THETA))
         );
@@ -272,14 +287,11 @@ impl Paper {
         let _ = writeln!(
             r,
             "| §IV-B, Fig. 5 | σ_Δu \"appears to be linearly proportional to σ_n for values from zero \
-            to 0.6×10⁻³. Above this the constraints start to restrict\" | on σ_n ≤ 0.6e-3: σ_Δu = {intercept:.3} N + \
-            {:.0} N·σ_n, R² = {r2:.3}; samples with an active constraint: {:.0}% at 0, {:.0}% at 0.3e-3, {:.0}% at \
-            0.6e-3, {:.0}% at 1e-3 (fig5_fit) |",
+            to 0.6×10⁻³. Above this the constraints start to restrict\" | on σ_n ≤ {}: σ_Δu = {intercept:.3} N + \
+            {:.0} N·σ_n, R² = {r2:.3}; samples with an active constraint: {} (fig5_fit) |",
+            milli(LINEAR_UP_TO),
             slope,
-            100.0 * at(0.0),
-            100.0 * at(0.3e-3),
-            100.0 * at(0.6e-3),
-            100.0 * at(1e-3)
+            CONSTRAINED_AT.map(|s| format!("{:.0}% at {}", 100.0 * at(s), milli(s))).join(", ")
         );
         self.claims_of_the_filter(r);
     }
@@ -323,8 +335,9 @@ impl Paper {
         let _ = writeln!(
             r,
             "| §VI | the filter \"is several orders of magnitude better than\" no filter | at σ_n = \
-            1e-3, σ_z {:.1}× and σ_Δu {:.1}× lower with the paper's design ({:.1} and {:.1} orders of \
+            {}, σ_z {:.1}× and σ_Δu {:.1}× lower with the paper's design ({:.1} and {:.1} orders of \
             magnitude){tuned_ratio} |",
+            milli(FIG_SIGMA),
             ratio(p, z),
             ratio(p, du),
             ratio(p, z).log10(),
@@ -341,9 +354,10 @@ impl Paper {
             });
             let _ = writeln!(
                 r,
-                "| §V-A, Fig. 7 | at σ_n = 1e-3 the filtered controller \"is not substantially worse \
+                "| §V-A, Fig. 7 | at σ_n = {} the filtered controller \"is not substantially worse \
                 than the simulation without measurement noise\" | Fig. 3: overshoot {:.1}%, {}; Fig. 7 (paper's \
                 design): overshoot {:.1}%, {}, z = {:.3} m at the end{tuned} |",
+                milli(FIG_SIGMA),
                 100.0 * f3.overshoot,
                 settle(f3),
                 100.0 * f7.overshoot,
