@@ -60,9 +60,8 @@ pub fn vehicles(system: &System) -> Vec<Vehicle> {
 pub fn system_parameters(system: &System, name: &str, library: &FmuLibrary, parameters: &mut Vec<(String, Value)>) {
     const DELAY_COMPENSATION: &str = "delay_compensation";
     if system.compensate_delay && library.variable(DELAY_COMPENSATION).is_ok() {
-        let drives = |n: &crate::system::NodeConfig| {
-            n.inputs.values().any(|w| matches!(w, Wire::From(s) if s.starts_with(&format!("{name}."))))
-        };
+        let drives =
+            |n: &crate::system::NodeConfig| n.inputs.values().any(|w| matches!(w, Wire::From(s) if s.node == name));
         let d = system.nodes.iter().filter(|(_, n)| drives(n)).map(|(n, _)| system.delay_into(n)).max().unwrap_or(0);
         parameters.retain(|(k, _)| k != DELAY_COMPENSATION);
         parameters.push((DELAY_COMPENSATION.into(), Value::Integer(d as i64)));

@@ -8,7 +8,7 @@ use std::path::Path;
 
 use crate::delphin2::{vehicle_nodes, CONTROLLER, PLANT};
 use crate::error::{invalid, BridgeError};
-use crate::system::{System, Wire};
+use crate::system::{Source, System, Wire};
 
 /// Most vehicles a fleet takes: far beyond what one machine runs, a guard against a typo.
 pub const MAX_VEHICLES: usize = 10_000;
@@ -51,13 +51,12 @@ pub fn expand(system: &mut System) -> Result<(), BridgeError> {
         let (plant, controller) = vehicle_nodes(i);
         let rename = |wire: &Wire| match wire {
             Wire::From(src) => {
-                let (node, output) = src.split_once('.').unwrap_or((src, ""));
-                let node = match node {
+                let node = match src.node.as_str() {
                     PLANT => plant.as_str(),
                     CONTROLLER => controller.as_str(),
                     other => other,
                 };
-                Wire::From(format!("{node}.{output}"))
+                Wire::From(Source { node: node.into(), output: src.output.clone() })
             }
             c => c.clone(),
         };
@@ -172,9 +171,9 @@ mod tests {
             s.nodes.keys().collect::<Vec<_>>(),
             ["controller0", "controller1", "controller2", "plant0", "plant1", "plant2"]
         );
-        assert_eq!(s.nodes["controller2"].inputs["z"], Wire::From("plant2.z_meas".into()));
+        assert_eq!(s.nodes["controller2"].inputs["z"], Wire::From(Source::parse("plant2.z_meas").unwrap()));
         assert_eq!(s.nodes["controller2"].inputs["z_ref"], Wire::Constant(1.0));
-        assert_eq!(s.nodes["plant1"].inputs["T_vf"], Wire::From("controller1.T_vf".into()));
+        assert_eq!(s.nodes["plant1"].inputs["T_vf"], Wire::From(Source::parse("controller1.T_vf").unwrap()));
         assert_eq!(s.nodes["plant1"].parameters["seed"], toml::Value::Integer(11));
         assert_eq!(s.nodes["plant1"].parameters["sigma_z"], toml::Value::Float(5e-4));
         assert_eq!(

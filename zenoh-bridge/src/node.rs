@@ -106,8 +106,7 @@ fn wiring_of(name: &str, config: &crate::system::NodeConfig, library: &FmuLibrar
         }
         match wire {
             Wire::From(src) => {
-                let (node, output) = src.split_once('.').expect("validated");
-                from.entry(node.to_string()).or_default().push((vr, output.to_string()));
+                from.entry(src.node.clone()).or_default().push((vr, src.output.clone()));
             }
             Wire::Constant(c) => constants.push((input.clone(), *c)),
         }

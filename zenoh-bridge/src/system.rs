@@ -58,12 +58,59 @@ pub struct Receive {
     pub network: cosim::network::Network,
 }
 
-/// An input wired to another node's output (`"plant.z_meas"`) or held at a constant.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(untagged)]
+/// An input wired to another node's output (`"plant.z_meas"` in a system file) or held at a
+/// constant.
+#[derive(Debug, Clone, PartialEq)]
 pub enum Wire {
-    From(String),
+    From(Source),
     Constant(f64),
+}
+
+/// Another node's output: `node.output` in a system file, split once where it is read.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Source {
+    pub node: String,
+    pub output: String,
+}
+
+impl Source {
+    /// `node.output`, both parts non-empty (an output name may itself hold dots).
+    pub fn parse(text: &str) -> Option<Source> {
+        let (node, output) = text.split_once('.')?;
+        (!node.is_empty() && !output.is_empty()).then(|| Source { node: node.into(), output: output.into() })
+    }
+}
+
+impl std::fmt::Display for Source {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}.{}", self.node, self.output)
+    }
+}
+
+impl Serialize for Wire {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Wire::From(source) => s.collect_str(source),
+            Wire::Constant(c) => s.serialize_f64(*c),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Wire {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Written {
+            Source(String),
+            Constant(f64),
+        }
+        match Written::deserialize(d)? {
+            Written::Source(text) => Source::parse(&text)
+                .map(Wire::From)
+                .ok_or_else(|| serde::de::Error::custom(format!("input {text:?}: expected \"node.output\""))),
+            Written::Constant(c) => Ok(Wire::Constant(c)),
+        }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -247,50 +294,53 @@ impl System {
                 if !listen.is_empty() || !connect.is_empty() {
                     return Err(invalid!(
                         "{name}: with `router` every node and the recorder are its clients; drop their \
-                                         `listen` and `connect`"
+                         `listen` and `connect`"
                     ));
                 }
             }
         }
         for (name, n) in &self.nodes {
-            if name == RECORDER || name.contains(['/', '*', '.']) {
-                return Err(invalid!("node name `{name}` is reserved or not a plain key chunk"));
+            self.validate_node(name, n)?;
+        }
+        Ok(())
+    }
+
+    /// One node's name, wires and conditions (the checks of [`System::validate`] per node).
+    fn validate_node(&self, name: &str, n: &NodeConfig) -> Result<(), BridgeError> {
+        if name == RECORDER || name.contains(['/', '*', '.']) {
+            return Err(invalid!("node name `{name}` is reserved or not a plain key chunk"));
+        }
+        for (input, wire) in &n.inputs {
+            if let Wire::From(src) = wire {
+                self.node(&src.node).map_err(|e| invalid!("nodes.{name}.inputs.{input}: {e}"))?;
             }
-            for (input, wire) in &n.inputs {
-                if let Wire::From(src) = wire {
-                    let (node, _) = src
-                        .split_once('.')
-                        .ok_or_else(|| invalid!("nodes.{name}.inputs.{input} = {src:?}: expected \"node.output\""))?;
-                    self.node(node).map_err(|e| invalid!("nodes.{name}.inputs.{input}: {e}"))?;
-                }
+        }
+        let r = &n.receive;
+        for (what, v) in [("delay", r.delay), ("jitter", r.jitter)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(invalid!("nodes.{name}.receive.{what} = {v} must be finite and >= 0"));
             }
-            let r = &n.receive;
-            for (what, v) in [("delay", r.delay), ("jitter", r.jitter)] {
-                if !(v.is_finite() && v >= 0.0) {
-                    return Err(invalid!("nodes.{name}.receive.{what} = {v} must be finite and >= 0"));
-                }
-            }
-            if !(0.0..1.0).contains(&r.loss) {
-                return Err(invalid!("nodes.{name}.receive.loss = {} must be in [0, 1)", r.loss));
-            }
-            if self.mode == Mode::Lockstep && (r.loss > 0.0 || r.delay > 0.0 || r.jitter > 0.0) {
-                return Err(invalid!(
-                    "nodes.{name}.receive: lock-step takes `delay_steps` and `network`; delay, jitter \
-                                     and loss are real-time conditions"
-                ));
-            }
-            if self.mode == Mode::Realtime && r.delay_steps > 0 {
-                return Err(invalid!(
-                    "nodes.{name}.receive.delay_steps is a lock-step condition; in real time give \
-                                     network.delay (simulated s) or delay (wall s)"
-                ));
-            }
-            if let Some((what, v, why)) = r.network.invalid() {
-                return Err(invalid!("nodes.{name}.receive.network.{what} = {v} {why}"));
-            }
-            if !(n.hold_timeout.is_finite() && n.hold_timeout > 0.0) {
-                return Err(invalid!("nodes.{name}.hold_timeout = {} must be finite and > 0", n.hold_timeout));
-            }
+        }
+        if !(0.0..1.0).contains(&r.loss) {
+            return Err(invalid!("nodes.{name}.receive.loss = {} must be in [0, 1)", r.loss));
+        }
+        if self.mode == Mode::Lockstep && (r.loss > 0.0 || r.delay > 0.0 || r.jitter > 0.0) {
+            return Err(invalid!(
+                "nodes.{name}.receive: lock-step takes `delay_steps` and `network`; delay, jitter \
+                 and loss are real-time conditions"
+            ));
+        }
+        if self.mode == Mode::Realtime && r.delay_steps > 0 {
+            return Err(invalid!(
+                "nodes.{name}.receive.delay_steps is a lock-step condition; in real time give \
+                 network.delay (simulated s) or delay (wall s)"
+            ));
+        }
+        if let Some((what, v, why)) = r.network.invalid() {
+            return Err(invalid!("nodes.{name}.receive.network.{what} = {v} {why}"));
+        }
+        if !(n.hold_timeout.is_finite() && n.hold_timeout > 0.0) {
+            return Err(invalid!("nodes.{name}.hold_timeout = {} must be finite and > 0", n.hold_timeout));
         }
         Ok(())
     }
@@ -392,6 +442,22 @@ mod tests {
         assert!(e.contains("drop their `listen` and `connect`"), "{e}");
         assert!(system("router = \"10.200.0.1\"").unwrap_err().to_string().contains("expected an endpoint"));
         assert!(system("").is_ok());
+    }
+
+    #[test]
+    fn a_wire_is_split_where_it_is_read_and_written_back_whole() {
+        let wired = |wire: &str| system(&format!("[nodes.controller]\nfmu = \"c.fmu\"\ninputs = {{ z = {wire} }}"));
+        let s = wired("\"plant.z_meas\"").unwrap();
+        let z = &s.nodes["controller"].inputs["z"];
+        assert_eq!(z, &Wire::From(Source { node: "plant".into(), output: "z_meas".into() }));
+        assert_eq!(toml::to_string(&s.nodes["controller"].inputs).unwrap(), "z = \"plant.z_meas\"\n");
+        assert_eq!(wired("2").unwrap().nodes["controller"].inputs["z"], Wire::Constant(2.0));
+        for bad in ["\"plantz_meas\"", "\"plant.\"", "\".z\""] {
+            let e = wired(bad).unwrap_err().to_string();
+            assert!(e.contains("expected \"node.output\""), "{bad}: {e}");
+        }
+        let e = wired("\"nobody.z\"").unwrap_err().to_string();
+        assert!(e.contains("nodes.controller.inputs.z: the system has no node `nobody`"), "{e}");
     }
 
     #[test]
