@@ -13,6 +13,12 @@ use crate::error::{as_failed, failed, BridgeError};
 use crate::system::{Fleet, Mode, System};
 use cosim::output::file;
 
+/// `bench.json` of the fleet bench: every fleet's figures under `fleet`.
+#[derive(Serialize)]
+struct FleetReport<'a> {
+    fleet: &'a [FleetFigures],
+}
+
 /// One fleet run of the benchmark.
 #[derive(Debug, Clone, Serialize)]
 pub struct FleetFigures {
@@ -123,6 +129,6 @@ pub fn fleet_bench(
     let _ = router.kill();
     let _ = router.wait();
     let figures = result?;
-    cosim::output::write_json(&dir.join(file::BENCH), &serde_json::json!({ "fleet": figures })).map_err(as_failed)?;
+    cosim::output::write_json(&dir.join(file::BENCH), &FleetReport { fleet: &figures }).map_err(as_failed)?;
     Ok(figures)
 }
