@@ -1,8 +1,9 @@
 //! The body of each `cosim` subcommand, and the progress line the long ones show.
 
+use cosim::output::{self, file};
 use cosim::paper;
 use cosim::sweep::{self, Grid};
-use cosim::{open_loop, output, plot, shard, summarize, Error};
+use cosim::{open_loop, plot, shard, summarize, Error};
 use fmu_controller::Choice;
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -10,7 +11,6 @@ use cosim::scenario::Scenario;
 use fmu_controller::QpSolver;
 
 use crate::args::*;
-use cosim::output::file;
 
 /// A progress bar with an ETA on a terminal; on a pipe (a batch job's log), one line at every
 /// tenth of the runs instead.

@@ -22,7 +22,7 @@ pub struct ThrustPoint {
 
 /// One row of `plant.csv`: the thrusts applied over the step from `t` and the plant's outputs
 /// at `t`. Two structs side by side rather than one inside the other: csv writes the header
-/// of a tuple from its structs' field names (`t,T_vf,T_vr,z,w,…`) but none for a nested one.
+/// of a tuple from its structs' field names (`t,T_vf,T_vr,z,w,…`) but refuses a nested one.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct PlantRow(pub ThrustPoint, pub PlantOutputs);
 

@@ -7,8 +7,9 @@ use serde::Serialize;
 
 use crate::Error;
 
-/// The name of every file the two programs write, each written here once: the commands, the
-/// bridge and the tests take them from here.
+/// The name of every file the two programs write, each written here once, and the commands of
+/// both take them from here. (The paper's figure files are named by their figures, in
+/// `paper.rs`; the tests spell the names out, so that a renamed file is a failing test.)
 pub mod file {
     /// `cosim run`, `zenoh-bridge run`: one row a sample (time, the plant's outputs, the set-points, the command).
     pub const TRAJECTORY: &str = "trajectory.csv";
@@ -38,7 +39,7 @@ pub mod file {
     pub const TUNE: &str = "tune.csv";
     /// `cosim tune-filter`: its heat maps.
     pub const TUNE_PLOT: &str = "tune.png";
-    /// `cosim bench`, `zenoh-bridge bench`: the timings.
+    /// `cosim bench`, `zenoh-bridge bench` and `fleet-bench`: the timings.
     pub const BENCH: &str = "bench.json";
     /// `zenoh-bridge study`: one row a run.
     pub const STUDY: &str = "study.csv";
@@ -56,6 +57,23 @@ pub mod file {
     pub const LATENCY: &str = "latency.json";
     /// `zenoh-bridge run`: the nodes' process ids while they run.
     pub const PIDS: &str = "pids.json";
+
+    /// `cosim tune-filter`: the best design as a scenario, when one meets the criterion.
+    pub const BEST: &str = "best.toml";
+    /// `cosim paper`: the figures' claims against the measurements, and where the time went.
+    pub const REPORT: &str = "report.md";
+    /// `zenoh-bridge run`: the system file the nodes were given (ports and fleet expanded).
+    pub const SYSTEM: &str = "system.toml";
+
+    /// `zenoh-bridge run`: what node `node` says of its run when it ends.
+    pub fn node_report(node: &str) -> String {
+        format!("{node}.report.json")
+    }
+
+    /// `zenoh-bridge run`: every output node `node` published, one row a sample.
+    pub fn node_samples(node: &str) -> String {
+        format!("{node}.csv")
+    }
 
     /// The file a `cosim` subcommand writes its samples to: what a golden file holds.
     pub fn samples_of(subcommand: &str) -> Option<&'static str> {

@@ -9,12 +9,13 @@ use std::path::Path;
 use fmu_controller::Feedback;
 
 use crate::closed_loop::Row;
+use crate::output::{self, file};
 use crate::plot;
 use crate::profile::Profile;
 use crate::scenario::Scenario;
 use crate::stats::{summarize, Summary};
 use crate::sweep::{self, Grid, Series, SweepRow, SweepSeries};
-use crate::{output, Error};
+use crate::Error;
 
 pub use crate::closed_loop::Runner;
 
@@ -220,7 +221,7 @@ impl Paper {
             ]),
         )?;
         self.tune.write(&dir.join("tune"))?;
-        output::write_bytes(&dir.join("report.md"), self.report().as_bytes())
+        output::write_bytes(&dir.join(file::REPORT), self.report().as_bytes())
     }
 }
 

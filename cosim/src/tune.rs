@@ -12,10 +12,10 @@ use fmu_controller::Feedback;
 use serde::{Deserialize, Serialize};
 
 use crate::closed_loop::Row;
-use crate::output::file;
+use crate::output::{self, file};
 use crate::scenario::Scenario;
 use crate::stats::{summarize, Summary};
-use crate::{output, plot, Error};
+use crate::{plot, Error};
 
 /// The largest noise-free overshoot the best design may have.
 pub const MAX_OVERSHOOT: f64 = 0.10;
@@ -255,7 +255,7 @@ impl Tune {
         output::create_dir(dir)?;
         output::write_csv(&dir.join(file::TUNE), &self.rows)?;
         heatmaps(&dir.join(file::TUNE_PLOT), self)?;
-        let best = dir.join("best.toml");
+        let best = dir.join(file::BEST);
         match self.best_scenario() {
             Some(s) => {
                 let b = self.best.as_ref().expect("a best design");

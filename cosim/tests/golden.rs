@@ -69,17 +69,26 @@ const REWRITE: &str = "COSIM_REWRITE_GOLDEN";
 
 #[test]
 fn every_golden_file_in_process_and_through_the_fmus() {
-    let cases = cases();
+    let cases: Vec<(String, Vec<String>, &str)> = cases()
+        .into_iter()
+        .map(|(file, args)| {
+            let written = cosim::output::file::samples_of(&args[0])
+                .unwrap_or_else(|| panic!("{file}: `cosim {}` writes no golden file", args[0]));
+            (file, args, written)
+        })
+        .collect();
     assert_eq!(cases.len(), 4, "the plant alone, two closed loops and the tuner");
-    for (file, args) in &cases {
-        let written = cosim::output::file::samples_of(&args[0])
-            .unwrap_or_else(|| panic!("{file}: `cosim {}` writes no golden file", args[0]));
-        let args: Vec<&str> = args.iter().map(String::as_str).collect();
-        if std::env::var_os(REWRITE).is_some() {
+    if std::env::var_os(REWRITE).is_some() {
+        // Every file first, so that a comparison failing below leaves none half rewritten.
+        for (file, args, written) in &cases {
+            let args: Vec<&str> = args.iter().map(String::as_str).collect();
             let path = root().join("tests/golden").join(file);
             std::fs::write(&path, cosim_output(&args, false, written)).unwrap();
             eprintln!("rewrote {}", path.display());
         }
+    }
+    for (file, args, written) in &cases {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
         let expected = golden(file);
         // Samples, or for the tuner 4 designs, each without noise and at one σ_n.
         let rows = match args[0] {

@@ -34,10 +34,16 @@ unsafe impl Send for FmuInstance {}
 impl Drop for FmuInstance {
     fn drop(&mut self) {
         match self.instance {
-            // SAFETY: the instance was made by this binding and is freed once, here.
-            Instance::V2 { ptr, .. } => unsafe { self.v2().0.fmi2FreeInstance(ptr) },
-            // SAFETY: the instance was made by this binding and is freed once, here.
-            Instance::V3 { ptr, .. } => unsafe { self.v3().0.fmi3FreeInstance(ptr) },
+            Instance::V2 { .. } => {
+                let (binding, ptr) = self.v2();
+                // SAFETY: the instance was made by this binding and is freed once, here.
+                unsafe { binding.fmi2FreeInstance(ptr) }
+            }
+            Instance::V3 { .. } => {
+                let (binding, ptr) = self.v3();
+                // SAFETY: the instance was made by this binding and is freed once, here.
+                unsafe { binding.fmi3FreeInstance(ptr) }
+            }
         }
     }
 }
@@ -240,11 +246,12 @@ impl FmuInstance {
         match self.instance {
             // SAFETY: the instance is live.
             Instance::V2 { .. } => self.call2("fmi2DoStep", |b, p| unsafe { b.fmi2DoStep(p, t, h, 1) }),
-            Instance::V3 { ptr, .. } => {
+            Instance::V3 { .. } => {
+                let (binding, ptr) = self.v3();
                 let (mut event, mut terminate, mut early, mut reached) = (false, false, false, t);
                 // SAFETY: the instance is live (owned by `self`) and every pointer argument is valid for the call.
                 let status = unsafe {
-                    self.v3().0.fmi3DoStep(ptr, t, h, true, &mut event, &mut terminate, &mut early, &mut reached)
+                    binding.fmi3DoStep(ptr, t, h, true, &mut event, &mut terminate, &mut early, &mut reached)
                 };
                 self.check3(status, "fmi3DoStep")?;
                 if event || terminate || early {

@@ -208,10 +208,11 @@ fn paper(args: &[String]) -> Result {
 /// writing (it alone reads cases.txt and knows which file each subcommand writes), and then
 /// holds the FMUs of this host to the new files as always.
 fn golden() -> Result {
+    // The test then holds this host's FMUs to the new files: target/fmu gets this host's binary.
     fmus(&[Platform::Linux64])?;
     let args = ["test", "--release", "-p", "cosim", "--test", "golden", "--", "--nocapture"];
     let mut test = Command::new(cargo());
-    test.args(args).current_dir(root()).env("COSIM_REWRITE_GOLDEN", "1");
+    test.args(args).current_dir(root()).env("COSIM_REWRITE_GOLDEN", "1"); // golden.rs's REWRITE
     status(&mut test, "cargo", &args)
 }
 

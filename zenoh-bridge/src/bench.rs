@@ -4,13 +4,13 @@
 use std::path::Path;
 use std::time::{Duration, Instant};
 
+use cosim::output::file;
 use serde::Serialize;
 use zenoh::Wait;
 
 use crate::delphin2::{CONTROLLER, PLANT};
 use crate::error::{as_failed, failed, BridgeError};
 use crate::system::{Mode, System};
-use cosim::output::file;
 
 #[derive(Debug, Serialize)]
 struct Bench {
@@ -104,7 +104,7 @@ pub fn bench(system: &System, dir: &Path) -> Result<(), BridgeError> {
     ls.mode = Mode::Lockstep;
     ls.duration = 60.0;
     crate::run::run(&ls, &dir.join("lockstep"))?;
-    let samples = std::fs::read_to_string(dir.join("lockstep/samples.csv")).map_err(as_failed)?;
+    let samples = std::fs::read_to_string(dir.join("lockstep").join(file::SAMPLES)).map_err(as_failed)?;
     // By column name, so a new column in samples.csv cannot shift what is read.
     let mut lines = samples.lines();
     let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();

@@ -4,10 +4,11 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
+use cosim::output::file;
+
 use crate::error::{failed, invalid, BridgeError};
 use crate::system::System;
 use crate::{fleet, fleet_bench, net, node, run, study};
-use cosim::output::file;
 
 /// `node`: one node of the system in this process, or every node `pattern` matches on one
 /// session; each node's report goes to `report` (`{node}` standing for its name).

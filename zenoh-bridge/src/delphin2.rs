@@ -8,7 +8,7 @@
 use std::path::Path;
 
 use cosim::closed_loop::Row;
-use cosim::output;
+use cosim::output::{self, file};
 use cosim::scenario::Scenario;
 use fmu_controller::fmu::ControllerFmu;
 use fmu_controller::ControllerOutputs;
@@ -20,7 +20,6 @@ use fmu_plant::PlantOutputs;
 use crate::error::{invalid, BridgeError};
 use crate::net::Payload;
 use crate::system::{System, Wire};
-use cosim::output::file;
 
 /// The node names of the Delphin2 loop.
 pub const PLANT: &str = "plant";

@@ -7,11 +7,11 @@
 use std::path::Path;
 use std::time::Duration;
 
+use cosim::output::file;
 use serde::Serialize;
 
 use crate::error::{as_failed, failed, BridgeError};
 use crate::system::{Fleet, Mode, System};
-use cosim::output::file;
 
 /// `bench.json` of the fleet bench: every fleet's figures under `fleet`.
 #[derive(Serialize)]

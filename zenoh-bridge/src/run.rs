@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use cosim::output;
+use cosim::output::{self, file};
 use serde::Serialize;
 use zenoh::Wait;
 
@@ -19,7 +19,6 @@ use crate::system::{Mode, System, RECORDER};
 
 mod files;
 mod recorder;
-use cosim::output::file;
 use files::{read_report, write_files};
 use recorder::gaps;
 pub use recorder::{Gap, Record, Recorder};
@@ -142,7 +141,7 @@ fn write_effective(system: &System, dir: &Path) -> Result<PathBuf, BridgeError> 
             s.nodes.get_mut(name).expect("exists").zenoh_config = Some(std::path::absolute(&c).map_err(as_failed)?);
         }
     }
-    let path = dir.join("system.toml");
+    let path = dir.join(file::SYSTEM);
     let text = toml::to_string(&s).map_err(|e| failed!("cannot write the effective system: {e}"))?;
     output::write_bytes(&path, text.as_bytes())?;
     Ok(path)
@@ -166,7 +165,7 @@ fn spawn(system_file: &Path, pattern: &str, nodes: &[String], dir: &Path) -> Res
         .args(["node", "--system"])
         .arg(system_file)
         .args(["--node", pattern, "--report"])
-        .arg(dir.join("{node}.report.json"))
+        .arg(dir.join(file::node_report("{node}")))
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(file)
@@ -229,7 +228,7 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, BridgeError> {
     for (arg, nodes) in crate::fleet::processes(system) {
         // A report left by an earlier run in this directory must not stand in for this one's.
         for name in &nodes {
-            let _ = std::fs::remove_file(dir.join(format!("{name}.report.json")));
+            let _ = std::fs::remove_file(dir.join(file::node_report(name)));
         }
         match spawn(&system_file, &arg, &nodes, dir) {
             Ok(p) => processes.push(p),
@@ -275,7 +274,7 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, BridgeError> {
     // A report that did not come over the network is read from the node's file.
     for name in system.nodes.keys() {
         if !record.reports.contains_key(name) {
-            if let Some(r) = read_report(&dir.join(format!("{name}.report.json"))) {
+            if let Some(r) = read_report(&dir.join(file::node_report(name))) {
                 record.reports.insert(name.clone(), r);
             }
         }

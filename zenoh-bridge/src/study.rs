@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use cosim::output;
+use cosim::output::{self, file};
 use cosim::shard::{Journal, Shard};
 use serde::{Deserialize, Serialize};
 
@@ -14,7 +14,6 @@ use cosim::network::{JitterKind, Network};
 use crate::delphin2::{CONTROLLER, PLANT};
 use crate::error::{as_failed, failed, invalid, BridgeError};
 use crate::system::{Mode, System};
-use cosim::output::file;
 
 mod validation;
 

@@ -99,7 +99,7 @@ impl Serialize for Wire {
 impl<'de> Deserialize<'de> for Wire {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         #[derive(Deserialize)]
-        #[serde(untagged)]
+        #[serde(untagged, expecting = "an input wired to \"node.output\" or held at a number")]
         enum Written {
             Source(String),
             Constant(f64),
@@ -107,7 +107,7 @@ impl<'de> Deserialize<'de> for Wire {
         match Written::deserialize(d)? {
             Written::Source(text) => Source::parse(&text)
                 .map(Wire::From)
-                .ok_or_else(|| serde::de::Error::custom(format!("input {text:?}: expected \"node.output\""))),
+                .ok_or_else(|| serde::de::Error::custom(format!("wire {text:?}: expected \"node.output\""))),
             Written::Constant(c) => Ok(Wire::Constant(c)),
         }
     }

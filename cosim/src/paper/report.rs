@@ -275,8 +275,8 @@ impl Paper {
         let _ = writeln!(
             r,
             "| §IV-B, Fig. 5 | σ_z and σ_θ \"start to increase to unacceptable levels when σ_n is \
-            above approximately 0.4×10⁻³\" | σ_z exceeds {} cm from σ_n = {}, σ_θ exceeds {UNACCEPTABLE_SIGMA_THETA} rad from {} \
-            (difference feedback, mean of seeds) |",
+            above approximately 0.4×10⁻³\" | σ_z exceeds {} cm from σ_n = {}, σ_θ exceeds \
+            {UNACCEPTABLE_SIGMA_THETA} rad from {} (difference feedback, mean of seeds) |",
             100.0 * UNACCEPTABLE_SIGMA_Z,
             fmt(first_above(d, z, UNACCEPTABLE_SIGMA_Z)),
             fmt(first_above(d, th, UNACCEPTABLE_SIGMA_THETA))

@@ -1,5 +1,4 @@
 use super::*;
-use cosim::output::file;
 
 /// The files of a run from what the recorder took in.
 pub(super) fn write_files(system: &System, record: &Record, dir: &Path) -> Result<RunResult, BridgeError> {
@@ -107,7 +106,7 @@ fn write_node_records(samples: &[(String, Payload, u64)], system: &System, dir: 
             w.write_record(&record).map_err(as_failed)?;
         }
         let bytes = w.into_inner().map_err(as_failed)?;
-        output::write_bytes(&dir.join(format!("{node}.csv")), &bytes)?;
+        output::write_bytes(&dir.join(file::node_samples(node)), &bytes)?;
     }
     Ok(())
 }

@@ -26,6 +26,8 @@ fn a_wire_is_split_where_it_is_read_and_written_back_whole() {
         let e = wired(bad).unwrap_err().to_string();
         assert!(e.contains("expected \"node.output\""), "{bad}: {e}");
     }
+    let e = wired("true").unwrap_err().to_string();
+    assert!(e.contains("an input wired to \"node.output\" or held at a number"), "{e}");
     let e = wired("\"nobody.z\"").unwrap_err().to_string();
     assert!(e.contains("nodes.controller.inputs.z: the system has no node `nobody`"), "{e}");
 }
