@@ -19,7 +19,7 @@ use crate::Error;
 /// Samples recorded per case.
 pub const SAMPLES: usize = 1000;
 /// The noise levels, keyed as in bench.json.
-pub const SIGMAS: [(&str, f64); 2] = [("0", 0.0), ("1e-3", 1e-3)];
+pub(crate) const SIGMAS: [(&str, f64); 2] = [("0", 0.0), ("1e-3", 1e-3)];
 
 /// Timings of one solver on one case, the fields in the (alphabetical) order of `bench.json`'s
 /// keys.

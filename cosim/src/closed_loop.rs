@@ -45,7 +45,7 @@ pub trait ControllerUnit {
 }
 
 /// The plant model run directly.
-pub struct InProcessPlant(pub Plant);
+pub(crate) struct InProcessPlant(pub Plant);
 
 impl PlantUnit for InProcessPlant {
     fn outputs(&mut self) -> Result<PlantOutputs, UnitError> {
@@ -60,7 +60,7 @@ impl PlantUnit for InProcessPlant {
 }
 
 /// The controller run directly.
-pub struct InProcessController {
+pub(crate) struct InProcessController {
     controller: Controller,
     inputs: ControllerInputs,
 }
@@ -158,7 +158,7 @@ fn converged() -> bool {
 }
 
 /// Builds the in-process units of a scenario.
-pub fn in_process_units(s: &Scenario) -> Result<(InProcessPlant, InProcessController), crate::scenario::ScenarioError> {
+pub(crate) fn in_process_units(s: &Scenario) -> Result<(InProcessPlant, InProcessController), crate::scenario::ScenarioError> {
     Ok((InProcessPlant(Plant::new(s.plant.clone())?), InProcessController::new(Controller::new(s.controller.clone())?)))
 }
 

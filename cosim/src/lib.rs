@@ -11,7 +11,7 @@ pub mod open_loop;
 pub mod output;
 pub mod paper;
 pub mod plot;
-pub mod profile;
+mod profile;
 pub mod scenario;
 pub mod shard;
 pub mod stats;

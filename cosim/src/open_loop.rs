@@ -60,7 +60,7 @@ fn thrust_at(table: &[ThrustPoint], t: f64) -> [f64; 2] {
 
 /// Steps the plant of `s` from 0 to `s.run.duration` in steps of the controller's `dt`,
 /// giving it the thrusts of `table`; one row per sample, the last read after the last step.
-pub fn drive(s: &Scenario, plant: &mut dyn PlantUnit, table: &[ThrustPoint]) -> Result<Vec<PlantRow>, SimError> {
+pub(crate) fn drive(s: &Scenario, plant: &mut dyn PlantUnit, table: &[ThrustPoint]) -> Result<Vec<PlantRow>, SimError> {
     let dt = s.controller.dt;
     let n = s.samples();
     let mut rows = Vec::with_capacity(n + 1);

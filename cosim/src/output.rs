@@ -36,9 +36,9 @@ pub mod file {
     /// `cosim margin`: its plot.
     pub const MARGIN_PLOT: &str = "margin.png";
     /// `cosim tune-filter`: one row a design and noise level.
-    pub const TUNE: &str = "tune.csv";
+    pub(crate) const TUNE: &str = "tune.csv";
     /// `cosim tune-filter`: its heat maps.
-    pub const TUNE_PLOT: &str = "tune.png";
+    pub(crate) const TUNE_PLOT: &str = "tune.png";
     /// `cosim bench`, `zenoh-bridge bench` and `fleet-bench`: the timings.
     pub const BENCH: &str = "bench.json";
     /// `zenoh-bridge study`: one row a run.
@@ -59,9 +59,9 @@ pub mod file {
     pub const PIDS: &str = "pids.json";
 
     /// `cosim tune-filter`: the best design as a scenario, when one meets the criterion.
-    pub const BEST: &str = "best.toml";
+    pub(crate) const BEST: &str = "best.toml";
     /// `cosim paper`: the figures' claims against the measurements, and where the time went.
-    pub const REPORT: &str = "report.md";
+    pub(crate) const REPORT: &str = "report.md";
     /// `zenoh-bridge run`: the system file the nodes were given (ports and fleet expanded).
     pub const SYSTEM: &str = "system.toml";
 
@@ -102,7 +102,7 @@ pub fn create_dir(dir: &Path) -> Result<(), Error> {
 }
 
 /// Writes through `write` into a temporary file, then renames it onto `path`.
-pub fn write_with(path: &Path, write: impl FnOnce(&Path) -> Result<(), Error>) -> Result<(), Error> {
+pub(crate) fn write_with(path: &Path, write: impl FnOnce(&Path) -> Result<(), Error>) -> Result<(), Error> {
     let tmp = temp_path(path);
     match write(&tmp) {
         Ok(()) => std::fs::rename(&tmp, path).map_err(io_err(path)),

@@ -27,17 +27,17 @@ pub fn study_sigmas() -> Vec<f64> {
 pub const STUDY_MODES: [Feedback; 4] =
     [Feedback::Difference, Feedback::Polynomial, Feedback::Kalman, Feedback::PolyKalman];
 /// The tuned polynomial filter's rows in the sweep.
-pub const TUNED: Series = Series::TunedPolynomial;
+pub(crate) const TUNED: Series = Series::TunedPolynomial;
 /// Where the paper calls σ_Δu linear in σ_n.
-pub const LINEAR_UP_TO: f64 = 0.6e-3;
+pub(crate) const LINEAR_UP_TO: f64 = 0.6e-3;
 /// "Unacceptable" depth disturbance for the claims table: 1 cm (1% of the step).
-pub const UNACCEPTABLE_SIGMA_Z: f64 = 0.01;
+pub(crate) const UNACCEPTABLE_SIGMA_Z: f64 = 0.01;
 /// "Unacceptable" pitch disturbance: 0.01 rad (0.57°).
-pub const UNACCEPTABLE_SIGMA_THETA: f64 = 0.01;
+pub(crate) const UNACCEPTABLE_SIGMA_THETA: f64 = 0.01;
 
 /// The filter designs `paper` searches: both lengths 3…30 samples, orders 1…3, at σ_n = 1e-3
 /// with one seed (the chosen design is then flown with every seed and noise level).
-pub fn paper_tune_grid() -> crate::tune::TuneGrid {
+pub(crate) fn paper_tune_grid() -> crate::tune::TuneGrid {
     crate::tune::TuneGrid {
         sigmas: vec![FIG_SIGMA],
         len_z: (3..=30).collect(),
@@ -53,7 +53,7 @@ pub fn runs() -> usize {
     STUDY_MODES.len() * sweep + paper_tune_grid().runs() + sweep
 }
 pub const STUDY_SEEDS: u64 = 5;
-pub const FIG_SIGMA: f64 = 1e-3;
+pub(crate) const FIG_SIGMA: f64 = 1e-3;
 
 /// Mean over seeds of one metric for one series (a feedback mode, or [`TUNED`]) and σ_n.
 fn mean_of(rows: &[SweepRow], series: impl Into<Series>, sigma: f64, metric: fn(&SweepRow) -> f64) -> f64 {
@@ -63,7 +63,7 @@ fn mean_of(rows: &[SweepRow], series: impl Into<Series>, sigma: f64, metric: fn(
 }
 
 /// Least-squares line `y = intercept + slope·x` and its R².
-pub fn linear_fit(points: &[(f64, f64)]) -> (f64, f64, f64) {
+pub(crate) fn linear_fit(points: &[(f64, f64)]) -> (f64, f64, f64) {
     let n = points.len() as f64;
     let (sx, sy) = points.iter().fold((0.0, 0.0), |(a, b), p| (a + p.0, b + p.1));
     let (mx, my) = (sx / n, sy / n);
@@ -165,7 +165,7 @@ pub fn compute(base: &Scenario, runner: Runner, how: &str, tick: &(dyn Fn() + Sy
 }
 
 impl Paper {
-    pub fn figure_summary(&self, name: &str) -> Option<&Summary> {
+    pub(crate) fn figure_summary(&self, name: &str) -> Option<&Summary> {
         self.figures.iter().find(|(f, _, _)| f.name == name).map(|(_, _, s)| s)
     }
 

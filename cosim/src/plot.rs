@@ -36,10 +36,10 @@ fn register_fonts() {
     });
 }
 
-pub type DrawResult = Result<(), Box<dyn std::error::Error>>;
+pub(crate) type DrawResult = Result<(), Box<dyn std::error::Error>>;
 
 /// The drawing area below a figure's title.
-pub type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
+pub(crate) type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
 
 /// A PNG figure of `size` pixels with a bold `title` on top: `body` draws into the area below.
 /// Fonts are registered once; the file is written whole or not at all.

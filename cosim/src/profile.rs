@@ -19,7 +19,7 @@ const BINS: usize = SWEEP_BINS.len() + 2;
 
 /// The runs of one feedback mode in one phase.
 #[derive(Debug, Clone)]
-pub struct ModeCost {
+pub(crate) struct ModeCost {
     pub feedback: Feedback,
     pub runs: usize,
     pub samples: usize,
@@ -31,7 +31,7 @@ pub struct ModeCost {
 }
 
 #[derive(Debug, Clone)]
-pub struct PhaseCost {
+pub(crate) struct PhaseCost {
     pub name: &'static str,
     pub wall_seconds: f64,
     pub modes: Vec<ModeCost>,
@@ -39,7 +39,7 @@ pub struct PhaseCost {
 
 /// Collects [`PhaseCost`]s; shared by the threads of a phase.
 #[derive(Debug, Default)]
-pub struct Profile {
+pub(crate) struct Profile {
     phases: Vec<PhaseCost>,
 }
 
@@ -99,12 +99,8 @@ impl Profile {
         Ok(out)
     }
 
-    pub fn phases(&self) -> &[PhaseCost] {
-        &self.phases
-    }
-
     /// Two Markdown tables: the phases, then each phase's modes with the sweeps' histogram.
-    pub fn markdown(&self, how: &str) -> String {
+    pub(crate) fn markdown(&self, how: &str) -> String {
         let mut md = String::new();
         let total: f64 = self.phases.iter().map(|p| p.wall_seconds).sum();
         let _ = writeln!(md, "Runs {how}, on this machine's threads; wall time per phase ({total:.1} s in all):\n");
@@ -182,7 +178,7 @@ mod tests {
                 Ok(())
             })
             .unwrap();
-        let phase = &profile.phases()[0];
+        let phase = &profile.phases[0];
         assert_eq!(phase.name, "test");
         let counts: Vec<(Feedback, usize, usize)> =
             phase.modes.iter().map(|m| (m.feedback, m.runs, m.samples)).collect();

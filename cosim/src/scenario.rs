@@ -75,11 +75,11 @@ pub enum ScenarioError {
 }
 
 /// Longest run accepted, in samples (a typo of a few zeros should not fill the disk).
-pub const MAX_SAMPLES: usize = 10_000_000;
+pub(crate) const MAX_SAMPLES: usize = 10_000_000;
 /// The longest command delay a scenario may ask for, in samples: the delay line is allocated
 /// whole at the start (a typo of many digits must not exhaust memory), and 10⁴ s at the
 /// paper's 0.1 s is far beyond any network.
-pub const MAX_DELAY_STEPS: usize = 100_000;
+pub(crate) const MAX_DELAY_STEPS: usize = 100_000;
 
 impl Scenario {
     pub fn from_toml_file(path: &std::path::Path) -> Result<Self, ScenarioError> {
@@ -91,7 +91,7 @@ impl Scenario {
         })
     }
 
-    pub fn from_toml_str(text: &str) -> Result<Self, ScenarioError> {
+    pub(crate) fn from_toml_str(text: &str) -> Result<Self, ScenarioError> {
         toml::from_str(text).map_err(|e| ScenarioError::Read { path: String::new(), why: toml_error(text, &e) })
     }
 

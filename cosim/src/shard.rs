@@ -52,7 +52,7 @@ impl std::fmt::Display for Shard {
 }
 
 /// The slice of every cell: longest estimated cost first, each to the least loaded slice.
-pub fn deal(costs: &[f64], count: usize) -> Vec<usize> {
+pub(crate) fn deal(costs: &[f64], count: usize) -> Vec<usize> {
     let mut order: Vec<usize> = (0..costs.len()).collect();
     order.sort_by(|&a, &b| costs[b].total_cmp(&costs[a]).then(a.cmp(&b)));
     let mut load = vec![0.0f64; count];

@@ -16,7 +16,7 @@ pub struct SweepSeries<'a> {
 }
 
 /// A statistic read off a sweep row (for tables and plots).
-pub type Metric = fn(&SweepRow) -> f64;
+pub(crate) type Metric = fn(&SweepRow) -> f64;
 
 /// What a sweep row's runs flew: a feedback mode as its parameters say, or the polynomial
 /// filter of the design the tuner found (`cosim paper`'s own series). Written by its label, the
@@ -29,7 +29,7 @@ pub enum Series {
 
 impl Series {
     /// The label of [`Series::TunedPolynomial`]; a mode's is its name.
-    pub const TUNED_LABEL: &'static str = "polynomial-tuned";
+    pub(crate) const TUNED_LABEL: &'static str = "polynomial-tuned";
 
     pub fn label(self) -> &'static str {
         match self {
@@ -237,7 +237,7 @@ pub fn spread(n: usize) -> Vec<usize> {
 
 /// `job(i)` for every i in 0..n, in parallel and in [`spread`] order; the results in index
 /// order, or an error of a job that failed (the others may still have run).
-pub fn in_spread_order<T: Send>(n: usize, job: impl Fn(usize) -> Result<T, Error> + Sync) -> Result<Vec<T>, Error> {
+pub(crate) fn in_spread_order<T: Send>(n: usize, job: impl Fn(usize) -> Result<T, Error> + Sync) -> Result<Vec<T>, Error> {
     let mut done: Vec<(usize, T)> =
         spread(n).into_par_iter().map(|i| job(i).map(|t| (i, t))).collect::<Result<_, Error>>()?;
     done.sort_unstable_by_key(|(i, _)| *i);

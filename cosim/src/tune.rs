@@ -18,7 +18,7 @@ use crate::stats::{summarize, Summary};
 use crate::{plot, Error};
 
 /// The largest noise-free overshoot the best design may have.
-pub const MAX_OVERSHOOT: f64 = 0.10;
+pub(crate) const MAX_OVERSHOOT: f64 = 0.10;
 
 /// The designs to try, and the noise they are tried under.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -235,7 +235,7 @@ pub fn compute(
 impl Tune {
     /// The base scenario flying the best design (polynomial feedback); None if no design
     /// meets the criterion.
-    pub fn best_scenario(&self) -> Option<Scenario> {
+    pub(crate) fn best_scenario(&self) -> Option<Scenario> {
         self.best.as_ref().map(|b| {
             let mut s = self.base.clone();
             s.set_feedback(Feedback::Polynomial);

@@ -16,8 +16,8 @@ use crate::open_loop::{self, PlantRow, ThrustPoint};
 use crate::scenario::Scenario;
 use crate::Error;
 
-pub const PLANT_FMU: &str = "Delphin2DepthPitch.fmu";
-pub const CONTROLLER_FMU: &str = "MpcDepthPitch.fmu";
+pub(crate) const PLANT_FMU: &str = "Delphin2DepthPitch.fmu";
+pub(crate) const CONTROLLER_FMU: &str = "MpcDepthPitch.fmu";
 
 /// The two FMUs, unpacked and bound to the model crates' structs once, shared by every run of
 /// a sweep.
