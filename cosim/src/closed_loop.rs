@@ -158,7 +158,9 @@ fn converged() -> bool {
 }
 
 /// Builds the in-process units of a scenario.
-pub(crate) fn in_process_units(s: &Scenario) -> Result<(InProcessPlant, InProcessController), crate::scenario::ScenarioError> {
+pub(crate) fn in_process_units(
+    s: &Scenario,
+) -> Result<(InProcessPlant, InProcessController), crate::scenario::ScenarioError> {
     Ok((InProcessPlant(Plant::new(s.plant.clone())?), InProcessController::new(Controller::new(s.controller.clone())?)))
 }
 

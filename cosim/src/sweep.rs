@@ -237,7 +237,10 @@ pub fn spread(n: usize) -> Vec<usize> {
 
 /// `job(i)` for every i in 0..n, in parallel and in [`spread`] order; the results in index
 /// order, or an error of a job that failed (the others may still have run).
-pub(crate) fn in_spread_order<T: Send>(n: usize, job: impl Fn(usize) -> Result<T, Error> + Sync) -> Result<Vec<T>, Error> {
+pub(crate) fn in_spread_order<T: Send>(
+    n: usize,
+    job: impl Fn(usize) -> Result<T, Error> + Sync,
+) -> Result<Vec<T>, Error> {
     let mut done: Vec<(usize, T)> =
         spread(n).into_par_iter().map(|i| job(i).map(|t| (i, t))).collect::<Result<_, Error>>()?;
     done.sort_unstable_by_key(|(i, _)| *i);
