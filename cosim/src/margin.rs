@@ -23,7 +23,7 @@ use crate::Error;
 
 /// How close to the set-point the mean depth of a run's last quarter must be \[m\] for the run
 /// to count as settled.
-pub(crate) const SETTLED: f64 = 0.05;
+pub const SETTLED: f64 = 0.05;
 
 /// What `cosim margin` searches.
 #[derive(Debug, Clone, PartialEq)]
