@@ -11,7 +11,7 @@ use crate::Error;
 /// both take them from here. (The paper's figure files are named by their figures, in
 /// `paper.rs`; the tests spell the names out, so that a renamed file is a failing test.)
 pub mod file {
-    /// `cosim run`, `zenoh-bridge run`: one row a sample (time, the plant's outputs, the set-points, the command).
+    /// `cosim run`, `zenoh-bridge run`: one row a sample (time, plant outputs, set-points, command).
     pub const TRAJECTORY: &str = "trajectory.csv";
     /// `cosim run`: the trajectory's plot.
     pub const TRAJECTORY_PLOT: &str = "trajectory.png";
@@ -36,9 +36,9 @@ pub mod file {
     /// `cosim margin`: its plot.
     pub const MARGIN_PLOT: &str = "margin.png";
     /// `cosim tune-filter`: one row a design and noise level.
-    pub(crate) const TUNE: &str = "tune.csv";
+    pub const TUNE: &str = "tune.csv";
     /// `cosim tune-filter`: its heat maps.
-    pub(crate) const TUNE_PLOT: &str = "tune.png";
+    pub const TUNE_PLOT: &str = "tune.png";
     /// `cosim bench`, `zenoh-bridge bench` and `fleet-bench`: the timings.
     pub const BENCH: &str = "bench.json";
     /// `zenoh-bridge study`: one row a run.
@@ -59,9 +59,9 @@ pub mod file {
     pub const PIDS: &str = "pids.json";
 
     /// `cosim tune-filter`: the best design as a scenario, when one meets the criterion.
-    pub(crate) const BEST: &str = "best.toml";
+    pub const BEST: &str = "best.toml";
     /// `cosim paper`: the figures' claims against the measurements, and where the time went.
-    pub(crate) const REPORT: &str = "report.md";
+    pub const REPORT: &str = "report.md";
     /// `zenoh-bridge run`: the system file the nodes were given (ports and fleet expanded).
     pub const SYSTEM: &str = "system.toml";
 
