@@ -17,6 +17,7 @@ fn bench(c: &mut Criterion) {
         delay: vec![],
         jitter: vec![],
         loss: vec![],
+        burst: vec![],
     };
     let cases = grid.scenarios(&Scenario::default()).unwrap();
     assert_eq!(cases.len(), 220);

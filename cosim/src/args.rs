@@ -1,14 +1,16 @@
-//! `cosim`'s flags, one struct a subcommand (clap), and what they amount to: the base scenario
-//! and the runner (in process or through the FMUs).
+//! `cosim`'s flags, one struct a subcommand (clap), and the runner they choose (in process or
+//! through the FMUs). The flags both programs share are `cosim::cli`'s.
 
 use std::path::PathBuf;
 
+use clap::builder::RangedU64ValueParser;
 use clap::{Args, Parser, Subcommand};
+use cosim::cli::{self, Compensation, List, NetworkArgs, NetworkAxes, NoiseArgs, ScenarioArgs};
+use cosim::interval;
 use cosim::scenario::Scenario;
-use cosim::sweep;
 use cosim::via_fmu::FmuPair;
 use cosim::{run_in_process, Error};
-use fmu_controller::{Choice, Feedback, QpSolver};
+use fmu_controller::Feedback;
 
 #[derive(Parser)]
 #[command(
@@ -50,81 +52,85 @@ pub(crate) enum Command {
 pub(crate) struct MarginArgs {
     #[command(flatten)]
     pub(crate) common: Common,
-    /// Comma-separated feedback modes.
-    #[arg(
-        long,
-        default_value = "full-state,difference,polynomial,kalman,poly-kalman",
-        value_parser = sweep::parse_feedback_list
-    )]
-    pub(crate) feedback: std::vec::Vec<Feedback>,
-    /// Noise levels: start:stop:step or a comma-separated list.
-    #[arg(long, default_value = "0,0.3e-3,1e-3", value_parser = sweep::parse_sigma_list)]
-    pub(crate) sigma: std::vec::Vec<f64>,
+    /// Feedback modes, comma-separated.
+    #[arg(long, value_name = "LIST", default_value = "full-state,difference,polynomial,kalman,poly-kalman",
+          value_parser = cli::list::<Feedback>())]
+    pub(crate) feedback: List<Feedback>,
+    /// Noise levels σ_n: a,b,c or start:stop:step.
+    #[arg(long, allow_hyphen_values = true, value_name = "LIST", default_value = "0,0.3e-3,1e-3", value_parser = cli::list_in::<f64>(&interval::SIGMA))]
+    pub(crate) sigma: List<f64>,
     /// Seeds per delay tried (seeds 0..N); the mean σ_z over them is held to the bound.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, value_name = "N", default_value_t = 3, value_parser = cli::seeds())]
     pub(crate) seeds: u64,
-    /// Bound on the mean σ_z \[m\].
-    #[arg(long, default_value_t = 0.01)]
+    /// Bound on the mean σ_z [m].
+    #[arg(long, allow_hyphen_values = true, value_name = "M", default_value_t = 0.01, value_parser = cli::Number(&interval::POSITIVE))]
     pub(crate) bound: f64,
-    /// Largest delay tried \[s\].
-    #[arg(long, default_value_t = 2.0)]
+    /// Largest delay tried [s].
+    #[arg(long, allow_hyphen_values = true, value_name = "S", default_value_t = 2.0, value_parser = cli::Number(&MAX_DELAY_TRIED))]
     pub(crate) max_delay: f64,
-    /// Width of the final bracket \[s\].
-    #[arg(long, default_value_t = 0.01)]
+    /// Width of the final bracket [s].
+    #[arg(long, allow_hyphen_values = true, value_name = "S", default_value_t = 0.01, value_parser = cli::Number(&interval::POSITIVE))]
     pub(crate) resolution: f64,
-    /// Also search with delay compensation (the controller told delay_steps + round(τ/dt) samples).
-    #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
-    pub(crate) compensate: bool,
-    /// Simulated time of each run \[s\].
-    #[arg(long)]
-    pub(crate) duration: Option<f64>,
+    /// Search without delay compensation, with it (the controller told delay_steps + round(τ/dt)
+    /// samples), or both.
+    #[arg(long, default_value = "both", value_parser = cli::named::<Compensation>())]
+    pub(crate) compensation: Compensation,
+    /// Deprecated: `--compensation both` (true) or `off` (false).
+    #[arg(long, hide = true, num_args = 0..=1, default_missing_value = "true", conflicts_with = "compensation")]
+    pub(crate) compensate: Option<bool>,
 }
 
+/// `--max-delay`'s range: a delay the network takes, above zero.
+const MAX_DELAY_TRIED: interval::Interval =
+    interval::Interval { low: 0.0, high: cosim::network::MAX_DELAY, open_low: true, open_high: false, unit: "s" };
+
+/// `--len-z`'s and `--len-theta`'s range.
+const WINDOW: interval::Interval = interval::Interval::closed(1.0, 1000.0, "samples");
+/// `--order`'s range.
+const ORDER: interval::Interval = interval::Interval::closed(0.0, 1000.0, "");
+
 /// The polynomial filter's design grid (the paper's §V-A): tune.csv, tune.png, best.toml.
-// `std::vec::Vec` spelled out: clap reads a plain `Vec<T>` field as a repeatable flag, and these
-// take one list each.
 #[derive(Args)]
 pub(crate) struct TuneArgs {
     #[command(flatten)]
     pub(crate) common: Common,
-    /// Noise levels (each > 0); every design also flies once without noise.
-    #[arg(long, default_value = "1e-3", value_parser = sweep::parse_sigma_list)]
-    pub(crate) sigma: std::vec::Vec<f64>,
-    /// Depth window lengths \[samples\]: A, A:B or A:B:STEP.
-    #[arg(long, default_value = "3:40", value_parser = cosim::tune::parse_range)]
-    pub(crate) len_z: std::vec::Vec<usize>,
-    /// Pitch window lengths \[samples\]: A, A:B or A:B:STEP.
-    #[arg(long, default_value = "3:40", value_parser = cosim::tune::parse_range)]
-    pub(crate) len_theta: std::vec::Vec<usize>,
+    /// Noise levels σ_n (each > 0): a,b,c or start:stop:step; every design also flies once
+    /// without noise.
+    #[arg(long, allow_hyphen_values = true, value_name = "LIST", default_value = "1e-3", value_parser = cli::list_in::<f64>(&interval::SIGMA))]
+    pub(crate) sigma: List<f64>,
+    /// Depth window lengths [samples]: A, A:B or A:B:STEP, comma-separated.
+    #[arg(long, value_name = "LIST", default_value = "3:40", value_parser = cli::list_in::<usize>(&WINDOW))]
+    pub(crate) len_z: List<usize>,
+    /// Pitch window lengths [samples]: A, A:B or A:B:STEP, comma-separated.
+    #[arg(long, value_name = "LIST", default_value = "3:40", value_parser = cli::list_in::<usize>(&WINDOW))]
+    pub(crate) len_theta: List<usize>,
     /// Polynomial orders: A, A:B or A:B:STEP (a length must exceed the order).
-    #[arg(long, default_value = "1:3", value_parser = cosim::tune::parse_range)]
-    pub(crate) order: std::vec::Vec<usize>,
-    /// Seeds per noisy case (the figures are their means).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, value_name = "LIST", default_value = "1:3", value_parser = cli::list_in::<usize>(&ORDER))]
+    pub(crate) order: List<usize>,
+    /// Seeds per noisy case (seeds 0..N; the figures are their means).
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = cli::seeds())]
     pub(crate) seeds: u64,
-    /// Run length \[s\] (default: the scenario's).
-    #[arg(long)]
-    pub(crate) duration: Option<f64>,
 }
 
 #[derive(Args)]
 pub(crate) struct BenchArgs {
-    /// Scenario file (TOML); its controller parameters are the ones timed.
-    #[arg(long, value_name = "F.toml")]
-    pub(crate) scenario: Option<PathBuf>,
+    /// Its controller parameters are the ones timed.
+    #[command(flatten)]
+    pub(crate) scenario: cli::ScenarioFile,
     /// Output directory.
     #[arg(long, value_name = "DIR", default_value = "out/bench")]
     pub(crate) out: PathBuf,
     /// Replays of the 1000 recorded samples per case and solver.
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, value_name = "N", default_value_t = 5, value_parser = RangedU64ValueParser::<usize>::new().range(1..))]
     pub(crate) passes: usize,
 }
 
+/// What every command that runs the loop takes: the scenario and its overrides, where the
+/// results go, and how the runs are made.
 #[derive(Args)]
 pub(crate) struct Common {
-    /// Scenario file (TOML) with [run], [plant] and [controller] tables; flags override it.
-    #[arg(long, value_name = "F.toml")]
-    pub(crate) scenario: Option<PathBuf>,
+    #[command(flatten)]
+    pub(crate) scenario: ScenarioArgs,
     /// Output directory.
     #[arg(long, value_name = "DIR", default_value = "out")]
     pub(crate) out: PathBuf,
@@ -138,9 +144,6 @@ pub(crate) struct Common {
     /// target/fmu, the FMI 3.0 pair in target/fmu/fmi3); the default follows `--fmi`.
     #[arg(long, value_name = "DIR")]
     pub(crate) fmu_dir: Option<PathBuf>,
-    /// QP solver for the thrust limits: hildreth (the paper's) or active-set (exact).
-    #[arg(long, value_parser = QpSolver::parse_name)]
-    pub(crate) qp_solver: Option<QpSolver>,
 }
 
 /// The FMI version of the FMUs.
@@ -204,90 +207,46 @@ impl Runner {
 pub(crate) struct RunArgs {
     #[command(flatten)]
     pub(crate) common: Common,
-    /// Feedback mode: full-state, difference, polynomial, kalman or poly-kalman.
-    #[arg(long, value_parser = Feedback::parse_name)]
+    /// Feedback mode.
+    #[arg(long, value_name = "MODE", value_parser = cli::named::<Feedback>())]
     pub(crate) feedback: Option<Feedback>,
     #[command(flatten)]
-    pub(crate) one: OneRun,
+    pub(crate) noise: NoiseArgs,
     /// Samples between computing a command and applying it.
-    #[arg(long)]
+    #[arg(long, value_name = "N", value_parser = RangedU64ValueParser::<usize>::new().range(0..=MAX_DELAY_STEPS as u64))]
     pub(crate) delay_steps: Option<usize>,
     #[command(flatten)]
     pub(crate) network: NetworkArgs,
 }
 
-/// The network between controller and plant, in virtual time (see `applied.csv`).
-#[derive(Args)]
-pub(crate) struct NetworkArgs {
-    /// Delay of every command \[s\], any fraction of a sample (on top of --delay-steps).
-    #[arg(long, value_name = "S")]
-    pub(crate) delay: Option<f64>,
-    /// Jitter on top of the delay \[s\]: a uniform law's width or an exponential's mean.
-    #[arg(long, value_name = "S")]
-    pub(crate) jitter: Option<f64>,
-    /// The jitter's law.
-    #[arg(long, value_enum)]
-    pub(crate) jitter_kind: Option<cosim::network::JitterKind>,
-    /// Long-run fraction of the commands lost, in [0, 1).
-    #[arg(long, value_name = "P")]
-    pub(crate) loss: Option<f64>,
-    /// Mean length of a burst of losses, in commands (1: independent losses).
-    #[arg(long, value_name = "N")]
-    pub(crate) burst: Option<f64>,
-    /// Seed of the network's jitter and losses.
-    #[arg(long, value_name = "N")]
-    pub(crate) network_seed: Option<u64>,
-}
-
-impl NetworkArgs {
-    pub(crate) fn apply(&self, n: &mut cosim::network::Network) {
-        n.delay = self.delay.unwrap_or(n.delay);
-        n.jitter = self.jitter.unwrap_or(n.jitter);
-        n.jitter_kind = self.jitter_kind.unwrap_or(n.jitter_kind);
-        n.loss = self.loss.unwrap_or(n.loss);
-        n.burst = self.burst.unwrap_or(n.burst);
-        n.seed = self.network_seed.unwrap_or(n.seed);
-    }
-}
+/// The most samples of delay a run may have.
+const MAX_DELAY_STEPS: usize = cosim::scenario::MAX_DELAY_STEPS;
 
 #[derive(Args)]
 pub(crate) struct SweepArgs {
     #[command(flatten)]
     pub(crate) common: Common,
-    /// Comma-separated feedback modes.
-    #[arg(long, default_value = "difference,polynomial,kalman", value_parser = sweep::parse_feedback_list)]
-    pub(crate) feedback: std::vec::Vec<Feedback>,
-    /// Noise levels: start:stop:step or a comma-separated list.
-    #[arg(long, default_value = "0:1e-3:1e-4", value_parser = sweep::parse_sigma_list)]
-    pub(crate) sigma: std::vec::Vec<f64>,
-    /// Number of seeds per case (seeds 0..N).
-    #[arg(long, default_value_t = 5)]
+    /// Feedback modes, comma-separated.
+    #[arg(long, value_name = "LIST", default_value = "difference,polynomial,kalman", value_parser = cli::list::<Feedback>())]
+    pub(crate) feedback: List<Feedback>,
+    /// Noise levels σ_n: a,b,c or start:stop:step.
+    #[arg(long, allow_hyphen_values = true, value_name = "LIST", default_value = "0:1e-3:1e-4", value_parser = cli::list_in::<f64>(&interval::SIGMA))]
+    pub(crate) sigma: List<f64>,
+    /// Seeds per case (seeds 0..N).
+    #[arg(long, value_name = "N", default_value_t = 5, value_parser = cli::seeds())]
     pub(crate) seeds: u64,
-    /// Comma-separated delays in samples.
-    #[arg(long, value_parser = sweep::parse_delay_list)]
-    pub(crate) delay_steps: Option<std::vec::Vec<usize>>,
-    /// Sweep with and without delay compensation (the controller told the delay).
-    #[arg(long)]
-    pub(crate) compensate: bool,
-    /// Comma-separated network delays \[s\], any fraction of a sample (see `cosim run --delay`).
-    #[arg(long, value_parser = sweep::parse_number_list)]
-    pub(crate) delay: Option<std::vec::Vec<f64>>,
-    /// Comma-separated network jitters \[s\].
-    #[arg(long, value_parser = sweep::parse_number_list)]
-    pub(crate) jitter: Option<std::vec::Vec<f64>>,
-    /// Comma-separated loss fractions, each in [0, 1).
-    #[arg(long, value_parser = sweep::parse_number_list)]
-    pub(crate) loss: Option<std::vec::Vec<f64>>,
-    /// The jitter's law, the losses' burst length and the network's seed, for every run.
-    #[arg(long, value_enum)]
-    pub(crate) jitter_kind: Option<cosim::network::JitterKind>,
-    #[arg(long, value_name = "N")]
-    pub(crate) burst: Option<f64>,
-    #[arg(long, value_name = "N")]
-    pub(crate) network_seed: Option<u64>,
-    /// Simulated time of each run \[s\].
-    #[arg(long)]
-    pub(crate) duration: Option<f64>,
+    /// Delays in whole samples, comma-separated (default: the scenario's).
+    #[arg(long, value_name = "LIST", value_parser = cli::list_in::<usize>(&DELAY_STEPS))]
+    pub(crate) delay_steps: Option<List<usize>>,
+    /// Runs without delay compensation, with it (the controller told the delay), or both
+    /// (default: the scenario's).
+    #[arg(long, value_parser = cli::named::<Compensation>())]
+    pub(crate) compensation: Option<Compensation>,
+    /// Deprecated: `--compensation both`.
+    #[arg(long, hide = true, num_args = 0..=1, default_missing_value = "true", conflicts_with = "compensation")]
+    pub(crate) compensate: Option<bool>,
+    #[command(flatten)]
+    pub(crate) network: NetworkAxes,
     /// Run only slice I of N (0-based, balanced by estimated cost): sweep.csv gets a `cell`
     /// column and shard.json says what `cosim merge` needs.
     #[arg(long, value_name = "I/N")]
@@ -297,10 +256,13 @@ pub(crate) struct SweepArgs {
     pub(crate) resume: bool,
 }
 
+/// `--delay-steps`' range in a sweep.
+const DELAY_STEPS: interval::Interval = interval::Interval::closed(0.0, MAX_DELAY_STEPS as f64, "samples");
+
 #[derive(Args)]
 pub(crate) struct MergeArgs {
     /// The shards' output directories.
-    #[arg(required = true)]
+    #[arg(required = true, value_name = "DIR")]
     pub(crate) dirs: Vec<PathBuf>,
     /// Where sweep.csv and sweep.png of the whole grid go.
     #[arg(long, value_name = "DIR", default_value = "out")]
@@ -315,50 +277,11 @@ pub(crate) struct PlantArgs {
     #[arg(long, value_name = "F.csv")]
     pub(crate) thrust: PathBuf,
     #[command(flatten)]
-    pub(crate) one: OneRun,
-}
-
-/// The flags of one run that override its scenario.
-#[derive(Args)]
-pub(crate) struct OneRun {
-    /// Measurement noise σ_n on depth \[m\] and pitch \[rad\].
-    #[arg(long)]
-    pub(crate) sigma: Option<f64>,
-    /// Seed of the sensor noise.
-    #[arg(long)]
-    pub(crate) seed: Option<u64>,
-    /// Simulated time \[s\].
-    #[arg(long)]
-    pub(crate) duration: Option<f64>,
-}
-
-impl OneRun {
-    pub(crate) fn apply(&self, s: &mut Scenario) {
-        if let Some(sigma) = self.sigma {
-            s.set_sigma(sigma);
-        }
-        if let Some(seed) = self.seed {
-            s.plant.seed = seed;
-        }
-        if let Some(d) = self.duration {
-            s.run.duration = d;
-        }
-    }
+    pub(crate) noise: NoiseArgs,
 }
 
 #[derive(Args)]
 pub(crate) struct PaperArgs {
     #[command(flatten)]
     pub(crate) common: Common,
-}
-
-pub(crate) fn base_scenario(c: &Common) -> Result<Scenario, Error> {
-    let mut s = match &c.scenario {
-        Some(path) => Scenario::from_toml_file(path)?,
-        None => Scenario::default(),
-    };
-    if let Some(q) = c.qp_solver {
-        s.controller.qp_solver = q;
-    }
-    Ok(s)
 }

@@ -7,7 +7,7 @@ use cosim::{open_loop, plot, shard, summarize, Error};
 use fmu_controller::Choice;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use cosim::scenario::Scenario;
+use cosim::cli::Compensation;
 use fmu_controller::QpSolver;
 
 use crate::args::*;
@@ -53,11 +53,11 @@ pub(crate) fn progress(len: usize, what: &str) -> Progress {
 }
 
 pub(crate) fn run(args: RunArgs) -> Result<(), Error> {
-    let mut s = base_scenario(&args.common)?;
+    let mut s = args.common.scenario.load()?;
     if let Some(f) = args.feedback {
         s.set_feedback(f);
     }
-    args.one.apply(&mut s);
+    args.noise.apply(&mut s);
     if let Some(d) = args.delay_steps {
         s.run.delay_steps = d;
     }
@@ -85,26 +85,25 @@ pub(crate) fn run(args: RunArgs) -> Result<(), Error> {
 }
 
 pub(crate) fn sweep_cmd(args: SweepArgs) -> Result<(), Error> {
-    let mut base = base_scenario(&args.common)?;
-    if let Some(d) = args.duration {
-        base.run.duration = d;
-    }
-    if args.seeds == 0 {
-        return Err(Error::Argument("--seeds must be at least 1".into()));
-    }
-    let net = &mut base.run.network;
-    net.jitter_kind = args.jitter_kind.unwrap_or(net.jitter_kind);
-    net.burst = args.burst.unwrap_or(net.burst);
-    net.seed = args.network_seed.unwrap_or(net.seed);
+    let mut base = args.common.scenario.load()?;
+    let compensation = match args.compensate {
+        Some(c) => Compensation::from_deprecated(c, args.compensation),
+        None => args.compensation,
+    };
+    args.network.law.apply(&mut base.run.network);
+    // A list left out is the base's one value (`Grid::scenarios`); the grid holds only the lists
+    // given, so a sweep without a network describes itself as before.
+    let given = |l: &Option<cosim::cli::List<f64>>| l.clone().map(Vec::from).unwrap_or_default();
     let grid = Grid {
-        feedback: args.feedback.clone(),
-        sigma: args.sigma.clone(),
+        feedback: args.feedback.to_vec(),
+        sigma: args.sigma.to_vec(),
         seeds: (0..args.seeds).collect(),
-        delay_steps: args.delay_steps.clone().unwrap_or_else(|| vec![base.run.delay_steps]),
-        compensation: if args.compensate { vec![false, true] } else { vec![base.controller.delay_compensation > 0] },
-        delay: args.delay.clone().unwrap_or_default(),
-        jitter: args.jitter.clone().unwrap_or_default(),
-        loss: args.loss.clone().unwrap_or_default(),
+        delay_steps: args.delay_steps.as_ref().map_or_else(|| vec![base.run.delay_steps], |d| d.to_vec()),
+        compensation: compensation.map_or_else(|| vec![base.controller.delay_compensation > 0], Compensation::runs),
+        delay: given(&args.network.delay),
+        jitter: given(&args.network.jitter),
+        loss: given(&args.network.loss),
+        burst: given(&args.network.burst),
     };
     let sweep_grid = sweep::SweepGrid { base, grid };
     let cases = sweep_grid.cases()?;
@@ -131,6 +130,12 @@ pub(crate) fn sweep_cmd(args: SweepArgs) -> Result<(), Error> {
     let mut rows: std::collections::BTreeMap<usize, sweep::SweepRow> = done.into_iter().collect();
     rows.extend(finished);
     let mut rows: Vec<(usize, sweep::SweepRow)> = mine.iter().map(|c| (*c, rows[c].clone())).collect();
+    // A sweep over bursts says each row's (the journal keeps the rows as the runs gave them).
+    if !sweep_grid.grid.burst.is_empty() {
+        for (c, r) in rows.iter_mut() {
+            r.burst = Some(cases[*c].run.network.burst);
+        }
+    }
     let mut only_rows: Vec<sweep::SweepRow> = rows.iter().map(|(_, r)| r.clone()).collect();
     sweep::network_columns(&mut only_rows);
     for ((_, r), n) in rows.iter_mut().zip(only_rows) {
@@ -204,8 +209,8 @@ pub(crate) fn merge_cmd(args: MergeArgs) -> Result<(), Error> {
 }
 
 pub(crate) fn plant_cmd(args: PlantArgs) -> Result<(), Error> {
-    let mut s = base_scenario(&args.common)?;
-    args.one.apply(&mut s);
+    let mut s = args.common.scenario.load()?;
+    args.noise.apply(&mut s);
     s.validate()?;
     let table = open_loop::read_thrust_table(&args.thrust)?;
     let rows = match Runner::new(&args.common)? {
@@ -220,14 +225,8 @@ pub(crate) fn plant_cmd(args: PlantArgs) -> Result<(), Error> {
 }
 
 pub(crate) fn bench_cmd(args: BenchArgs) -> Result<(), Error> {
-    let base = match &args.scenario {
-        Some(path) => Scenario::from_toml_file(path)?,
-        None => Scenario::default(),
-    };
+    let base = args.scenario.read()?;
     base.validate()?;
-    if args.passes == 0 {
-        return Err(Error::Argument("--passes must be at least 1".into()));
-    }
     let report = cosim::bench::run(&base, args.passes)?;
     output::create_dir(&args.out)?;
     output::write_json(&args.out.join(file::BENCH), &report)?;
@@ -252,34 +251,19 @@ pub(crate) fn bench_cmd(args: BenchArgs) -> Result<(), Error> {
 }
 
 pub(crate) fn margin_cmd(args: MarginArgs) -> Result<(), Error> {
-    let mut base = base_scenario(&args.common)?;
-    if let Some(d) = args.duration {
-        base.run.duration = d;
-    }
-    let positive = |name: &str, v: f64| {
-        if v.is_finite() && v > 0.0 {
-            Ok(())
-        } else {
-            Err(Error::Argument(format!("--{name} = {v} must be finite and > 0")))
-        }
+    let base = args.common.scenario.load()?;
+    let compensation = match args.compensate {
+        Some(c) => Compensation::from_deprecated(c, Some(Compensation::Off)).unwrap_or(args.compensation),
+        None => args.compensation,
     };
-    positive("bound", args.bound)?;
-    positive("resolution", args.resolution)?;
-    positive("max-delay", args.max_delay)?;
-    if args.max_delay > cosim::network::MAX_DELAY || args.seeds == 0 {
-        return Err(Error::Argument(format!(
-            "--max-delay must be at most {} s and --seeds at least 1",
-            cosim::network::MAX_DELAY
-        )));
-    }
     let search = cosim::margin::MarginSearch {
-        feedback: args.feedback.clone(),
-        sigma: args.sigma.clone(),
+        feedback: args.feedback.to_vec(),
+        sigma: args.sigma.to_vec(),
         seeds: (0..args.seeds).collect(),
         bound: args.bound,
         max_delay: args.max_delay,
         resolution: args.resolution,
-        compensation: if args.compensate { vec![false, true] } else { vec![false] },
+        compensation: compensation.runs(),
     };
     let runner = Runner::new(&args.common)?;
     let cases = search.feedback.len() * search.sigma.len() * search.compensation.len();
@@ -304,15 +288,12 @@ pub(crate) fn margin_cmd(args: MarginArgs) -> Result<(), Error> {
 }
 
 pub(crate) fn tune_cmd(args: TuneArgs) -> Result<(), Error> {
-    let mut base = base_scenario(&args.common)?;
-    if let Some(d) = args.duration {
-        base.run.duration = d;
-    }
+    let base = args.common.scenario.load()?;
     let grid = cosim::tune::TuneGrid {
-        sigmas: args.sigma,
-        len_z: args.len_z,
-        len_theta: args.len_theta,
-        orders: args.order,
+        sigmas: args.sigma.into(),
+        len_z: args.len_z.into(),
+        len_theta: args.len_theta.into(),
+        orders: args.order.into(),
         seeds: args.seeds,
     };
     grid.validate()?;
@@ -342,7 +323,7 @@ pub(crate) fn tune_cmd(args: TuneArgs) -> Result<(), Error> {
 }
 
 pub(crate) fn paper_cmd(args: PaperArgs) -> Result<(), Error> {
-    let base = base_scenario(&args.common)?;
+    let base = args.common.scenario.load()?;
     base.validate()?;
     let runner = Runner::new(&args.common)?;
     let bar = progress(paper::runs(), "paper");

@@ -4,7 +4,9 @@
 #![forbid(unsafe_code)]
 
 pub mod bench;
+pub mod cli;
 pub mod closed_loop;
+pub mod interval;
 pub mod margin;
 pub mod network;
 pub mod open_loop;

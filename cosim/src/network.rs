@@ -20,9 +20,10 @@ use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
 use serde::{Deserialize, Serialize};
 
+use crate::interval::Interval;
+
 /// How a command's jitter is drawn.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum JitterKind {
     /// Uniform on [0, jitter).
     #[default]
@@ -30,6 +31,12 @@ pub enum JitterKind {
     /// Exponential with mean `jitter` (a queue's waiting time).
     Exponential,
 }
+
+// The one list of the laws' names: the scenario and system files, `--jitter-kind`, its help.
+fmu_export::choices!(JitterKind, what: "jitter law", type_name: "JitterKind", {
+    Uniform => "uniform", "uniform on [0, jitter)";
+    Exponential => "exponential", "exponential with mean jitter (a queue's waiting time)";
+});
 
 /// The network's settings. The default is the ideal network: no delay, no loss.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -65,6 +72,13 @@ pub const MAX_DELAY: f64 = 3600.0;
 /// The longest mean burst of losses, in commands.
 pub const MAX_BURST: f64 = 1e6;
 
+/// The range of a delay and of a jitter \[s\].
+pub const DELAY: Interval = Interval::closed(0.0, MAX_DELAY, "s");
+/// The range of the long-run fraction lost.
+pub const LOSS: Interval = Interval { low: 0.0, high: 1.0, open_low: false, open_high: true, unit: "" };
+/// The range of a mean burst length, in commands.
+pub const BURST: Interval = Interval::closed(1.0, MAX_BURST, "commands");
+
 impl Network {
     /// No delay, no jitter, no loss: the loop of `delay_steps` alone.
     pub fn is_ideal(&self) -> bool {
@@ -73,18 +87,16 @@ impl Network {
 
     /// The first invalid setting, named, with why.
     pub fn invalid(&self) -> Option<(&'static str, f64, String)> {
-        for (name, v) in [("delay", self.delay), ("jitter", self.jitter)] {
-            if !(v.is_finite() && (0.0..=MAX_DELAY).contains(&v)) {
-                return Some((name, v, format!("must be within 0 … {MAX_DELAY} s")));
-            }
-        }
-        if !(self.loss.is_finite() && (0.0..1.0).contains(&self.loss)) {
-            return Some(("loss", self.loss, "must be in [0, 1)".into()));
-        }
-        if !(self.burst.is_finite() && (1.0..=MAX_BURST).contains(&self.burst)) {
-            return Some(("burst", self.burst, format!("must be within 1 … {MAX_BURST:e} commands")));
-        }
-        None
+        let settings = [
+            ("delay", self.delay, DELAY),
+            ("jitter", self.jitter, DELAY),
+            ("loss", self.loss, LOSS),
+            ("burst", self.burst, BURST),
+        ];
+        settings
+            .into_iter()
+            .find(|(_, v, range)| !(v.is_finite() && range.contains(*v)))
+            .map(|(name, v, range)| (name, v, format!("must be {}", range.describe())))
     }
 }
 

@@ -21,7 +21,7 @@ pub use crate::closed_loop::Runner;
 
 /// The noise levels of the study: 0, 0.1e-3, …, 1.0e-3.
 pub fn study_sigmas() -> Vec<f64> {
-    sweep::parse_sigma_list("0:1e-3:1e-4").expect("constant range")
+    crate::cli::list_in::<f64>(&crate::interval::SIGMA).parse("0:1e-3:1e-4").expect("constant range")
 }
 
 pub const STUDY_MODES: [Feedback; 4] =
@@ -118,6 +118,7 @@ pub fn compute(base: &Scenario, runner: Runner, how: &str, tick: &(dyn Fn() + Sy
         delay: vec![],
         jitter: vec![],
         loss: vec![],
+        burst: vec![],
     };
     let cases = grid.scenarios(base)?;
     for f in &figs {

@@ -79,7 +79,7 @@ pub(crate) const MAX_SAMPLES: usize = 10_000_000;
 /// The longest command delay a scenario may ask for, in samples: the delay line is allocated
 /// whole at the start (a typo of many digits must not exhaust memory), and 10⁴ s at the
 /// paper's 0.1 s is far beyond any network.
-pub(crate) const MAX_DELAY_STEPS: usize = 100_000;
+pub const MAX_DELAY_STEPS: usize = 100_000;
 
 impl Scenario {
     pub fn from_toml_file(path: &std::path::Path) -> Result<Self, ScenarioError> {

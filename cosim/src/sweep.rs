@@ -91,12 +91,15 @@ pub struct SweepRow {
     pub jitter: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub loss: Option<f64>,
+    /// The mean burst of losses, a column only in a sweep over several (`--burst a,b`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub burst: Option<f64>,
 }
 
 impl SweepRow {
-    /// (delay, jitter, loss), zeros without a network.
-    pub fn network(&self) -> (f64, f64, f64) {
-        (self.delay.unwrap_or(0.0), self.jitter.unwrap_or(0.0), self.loss.unwrap_or(0.0))
+    /// (delay, jitter, loss, burst), the ideal network's without a network.
+    pub fn network(&self) -> (f64, f64, f64, f64) {
+        (self.delay.unwrap_or(0.0), self.jitter.unwrap_or(0.0), self.loss.unwrap_or(0.0), self.burst.unwrap_or(1.0))
     }
 }
 
@@ -105,7 +108,7 @@ impl SweepRow {
 pub fn network_columns(rows: &mut [SweepRow]) {
     if rows.iter().any(|r| r.delay.is_some()) {
         for r in rows {
-            let (delay, jitter, loss) = r.network();
+            let (delay, jitter, loss, _) = r.network();
             (r.delay, r.jitter, r.loss) = (Some(delay), Some(jitter), Some(loss));
         }
     }
@@ -126,6 +129,7 @@ impl From<&Summary> for SweepRow {
             delay: (!s.network.is_ideal()).then_some(s.network.delay),
             jitter: (!s.network.is_ideal()).then_some(s.network.jitter),
             loss: (!s.network.is_ideal()).then_some(s.network.loss),
+            burst: None,
         }
     }
 }
@@ -146,6 +150,9 @@ pub struct Grid {
     pub jitter: Vec<f64>,
     #[serde(default)]
     pub loss: Vec<f64>,
+    /// The mean bursts of losses; left out of the file when empty (the base's).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub burst: Vec<f64>,
 }
 
 /// A list, or the base's one value when it is empty.
@@ -161,8 +168,12 @@ impl Grid {
     /// Every case as a scenario, validated before anything runs.
     pub fn scenarios(&self, base: &Scenario) -> Result<Vec<Scenario>, Error> {
         let net = &base.run.network;
-        let (delays, jitters, losses) =
-            (or_base(&self.delay, net.delay), or_base(&self.jitter, net.jitter), or_base(&self.loss, net.loss));
+        let (delays, jitters, losses, bursts) = (
+            or_base(&self.delay, net.delay),
+            or_base(&self.jitter, net.jitter),
+            or_base(&self.loss, net.loss),
+            or_base(&self.burst, net.burst),
+        );
         let mut out = Vec::new();
         for &f in &self.feedback {
             for &sigma in &self.sigma {
@@ -170,23 +181,26 @@ impl Grid {
                     for &delay in &delays {
                         for &jitter in &jitters {
                             for &loss in &losses {
-                                for &compensate in &self.compensation {
-                                    let known = crate::network::known_delay_steps(d, delay, base.controller.dt);
-                                    if compensate && known == 0 && self.compensation.contains(&false) {
-                                        continue; // nothing to compensate: the same run as without
-                                    }
-                                    for &seed in &self.seeds {
-                                        let mut s = base.clone();
-                                        s.set_feedback(f);
-                                        s.set_sigma(sigma);
-                                        s.plant.seed = seed;
-                                        s.run.delay_steps = d;
-                                        s.run.network.delay = delay;
-                                        s.run.network.jitter = jitter;
-                                        s.run.network.loss = loss;
-                                        s.controller.delay_compensation = if compensate { known } else { 0 };
-                                        s.validate()?;
-                                        out.push(s);
+                                for &burst in &bursts {
+                                    for &compensate in &self.compensation {
+                                        let known = crate::network::known_delay_steps(d, delay, base.controller.dt);
+                                        if compensate && known == 0 && self.compensation.contains(&false) {
+                                            continue; // nothing to compensate: the same run as without
+                                        }
+                                        for &seed in &self.seeds {
+                                            let mut s = base.clone();
+                                            s.set_feedback(f);
+                                            s.set_sigma(sigma);
+                                            s.plant.seed = seed;
+                                            s.run.delay_steps = d;
+                                            s.run.network.delay = delay;
+                                            s.run.network.jitter = jitter;
+                                            s.run.network.loss = loss;
+                                            s.run.network.burst = burst;
+                                            s.controller.delay_compensation = if compensate { known } else { 0 };
+                                            s.validate()?;
+                                            out.push(s);
+                                        }
                                     }
                                 }
                             }
@@ -332,49 +346,6 @@ where
     })
 }
 
-/// Parses a σ list: `start:stop:step` (inclusive) or comma-separated values.
-pub fn parse_sigma_list(text: &str) -> Result<Vec<f64>, crate::FlagError> {
-    let num = |s: &str| s.trim().parse::<f64>().map_err(|_| format!("`{s}` is not a number"));
-    let values = if text.contains(':') {
-        let parts: Vec<&str> = text.split(':').collect();
-        let [start, stop, step] = parts[..] else {
-            return Err(crate::FlagError(format!("`{text}`: a range is start:stop:step")));
-        };
-        let (start, stop, step) = (num(start)?, num(stop)?, num(step)?);
-        if !(step > 0.0 && step.is_finite() && start.is_finite() && stop.is_finite() && stop >= start) {
-            return Err(crate::FlagError(format!("`{text}`: need start <= stop and step > 0")));
-        }
-        let n = ((stop - start) / step + 1e-9).floor() as usize;
-        if n > 10_000 {
-            return Err(crate::FlagError(format!("`{text}` has more than 10000 values")));
-        }
-        // Round to 12 significant digits so 3·1e-4 is the double nearest 0.0003, as typed.
-        (0..=n).map(|i| format!("{:.12e}", start + i as f64 * step).parse().expect("formatted float parses")).collect()
-    } else {
-        text.split(',').map(num).collect::<Result<Vec<_>, _>>()?
-    };
-    if let Some(bad) = values.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
-        return Err(crate::FlagError(format!("σ = {bad} must be finite and >= 0")));
-    }
-    Ok(values)
-}
-
-/// Parses a comma-separated list of feedback mode names.
-pub fn parse_feedback_list(text: &str) -> Result<Vec<Feedback>, crate::FlagError> {
-    text.split(',').map(|s| Feedback::parse_name(s.trim()).map_err(|e| crate::FlagError(e.to_string()))).collect()
-}
-
-/// Parses a comma-separated list of delays in samples.
-pub fn parse_delay_list(text: &str) -> Result<Vec<usize>, crate::FlagError> {
-    text.split(',')
-        .map(|s| {
-            s.trim()
-                .parse::<usize>()
-                .map_err(|_| crate::FlagError(format!("delay `{s}` is not a whole number of samples")))
-        })
-        .collect()
-}
-
 #[cfg(test)]
 mod tests;
 
@@ -383,7 +354,7 @@ mod tests;
 /// legend entry.)
 pub fn series<'a>(grid: &Grid, rows: &'a [SweepRow]) -> Vec<SweepSeries<'a>> {
     // The network settings the rows have, in order of first appearance.
-    let mut networks: Vec<(f64, f64, f64)> = Vec::new();
+    let mut networks: Vec<(f64, f64, f64, f64)> = Vec::new();
     for r in rows {
         if !networks.contains(&r.network()) {
             networks.push(r.network());
@@ -399,13 +370,16 @@ pub fn series<'a>(grid: &Grid, rows: &'a [SweepRow]) -> Vec<SweepSeries<'a>> {
                         label.push_str(&format!(", delay {d}"));
                     }
                     if networks.len() > 1 {
-                        let (delay, jitter, loss) = network;
+                        let (delay, jitter, loss, burst) = network;
                         label.push_str(&format!(", τ {delay} s"));
                         if jitter > 0.0 {
                             label.push_str(&format!(" ± {jitter} s"));
                         }
                         if loss > 0.0 {
                             label.push_str(&format!(", loss {loss}"));
+                        }
+                        if burst != 1.0 {
+                            label.push_str(&format!(" (bursts of {burst})"));
                         }
                     }
                     if grid.compensation.len() > 1 {
@@ -428,16 +402,6 @@ pub fn series<'a>(grid: &Grid, rows: &'a [SweepRow]) -> Vec<SweepSeries<'a>> {
         }
     }
     series
-}
-
-/// Parses `0,0.05,0.1`: non-negative numbers (seconds, or a fraction for `--loss`).
-pub fn parse_number_list(text: &str) -> Result<Vec<f64>, crate::FlagError> {
-    text.split(',')
-        .map(|s| match s.trim().parse::<f64>() {
-            Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
-            _ => Err(crate::FlagError(format!("`{s}` is not a finite number >= 0"))),
-        })
-        .collect()
 }
 
 #[cfg(test)]

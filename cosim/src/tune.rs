@@ -339,32 +339,12 @@ fn heatmaps(path: &Path, tune: &Tune) -> Result<(), Error> {
     )
 }
 
-/// Parses `A`, `A:B` (inclusive) or `A:B:STEP` as lengths or orders.
-pub fn parse_range(text: &str) -> Result<Vec<usize>, crate::FlagError> {
-    let parts: Vec<&str> = text.split(':').map(str::trim).collect();
-    let num = |s: &str| s.parse::<usize>().map_err(|_| format!("`{s}` in `{text}` is not a whole number"));
-    let (lo, hi, step) = match parts.as_slice() {
-        [a] => (num(a)?, num(a)?, 1),
-        [a, b] => (num(a)?, num(b)?, 1),
-        [a, b, c] => (num(a)?, num(b)?, num(c)?),
-        _ => return Err(crate::FlagError(format!("`{text}` is not A, A:B or A:B:STEP"))),
-    };
-    if lo > hi || step == 0 || hi > 1000 {
-        return Err(crate::FlagError(format!("`{text}`: need A <= B <= 1000 and STEP >= 1")));
-    }
-    Ok((lo..=hi).step_by(step).collect())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn ranges_and_designs() {
-        assert_eq!(parse_range("3:6").unwrap(), vec![3, 4, 5, 6]);
-        assert_eq!(parse_range("3:9:3").unwrap(), vec![3, 6, 9]);
-        assert_eq!(parse_range("5").unwrap(), vec![5]);
-        assert!(parse_range("6:3").is_err() && parse_range("x").is_err() && parse_range("1:2:0").is_err());
         let g = TuneGrid { sigmas: vec![1e-3], len_z: vec![3, 4], len_theta: vec![3, 4], orders: vec![2, 3], seeds: 2 };
         // Order 3 needs four samples: only (4, 4) is left of its four.
         assert_eq!(g.designs().len(), 4 + 1);

@@ -194,6 +194,7 @@ fn via_fmu_without_the_fmus_is_a_clear_input_error() {
 }
 
 #[test]
+#[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
 fn an_fmu_whose_binary_lacks_the_fmi_functions_is_refused_by_name_without_a_panic() {
     let fmus = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/fmu");
     assert!(fmus.join("Delphin2DepthPitch.fmu").exists(), "run `cargo xtask fmus` first (cargo xtask test does)");
@@ -304,6 +305,7 @@ fn half_a_sample_of_delay_switches_the_thrust_half_way_through_each_period() {
 }
 
 #[test]
+#[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
 fn a_lossy_jittery_network_gives_the_same_bits_in_process_and_through_both_fmi_versions() {
     let fmus = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/fmu");
     assert!(fmus.join("fmi3/MpcDepthPitch.fmu").exists(), "run `cargo xtask fmus` first (cargo xtask test does)");
@@ -354,14 +356,120 @@ fn a_lossy_jittery_network_gives_the_same_bits_in_process_and_through_both_fmi_v
 }
 
 #[test]
-fn an_invalid_network_is_refused_with_its_setting_named() {
-    for (flag, value, name) in [("--loss", "1", "loss"), ("--delay", "-0.1", "delay"), ("--burst", "0.5", "burst")] {
-        let out = temp_dir(&format!("bad-net-{name}"));
-        let o = cosim(&["run", &format!("{flag}={value}"), "--duration", "1", "--out", out.to_str().unwrap()]);
-        assert_eq!(o.status.code(), Some(2), "{flag} {value}");
-        assert!(String::from_utf8_lossy(&o.stderr).contains(&format!("`{name}`")), "{flag} {value}");
+fn an_invalid_network_in_a_scenario_file_is_refused_with_its_setting_named() {
+    for (line, name) in [("loss = 1.0", "loss"), ("delay = -0.1", "delay"), ("burst = 0.5", "burst")] {
+        let dir = temp_dir(&format!("bad-net-{name}"));
+        std::fs::create_dir_all(&dir).unwrap();
+        let scenario = dir.join("s.toml");
+        std::fs::write(&scenario, format!("[run.network]\n{line}\n")).unwrap();
+        let out = dir.join("out");
+        let o = cosim(&[
+            "run",
+            "--scenario",
+            scenario.to_str().unwrap(),
+            "--duration",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{line}");
+        assert!(String::from_utf8_lossy(&o.stderr).contains(&format!("`{name}`")), "{line}");
         assert!(!out.exists(), "nothing written");
     }
+}
+
+/// A bad value of each flag the two programs share (and of cosim's own checked ones): clap
+/// refuses it, exit status 2, with the flag named, before anything is written.
+#[test]
+fn a_bad_value_of_each_shared_flag_exits_2_with_the_flag_named_and_writes_nothing() {
+    let shared = [
+        ("--delay", "-0.1"),
+        ("--delay", "3601"),
+        ("--jitter", "nan"),
+        ("--jitter-kind", "gaussian"),
+        ("--loss", "1"),
+        ("--burst", "0.5"),
+        ("--network-seed", "x"),
+        ("--sigma", "-1"),
+        ("--duration", "0"),
+        ("--feedback", "magic"),
+        ("--qp-solver", "simplex"),
+        ("--out", ""),
+    ];
+    let sweep_only = [
+        ("--sigma", "1:0:1"),
+        ("--sigma", "0:1"),
+        ("--loss", "0,1"),
+        ("--seeds", "0"),
+        ("--compensation", "sometimes"),
+        ("--delay-steps", "-1"),
+        ("--feedback", "difference,magic"),
+    ];
+    let margin_only =
+        [("--seeds", "0"), ("--bound", "0"), ("--resolution", "-1"), ("--max-delay", "3601"), ("--compensation", "x")];
+    let cases = shared
+        .iter()
+        .map(|f| ("run", f))
+        .chain(shared.iter().map(|f| ("sweep", f)))
+        .chain(sweep_only.iter().map(|f| ("sweep", f)))
+        .chain(margin_only.iter().map(|f| ("margin", f)))
+        .chain([("tune-filter", &("--len-z", "0:3")), ("bench", &("--passes", "0"))]);
+    for (i, (command, (flag, value))) in cases.enumerate() {
+        let out = temp_dir(&format!("bad-shared-{i}"));
+        let value_flag = format!("{flag}={value}");
+        let args: Vec<&str> = if *flag == "--out" {
+            vec![command, &value_flag]
+        } else {
+            vec![command, &value_flag, "--out", out.to_str().unwrap()]
+        };
+        let o = cosim(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(flag), "{args:?} names {flag}: {err}");
+        assert!(!out.exists(), "{args:?} wrote {}", out.display());
+    }
+}
+
+#[test]
+fn the_old_spellings_still_work_with_a_note_and_give_the_same_files() {
+    let base = ["sweep", "--feedback", "full-state", "--sigma", "0", "--seeds", "1", "--duration", "5"];
+    let (old, new) = (temp_dir("old-compensate"), temp_dir("new-compensation"));
+    let o = cosim(&[&base[..], &["--delay-steps", "2", "--compensate", "--out", old.to_str().unwrap()]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let note = String::from_utf8_lossy(&o.stderr);
+    assert!(note.contains("`--compensate` is deprecated") && note.contains("--compensation both"), "{note}");
+    run_ok(&[&base[..], &["--delay-steps", "2", "--compensation", "both"]].concat(), &new);
+    let sweep = |d: &Path| std::fs::read(d.join("sweep.csv")).unwrap();
+    assert_eq!(sweep(&old), sweep(&new));
+    assert_eq!(sweep(&new).iter().filter(|b| **b == b'\n').count(), 1 + 2, "with and without compensation");
+    // margin's `--compensate false` is `--compensation off`.
+    let margin = ["margin", "--feedback", "full-state", "--sigma", "0", "--seeds", "1", "--duration", "10"];
+    let margin = [&margin[..], &["--max-delay", "0.5", "--resolution", "0.25"]].concat();
+    let (old, new) = (temp_dir("old-margin"), temp_dir("new-margin"));
+    let o = cosim(&[&margin[..], &["--compensate", "false", "--out", old.to_str().unwrap()]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--compensation off"));
+    run_ok(&[&margin[..], &["--compensation", "off"]].concat(), &new);
+    let csv = |d: &Path| std::fs::read(d.join("margin.csv")).unwrap();
+    assert_eq!(csv(&old), csv(&new));
+    assert_eq!(csv(&new).iter().filter(|b| **b == b'\n').count(), 1 + 1, "one row: without compensation");
+    // The old and the new name together are refused.
+    let o = cosim(&["sweep", "--compensate", "--compensation", "off", "--out", old.join("x").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn a_sweep_over_burst_lengths_has_a_burst_column_and_a_row_for_each() {
+    let out = temp_dir("sweep-bursts");
+    let args = ["sweep", "--feedback", "full-state", "--sigma", "0", "--seeds", "1", "--duration", "5"];
+    run_ok(&[&args[..], &["--loss", "0.3", "--burst", "1,4", "--network-seed", "2"]].concat(), &out);
+    let mut r = csv::Reader::from_path(out.join("sweep.csv")).unwrap();
+    let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    assert_eq!(header.last().map(String::as_str), Some("burst"), "{header:?}");
+    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+    let bursts: Vec<&str> = rows.iter().map(|r| &r[header.len() - 1]).collect();
+    assert_eq!(bursts, ["1.0", "4.0"]);
+    assert_ne!(&rows[0][3], &rows[1][3], "bursts of 4 lose other commands than single losses");
 }
 
 #[test]

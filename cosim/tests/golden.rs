@@ -63,12 +63,12 @@ fn cases() -> Vec<(String, Vec<String>)> {
         .collect()
 }
 
-/// Set by `cargo xtask golden`: the test then first rewrites each golden file from the
-/// in-process run, and holds every other path to the new file.
+/// Set by `cargo xtask golden`: the in-process test then first rewrites each golden file, and
+/// `cargo xtask golden` runs the FMUs' test against the new files after it.
 const REWRITE: &str = "COSIM_REWRITE_GOLDEN";
 
-#[test]
-fn every_golden_file_in_process_and_through_the_fmus() {
+/// Each case with the file `cosim` writes for it.
+fn golden_cases() -> Vec<(String, Vec<String>, &'static str)> {
     let cases: Vec<(String, Vec<String>, &str)> = cases()
         .into_iter()
         .map(|(file, args)| {
@@ -78,16 +78,12 @@ fn every_golden_file_in_process_and_through_the_fmus() {
         })
         .collect();
     assert_eq!(cases.len(), 4, "the plant alone, two closed loops and the tuner");
-    if std::env::var_os(REWRITE).is_some() {
-        // Every file first, so that a comparison failing below leaves none half rewritten.
-        for (file, args, written) in &cases {
-            let args: Vec<&str> = args.iter().map(String::as_str).collect();
-            let path = root().join("tests/golden").join(file);
-            std::fs::write(&path, cosim_output(&args, false, written)).unwrap();
-            eprintln!("rewrote {}", path.display());
-        }
-    }
-    for (file, args, written) in &cases {
+    cases
+}
+
+/// Holds the `cosim` runs (in process, or through the FMUs) to every golden file.
+fn every_golden_file(via_fmu: bool) {
+    for (file, args, written) in &golden_cases() {
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
         let expected = golden(file);
         // Samples, or for the tuner 4 designs, each without noise and at one σ_n.
@@ -97,11 +93,29 @@ fn every_golden_file_in_process_and_through_the_fmus() {
             _ => 1201,
         };
         assert_eq!(expected.lines().count(), rows + 1, "{file}: header + {rows} rows");
-        for via_fmu in [false, true] {
-            let actual = cosim_output(&args, via_fmu, written);
-            assert_same(&format!("{file} (via_fmu = {via_fmu})"), &actual, &expected);
+        let actual = cosim_output(&args, via_fmu, written);
+        assert_same(&format!("{file} (via_fmu = {via_fmu})"), &actual, &expected);
+    }
+}
+
+#[test]
+fn every_golden_file_in_process() {
+    if std::env::var_os(REWRITE).is_some() {
+        // Every file first, so that a comparison failing below leaves none half rewritten.
+        for (file, args, written) in &golden_cases() {
+            let args: Vec<&str> = args.iter().map(String::as_str).collect();
+            let path = root().join("tests/golden").join(file);
+            std::fs::write(&path, cosim_output(&args, false, written)).unwrap();
+            eprintln!("rewrote {}", path.display());
         }
     }
+    every_golden_file(false);
+}
+
+#[test]
+#[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
+fn every_golden_file_through_the_fmus() {
+    every_golden_file(true);
 }
 
 #[test]

@@ -32,7 +32,7 @@ spec:
             - >-
               target/release/zenoh-bridge study --system examples/closed_loop.toml
               --mode realtime --speed 10
-              --latency 0,0.1,0.2,0.5,1.0 --jitter 0,0.05,0.1 --loss 0,0.01
+              --delay 0,0.1,0.2,0.5,1.0 --jitter 0,0.05,0.1 --loss 0,0.01
               --sigma 0,5e-4,1e-3 --seeds 20
               --port-offset $((20 * JOB_COMPLETION_INDEX))
               --shard "$JOB_COMPLETION_INDEX/8" --resume

@@ -15,7 +15,7 @@
 set -euo pipefail
 OUT=${OUT:-out/cluster/study}
 SYSTEM=${SYSTEM:-examples/closed_loop.toml}
-GRID=${GRID:-"--latency 0,0.05,0.1,0.2,0.5,1.0 --jitter 0,0.05 --loss 0,0.05 --sigma 0,5e-4,1e-3 --seeds 10"}
+GRID=${GRID:-"--delay 0,0.05,0.1,0.2,0.5,1.0 --jitter 0,0.05 --loss 0,0.05 --sigma 0,5e-4,1e-3 --seeds 10"}
 BRIDGE=${BRIDGE:-target/release/zenoh-bridge}
 SHARDS=${SHARDS:-${SLURM_ARRAY_TASK_COUNT:?submit as an array (sbatch --array=0-N), or set SHARDS}}
 if [ "${MERGE:-0}" = 1 ]; then

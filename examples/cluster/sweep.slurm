@@ -21,7 +21,7 @@
 #SBATCH --output=out/cluster/%x-%A_%a.log
 set -euo pipefail
 OUT=${OUT:-out/cluster/sweep}
-GRID=${GRID:-"--feedback difference,polynomial,kalman --sigma 0:1e-3:1e-4 --seeds 100 --delay-steps 0,2,5,10,15 --compensate"}
+GRID=${GRID:-"--feedback difference,polynomial,kalman --sigma 0:1e-3:1e-4 --seeds 100 --delay-steps 0,2,5,10,15 --compensation both"}
 COSIM=${COSIM:-target/release/cosim}
 SHARDS=${SHARDS:-${SLURM_ARRAY_TASK_COUNT:?submit as an array (sbatch --array=0-N), or set SHARDS}}
 if [ "${MERGE:-0}" = 1 ]; then

@@ -3,11 +3,8 @@
 //! difference derivatives, the paper's least-squares polynomial filter ([`crate::polynomial`],
 //! eq. 37), or a steady-state Kalman filter ([`crate::kalman`]).
 
-use serde::Serialize;
-
 /// The feedback modes. In the FMU they are the Enumeration parameter `feedback`, 0–4.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Feedback {
     /// The plant's true z, w, θ, q (paper Fig. 3).
     #[default]

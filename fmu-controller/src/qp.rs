@@ -28,7 +28,6 @@
 use std::collections::HashMap;
 
 use nalgebra::{DMatrix, DVector};
-use serde::Serialize;
 
 #[derive(Debug, Clone)]
 pub struct Hildreth {
@@ -65,8 +64,7 @@ pub struct QpReport {
 }
 
 /// Which QP solver enforces the limits.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum QpSolver {
     /// Hildreth's dual coordinate descent, the paper's method (stops at a tolerance).
     #[default]

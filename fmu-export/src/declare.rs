@@ -132,9 +132,10 @@ macro_rules! uint64_parameter {
 }
 
 /// A [`Choice`] from its one table, each variant once with its name and its description, and
-/// with it `serde::Deserialize` by name or index ([`deserialize_choice!`](crate::deserialize_choice)) and `Display` by
-/// name (padded as a `str` is). The enum itself, its derives and its serialised names
-/// (`rename_all`, which must give the same names) stay where it is declared.
+/// with it `serde::Serialize` by name, `serde::Deserialize` by name or index
+/// ([`deserialize_choice!`](crate::deserialize_choice)) and `Display` by name (padded as a `str`
+/// is). Every name a user sees (files, flags, help texts, the FMU's enumeration items) comes
+/// from this table. The enum itself and its other derives stay where it is declared.
 #[macro_export]
 macro_rules! choices {
     (
@@ -163,6 +164,12 @@ macro_rules! choices {
 
         $crate::deserialize_choice!($t);
 
+        impl ::serde::Serialize for $t {
+            fn serialize<S: ::serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                s.serialize_str(<$t as $crate::Choice>::name(*self))
+            }
+        }
+
         impl ::std::fmt::Display for $t {
             fn fmt(&self, f: &mut ::std::fmt::Formatter<'_>) -> ::std::fmt::Result {
                 f.pad(<$t as $crate::Choice>::name(*self))
@@ -173,8 +180,8 @@ macro_rules! choices {
 
 /// `serde::Deserialize` for a [`Choice`]: by name (`"polynomial"`) or by index (`2`), the two
 /// ways a user may write it (a scenario, a system file, the FMU's Integer alias); an unknown
-/// name or index is an error that lists the valid ones. Serialise by name (`rename_all =
-/// "kebab-case"` gives the names of `Choice::name`).
+/// name or index is an error that lists the valid ones. [`choices!`](crate::choices) serialises
+/// by name.
 #[macro_export]
 macro_rules! deserialize_choice {
     ($t:ty) => {

@@ -169,8 +169,15 @@ fn test() -> Result {
     // The FMUs first: the FMU benchmark (run once as a test) and pytest load them.
     phase(2, PHASES, "the FMUs for every platform", started);
     fmus(&platforms::ALL)?;
-    phase(3, PHASES, "the Rust tests (unit, integration, benches as tests)", started);
-    run(&cargo(), &["test", "--release", "--workspace", "--all-targets"])?;
+    phase(3, PHASES, "the Rust tests (unit, integration, benches as tests), the ignored ones included", started);
+    // `cargo test` alone skips the tests marked #[ignore] (they need root, apt-get, network
+    // namespaces or the packaged FMUs); here everything runs. The benchmarks run once as
+    // tests, without the flag (criterion's harness does not take it).
+    run(
+        &cargo(),
+        &["test", "--release", "--workspace", "--lib", "--bins", "--tests", "--examples", "--", "--include-ignored"],
+    )?;
+    run(&cargo(), &["test", "--release", "--workspace", "--benches"])?;
     phase(4, PHASES, "the win64 masters and the wine prefix", started);
     let platform_masters = wine::prepare()?;
     phase(5, PHASES, "pytest: fmpy, libcosim, the fuzzer, every platform", started);
@@ -210,10 +217,13 @@ fn paper(args: &[String]) -> Result {
 fn golden() -> Result {
     // The test then holds this host's FMUs to the new files: target/fmu gets this host's binary.
     fmus(&[Platform::Linux64])?;
-    let args = ["test", "--release", "-p", "cosim", "--test", "golden", "--", "--nocapture"];
+    let rewrite =
+        ["test", "--release", "-p", "cosim", "--test", "golden", "--", "--exact", "every_golden_file_in_process"];
     let mut test = Command::new(cargo());
-    test.args(args).current_dir(root()).env("COSIM_REWRITE_GOLDEN", "1"); // golden.rs's REWRITE
-    status(&mut test, "cargo", &args)
+    test.args(rewrite).current_dir(root()).env("COSIM_REWRITE_GOLDEN", "1"); // golden.rs's REWRITE
+    status(&mut test, "cargo", &rewrite)?;
+    // Then every path, the FMUs' included, against the new files.
+    run(&cargo(), &["test", "--release", "-p", "cosim", "--test", "golden", "--", "--include-ignored"])
 }
 
 fn usage() -> String {

@@ -66,37 +66,13 @@ pub fn router(config: Option<&Path>, listen: &[String], duration: Option<f64>) -
     Ok(())
 }
 
-/// The network axes of a study, checked before anything runs.
+/// The axes of a study; every value was checked by its flag's parser.
 pub struct StudyAxes {
-    pub latency: Vec<f64>,
-    pub jitter: Vec<f64>,
+    pub network: cosim::cli::NetworkGrid,
     pub jitter_kind: cosim::network::JitterKind,
-    pub loss: Vec<f64>,
-    pub burst: Vec<f64>,
     pub sigma: Vec<f64>,
     pub seeds: u64,
-}
-
-impl StudyAxes {
-    fn check(&self) -> Result<(), BridgeError> {
-        let max = cosim::network::MAX_DELAY;
-        for (flag, values) in [("--latency", &self.latency), ("--jitter", &self.jitter)] {
-            if values.is_empty() || values.iter().any(|l| !(l.is_finite() && (0.0..=max).contains(l))) {
-                return Err(invalid!("{flag} needs values within 0 … {max} s"));
-            }
-        }
-        if self.loss.is_empty() || self.loss.iter().any(|l| !(0.0..1.0).contains(l)) {
-            return Err(invalid!("--loss needs values in [0, 1)"));
-        }
-        let max_burst = cosim::network::MAX_BURST;
-        if self.burst.is_empty() || self.burst.iter().any(|b| !(1.0..=max_burst).contains(b)) {
-            return Err(invalid!("--burst needs values within 1 … {max_burst:e} commands"));
-        }
-        if self.seeds == 0 {
-            return Err(invalid!("--seeds must be at least 1"));
-        }
-        Ok(())
-    }
+    pub compensation: cosim::cli::Compensation,
 }
 
 /// How a study is run: which slice, whether it resumes or keeps each run's folder, and where.
@@ -110,17 +86,17 @@ pub struct StudyRun<'a> {
 /// `study`: the system `s` over the axes; `identity` is the system the grid is known by (the
 /// ports left out, so shards run at different port offsets still merge).
 pub fn study(s: &System, identity: &System, axes: StudyAxes, how: StudyRun) -> Result<(), BridgeError> {
-    axes.check()?;
     let text = toml::to_string(identity).map_err(|e| failed!("cannot write the study's system: {e}"))?;
     let grid = study::StudyGrid {
         system: text,
-        latencies: axes.latency,
-        jitters: axes.jitter,
+        latencies: axes.network.delay,
+        jitters: axes.network.jitter,
         jitter_kind: axes.jitter_kind,
-        losses: axes.loss,
-        bursts: axes.burst,
+        losses: axes.network.loss,
+        bursts: axes.network.burst,
         sigmas: axes.sigma,
         seeds: axes.seeds,
+        compensation: axes.compensation.runs(),
     };
     let ran = study::study(s, &grid, how.shard, how.resume, how.keep_runs, how.out)?;
     println!("{ran} runs done; written to {}", how.out.join(file::STUDY).display());
@@ -136,12 +112,6 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(), BridgeError> {
 
 /// `bench --fleet`: fleets of `counts` vehicles at each of `rates`, the system file a template.
 pub fn fleet_bench(template: &System, counts: &[usize], rates: &[f64], out: &Path) -> Result<(), BridgeError> {
-    if counts.is_empty() || counts.iter().any(|&n| !(1..=fleet::MAX_VEHICLES).contains(&n)) {
-        return Err(invalid!("--fleet needs counts within 1 … {}", fleet::MAX_VEHICLES));
-    }
-    if rates.is_empty() || rates.iter().any(|r| !(r.is_finite() && *r > 0.0)) {
-        return Err(invalid!("--rates needs rates > 0"));
-    }
     let figures = fleet_bench::fleet_bench(template, counts, rates, out)?;
     println!("vehicles  rate   p50 [ms]  p99 [ms]  max [ms]  p99/first  late  lost  CPU/vehicle");
     for f in &figures {

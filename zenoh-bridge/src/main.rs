@@ -1,18 +1,7 @@
 //! `zenoh-bridge`: FMI 2.0 and 3.0 co-simulation FMUs as Zenoh nodes, each in its own process.
 //!
-//! ```text
-//! zenoh-bridge node   --system S.toml --node NAME [--config zenoh.json5] [--join] [--mode …]
-//! [--speed X] [--duration T] [--port-offset N]
-//! zenoh-bridge record --system S.toml --out DIR [--config zenoh.json5] [--mode …] [--speed X]
-//! [--duration T] [--port-offset N]
-//! zenoh-bridge run    --system S.toml [--mode lockstep|realtime] [--speed X] [--duration T] [--out DIR]
-//! zenoh-bridge router [--config zenoh.json5] [--listen ENDPOINT] (default tcp/0.0.0.0:7447)
-//! zenoh-bridge study  --system S.toml --latency LIST --sigma LIST --seeds N [--jitter LIST --loss
-//! LIST --burst LIST --mode realtime]
-//!                     [--shard I/N] [--resume] --out DIR
-//! zenoh-bridge merge  DIR… --out DIR
-//! zenoh-bridge bench  --system S.toml --out DIR
-//! ```
+//! Run `zenoh-bridge --help` (or `zenoh-bridge COMMAND --help`) for the flags: the help is
+//! generated from the definitions below and `cosim::cli`'s shared ones.
 
 #![forbid(unsafe_code)]
 
@@ -32,6 +21,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
+use cosim::cli;
 
 use crate::error::{invalid, BridgeError};
 use crate::system::{Mode, System};
@@ -52,17 +42,17 @@ struct Overrides {
     /// The system file (TOML).
     #[arg(long, value_name = "S.toml")]
     system: PathBuf,
-    /// lockstep (virtual time, deterministic) or realtime (wall clock).
-    #[arg(long, value_parser = parse_mode)]
+    /// How time runs (default: the system file's).
+    #[arg(long, value_parser = cli::named::<Mode>())]
     mode: Option<Mode>,
     /// Real time: simulated seconds per wall-clock second.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true, value_name = "X", value_parser = cli::Number(&cosim::interval::POSITIVE))]
     speed: Option<f64>,
-    /// Simulated time \[s\].
-    #[arg(long)]
+    /// Simulated time of each run [s] (default: the system file's).
+    #[arg(long, allow_hyphen_values = true, value_name = "S", value_parser = cli::Number(&cosim::interval::DURATION))]
     duration: Option<f64>,
     /// Add this to every endpoint's port (several systems side by side on one machine).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, value_name = "N", default_value_t = 0)]
     port_offset: u16,
 }
 
@@ -70,19 +60,18 @@ impl Overrides {
     /// The system file with the flags applied, validated.
     fn load(&self) -> Result<System, BridgeError> {
         let mut s = fleet::read(&self.system)?;
-        if let Some(m) = self.mode {
-            s.mode = m;
-        }
-        if let Some(x) = self.speed {
-            s.speed = x;
-        }
-        if let Some(d) = self.duration {
-            s.duration = d;
-        }
+        self.apply(&mut s);
         system::shift_ports(&mut s, self.port_offset)?;
         s.validate().map_err(|e| invalid!("invalid system: {e}"))?;
         delphin2::check_parameters(&s).map_err(|e| invalid!("invalid system: {e}"))?;
         Ok(s)
+    }
+
+    /// The one place the flags override a system.
+    fn apply(&self, s: &mut System) {
+        s.mode = self.mode.unwrap_or(s.mode);
+        s.speed = self.speed.unwrap_or(s.speed);
+        s.duration = self.duration.unwrap_or(s.duration);
     }
 }
 
@@ -142,27 +131,21 @@ enum Cmd {
     Study {
         #[command(flatten)]
         system: Overrides,
-        /// Network delays of the commands [s of simulated time, any fraction of a step],
-        /// comma-separated.
-        #[arg(long, value_delimiter = ',')]
-        latency: Vec<f64>,
-        /// Noise levels σ_n: start:stop:step or comma-separated.
-        #[arg(long, value_parser = cosim::sweep::parse_sigma_list)]
-        sigma: std::vec::Vec<f64>,
-        #[arg(long, default_value_t = 1)]
+        #[command(flatten)]
+        network: cli::NetworkAxes,
+        /// Deprecated: `--delay`.
+        #[arg(long, allow_hyphen_values = true, hide = true, value_name = "LIST", conflicts_with = "delay",
+              value_parser = cli::list_in::<f64>(&cosim::network::DELAY))]
+        latency: Option<cli::List<f64>>,
+        /// Noise levels σ_n: a,b,c or start:stop:step.
+        #[arg(long, allow_hyphen_values = true, value_name = "LIST", required = true, value_parser = cli::list_in::<f64>(&cosim::interval::SIGMA))]
+        sigma: cli::List<f64>,
+        /// Seeds per case (seeds 0..N).
+        #[arg(long, value_name = "N", default_value_t = 1, value_parser = cli::seeds())]
         seeds: u64,
-        /// Jitter on top of the delay [s of simulated time], comma-separated.
-        #[arg(long, value_delimiter = ',', default_value = "0")]
-        jitter: Vec<f64>,
-        /// How the jitter is drawn: uniform on [0, jitter) or exponential with that mean.
-        #[arg(long, value_enum, default_value_t)]
-        jitter_kind: cosim::network::JitterKind,
-        /// Long-run fractions of the commands lost, comma-separated.
-        #[arg(long, value_delimiter = ',', default_value = "0")]
-        loss: Vec<f64>,
-        /// Mean lengths of a burst of losses \[commands\] (1: independent losses), comma-separated.
-        #[arg(long, value_delimiter = ',', default_value = "1")]
-        burst: Vec<f64>,
+        /// Runs without delay compensation, with it (the controller told the delay), or both.
+        #[arg(long, default_value = "both", value_parser = cli::named::<cli::Compensation>())]
+        compensation: cli::Compensation,
         /// Run only slice I of N (0-based): study.csv gets a `cell` column, shard.json what
         /// `zenoh-bridge merge` needs.
         #[arg(long, value_name = "I/N")]
@@ -173,7 +156,8 @@ enum Cmd {
         /// Keep each run's own folder (OUT/run-NNN: trajectory, samples, logs, about 1 MB).
         #[arg(long)]
         keep_runs: bool,
-        #[arg(long, default_value = "out/study")]
+        /// Output directory.
+        #[arg(long, value_name = "DIR", default_value = "out/study")]
         out: PathBuf,
     },
     /// The shards of a study (`study --shard I/N`) into the study.csv and study.png of the
@@ -198,19 +182,18 @@ enum Cmd {
         system: Overrides,
         /// Fleets of these many vehicles instead, in real time through one router: latency,
         /// late and lost commands and CPU per vehicle for each (the system file is the template).
-        #[arg(long, value_delimiter = ',')]
-        fleet: Option<Vec<usize>>,
-        /// With --fleet: the sample rates \[Hz\] (the wall-clock speed is rate × step).
-        #[arg(long, value_delimiter = ',', default_value = "10")]
-        rates: Vec<f64>,
+        #[arg(long, value_name = "LIST", value_parser = cli::list_in::<usize>(&FLEET))]
+        fleet: Option<cli::List<usize>>,
+        /// With --fleet: the sample rates [Hz] (the wall-clock speed is rate × step).
+        #[arg(long, allow_hyphen_values = true, value_name = "LIST", default_value = "10", value_parser = cli::list_in::<f64>(&cosim::interval::POSITIVE))]
+        rates: cli::List<f64>,
         #[arg(long, default_value = "out/zenoh-bench")]
         out: PathBuf,
     },
 }
 
-fn parse_mode(s: &str) -> Result<Mode, fmu_export::ExportError> {
-    <Mode as fmu_export::Choice>::parse_name(s)
-}
+/// `--fleet`'s range: vehicles in one fleet.
+const FLEET: cosim::interval::Interval = cosim::interval::Interval::closed(1.0, fleet::MAX_VEHICLES as f64, "vehicles");
 
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
@@ -223,30 +206,32 @@ fn main() -> ExitCode {
             system.load().and_then(|s| run::record(&s, config.as_deref(), &out)).map(|r| commands::print_run(&r))
         }
         Cmd::Router { config, listen, duration } => commands::router(config.as_deref(), &listen, duration),
-        Cmd::Study {
-            system,
-            latency,
-            sigma,
-            seeds,
-            jitter,
-            jitter_kind,
-            loss,
-            burst,
-            shard,
-            resume,
-            keep_runs,
-            out,
-        } => system.load().and_then(|s| {
-            let identity = Overrides { port_offset: 0, ..system.clone() }.load()?;
-            let axes = commands::StudyAxes { latency, jitter, jitter_kind, loss, burst, sigma, seeds };
-            commands::study(&s, &identity, axes, commands::StudyRun { shard, resume, keep_runs, out: &out })
-        }),
+        Cmd::Study { system, mut network, latency, sigma, seeds, compensation, shard, resume, keep_runs, out } => {
+            if latency.is_some() {
+                cli::deprecated("--latency", "--delay");
+                network.delay = latency;
+            }
+            // The study's runs start from the ideal network; each run's seed seeds its network.
+            let mut base = cosim::network::Network::default();
+            let axes = commands::StudyAxes {
+                network: network.grid(&mut base),
+                jitter_kind: base.jitter_kind,
+                sigma: sigma.into(),
+                seeds,
+                compensation,
+            };
+            match network.law.network_seed {
+                Some(_) => Err(invalid!("--network-seed: a study seeds each run's network with the run's seed")),
+                None => system.load().and_then(|s| {
+                    let identity = Overrides { port_offset: 0, ..system.clone() }.load()?;
+                    commands::study(&s, &identity, axes, commands::StudyRun { shard, resume, keep_runs, out: &out })
+                }),
+            }
+        }
         Cmd::Merge { dirs, out } => commands::merge(&dirs, &out),
         Cmd::Bench { system, fleet: Some(counts), rates, out } => {
             System::template(&system.system).and_then(|mut template| {
-                if let Some(d) = system.duration {
-                    template.duration = d;
-                }
+                system.apply(&mut template);
                 commands::fleet_bench(&template, &counts, &rates, &out)
             })
         }

@@ -50,6 +50,14 @@ pub struct StudyGrid {
     pub bursts: Vec<f64>,
     pub sigmas: Vec<f64>,
     pub seeds: u64,
+    /// Without (false) and/or with (true) delay compensation; both in a study written before
+    /// the field was.
+    #[serde(default = "both")]
+    pub compensation: Vec<bool>,
+}
+
+fn both() -> Vec<bool> {
+    vec![false, true]
 }
 
 /// One run of a study.
@@ -74,7 +82,7 @@ impl StudyGrid {
                 for &loss in &self.losses {
                     for &burst in &self.bursts {
                         for &sigma in &self.sigmas {
-                            for compensate in [false, true] {
+                            for &compensate in &self.compensation {
                                 for seed in 0..self.seeds {
                                     let jitter_kind = self.jitter_kind;
                                     out.push(Cell {
@@ -283,7 +291,7 @@ pub fn write_study(dir: &Path, grid: &StudyGrid, rows: &[StudyRow]) -> Result<()
         },
         grid.seeds
     );
-    heatmap(&dir.join(file::STUDY_PLOT), &title, &plotted, &grid.latencies, &grid.sigmas)?;
+    heatmap(&dir.join(file::STUDY_PLOT), &title, &plotted, (&grid.latencies, &grid.sigmas), &grid.compensation)?;
     if rows.iter().any(|r| r.virtual_sigma_z.is_some()) {
         let v = validation::rows_of(rows);
         output::write_csv(&dir.join(file::VALIDATION), &v)?;
@@ -315,15 +323,22 @@ fn mean(rows: &[StudyRow], latency: f64, sigma: f64, compensated: bool, metric: 
 
 type StudyMetric = fn(&StudyRow) -> f64;
 
-/// Four panels (σ_z, σ_Δu) × (without, with compensation): cells coloured by log10 of the
-/// mean over seeds, value written in each.
-fn heatmap(path: &Path, title: &str, rows: &[StudyRow], latencies: &[f64], sigmas: &[f64]) -> Result<(), BridgeError> {
+/// Panels (σ_z, σ_Δu) × (without, with compensation, as the study ran them): cells coloured
+/// by log10 of the mean over seeds, value written in each.
+fn heatmap(
+    path: &Path,
+    title: &str,
+    rows: &[StudyRow],
+    (latencies, sigmas): (&[f64], &[f64]),
+    compensation: &[bool],
+) -> Result<(), BridgeError> {
     cosim::plot::figure(path, (1300, 900), title, |body| {
-        let panels = body.split_evenly((2, 2));
+        let n = compensation.len();
+        let panels = body.split_evenly((2, n));
         let metrics: [(&str, StudyMetric); 2] = [("σ_z [m]", |r| r.sigma_z), ("σ_Δu [N]", |r| r.sigma_du)];
         for (i, area) in panels.iter().enumerate() {
-            let (name, metric) = metrics[i / 2];
-            let compensated = i % 2 == 1;
+            let (name, metric) = metrics[i / n];
+            let compensated = compensation[i % n];
             let values: Vec<f64> = latencies
                 .iter()
                 .flat_map(|&l| sigmas.iter().map(move |&s| (l, s)))

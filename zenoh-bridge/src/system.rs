@@ -21,8 +21,7 @@ use std::path::{Path, PathBuf};
 use crate::error::{invalid, BridgeError};
 use serde::{Deserialize, Serialize};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
-#[serde(rename_all = "lowercase")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Mode {
     /// Virtual time: a node steps when the inputs for that step have arrived.
     #[default]

@@ -147,6 +147,7 @@ fn system() -> String {
 }
 
 #[test]
+#[ignore = "needs root, iproute2 and the packaged FMUs (network namespaces): run `cargo xtask test`"]
 fn lockstep_across_four_hosts_equals_the_golden_run() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let sys = system();
@@ -180,6 +181,7 @@ fn lockstep_across_four_hosts_equals_the_golden_run() {
 }
 
 #[test]
+#[ignore = "needs root, iproute2 and the packaged FMUs (network namespaces): run `cargo xtask test`"]
 fn real_time_across_hosts_survives_a_dead_link_a_killed_controller_and_a_router_restart() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let sys = system();

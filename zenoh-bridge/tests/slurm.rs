@@ -224,6 +224,7 @@ fn single(program: &Path, args: &[&str], out: &Path) {
 }
 
 #[test]
+#[ignore = "installs Slurm and munge with apt-get, needs root and the packaged FMUs: run `cargo xtask test`"]
 fn the_cluster_examples_run_as_written_on_a_real_slurm() {
     let cluster = Cluster::start();
     let started = Instant::now();
@@ -296,7 +297,7 @@ fn the_cluster_examples_run_as_written_on_a_real_slurm() {
 
     // 3. The study example: two lock-step tasks on the one node at once (each on its own
     //    ports), merged, byte for byte the single study.
-    let study_grid = "--latency 0,0.05 --sigma 1e-3 --seeds 1 --duration 10";
+    let study_grid = "--delay 0,0.05 --sigma 1e-3 --seeds 1 --duration 10";
     let study_out = cluster.path("work/out/study");
     let env = [("GRID", study_grid), ("OUT", study_out.as_str())];
     cluster.command("examples/cluster/submit.sh", &["study", "2"], &env).unwrap();

@@ -12,6 +12,7 @@ fn a_compensated_sweep_draws_no_empty_series() {
         delay: vec![],
         jitter: vec![],
         loss: vec![],
+        burst: vec![],
     };
     let mut base = Scenario::default();
     base.run.duration = 1.0;

@@ -15,21 +15,3 @@ fn the_spread_order_is_a_permutation_that_mixes_the_grid() {
     let squares = in_spread_order(50, |i| Ok(i * i)).unwrap();
     assert_eq!(squares, (0..50).map(|i| i * i).collect::<Vec<_>>());
 }
-
-#[test]
-fn sigma_ranges_are_exact_decimals() {
-    let v = parse_sigma_list("0:1e-3:1e-4").unwrap();
-    assert_eq!(v.len(), 11);
-    assert_eq!(v[3], 3e-4);
-    assert_eq!(v[10], 1e-3);
-    assert_eq!(parse_sigma_list("0,5e-4").unwrap(), vec![0.0, 5e-4]);
-    assert!(parse_sigma_list("1:0:1").is_err());
-    assert!(parse_sigma_list("-1").is_err());
-    assert!(parse_sigma_list("x").unwrap_err().0.contains("`x`"));
-}
-
-#[test]
-fn feedback_lists() {
-    assert_eq!(parse_feedback_list("difference,polynomial").unwrap(), vec![Feedback::Difference, Feedback::Polynomial]);
-    assert!(parse_feedback_list("difference,magic").unwrap_err().0.contains("`magic`"));
-}

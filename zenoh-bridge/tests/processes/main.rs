@@ -70,6 +70,7 @@ fn json(path: &Path) -> serde_json::Value {
 }
 
 #[test]
+#[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
 fn lockstep_equals_cosim_bit_for_bit_with_and_without_delay() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     for (delay, offset) in [(0, 10), (3, 11)] {
@@ -127,6 +128,7 @@ fn lockstep_equals_cosim_bit_for_bit_with_and_without_delay() {
 }
 
 #[test]
+#[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
 fn a_node_hosts_either_fmi_version_and_the_lock_step_run_stays_golden() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     assert!(root().join("target/fmu/fmi3/MpcDepthPitch.fmu").exists(), "run `cargo xtask fmus` first");
@@ -161,6 +163,7 @@ fn a_node_hosts_either_fmi_version_and_the_lock_step_run_stays_golden() {
 }
 
 #[test]
+#[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
 fn a_virtual_time_network_on_the_lock_step_nodes_is_cosim_bit_for_bit() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let network =
@@ -201,6 +204,7 @@ fn a_virtual_time_network_on_the_lock_step_nodes_is_cosim_bit_for_bit() {
 }
 
 #[test]
+#[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
 fn realtime_at_speed_10_loses_nothing_and_reports_latency() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let sys = system("realtime", |t| t);
@@ -221,6 +225,7 @@ fn realtime_at_speed_10_loses_nothing_and_reports_latency() {
 }
 
 #[test]
+#[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
 fn injected_loss_is_counted_exactly() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let sys = system("loss", |t| t.replace("receive = { delay_steps = 0 }", "receive = { loss = 0.05 }"));
@@ -237,6 +242,7 @@ fn injected_loss_is_counted_exactly() {
 }
 
 #[test]
+#[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
 fn a_killed_controller_makes_the_plant_hold_then_go_safe_and_a_restarted_one_takes_over() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let sys = system("kill", |t| t);
@@ -278,6 +284,7 @@ fn a_killed_controller_makes_the_plant_hold_then_go_safe_and_a_restarted_one_tak
 }
 
 #[test]
+#[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
 fn wrong_credentials_are_refused() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = temp("auth");
@@ -337,6 +344,7 @@ fn wrong_credentials_are_refused() {
 }
 
 #[test]
+#[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
 fn a_bad_system_file_is_a_clear_error() {
     let sys = system("bad", |t| t.replace("step = 0.1", "step = -0.1"));
     let o = bridge().args(["run", "--system", sys.to_str().unwrap()]).output().unwrap();
@@ -389,6 +397,7 @@ fn merge_exits_by_the_kind_of_its_error() {
 }
 
 #[test]
+#[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
 fn a_choice_is_taken_by_name_or_index_and_the_run_records() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let sys = system("solver-index", |t| {

@@ -4,6 +4,7 @@
 use super::*;
 
 #[test]
+#[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
 fn the_study_shows_latency_degrading_control_and_compensation_recovering_it() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let sys = system("study", |t| t);
@@ -13,7 +14,7 @@ fn the_study_shows_latency_degrading_control_and_compensation_recovering_it() {
             "study",
             "--system",
             sys.to_str().unwrap(),
-            "--latency",
+            "--delay",
             "0,1.5",
             "--sigma",
             "0",
@@ -46,12 +47,13 @@ fn the_study_shows_latency_degrading_control_and_compensation_recovering_it() {
 }
 
 #[test]
+#[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
 fn a_lock_step_study_with_fractional_delay_jitter_and_bursts_is_cosim_bit_for_bit() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let sys = system("net-study", |t| t);
     let out = temp("net-study");
     ok(bridge()
-        .args(["study", "--system", sys.to_str().unwrap(), "--duration", "20", "--latency", "0.05"])
+        .args(["study", "--system", sys.to_str().unwrap(), "--duration", "20", "--delay", "0.05"])
         .args(["--jitter", "0.1", "--jitter-kind", "exponential", "--loss", "0.1", "--burst", "2"])
         .args(["--sigma", "1e-3", "--seeds", "1", "--port-offset", "19", "--out", out.to_str().unwrap()])
         .output()
@@ -75,6 +77,7 @@ fn a_lock_step_study_with_fractional_delay_jitter_and_bursts_is_cosim_bit_for_bi
 }
 
 #[test]
+#[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
 fn a_fleet_without_endpoints_meets_and_each_vehicle_is_its_own_cosim_run_bit_for_bit() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let sys = root().join(format!("target/test-systems/{}-fleet.toml", std::process::id()));
@@ -136,6 +139,7 @@ fn csv_rows(path: &Path) -> Vec<(f64, bool, f64)> {
 }
 
 #[test]
+#[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
 fn any_fmu_can_be_a_node_and_is_recorded_by_name() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     // One node, not the Delphin2 loop: the plant FMU under another name, thrusts held constant.
@@ -159,6 +163,7 @@ fn any_fmu_can_be_a_node_and_is_recorded_by_name() {
 }
 
 #[test]
+#[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
 fn a_sharded_study_merges_into_the_single_one_and_a_finished_one_resumes_to_itself() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let sys = system("shards", |t| t);
@@ -168,7 +173,7 @@ fn a_sharded_study_merges_into_the_single_one_and_a_finished_one_resumes_to_itse
             "study",
             "--system",
             sys.to_str().unwrap(),
-            "--latency",
+            "--delay",
             "0,0.5",
             "--sigma",
             "1e-3",
@@ -211,13 +216,14 @@ fn a_sharded_study_merges_into_the_single_one_and_a_finished_one_resumes_to_itse
 }
 
 #[test]
+#[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
 fn a_real_time_study_lands_within_its_spread_of_the_virtual_time_prediction() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let sys = system("rt-study", |t| t.replace("feedback = \"polynomial\"", "feedback = \"kalman\""));
     let out = temp("rt-study");
     ok(bridge()
         .args(["study", "--system", sys.to_str().unwrap(), "--mode", "realtime", "--speed", "10", "--duration", "20"])
-        .args(["--latency", "0.05", "--jitter", "0.1", "--loss", "0.1", "--sigma", "1e-3", "--seeds", "3"])
+        .args(["--delay", "0.05", "--jitter", "0.1", "--loss", "0.1", "--sigma", "1e-3", "--seeds", "3"])
         .args(["--port-offset", "18", "--out", out.to_str().unwrap()])
         .output()
         .unwrap());
