@@ -62,13 +62,13 @@ pub(crate) struct MarginArgs {
     /// Seeds per delay tried (seeds 0..N); the mean σ_z over them is held to the bound.
     #[arg(long, value_name = "N", default_value_t = 3, value_parser = cli::seeds())]
     pub(crate) seeds: u64,
-    /// Bound on the mean σ_z [m].
+    /// Bound on the mean σ_z in metres.
     #[arg(long, allow_hyphen_values = true, value_name = "M", default_value_t = 0.01, value_parser = cli::Number(&interval::POSITIVE))]
     pub(crate) bound: f64,
-    /// Largest delay tried [s].
+    /// Largest delay tried in seconds.
     #[arg(long, allow_hyphen_values = true, value_name = "S", default_value_t = 2.0, value_parser = cli::Number(&MAX_DELAY_TRIED))]
     pub(crate) max_delay: f64,
-    /// Width of the final bracket [s].
+    /// Width of the final bracket in seconds.
     #[arg(long, allow_hyphen_values = true, value_name = "S", default_value_t = 0.01, value_parser = cli::Number(&interval::POSITIVE))]
     pub(crate) resolution: f64,
     /// Search without delay compensation, with it (the controller told delay_steps + round(τ/dt)
@@ -98,10 +98,10 @@ pub(crate) struct TuneArgs {
     /// without noise.
     #[arg(long, allow_hyphen_values = true, value_name = "LIST", default_value = "1e-3", value_parser = cli::list_in::<f64>(&interval::SIGMA))]
     pub(crate) sigma: List<f64>,
-    /// Depth window lengths [samples]: A, A:B or A:B:STEP, comma-separated.
+    /// Depth window lengths in samples: A, A:B or A:B:STEP, comma-separated.
     #[arg(long, value_name = "LIST", default_value = "3:40", value_parser = cli::list_in::<usize>(&WINDOW))]
     pub(crate) len_z: List<usize>,
-    /// Pitch window lengths [samples]: A, A:B or A:B:STEP, comma-separated.
+    /// Pitch window lengths in samples: A, A:B or A:B:STEP, comma-separated.
     #[arg(long, value_name = "LIST", default_value = "3:40", value_parser = cli::list_in::<usize>(&WINDOW))]
     pub(crate) len_theta: List<usize>,
     /// Polynomial orders: A, A:B or A:B:STEP (a length must exceed the order).

@@ -105,7 +105,7 @@ impl<C: Choice + Send + Sync> TypedValueParser for Named<C> {
     }
 }
 
-/// What a list may hold: how one value reads, and what `start:stop[:step]` means for it.
+/// What a list may hold: how one value reads, and what `start:stop:step` means for it.
 pub trait Item: Copy + Send + Sync + 'static {
     /// One value, checked against the list's range where it has one.
     fn one(text: &str, within: Option<&Interval>) -> Result<Self, String>;
@@ -309,10 +309,10 @@ impl Compensation {
 /// The network between the controller and the plant for one run.
 #[derive(Args, Clone, Debug, Default)]
 pub struct NetworkArgs {
-    /// Delay of every command [s], any fraction of a sample (on top of --delay-steps).
+    /// Delay of every command in seconds, any fraction of a sample (on top of --delay-steps).
     #[arg(long, allow_hyphen_values = true, value_name = "S", value_parser = Number(&network::DELAY))]
     pub delay: Option<f64>,
-    /// Jitter on top of the delay [s]: a uniform law's width or an exponential's mean.
+    /// Jitter on top of the delay in seconds: a uniform law's width or an exponential's mean.
     #[arg(long, allow_hyphen_values = true, value_name = "S", value_parser = Number(&network::DELAY))]
     pub jitter: Option<f64>,
     #[command(flatten)]
@@ -359,16 +359,16 @@ impl NetworkLaw {
 /// the base's one value.
 #[derive(Args, Clone, Debug, Default)]
 pub struct NetworkAxes {
-    /// Network delays of the commands [s of simulated time, any fraction of a sample].
+    /// Network delays of the commands in seconds of simulated time, any fraction of a sample.
     #[arg(long, allow_hyphen_values = true, value_name = "LIST", value_parser = list_in::<f64>(&network::DELAY))]
     pub delay: Option<List<f64>>,
-    /// Jitters on top of the delay [s of simulated time].
+    /// Jitters on top of the delay in seconds of simulated time.
     #[arg(long, allow_hyphen_values = true, value_name = "LIST", value_parser = list_in::<f64>(&network::DELAY))]
     pub jitter: Option<List<f64>>,
     /// Long-run fractions of the commands lost, each in [0, 1).
     #[arg(long, allow_hyphen_values = true, value_name = "LIST", value_parser = list_in::<f64>(&network::LOSS))]
     pub loss: Option<List<f64>>,
-    /// Mean lengths of a burst of losses [commands] (1: independent losses).
+    /// Mean lengths of a burst of losses, in commands (1: independent losses).
     #[arg(long, allow_hyphen_values = true, value_name = "LIST", value_parser = list_in::<f64>(&network::BURST))]
     pub burst: Option<List<f64>>,
     #[command(flatten)]
@@ -401,7 +401,7 @@ impl NetworkAxes {
 /// The scenario file alone (`cosim bench`).
 #[derive(Args, Clone, Debug, Default)]
 pub struct ScenarioFile {
-    /// Scenario file (TOML) with [run], [plant] and [controller] tables; flags override it.
+    /// Scenario file (TOML) with run, plant and controller tables; flags override it.
     #[arg(long, value_name = "F.toml")]
     pub scenario: Option<std::path::PathBuf>,
 }
@@ -424,7 +424,7 @@ pub struct ScenarioArgs {
     /// QP solver for the thrust limits.
     #[arg(long, value_name = "SOLVER", value_parser = named::<fmu_controller::QpSolver>())]
     pub qp_solver: Option<fmu_controller::QpSolver>,
-    /// Simulated time of each run [s] (default: the scenario's).
+    /// Simulated time of each run in seconds (default: the scenario's).
     #[arg(long, allow_hyphen_values = true, value_name = "S", value_parser = Number(&interval::DURATION))]
     pub duration: Option<f64>,
 }
@@ -446,7 +446,7 @@ impl ScenarioArgs {
 /// The sensor noise of one run.
 #[derive(Args, Clone, Debug, Default)]
 pub struct NoiseArgs {
-    /// Measurement noise σ_n on depth [m] and pitch [rad].
+    /// Measurement noise σ_n on depth (m) and pitch (rad).
     #[arg(long, allow_hyphen_values = true, value_parser = Number(&interval::SIGMA))]
     pub sigma: Option<f64>,
     /// Seed of the sensor noise.

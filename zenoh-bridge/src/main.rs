@@ -48,7 +48,7 @@ struct Overrides {
     /// Real time: simulated seconds per wall-clock second.
     #[arg(long, allow_hyphen_values = true, value_name = "X", value_parser = cli::Number(&cosim::interval::POSITIVE))]
     speed: Option<f64>,
-    /// Simulated time of each run [s] (default: the system file's).
+    /// Simulated time of each run in seconds (default: the system file's).
     #[arg(long, allow_hyphen_values = true, value_name = "S", value_parser = cli::Number(&cosim::interval::DURATION))]
     duration: Option<f64>,
     /// Add this to every endpoint's port (several systems side by side on one machine).
@@ -184,7 +184,7 @@ enum Cmd {
         /// late and lost commands and CPU per vehicle for each (the system file is the template).
         #[arg(long, value_name = "LIST", value_parser = cli::list_in::<usize>(&FLEET))]
         fleet: Option<cli::List<usize>>,
-        /// With --fleet: the sample rates [Hz] (the wall-clock speed is rate × step).
+        /// With --fleet: the sample rates in Hz (the wall-clock speed is rate × step).
         #[arg(long, allow_hyphen_values = true, value_name = "LIST", default_value = "10", value_parser = cli::list_in::<f64>(&cosim::interval::POSITIVE))]
         rates: cli::List<f64>,
         #[arg(long, default_value = "out/zenoh-bench")]
