@@ -84,7 +84,9 @@ pub fn named<C: Choice + Send + Sync>() -> Named<C> {
     Named(PhantomData)
 }
 
-fn possible<C: Choice>() -> Vec<PossibleValue> {
+/// The help's entries for `C`: each name with its description (for [`choice_item!`] too).
+#[doc(hidden)]
+pub fn possible<C: Choice>() -> Vec<PossibleValue> {
     C::ALL.iter().map(|c| PossibleValue::new(c.name()).help(c.describe())).collect()
 }
 
@@ -185,13 +187,7 @@ macro_rules! choice_item {
                 Err(format!("`{a}:{b}`: names have no range"))
             }
             fn possible_values() -> Vec<::clap::builder::PossibleValue> {
-                <$t as ::fmu_export::Choice>::ALL
-                    .iter()
-                    .map(|c| {
-                        use ::fmu_export::Choice;
-                        ::clap::builder::PossibleValue::new(c.name()).help(c.describe())
-                    })
-                    .collect()
+                $crate::cli::possible::<$t>()
             }
         }
     };

@@ -177,7 +177,7 @@ fn test() -> Result {
         &cargo(),
         &["test", "--release", "--workspace", "--lib", "--bins", "--tests", "--examples", "--", "--include-ignored"],
     )?;
-    run(&cargo(), &["test", "--release", "--workspace", "--benches"])?;
+    run(&cargo(), &["test", "--release", "--workspace", "--bench", "*"])?;
     phase(4, PHASES, "the win64 masters and the wine prefix", started);
     let platform_masters = wine::prepare()?;
     phase(5, PHASES, "pytest: fmpy, libcosim, the fuzzer, every platform", started);
