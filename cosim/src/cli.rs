@@ -466,5 +466,7 @@ pub fn seeds() -> clap::builder::RangedU64ValueParser<u64> {
     clap::builder::RangedU64ValueParser::new().range(1..)
 }
 
+pub mod reference;
+
 #[cfg(test)]
 mod tests;

@@ -1,15 +1,9 @@
-//! The controller as an FMI 2.0 co-simulation model: its variables, declared once, and the
-//! sampling rule of docs/model.md §4. No FFI here; the `fmi-export` feature stamps out the C API.
+//! The controller as an FMI 2.0 and FMI 3.0 co-simulation model: its variables, declared once,
+//! and the glue to [`Controller`]. No FFI here; the `fmi-export` feature stamps out both C APIs.
 //!
-//! The controller samples at communication points on its grid `t0 + k·dt`. At a grid point
-//! its outputs are the command of the sample it will commit: until an input is set there they
-//! hold the last committed command (the zero-order hold of a digital controller; `u_start`
-//! before the first sample, and inputs set during initialisation do not count); once inputs
-//! are set there, they are the solve from those inputs, and the following doStep commits
-//! exactly that solve. So a Gauss–Seidel master (set, read, step) gets the solve at once, and a
-//! Jacobi master (step, read, set) flies each command one sample later, never a command computed
-//! from an earlier sample's inputs. Between grid points the outputs hold. A step that would jump
-//! over a grid point is refused, because the sample there would be lost.
+//! The sampling rule that the code below keeps (the outputs hold the last committed command at a
+//! grid point until an input is set there, then are the solve that the next doStep commits) is
+//! written out once, for users, in docs/fmus.md ("Behaviour a master can rely on").
 
 use fmu_export::units::*;
 use fmu_export::{

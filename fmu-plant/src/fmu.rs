@@ -1,5 +1,5 @@
-//! The plant as an FMI 2.0 co-simulation model: its variables, declared once, and the glue
-//! between the FMI step and [`Plant`]. No FFI here; `export` stamps out the C API.
+//! The plant as an FMI 2.0 and FMI 3.0 co-simulation model: its variables, declared once, and
+//! the glue between the FMI step and [`Plant`]. No FFI here; `export` stamps out both C APIs.
 
 use fmu_export::units::*;
 use fmu_export::{real_input, real_output, real_parameter, uint64_parameter, Model, ModelInfo, Variable};

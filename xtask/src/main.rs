@@ -226,15 +226,36 @@ fn golden() -> Result {
     run(&cargo(), &["test", "--release", "-p", "cosim", "--test", "golden", "--", "--include-ignored"])
 }
 
+/// Rewrites docs/cli.md from the two programs' flag definitions: each program's reference test
+/// writes its part when `WRITE_CLI_REFERENCE` is set (`cosim::cli::reference::WRITE`).
+fn docs() -> Result {
+    for (package, bin) in [("cosim", "cosim"), ("zenoh-bridge", "zenoh-bridge")] {
+        let args = ["test", "--release", "-p", package, "--bin", bin, "--", "--exact", "docs::the_cli_reference_is_current"];
+        let mut test = Command::new(cargo());
+        test.args(args).current_dir(root()).env("WRITE_CLI_REFERENCE", "1");
+        status(&mut test, "cargo", &args)?;
+    }
+    eprintln!("xtask: wrote docs/cli.md");
+    Ok(())
+}
+
+/// The tasks and what each does, one line a task: the usage text, and what the docs' check holds
+/// every `cargo xtask …` line of the docs to.
+const TASKS: [(&str, &str); 6] = [
+    ("fmus [--platforms linux64,win64,aarch64-linux]", "package both FMUs in FMI 2.0 (target/fmu) and 3.0 (target/fmu/fmi3), a binary a platform (default: all)"),
+    ("test", "run every test, the ignored ones included (what CI runs)"),
+    ("paper [--out DIR]", "package the FMUs with this host's binary in target/fmu-paper and reproduce the paper through them (default out/paper)"),
+    ("golden", "rewrite tests/golden/ from the in-process runs (a deliberate change only)"),
+    ("docs", "rewrite docs/cli.md from the programs' flag definitions"),
+    ("lint", "cargo fmt --check, clippy -D warnings and cargo doc -D warnings (cargo xtask test runs it first)"),
+];
+
 fn usage() -> String {
-    "usage: cargo xtask <task>\n\n  fmus [--platforms linux64,win64,aarch64-linux]\n                       package \
-     target/fmu/Delphin2DepthPitch.fmu and MpcDepthPitch.fmu (FMI 2.0)\n                       and target/fmu/fmi3/ \
-     (FMI 3.0) with a binary for each platform (default:\n                       all; aarch64-linux in FMI 3.0 \
-     only)\n  test                 run every test (what CI runs)\n  paper [--out DIR]    package the FMUs with this \
-     host's binary in target/fmu-paper and reproduce\n                       the paper through them (default \
-     out/paper)\n  golden               rewrite tests/golden/ from the in-process runs (a deliberate change only)\n  \
-     lint                 cargo fmt --check and clippy -D warnings (cargo xtask test runs it first)\n"
-        .into()
+    let mut text = String::from("usage: cargo xtask <task>\n\n");
+    for (task, what) in TASKS {
+        text.push_str(&format!("  {task}\n      {what}\n"));
+    }
+    text
 }
 
 fn main() -> ExitCode {
@@ -245,6 +266,7 @@ fn main() -> ExitCode {
         Some("paper") => paper(&args[1..]),
         Some("golden") => golden(),
         Some("lint") => lint(),
+        Some("docs") => docs(),
         _ => Err(usage()),
     };
     match result {
@@ -252,6 +274,53 @@ fn main() -> ExitCode {
         Err(e) => {
             eprintln!("xtask: {e}");
             ExitCode::FAILURE
+        }
+    }
+}
+
+#[cfg(test)]
+mod docs_tests {
+    use super::*;
+
+    /// Every `cargo xtask …` line of the docs' code blocks: (file and line, its words after `xtask`).
+    fn xtask_lines() -> Vec<(String, Vec<String>)> {
+        let mut files = vec![root().join("README.md"), root().join("CONTRIBUTING.md")];
+        let docs = std::fs::read_dir(root().join("docs")).expect("docs/").flatten().map(|e| e.path());
+        files.extend(docs.filter(|p| p.extension().is_some_and(|x| x == "md")));
+        let mut lines = Vec::new();
+        for file in files {
+            let text = std::fs::read_to_string(&file).unwrap_or_default();
+            let mut in_block = false;
+            for (i, line) in text.lines().enumerate() {
+                if line.trim_start().starts_with("```") {
+                    in_block = !in_block;
+                    continue;
+                }
+                let line = line.split(" #").next().unwrap_or("");
+                for command in line.split("&&").filter(|_| in_block) {
+                    let words: Vec<String> = command.split_whitespace().map(String::from).collect();
+                    if words.len() >= 2 && words[0] == "cargo" && words[1] == "xtask" {
+                        lines.push((format!("{}:{}", file.display(), i + 1), words[2..].to_vec()));
+                    }
+                }
+            }
+        }
+        lines
+    }
+
+    #[test]
+    fn every_cargo_xtask_line_of_the_docs_is_a_task_with_its_arguments() {
+        let lines = xtask_lines();
+        assert!(lines.len() >= 2, "the README shows the two commands");
+        for (place, words) in lines {
+            let task = words.first().map(String::as_str).unwrap_or("");
+            assert!(TASKS.iter().any(|(t, _)| t.split(' ').next() == Some(task)), "{place}: no task `{task}`");
+            let rest = &words[1..];
+            match task {
+                "fmus" => assert!(platforms_of(rest).is_ok(), "{place}: {rest:?}"),
+                "paper" => assert!(rest.is_empty() || (rest.len() == 2 && rest[0] == "--out"), "{place}: {rest:?}"),
+                _ => assert!(rest.is_empty(), "{place}: `{task}` takes no arguments, got {rest:?}"),
+            }
         }
     }
 }
