@@ -53,14 +53,26 @@ mod docs {
 
     #[test]
     fn every_command_line_of_the_docs_parses() {
-        let problems = reference::check_docs(&root(), &crate::args::Cli::command(), |words| {
-            match crate::args::Cli::try_parse_from(words) {
-                Ok(_) => Ok(()),
-                Err(e) if e.kind() == clap::error::ErrorKind::DisplayHelp => Ok(()),
-                Err(e) => Err(e.to_string().lines().next().unwrap_or_default().to_string()),
-            }
-        });
+        let problems =
+            reference::check_docs(
+                &root(),
+                &crate::args::Cli::command(),
+                |words| match crate::args::Cli::try_parse_from(words) {
+                    Ok(_) => Ok(()),
+                    Err(e) if e.kind() == clap::error::ErrorKind::DisplayHelp => Ok(()),
+                    Err(e) => Err(e.to_string().lines().next().unwrap_or_default().to_string()),
+                },
+            );
         assert!(problems.is_empty(), "{}", problems.join("\n"));
+    }
+
+    #[test]
+    fn the_readme_is_a_front_page_of_at_most_200_lines_of_120_columns() {
+        let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+        assert!(readme.lines().count() <= 200, "README.md has {} lines", readme.lines().count());
+        for (i, line) in readme.lines().enumerate() {
+            assert!(line.chars().count() <= 120, "README.md:{}: {} columns", i + 1, line.chars().count());
+        }
     }
 
     #[test]

@@ -264,13 +264,12 @@ mod docs {
 
     #[test]
     fn every_command_line_of_the_docs_parses() {
-        let problems = reference::check_docs(&root(), &crate::Cli::command(), |words| {
-            match crate::Cli::try_parse_from(words) {
+        let problems =
+            reference::check_docs(&root(), &crate::Cli::command(), |words| match crate::Cli::try_parse_from(words) {
                 Ok(_) => Ok(()),
                 Err(e) if e.kind() == clap::error::ErrorKind::DisplayHelp => Ok(()),
                 Err(e) => Err(e.to_string().lines().next().unwrap_or_default().to_string()),
-            }
-        });
+            });
         assert!(problems.is_empty(), "{}", problems.join("\n"));
     }
 }

@@ -30,8 +30,7 @@ pub fn markdown(cmd: &clap::Command) -> String {
         let usage = sub.clone().render_usage().to_string();
         let usage = usage.trim_start_matches("Usage: ").trim();
         out.push_str(&format!("```text\n{usage}\n```\n\n"));
-        let args: Vec<&clap::Arg> =
-            sub.get_arguments().filter(|a| !a.is_hide_set() && a.get_id() != "help").collect();
+        let args: Vec<&clap::Arg> = sub.get_arguments().filter(|a| !a.is_hide_set() && a.get_id() != "help").collect();
         if args.is_empty() {
             continue;
         }
@@ -48,8 +47,12 @@ pub fn markdown(cmd: &clap::Command) -> String {
             if !what.is_empty() && !what.ends_with('.') {
                 what.push('.');
             }
-            let values: Vec<String> =
-                a.get_possible_values().iter().filter(|v| !v.is_hide_set()).map(|v| format!("`{}`", v.get_name())).collect();
+            let values: Vec<String> = a
+                .get_possible_values()
+                .iter()
+                .filter(|v| !v.is_hide_set())
+                .map(|v| format!("`{}`", v.get_name()))
+                .collect();
             if !values.is_empty() {
                 what.push_str(&format!(" One of: {}.", values.join(", ")));
             }
@@ -176,9 +179,9 @@ pub fn unknown_flags(cmd: &clap::Command, words: &[String]) -> Vec<String> {
         return words.get(1).map(|s| format!("subcommand `{s}`")).into_iter().collect();
     };
     let takes = |long: &str| {
-        sub.get_arguments().any(|a| {
-            a.get_long() == Some(long) || a.get_all_aliases().is_some_and(|al| al.contains(&long))
-        }) || long == "help"
+        sub.get_arguments()
+            .any(|a| a.get_long() == Some(long) || a.get_all_aliases().is_some_and(|al| al.contains(&long)))
+            || long == "help"
     };
     words[2..]
         .iter()
@@ -239,8 +242,15 @@ mod tests {
 
     #[test]
     fn commands_are_found_in_code_blocks_and_spans() {
-        let text = "a `cosim run --delay S` b\n```sh\ncargo xtask fmus && target/release/cosim run --sigma 0 # note\n```\n";
-        assert_eq!(code_block_commands(text, "cosim"), vec![(3, vec!["cosim".into(), "run".into(), "--sigma".into(), "0".into()])]);
-        assert_eq!(inline_commands(text, "cosim"), vec![(1, vec!["cosim".into(), "run".into(), "--delay".into(), "S".into()])]);
+        let text =
+            "a `cosim run --delay S` b\n```sh\ncargo xtask fmus && target/release/cosim run --sigma 0 # note\n```\n";
+        assert_eq!(
+            code_block_commands(text, "cosim"),
+            vec![(3, vec!["cosim".into(), "run".into(), "--sigma".into(), "0".into()])]
+        );
+        assert_eq!(
+            inline_commands(text, "cosim"),
+            vec![(1, vec!["cosim".into(), "run".into(), "--delay".into(), "S".into()])]
+        );
     }
 }
