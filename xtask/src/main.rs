@@ -71,13 +71,19 @@ fn capture(program: &str, args: &[&str]) -> Result<Vec<u8>> {
 
 fn apt_install(packages: &[&str]) -> Result {
     eprintln!("xtask: installing {} with apt-get", packages.join(" "));
+    // Root runs apt-get itself; anyone else through sudo, which asks for a password if it must.
+    let root = capture("id", &["-u"]).is_ok_and(|uid| uid.trim_ascii() == b"0");
     let apt = |args: &[&str]| -> Result {
         // No questions: CI has no terminal.
-        let status = Command::new("apt-get")
+        let mut command = if root { Command::new("apt-get") } else { Command::new("sudo") };
+        if !root {
+            command.args(["env", "DEBIAN_FRONTEND=noninteractive", "apt-get"]);
+        }
+        let status = command
             .args(args)
             .env("DEBIAN_FRONTEND", "noninteractive")
             .status()
-            .map_err(|e| format!("cannot start apt-get: {e}"))?;
+            .map_err(|e| format!("cannot start apt-get{}: {e}", if root { "" } else { " through sudo" }))?;
         if status.success() {
             Ok(())
         } else {

@@ -24,7 +24,7 @@ pub fn markdown(cmd: &clap::Command) -> String {
     }
     for sub in cmd.get_subcommands().filter(|s| !s.is_hide_set() && s.get_name() != "help") {
         out.push_str(&format!("### `{name} {}`\n\n", sub.get_name()));
-        if let Some(about) = sub.get_long_about().or(sub.get_about()) {
+        if let Some(about) = sub.get_long_about().or_else(|| sub.get_about()) {
             out.push_str(&format!("{about}\n\n"));
         }
         let usage = sub.clone().render_usage().to_string();
@@ -43,7 +43,7 @@ pub fn markdown(cmd: &clap::Command) -> String {
                 Some(long) => format!("--{long}"),
                 None => format!("<{value}>…"),
             };
-            let mut what = a.get_long_help().or(a.get_help()).map(|h| h.to_string()).unwrap_or_default();
+            let mut what = a.get_long_help().or_else(|| a.get_help()).map(|h| h.to_string()).unwrap_or_default();
             if !what.is_empty() && !what.ends_with('.') {
                 what.push('.');
             }
