@@ -39,31 +39,16 @@ fn main() -> ExitCode {
 /// The docs against the real flag definitions (see `cosim::cli::reference`).
 #[cfg(test)]
 mod docs {
-    use clap::{CommandFactory, Parser};
     use cosim::cli::reference;
 
     fn root() -> std::path::PathBuf {
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
     }
 
+    /// Its part of docs/cli.md is current, and every line of it the docs show parses.
     #[test]
-    fn the_cli_reference_is_current() {
-        reference::check_or_write(&crate::args::Cli::command(), &root().join("docs/cli.md")).unwrap();
-    }
-
-    #[test]
-    fn every_command_line_of_the_docs_parses() {
-        let problems =
-            reference::check_docs(
-                &root(),
-                &crate::args::Cli::command(),
-                |words| match crate::args::Cli::try_parse_from(words) {
-                    Ok(_) => Ok(()),
-                    Err(e) if e.kind() == clap::error::ErrorKind::DisplayHelp => Ok(()),
-                    Err(e) => Err(e.to_string().lines().next().unwrap_or_default().to_string()),
-                },
-            );
-        assert!(problems.is_empty(), "{}", problems.join("\n"));
+    fn the_docs_show_this_program_as_it_is() {
+        reference::check_program_docs::<crate::args::Cli>(&root()).unwrap_or_else(|e| panic!("{e}"));
     }
 
     #[test]

@@ -236,8 +236,17 @@ fn golden() -> Result {
 /// writes its part when `WRITE_CLI_REFERENCE` is set (`cosim::cli::reference::WRITE`).
 fn docs() -> Result {
     for (package, bin) in [("cosim", "cosim"), ("zenoh-bridge", "zenoh-bridge")] {
-        let args =
-            ["test", "--release", "-p", package, "--bin", bin, "--", "--exact", "docs::the_cli_reference_is_current"];
+        let args = [
+            "test",
+            "--release",
+            "-p",
+            package,
+            "--bin",
+            bin,
+            "--",
+            "--exact",
+            "docs::the_docs_show_this_program_as_it_is",
+        ];
         let mut test = Command::new(cargo());
         test.args(args).current_dir(root()).env("WRITE_CLI_REFERENCE", "1");
         status(&mut test, "cargo", &args)?;

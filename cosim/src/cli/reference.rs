@@ -121,26 +121,33 @@ fn words(line: &str) -> Vec<String> {
     line.split_whitespace().map(|w| w.trim_matches(|c| c == '\'' || c == '"').to_string()).collect()
 }
 
+/// Each line of `text` with its number and whether it is inside a code block (the fences
+/// themselves are left out).
+fn lines_with_blocks(text: &str) -> Vec<(usize, &str, bool)> {
+    let mut in_block = false;
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        if line.trim_start().starts_with("```") {
+            in_block = !in_block;
+        } else {
+            out.push((i + 1, line, in_block));
+        }
+    }
+    out
+}
+
 /// Every command of `program` in the code blocks of `text`: (line number, its words, the
 /// program's name first). A comment after ` #` is left out, and `a && b` is two commands.
 pub fn code_block_commands(text: &str, program: &str) -> Vec<(usize, Vec<String>)> {
     let mut out = Vec::new();
-    let mut in_block = false;
-    for (i, line) in text.lines().enumerate() {
-        if line.trim_start().starts_with("```") {
-            in_block = !in_block;
-            continue;
-        }
-        if !in_block {
-            continue;
-        }
+    for (n, line, _) in lines_with_blocks(text).into_iter().filter(|l| l.2) {
         let line = line.split(" #").next().unwrap_or("");
         for command in line.split("&&") {
             let mut w = words(command);
             let Some(first) = w.first() else { continue };
             if first == program || first.ends_with(&format!("/{program}")) {
                 w[0] = program.to_string();
-                out.push((i + 1, w));
+                out.push((n, w));
             }
         }
     }
@@ -152,21 +159,13 @@ pub fn code_block_commands(text: &str, program: &str) -> Vec<(usize, Vec<String>
 /// checked ([`unknown_flags`]).
 pub fn inline_commands(text: &str, program: &str) -> Vec<(usize, Vec<String>)> {
     let mut out = Vec::new();
-    let mut in_block = false;
-    for (i, line) in text.lines().enumerate() {
-        if line.trim_start().starts_with("```") {
-            in_block = !in_block;
-            continue;
-        }
-        if in_block {
-            continue;
-        }
+    for (n, line, _) in lines_with_blocks(text).into_iter().filter(|l| !l.2) {
         for (k, span) in line.split('`').enumerate() {
             let w = words(span);
             // `cosim …` names the program, not a command line.
             let placeholder = w.get(1).is_some_and(|s| s == "…" || s == "...");
             if k % 2 == 1 && w.len() >= 2 && w[0] == program && !placeholder {
-                out.push((i + 1, w));
+                out.push((n, w));
             }
         }
     }
@@ -192,26 +191,43 @@ pub fn unknown_flags(cmd: &clap::Command, words: &[String]) -> Vec<String> {
         .collect()
 }
 
-/// Every problem of the docs under `root` with `cmd`: a code-block line that `parse` refuses, an
-/// inline span with a flag its subcommand does not take. Each names its file and line.
-pub fn check_docs(root: &Path, cmd: &clap::Command, parse: impl Fn(&[String]) -> Result<(), String>) -> Vec<String> {
+/// Every problem of the docs under `root` with the program `P`: a code-block line that its
+/// parser refuses, an inline span with a flag its subcommand does not take. Each names its file
+/// and line. A line that asks for the help is one that parses.
+pub fn docs_problems<P: clap::Parser>(root: &Path) -> Vec<String> {
+    let cmd = P::command();
     let program = cmd.get_name().to_string();
     let mut problems = Vec::new();
     for file in markdown_files(root) {
         let text = std::fs::read_to_string(&file).unwrap_or_default();
         let shown = file.strip_prefix(root).unwrap_or(&file).display().to_string();
         for (line, words) in code_block_commands(&text, &program) {
-            if let Err(e) = parse(&words) {
-                problems.push(format!("{shown}:{line}: `{}`: {e}", words.join(" ")));
+            match P::try_parse_from(&words) {
+                Err(e) if e.kind() != clap::error::ErrorKind::DisplayHelp => {
+                    let why = e.to_string().lines().next().unwrap_or_default().to_string();
+                    problems.push(format!("{shown}:{line}: `{}`: {why}", words.join(" ")));
+                }
+                _ => {}
             }
         }
         for (line, words) in inline_commands(&text, &program) {
-            for bad in unknown_flags(cmd, &words) {
+            for bad in unknown_flags(&cmd, &words) {
                 problems.push(format!("{shown}:{line}: `{}` does not take {bad}", words[..2].join(" ")));
             }
         }
     }
     problems
+}
+
+/// The checks every program's own tests make of the docs under `root`: its part of
+/// `docs/cli.md` is current (or is written, with [`WRITE`]), and every line the docs show parses.
+pub fn check_program_docs<P: clap::Parser>(root: &Path) -> Result<(), String> {
+    check_or_write(&P::command(), &root.join("docs/cli.md"))?;
+    let problems = docs_problems::<P>(root);
+    match problems.is_empty() {
+        true => Ok(()),
+        false => Err(problems.join("\n")),
+    }
 }
 
 /// Every relative link and image of the docs under `root` whose file is not there: its file,
