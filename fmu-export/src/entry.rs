@@ -49,7 +49,7 @@ impl Hasher for AddressHasher {
     }
 }
 
-/// Live instances (or states) by address, with the model type that made each: one is only ever
+/// Live instances by address, with the model type that made each: one is only ever
 /// taken for that model (and so that `Instance<M>` type), even in a binary that links several
 /// models. Keyed by the address alone, which the cheap hasher is made for.
 pub(crate) type Live = HashMap<usize, TypeId, BuildHasherDefault<AddressHasher>>;

@@ -17,6 +17,12 @@ use crate::{Access, Model, ValueType, Variable};
 
 pub use crate::stage::Stage;
 
+/// How far two times may differ and still be the same instant, relative to the larger of 1 s
+/// and the time: a master's sum of steps drifts by rounding. It applies to the communication
+/// point a step starts from and to the end of a step at the stop time. At t = 120 s it is
+/// 1.2e-7 s; a sum of 1 200 steps of 0.1 s drifts by about 1e-12 s.
+pub const TIME_TOLERANCE: f64 = 1e-9;
+
 /// Everything an FMU state captures: restoring it resumes the run bit for bit.
 #[derive(Clone)]
 pub struct Core<M: Model> {
@@ -26,6 +32,8 @@ pub struct Core<M: Model> {
     pub model: Option<M>,
     pub time: f64,
     pub start_time: f64,
+    /// The stop time the master defined at setup, if it did: no step may end past it.
+    pub stop_time: Option<f64>,
     /// Parameters changed since the model was built.
     pub params_dirty: bool,
     /// Outputs for the current inputs and time, computed on first read.
@@ -47,6 +55,8 @@ struct SavedCore<M: Model> {
     time: f64,
     start_time: f64,
     #[serde(default)]
+    stop_time: Option<f64>,
+    #[serde(default)]
     inputs_set: bool,
 }
 
@@ -59,6 +69,7 @@ impl<M: Model> Core<M> {
             model: None,
             time: 0.0,
             start_time: 0.0,
+            stop_time: None,
             params_dirty: true,
             outputs: None,
             inputs_set: false,
@@ -77,6 +88,7 @@ impl<M: Model> Core<M> {
             memory: if self.params_dirty { None } else { self.model.as_ref().map(M::memory) },
             time: self.time,
             start_time: self.start_time,
+            stop_time: self.stop_time,
             inputs_set: self.inputs_set,
         };
         serde_json::to_vec(&saved).map_err(|e| ExportError::State(format!("cannot serialise the FMU state: {e}")))
@@ -91,6 +103,11 @@ impl<M: Model> Core<M> {
         }
         if !(saved.time.is_finite() && saved.start_time.is_finite() && saved.time >= saved.start_time) {
             return refuse!(State, "serialised state has time {} and start time {}", saved.time, saved.start_time);
+        }
+        if let Some(stop) = saved.stop_time {
+            if !(stop.is_finite() && stop >= saved.start_time) {
+                return refuse!(State, "serialised state has stop time {stop} and start time {}", saved.start_time);
+            }
         }
         for v in M::variables() {
             if let crate::Access::RealInput { get, .. } = &v.access {
@@ -117,6 +134,7 @@ impl<M: Model> Core<M> {
             model,
             time: saved.time,
             start_time: saved.start_time,
+            stop_time: saved.stop_time,
             outputs: None,
             inputs_set: saved.inputs_set,
         })
@@ -174,13 +192,16 @@ impl<M: Model> Instance<M> {
         matches!(self.logger, Logger::Fmi3 { .. })
     }
 
-    /// Sends one line to the environment's logger. Errors and warnings are always sent;
-    /// other messages only while debug logging is on for their category.
+    /// Sends one line to the environment's logger, in `category`. With debug logging on, a
+    /// line goes out only in a category the master enabled. With it off, only the line of a
+    /// call that fails (Error or Fatal) goes out: FMI 2.0 and 3.0 let an FMU report its
+    /// failures whatever `loggingOn` says, and nothing else.
     #[inline]
     pub fn log(&self, status: Status, category: LogCategory, message: &str) {
         // Checked inline: logging is off in nearly every run (a call tests `traces` before it
         // names itself for its trace).
-        if status != OK || self.logs(category) {
+        let fails = status >= crate::error::ERROR;
+        if if self.logging_on { self.categories[category as usize] } else { fails } {
             self.emit(status, category as usize, message);
         }
     }
@@ -188,6 +209,10 @@ impl<M: Model> Instance<M> {
     #[cold]
     fn emit(&self, status: Status, category: usize, message: &str) {
         let category = CString::new(LOG_CATEGORIES[category].0).expect("no NUL in category names");
+        // A message may name a variable as `#<vr>#`, so a literal '#' is written `##` (FMI 2.0
+        // §2.1.5, FMI 3.0 §2.3.1). Ours name none: every '#' is one of the user's (a name, a
+        // category, a path).
+        let message = message.replace('#', "##");
         match self.logger {
             Logger::Fmi2 { callback: Some(logger), environment } => {
                 // The FMI 2.0 logger formats `message` like printf. The text goes in
@@ -214,17 +239,10 @@ impl<M: Model> Instance<M> {
         self.log(crate::error::ERROR, LogCategory::Error, message);
     }
 
-    /// Whether a message of `category` that is not a failure is logged: debug logging on, and
-    /// the category enabled.
-    #[inline]
-    fn logs(&self, category: LogCategory) -> bool {
-        self.logging_on && self.categories[category as usize]
-    }
-
-    /// Whether calls are traced (the `logAll` category).
+    /// Whether calls are traced: debug logging on, with the `logAll` category enabled.
     #[inline]
     pub fn traces(&self) -> bool {
-        self.logs(LogCategory::Calls)
+        self.logging_on && self.categories[LogCategory::Calls as usize]
     }
 
     #[inline]
@@ -248,6 +266,8 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
+    /// The start time, and the stop time if the master defines one: a step may then end at
+    /// at most [`TIME_TOLERANCE`] × max(1 s, |stop|) past it.
     pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Result<(), ExportError> {
         if !start.is_finite() {
             return refuse!(Argument, "startTime = {start} is not finite");
@@ -259,6 +279,7 @@ impl<M: Model> Instance<M> {
         }
         self.core.start_time = start;
         self.core.time = start;
+        self.core.stop_time = stop;
         Ok(())
     }
 
@@ -314,11 +335,20 @@ impl<M: Model> Instance<M> {
             return refuse!(Argument, "communicationStepSize = {h} must be finite and > 0");
         }
         let now = self.core.time;
-        if !t.is_finite() || (t - now).abs() > 1e-9 * now.abs().max(1.0) {
+        if !t.is_finite() || (t - now).abs() > TIME_TOLERANCE * now.abs().max(1.0) {
             return refuse!(
                 Argument,
                 "currentCommunicationPoint = {t} does not continue from the last communication point {now}"
             );
+        }
+        if let Some(stop) = self.core.stop_time {
+            if t + h > stop + TIME_TOLERANCE * stop.abs().max(1.0) {
+                return refuse!(
+                    Argument,
+                    "the step from {t} by {h} ends at {}, past the stop time {stop} defined at setup",
+                    t + h
+                );
+            }
         }
         let inputs = self.core.inputs;
         let model = self

@@ -290,7 +290,9 @@ pub trait Model: Sized + Clone + 'static {
     /// Advances from `time` by `h` with `inputs`. Must leave the model unchanged on error.
     fn do_step(&mut self, inputs: &Self::Inputs, time: f64, h: f64) -> Result<(), Self::Error>;
 
-    /// A warning from the last step, logged once through the environment's logger.
+    /// A warning from the last step. It goes to the environment's logger only while debug
+    /// logging is on with the warning category enabled: a warning is no failure, so with
+    /// logging off the FMU must not call the logger for it. Say the same in an output.
     fn warning(&mut self) -> Option<String> {
         None
     }

@@ -14,18 +14,20 @@
 //! standard gives it.
 
 use std::any::TypeId;
+use std::collections::HashMap;
 use std::ffi::c_char;
-use std::sync::{Mutex, OnceLock};
+use std::hash::BuildHasherDefault;
+use std::sync::{Mutex, MutexGuard, OnceLock};
 
-use crate::entry::{
-    self, guarded, holds, registry, slice, slice_mut, string, with_instance, Handle, Live, StateHandle,
-};
+use crate::entry::{self, guarded, slice, slice_mut, string, with_instance, AddressHasher, Handle, StateHandle};
 use crate::error::{refuse, ExportError, Status, OK};
 use crate::instance::{Core, Instance};
 use crate::stage::{Call, Common};
 use crate::Model;
 
-/// freeInstance; a NULL or dead instance is ignored with a line on stderr.
+/// freeInstance, with the FMU states the instance still holds (the standard: it frees every
+/// resource the FMU's functions allocated); a NULL or dead instance is ignored with a line on
+/// stderr.
 ///
 /// # Safety
 ///
@@ -33,7 +35,10 @@ use crate::Model;
 pub unsafe fn free_instance<M: Model, C: Call>(c: Handle) {
     let function = C::common(Common::FreeInstance).name();
     guarded((), || match entry::unregister_instance::<M>(c) {
-        Some(instance) => instance.trace(function),
+        Some(instance) => {
+            instance.trace(function);
+            free_states_of::<M>(c);
+        }
         None => {
             let why = if c.is_null() { "a NULL instance" } else { "an instance that is not live (freed twice?)" };
             eprintln!("{}: {function} called with {why}; ignored", M::INFO.model_identifier);
@@ -186,34 +191,78 @@ pub unsafe fn deserialize_fmu_state<M: Model, C: Call>(
 ) -> Status {
     // SAFETY: as for `exit_initialization_mode`; `buffer` and `state` are checked by `deserialize`.
     unsafe {
-        with_instance::<M, C>(c, C::common(Common::DeserializeFmuState), |_| deserialize::<M>(buffer, size, state))
+        with_instance::<M, C>(c, C::common(Common::DeserializeFmuState), |i| deserialize::<M>(i, buffer, size, state))
     }
 }
 
 // The FMU states behind those functions: a registry of live ones, as of instances, so a NULL,
-// foreign or freed state is refused, and a state is a copy of an instance's core.
+// foreign or freed state is refused, and a state is a copy of an instance's core. Each state
+// belongs to the instance that made it (by get or deserialize) and is freed with it. Another
+// live instance of the same model may set it (a master may branch runs from one state).
 
-static STATES: OnceLock<Mutex<Live>> = OnceLock::new();
+/// A live FMU state's model and owner.
+#[derive(Clone, Copy, PartialEq, Eq)]
+struct Held {
+    model: TypeId,
+    owner: usize,
+}
 
-const NOT_OURS: &str = "the FMU state was not made by this FMU's get or deserialize function, or is freed";
+type States = HashMap<usize, Held, BuildHasherDefault<AddressHasher>>;
+
+static STATES: OnceLock<Mutex<States>> = OnceLock::new();
+
+/// The registry of live states, locked (a poisoned lock still holds a consistent map: no
+/// code that holds it can panic half-way).
+fn states() -> MutexGuard<'static, States> {
+    let lock = STATES.get_or_init(|| Mutex::new(States::default()));
+    lock.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+const NOT_OURS: &str = "the FMU state was not made by this FMU's get or deserialize function, or is freed (with \
+    its state, or with the instance that made it)";
 
 fn check_state<M: Model>(state: StateHandle) -> Result<(), ExportError> {
     if state.is_null() {
         return refuse!(Argument, "the FMU state is NULL");
     }
-    if registry(&STATES).lock().map(|live| holds::<M>(&live, state)).unwrap_or(false) {
+    if states().get(&(state as usize)).is_some_and(|held| held.model == TypeId::of::<M>()) {
         Ok(())
     } else {
         Err(ExportError::State(NOT_OURS.into()))
     }
 }
 
-fn register_state<M: Model>(core: Core<M>) -> StateHandle {
+fn register_state<M: Model>(core: Core<M>, owner: &Instance<M>) -> StateHandle {
     let state = Box::into_raw(Box::new(core)) as StateHandle;
-    if let Ok(mut live) = registry(&STATES).lock() {
-        live.insert(state as usize, TypeId::of::<M>());
-    }
+    let held = Held { model: TypeId::of::<M>(), owner: owner as *const Instance<M> as usize };
+    states().insert(state as usize, held);
     state
+}
+
+/// A live state handed back to be written again now belongs to the instance that writes it.
+fn adopt<M: Model>(state: StateHandle, owner: &Instance<M>) {
+    if let Some(held) = states().get_mut(&(state as usize)) {
+        held.owner = owner as *const Instance<M> as usize;
+    }
+}
+
+/// Frees the states that instance `c` made and still holds (it was just freed).
+fn free_states_of<M: Model>(c: Handle) {
+    let held = Held { model: TypeId::of::<M>(), owner: c as usize };
+    let mut live = states();
+    let orphans: Vec<usize> = live.iter().filter(|(_, h)| **h == held).map(|(s, _)| *s).collect();
+    for s in orphans {
+        live.remove(&s);
+        // SAFETY: it was live for `M`, so it is a Box<Core<M>> from `register_state`, and it
+        // left the registry under this lock: freed once.
+        drop(unsafe { Box::from_raw(s as *mut Core<M>) });
+    }
+}
+
+/// How many states of `M` are live: what a test counts to see that states do not leak.
+#[cfg(test)]
+pub(crate) fn live_states<M: Model>() -> usize {
+    states().values().filter(|held| held.model == TypeId::of::<M>()).count()
 }
 
 /// The saved core behind a live state of `M`.
@@ -240,9 +289,10 @@ unsafe fn get_state<M: Model>(i: &mut Instance<M>, state: *mut StateHandle) -> R
     let existing = unsafe { *state };
     if existing.is_null() {
         // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
-        unsafe { *state = register_state(i.core.clone()) };
+        unsafe { *state = register_state(i.core.clone(), i) };
     } else {
         check_state::<M>(existing)?;
+        adopt(existing, i);
         // SAFETY: the state passed `check_state` just before: a live state of this library.
         *unsafe { saved::<M>(existing) } = i.core.clone();
     }
@@ -273,10 +323,11 @@ unsafe fn free_state<M: Model>(state: *mut StateHandle) -> Result<Status, Export
     // SAFETY: the pointer was checked non-NULL above and is valid for reading and writing, as the standard requires.
     let s = unsafe { *state };
     if !s.is_null() {
-        let removed = registry(&STATES)
-            .lock()
-            .map(|mut live| holds::<M>(&live, s) && live.remove(&(s as usize)).is_some())
-            .unwrap_or(false);
+        let removed = {
+            let mut live = states();
+            let ours = live.get(&(s as usize)).is_some_and(|held| held.model == TypeId::of::<M>());
+            ours && live.remove(&(s as usize)).is_some()
+        };
         if !removed {
             return Err(ExportError::State(NOT_OURS.into()));
         }
@@ -332,6 +383,7 @@ unsafe fn serialize<M: Model>(state: StateHandle, buffer: *mut u8, size: usize) 
 /// `buffer` is NULL (refused unless `size` is 0) or valid for reading `size` bytes; `state` is
 /// NULL (refused) or valid for reading and writing one pointer.
 unsafe fn deserialize<M: Model>(
+    i: &Instance<M>,
     buffer: *const u8,
     size: usize,
     state: *mut StateHandle,
@@ -344,12 +396,13 @@ unsafe fn deserialize<M: Model>(
     // SAFETY: the pointer was checked non-NULL above and is valid for reading and writing, as the standard requires.
     let existing = unsafe { *state };
     if !existing.is_null() && check_state::<M>(existing).is_ok() {
+        adopt(existing, i);
         // SAFETY: the state passed `check_state` just before: a live state of this library.
         *unsafe { saved::<M>(existing) } = core;
     } else {
         // A NULL (or anything not ours, which is left untouched): a new state.
         // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
-        unsafe { *state = register_state(core) };
+        unsafe { *state = register_state(core, i) };
     }
     Ok(OK)
 }

@@ -18,6 +18,8 @@ use crate::{Model, ModelInfo, Variable};
 struct Integrator {
     x: f64,
     k: f64,
+    /// The last step's input was huge: [`Model::warning`] says so once.
+    huge: bool,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -79,14 +81,18 @@ impl Model for Integrator {
         if p.k.abs() > 10.0 {
             return Err(format!("parameter `k` = {} must be within ±10", p.k));
         }
-        Ok(Integrator { x: 0.0, k: p.k })
+        Ok(Integrator { x: 0.0, k: p.k, huge: false })
     }
     fn outputs(&mut self, _: &Inputs, _: f64, _: bool) -> Result<Outputs, String> {
         Ok(Outputs { y: self.x, positive: self.x > 0.0 })
     }
     fn do_step(&mut self, i: &Inputs, _: f64, h: f64) -> Result<(), String> {
         self.x += self.k * i.u * h;
+        self.huge = i.u.abs() > HUGE;
         Ok(())
+    }
+    fn warning(&mut self) -> Option<String> {
+        std::mem::take(&mut self.huge).then(|| format!("|u| > {HUGE}"))
     }
     fn memory(&self) -> f64 {
         self.x
@@ -97,6 +103,12 @@ impl Model for Integrator {
 }
 
 type M = Integrator;
+
+/// An input above this makes the step warn.
+const HUGE: f64 = 1e6;
+
+/// Held by each test that takes FMU states, so one can count the live states of this model.
+static STATES_TESTS: std::sync::Mutex<()> = std::sync::Mutex::new(());
 const OK: sys::fmi2Status = sys::fmi2Status_fmi2OK;
 const ERROR: sys::fmi2Status = sys::fmi2Status_fmi2Error;
 
@@ -181,6 +193,7 @@ fn invalid_parameters_fail_where_the_model_is_built() {
 
 #[test]
 fn states_round_trip_and_foreign_states_are_refused() {
+    let _states = STATES_TESTS.lock().unwrap_or_else(|p| p.into_inner());
     let cb = callbacks();
     let (a, b) = (instantiate(&cb), instantiate(&cb));
     start(a);
@@ -214,6 +227,186 @@ fn states_round_trip_and_foreign_states_are_refused() {
         shared::free_instance::<M, Fmi2>(a);
         shared::free_instance::<M, Fmi2>(b);
     }
+}
+
+/// (status, category, message) of every FMI 2.0 log line, by the componentEnvironment it
+/// came with.
+static LOG2: std::sync::Mutex<Vec<(usize, sys::fmi2Status, String, String)>> = std::sync::Mutex::new(Vec::new());
+
+unsafe extern "C" fn logger2(
+    env: sys::fmi2ComponentEnvironment,
+    _: sys::fmi2String,
+    status: sys::fmi2Status,
+    category: sys::fmi2String,
+    message: sys::fmi2String,
+) {
+    // SAFETY: the FMU passes valid C strings.
+    let text = |p| unsafe { std::ffi::CStr::from_ptr(p) }.to_string_lossy().into_owned();
+    LOG2.lock().unwrap().push((env as usize, status, text(category), text(message)));
+}
+
+/// The lines instance `env` logged, and an instance with that logger.
+fn logged2(env: usize) -> Vec<(sys::fmi2Status, String, String)> {
+    LOG2.lock().unwrap().iter().filter(|l| l.0 == env).map(|l| (l.1, l.2.clone(), l.3.clone())).collect()
+}
+
+fn instantiate_logged(env: usize, logging_on: bool) -> sys::fmi2Component {
+    // SAFETY: fmi2CallbackLogger is variadic, which stable Rust cannot define. The FMU passes
+    // the fixed arguments only (its text is pre-formatted), and every C ABI passes fixed
+    // arguments alike to a variadic and a plain function: fmpy's ctypes logger relies on the same.
+    let plain: unsafe extern "C" fn(_, _, _, _, _) = logger2;
+    let variadic: unsafe extern "C" fn(
+        sys::fmi2ComponentEnvironment,
+        sys::fmi2String,
+        sys::fmi2Status,
+        sys::fmi2String,
+        sys::fmi2String,
+        ...
+    ) = unsafe { std::mem::transmute(plain) };
+    let cb = sys::fmi2CallbackFunctions {
+        logger: Some(variadic),
+        componentEnvironment: env as *mut std::ffi::c_void,
+        ..callbacks()
+    };
+    let (name, guid) = (CString::new("logged").unwrap(), CString::new(crate::token::<M>()).unwrap());
+    // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
+    unsafe {
+        api::instantiate::<M>(name.as_ptr(), sys::fmi2Type_fmi2CoSimulation, guid.as_ptr(), null(), &cb, 0, logging_on.into())
+    }
+}
+
+#[test]
+fn no_step_may_end_past_the_stop_time_beyond_the_tolerance() {
+    let cb = callbacks();
+    let c = instantiate(&cb);
+    let with_stop = |stop: f64| {
+        // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
+        unsafe {
+            assert_eq!(shared::reset::<M, Fmi2>(c), OK);
+            assert_eq!(api::setup_experiment::<M>(c, 0, 0.0, 0.0, 1, stop), OK);
+            assert_eq!(api::enter_initialization_mode::<M>(c), OK);
+            assert_eq!(shared::exit_initialization_mode::<M, Fmi2>(c), OK);
+        }
+    };
+    // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
+    unsafe {
+        with_stop(0.05);
+        assert_eq!(api::do_step::<M>(c, 0.0, 0.1, 1), ERROR, "past the stop time");
+        with_stop(0.1);
+        assert_eq!(api::do_step::<M>(c, 0.0, 0.1, 1), OK, "exactly at it");
+        assert_eq!(api::do_step::<M>(c, 0.1, 1e-6, 1), ERROR, "a step after it");
+        // Ten steps of 0.1 sum to 0.9999999999999999 and a master may round the other way.
+        with_stop(1.0 - 1e-12);
+        (0..10).for_each(|k| assert_eq!(api::do_step::<M>(c, k as f64 * 0.1, 0.1, 1), OK, "step {k}"));
+        with_stop(0.1 - 1e-6);
+        assert_eq!(api::do_step::<M>(c, 0.0, 0.1, 1), ERROR, "1e-6 past, beyond the tolerance");
+        // No stop time defined: no limit.
+        assert_eq!(shared::reset::<M, Fmi2>(c), OK);
+        start(c);
+        assert_eq!(api::do_step::<M>(c, 0.0, 1e3, 1), OK);
+        shared::free_instance::<M, Fmi2>(c);
+    }
+    // The stop time travels with an FMU state.
+    let mut core = crate::instance::Core::<M>::new();
+    core.stop_time = Some(2.5);
+    assert_eq!(crate::instance::Core::<M>::deserialize(&core.serialize().unwrap()).unwrap().stop_time, Some(2.5));
+}
+
+#[test]
+fn a_warning_reaches_the_logger_only_with_logging_on_and_its_category_enabled() {
+    let huge_step = |c| {
+        assert_eq!(set(c, 1, 2.0 * HUGE), OK);
+        // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
+        assert_eq!(unsafe { api::do_step::<M>(c, 0.0, 0.1, 1) }, OK);
+    };
+    // Logging off: a call that does not fail never calls the logger.
+    let off = instantiate_logged(0x2100, false);
+    start(off);
+    huge_step(off);
+    assert_eq!(logged2(0x2100), []);
+    // A failing call still says why.
+    // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
+    assert_eq!(unsafe { api::do_step::<M>(off, 0.0, 0.1, 1) }, ERROR);
+    assert!(matches!(&logged2(0x2100)[..], [(ERROR, c, _)] if c == "logStatusError"), "{:?}", logged2(0x2100));
+    // Logging on, every category: the warning, once.
+    let on = instantiate_logged(0x2200, true);
+    start(on);
+    huge_step(on);
+    let warnings: Vec<_> = logged2(0x2200).into_iter().filter(|l| l.0 == sys::fmi2Status_fmi2Warning).collect();
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    assert_eq!(warnings[0].1, "logStatusWarning");
+    // Logging on with the error category alone: no warning, no call trace.
+    let errors_only = instantiate_logged(0x2300, true);
+    let category = CString::new("logStatusError").unwrap();
+    // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
+    assert_eq!(unsafe { shared::set_debug_logging::<M, Fmi2>(errors_only, true, 1, &category.as_ptr()) }, OK);
+    let traced = logged2(0x2300).len(); // fmi2Instantiate and fmi2SetDebugLogging, in logAll
+    start(errors_only);
+    huge_step(errors_only);
+    assert_eq!(logged2(0x2300)[traced..], []);
+    for c in [off, on, errors_only] {
+        // SAFETY: test code: each handle is freed once.
+        unsafe { shared::free_instance::<M, Fmi2>(c) };
+    }
+}
+
+#[test]
+fn a_hash_sign_from_the_user_is_written_twice() {
+    let c = instantiate_logged(0x2400, false);
+    let category = CString::new("cat#x").unwrap();
+    // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
+    assert_eq!(unsafe { shared::set_debug_logging::<M, Fmi2>(c, true, 1, &category.as_ptr()) }, ERROR);
+    let lines = logged2(0x2400);
+    assert_eq!(lines.len(), 1);
+    assert!(lines[0].2.contains("`cat##x`"), "{}", lines[0].2);
+    assert!(!lines[0].2.replace("##", "").contains('#'), "{}", lines[0].2);
+    // SAFETY: test code: freed once.
+    unsafe { shared::free_instance::<M, Fmi2>(c) };
+}
+
+#[test]
+fn free_instance_frees_the_states_it_holds_and_refuses_them_after() {
+    let _states = STATES_TESTS.lock().unwrap_or_else(|p| p.into_inner());
+    let cb = callbacks();
+    let before = shared::live_states::<M>();
+    let survivor = instantiate(&cb);
+    start(survivor);
+    let mut stale: sys::fmi2FMUstate = null_mut();
+    for round in 0..1500 {
+        let c = instantiate(&cb);
+        start(c);
+        let mut held = [null_mut(); 3];
+        // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
+        unsafe {
+            for s in &mut held {
+                assert_eq!(shared::get_fmu_state::<M, Fmi2>(c, s), OK);
+            }
+            shared::free_instance::<M, Fmi2>(c);
+        }
+        assert_eq!(shared::live_states::<M>(), before, "round {round}");
+        stale = held[0];
+    }
+    // A state freed with its instance is refused, by another instance, with the reason.
+    let env = 0x2500;
+    let other = instantiate_logged(env, false);
+    start(other);
+    // SAFETY: test code: the stale pointer is only compared against the registry.
+    unsafe {
+        assert_eq!(shared::set_fmu_state::<M, Fmi2>(other, stale), ERROR);
+        assert_eq!(shared::free_fmu_state::<M, Fmi2>(survivor, &mut stale), ERROR);
+    }
+    assert!(logged2(env)[0].2.contains("freed"), "{:?}", logged2(env));
+    // A state another live instance made may still be set (a master may branch runs).
+    let mut branch: sys::fmi2FMUstate = null_mut();
+    // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
+    unsafe {
+        assert_eq!(shared::get_fmu_state::<M, Fmi2>(survivor, &mut branch), OK);
+        assert_eq!(shared::reset::<M, Fmi2>(other), OK);
+        assert_eq!(shared::set_fmu_state::<M, Fmi2>(other, branch), OK);
+        shared::free_instance::<M, Fmi2>(other);
+        shared::free_instance::<M, Fmi2>(survivor);
+    }
+    assert_eq!(shared::live_states::<M>(), before);
 }
 
 #[test]

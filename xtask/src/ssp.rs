@@ -56,7 +56,8 @@ fn system_structure() -> String {
         "    xmlns:ssd=\"http://ssp-standard.org/SSP1/SystemStructureDescription\"\n",
         "    xmlns:ssc=\"http://ssp-standard.org/SSP1/SystemStructureCommon\"\n",
         "    xmlns:ssv=\"http://ssp-standard.org/SSP1/SystemStructureParameterValues\"\n",
-        "    xmlns:osp=\"http://opensimulationplatform.com/SSP/OSPAnnotations\">\n",
+        "    xmlns:osp=\"http://opensimulationplatform.com/SSP/OSPAnnotations\"\n",
+        "    xmlns:oms=\"https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd\">\n",
         "  <ssd:System name=\"DepthPitchLoop\" description=\"Delphin2 depth/pitch plant and MPC controller in closed \
          loop; parameters of the paper's Fig. 7 (polynomial feedback, sigma_n = 1e-3, seed 0)\">\n",
         "    <ssd:Elements>\n",
@@ -112,6 +113,18 @@ fn system_structure() -> String {
     xml.push_str(&format!(
         concat!(
             "    </ssd:Connections>\n",
+            // OMSimulator builds no system without its own master in this annotation; libcosim
+            // and Ecos skip an annotation they do not know.
+            "    <ssd:Annotations>\n",
+            "      <ssc:Annotation type=\"org.openmodelica\">\n",
+            "        <oms:Annotations>\n",
+            "          <oms:SimulationInformation>\n",
+            "            <oms:FixedStepMaster description=\"oms-ma\" stepSize=\"{step}\" absoluteTolerance=\"0.0001\" \
+                          relativeTolerance=\"0.0001\"/>\n",
+            "          </oms:SimulationInformation>\n",
+            "        </oms:Annotations>\n",
+            "      </ssc:Annotation>\n",
+            "    </ssd:Annotations>\n",
             "  </ssd:System>\n",
             "  <ssd:DefaultExperiment startTime=\"{start}\" stopTime=\"{stop}\">\n",
             "    <ssd:Annotations>\n",

@@ -186,9 +186,13 @@ pub fn integer_view_name(name: &str) -> String {
 /// counts Integer and Enumeration as one base type, so the two are alias variables, and tools
 /// that read no FMI 2.0 Enumeration (libcosim 0.11 ignores them, and so cannot set the mode at
 /// all) can set the index. FMI 3.0 tools all read Enumerations: no view there.
+///
+/// An alias set holds at most one variable with a start value, and at most one that a master
+/// may set (FMI 2.0.4 §2.2.7): the Enumeration is the parameter, and the view is a calculated
+/// parameter without a start, in InitialUnknowns with the Enumeration as its one dependency.
+/// Setting the view's value reference sets the parameter, as for any alias.
 fn integer_view<M: Model>(value_reference: u32, v: &crate::Variable<M>) -> Option<schema::ScalarVariable> {
-    let Access::EnumerationParameter { get, enumeration, .. } = &v.access else { return None };
-    let start = i32::try_from(get(&M::Params::default())).unwrap_or(0);
+    let Access::EnumerationParameter { enumeration, .. } = &v.access else { return None };
     Some(schema::ScalarVariable {
         name: integer_view_name(v.name),
         value_reference,
@@ -199,10 +203,10 @@ fn integer_view<M: Model>(value_reference: u32, v: &crate::Variable<M>) -> Optio
             enumeration.description,
             enumeration.items().map(|(i, n, _)| format!("{i} {n}")).collect::<Vec<_>>().join(", ")
         )),
-        causality: schema::Causality::Parameter,
+        causality: schema::Causality::CalculatedParameter,
         variability: Some(schema::Variability::Fixed),
-        initial: Some(schema::Initial::Exact),
-        elem: schema::ScalarVariableElement::Integer(schema::Integer { declared_type: None, start: Some(start) }),
+        initial: Some(schema::Initial::Calculated),
+        elem: schema::ScalarVariableElement::Integer(schema::Integer { declared_type: None, start: None }),
     })
 }
 
@@ -271,31 +275,42 @@ fn co_simulation(info: &crate::ModelInfo) -> schema::CoSimulation {
     }
 }
 
-/// The outputs and what they depend on.
+/// The outputs and what they depend on, in step mode and in initialisation mode.
 fn model_structure<M: Model>() -> schema::ModelStructure {
     let vars = M::variables();
     // ModelStructure indices are 1-based positions in ModelVariables.
     let index_of = |i: usize| (i + 1) as u32;
-    let inputs: Vec<u32> = vars
-        .iter()
-        .enumerate()
-        .filter(|(_, v)| matches!(v.access, Access::RealInput { .. }))
-        .map(|(i, _)| index_of(i))
-        .collect();
-    let outputs: Vec<u32> =
-        vars.iter().enumerate().filter(|(_, v)| v.causality() == "output").map(|(i, _)| index_of(i)).collect();
-    let output_deps = if M::INFO.outputs_depend_on_inputs { inputs } else { Vec::new() };
+    let positions = |keep: fn(&crate::Variable<M>) -> bool| -> Vec<u32> {
+        vars.iter().enumerate().filter(|(_, v)| keep(v)).map(|(i, _)| index_of(i)).collect()
+    };
+    let inputs = positions(|v| matches!(v.access, Access::RealInput { .. }));
+    let outputs = positions(|v| v.causality() == "output");
     let unknown = |index: u32, deps: &[u32]| schema::Fmi2VariableDependency {
         index,
         dependencies: deps.to_vec(),
         dependencies_kind: Vec::new(),
     };
+    // Without feedthrough the outputs depend on no input, and in initialisation mode on the
+    // parameters alone. With it, dependencies absent = on all inputs and exact parameters,
+    // which is true.
+    let (output_deps, initial_deps) = if M::INFO.outputs_depend_on_inputs {
+        (inputs, Vec::new())
+    } else {
+        (Vec::new(), positions(|v| v.causality() == "parameter"))
+    };
+    // Each Integer view (after the table, in its order) is calculated from its Enumeration.
+    let views = vars
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| matches!(v.access, Access::EnumerationParameter { .. }))
+        .enumerate()
+        .map(|(k, (i, _))| unknown(index_of(vars.len() + k), &[index_of(i)]));
     schema::ModelStructure {
         outputs: schema::Outputs { unknowns: outputs.iter().map(|&i| unknown(i, &output_deps)).collect() },
         derivatives: schema::Derivatives::default(),
-        // Outputs are calculated in initialisation mode; dependencies absent = on all
-        // inputs and exact parameters, which is true.
-        initial_unknowns: schema::InitialUnknowns { unknowns: outputs.iter().map(|&i| unknown(i, &[])).collect() },
+        initial_unknowns: schema::InitialUnknowns {
+            unknowns: outputs.iter().map(|&i| unknown(i, &initial_deps)).chain(views).collect(),
+        },
     }
 }
 

@@ -30,7 +30,9 @@ fn type_definitions<M: Model>(qs: &[&'static crate::Quantity]) -> schema::TypeDe
     let enums = enumerations::<M>().into_iter().map(|e| {
         schema::TypeDefinition::Enumeration(schema::EnumerationType {
             name: e.type_name.to_string(),
-            description: Some(e.description.to_string()),
+            // No description on the type: the variable's says what it is, and fmpy up to 0.3.20
+            // cannot read an EnumerationType that has one.
+            description: None,
             annotations: None,
             quantity: None,
             items: e
@@ -197,10 +199,15 @@ fn unknowns<M: Model>() -> Vec<schema::VariableDependency> {
         dependencies: deps.map(AttrList),
         ..Default::default()
     };
+    // In Initialization Mode, without feedthrough, the outputs depend on the parameters alone.
+    // With it, dependencies absent = on all inputs and exact parameters, which is true.
+    let initial_deps = (!M::INFO.outputs_depend_on_inputs).then(|| {
+        numbered.iter().filter(|(_, v)| v.causality() == "parameter").map(|(vr, _)| *vr).collect::<Vec<u32>>()
+    });
     let mut unknowns: Vec<schema::VariableDependency> =
         outputs.iter().map(|&vr| schema::VariableDependency::Output(unknown(vr, Some(output_deps.clone())))).collect();
-    // Outputs are calculated in Initialization Mode from the inputs and exact parameters
-    // (dependencies absent = on all of them).
-    unknowns.extend(outputs.iter().map(|&vr| schema::VariableDependency::InitialUnknown(unknown(vr, None))));
+    unknowns.extend(
+        outputs.iter().map(|&vr| schema::VariableDependency::InitialUnknown(unknown(vr, initial_deps.clone()))),
+    );
     unknowns
 }

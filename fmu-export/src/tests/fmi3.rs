@@ -14,17 +14,28 @@ use crate::shared;
 const OK: sys::fmi3Status = sys::fmi3Status_fmi3OK;
 const ERROR: sys::fmi3Status = sys::fmi3Status_fmi3Error;
 
-/// (environment, status, message) of every log line.
-static LOG: Mutex<Vec<(usize, u32, String)>> = Mutex::new(Vec::new());
+/// (environment, status, category, message) of every log line.
+static LOG: Mutex<Vec<(usize, u32, String, String)>> = Mutex::new(Vec::new());
 
-unsafe extern "C" fn logger(env: *mut c_void, status: sys::fmi3Status, _: *const c_char, message: *const c_char) {
+unsafe extern "C" fn logger(
+    env: *mut c_void,
+    status: sys::fmi3Status,
+    category: *const c_char,
+    message: *const c_char,
+) {
     // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
-    let text = unsafe { CStr::from_ptr(message) }.to_string_lossy().into_owned();
-    LOG.lock().unwrap().push((env as usize, status, text));
+    let text = |p| unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned();
+    LOG.lock().unwrap().push((env as usize, status, text(category), text(message)));
 }
 
+/// The error messages instance `env` logged.
 fn logged(env: usize) -> Vec<String> {
-    LOG.lock().unwrap().iter().filter(|(e, s, _)| *e == env && *s == ERROR).map(|(_, _, m)| m.clone()).collect()
+    all_logged(env).into_iter().filter(|(s, _, _)| *s == ERROR).map(|(_, _, m)| m).collect()
+}
+
+/// (status, category, message) of every line instance `env` logged.
+fn all_logged(env: usize) -> Vec<(u32, String, String)> {
+    LOG.lock().unwrap().iter().filter(|l| l.0 == env).map(|l| (l.1, l.2.clone(), l.3.clone())).collect()
 }
 
 fn instantiate(env: usize, event_mode: bool) -> sys::fmi3Instance {
@@ -32,6 +43,10 @@ fn instantiate(env: usize, event_mode: bool) -> sys::fmi3Instance {
 }
 
 fn instantiate_with(env: usize, event_mode: bool, token: &str) -> sys::fmi3Instance {
+    instantiate_logging(env, event_mode, token, false)
+}
+
+fn instantiate_logging(env: usize, event_mode: bool, token: &str, logging_on: bool) -> sys::fmi3Instance {
     let (name, token) = (CString::new("i3").unwrap(), CString::new(token).unwrap());
     // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
     unsafe {
@@ -40,7 +55,7 @@ fn instantiate_with(env: usize, event_mode: bool, token: &str) -> sys::fmi3Insta
             token.as_ptr(),
             null(),
             false,
-            false,
+            logging_on,
             event_mode,
             false,
             null(),
@@ -140,6 +155,7 @@ fn event_mode_and_a_stale_token_are_refused_at_instantiation() {
 
 #[test]
 fn fmi3_states_round_trip_and_do_step_out_arguments_may_not_be_null() {
+    let _states = super::STATES_TESTS.lock().unwrap_or_else(|p| p.into_inner());
     let c = instantiate(34, false);
     // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
     unsafe {
@@ -164,6 +180,91 @@ fn fmi3_states_round_trip_and_do_step_out_arguments_may_not_be_null() {
         assert_eq!(shared::free_fmu_state::<M, Fmi3>(c, &mut copy), OK);
         shared::free_instance::<M, Fmi3>(c);
     }
+}
+
+/// Enters Step Mode with the stop time `stop`, if any.
+fn start(c: sys::fmi3Instance, stop: Option<f64>) {
+    // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
+    unsafe {
+        assert_eq!(shared::reset::<M, Fmi3>(c), OK);
+        assert_eq!(api::enter_initialization_mode::<M>(c, false, 0.0, 0.0, stop.is_some(), stop.unwrap_or(0.0)), OK);
+        assert_eq!(shared::exit_initialization_mode::<M, Fmi3>(c), OK);
+    }
+}
+
+#[test]
+fn fmi3_refuses_a_step_past_the_stop_time_and_takes_one_at_it() {
+    let c = instantiate(40, false);
+    start(c, Some(0.05));
+    assert_eq!(step(c, 0.0, 0.1).0, ERROR, "past");
+    assert!(logged(40)[0].contains("ends at 0.1, past the stop time 0.05"), "{:?}", logged(40));
+    start(c, Some(0.1));
+    assert_eq!(step(c, 0.0, 0.1), (OK, [false; 3], 0.1), "exactly at it");
+    start(c, Some(0.1 - 1e-12));
+    assert_eq!(step(c, 0.0, 0.1).0, OK, "within the tolerance");
+    start(c, Some(0.1 - 1e-6));
+    assert_eq!(step(c, 0.0, 0.1).0, ERROR, "beyond it");
+    start(c, None);
+    assert_eq!(step(c, 0.0, 1e3).0, OK, "no stop time: no limit");
+    // SAFETY: test code: freed once.
+    unsafe { shared::free_instance::<M, Fmi3>(c) };
+}
+
+#[test]
+fn fmi3_logs_a_warning_only_with_logging_on_and_escapes_hash_signs() {
+    let token = crate::token::<M>();
+    let huge_step = |c| {
+        let u = 2.0 * super::HUGE;
+        // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
+        assert_eq!(unsafe { api::set::<M, f64>(c, "fmi3SetFloat64", &1, 1, &u, 1) }, OK);
+        assert_eq!(step(c, 0.0, 0.1).0, OK);
+    };
+    let off = instantiate_logging(41, false, &token, false);
+    start(off, None);
+    huge_step(off);
+    assert_eq!(all_logged(41), [], "logging off: no logger call for a call that does not fail");
+    let on = instantiate_logging(42, false, &token, true);
+    start(on, None);
+    huge_step(on);
+    let warnings: Vec<_> = all_logged(42).into_iter().filter(|l| l.0 == sys::fmi3Status_fmi3Warning).collect();
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    assert_eq!(warnings[0].1, "logStatusWarning");
+    // A category the master names comes back with its '#' doubled.
+    let category = CString::new("cat#x").unwrap();
+    // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
+    assert_eq!(unsafe { shared::set_debug_logging::<M, Fmi3>(off, true, 1, &category.as_ptr()) }, ERROR);
+    assert!(logged(41)[0].contains("`cat##x`"), "{:?}", logged(41));
+    for c in [off, on] {
+        // SAFETY: test code: each freed once.
+        unsafe { shared::free_instance::<M, Fmi3>(c) };
+    }
+}
+
+#[test]
+fn fmi3_free_instance_frees_its_states() {
+    let _states = super::STATES_TESTS.lock().unwrap_or_else(|p| p.into_inner());
+    let before = shared::live_states::<M>();
+    let mut stale: sys::fmi3FMUState = null_mut();
+    for _ in 0..1500 {
+        let c = instantiate(43, false);
+        start(c, None);
+        // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
+        unsafe {
+            for _ in 0..3 {
+                stale = null_mut();
+                assert_eq!(shared::get_fmu_state::<M, Fmi3>(c, &mut stale), OK);
+            }
+            shared::free_instance::<M, Fmi3>(c);
+        }
+    }
+    assert_eq!(shared::live_states::<M>(), before);
+    let other = instantiate(44, false);
+    start(other, None);
+    // SAFETY: test code: the stale pointer is only compared against the registry.
+    assert_eq!(unsafe { shared::set_fmu_state::<M, Fmi3>(other, stale) }, ERROR);
+    assert!(logged(44)[0].contains("freed"), "{:?}", logged(44));
+    // SAFETY: test code: freed once.
+    unsafe { shared::free_instance::<M, Fmi3>(other) };
 }
 
 #[test]
