@@ -89,10 +89,26 @@ def from_ssp(ssp_path, feedback=None):
     ex = CosimExecution.from_ssp_file(ssp_path)
     plant = ex.slave_index_from_instance_name("plant")
     controller = ex.slave_index_from_instance_name("controller")
+    # libcosim 0.11 reads no FMI 2.0 Enumeration, so it skips the .ssp's binding of `feedback`
+    # (with a warning). The mode goes through its Integer view, an alias: the same variable.
     if feedback is not None:
         index = choice(ssp_path, "resources/MpcDepthPitch.fmu", "feedback", feedback)
-        ex.integer_initial_value(controller, references(ex, controller)["feedback_index"], index)
+    else:
+        index = bound_integer(ssp_path, "controller", "feedback")
+    ex.integer_initial_value(controller, references(ex, controller)["feedback_index"], index)
     return ex, plant, controller
+
+
+def bound_integer(ssp_path, component, parameter):
+    """The Integer value the .ssp binds to `component`'s `parameter`."""
+    ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+          "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
+    with zipfile.ZipFile(ssp_path) as z:
+        root = ElementTree.fromstring(z.read("SystemStructure.ssd"))
+    element = root.find(f".//ssd:Component[@name='{component}']//ssv:Parameter[@name='{parameter}']/ssv:Integer", ns)
+    if element is None:
+        raise SystemExit(f"{ssp_path} binds no Integer `{parameter}` to `{component}`")
+    return int(element.get("value"))
 
 
 def simulate(ex, plant, controller, duration=120.0):

@@ -97,8 +97,11 @@ def test_fmi2_gives_each_enumeration_an_integer_view_for_tools_without_enumerati
     for name in ("feedback", "qp_solver"):
         view = v[name + "_index"]
         # Integer and Enumeration are one base type in FMI 2.0: the same value reference makes
-        # them alias variables, one value.
-        assert (view.type, view.valueReference, view.start) == ("Integer", v[name].valueReference, v[name].start)
+        # them alias variables, one value. The Enumeration is the parameter with the start; the
+        # view is a calculated parameter (an alias set has one of each, FMI 2.0.4 §2.2.7).
+        assert (view.type, view.valueReference, view.start) == ("Integer", v[name].valueReference, None)
+        assert (view.causality, view.variability, view.initial) == ("calculatedParameter", "fixed", "calculated")
+        assert v[name].start is not None and v[name].causality == "parameter"
     directory = extract(fmus[1])
     try:
         fmu = FMU2Slave(guid=md.guid, unzipDirectory=directory, modelIdentifier="MpcDepthPitch", instanceName="view")

@@ -21,7 +21,7 @@ from conftest import Log
 class Slave:
     """An FMU2Slave with a recording logger and variables by name."""
 
-    def __init__(self, path, log, name="instance"):
+    def __init__(self, path, log, name="instance", logging_on=False):
         self.md = read_model_description(path)
         self.dir = extract(path)
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
@@ -37,7 +37,7 @@ class Slave:
             pass
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
-        self.fmu.instantiate(callbacks=self.callbacks)
+        self.fmu.instantiate(callbacks=self.callbacks, loggingOn=logging_on)
 
     def start(self, **params):
         self.fmu.setupExperiment(startTime=0.0)
@@ -388,9 +388,12 @@ def test_a_state_captured_in_the_error_state_round_trips(fmus, log):
     s.close()
 
 
-def test_hildreth_stopping_at_its_limit_is_visible_and_warned_once(fmus, log):
+@pytest.mark.parametrize("logging_on", [False, True])
+def test_hildreth_stopping_at_its_limit_is_visible_and_warned_once(fmus, log, logging_on):
+    """The output says it at every sample; the log says it once, and only with logging on
+    (with it off the FMU may call the logger only for a call that fails)."""
     plant = Slave(fmus[0], log, "plant").start(sigma_z=1e-3, sigma_theta=1e-3, seed=0)
-    ctl = Slave(fmus[1], log, "controller").start(feedback=1, qp_max_iter=2)
+    ctl = Slave(fmus[1], log, "controller", logging_on).start(feedback=1, qp_max_iter=2)
     unconverged = 0
     for k in range(300):
         z, w, theta, q, zm, thm = plant.get("z", "w", "theta", "q", "z_meas", "theta_meas")
@@ -402,6 +405,9 @@ def test_hildreth_stopping_at_its_limit_is_visible_and_warned_once(fmus, log):
         ctl.fmu.doStep(k * 0.1, 0.1)
     warnings = [m for s, _, m in log.messages if s == 1]
     assert unconverged > 10, unconverged
-    assert len(warnings) == 1 and "iteration limit (qp_max_iter = 2)" in warnings[0], warnings
+    if logging_on:
+        assert len(warnings) == 1 and "iteration limit (qp_max_iter = 2)" in warnings[0], warnings
+    else:
+        assert log.messages == []
     plant.close()
     ctl.close()

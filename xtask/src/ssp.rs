@@ -28,8 +28,10 @@ const SSP_PARAMETERS: [(&str, &str, Ssv, &str); 6] = [
     ("plant", "sigma_z", Ssv::Real, "0.001"),
     ("plant", "sigma_theta", Ssv::Real, "0.001"),
     ("plant", "seed", Ssv::Integer, "0"),
-    // libcosim 0.11 reads no FMI 2.0 Enumeration: the mode goes to its Integer view (an alias).
-    ("controller", "feedback_index", Ssv::Integer, "2"),
+    // The parameter itself (its index), not its Integer view: the view is a calculated
+    // parameter. libcosim 0.11 reads no FMI 2.0 Enumeration and skips this binding with a
+    // warning; `examples/libcosim_cosim.py` applies it through the view.
+    ("controller", "feedback", Ssv::Integer, "2"),
     ("controller", "sigma_z_model", Ssv::Real, "0.001"),
     ("controller", "sigma_theta_model", Ssv::Real, "0.001"),
 ];
