@@ -10,6 +10,11 @@ FMI library in between), checking what the FMUs promise under hostile input:
 - every Real read with fmi2OK is finite;
 - an FMU state taken, serialised and restored continues bit for bit;
 - the whole walk replays bit for bit (the digest of every status and value read);
+- no step ends past the stop time the master defined (within 1e-9 × max(1, |stop|));
+- with logging off, a call that does not fail never calls the logger; with it on, every line
+  comes in a category the master enabled; a category with '#' is refused and echoed as '##';
+  every message writes a literal '#' as '##';
+- an instance freed with FMU states still held frees them: the stale pointers are refused;
 - FMI 3.0 only: fmi3DoStep's out-arguments say "no event, no termination, no early return,
   reached the end of the step", every log message comes with the instanceEnvironment its
   instance was made with, and the calls of the interface types and capabilities these FMUs do
@@ -95,6 +100,7 @@ class Fmu:
                 "fmi2GetReal": (i, [vp, p(u), s, p(d_)]), "fmi2SetReal": (i, [vp, p(u), s, p(d_)]),
                 "fmi2GetInteger": (i, [vp, p(u), s, p(i)]), "fmi2SetInteger": (i, [vp, p(u), s, p(i)]),
                 "fmi2DoStep": (i, [vp, d_, d_, i]),
+                "fmi2SetDebugLogging": (i, [vp, i, s, p(C.c_char_p)]),
                 "fmi2GetFMUstate": (i, [vp, p(vp)]), "fmi2SetFMUstate": (i, [vp, vp]),
                 "fmi2FreeFMUstate": (i, [vp, p(vp)]),
                 "fmi2SerializedFMUstateSize": (i, [vp, vp, p(s)]),
@@ -111,6 +117,7 @@ class Fmu:
                 (vp, [C.c_char_p, C.c_char_p, C.c_char_p, b, b, b, b, p(u), s, vp, LOGGER3, vp]),
             "fmi3InstantiateModelExchange": (vp, [C.c_char_p, C.c_char_p, C.c_char_p, b, b, vp, LOGGER3]),
             "fmi3FreeInstance": (None, [vp]),
+            "fmi3SetDebugLogging": (i, [vp, b, s, p(C.c_char_p)]),
             "fmi3EnterInitializationMode": (i, [vp, b, d_, d_, b, d_]), "fmi3ExitInitializationMode": (i, [vp]),
             "fmi3EnterEventMode": (i, [vp]), "fmi3EnterStepMode": (i, [vp]),
             "fmi3Terminate": (i, [vp]), "fmi3Reset": (i, [vp]),
@@ -132,8 +139,10 @@ class Fmu:
             f.restype, f.argtypes = restype, argtypes
             setattr(self, name, f)
         self.start_time = {}
+        self.stop_time = {}   # handle -> the stop time the next fmi3EnterInitializationMode defines
         # FMI 2.0's names for the FMI 3.0 calls the walk makes.
         self.FreeInstance = self.fmi3FreeInstance
+        self.SetDebugLogging = self.fmi3SetDebugLogging
         self.ExitInitializationMode, self.Terminate, self.Reset = (
             self.fmi3ExitInitializationMode, self.fmi3Terminate, self.fmi3Reset)
         self.GetFMUstate, self.SetFMUstate, self.FreeFMUstate = (
@@ -143,7 +152,8 @@ class Fmu:
         self.GetReal = lambda h, vrs, n, out: self.fmi3GetFloat64(h, vrs, n, out, n)
         self.SetReal = lambda h, vrs, n, values: self.fmi3SetFloat64(h, vrs, n, values, n)
         self.EnterInitializationMode = lambda h: self.fmi3EnterInitializationMode(
-            h, False, 0.0, self.start_time.get(h, 0.0), False, 0.0)
+            h, False, 0.0, self.start_time.get(h, 0.0), self.stop_time.get(h) is not None,
+            self.stop_time.get(h) or 0.0)
         self.last_step = None
 
         def set_integer(h, vrs, n, values):
@@ -175,10 +185,17 @@ class Fmu:
 class Instance:
     """A live instance and the walk's model of where it stands."""
 
-    def __init__(self, fmu, handle, callbacks):
-        self.fmu, self.handle, self.callbacks = fmu, handle, callbacks
+    def __init__(self, fmu, handle, callbacks, env, logging_on):
+        self.fmu, self.handle, self.callbacks, self.env = fmu, handle, callbacks, env
         self.stage, self.time, self.params_bad = INSTANTIATED, 0.0, False
         self.states = []    # FMU states this instance handed out and not freed
+        self.stop = None    # the stop time defined at setup, if any
+        self.logging_on = logging_on
+        self.categories = None   # the categories enabled (None: all)
+
+    def logs(self, category):
+        """Whether a line of a call that does not fail may go out in `category`."""
+        return self.logging_on and (self.categories is None or category in self.categories)
 
 
 class Walk:
@@ -204,12 +221,18 @@ class Walk:
         self._free = FREE(lambda p: None)
 
     def _log(self, env, name, status, category, message):
-        self.log.append((status, message.decode(errors="replace")))
+        self.log.append((status, message.decode(errors="replace"), category.decode(errors="replace"), env))
 
     def _log3(self, env, status, category, message):
         if env not in self.environments:
             self.foreign_environment.append(env)
-        self.log.append((status, message.decode(errors="replace")))
+        self.log.append((status, message.decode(errors="replace"), category.decode(errors="replace"), env))
+
+    @staticmethod
+    def check_lines(what, lines):
+        for line in lines:
+            if "#" in line[1].replace("##", ""):
+                raise Broken(f"{what} logged a single '#' (a literal one is written '##'): {line[1]!r}")
 
     def close(self):
         for inst in list(self.instances):
@@ -232,7 +255,16 @@ class Walk:
             raise Broken(f"{what} returned status {status} (fmi2Fatal is a panic)")
         if must_fail and status < DISCARD:
             raise Broken(f"{what} must fail but returned {status}")
-        if status >= DISCARD and logs and len(self.log) == before:
+        lines = self.log[before:]
+        self.check_lines(what, lines)
+        mine = [line for line in lines if line[3] == inst.env]
+        if status < DISCARD and not inst.logging_on and mine:
+            raise Broken(f"{what} returned {status} with logging off but called the logger: {mine}")
+        for line in mine:
+            if inst.logging_on and not inst.logs(line[2]):
+                raise Broken(f"{what} logged in category {line[2]}, which is not enabled ({inst.categories})")
+        errors_logged = not inst.logging_on or inst.logs("logStatusError")
+        if status >= DISCARD and logs and errors_logged and not mine:
             raise Broken(f"{what} failed with {status} but logged nothing")
         if status >= DISCARD:
             inst.stage = FAILED
@@ -247,15 +279,18 @@ class Walk:
         self.counts["Instantiate"] += 1
         before = len(self.log)
         logging_on = self.rng.random() < 0.2
+        env = 0x1000 + 16 * self.calls   # this instance's environment
+        name = f"fuzz#{self.calls}".encode()   # a '#' the messages must double, if they echo it
         if fmu.version == 2:
-            cb = Callbacks(self._logger, self._alloc, self._free, STEP_FINISHED(0), None)
-            handle = fmu.Instantiate(b"fuzz", 1, guid or fmu.guid, b"", C.byref(cb), 0, logging_on)
+            cb = Callbacks(self._logger, self._alloc, self._free, STEP_FINISHED(0), env)
+            handle = fmu.Instantiate(name, 1, guid or fmu.guid, b"", C.byref(cb), 0, logging_on)
         else:
-            cb = C.c_void_p(0x1000 + 16 * self.calls)   # this instance's environment
+            cb = C.c_void_p(env)
             self.environments.add(cb.value)
-            handle = fmu.fmi3InstantiateCoSimulation(b"fuzz", guid or fmu.guid, b"/nonexistent/resources/", False,
+            handle = fmu.fmi3InstantiateCoSimulation(name, guid or fmu.guid, b"/nonexistent/#/resources/", False,
                                                       logging_on, event_mode, self.rng.random() < 0.5, None, 0,
                                                       cb, self._logger3, None)
+        self.check_lines(f"{fmu.identifier}.Instantiate", self.log[before:])
         if must_fail:
             if handle:
                 raise Broken(f"{fmu.identifier}.fmi2Instantiate with GUID {guid} must fail")
@@ -264,19 +299,28 @@ class Walk:
             return None
         if not handle:
             raise Broken(f"{fmu.identifier}.fmi2Instantiate failed: {self.log[before:]}")
-        inst = Instance(fmu, handle, cb)
+        if not logging_on and self.log[before:]:
+            raise Broken(f"{fmu.identifier}: instantiated with logging off, it called the logger: {self.log[before:]}")
+        inst = Instance(fmu, handle, cb, env, logging_on)
         self.instances.append(inst)
         return inst
 
     def free(self, inst):
-        for s in inst.states:
-            self.call(inst, "FreeFMUstate", C.byref(s))
-        inst.states = []
+        held = self.rng.random() < 0.5   # freed with its states still held: they go with it
+        if not held:
+            for s in inst.states:
+                self.call(inst, "FreeFMUstate", C.byref(s))
+            inst.states = []
         self.calls += 1
         inst.fmu.FreeInstance(inst.handle)
         self.instances.remove(inst)
         if self.rng.random() < 0.1:
             inst.fmu.FreeInstance(inst.handle)   # twice: harmless, by promise
+        # A stale state, tried before any new state can take its address: refused.
+        others = [i for i in self.instances if i.fmu is inst.fmu]
+        if held and inst.states and others:
+            self.counts["stale state"] += 1
+            self.call(others[0], "SetFMUstate", inst.states[0], must_fail=True)
 
     def real_values(self, n):
         pool = [0.0, 0.5, 1.0, -1.0, 3.0, 10.0, 1e-3, 1e6, -1e6, 1e308, -1e308, 2.0, 0.1]
@@ -310,6 +354,8 @@ class Walk:
         dt = self.parameter(inst, "dt") if inst.fmu.identifier == "MpcDepthPitch" else None
         off_point = abs(t - inst.time) > 1e-9 * max(1, abs(inst.time))
         must_fail = inst.stage != STEPPING or not (math.isfinite(h) and h > 0) or off_point
+        if inst.stop is not None and math.isfinite(h):
+            must_fail |= t + h > inst.stop + 1e-9 * max(1.0, abs(inst.stop))   # past the stop time
         if inst.fmu.identifier == "Delphin2DepthPitch":
             must_fail |= h > 1e6 * self.parameter(inst, "max_step") * 1.000001   # 10⁶ sub-steps
         elif dt > 0:   # (a dt <= 0 was refused when the model was built)
@@ -327,9 +373,37 @@ class Walk:
 
     def transition(self, inst, name, after, must_fail=False):
         """A state-changing call; on fmi2OK the instance is in state `after`."""
+        if name == "EnterInitializationMode" and inst.fmu.version == 3 and inst.stage == INSTANTIATED:
+            inst.fmu.stop_time[inst.handle] = self.stop_time()
         status = self.call(inst, name, must_fail=must_fail)
         if status == OK:
             inst.stage = after
+            if name == "EnterInitializationMode" and inst.fmu.version == 3:
+                inst.stop = inst.fmu.stop_time.get(inst.handle)
+        return status
+
+    def stop_time(self):
+        """No stop time mostly; else one that a run reaches, exactly or between samples."""
+        return self.rng.choice([None, None, None, 0.3, 1.0, 2.05, 30.0])
+
+    def set_debug_logging(self, inst):
+        """Logging on or off, for all categories or some; a category with '#' is refused and
+        comes back in the message as '##'."""
+        on = self.rng.random() < 0.5
+        names = ["logStatusError", "logStatusWarning", "logAll"]
+        chosen = [] if self.rng.random() < 0.3 else self.rng.sample(names, self.rng.randrange(1, 4))
+        bad = self.rng.random() < 0.1
+        if bad:
+            chosen = chosen + ["cat#x"]
+        array = (C.c_char_p * max(1, len(chosen)))(*[c.encode() for c in chosen])
+        before = len(self.log)
+        status = self.call(inst, "SetDebugLogging", int(on), len(chosen), array, must_fail=bad)
+        if bad:
+            mine = [line for line in self.log[before:] if line[3] == inst.env]
+            if mine and "cat##x" not in mine[-1][1]:
+                raise Broken(f"the refusal of category `cat#x` does not echo it as `cat##x`: {mine[-1][1]!r}")
+        elif status == OK:
+            inst.logging_on, inst.categories = on, (set(chosen) or None)
         return status
 
     def parameter(self, inst, name):
@@ -344,7 +418,11 @@ class Walk:
         f = inst.fmu
         if inst.stage == INSTANTIATED:
             if r < 0.3 and f.version == 2:
-                return self.call(inst, "SetupExperiment", 0, 0.0, 0.0, 0, 0.0)
+                stop = self.stop_time()
+                status = self.call(inst, "SetupExperiment", 0, 0.0, 0.0, int(stop is not None), stop or 0.0)
+                if status == OK:
+                    inst.stop = stop
+                return status
             if r < 0.6:
                 names = [n for n, v in f.variables.items() if v[2] == "parameter"]
                 name = self.rng.choice(names)
@@ -377,7 +455,7 @@ class Walk:
             return self.get_reals(inst, f.refs("output", "Real"))[0]
         status = self.call(inst, "Reset")
         if status == OK:
-            inst.stage, inst.time = INSTANTIATED, 0.0
+            inst.stage, inst.time, inst.stop = INSTANTIATED, 0.0, None
         return status
 
     def misuse(self, inst):
@@ -519,6 +597,8 @@ class Walk:
             r = self.rng.random()
             if r < 0.004:
                 self.free(inst)
+            elif r < 0.01:
+                self.set_debug_logging(inst)
             elif r < 0.06:
                 self.misuse(inst)
             else:
