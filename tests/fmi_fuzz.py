@@ -399,9 +399,9 @@ class Walk:
         before = len(self.log)
         status = self.call(inst, "SetDebugLogging", int(on), len(chosen), array, must_fail=bad)
         if bad:
-            mine = [line for line in self.log[before:] if line[3] == inst.env]
-            if mine and "cat##x" not in mine[-1][1]:
-                raise Broken(f"the refusal of category `cat#x` does not echo it as `cat##x`: {mine[-1][1]!r}")
+            refusals = [line for line in self.log[before:] if line[3] == inst.env and line[0] >= ERROR]
+            if refusals and "cat##x" not in refusals[-1][1]:
+                raise Broken(f"the refusal of category `cat#x` does not echo it as `cat##x`: {refusals[-1][1]!r}")
         elif status == OK:
             inst.logging_on, inst.categories = on, (set(chosen) or None)
         return status
