@@ -251,18 +251,20 @@ fn logged2(env: usize) -> Vec<(sys::fmi2Status, String, String)> {
 }
 
 fn instantiate_logged(env: usize, logging_on: bool) -> sys::fmi2Component {
-    // SAFETY: fmi2CallbackLogger is variadic, which stable Rust cannot define. The FMU passes
-    // the fixed arguments only (its text is pre-formatted), and every C ABI passes fixed
-    // arguments alike to a variadic and a plain function: fmpy's ctypes logger relies on the same.
+    // fmi2CallbackLogger is variadic, which stable Rust cannot define: a plain function stands in.
     let plain: unsafe extern "C" fn(_, _, _, _, _) = logger2;
-    let variadic: unsafe extern "C" fn(
+    type Variadic = unsafe extern "C" fn(
         sys::fmi2ComponentEnvironment,
         sys::fmi2String,
         sys::fmi2Status,
         sys::fmi2String,
         sys::fmi2String,
         ...
-    ) = unsafe { std::mem::transmute(plain) };
+    );
+    // SAFETY: the FMU passes the fixed arguments only (its text is pre-formatted), and every C
+    // ABI passes fixed arguments alike to a variadic and a plain function: fmpy's ctypes logger
+    // relies on the same.
+    let variadic: Variadic = unsafe { std::mem::transmute(plain) };
     let cb = sys::fmi2CallbackFunctions {
         logger: Some(variadic),
         componentEnvironment: env as *mut std::ffi::c_void,
@@ -271,7 +273,15 @@ fn instantiate_logged(env: usize, logging_on: bool) -> sys::fmi2Component {
     let (name, guid) = (CString::new("logged").unwrap(), CString::new(crate::token::<M>()).unwrap());
     // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.
     unsafe {
-        api::instantiate::<M>(name.as_ptr(), sys::fmi2Type_fmi2CoSimulation, guid.as_ptr(), null(), &cb, 0, logging_on.into())
+        api::instantiate::<M>(
+            name.as_ptr(),
+            sys::fmi2Type_fmi2CoSimulation,
+            guid.as_ptr(),
+            null(),
+            &cb,
+            0,
+            logging_on.into(),
+        )
     }
 }
 
