@@ -8,7 +8,8 @@ use cosim::output::file;
 use serde::Serialize;
 use zenoh::Wait;
 
-use crate::delphin2::{CONTROLLER, PLANT};
+use crate::vehicle::Vehicle;
+use crate::Flown;
 use crate::error::{as_failed, failed, BridgeError};
 use crate::system::{Mode, System};
 
@@ -115,7 +116,7 @@ pub fn bench(system: &System, dir: &Path) -> Result<(), BridgeError> {
     let mut plant_stamps: Vec<(u64, u64)> = lines
         .filter_map(|l| {
             let f: Vec<&str> = l.split(',').collect();
-            (f.get(node) == Some(&PLANT))
+            (f.get(node) == Some(&Flown::PLANT))
                 .then(|| Some((f.get(seq)?.parse().ok()?, f.get(stamp)?.parse().ok()?)))
                 .flatten()
         })
@@ -127,12 +128,9 @@ pub fn bench(system: &System, dir: &Path) -> Result<(), BridgeError> {
     // 1 kHz in real time for 10 s.
     let mut rt = system.clone();
     rt.mode = Mode::Realtime;
-    rt.step = 0.001;
+    Flown::set_step(&mut rt, 0.001);
     rt.speed = 1.0;
     rt.duration = 10.0;
-    if let Some(c) = rt.nodes.get_mut(CONTROLLER) {
-        c.parameters.insert("dt".into(), toml::Value::Float(0.001));
-    }
     crate::system::shift_ports(&mut rt, 50)?;
     let fast = crate::run::run(&rt, &dir.join("realtime-1khz"))?;
 

@@ -1,9 +1,8 @@
-//! The Delphin2 loop on the bridge: what the generic nodes and recorder need to know of this
-//! project's two models, in one place. The node names of the loop and the vehicles of a system
-//! (one loop, or a fleet's numbered pairs), the scenario a system amounts to, the files of
-//! `cosim run` from a record, the names the controller's choice parameters take in a system
-//! file, the delay it compensates and the sample period it must keep. The study (`study.rs`)
-//! sweeps this loop.
+//! The Delphin2 loop on the bridge: what the generic nodes, recorder, fleets and studies need to
+//! know of this project's two models, in one place, as [`Vehicle`]. The node names of the loop,
+//! the scenario a system amounts to, the files of `cosim run` from a record, the names the
+//! controller's choice parameters take in a system file, the delay it compensates, the sample
+//! period it must keep, and the parameters of its sensor noise.
 
 use std::path::Path;
 
@@ -19,44 +18,97 @@ use fmu_plant::PlantOutputs;
 
 use crate::error::{invalid, BridgeError};
 use crate::net::Payload;
-use crate::system::{System, Wire};
+use crate::system::{Mode, NodeConfig, System, Wire};
+use crate::vehicle::{vehicles, Vehicle, VehicleNodes};
 
-/// The node names of the Delphin2 loop.
-pub const PLANT: &str = "plant";
-pub const CONTROLLER: &str = "controller";
+/// The Delphin2 depth-and-pitch loop: the plant FMU and the MPC controller FMU.
+pub struct Delphin2;
 
-/// One vehicle: its name (the folder of its files) and its two nodes.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Vehicle {
-    pub name: String,
-    pub plant: String,
-    pub controller: String,
-}
+impl Vehicle for Delphin2 {
+    const PLANT: &'static str = "plant";
+    const CONTROLLER: &'static str = "controller";
 
-/// Vehicle i's nodes in a fleet.
-pub fn vehicle_nodes(i: usize) -> (String, String) {
-    (format!("{PLANT}{i}"), format!("{CONTROLLER}{i}"))
-}
-
-/// The vehicles of a system: `plant` and `controller` (the plain loop, its files at the top of
-/// the run's folder: name ""), or each `plantI`/`controllerI` pair of a fleet.
-pub fn vehicles(system: &System) -> Vec<Vehicle> {
-    if system.nodes.contains_key(PLANT) && system.nodes.contains_key(CONTROLLER) {
-        return vec![Vehicle { name: String::new(), plant: PLANT.into(), controller: CONTROLLER.into() }];
+    fn system_parameters(system: &System, node: &str, library: &FmuLibrary, parameters: &mut Vec<(String, Value)>) {
+        system_parameters(system, node, library, parameters)
     }
-    (0..)
-        .map(vehicle_nodes)
-        .take_while(|(p, c)| system.nodes.contains_key(p) && system.nodes.contains_key(c))
-        .enumerate()
-        .map(|(i, (plant, controller))| Vehicle { name: format!("vehicle{i}"), plant, controller })
-        .collect()
+
+    fn check_node(system: &System, node: &str, library: &FmuLibrary, fmu: &mut FmuInstance) -> Result<(), BridgeError> {
+        check_sample_period(system, node, library, fmu)
+    }
+
+    fn named_parameter(library: &FmuLibrary, parameter: &str, text: &str) -> Result<i64, BridgeError> {
+        named_parameter(library, parameter, text)
+    }
+
+    fn check_parameters(system: &System) -> Result<(), BridgeError> {
+        for v in vehicles(system) {
+            let s = scenario_of_vehicle(system, &v.plant, &v.controller)?;
+            s.validate().map_err(|e| invalid!("nodes.{} / nodes.{}: {e}", v.plant, v.controller))?;
+        }
+        Ok(())
+    }
+
+    fn scenario_of(system: &System) -> Result<Scenario, BridgeError> {
+        scenario_of_vehicle(system, Self::PLANT, Self::CONTROLLER)
+    }
+
+    fn files<'a>(
+        system: &System,
+        vehicle: &VehicleNodes,
+        find: &dyn Fn(&str, u64) -> Option<&'a Payload>,
+        dir: &Path,
+    ) -> Result<cosim::Summary, BridgeError> {
+        files(system, vehicle, find, dir)
+    }
+
+    /// The plant's `seed` and, with σ, its `sigma_z` and `sigma_theta`; the controller's
+    /// `sigma_z_model` and `sigma_theta_model` (floored for the Kalman filter, as `cosim` does).
+    fn set_noise(
+        system: &mut System,
+        plant: &str,
+        controller: &str,
+        sigma: Option<f64>,
+        seed: u64,
+    ) -> Result<(), BridgeError> {
+        fn node<'s>(system: &'s mut System, name: &str) -> Result<&'s mut NodeConfig, BridgeError> {
+            system.nodes.get_mut(name).ok_or_else(|| invalid!("there is no node `{name}`"))
+        }
+        let p = &mut node(system, plant)?.parameters;
+        p.insert("seed".into(), toml::Value::Integer(seed as i64));
+        let Some(sigma) = sigma else { return Ok(()) };
+        p.insert("sigma_z".into(), toml::Value::Float(sigma));
+        p.insert("sigma_theta".into(), toml::Value::Float(sigma));
+        let told = sigma.max(cosim::scenario::KALMAN_SIGMA_FLOOR);
+        let c = &mut node(system, controller)?.parameters;
+        c.insert("sigma_z_model".into(), toml::Value::Float(told));
+        c.insert("sigma_theta_model".into(), toml::Value::Float(told));
+        Ok(())
+    }
+
+    /// The controller samples at `dt`, which must be the system's step.
+    fn set_step(system: &mut System, step: f64) {
+        system.step = step;
+        if let Some(c) = system.nodes.get_mut(Self::CONTROLLER) {
+            c.parameters.insert("dt".into(), toml::Value::Float(step));
+        }
+    }
+
+    /// The controller's feedback mode and how time runs: "polynomial feedback, real time".
+    fn describe(system: &System) -> Result<String, BridgeError> {
+        let feedback = Self::scenario_of(system)?.controller.feedback;
+        let time = match system.mode {
+            Mode::Lockstep => "lock-step (virtual time)",
+            Mode::Realtime => "real time",
+        };
+        Ok(format!("{} feedback, {time}", fmu_controller::Choice::name(feedback)))
+    }
 }
 
 /// What a node of this project's models takes from the system rather than from its own
 /// parameters: with the system's delay compensation, an FMU that can predict over a known delay
 /// (the controller's `delay_compensation`) gets the delay of the command path into the nodes it
 /// drives.
-pub fn system_parameters(system: &System, name: &str, library: &FmuLibrary, parameters: &mut Vec<(String, Value)>) {
+fn system_parameters(system: &System, name: &str, library: &FmuLibrary, parameters: &mut Vec<(String, Value)>) {
     const DELAY_COMPENSATION: &str = "delay_compensation";
     if system.compensate_delay && library.variable(DELAY_COMPENSATION).is_ok() {
         let drives =
@@ -69,7 +121,7 @@ pub fn system_parameters(system: &System, name: &str, library: &FmuLibrary, para
 
 /// A sampled FMU (one with a `dt` parameter, the controller) must sample at the system's step,
 /// or lock-step would ask it to skip samples or step between them.
-pub fn check_sample_period(
+fn check_sample_period(
     system: &System,
     name: &str,
     library: &FmuLibrary,
@@ -93,7 +145,7 @@ pub fn check_sample_period(
 
 /// A parameter given by name in a system file (`feedback = "polynomial"`), for whichever of the
 /// two models `library` is; other FMUs take numbers only.
-pub fn named_parameter(library: &FmuLibrary, parameter: &str, text: &str) -> Result<i64, BridgeError> {
+fn named_parameter(library: &FmuLibrary, parameter: &str, text: &str) -> Result<i64, BridgeError> {
     let id = library.model_identifier();
     if id == ControllerFmu::INFO.model_identifier {
         Ok(fmu_host::named_by::<ControllerFmu>(parameter, text)?)
@@ -122,24 +174,8 @@ fn outputs_of<M: Model>(payload: Option<&Payload>, absent: M::Outputs) -> M::Out
     o
 }
 
-/// The scenario a system amounts to, for the statistics of `summary.json`.
-pub fn scenario_of(system: &System) -> Result<Scenario, BridgeError> {
-    scenario_of_vehicle(system, PLANT, CONTROLLER)
-}
-
-/// Every vehicle's parameters read and checked as its FMUs will take them, before any node is
-/// started: a run that would only fail at its end (a parameter the recorder cannot read) or in
-/// a node's log fails here, naming the node and the key.
-pub fn check_parameters(system: &System) -> Result<(), BridgeError> {
-    for v in vehicles(system) {
-        let s = scenario_of_vehicle(system, &v.plant, &v.controller)?;
-        s.validate().map_err(|e| invalid!("nodes.{} / nodes.{}: {e}", v.plant, v.controller))?;
-    }
-    Ok(())
-}
-
 /// The scenario of one vehicle of a system: its plant and controller nodes.
-pub fn scenario_of_vehicle(system: &System, plant_node: &str, controller_node: &str) -> Result<Scenario, BridgeError> {
+fn scenario_of_vehicle(system: &System, plant_node: &str, controller_node: &str) -> Result<Scenario, BridgeError> {
     let mut s = Scenario::default();
     let table =
         |node: &str| system.nodes.get(node).map(|n| toml::Value::Table(n.parameters.clone().into_iter().collect()));
@@ -160,8 +196,8 @@ pub fn scenario_of_vehicle(system: &System, plant_node: &str, controller_node: &
         // The whole-sample part of the delay (in real time the wall-clock delay, rounded),
         // and the network on top.
         s.run.delay_steps = match system.mode {
-            crate::system::Mode::Lockstep => plant.receive.delay_steps,
-            crate::system::Mode::Realtime => (plant.receive.delay * system.speed / system.step).round() as usize,
+            Mode::Lockstep => plant.receive.delay_steps,
+            Mode::Realtime => (plant.receive.delay * system.speed / system.step).round() as usize,
         };
         s.run.network = plant.receive.network;
     }
@@ -173,9 +209,9 @@ pub fn scenario_of_vehicle(system: &System, plant_node: &str, controller_node: &
 
 /// For one vehicle (a plant and a controller node): `trajectory.csv` and `summary.json` in the
 /// formats of `cosim run`, from the recorded samples (`find(node, seq)`), in `dir`.
-pub fn files<'a>(
+fn files<'a>(
     system: &System,
-    vehicle: &Vehicle,
+    vehicle: &VehicleNodes,
     find: &dyn Fn(&str, u64) -> Option<&'a Payload>,
     dir: &Path,
 ) -> Result<cosim::Summary, BridgeError> {

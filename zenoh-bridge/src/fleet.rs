@@ -2,13 +2,14 @@
 //! table expands them to `plant0`, `controller0`, … with each pair wired to itself, vehicle i's
 //! noise seeded `seed + i` (and its plant's network, if any, `network.seed + i`) and, if asked,
 //! its σ_n spread evenly over the fleet. `read` reads a system file with its fleet expanded;
-//! the vehicles of a system and their node names are `delphin2.rs`'s (`vehicles`).
+//! the vehicles of a system and their node names are `vehicle.rs`'s (`vehicles`).
 
 use std::path::Path;
 
-use crate::delphin2::{vehicle_nodes, CONTROLLER, PLANT};
 use crate::error::{invalid, BridgeError};
 use crate::system::{Source, System, Wire};
+use crate::vehicle::{vehicle_nodes, Vehicle};
+use crate::Flown;
 
 /// Most vehicles a fleet takes: far beyond what one machine runs, a guard against a typo.
 pub const MAX_VEHICLES: usize = 10_000;
@@ -34,9 +35,10 @@ pub fn expand(system: &mut System) -> Result<(), BridgeError> {
         }
     }
     let mut template = Vec::new();
-    for name in [PLANT, CONTROLLER] {
+    let (plant_node, controller_node) = (Flown::PLANT, Flown::CONTROLLER);
+    for name in [plant_node, controller_node] {
         let node = system.nodes.remove(name).ok_or_else(|| {
-            invalid!("a [fleet] needs the template nodes `{PLANT}` and `{CONTROLLER}`; there is no `{name}`")
+            invalid!("a [fleet] needs the template nodes `{plant_node}` and `{controller_node}`; there is no `{name}`")
         })?;
         if !node.listen.is_empty() || !node.connect.is_empty() {
             return Err(invalid!(
@@ -46,14 +48,13 @@ pub fn expand(system: &mut System) -> Result<(), BridgeError> {
         }
         template.push(node);
     }
-    let floor = cosim::scenario::KALMAN_SIGMA_FLOOR;
     for i in 0..fleet.count {
         let (plant, controller) = vehicle_nodes(i);
         let rename = |wire: &Wire| match wire {
             Wire::From(src) => {
                 let node = match src.node.as_str() {
-                    PLANT => plant.as_str(),
-                    CONTROLLER => controller.as_str(),
+                    n if n == plant_node => plant.as_str(),
+                    n if n == controller_node => controller.as_str(),
                     other => other,
                 };
                 Wire::From(Source { node: node.into(), output: src.output.clone() })
@@ -70,18 +71,10 @@ pub fn expand(system: &mut System) -> Result<(), BridgeError> {
                 .map(|[a, b]| if fleet.count > 1 { a + (b - a) * i as f64 / (fleet.count - 1) as f64 } else { a });
         // Each vehicle its own noise and its own network draws.
         nodes[0].receive.network.seed = nodes[0].receive.network.seed.wrapping_add(i as u64);
-        let p = &mut nodes[0].parameters;
-        p.insert("seed".into(), toml::Value::Integer((fleet.seed + i as u64) as i64));
-        if let Some(s) = sigma {
-            p.insert("sigma_z".into(), toml::Value::Float(s));
-            p.insert("sigma_theta".into(), toml::Value::Float(s));
-            let c = &mut nodes[1].parameters;
-            c.insert("sigma_z_model".into(), toml::Value::Float(s.max(floor)));
-            c.insert("sigma_theta_model".into(), toml::Value::Float(s.max(floor)));
-        }
         let mut nodes = nodes.into_iter();
-        system.nodes.insert(plant, nodes.next().expect("two"));
-        system.nodes.insert(controller, nodes.next().expect("two"));
+        system.nodes.insert(plant.clone(), nodes.next().expect("two"));
+        system.nodes.insert(controller.clone(), nodes.next().expect("two"));
+        Flown::set_noise(system, &plant, &controller, sigma, fleet.seed + i as u64)?;
     }
     Ok(())
 }
@@ -152,7 +145,7 @@ pub fn matching(system: &System, pattern: &str) -> Result<Vec<String>, BridgeErr
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::delphin2::vehicles;
+    use crate::vehicle::vehicles;
 
     fn fleet(extra: &str) -> Result<System, BridgeError> {
         let text = format!(

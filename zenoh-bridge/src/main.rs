@@ -16,6 +16,7 @@ mod node;
 mod run;
 mod study;
 mod system;
+mod vehicle;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -25,6 +26,10 @@ use cosim::cli;
 
 use crate::error::{invalid, BridgeError};
 use crate::system::{Mode, System};
+use crate::vehicle::Vehicle;
+
+/// The vehicle this bridge flies: the one place that names it (see `vehicle.rs`).
+pub type Flown = delphin2::Delphin2;
 
 #[derive(Parser)]
 #[command(
@@ -63,7 +68,7 @@ impl Overrides {
         self.apply(&mut s);
         system::shift_ports(&mut s, self.port_offset)?;
         s.validate().map_err(|e| invalid!("invalid system: {e}"))?;
-        delphin2::check_parameters(&s).map_err(|e| invalid!("invalid system: {e}"))?;
+        Flown::check_parameters(&s).map_err(|e| invalid!("invalid system: {e}"))?;
         Ok(s)
     }
 

@@ -18,6 +18,8 @@ use zenoh::Wait;
 use crate::error::{failed, invalid, BridgeError};
 use crate::net::{self, Out, Payload};
 use crate::system::{Mode, System, Wire};
+use crate::vehicle::Vehicle;
+use crate::Flown;
 
 mod lockstep;
 mod realtime;
@@ -80,7 +82,7 @@ pub struct Node {
 }
 
 /// A node's parameters as its FMU declares them, with what the models of this project take
-/// from the system itself (see [`crate::delphin2::system_parameters`]).
+/// from the system itself (see [`Vehicle::system_parameters`]).
 fn parameters_of(
     system: &System,
     name: &str,
@@ -91,7 +93,7 @@ fn parameters_of(
     for (k, v) in &config.parameters {
         parameters.push((k.clone(), toml_value(library, k, v)?));
     }
-    crate::delphin2::system_parameters(system, name, library, &mut parameters);
+    Flown::system_parameters(system, name, library, &mut parameters);
     Ok(parameters)
 }
 
@@ -196,7 +198,7 @@ impl Node {
         for (input, value) in &self.wiring.constants {
             fmu.set(input, Value::Real(*value))?;
         }
-        crate::delphin2::check_sample_period(&self.system, &self.name, &self.library, &mut fmu)?;
+        Flown::check_node(&self.system, &self.name, &self.library, &mut fmu)?;
         Ok(fmu)
     }
 
@@ -351,7 +353,7 @@ fn toml_value(library: &FmuLibrary, name: &str, v: &toml::Value) -> Result<Value
         toml::Value::Integer(i) => Ok(Value::Integer(*i)),
         toml::Value::Float(f) => Ok(Value::Real(*f)),
         toml::Value::Boolean(b) => Ok(Value::Integer(*b as i64)),
-        toml::Value::String(s) => crate::delphin2::named_parameter(library, name, s).map(Value::Integer),
+        toml::Value::String(s) => Flown::named_parameter(library, name, s).map(Value::Integer),
         other => Err(invalid!("parameter `{name}` = {other} is not a number")),
     }
 }

@@ -11,11 +11,12 @@ use cosim::output::{self, file};
 use serde::Serialize;
 use zenoh::Wait;
 
-use crate::delphin2::{self, PLANT};
 use crate::error::{as_failed, failed, BridgeError};
 use crate::net::{self, Payload};
 use crate::node::NodeReport;
 use crate::system::{Mode, System, RECORDER};
+use crate::vehicle::Vehicle;
+use crate::Flown;
 
 mod files;
 mod recorder;
@@ -254,7 +255,7 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, BridgeError> {
     }
     for (p, status) in processes.iter().zip(statuses.into_iter().flatten()) {
         if !status.success() {
-            failures.push((p.nodes.join(", "), p.nodes.iter().any(|n| n.starts_with(PLANT)), status, p.log.clone()));
+            failures.push((p.nodes.join(", "), p.nodes.iter().any(|n| n.starts_with(Flown::PLANT)), status, p.log.clone()));
         }
     }
     let mut record = recorder.collect(system, Duration::from_millis(500));

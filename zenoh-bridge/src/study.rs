@@ -11,7 +11,8 @@ use serde::{Deserialize, Serialize};
 
 use cosim::network::{JitterKind, Network};
 
-use crate::delphin2::{CONTROLLER, PLANT};
+use crate::vehicle::Vehicle;
+use crate::Flown;
 use crate::error::{as_failed, failed, invalid, BridgeError};
 use crate::system::{Mode, System};
 
@@ -137,10 +138,9 @@ pub const STUDY_PORTS: u16 = 20;
 fn case(base: &System, c: &Cell, port_shift: u16) -> Result<System, BridgeError> {
     let mut s = base.clone();
     s.compensate_delay = c.compensate;
-    let plant = s.nodes.get_mut(PLANT).ok_or_else(|| invalid!("the study needs a `plant` node"))?;
-    plant.parameters.insert("sigma_z".into(), toml::Value::Float(c.sigma));
-    plant.parameters.insert("sigma_theta".into(), toml::Value::Float(c.sigma));
-    plant.parameters.insert("seed".into(), toml::Value::Integer(c.seed as i64));
+    Flown::set_noise(&mut s, Flown::PLANT, Flown::CONTROLLER, Some(c.sigma), c.seed)
+        .map_err(|e| invalid!("the study needs a vehicle's `{}` and `{}` nodes: {e}", Flown::PLANT, Flown::CONTROLLER))?;
+    let plant = s.nodes.get_mut(Flown::PLANT).expect("set_noise found it");
     plant.receive.delay_steps = 0;
     plant.receive.network = Network {
         delay: c.latency,
@@ -150,10 +150,6 @@ fn case(base: &System, c: &Cell, port_shift: u16) -> Result<System, BridgeError>
         burst: c.burst,
         seed: c.seed,
     };
-    let floor = cosim::scenario::KALMAN_SIGMA_FLOOR;
-    let controller = s.nodes.get_mut(CONTROLLER).ok_or_else(|| invalid!("the study needs a `controller` node"))?;
-    controller.parameters.insert("sigma_z_model".into(), toml::Value::Float(c.sigma.max(floor)));
-    controller.parameters.insert("sigma_theta_model".into(), toml::Value::Float(c.sigma.max(floor)));
     // A fresh port for each run of this process, so a run never meets the sockets of the
     // previous one; the cycle stays within STUDY_PORTS of the base.
     crate::system::shift_ports(&mut s, port_shift)?;
@@ -227,14 +223,14 @@ fn run_cell(s: &System, c: &Cell, run_dir: &Path) -> Result<StudyRow, BridgeErro
     let predicted = match s.mode {
         Mode::Lockstep => None,
         Mode::Realtime => {
-            let scenario = crate::delphin2::scenario_of(s)?;
+            let scenario = Flown::scenario_of(s)?;
             let rows = cosim::closed_loop::run_in_process(&scenario)?;
             Some(cosim::summarize(&scenario, &rows))
         }
     };
     Ok(StudyRow {
         latency: c.latency,
-        delay_steps: s.delay_into(PLANT),
+        delay_steps: s.delay_into(Flown::PLANT),
         sigma_noise: c.sigma,
         seed: c.seed,
         compensated: c.compensate,
@@ -276,19 +272,14 @@ pub fn write_study(dir: &Path, grid: &StudyGrid, rows: &[StudyRow]) -> Result<()
         .cloned()
         .collect();
     let base: System = toml::from_str(&grid.system).map_err(|e| invalid!("the study's system: {e}"))?;
-    let feedback = crate::delphin2::scenario_of(&base)?.controller.feedback;
     let network = if grid.jitters[0] > 0.0 || grid.losses[0] > 0.0 {
         format!("; jitter {} s, loss {} (bursts of {})", grid.jitters[0], grid.losses[0], grid.bursts[0])
     } else {
         String::new()
     };
     let title = format!(
-        "{} feedback, {}: latency × noise (mean of {} seeds{network}; log colour scale)",
-        fmu_controller::Choice::name(feedback),
-        match base.mode {
-            Mode::Lockstep => "lock-step (virtual time)",
-            Mode::Realtime => "real time",
-        },
+        "{}: latency × noise (mean of {} seeds{network}; log colour scale)",
+        Flown::describe(&base)?,
         grid.seeds
     );
     heatmap(&dir.join(file::STUDY_PLOT), &title, &plotted, (&grid.latencies, &grid.sigmas), &grid.compensation)?;

@@ -1,12 +1,14 @@
-//! Lock-step: virtual time, each step waits for the samples it needs. Step k uses, from every
-//! source, its sample k − delay_steps, so the run is the in-process loop, bit for bit; with a
-//! virtual-time network (`receive.network`) each sample takes effect where the network's model
-//! (the one `cosim` flies) makes it arrive, and the step is split there.
+//! Lock-step: virtual time, each step waits for the samples it needs. Every source sample goes
+//! through its own [`Link`] in sequence order, the network model of the one `cosim` flies, so
+//! the run is the in-process loop, bit for bit. With the ideal network (the default) step k
+//! applies, from every source, its sample k − delay_steps at the start of the step. With a
+//! virtual-time network (`receive.network`) a sample takes effect where the model makes it
+//! arrive, and the step is split there.
 
 use std::collections::BTreeMap;
 use std::time::Duration;
 
-use cosim::network::{Link, Network};
+use cosim::network::Link;
 
 use crate::net::Payload;
 
@@ -14,18 +16,21 @@ use super::Node;
 use crate::error::{failed, BridgeError};
 
 impl Node {
-    /// Virtual time: step k uses, from every source, its sample k − delay_steps.
+    /// Virtual time: step k waits for the source samples that can arrive in it (sent at most
+    /// k − ⌊delay_steps + delay/step⌋) and is split at each arrival inside it.
     pub(super) fn lockstep(&mut self) -> Result<(), BridgeError> {
         let receive = self.system.node(&self.name)?.receive.clone();
-        if !receive.network.is_ideal() {
-            return self.lockstep_network(&receive.network, receive.delay_steps);
-        }
+        let (network, delay_steps) = (receive.network, receive.delay_steps);
         let (n, dt) = (self.system.samples() as u64, self.system.step);
-        let delay = receive.delay_steps as u64;
         let timeout = Duration::from_secs_f64(self.system.input_timeout);
         let mut fmu = self.start_fmu(0.0)?;
-        let mut pending: BTreeMap<(String, u64), Payload> = BTreeMap::new();
         let sources: Vec<String> = self.wiring.from.keys().cloned().collect();
+        let mut links: BTreeMap<String, Link<Payload>> =
+            sources.iter().map(|s| (s.clone(), Link::new(&network, dt, delay_steps))).collect();
+        // The next sample each source's link is to be sent, and the samples received early.
+        let mut next: BTreeMap<String, u64> = sources.iter().map(|s| (s.clone(), 0)).collect();
+        let mut early: BTreeMap<(String, u64), Payload> = BTreeMap::new();
+        let earliest = (delay_steps as f64 + network.delay / dt).floor() as u64;
         // This node's publication stamps, to time the answers on its own clock.
         let mut stamps: Vec<u64> = Vec::with_capacity(n as usize + 1);
         for k in 0..=n {
@@ -36,95 +41,32 @@ impl Node {
                     break;
                 }
             }
-            if k >= delay {
-                let need = k - delay;
-                for source in &sources {
-                    let p = loop {
-                        if let Some(p) = pending.remove(&(source.clone(), need)) {
-                            break p;
-                        }
-                        if let Some(later) = pending.keys().find(|(s, seq)| s == source && *seq > need) {
-                            return Err(failed!(
-                                "sample {need} of {source} never arrived (sample {} did): lost",
-                                later.1
-                            ));
-                        }
-                        match self.receive(timeout)? {
-                            Some((s, p)) if p.seq >= need => {
-                                if let Some(&stamp) = stamps.get(p.seq as usize) {
-                                    if self.report.answered.last().is_none_or(|(seq, _)| *seq < p.seq) {
-                                        self.report
-                                            .answered
-                                            .push((p.seq, self.arrived_ns.saturating_sub(stamp) as f64 * 1e-9));
-                                    }
-                                }
-                                pending.insert((s, p.seq), p);
-                            }
-                            Some(_) => {}
-                            None => {
-                                return Err(failed!(
-                                    "no sample {need} from {source} within {:.0} s",
-                                    timeout.as_secs_f64()
-                                ))
-                            }
-                        }
-                    };
-                    self.apply(&mut fmu, source, &p)?;
-                }
-            }
-            if self.feedthrough {
-                self.publish(&mut fmu, k, t)?;
-                if k == n {
-                    break;
-                }
-            }
-            fmu.do_step(t, dt)?;
-        }
-        Ok(())
-    }
-
-    /// Lock-step with a virtual-time network on what this node receives: every source sample
-    /// goes through its own [`Link`] in sequence order; step k waits for the samples that can
-    /// arrive in it (sent at most k − ⌊delay_steps + delay/step⌋) and is split at each arrival.
-    fn lockstep_network(&mut self, network: &Network, delay_steps: usize) -> Result<(), BridgeError> {
-        let (n, dt) = (self.system.samples() as u64, self.system.step);
-        let timeout = Duration::from_secs_f64(self.system.input_timeout);
-        let mut fmu = self.start_fmu(0.0)?;
-        let sources: Vec<String> = self.wiring.from.keys().cloned().collect();
-        let mut links: BTreeMap<String, Link<Payload>> =
-            sources.iter().map(|s| (s.clone(), Link::new(network, dt, delay_steps))).collect();
-        // The next sample each source's link is to be sent, and the samples received early.
-        let mut next: BTreeMap<String, u64> = sources.iter().map(|s| (s.clone(), 0)).collect();
-        let mut early: BTreeMap<(String, u64), Payload> = BTreeMap::new();
-        let earliest = (delay_steps as f64 + network.delay / dt).floor() as u64;
-        for k in 0..=n {
-            let t = k as f64 * dt;
-            if !self.feedthrough {
-                self.publish(&mut fmu, k, t)?;
-                if k == n {
-                    break;
-                }
-            }
             if k >= earliest {
                 let upto = k - earliest;
                 for source in &sources {
                     while next[source] <= upto {
                         let seq = next[source];
-                        let p = match early.remove(&(source.clone(), seq)) {
-                            Some(p) => p,
-                            None => match self.receive(timeout)? {
-                                Some((s, p)) if s == *source && p.seq == seq => p,
-                                Some((s, p)) => {
+                        let p = loop {
+                            if let Some(p) = early.remove(&(source.clone(), seq)) {
+                                break p;
+                            }
+                            // Each source's samples come in order: a later one means this one is lost.
+                            if let Some(later) = early.keys().find(|(s, later)| s == source && *later > seq) {
+                                return Err(failed!("sample {seq} of {source} never arrived (sample {} did): lost", later.1));
+                            }
+                            match self.receive(timeout)? {
+                                Some((s, p)) if next.get(&s).is_some_and(|&first| p.seq >= first) => {
+                                    self.note_answer(&stamps, &p);
                                     early.insert((s, p.seq), p);
-                                    continue;
                                 }
+                                Some(_) => {}
                                 None => {
                                     return Err(failed!(
                                         "no sample {seq} from {source} within {:.0} s",
                                         timeout.as_secs_f64()
                                     ))
                                 }
-                            },
+                            }
                         };
                         links.get_mut(source).expect("a link per source").send(seq as usize, p);
                         *next.get_mut(source).expect("a counter per source") += 1;
@@ -132,7 +74,7 @@ impl Node {
                 }
             }
             // The step from t_k, split at each arrival inside it (one source at a time, in
-            // order of arrival across them).
+            // order of arrival across them, in the sources' order at the same instant).
             let mut from = 0.0;
             loop {
                 let arrival = sources
@@ -156,13 +98,24 @@ impl Node {
             }
             fmu.do_step(t + from * dt, (1.0 - from) * dt)?;
         }
-        for (source, link) in links {
-            let c = link.finish();
-            self.report.log.push(format!(
-                "network from {source}: {} sent, {} lost, {} stale, {} in flight",
-                c.sent, c.lost, c.stale, c.in_flight
-            ));
+        if !network.is_ideal() {
+            for (source, link) in links {
+                let c = link.finish();
+                self.report.log.push(format!(
+                    "network from {source}: {} sent, {} lost, {} stale, {} in flight",
+                    c.sent, c.lost, c.stale, c.in_flight
+                ));
+            }
         }
         Ok(())
+    }
+
+    /// Times the answer `p` to one of this node's own samples (by its stamp), once a sample.
+    fn note_answer(&mut self, stamps: &[u64], p: &Payload) {
+        if let Some(&stamp) = stamps.get(p.seq as usize) {
+            if self.report.answered.last().is_none_or(|(seq, _)| *seq < p.seq) {
+                self.report.answered.push((p.seq, self.arrived_ns.saturating_sub(stamp) as f64 * 1e-9));
+            }
+        }
     }
 }

@@ -22,18 +22,18 @@ pub(super) fn write_files(system: &System, record: &Record, dir: &Path) -> Resul
     let index: std::collections::HashMap<(&str, u64), &Payload> =
         samples.iter().map(|(n, p, _)| ((n.as_str(), p.seq), p)).collect();
     let find = |node: &str, seq: u64| index.get(&(node, seq)).copied();
-    // The Delphin2 loop gets the files of `cosim run`, a fleet those of each vehicle under
+    // A vehicle gets the files of `cosim run`, a fleet those of each vehicle under
     // vehicles/<name>/ and summary.csv; any other system its per-node records.
-    let vehicles = crate::delphin2::vehicles(system);
+    let vehicles = crate::vehicle::vehicles(system);
     let figures = |plants: &[&str]| vehicle_latency(record, plants, system.mode == Mode::Lockstep);
     let mut summary = None;
     let mut per_vehicle = BTreeMap::new();
     match vehicles.as_slice() {
-        [v] if v.name.is_empty() => summary = Some(delphin2::files(system, v, &find, dir)?),
+        [v] if v.name.is_empty() => summary = Some(Flown::files(system, v, &find, dir)?),
         _ => {
             let mut rows = Vec::new();
             for v in &vehicles {
-                let s = delphin2::files(system, v, &find, &dir.join("vehicles").join(&v.name))?;
+                let s = Flown::files(system, v, &find, &dir.join("vehicles").join(&v.name))?;
                 let l = figures(&[v.plant.as_str()]);
                 rows.push(FleetRow::new(&v.name, &s, &l));
                 per_vehicle.insert(v.name.clone(), l);
@@ -47,7 +47,7 @@ pub(super) fn write_files(system: &System, record: &Record, dir: &Path) -> Resul
     // the command computed from it (its own report), so it holds across hosts; a fleet's
     // pooled over its plants.
     let plants: Vec<&str> = match vehicles.is_empty() {
-        true => vec![PLANT],
+        true => vec![Flown::PLANT],
         false => vehicles.iter().map(|v| v.plant.as_str()).collect(),
     };
     let pooled = figures(&plants);
