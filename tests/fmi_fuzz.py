@@ -258,13 +258,13 @@ class Walk:
         lines = self.log[before:]
         self.check_lines(what, lines)
         mine = [line for line in lines if line[3] == inst.env]
-        if status < DISCARD and not inst.logging_on and mine:
+        if status < ERROR and not inst.logging_on and mine:
             raise Broken(f"{what} returned {status} with logging off but called the logger: {mine}")
         for line in mine:
             if inst.logging_on and not inst.logs(line[2]):
                 raise Broken(f"{what} logged in category {line[2]}, which is not enabled ({inst.categories})")
         errors_logged = not inst.logging_on or inst.logs("logStatusError")
-        if status >= DISCARD and logs and errors_logged and not mine:
+        if status >= ERROR and logs and errors_logged and not mine:
             raise Broken(f"{what} failed with {status} but logged nothing")
         if status >= DISCARD:
             inst.stage = FAILED

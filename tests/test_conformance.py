@@ -159,7 +159,7 @@ def test_states_are_freed_with_their_instance_and_refused_after(both_fmus, which
             held = Unit(pair[which], version, directory=directory, name="held").start()
             states = [held.fmu.getFMUState() for _ in range(3)]
             held.fmu.freeInstance()   # the states go with it
-        expect_error(lambda: other.fmu.setFMUState(states[0]), other, "freed")
+        expect_error(lambda: other.fmu.setFMUState(states[0]), other, "is freed (by freeFMUState, or with the instance")
         other.fmu.freeInstance()
     finally:
         shutil.rmtree(directory, ignore_errors=True)

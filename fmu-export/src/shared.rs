@@ -196,83 +196,109 @@ pub unsafe fn deserialize_fmu_state<M: Model, C: Call>(
 }
 
 // The FMU states behind those functions: a registry of live ones, as of instances, so a NULL,
-// foreign or freed state is refused, and a state is a copy of an instance's core. Each state
-// belongs to the instance that made it (by get or deserialize) and is freed with it. Another
-// live instance of the same model may set it (a master may branch runs from one state).
+// foreign or freed state is refused, and a state is a copy of an instance's core. A state's
+// handle is a number the registry hands out once, never an address: a freed state's handle is
+// never another state's, so a stale one is always refused, and said to be freed. Each state
+// belongs to the instance that last wrote it (by get or deserialize) and is freed with it.
+// Another live instance of the same model may set it (a master may branch runs from one state).
 
-/// A live FMU state's model and owner.
-#[derive(Clone, Copy, PartialEq, Eq)]
+/// A live FMU state: its model, its owner (an instance's address) and its core, a
+/// `Box<Core<M>>` held as its address.
 struct Held {
     model: TypeId,
     owner: usize,
+    core: usize,
 }
 
-type States = HashMap<usize, Held, BuildHasherDefault<AddressHasher>>;
+/// The live states by handle, and the next handle to hand out.
+struct States {
+    live: HashMap<usize, Held, BuildHasherDefault<AddressHasher>>,
+    next: usize,
+}
+
+/// The first handle, and the step between two: far from NULL and from small integers, and
+/// aligned like a pointer, for masters that check.
+const FIRST_STATE: usize = 0x57A7_E000;
+const STATE_STEP: usize = 16;
 
 static STATES: OnceLock<Mutex<States>> = OnceLock::new();
 
-/// The registry of live states, locked (a poisoned lock still holds a consistent map: no
-/// code that holds it can panic half-way).
+/// The registry of states, locked (a poisoned lock still holds a consistent map: no code that
+/// holds it can leave it half-changed).
 fn states() -> MutexGuard<'static, States> {
-    let lock = STATES.get_or_init(|| Mutex::new(States::default()));
+    let lock = STATES.get_or_init(|| Mutex::new(States { live: HashMap::default(), next: FIRST_STATE }));
     lock.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
-const NOT_OURS: &str = "the FMU state was not made by this FMU's get or deserialize function, or is freed (with \
-    its state, or with the instance that made it)";
+impl States {
+    /// Why `state` is not a live state of `M`.
+    fn refusal<M: Model>(&self, state: StateHandle) -> ExportError {
+        let h = state as usize;
+        let made_here = (FIRST_STATE..self.next).contains(&h) && (h - FIRST_STATE) % STATE_STEP == 0;
+        ExportError::State(match self.live.get(&h) {
+            Some(_) => "the FMU state is another model's (this FMU made it for another model)".into(),
+            None if made_here => "the FMU state is freed (by freeFMUState, or with the instance that held it)".into(),
+            None => "the FMU state was not made by this FMU's get or deserialize function".into(),
+        })
+    }
+}
 
-fn check_state<M: Model>(state: StateHandle) -> Result<(), ExportError> {
+/// Runs `f` on the live state `state` of `M`, under the registry's lock (so no other thread
+/// frees it meanwhile).
+fn with_state<M: Model, T>(state: StateHandle, f: impl FnOnce(&mut Core<M>, &mut Held) -> T) -> Result<T, ExportError> {
     if state.is_null() {
         return refuse!(Argument, "the FMU state is NULL");
     }
-    if states().get(&(state as usize)).is_some_and(|held| held.model == TypeId::of::<M>()) {
-        Ok(())
-    } else {
-        Err(ExportError::State(NOT_OURS.into()))
+    let mut registry = states();
+    match registry.live.get_mut(&(state as usize)) {
+        Some(held) if held.model == TypeId::of::<M>() => {
+            // SAFETY: a live entry of model `M` holds a `Box<Core<M>>` from `register_state`,
+            // freed only when its entry leaves the registry, which this lock prevents.
+            let core = unsafe { &mut *(held.core as *mut Core<M>) };
+            Ok(f(core, held))
+        }
+        _ => Err(registry.refusal::<M>(state)),
     }
 }
 
+/// A new state holding `core`, owned by `owner`.
 fn register_state<M: Model>(core: Core<M>, owner: &Instance<M>) -> StateHandle {
-    let state = Box::into_raw(Box::new(core)) as StateHandle;
-    let held = Held { model: TypeId::of::<M>(), owner: owner as *const Instance<M> as usize };
-    states().insert(state as usize, held);
-    state
+    let core = Box::into_raw(Box::new(core)) as usize;
+    let held = Held { model: TypeId::of::<M>(), owner: owner as *const Instance<M> as usize, core };
+    let mut registry = states();
+    let handle = registry.next;
+    registry.next += STATE_STEP;
+    registry.live.insert(handle, held);
+    handle as StateHandle
 }
 
-/// A live state handed back to be written again now belongs to the instance that writes it.
-fn adopt<M: Model>(state: StateHandle, owner: &Instance<M>) {
-    if let Some(held) = states().get_mut(&(state as usize)) {
-        held.owner = owner as *const Instance<M> as usize;
+/// Frees the cores of `held`, each a `Box<Core<M>>` that has left the registry.
+fn drop_cores<M: Model>(held: Vec<Held>) {
+    for h in held {
+        // SAFETY: each came from `register_state::<M>` and left the registry: freed once.
+        drop(unsafe { Box::from_raw(h.core as *mut Core<M>) });
     }
 }
 
-/// Frees the states that instance `c` made and still holds (it was just freed).
+/// Frees the states that instance `c` still holds (it was just freed). They leave the
+/// registry under the lock; their memory goes after it.
 fn free_states_of<M: Model>(c: Handle) {
-    let held = Held { model: TypeId::of::<M>(), owner: c as usize };
-    let mut live = states();
-    let orphans: Vec<usize> = live.iter().filter(|(_, h)| **h == held).map(|(s, _)| *s).collect();
-    for s in orphans {
-        live.remove(&s);
-        // SAFETY: it was live for `M`, so it is a Box<Core<M>> from `register_state`, and it
-        // left the registry under this lock: freed once.
-        drop(unsafe { Box::from_raw(s as *mut Core<M>) });
-    }
+    let (model, owner) = (TypeId::of::<M>(), c as usize);
+    let mut orphans = Vec::new();
+    states().live.retain(|_, held| {
+        let orphan = held.model == model && held.owner == owner;
+        if orphan {
+            orphans.push(Held { ..*held });
+        }
+        !orphan
+    });
+    drop_cores::<M>(orphans);
 }
 
 /// How many states of `M` are live: what a test counts to see that states do not leak.
 #[cfg(test)]
 pub(crate) fn live_states<M: Model>() -> usize {
-    states().values().filter(|held| held.model == TypeId::of::<M>()).count()
-}
-
-/// The saved core behind a live state of `M`.
-///
-/// # Safety
-///
-/// `state` passed [`check_state`]: a live `Box<Core<M>>` of this library.
-unsafe fn saved<'a, M: Model>(state: StateHandle) -> &'a mut Core<M> {
-    // SAFETY: the caller checked `state` with `check_state` (this function's contract).
-    unsafe { &mut *(state as *mut Core<M>) }
+    states().live.values().filter(|held| held.model == TypeId::of::<M>()).count()
 }
 
 /// get FMU state: a copy of the instance's core, into the state passed in if it is one of
@@ -291,23 +317,18 @@ unsafe fn get_state<M: Model>(i: &mut Instance<M>, state: *mut StateHandle) -> R
         // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
         unsafe { *state = register_state(i.core.clone(), i) };
     } else {
-        check_state::<M>(existing)?;
-        adopt(existing, i);
-        // SAFETY: the state passed `check_state` just before: a live state of this library.
-        *unsafe { saved::<M>(existing) } = i.core.clone();
+        let owner = &*i as *const Instance<M> as usize;
+        with_state::<M, _>(existing, |core, held| {
+            *core = i.core.clone();
+            held.owner = owner;
+        })?;
     }
     Ok(OK)
 }
 
 /// set FMU state: the instance continues from a saved core.
-///
-/// # Safety
-///
-/// `state` is any pointer: only a live state of `M` is dereferenced.
-unsafe fn set_state<M: Model>(i: &mut Instance<M>, state: StateHandle) -> Result<Status, ExportError> {
-    check_state::<M>(state)?;
-    // SAFETY: the state passed `check_state` just before: a live state of this library.
-    i.core = unsafe { saved::<M>(state) }.clone();
+fn set_state<M: Model>(i: &mut Instance<M>, state: StateHandle) -> Result<Status, ExportError> {
+    i.core = with_state::<M, _>(state, |core, _| core.clone())?;
     Ok(OK)
 }
 
@@ -323,16 +344,14 @@ unsafe fn free_state<M: Model>(state: *mut StateHandle) -> Result<Status, Export
     // SAFETY: the pointer was checked non-NULL above and is valid for reading and writing, as the standard requires.
     let s = unsafe { *state };
     if !s.is_null() {
-        let removed = {
-            let mut live = states();
-            let ours = live.get(&(s as usize)).is_some_and(|held| held.model == TypeId::of::<M>());
-            ours && live.remove(&(s as usize)).is_some()
+        let freed = {
+            let mut registry = states();
+            match registry.live.get(&(s as usize)) {
+                Some(held) if held.model == TypeId::of::<M>() => registry.live.remove(&(s as usize)),
+                _ => return Err(registry.refusal::<M>(s)),
+            }
         };
-        if !removed {
-            return Err(ExportError::State(NOT_OURS.into()));
-        }
-        // SAFETY: it was live, so it is ours and freed once here.
-        drop(unsafe { Box::from_raw(s as *mut Core<M>) });
+        drop_cores::<M>(freed.into_iter().collect());
         // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
         unsafe { *state = std::ptr::null_mut() };
     }
@@ -348,9 +367,9 @@ unsafe fn serialized_size<M: Model>(state: StateHandle, size: *mut usize) -> Res
     if size.is_null() {
         return refuse!(Argument, "size is NULL");
     }
-    check_state::<M>(state)?;
-    // SAFETY: the state passed `check_state` just before: a live state of this library.
-    unsafe { *size = saved::<M>(state).serialize()?.len() };
+    let bytes = with_state::<M, _>(state, |core, _| core.serialize())??;
+    // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
+    unsafe { *size = bytes.len() };
     Ok(OK)
 }
 
@@ -360,9 +379,7 @@ unsafe fn serialized_size<M: Model>(state: StateHandle, size: *mut usize) -> Res
 ///
 /// `buffer` is NULL (refused) or valid for writing `size` bytes; `state` is checked.
 unsafe fn serialize<M: Model>(state: StateHandle, buffer: *mut u8, size: usize) -> Result<Status, ExportError> {
-    check_state::<M>(state)?;
-    // SAFETY: the state passed `check_state` just before: a live state of this library.
-    let bytes = unsafe { saved::<M>(state) }.serialize()?;
+    let bytes = with_state::<M, _>(state, |core, _| core.serialize())??;
     if bytes.len() != size {
         return refuse!(
             Argument,
@@ -395,14 +412,18 @@ unsafe fn deserialize<M: Model>(
     let core = Core::<M>::deserialize(unsafe { slice(buffer, size, "serializedState")? })?;
     // SAFETY: the pointer was checked non-NULL above and is valid for reading and writing, as the standard requires.
     let existing = unsafe { *state };
-    if !existing.is_null() && check_state::<M>(existing).is_ok() {
-        adopt(existing, i);
-        // SAFETY: the state passed `check_state` just before: a live state of this library.
-        *unsafe { saved::<M>(existing) } = core;
-    } else {
+    let owner = i as *const Instance<M> as usize;
+    let mut core = Some(core);
+    let reused = !existing.is_null()
+        && with_state::<M, _>(existing, |saved, held| {
+            *saved = core.take().expect("written once");
+            held.owner = owner;
+        })
+        .is_ok();
+    if !reused {
         // A NULL (or anything not ours, which is left untouched): a new state.
         // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
-        unsafe { *state = register_state(core, i) };
+        unsafe { *state = register_state(core.take().expect("not written"), i) };
     }
     Ok(OK)
 }

@@ -396,16 +396,30 @@ fn free_instance_frees_the_states_it_holds_and_refuses_them_after() {
         assert_eq!(shared::live_states::<M>(), before, "round {round}");
         stale = held[0];
     }
-    // A state freed with its instance is refused, by another instance, with the reason.
+    // A state freed with its instance is refused, by another instance, with the reason, even
+    // after new states were made (a handle is never handed out twice).
     let env = 0x2500;
     let other = instantiate_logged(env, false);
     start(other);
+    let mut fresh: Vec<sys::fmi2FMUstate> = vec![null_mut(); 50];
     // SAFETY: test code: the stale pointer is only compared against the registry.
     unsafe {
+        for s in &mut fresh {
+            assert_eq!(shared::get_fmu_state::<M, Fmi2>(survivor, s), OK);
+        }
+        assert!(!fresh.contains(&stale));
         assert_eq!(shared::set_fmu_state::<M, Fmi2>(other, stale), ERROR);
         assert_eq!(shared::free_fmu_state::<M, Fmi2>(survivor, &mut stale), ERROR);
+        for s in &mut fresh {
+            assert_eq!(shared::free_fmu_state::<M, Fmi2>(survivor, s), OK);
+        }
     }
-    assert!(logged2(env)[0].2.contains("freed"), "{:?}", logged2(env));
+    let freed = "the FMU state is freed (by freeFMUState, or with the instance that held it)";
+    assert!(logged2(env)[0].2.contains(freed), "{:?}", logged2(env));
+    // A pointer this FMU never handed out is refused as such.
+    let mut never = 0u64;
+    // SAFETY: test code: the pointer is only compared against the registry.
+    assert_eq!(unsafe { shared::set_fmu_state::<M, Fmi2>(survivor, &mut never as *mut u64 as _) }, ERROR);
     // A state another live instance made may still be set (a master may branch runs).
     let mut branch: sys::fmi2FMUstate = null_mut();
     // SAFETY: test code: every pointer passed is valid for the call, as the standard requires of a master.

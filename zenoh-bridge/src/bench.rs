@@ -8,10 +8,10 @@ use cosim::output::file;
 use serde::Serialize;
 use zenoh::Wait;
 
-use crate::vehicle::Vehicle;
-use crate::Flown;
 use crate::error::{as_failed, failed, BridgeError};
 use crate::system::{Mode, System};
+use crate::vehicle::Vehicle;
+use crate::Flown;
 
 #[derive(Debug, Serialize)]
 struct Bench {

@@ -255,7 +255,12 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, BridgeError> {
     }
     for (p, status) in processes.iter().zip(statuses.into_iter().flatten()) {
         if !status.success() {
-            failures.push((p.nodes.join(", "), p.nodes.iter().any(|n| n.starts_with(Flown::PLANT)), status, p.log.clone()));
+            failures.push((
+                p.nodes.join(", "),
+                p.nodes.iter().any(|n| n.starts_with(Flown::PLANT)),
+                status,
+                p.log.clone(),
+            ));
         }
     }
     let mut record = recorder.collect(system, Duration::from_millis(500));

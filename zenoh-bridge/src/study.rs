@@ -11,10 +11,10 @@ use serde::{Deserialize, Serialize};
 
 use cosim::network::{JitterKind, Network};
 
-use crate::vehicle::Vehicle;
-use crate::Flown;
 use crate::error::{as_failed, failed, invalid, BridgeError};
 use crate::system::{Mode, System};
+use crate::vehicle::Vehicle;
+use crate::Flown;
 
 mod validation;
 
@@ -138,8 +138,9 @@ pub const STUDY_PORTS: u16 = 20;
 fn case(base: &System, c: &Cell, port_shift: u16) -> Result<System, BridgeError> {
     let mut s = base.clone();
     s.compensate_delay = c.compensate;
-    Flown::set_noise(&mut s, Flown::PLANT, Flown::CONTROLLER, Some(c.sigma), c.seed)
-        .map_err(|e| invalid!("the study needs a vehicle's `{}` and `{}` nodes: {e}", Flown::PLANT, Flown::CONTROLLER))?;
+    Flown::set_noise(&mut s, Flown::PLANT, Flown::CONTROLLER, Some(c.sigma), c.seed).map_err(|e| {
+        invalid!("the study needs a vehicle's `{}` and `{}` nodes: {e}", Flown::PLANT, Flown::CONTROLLER)
+    })?;
     let plant = s.nodes.get_mut(Flown::PLANT).expect("set_noise found it");
     plant.receive.delay_steps = 0;
     plant.receive.network = Network {

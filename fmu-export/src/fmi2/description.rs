@@ -314,6 +314,21 @@ fn model_structure<M: Model>() -> schema::ModelStructure {
     }
 }
 
+/// `xml` with `dependencies=""` on each `<Unknown …/>` of `section` that has no dependencies
+/// attribute (fmi-schema drops an empty list).
+fn empty_dependencies_written(xml: &str, section: &str) -> String {
+    let Some(start) = xml.find(&format!("<{section}>")) else { return xml.to_string() };
+    let end = start + xml[start..].find(&format!("</{section}>")).expect("a section is closed");
+    let body: Vec<String> = xml[start..end]
+        .split_inclusive("/>")
+        .map(|unknown| match unknown.contains("dependencies=") {
+            true => unknown.to_string(),
+            false => unknown.replacen("\"/>", "\" dependencies=\"\"/>", 1),
+        })
+        .collect();
+    format!("{}{}{}", &xml[..start], body.concat(), &xml[end..])
+}
+
 /// fmi-schema's serialisation made a valid FMI 2.0 model description.
 fn patched<M: Model>(mut xml: String) -> String {
     // Patch 1: the schema's element order.
@@ -337,12 +352,13 @@ fn patched<M: Model>(mut xml: String) -> String {
     let at = xml.find("<LogCategories").expect("log categories are present");
     xml.insert_str(at, &format!("{units}{types}"));
 
-    // Patch 2: outputs without feedthrough depend on no input.
+    // Patch 2: without feedthrough the outputs depend on no input, and in initialisation mode
+    // on the parameters alone (on nothing, for a model without parameters): an empty list is
+    // written `dependencies=""`, never left out (which would mean "on every known").
     if !M::INFO.outputs_depend_on_inputs {
-        let (head, tail) = xml.split_at(xml.find("<Outputs>").expect("outputs present"));
-        let end = tail.find("</Outputs>").expect("outputs closed");
-        let patched = tail[..end].replace("\"/>", "\" dependencies=\"\"/>");
-        xml = format!("{head}{patched}{}", &tail[end..]);
+        for section in ["Outputs", "InitialUnknowns"] {
+            xml = empty_dependencies_written(&xml, section);
+        }
     }
     // Patch 3: a co-simulation FMU has no continuous states, and the schema does not allow an
     // empty <Derivatives/> (its Unknown is required).

@@ -262,7 +262,11 @@ fn fmi3_free_instance_frees_its_states() {
     start(other, None);
     // SAFETY: test code: the stale pointer is only compared against the registry.
     assert_eq!(unsafe { shared::set_fmu_state::<M, Fmi3>(other, stale) }, ERROR);
-    assert!(logged(44)[0].contains("freed"), "{:?}", logged(44));
+    assert!(
+        logged(44)[0].contains("is freed (by freeFMUState, or with the instance that held it)"),
+        "{:?}",
+        logged(44)
+    );
     // SAFETY: test code: freed once.
     unsafe { shared::free_instance::<M, Fmi3>(other) };
 }

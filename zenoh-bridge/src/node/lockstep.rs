@@ -52,7 +52,10 @@ impl Node {
                             }
                             // Each source's samples come in order: a later one means this one is lost.
                             if let Some(later) = early.keys().find(|(s, later)| s == source && *later > seq) {
-                                return Err(failed!("sample {seq} of {source} never arrived (sample {} did): lost", later.1));
+                                return Err(failed!(
+                                    "sample {seq} of {source} never arrived (sample {} did): lost",
+                                    later.1
+                                ));
                             }
                             match self.receive(timeout)? {
                                 Some((s, p)) if next.get(&s).is_some_and(|&first| p.seq >= first) => {
