@@ -197,10 +197,12 @@ pub unsafe fn deserialize_fmu_state<M: Model, C: Call>(
 
 // The FMU states behind those functions: a registry of live ones, as of instances, so a NULL,
 // foreign or freed state is refused, and a state is a copy of an instance's core. A state's
-// handle is a number the registry hands out once, never an address: a freed state's handle is
-// never another state's, so a stale one is always refused, and said to be freed. Each state
-// belongs to the instance that last wrote it (by get or deserialize) and is freed with it.
-// Another live instance of the same model may set it (a master may branch runs from one state).
+// handle is not the core's address, which the allocator gives to the next state once it is
+// freed: it is the address of one byte of `HANDLE_SPACE`, this library's own, taken in turn.
+// So no other library or allocation has it, and it comes back only after `HANDLES` others: a
+// stale handle is refused, and said to be freed. Each state belongs to the instance that last
+// wrote it (by get or deserialize) and is freed with it. Another live instance of the same
+// model may set it (a master may branch runs from one state).
 
 /// A live FMU state: its model, its owner (an instance's address) and its core, a
 /// `Box<Core<M>>` held as its address.
@@ -210,31 +212,45 @@ struct Held {
     core: usize,
 }
 
-/// The live states by handle, and the next handle to hand out.
+/// The live states by handle, and how many handles were handed out.
 struct States {
     live: HashMap<usize, Held, BuildHasherDefault<AddressHasher>>,
-    next: usize,
+    handed_out: usize,
 }
 
-/// The first handle, and the step between two: far from NULL and from small integers, and
-/// aligned like a pointer, for masters that check.
-const FIRST_STATE: usize = 0x57A7_E000;
-const STATE_STEP: usize = 16;
+/// How many handles there are before one comes back.
+const HANDLES: usize = 1 << 22;
+
+/// The bytes whose addresses are the handles; never read or written. Atomics, so the space is
+/// writable memory the loader zero-fills on demand (`.bss`): it costs no file size and no
+/// memory until touched, and it is never touched.
+static HANDLE_SPACE: [std::sync::atomic::AtomicU8; HANDLES] = [const { std::sync::atomic::AtomicU8::new(0) }; HANDLES];
 
 static STATES: OnceLock<Mutex<States>> = OnceLock::new();
 
 /// The registry of states, locked (a poisoned lock still holds a consistent map: no code that
 /// holds it can leave it half-changed).
 fn states() -> MutexGuard<'static, States> {
-    let lock = STATES.get_or_init(|| Mutex::new(States { live: HashMap::default(), next: FIRST_STATE }));
+    let lock = STATES.get_or_init(|| Mutex::new(States { live: HashMap::default(), handed_out: 0 }));
     lock.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
 impl States {
+    /// The next handle that no live state has (after `HANDLES` of them they come round).
+    fn hand_out(&mut self) -> usize {
+        loop {
+            let handle = HANDLE_SPACE[self.handed_out % HANDLES].as_ptr() as usize;
+            self.handed_out += 1;
+            if !self.live.contains_key(&handle) {
+                return handle;
+            }
+        }
+    }
+
     /// Why `state` is not a live state of `M`.
     fn refusal<M: Model>(&self, state: StateHandle) -> ExportError {
-        let h = state as usize;
-        let made_here = (FIRST_STATE..self.next).contains(&h) && (h - FIRST_STATE) % STATE_STEP == 0;
+        let (h, first) = (state as usize, HANDLE_SPACE.as_ptr() as usize);
+        let made_here = (first..first + HANDLES).contains(&h) && (h - first < self.handed_out);
         ExportError::State(match self.live.get(&h) {
             Some(_) => "the FMU state is another model's (this FMU made it for another model)".into(),
             None if made_here => "the FMU state is freed (by freeFMUState, or with the instance that held it)".into(),
@@ -266,8 +282,7 @@ fn register_state<M: Model>(core: Core<M>, owner: &Instance<M>) -> StateHandle {
     let core = Box::into_raw(Box::new(core)) as usize;
     let held = Held { model: TypeId::of::<M>(), owner: owner as *const Instance<M> as usize, core };
     let mut registry = states();
-    let handle = registry.next;
-    registry.next += STATE_STEP;
+    let handle = registry.hand_out();
     registry.live.insert(handle, held);
     handle as StateHandle
 }
