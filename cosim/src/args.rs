@@ -51,7 +51,7 @@ pub(crate) enum Command {
 #[derive(Args)]
 pub(crate) struct MarginArgs {
     #[command(flatten)]
-    pub(crate) common: Common,
+    pub(crate) common: LoopArgs,
     /// Feedback modes, comma-separated.
     #[arg(long, value_name = "LIST", default_value = "full-state,difference,polynomial,kalman,poly-kalman",
           value_parser = cli::list::<Feedback>())]
@@ -93,7 +93,7 @@ const ORDER: interval::Interval = interval::Interval::closed(0.0, 1000.0, "");
 #[derive(Args)]
 pub(crate) struct TuneArgs {
     #[command(flatten)]
-    pub(crate) common: Common,
+    pub(crate) common: LoopArgs,
     /// Noise levels σ_n (each > 0): a,b,c or start:stop:step; every design also flies once
     /// without noise.
     #[arg(long, allow_hyphen_values = true, value_name = "LIST", default_value = "1e-3", value_parser = cli::list_in::<f64>(&interval::SIGMA))]
@@ -128,7 +128,7 @@ pub(crate) struct BenchArgs {
 /// What every command that runs the loop takes: the scenario and its overrides, where the
 /// results go, and how the runs are made.
 #[derive(Args)]
-pub(crate) struct Common {
+pub(crate) struct LoopArgs {
     #[command(flatten)]
     pub(crate) scenario: ScenarioArgs,
     /// Output directory.
@@ -155,7 +155,7 @@ pub(crate) enum FmiChoice {
     V3,
 }
 
-impl Common {
+impl LoopArgs {
     /// The FMUs' folder, and the version they must be.
     pub(crate) fn fmus(&self) -> (PathBuf, fmu_host::FmiVersion) {
         let (default, version) = match self.fmi {
@@ -167,38 +167,38 @@ impl Common {
 }
 
 /// How runs are executed: in process, or through the FMUs (loaded once).
-pub(crate) enum Runner {
+pub(crate) enum Backend {
     InProcess,
     Fmu(FmuPair),
 }
 
-impl Runner {
-    pub(crate) fn new(c: &Common) -> Result<Self, Error> {
+impl Backend {
+    pub(crate) fn new(c: &LoopArgs) -> Result<Self, Error> {
         if !c.via_fmu {
-            return Ok(Runner::InProcess);
+            return Ok(Backend::InProcess);
         }
         let (dir, version) = c.fmus();
-        Ok(Runner::Fmu(FmuPair::load(&dir, version)?))
+        Ok(Backend::Fmu(FmuPair::load(&dir, version)?))
     }
 
     pub(crate) fn run(&self, s: &Scenario) -> Result<Vec<cosim::Row>, Error> {
         match self {
-            Runner::InProcess => run_in_process(s),
-            Runner::Fmu(pair) => pair.run(s),
+            Backend::InProcess => run_in_process(s),
+            Backend::Fmu(pair) => pair.run(s),
         }
     }
 
     pub(crate) fn run_recorded(&self, s: &Scenario) -> Result<(Vec<cosim::Row>, cosim::closed_loop::Record), Error> {
         match self {
-            Runner::InProcess => cosim::closed_loop::run_in_process_recorded(s),
-            Runner::Fmu(pair) => pair.run_recorded(s),
+            Backend::InProcess => cosim::closed_loop::run_in_process_recorded(s),
+            Backend::Fmu(pair) => pair.run_recorded(s),
         }
     }
 
     pub(crate) fn how(&self) -> &'static str {
         match self {
-            Runner::InProcess => "in process",
-            Runner::Fmu(_) => "through the FMUs",
+            Backend::InProcess => "in process",
+            Backend::Fmu(_) => "through the FMUs",
         }
     }
 }
@@ -206,7 +206,7 @@ impl Runner {
 #[derive(Args)]
 pub(crate) struct RunArgs {
     #[command(flatten)]
-    pub(crate) common: Common,
+    pub(crate) common: LoopArgs,
     /// Feedback mode.
     #[arg(long, value_name = "MODE", value_parser = cli::named::<Feedback>())]
     pub(crate) feedback: Option<Feedback>,
@@ -225,7 +225,7 @@ const MAX_DELAY_STEPS: usize = cosim::scenario::MAX_DELAY_STEPS;
 #[derive(Args)]
 pub(crate) struct SweepArgs {
     #[command(flatten)]
-    pub(crate) common: Common,
+    pub(crate) common: LoopArgs,
     /// Feedback modes, comma-separated.
     #[arg(long, value_name = "LIST", default_value = "difference,polynomial,kalman", value_parser = cli::list::<Feedback>())]
     pub(crate) feedback: List<Feedback>,
@@ -272,7 +272,7 @@ pub(crate) struct MergeArgs {
 #[derive(Args)]
 pub(crate) struct PlantArgs {
     #[command(flatten)]
-    pub(crate) common: Common,
+    pub(crate) common: LoopArgs,
     /// The thrust table (CSV with the columns t, T_vf, T_vr; the first row at t = 0).
     #[arg(long, value_name = "F.csv")]
     pub(crate) thrust: PathBuf,
@@ -283,5 +283,5 @@ pub(crate) struct PlantArgs {
 #[derive(Args)]
 pub(crate) struct PaperArgs {
     #[command(flatten)]
-    pub(crate) common: Common,
+    pub(crate) common: LoopArgs,
 }

@@ -63,7 +63,7 @@ pub(crate) fn run(args: RunArgs) -> Result<(), Error> {
     }
     args.network.apply(&mut s.run.network);
     s.validate()?;
-    let runner = Runner::new(&args.common)?;
+    let runner = Backend::new(&args.common)?;
     let (rows, record) = runner.run_recorded(&s)?;
     let summary = summarize(&s, &rows);
     let out = &args.common.out;
@@ -108,28 +108,28 @@ pub(crate) fn sweep_cmd(args: SweepArgs) -> Result<(), Error> {
     let sweep_grid = sweep::SweepGrid { base, grid };
     let cases = sweep_grid.cases()?;
     let hash = sweep_grid.hash(&cases);
-    let mine = shard::cells_of(&cases.iter().map(sweep::cost).collect::<Vec<_>>(), args.shard);
+    let shard_cells = shard::cells_of(&cases.iter().map(sweep::cost).collect::<Vec<_>>(), args.shard);
     let out = &args.common.out;
     output::create_dir(out)?;
     let (journal, done) =
-        shard::Journal::open::<sweep::SweepRow>(&out.join("sweep.journal"), &hash, args.shard, args.resume)?;
-    let have: std::collections::BTreeSet<usize> = done.iter().map(|(c, _)| *c).collect();
-    let todo: Vec<usize> = mine.iter().copied().filter(|c| !have.contains(c)).collect();
+        shard::Journal::open::<sweep::SweepRow>(&out.join(output::file::SWEEP_JOURNAL), &hash, args.shard, args.resume)?;
+    let done_cells: std::collections::BTreeSet<usize> = done.iter().map(|(c, _)| *c).collect();
+    let remaining: Vec<usize> = shard_cells.iter().copied().filter(|c| !done_cells.contains(c)).collect();
     if args.resume {
         eprintln!(
             "resuming: {} of {} runs are in the journal, {} to go",
-            mine.len() - todo.len(),
-            mine.len(),
-            todo.len()
+            shard_cells.len() - remaining.len(),
+            shard_cells.len(),
+            remaining.len()
         );
     }
-    let runner = Runner::new(&args.common)?;
-    let bar = progress(todo.len(), "sweep");
-    let finished = sweep::run_cells(&cases, &todo, |s| runner.run(s), &|c, row| journal.append(c, row), &|| bar.inc())?;
+    let runner = Backend::new(&args.common)?;
+    let bar = progress(remaining.len(), "sweep");
+    let finished = sweep::run_cells(&cases, &remaining, |s| runner.run(s), &|c, row| journal.append(c, row), &|| bar.inc())?;
     bar.finish();
     let mut rows: std::collections::BTreeMap<usize, sweep::SweepRow> = done.into_iter().collect();
     rows.extend(finished);
-    let mut rows: Vec<(usize, sweep::SweepRow)> = mine.iter().map(|c| (*c, rows[c].clone())).collect();
+    let mut rows: Vec<(usize, sweep::SweepRow)> = shard_cells.iter().map(|c| (*c, rows[c].clone())).collect();
     // A sweep over bursts says each row's (the journal keeps the rows as the runs gave them).
     if !sweep_grid.grid.burst.is_empty() {
         for (c, r) in rows.iter_mut() {
@@ -148,7 +148,7 @@ pub(crate) fn sweep_cmd(args: SweepArgs) -> Result<(), Error> {
                 grid_hash: hash,
                 shard: sh,
                 cells: cases.len(),
-                shard_cells: mine,
+                shard_cells,
                 grid: sweep_grid,
             };
             output::write_json(&out.join(file::SHARD), &info)?;
@@ -213,9 +213,9 @@ pub(crate) fn plant_cmd(args: PlantArgs) -> Result<(), Error> {
     args.noise.apply(&mut s);
     s.validate()?;
     let table = open_loop::read_thrust_table(&args.thrust)?;
-    let rows = match Runner::new(&args.common)? {
-        Runner::InProcess => open_loop::drive_in_process(&s, &table)?,
-        Runner::Fmu(pair) => pair.drive_plant(&s, &table)?,
+    let rows = match Backend::new(&args.common)? {
+        Backend::InProcess => open_loop::drive_in_process(&s, &table)?,
+        Backend::Fmu(pair) => pair.drive_plant(&s, &table)?,
     };
     let out = &args.common.out;
     output::create_dir(out)?;
@@ -265,7 +265,7 @@ pub(crate) fn margin_cmd(args: MarginArgs) -> Result<(), Error> {
         resolution: args.resolution,
         compensation: compensation.runs(),
     };
-    let runner = Runner::new(&args.common)?;
+    let runner = Backend::new(&args.common)?;
     let cases = search.feedback.len() * search.sigma.len() * search.compensation.len();
     let bar = progress(cases, "margin");
     let rows = cosim::margin::compute(&base, &search, &|s| runner.run(s), &|| bar.inc())?;
@@ -297,7 +297,7 @@ pub(crate) fn tune_cmd(args: TuneArgs) -> Result<(), Error> {
         seeds: args.seeds,
     };
     grid.validate()?;
-    let runner = Runner::new(&args.common)?;
+    let runner = Backend::new(&args.common)?;
     let bar = progress(grid.runs(), "tune-filter");
     let tune = cosim::tune::compute(&base, &grid, &|s| runner.run(s), &|| bar.inc())?;
     bar.finish();
@@ -325,7 +325,7 @@ pub(crate) fn tune_cmd(args: TuneArgs) -> Result<(), Error> {
 pub(crate) fn paper_cmd(args: PaperArgs) -> Result<(), Error> {
     let base = args.common.scenario.load()?;
     base.validate()?;
-    let runner = Runner::new(&args.common)?;
+    let runner = Backend::new(&args.common)?;
     let bar = progress(paper::runs(), "paper");
     let result = paper::compute(&base, &|s| runner.run(s), runner.how(), &|| bar.inc())?;
     bar.finish();

@@ -64,6 +64,10 @@ pub mod file {
     pub const REPORT: &str = "report.md";
     /// `zenoh-bridge run`: the system file the nodes were given (ports and fleet expanded).
     pub const SYSTEM: &str = "system.toml";
+    /// `cosim sweep`: the rows done so far, to resume from.
+    pub const SWEEP_JOURNAL: &str = "sweep.journal";
+    /// `zenoh-bridge study`: the rows done so far, to resume from.
+    pub const STUDY_JOURNAL: &str = "study.journal";
 
     /// `zenoh-bridge run`: what node `node` says of its run when it ends.
     pub fn node_report(node: &str) -> String {

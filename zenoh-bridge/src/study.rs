@@ -176,29 +176,29 @@ pub fn study(
         case(base, c, STUDY_PORTS - 1)?;
     }
     // Every run costs about its wall time: the same in lock-step, duration/speed in real time.
-    let mine = cosim::shard::cells_of(&vec![1.0; cells.len()], shard);
+    let shard_cells = cosim::shard::cells_of(&vec![1.0; cells.len()], shard);
     let hash = grid.hash();
     let (journal, done) =
-        Journal::open::<StudyRow>(&dir.join("study.journal"), &hash, shard, resume).map_err(as_failed)?;
+        Journal::open::<StudyRow>(&dir.join(file::STUDY_JOURNAL), &hash, shard, resume).map_err(as_failed)?;
     let mut rows: std::collections::BTreeMap<usize, StudyRow> = done.into_iter().collect();
     if resume {
         eprintln!(
             "resuming: {} of {} runs are in the journal",
-            mine.iter().filter(|c| rows.contains_key(c)).count(),
-            mine.len()
+            shard_cells.iter().filter(|c| rows.contains_key(c)).count(),
+            shard_cells.len()
         );
     }
-    let todo: Vec<usize> = mine.iter().copied().filter(|c| !rows.contains_key(c)).collect();
+    let remaining: Vec<usize> = shard_cells.iter().copied().filter(|c| !rows.contains_key(c)).collect();
     let start = std::time::Instant::now();
-    for (k, &i) in todo.iter().enumerate() {
+    for (k, &i) in remaining.iter().enumerate() {
         let c = cells[i];
         let s = case(base, &c, (k % STUDY_PORTS as usize) as u16)?;
         let eta = if k == 0 {
             String::new()
         } else {
-            format!(", ETA {:.0} s", start.elapsed().as_secs_f64() / k as f64 * (todo.len() - k) as f64)
+            format!(", ETA {:.0} s", start.elapsed().as_secs_f64() / k as f64 * (remaining.len() - k) as f64)
         };
-        eprintln!("study {}/{}{eta}: {}", k + 1, todo.len(), c.label());
+        eprintln!("study {}/{}{eta}: {}", k + 1, remaining.len(), c.label());
         let run_dir = dir.join(format!("run-{i:03}"));
         let row = run_cell(&s, &c, &run_dir)?;
         journal.append(i, &row).map_err(as_failed)?;
@@ -208,12 +208,12 @@ pub fn study(
         }
         rows.insert(i, row);
     }
-    let rows: Vec<(usize, StudyRow)> = mine.iter().map(|c| (*c, rows[c].clone())).collect();
+    let rows: Vec<(usize, StudyRow)> = shard_cells.iter().map(|c| (*c, rows[c].clone())).collect();
     match shard {
-        Some(sh) => write_shard(dir, grid, sh, cells.len(), hash, mine, &rows)?,
+        Some(sh) => write_shard(dir, grid, sh, cells.len(), hash, shard_cells, &rows)?,
         None => write_study(dir, grid, &rows.into_iter().map(|(_, r)| r).collect::<Vec<_>>())?,
     }
-    Ok(todo.len())
+    Ok(remaining.len())
 }
 
 /// One cell's run in `run_dir`, summarised as its row; a real-time run beside its prediction
