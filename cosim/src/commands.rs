@@ -111,8 +111,12 @@ pub(crate) fn sweep_cmd(args: SweepArgs) -> Result<(), Error> {
     let shard_cells = shard::cells_of(&cases.iter().map(sweep::cost).collect::<Vec<_>>(), args.shard);
     let out = &args.common.out;
     output::create_dir(out)?;
-    let (journal, done) =
-        shard::Journal::open::<sweep::SweepRow>(&out.join(output::file::SWEEP_JOURNAL), &hash, args.shard, args.resume)?;
+    let (journal, done) = shard::Journal::open::<sweep::SweepRow>(
+        &out.join(output::file::SWEEP_JOURNAL),
+        &hash,
+        args.shard,
+        args.resume,
+    )?;
     let done_cells: std::collections::BTreeSet<usize> = done.iter().map(|(c, _)| *c).collect();
     let remaining: Vec<usize> = shard_cells.iter().copied().filter(|c| !done_cells.contains(c)).collect();
     if args.resume {
@@ -125,7 +129,8 @@ pub(crate) fn sweep_cmd(args: SweepArgs) -> Result<(), Error> {
     }
     let runner = Backend::new(&args.common)?;
     let bar = progress(remaining.len(), "sweep");
-    let finished = sweep::run_cells(&cases, &remaining, |s| runner.run(s), &|c, row| journal.append(c, row), &|| bar.inc())?;
+    let finished =
+        sweep::run_cells(&cases, &remaining, |s| runner.run(s), &|c, row| journal.append(c, row), &|| bar.inc())?;
     bar.finish();
     let mut rows: std::collections::BTreeMap<usize, sweep::SweepRow> = done.into_iter().collect();
     rows.extend(finished);
@@ -144,13 +149,8 @@ pub(crate) fn sweep_cmd(args: SweepArgs) -> Result<(), Error> {
     match args.shard {
         Some(sh) => {
             shard::write_rows_with_cell(&out.join(file::SWEEP), &rows)?;
-            let info = shard::ShardInfo {
-                grid_hash: hash,
-                shard: sh,
-                cells: cases.len(),
-                shard_cells,
-                grid: sweep_grid,
-            };
+            let info =
+                shard::ShardInfo { grid_hash: hash, shard: sh, cells: cases.len(), shard_cells, grid: sweep_grid };
             output::write_json(&out.join(file::SHARD), &info)?;
             println!(
                 "shard {sh}: {} runs written to {} (merge the shards with `cosim merge`)",

@@ -37,6 +37,9 @@ pub mod units;
 use crate::error::refuse;
 pub use declare::Choice;
 pub use error::ExportError;
+#[cfg(feature = "c-api")]
+#[doc(hidden)]
+pub use paste;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 

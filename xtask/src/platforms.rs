@@ -50,22 +50,125 @@ const PLATFORM_MATH: [&str; 56] = [
     "lgammaf", "tgammaf", "exp10f",
 ];
 
-/// The C functions `export_fmi2!` and `export_fmi3!` stamp out (34 of FMI 2.0 co-simulation, all
-/// 75 of FMI 3.0), read from the macros themselves, which check each against the standard's
-/// header types: every binary must export each of them.
-fn exported_by_macros() -> Vec<&'static str> {
-    const FMI2: &str = include_str!("../../fmu-export/src/fmi2/export.rs");
-    const FMI3: &str = include_str!("../../fmu-export/src/fmi3/export.rs");
-    const FMI3_GET: &str = include_str!("../../fmu-export/src/fmi3/export_get.rs");
-    const FMI3_SET: &str = include_str!("../../fmu-export/src/fmi3/export_set.rs");
-    const FMI3_UNSUPPORTED: &str = include_str!("../../fmu-export/src/fmi3/export_unsupported.rs");
-    let names = |text: &'static str| -> Vec<&'static str> {
-        text.split("extern \"C\" fn ").skip(1).filter_map(|rest| rest.split('(').next()).collect()
-    };
-    let fmi3 = [names(FMI3), names(FMI3_GET), names(FMI3_SET), names(FMI3_UNSUPPORTED)].concat();
-    let fmi2 = names(FMI2);
-    assert_eq!((fmi2.len(), fmi3.len()), (34, 75), "the export macros' functions");
-    fmi2.into_iter().chain(fmi3).collect()
+/// The C functions of FMI 2.0 co-simulation (34) and of all of FMI 3.0 (75), as the standards'
+/// headers declare them: every binary must export each (`export_fmi2!` and `export_fmi3!`
+/// check each against the header's type; this checks that none is missing).
+const FMI2_FUNCTIONS: [&str; 34] = [
+    "fmi2CancelStep",
+    "fmi2DeSerializeFMUstate",
+    "fmi2DoStep",
+    "fmi2EnterInitializationMode",
+    "fmi2ExitInitializationMode",
+    "fmi2FreeFMUstate",
+    "fmi2FreeInstance",
+    "fmi2GetBoolean",
+    "fmi2GetBooleanStatus",
+    "fmi2GetDirectionalDerivative",
+    "fmi2GetFMUstate",
+    "fmi2GetInteger",
+    "fmi2GetIntegerStatus",
+    "fmi2GetReal",
+    "fmi2GetRealOutputDerivatives",
+    "fmi2GetRealStatus",
+    "fmi2GetStatus",
+    "fmi2GetString",
+    "fmi2GetStringStatus",
+    "fmi2GetTypesPlatform",
+    "fmi2GetVersion",
+    "fmi2Instantiate",
+    "fmi2Reset",
+    "fmi2SerializeFMUstate",
+    "fmi2SerializedFMUstateSize",
+    "fmi2SetBoolean",
+    "fmi2SetDebugLogging",
+    "fmi2SetFMUstate",
+    "fmi2SetInteger",
+    "fmi2SetReal",
+    "fmi2SetRealInputDerivatives",
+    "fmi2SetString",
+    "fmi2SetupExperiment",
+    "fmi2Terminate",
+];
+const FMI3_FUNCTIONS: [&str; 75] = [
+    "fmi3ActivateModelPartition",
+    "fmi3CompletedIntegratorStep",
+    "fmi3DeserializeFMUState",
+    "fmi3DoStep",
+    "fmi3EnterConfigurationMode",
+    "fmi3EnterContinuousTimeMode",
+    "fmi3EnterEventMode",
+    "fmi3EnterInitializationMode",
+    "fmi3EnterStepMode",
+    "fmi3EvaluateDiscreteStates",
+    "fmi3ExitConfigurationMode",
+    "fmi3ExitInitializationMode",
+    "fmi3FreeFMUState",
+    "fmi3FreeInstance",
+    "fmi3GetAdjointDerivative",
+    "fmi3GetBinary",
+    "fmi3GetBoolean",
+    "fmi3GetClock",
+    "fmi3GetContinuousStateDerivatives",
+    "fmi3GetContinuousStates",
+    "fmi3GetDirectionalDerivative",
+    "fmi3GetEventIndicators",
+    "fmi3GetFMUState",
+    "fmi3GetFloat32",
+    "fmi3GetFloat64",
+    "fmi3GetInt16",
+    "fmi3GetInt32",
+    "fmi3GetInt64",
+    "fmi3GetInt8",
+    "fmi3GetIntervalDecimal",
+    "fmi3GetIntervalFraction",
+    "fmi3GetNominalsOfContinuousStates",
+    "fmi3GetNumberOfContinuousStates",
+    "fmi3GetNumberOfEventIndicators",
+    "fmi3GetNumberOfVariableDependencies",
+    "fmi3GetOutputDerivatives",
+    "fmi3GetShiftDecimal",
+    "fmi3GetShiftFraction",
+    "fmi3GetString",
+    "fmi3GetUInt16",
+    "fmi3GetUInt32",
+    "fmi3GetUInt64",
+    "fmi3GetUInt8",
+    "fmi3GetVariableDependencies",
+    "fmi3GetVersion",
+    "fmi3InstantiateCoSimulation",
+    "fmi3InstantiateModelExchange",
+    "fmi3InstantiateScheduledExecution",
+    "fmi3Reset",
+    "fmi3SerializeFMUState",
+    "fmi3SerializedFMUStateSize",
+    "fmi3SetBinary",
+    "fmi3SetBoolean",
+    "fmi3SetClock",
+    "fmi3SetContinuousStates",
+    "fmi3SetDebugLogging",
+    "fmi3SetFMUState",
+    "fmi3SetFloat32",
+    "fmi3SetFloat64",
+    "fmi3SetInt16",
+    "fmi3SetInt32",
+    "fmi3SetInt64",
+    "fmi3SetInt8",
+    "fmi3SetIntervalDecimal",
+    "fmi3SetIntervalFraction",
+    "fmi3SetShiftDecimal",
+    "fmi3SetShiftFraction",
+    "fmi3SetString",
+    "fmi3SetTime",
+    "fmi3SetUInt16",
+    "fmi3SetUInt32",
+    "fmi3SetUInt64",
+    "fmi3SetUInt8",
+    "fmi3Terminate",
+    "fmi3UpdateDiscreteStates",
+];
+
+fn standard_functions() -> Vec<&'static str> {
+    FMI2_FUNCTIONS.into_iter().chain(FMI3_FUNCTIONS).collect()
 }
 
 /// Debug information is what made the binaries 6–8 MB. The Windows linker strips it and keeps
@@ -437,7 +540,7 @@ fn exported_fmi_functions(listing: &str, platform: Platform) -> Result {
         .split_whitespace()
         .filter(|w| w.starts_with("fmi") && w.chars().all(|c| c.is_ascii_alphanumeric()))
         .collect();
-    match exported_by_macros().into_iter().find(|f| !exported.contains(f)) {
+    match standard_functions().into_iter().find(|f| !exported.contains(f)) {
         Some(missing) => Err(format!("the {} binary does not export {missing}", platform.name())),
         None => Ok(()),
     }

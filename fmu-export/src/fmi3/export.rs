@@ -180,8 +180,7 @@ macro_rules! export_fmi3 {
             const _: fmi3ResetTYPE = Some(fmi3Reset);
 
             // The Get and Set functions of every type, stamped out by the same rule.
-            $crate::export_fmi3_get!();
-            $crate::export_fmi3_set!();
+            $crate::export_fmi3_values!();
 
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3GetNumberOfVariableDependencies(

@@ -7,11 +7,9 @@ pub mod description;
 #[cfg(feature = "c-api")]
 mod export;
 #[cfg(feature = "c-api")]
-mod export_get;
-#[cfg(feature = "c-api")]
-mod export_set;
-#[cfg(feature = "c-api")]
 mod export_unsupported;
+#[cfg(feature = "c-api")]
+mod export_values;
 #[cfg(feature = "c-api")]
 pub mod state;
 
