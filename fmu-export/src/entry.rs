@@ -16,9 +16,9 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Mutex, OnceLock};
 
+use crate::calls::{Call, InstanceState};
 use crate::error::{refuse, ExportError};
 use crate::instance::{Instance, LogCategory};
-use crate::stage::{Call, Stage};
 use crate::Model;
 
 use crate::error::{Status, ERROR, FATAL, OK};
@@ -126,26 +126,26 @@ fn is_live<M: Model>(c: Handle) -> bool {
 ///
 /// `c` is NULL or any pointer: only a live instance of `M` (in the registry) is dereferenced.
 #[inline]
-pub unsafe fn with_instance<M: Model, C: Call>(
+pub unsafe fn with_instance<M: Model>(
     c: Handle,
-    call: C,
+    call: Call,
     body: impl FnOnce(&mut Instance<M>) -> Result<Status, ExportError>,
 ) -> Status {
     // Inlined into each entry point, so `call` is a constant there and its state check folds
     // to a compare or two; the failures are handled out of line.
     if c.is_null() || !is_live::<M>(c) {
-        return not_live::<M>(c, call.name());
+        return not_live::<M>(c, call.name);
     }
     // SAFETY: `c` came from `register_instance::<M>` (it is in the registry) and is not freed.
     let instance = unsafe { &mut *(c as *mut Instance<M>) };
     if instance.traces() {
-        instance.trace(call.name());
+        instance.trace(call.name);
     }
-    let checked = |instance: &mut Instance<M>| call.check(instance.core.stage).and_then(|_| body(instance));
+    let checked = |instance: &mut Instance<M>| call.check(instance.core.state).and_then(|_| body(instance));
     match catch_unwind(AssertUnwindSafe(|| checked(instance))) {
         Ok(Ok(status)) => status,
-        Ok(Err(message)) => failed(instance, call.name(), message),
-        Err(_) => panicked(instance, call.name()),
+        Ok(Err(message)) => failed(instance, call.name, message),
+        Err(_) => panicked(instance, call.name),
     }
 }
 
@@ -154,7 +154,7 @@ pub unsafe fn with_instance<M: Model, C: Call>(
 #[inline(never)]
 fn failed<M: Model>(instance: &mut Instance<M>, function_name: &str, message: ExportError) -> Status {
     instance.error(&format!("{function_name}: {message}"));
-    instance.core.stage = Stage::Error;
+    instance.core.state = InstanceState::Error;
     ERROR
 }
 
@@ -169,7 +169,7 @@ fn panicked<M: Model>(instance: &mut Instance<M>, function_name: &str) -> Status
             &format!("{function_name}: internal error (panic); the instance is unusable"),
         )
     }));
-    instance.core.stage = Stage::Error;
+    instance.core.state = InstanceState::Error;
     FATAL
 }
 

@@ -15,7 +15,7 @@ use crate::LOG_CATEGORIES;
 use crate::{fmi2, fmi3};
 use crate::{Access, Model, ValueType, Variable};
 
-pub use crate::stage::Stage;
+pub use crate::calls::InstanceState;
 
 /// How far two times may differ and still be the same instant, relative to the larger of 1 s
 /// and the time: a master's sum of steps drifts by rounding. It applies to the communication
@@ -26,7 +26,7 @@ pub const TIME_TOLERANCE: f64 = 1e-9;
 /// Everything an FMU state captures: restoring it resumes the run bit for bit.
 #[derive(Clone)]
 pub struct Core<M: Model> {
-    pub stage: Stage,
+    pub state: InstanceState,
     pub params: M::Params,
     pub inputs: M::Inputs,
     pub model: Option<M>,
@@ -48,7 +48,8 @@ pub struct Core<M: Model> {
 #[serde(bound = "")]
 struct SavedCore<M: Model> {
     format: String,
-    stage: Stage,
+    #[serde(rename = "stage")]
+    state: InstanceState,
     params: M::Params,
     inputs: M::Inputs,
     memory: Option<M::Memory>,
@@ -63,7 +64,7 @@ struct SavedCore<M: Model> {
 impl<M: Model> Core<M> {
     pub fn new() -> Self {
         Self {
-            stage: Stage::Instantiated,
+            state: InstanceState::Instantiated,
             params: M::Params::default(),
             inputs: M::Inputs::default(),
             model: None,
@@ -79,7 +80,7 @@ impl<M: Model> Core<M> {
     pub fn serialize(&self) -> Result<Vec<u8>, ExportError> {
         let saved = SavedCore::<M> {
             format: format!("{}/{}", M::INFO.model_identifier, M::INFO.version),
-            stage: self.stage,
+            state: self.state,
             params: self.params.clone(),
             inputs: self.inputs,
             // With parameters changed since the model was built (possible before initialisation
@@ -117,17 +118,17 @@ impl<M: Model> Core<M> {
                 }
             }
         }
-        let needs_model = matches!(saved.stage, Stage::Stepping | Stage::Terminated);
+        let needs_model = matches!(saved.state, InstanceState::Stepping | InstanceState::Terminated);
         let model = match saved.memory {
             // Restoring validates the parameters like the API does and rebuilds derived data.
             Some(memory) => Some(M::restore(&saved.params, saved.start_time, memory).map_err(ExportError::model)?),
             None if needs_model => {
-                return refuse!(State, "serialised state in stage {:?} has no model memory", saved.stage)
+                return refuse!(State, "serialised state in state {:?} has no model memory", saved.state)
             }
             None => None,
         };
         Ok(Self {
-            stage: saved.stage,
+            state: saved.state,
             params_dirty: model.is_none(),
             params: saved.params,
             inputs: saved.inputs,
@@ -188,8 +189,11 @@ impl<M: Model> Instance<M> {
     }
 
     /// Which version's API made the instance.
-    pub fn is_fmi3(&self) -> bool {
-        matches!(self.logger, Logger::Fmi3 { .. })
+    pub fn version(&self) -> crate::calls::Version {
+        match self.logger {
+            Logger::Fmi2 { .. } => crate::calls::Version::Fmi2,
+            Logger::Fmi3 { .. } => crate::calls::Version::Fmi3,
+        }
     }
 
     /// Sends one line to the environment's logger, in `category`. With debug logging on, a
@@ -306,13 +310,13 @@ impl<M: Model> Instance<M> {
 
     pub fn enter_initialization_mode(&mut self) -> Result<(), ExportError> {
         self.ensure_model()?;
-        self.core.stage = Stage::Initialization;
+        self.core.state = InstanceState::Initialization;
         Ok(())
     }
 
     pub fn exit_initialization_mode(&mut self) -> Result<(), ExportError> {
         self.ensure_model()?;
-        self.core.stage = Stage::Stepping;
+        self.core.state = InstanceState::Stepping;
         // Inputs set during initialisation are not the first sample's: the first outputs
         // read in step mode hold the start values until the master sets inputs again.
         self.core.inputs_set = false;
@@ -321,7 +325,7 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn terminate(&mut self) -> Result<(), ExportError> {
-        self.core.stage = Stage::Terminated;
+        self.core.state = InstanceState::Terminated;
         Ok(())
     }
 
@@ -358,7 +362,7 @@ impl<M: Model> Instance<M> {
             .ok_or_else(|| ExportError::NotNow("no model: initialisation did not complete".into()))?;
         model.do_step(&inputs, t, h).map_err(ExportError::model)?;
         if let Some(warning) = model.warning() {
-            let function = if self.is_fmi3() { "fmi3DoStep" } else { "fmi2DoStep" };
+            let function = crate::calls::common(self.version()).do_step.name;
             self.log(crate::error::WARNING, LogCategory::Warning, &format!("{function}: {warning}"));
         }
         self.core.time = t + h;

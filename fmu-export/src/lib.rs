@@ -14,9 +14,11 @@
 //! The generic part — instance state machine, argument checks, logging through the
 //! environment's callback, `catch_unwind` at every entry — lives in `instance` and `entry`, and
 //! the entry points whose rules both versions share (FMU state save/restore/serialise among
-//! them) in `shared`; what differs per version is the state table of its own functions
-//! (`fmi2::state`, `fmi3::state`), its C signatures (`api`) and its XML.
+//! them) in `shared`. The state machine of both versions is one table of calls × states
+//! (`calls`). What differs per version is its C signatures (`api`) and its XML.
 
+#[cfg(feature = "c-api")]
+pub mod calls;
 mod declare;
 pub mod documentation;
 #[cfg(feature = "c-api")]
@@ -28,8 +30,6 @@ pub mod fmi3;
 pub mod instance;
 #[cfg(feature = "c-api")]
 pub mod shared;
-#[cfg(feature = "c-api")]
-pub mod stage;
 #[cfg(all(test, feature = "c-api"))]
 mod tests;
 pub mod units;

@@ -19,10 +19,10 @@ use std::ffi::c_char;
 use std::hash::BuildHasherDefault;
 use std::sync::{Mutex, MutexGuard, OnceLock};
 
+use crate::calls::{self, Api};
 use crate::entry::{self, guarded, slice, slice_mut, string, with_instance, AddressHasher, Handle, StateHandle};
 use crate::error::{refuse, ExportError, Status, OK};
 use crate::instance::{Core, Instance};
-use crate::stage::{Call, Common};
 use crate::Model;
 
 /// freeInstance, with the FMU states the instance still holds (the standard: it frees every
@@ -32,8 +32,8 @@ use crate::Model;
 /// # Safety
 ///
 /// See the module's safety section.
-pub unsafe fn free_instance<M: Model, C: Call>(c: Handle) {
-    let function = C::common(Common::FreeInstance).name();
+pub unsafe fn free_instance<M: Model, V: Api>(c: Handle) {
+    let function = V::COMMON.free_instance.name;
     guarded((), || match entry::unregister_instance::<M>(c) {
         Some(instance) => {
             instance.trace(function);
@@ -51,7 +51,7 @@ pub unsafe fn free_instance<M: Model, C: Call>(c: Handle) {
 /// # Safety
 ///
 /// See the module's safety section.
-pub unsafe fn set_debug_logging<M: Model, C: Call>(
+pub unsafe fn set_debug_logging<M: Model, V: Api>(
     c: Handle,
     on: bool,
     n: usize,
@@ -59,7 +59,7 @@ pub unsafe fn set_debug_logging<M: Model, C: Call>(
 ) -> Status {
     // SAFETY: as for `exit_initialization_mode`; `categories` holds `n` C strings.
     unsafe {
-        with_instance::<M, C>(c, C::common(Common::SetDebugLogging), |i| {
+        with_instance::<M>(c, V::COMMON.set_debug_logging, |i| {
             let cats = slice(categories, n, "categories")?;
             let names: Vec<&str> = cats
                 .iter()
@@ -76,14 +76,10 @@ pub unsafe fn set_debug_logging<M: Model, C: Call>(
 /// # Safety
 ///
 /// See the module's safety section.
-pub unsafe fn exit_initialization_mode<M: Model, C: Call>(c: Handle) -> Status {
+pub unsafe fn exit_initialization_mode<M: Model, V: Api>(c: Handle) -> Status {
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
-    unsafe {
-        with_instance::<M, C>(c, C::common(Common::ExitInitializationMode), |i| {
-            i.exit_initialization_mode().map(|_| OK)
-        })
-    }
+    unsafe { with_instance::<M>(c, V::COMMON.exit_initialization_mode, |i| i.exit_initialization_mode().map(|_| OK)) }
 }
 
 /// terminate.
@@ -91,9 +87,9 @@ pub unsafe fn exit_initialization_mode<M: Model, C: Call>(c: Handle) -> Status {
 /// # Safety
 ///
 /// See the module's safety section.
-pub unsafe fn terminate<M: Model, C: Call>(c: Handle) -> Status {
+pub unsafe fn terminate<M: Model, V: Api>(c: Handle) -> Status {
     // SAFETY: as for `exit_initialization_mode`.
-    unsafe { with_instance::<M, C>(c, C::common(Common::Terminate), |i| i.terminate().map(|_| OK)) }
+    unsafe { with_instance::<M>(c, V::COMMON.terminate, |i| i.terminate().map(|_| OK)) }
 }
 
 /// reset: back to the state right after instantiation, with default values.
@@ -101,10 +97,10 @@ pub unsafe fn terminate<M: Model, C: Call>(c: Handle) -> Status {
 /// # Safety
 ///
 /// See the module's safety section.
-pub unsafe fn reset<M: Model, C: Call>(c: Handle) -> Status {
+pub unsafe fn reset<M: Model, V: Api>(c: Handle) -> Status {
     // SAFETY: as for `exit_initialization_mode`.
     unsafe {
-        with_instance::<M, C>(c, C::common(Common::Reset), |i| {
+        with_instance::<M>(c, V::COMMON.reset, |i| {
             i.reset();
             Ok(OK)
         })
@@ -116,9 +112,9 @@ pub unsafe fn reset<M: Model, C: Call>(c: Handle) -> Status {
 /// # Safety
 ///
 /// See the module's safety section.
-pub unsafe fn unsupported<M: Model, C: Call>(c: Handle, function: &'static str, why: &str) -> Status {
+pub unsafe fn unsupported<M: Model, V: Api>(c: Handle, function: &'static str, why: &str) -> Status {
     // SAFETY: as for `exit_initialization_mode`.
-    unsafe { with_instance::<M, C>(c, C::other(function), |_| refuse!(Argument, "not supported: {why}")) }
+    unsafe { with_instance::<M>(c, calls::other(V::VERSION, function), |_| refuse!(Argument, "not supported: {why}")) }
 }
 
 /// getFMUState.
@@ -126,9 +122,9 @@ pub unsafe fn unsupported<M: Model, C: Call>(c: Handle, function: &'static str, 
 /// # Safety
 ///
 /// See the module's safety section.
-pub unsafe fn get_fmu_state<M: Model, C: Call>(c: Handle, state: *mut StateHandle) -> Status {
+pub unsafe fn get_fmu_state<M: Model, V: Api>(c: Handle, state: *mut StateHandle) -> Status {
     // SAFETY: as for `exit_initialization_mode`; `state` is checked by `get_state`.
-    unsafe { with_instance::<M, C>(c, C::common(Common::GetFmuState), |i| get_state(i, state)) }
+    unsafe { with_instance::<M>(c, V::COMMON.get_fmu_state, |i| get_state(i, state)) }
 }
 
 /// setFMUState.
@@ -136,9 +132,9 @@ pub unsafe fn get_fmu_state<M: Model, C: Call>(c: Handle, state: *mut StateHandl
 /// # Safety
 ///
 /// See the module's safety section.
-pub unsafe fn set_fmu_state<M: Model, C: Call>(c: Handle, state: StateHandle) -> Status {
+pub unsafe fn set_fmu_state<M: Model, V: Api>(c: Handle, state: StateHandle) -> Status {
     // SAFETY: as for `exit_initialization_mode`; `state` is checked against the registry.
-    unsafe { with_instance::<M, C>(c, C::common(Common::SetFmuState), |i| set_state(i, state)) }
+    unsafe { with_instance::<M>(c, V::COMMON.set_fmu_state, |i| set_state(i, state)) }
 }
 
 /// freeFMUState.
@@ -146,9 +142,9 @@ pub unsafe fn set_fmu_state<M: Model, C: Call>(c: Handle, state: StateHandle) ->
 /// # Safety
 ///
 /// See the module's safety section.
-pub unsafe fn free_fmu_state<M: Model, C: Call>(c: Handle, state: *mut StateHandle) -> Status {
+pub unsafe fn free_fmu_state<M: Model, V: Api>(c: Handle, state: *mut StateHandle) -> Status {
     // SAFETY: as for `exit_initialization_mode`; `state` is checked against the registry.
-    unsafe { with_instance::<M, C>(c, C::common(Common::FreeFmuState), |_| free_state::<M>(state)) }
+    unsafe { with_instance::<M>(c, V::COMMON.free_fmu_state, |_| free_state::<M>(state)) }
 }
 
 /// serializedFMUStateSize.
@@ -156,11 +152,9 @@ pub unsafe fn free_fmu_state<M: Model, C: Call>(c: Handle, state: *mut StateHand
 /// # Safety
 ///
 /// See the module's safety section.
-pub unsafe fn serialized_fmu_state_size<M: Model, C: Call>(c: Handle, state: StateHandle, size: *mut usize) -> Status {
+pub unsafe fn serialized_fmu_state_size<M: Model, V: Api>(c: Handle, state: StateHandle, size: *mut usize) -> Status {
     // SAFETY: as for `exit_initialization_mode`; `state` is checked against the registry.
-    unsafe {
-        with_instance::<M, C>(c, C::common(Common::SerializedFmuStateSize), |_| serialized_size::<M>(state, size))
-    }
+    unsafe { with_instance::<M>(c, V::COMMON.serialized_fmu_state_size, |_| serialized_size::<M>(state, size)) }
 }
 
 /// serializeFMUState into `buffer` of `size` bytes.
@@ -168,14 +162,14 @@ pub unsafe fn serialized_fmu_state_size<M: Model, C: Call>(c: Handle, state: Sta
 /// # Safety
 ///
 /// See the module's safety section.
-pub unsafe fn serialize_fmu_state<M: Model, C: Call>(
+pub unsafe fn serialize_fmu_state<M: Model, V: Api>(
     c: Handle,
     state: StateHandle,
     buffer: *mut u8,
     size: usize,
 ) -> Status {
     // SAFETY: as for `exit_initialization_mode`; `state` is checked against the registry.
-    unsafe { with_instance::<M, C>(c, C::common(Common::SerializeFmuState), |_| serialize::<M>(state, buffer, size)) }
+    unsafe { with_instance::<M>(c, V::COMMON.serialize_fmu_state, |_| serialize::<M>(state, buffer, size)) }
 }
 
 /// deserializeFMUState from `buffer` of `size` bytes.
@@ -183,16 +177,14 @@ pub unsafe fn serialize_fmu_state<M: Model, C: Call>(
 /// # Safety
 ///
 /// See the module's safety section.
-pub unsafe fn deserialize_fmu_state<M: Model, C: Call>(
+pub unsafe fn deserialize_fmu_state<M: Model, V: Api>(
     c: Handle,
     buffer: *const u8,
     size: usize,
     state: *mut StateHandle,
 ) -> Status {
     // SAFETY: as for `exit_initialization_mode`; `buffer` and `state` are checked by `deserialize`.
-    unsafe {
-        with_instance::<M, C>(c, C::common(Common::DeserializeFmuState), |i| deserialize::<M>(i, buffer, size, state))
-    }
+    unsafe { with_instance::<M>(c, V::COMMON.deserialize_fmu_state, |i| deserialize::<M>(i, buffer, size, state)) }
 }
 
 // The FMU states behind those functions: a registry of live ones, as of instances, so a NULL,
@@ -248,7 +240,7 @@ impl States {
     }
 
     /// Why `state` is not a live state of `M`.
-    fn refusal<M: Model>(&self, state: StateHandle) -> ExportError {
+    fn refusal(&self, state: StateHandle) -> ExportError {
         let (h, first) = (state as usize, HANDLE_SPACE.as_ptr() as usize);
         let made_here = (first..first + HANDLES).contains(&h) && (h - first < self.handed_out);
         ExportError::State(match self.live.get(&h) {
@@ -273,7 +265,7 @@ fn with_state<M: Model, T>(state: StateHandle, f: impl FnOnce(&mut Core<M>, &mut
             let core = unsafe { &mut *(held.core as *mut Core<M>) };
             Ok(f(core, held))
         }
-        _ => Err(registry.refusal::<M>(state)),
+        _ => Err(registry.refusal(state)),
     }
 }
 
@@ -363,7 +355,7 @@ unsafe fn free_state<M: Model>(state: *mut StateHandle) -> Result<Status, Export
             let mut registry = states();
             match registry.live.get(&(s as usize)) {
                 Some(held) if held.model == TypeId::of::<M>() => registry.live.remove(&(s as usize)),
-                _ => return Err(registry.refusal::<M>(s)),
+                _ => return Err(registry.refusal(s)),
             }
         };
         drop_cores::<M>(freed.into_iter().collect());

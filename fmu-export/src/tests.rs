@@ -7,7 +7,7 @@ use std::ptr::{null, null_mut};
 
 use serde::{Deserialize, Serialize};
 
-use crate::fmi2::state::Function as Fmi2;
+use crate::calls::Fmi2;
 use crate::fmi2::{api, sys};
 use crate::shared;
 use crate::units::DIMENSIONLESS;

@@ -1,6 +1,6 @@
 //! The bodies of the FMI 2.0 C entry points, generic over the model: each converts the C
 //! arguments and runs in `entry::with_instance`, which checks the instance, the state table
-//! (`fmi2::state`) and catches panics.
+//! (`calls`) and catches panics.
 //!
 //! # Safety
 //!
@@ -11,13 +11,12 @@
 
 use std::ffi::{c_char, CString};
 
-use super::state::{Function, Own};
 use super::sys::{self, fmi2Boolean, fmi2Component, fmi2Status, fmi2ValueReference};
+use crate::calls::{self, Api, Fmi2, InstanceState};
 use crate::entry::{self, guarded, slice, string, with_instance};
 use crate::error::{refuse, ExportError};
 use crate::error::{DISCARD, ERROR, OK};
 use crate::instance::{Instance, LogCategory, Logger, Scalar};
-use crate::stage::{Common, Stage};
 use crate::{Model, ValueType};
 
 mod values;
@@ -99,7 +98,7 @@ pub unsafe fn setup_experiment<M: Model>(
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::Own(Own::SetupExperiment), |i| {
+        with_instance::<M>(c, calls::fmi2::SETUP_EXPERIMENT, |i| {
             i.setup_experiment(start, (stop_defined != 0).then_some(stop))?;
             Ok(OK)
         })
@@ -115,9 +114,7 @@ pub unsafe fn enter_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Statu
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::Common(Common::EnterInitializationMode), |i| {
-            i.enter_initialization_mode().map(|_| OK)
-        })
+        with_instance::<M>(c, Fmi2::COMMON.enter_initialization_mode, |i| i.enter_initialization_mode().map(|_| OK))
     }
 }
 
@@ -129,7 +126,7 @@ pub unsafe fn enter_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Statu
 pub unsafe fn do_step<M: Model>(c: fmi2Component, t: f64, h: f64, _no_prior: fmi2Boolean) -> fmi2Status {
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
-    unsafe { with_instance::<M, _>(c, Function::Common(Common::DoStep), |i| i.do_step(t, h).map(|_| OK)) }
+    unsafe { with_instance::<M>(c, Fmi2::COMMON.do_step, |i| i.do_step(t, h).map(|_| OK)) }
 }
 
 /// The body of the C entry point for `get_status`.
@@ -141,10 +138,10 @@ pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, 
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::Own(Own::GetStatus), |i| {
+        with_instance::<M>(c, calls::fmi2::GET_STATUS, |i| {
             if kind == sys::fmi2StatusKind_fmi2DoStepStatus && !value.is_null() {
                 // Steps are synchronous: the last one has finished with its returned status.
-                *value = if i.core.stage == Stage::Error { ERROR } else { OK };
+                *value = if i.core.state == InstanceState::Error { ERROR } else { OK };
                 return Ok(OK);
             }
             i.log(
@@ -166,7 +163,7 @@ pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusK
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::Own(Own::GetRealStatus), |i| {
+        with_instance::<M>(c, calls::fmi2::GET_REAL_STATUS, |i| {
             if kind == sys::fmi2StatusKind_fmi2LastSuccessfulTime && !value.is_null() {
                 *value = i.core.time;
                 return Ok(OK);
@@ -190,7 +187,7 @@ pub unsafe fn get_boolean_status<M: Model>(
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::Own(Own::GetBooleanStatus), |i| {
+        with_instance::<M>(c, calls::fmi2::GET_BOOLEAN_STATUS, |i| {
             if kind == sys::fmi2StatusKind_fmi2Terminated && !value.is_null() {
                 // The models never ask the master to stop.
                 *value = 0;
@@ -211,7 +208,7 @@ pub unsafe fn no_status<M: Model>(c: fmi2Component, function: &'static str, kind
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::Other(function), |i| {
+        with_instance::<M>(c, calls::other(calls::Version::Fmi2, function), |i| {
             i.log(DISCARD, LogCategory::Warning, &format!("{function}: status kind {kind} is not available"));
             Ok(DISCARD)
         })

@@ -22,7 +22,7 @@ macro_rules! export_fmi2 {
             use $crate::fmi2::sys::*;
             use $crate::{fmi2::api, shared};
             type M = $model;
-            type F = $crate::fmi2::state::Function;
+            type F = $crate::calls::Fmi2;
 
             $crate::export_fn! {
                 fmi2GetTypesPlatform() -> *const ::std::os::raw::c_char => api::types_platform();
@@ -122,8 +122,7 @@ macro_rules! export_fmi2 {
                     => api::do_step::<M>(c, t, h, no_prior);
                 fmi2CancelStep(c: fmi2Component) -> fmi2Status
                     => shared::unsupported::<M, F>(
-                        c, "fmi2CancelStep", "fmi2DoStep never returns fmi2Pending,
-                so there is no step to cancel"
+                        c, "fmi2CancelStep", "fmi2DoStep never returns fmi2Pending, so there is no step to cancel"
                     );
                 fmi2GetStatus(c: fmi2Component, kind: fmi2StatusKind, v: *mut fmi2Status) -> fmi2Status
                     => api::get_status::<M>(c, kind, v);

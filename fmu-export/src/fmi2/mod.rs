@@ -1,4 +1,4 @@
-//! FMI 2.0 co-simulation: the state table, the C entry points' bodies, `export_fmi2!`
+//! FMI 2.0 co-simulation: the C entry points' bodies, `export_fmi2!`
 //! and `modelDescription.xml`.
 
 #[cfg(feature = "c-api")]
@@ -6,8 +6,6 @@ pub mod api;
 pub mod description;
 #[cfg(feature = "c-api")]
 mod export;
-#[cfg(feature = "c-api")]
-pub mod state;
 
 #[cfg(feature = "c-api")]
 pub use fmi_sys::fmi2 as sys;

@@ -1,6 +1,6 @@
 //! The bodies of the FMI 3.0 C entry points, generic over the model: each converts the C
 //! arguments and runs in `entry::with_instance`, which checks the instance, the state table
-//! (`fmi3::state`) and catches panics. The rules are FMI 2.0's (see `fmi2::api`); what differs
+//! (`calls`) and catches panics. The rules are FMI 2.0's (see `fmi2::api`); what differs
 //! is the signatures: typed getters and setters with `nValues`, the environment's logger with
 //! its `instanceEnvironment`, fmi3EnterInitializationMode taking the experiment, and
 //! fmi3DoStep's out-arguments.
@@ -15,13 +15,12 @@
 use std::ffi::{c_char, CString};
 
 use super::description::TIME_VALUE_REFERENCE;
-use super::state::{Function, Own};
 use super::sys::{self, fmi3Boolean, fmi3Instance, fmi3Status, fmi3ValueReference};
+use crate::calls::{self, Api, Fmi3};
 use crate::entry::{self, guarded, slice, string, with_instance};
 use crate::error::OK;
 use crate::error::{refuse, ExportError};
 use crate::instance::{Instance, Logger, Scalar};
-use crate::stage::Common;
 use crate::{Model, ValueType};
 
 mod values;
@@ -134,7 +133,7 @@ pub unsafe fn enter_initialization_mode<M: Model>(
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::Common(Common::EnterInitializationMode), |i| {
+        with_instance::<M>(c, Fmi3::COMMON.enter_initialization_mode, |i| {
             i.setup_experiment(start, stop_defined.then_some(stop))?;
             i.enter_initialization_mode().map(|_| OK)
         })
@@ -162,7 +161,7 @@ pub unsafe fn do_step<M: Model>(
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::Common(Common::DoStep), |i| {
+        with_instance::<M>(c, Fmi3::COMMON.do_step, |i| {
             let outs = [
                 (event_handling_needed, "eventHandlingNeeded"),
                 (terminate_simulation, "terminateSimulation"),

@@ -18,7 +18,7 @@ macro_rules! export_fmi3 {
             use $crate::fmi3::sys::*;
             use $crate::{fmi3::api, shared};
             type M = $model;
-            type F = $crate::fmi3::state::Function;
+            type F = $crate::calls::Fmi3;
 
             $crate::export_fn! {
                 fmi3GetVersion() -> *const ::std::os::raw::c_char => api::version();
@@ -149,8 +149,10 @@ macro_rules! export_fmi3 {
                 fmi3EnterStepMode(instance: fmi3Instance) -> fmi3Status
                     => shared::unsupported::<M, F>(
                         instance, "fmi3EnterStepMode",
-                        "hasEventMode is false: the FMU is in Step Mode from fmi3ExitInitializationMode on, \
-                    never in Event Mode"
+                        concat!(
+                            "hasEventMode is false: the FMU is in Step Mode from fmi3ExitInitializationMode on, ",
+                            "never in Event Mode"
+                        )
                     );
                 fmi3GetOutputDerivatives(
                     instance: fmi3Instance, valueReferences: *const fmi3ValueReference,

@@ -49,7 +49,7 @@ macro_rules! export_fmi3_unsupported {
         #[unsafe(no_mangle)]
         pub unsafe extern "C" fn $name(instance: fmi3Instance $(, $arg: $t)*) -> fmi3Status {
             $(let _ = $arg;)*
-            unsafe { $crate::shared::unsupported::<M, $crate::fmi3::state::Function>(instance, stringify!($name), $why) }
+            unsafe { $crate::shared::unsupported::<M, $crate::calls::Fmi3>(instance, stringify!($name), $why) }
         }
         const _: [<$name TYPE>] = Some($name);
     )* } };

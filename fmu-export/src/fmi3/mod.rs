@@ -1,4 +1,4 @@
-//! FMI 3.0 co-simulation: the state table, the C entry points' bodies, `export_fmi3!`
+//! FMI 3.0 co-simulation: the C entry points' bodies, `export_fmi3!`
 //! and `modelDescription.xml`, from the same declarations as FMI 2.0.
 
 #[cfg(feature = "c-api")]
@@ -10,8 +10,6 @@ mod export;
 mod export_unsupported;
 #[cfg(feature = "c-api")]
 mod export_values;
-#[cfg(feature = "c-api")]
-pub mod state;
 
 #[cfg(feature = "c-api")]
 pub use fmi_sys::fmi3 as sys;

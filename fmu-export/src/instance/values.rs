@@ -2,7 +2,7 @@
 //! versions and the fast paths of Float64 and Int32 calls, from the model's declaration table.
 
 use super::*;
-use crate::stage::{self, Common};
+use crate::calls;
 
 impl<M: Model> Instance<M> {
     fn variable(&self, vr: u32) -> Result<&'static Variable<M>, ExportError> {
@@ -26,7 +26,7 @@ impl<M: Model> Instance<M> {
     #[inline(never)]
     fn evaluate_outputs(&mut self) -> Result<M::Outputs, ExportError> {
         // Outputs exist once the model is built (a rule of the variable, not the function).
-        if self.core.stage == Stage::Instantiated {
+        if self.core.state == InstanceState::Instantiated {
             return Err(ExportError::NotNow(
                 "reading an output is not allowed in state `instantiated` (enter initialisation mode first)".into(),
             ));
@@ -98,7 +98,7 @@ impl<M: Model> Instance<M> {
             }
         }
         if !vrs.is_empty() {
-            self.core.inputs_set |= self.core.stage == Stage::Stepping;
+            self.core.inputs_set |= self.core.state == InstanceState::Stepping;
             self.core.outputs = None;
         }
         Ok(true)
@@ -126,11 +126,11 @@ impl<M: Model> Instance<M> {
     }
 
     fn parameter_settable(&self, name: &str) -> Result<(), ExportError> {
-        match self.core.stage {
-            Stage::Instantiated | Stage::Initialization => Ok(()),
+        match self.core.state {
+            InstanceState::Instantiated | InstanceState::Initialization => Ok(()),
             s => {
-                let version = if self.is_fmi3() { stage::FMI3 } else { stage::FMI2 };
-                let (exit, state) = (Common::ExitInitializationMode.names()[version], s.names()[version]);
+                let version = self.version();
+                let (exit, state) = (calls::common(version).exit_initialization_mode.name, s.name(version));
                 refuse!(NotNow, "parameter `{name}` is fixed: set it before {exit} (state is `{state}`)")
             }
         }
@@ -161,7 +161,7 @@ impl<M: Model> Instance<M> {
             (Access::RealInput { set, .. }, Scalar::Float64(x)) => {
                 finite(v.name, x)?;
                 set(&mut self.core.inputs, x);
-                self.core.inputs_set |= self.core.stage == Stage::Stepping;
+                self.core.inputs_set |= self.core.state == InstanceState::Stepping;
                 self.core.outputs = None;
                 return Ok(());
             }

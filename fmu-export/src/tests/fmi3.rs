@@ -5,9 +5,9 @@ use std::ptr::{null, null_mut};
 use std::sync::Mutex;
 
 use super::M;
+use crate::calls::Fmi3;
 use crate::fmi3::api;
 use crate::fmi3::description::TIME_VALUE_REFERENCE;
-use crate::fmi3::state::Function as Fmi3;
 use crate::fmi3::sys;
 use crate::shared;
 

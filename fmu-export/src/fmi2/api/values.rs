@@ -17,7 +17,7 @@ pub unsafe fn get_real<M: Model>(
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::Own(Own::GetReal), |i| {
+        with_instance::<M>(c, calls::fmi2::GET_REAL, |i| {
             entry::read_values(i, vr, n, values, Instance::read_float64s, read_real)
         })
     }
@@ -38,7 +38,7 @@ pub unsafe fn get_integer<M: Model>(
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::Own(Own::GetInteger), |i| {
+        with_instance::<M>(c, calls::fmi2::GET_INTEGER, |i| {
             entry::read_values(i, vr, n, values, |i, v, o| i.read_int32s(v, o, true), read_integer)
         })
     }
@@ -58,7 +58,7 @@ pub unsafe fn set_real<M: Model>(
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::Own(Own::SetReal), |i| {
+        with_instance::<M>(c, calls::fmi2::SET_REAL, |i| {
             entry::write_values(i, vr, n, values, Instance::write_float64_inputs, |i, v, x| {
                 expect(i, v, &[ValueType::Float64], "Real")?;
                 i.set(v, Scalar::Float64(x))
@@ -82,7 +82,7 @@ pub unsafe fn set_integer<M: Model>(
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::Own(Own::SetInteger), |i| {
+        with_instance::<M>(c, calls::fmi2::SET_INTEGER, |i| {
             entry::write_values(
                 i,
                 vr,
@@ -155,7 +155,7 @@ pub unsafe fn no_such_type<M: Model>(
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::Other(function), |_| {
+        with_instance::<M>(c, calls::other(calls::Version::Fmi2, function), |_| {
             let vrs = slice(vr, n, "vr")?;
             match vrs.first() {
                 None => Ok(OK),

@@ -103,7 +103,7 @@ pub unsafe fn get<M: Model, T: Fmi3Value>(
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::Own(Own::Get(function)), |i| {
+        with_instance::<M>(c, calls::fmi3::get(function), |i| {
             scalars(n_vr, n_values)?;
             entry::read_values(i, vr, n_vr, values, T::read_fast, |i, v| {
                 if v == TIME_VALUE_REFERENCE {
@@ -134,7 +134,7 @@ pub unsafe fn set<M: Model, T: Fmi3Value>(
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::Own(Own::Set(function)), |i| {
+        with_instance::<M>(c, calls::fmi3::set(function), |i| {
             scalars(n_vr, n_values)?;
             entry::write_values(i, vr, n_vr, values, T::write_fast, |i, v, x: T| {
                 if v == TIME_VALUE_REFERENCE {
@@ -161,9 +161,11 @@ pub unsafe fn no_such_type<M: Model>(
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M, _>(c, Function::Other(function), |_| match slice(vr, n_vr, "valueReferences")?.first() {
-            None => Ok(OK),
-            Some(v) => refuse!(Argument, "unknown value reference {v}: this FMU has no variables of that type"),
+        with_instance::<M>(c, calls::other(calls::Version::Fmi3, function), |_| {
+            match slice(vr, n_vr, "valueReferences")?.first() {
+                None => Ok(OK),
+                Some(v) => refuse!(Argument, "unknown value reference {v}: this FMU has no variables of that type"),
+            }
         })
     }
 }
