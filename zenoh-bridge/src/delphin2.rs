@@ -28,16 +28,52 @@ impl Vehicle for Delphin2 {
     const PLANT: &'static str = "plant";
     const CONTROLLER: &'static str = "controller";
 
-    fn system_parameters(system: &System, node: &str, library: &FmuLibrary, parameters: &mut Vec<(String, Value)>) {
-        system_parameters(system, node, library, parameters)
+    /// What a node of this project's models takes from the system rather than from its own
+    /// parameters: with the system's delay compensation, an FMU that can predict over a known delay
+    /// (the controller's `delay_compensation`) gets the delay of the command path into the nodes it
+    /// drives.
+    fn system_parameters(system: &System, name: &str, library: &FmuLibrary, parameters: &mut Vec<(String, Value)>) {
+        const DELAY_COMPENSATION: &str = "delay_compensation";
+        if system.compensate_delay && library.variable(DELAY_COMPENSATION).is_ok() {
+            let drives =
+                |n: &crate::system::NodeConfig| n.inputs.values().any(|w| matches!(w, Wire::From(s) if s.node == name));
+            let d =
+                system.nodes.iter().filter(|(_, n)| drives(n)).map(|(n, _)| system.delay_into(n)).max().unwrap_or(0);
+            parameters.retain(|(k, _)| k != DELAY_COMPENSATION);
+            parameters.push((DELAY_COMPENSATION.into(), Value::Integer(d as i64)));
+        }
     }
 
-    fn check_node(system: &System, node: &str, library: &FmuLibrary, fmu: &mut FmuInstance) -> Result<(), BridgeError> {
-        check_sample_period(system, node, library, fmu)
+    /// A sampled FMU (one with a `dt` parameter, the controller) must sample at the system's step,
+    /// or lock-step would ask it to skip samples or step between them.
+    fn check_node(system: &System, name: &str, library: &FmuLibrary, fmu: &mut FmuInstance) -> Result<(), BridgeError> {
+        if let Ok((vr, Kind::Real)) = library.variable("dt") {
+            let mut dt = [0.0];
+            fmu.get_reals(&[vr], &mut dt)?;
+            if (dt[0] - system.step).abs() > 1e-9 * system.step {
+                return Err(invalid!(
+                    "{name}: the FMU's `dt` = {} s does not match the system's `step` = {} s; set both \
+                    (parameters = {{ dt = {} }})",
+                    dt[0],
+                    system.step,
+                    system.step
+                ));
+            }
+        }
+        Ok(())
     }
 
+    /// A parameter given by name in a system file (`feedback = "polynomial"`), for whichever of the
+    /// two models `library` is; other FMUs take numbers only.
     fn named_parameter(library: &FmuLibrary, parameter: &str, text: &str) -> Result<i64, BridgeError> {
-        named_parameter(library, parameter, text)
+        let id = library.model_identifier();
+        if id == ControllerFmu::INFO.model_identifier {
+            Ok(fmu_host::named_by::<ControllerFmu>(parameter, text)?)
+        } else if id == PlantFmu::INFO.model_identifier {
+            Ok(fmu_host::named_by::<PlantFmu>(parameter, text)?)
+        } else {
+            Err(invalid!("parameter `{parameter}` = {text:?} is not a number"))
+        }
     }
 
     fn check_parameters(system: &System) -> Result<(), BridgeError> {
@@ -52,13 +88,49 @@ impl Vehicle for Delphin2 {
         scenario_of_vehicle(system, Self::PLANT, Self::CONTROLLER)
     }
 
+    /// For one vehicle (a plant and a controller node): `trajectory.csv` and `summary.json` in the
+    /// formats of `cosim run`, from the recorded samples (`find(node, seq)`), in `dir`.
     fn files<'a>(
         system: &System,
         vehicle: &VehicleNodes,
         find: &dyn Fn(&str, u64) -> Option<&'a Payload>,
         dir: &Path,
     ) -> Result<cosim::Summary, BridgeError> {
-        files(system, vehicle, find, dir)
+        let (plant_node, controller_node) = (vehicle.plant.as_str(), vehicle.controller.as_str());
+        let scenario = scenario_of_vehicle(system, plant_node, controller_node)?;
+        let n = system.samples() as u64;
+        let mut rows = Vec::with_capacity(n as usize + 1);
+        let mut missing_controller = 0;
+        for k in 0..=n {
+            // A gap (a sample the recorder never got) stays a gap: no row, never a guess.
+            let Some(plant) = find(plant_node, k) else { continue };
+            let c = find(controller_node, k);
+            if c.is_none() {
+                missing_controller += 1;
+            }
+            // The payloads carry every output by name; the model crates' tables name them. A
+            // sample without a command keeps NaN thrusts (and no QP figures), never a guess.
+            let plant = outputs_of::<PlantFmu>(Some(plant), PlantOutputs::default());
+            let unanswered = ControllerOutputs {
+                T_vf: f64::NAN,
+                T_vr: f64::NAN,
+                dT_vf: f64::NAN,
+                dT_vr: f64::NAN,
+                qp_iterations: 0,
+                active_constraints: 0,
+                qp_converged: true,
+            };
+            let command = outputs_of::<ControllerFmu>(c, unanswered);
+            rows.push(Row::new(k as f64 * system.step, &plant, [scenario.run.z_ref, scenario.run.theta_ref], &command));
+        }
+
+        // Samples without a command (real time) are left out of the statistics, not filled.
+        let answered: Vec<Row> = rows.iter().copied().filter(|r| r.dT_vf.is_finite()).collect();
+        let summary = cosim::summarize(&scenario, if missing_controller > 0 { &answered } else { &rows });
+        output::create_dir(dir)?;
+        output::write_csv(&dir.join(file::TRAJECTORY), &rows)?;
+        output::write_json(&dir.join(file::SUMMARY), &summary)?;
+        Ok(summary)
     }
 
     /// The plant's `seed` and, with σ, its `sigma_z` and `sigma_theta`; the controller's
@@ -101,58 +173,6 @@ impl Vehicle for Delphin2 {
             Mode::Realtime => "real time",
         };
         Ok(format!("{} feedback, {time}", fmu_controller::Choice::name(feedback)))
-    }
-}
-
-/// What a node of this project's models takes from the system rather than from its own
-/// parameters: with the system's delay compensation, an FMU that can predict over a known delay
-/// (the controller's `delay_compensation`) gets the delay of the command path into the nodes it
-/// drives.
-fn system_parameters(system: &System, name: &str, library: &FmuLibrary, parameters: &mut Vec<(String, Value)>) {
-    const DELAY_COMPENSATION: &str = "delay_compensation";
-    if system.compensate_delay && library.variable(DELAY_COMPENSATION).is_ok() {
-        let drives =
-            |n: &crate::system::NodeConfig| n.inputs.values().any(|w| matches!(w, Wire::From(s) if s.node == name));
-        let d = system.nodes.iter().filter(|(_, n)| drives(n)).map(|(n, _)| system.delay_into(n)).max().unwrap_or(0);
-        parameters.retain(|(k, _)| k != DELAY_COMPENSATION);
-        parameters.push((DELAY_COMPENSATION.into(), Value::Integer(d as i64)));
-    }
-}
-
-/// A sampled FMU (one with a `dt` parameter, the controller) must sample at the system's step,
-/// or lock-step would ask it to skip samples or step between them.
-fn check_sample_period(
-    system: &System,
-    name: &str,
-    library: &FmuLibrary,
-    fmu: &mut FmuInstance,
-) -> Result<(), BridgeError> {
-    if let Ok((vr, Kind::Real)) = library.variable("dt") {
-        let mut dt = [0.0];
-        fmu.get_reals(&[vr], &mut dt)?;
-        if (dt[0] - system.step).abs() > 1e-9 * system.step {
-            return Err(invalid!(
-                "{name}: the FMU's `dt` = {} s does not match the system's `step` = {} s; set both \
-                (parameters = {{ dt = {} }})",
-                dt[0],
-                system.step,
-                system.step
-            ));
-        }
-    }
-    Ok(())
-}
-
-/// A parameter given by name in a system file (`feedback = "polynomial"`), for whichever of the
-/// two models `library` is; other FMUs take numbers only.
-fn named_parameter(library: &FmuLibrary, parameter: &str, text: &str) -> Result<i64, BridgeError> {
-    let id = library.model_identifier();
-    if id == ControllerFmu::INFO.model_identifier {
-        Ok(fmu_host::named_by::<ControllerFmu>(parameter, text)?)
-    } else if id == PlantFmu::INFO.model_identifier {
-        Ok(fmu_host::named_by::<PlantFmu>(parameter, text)?)
-    } else {
-        Err(invalid!("parameter `{parameter}` = {text:?} is not a number"))
     }
 }
 
@@ -205,49 +225,4 @@ fn scenario_of_vehicle(system: &System, plant_node: &str, controller_node: &str)
         s.controller.delay_compensation = system.delay_into(plant_node);
     }
     Ok(s)
-}
-
-/// For one vehicle (a plant and a controller node): `trajectory.csv` and `summary.json` in the
-/// formats of `cosim run`, from the recorded samples (`find(node, seq)`), in `dir`.
-fn files<'a>(
-    system: &System,
-    vehicle: &VehicleNodes,
-    find: &dyn Fn(&str, u64) -> Option<&'a Payload>,
-    dir: &Path,
-) -> Result<cosim::Summary, BridgeError> {
-    let (plant_node, controller_node) = (vehicle.plant.as_str(), vehicle.controller.as_str());
-    let scenario = scenario_of_vehicle(system, plant_node, controller_node)?;
-    let n = system.samples() as u64;
-    let mut rows = Vec::with_capacity(n as usize + 1);
-    let mut missing_controller = 0;
-    for k in 0..=n {
-        // A gap (a sample the recorder never got) stays a gap: no row, never a guess.
-        let Some(plant) = find(plant_node, k) else { continue };
-        let c = find(controller_node, k);
-        if c.is_none() {
-            missing_controller += 1;
-        }
-        // The payloads carry every output by name; the model crates' tables name them. A
-        // sample without a command keeps NaN thrusts (and no QP figures), never a guess.
-        let plant = outputs_of::<PlantFmu>(Some(plant), PlantOutputs::default());
-        let unanswered = ControllerOutputs {
-            T_vf: f64::NAN,
-            T_vr: f64::NAN,
-            dT_vf: f64::NAN,
-            dT_vr: f64::NAN,
-            qp_iterations: 0,
-            active_constraints: 0,
-            qp_converged: true,
-        };
-        let command = outputs_of::<ControllerFmu>(c, unanswered);
-        rows.push(Row::new(k as f64 * system.step, &plant, [scenario.run.z_ref, scenario.run.theta_ref], &command));
-    }
-
-    // Samples without a command (real time) are left out of the statistics, not filled.
-    let answered: Vec<Row> = rows.iter().copied().filter(|r| r.dT_vf.is_finite()).collect();
-    let summary = cosim::summarize(&scenario, if missing_controller > 0 { &answered } else { &rows });
-    output::create_dir(dir)?;
-    output::write_csv(&dir.join(file::TRAJECTORY), &rows)?;
-    output::write_json(&dir.join(file::SUMMARY), &summary)?;
-    Ok(summary)
 }
