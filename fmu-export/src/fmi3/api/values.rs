@@ -147,6 +147,24 @@ pub unsafe fn set<M: Model, T: Fmi3Value>(
     }
 }
 
+/// Get or Set of a type the FMU has no variables of, with the arguments of `get` and `set`:
+/// any reference is unknown.
+///
+/// # Safety
+///
+/// See the module's safety section.
+pub unsafe fn lacks<M: Model, T>(
+    c: fmi3Instance,
+    function: &'static str,
+    vr: *const fmi3ValueReference,
+    n_vr: usize,
+    _values: T,
+    _n_values: usize,
+) -> fmi3Status {
+    // SAFETY: as for `no_such_type`.
+    unsafe { no_such_type::<M>(c, function, vr, n_vr) }
+}
+
 /// Access to a type the FMU has no variables of: any reference is unknown.
 ///
 /// # Safety
