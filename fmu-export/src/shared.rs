@@ -46,65 +46,55 @@ pub unsafe fn free_instance<M: Model, V: Api>(c: Handle) {
     })
 }
 
-/// setDebugLogging: `on` for the `n` categories named (all of them when `n` is 0).
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn set_debug_logging<M: Model, V: Api>(
-    c: Handle,
-    on: bool,
-    n: usize,
-    categories: *const *const c_char,
-) -> Status {
-    // SAFETY: as for `exit_initialization_mode`; `categories` holds `n` C strings.
-    unsafe {
-        with_instance::<M>(c, V::COMMON.set_debug_logging, |i| {
-            let cats = slice(categories, n, "categories")?;
-            let names: Vec<&str> = cats
-                .iter()
-                .map(|&p| string(p).ok_or_else(|| ExportError::Argument("a category is NULL or not UTF-8".into())))
-                .collect::<Result<_, _>>()?;
-            i.set_debug_logging(on, &names)?;
-            Ok(OK)
-        })
-    }
+/// Writes each entry point whose body both versions share: `name(arguments) => |instance| body`,
+/// run by `with_instance` under the version's call of the same name (`calls::Common`).
+macro_rules! shared_entry_points {
+    ($($(#[doc = $doc:literal])* $name:ident($($arg:ident: $t:ty),*) => |$i:pat_param| $body:expr;)*) => { $(
+        $(#[doc = $doc])*
+        ///
+        /// # Safety
+        ///
+        /// See the module's safety section.
+        pub unsafe fn $name<M: Model, V: Api>(c: Handle $(, $arg: $t)*) -> Status {
+            // SAFETY: the arguments are this function's, under its # Safety contract; the
+            // instance is checked against the registry before use, a state pointer where it is
+            // used.
+            unsafe { with_instance::<M>(c, V::COMMON.$name, |$i| $body) }
+        }
+    )* };
 }
 
-/// exitInitializationMode: step mode follows (neither version's FMU has an event mode).
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn exit_initialization_mode<M: Model, V: Api>(c: Handle) -> Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe { with_instance::<M>(c, V::COMMON.exit_initialization_mode, |i| i.exit_initialization_mode().map(|_| OK)) }
-}
-
-/// terminate.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn terminate<M: Model, V: Api>(c: Handle) -> Status {
-    // SAFETY: as for `exit_initialization_mode`.
-    unsafe { with_instance::<M>(c, V::COMMON.terminate, |i| i.terminate().map(|_| OK)) }
-}
-
-/// reset: back to the state right after instantiation, with default values.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn reset<M: Model, V: Api>(c: Handle) -> Status {
-    // SAFETY: as for `exit_initialization_mode`.
-    unsafe {
-        with_instance::<M>(c, V::COMMON.reset, |i| {
-            i.reset();
-            Ok(OK)
-        })
-    }
+shared_entry_points! {
+    /// setDebugLogging: `on` for the `n` categories named (all of them when `n` is 0).
+    set_debug_logging(on: bool, n: usize, categories: *const *const c_char) => |i| {
+        let names: Vec<&str> = slice(categories, n, "categories")?
+            .iter()
+            .map(|&p| string(p).ok_or_else(|| ExportError::Argument("a category is NULL or not UTF-8".into())))
+            .collect::<Result<_, _>>()?;
+        i.set_debug_logging(on, &names).map(|_| OK)
+    };
+    /// exitInitializationMode: step mode follows (neither version's FMU has an event mode).
+    exit_initialization_mode() => |i| i.exit_initialization_mode().map(|_| OK);
+    /// terminate.
+    terminate() => |i| i.terminate().map(|_| OK);
+    /// reset: back to the state right after instantiation, with default values.
+    reset() => |i| {
+        i.reset();
+        Ok(OK)
+    };
+    /// getFMUState.
+    get_fmu_state(state: *mut StateHandle) => |i| get_state(i, state);
+    /// setFMUState.
+    set_fmu_state(state: StateHandle) => |i| set_state(i, state);
+    /// freeFMUState.
+    free_fmu_state(state: *mut StateHandle) => |_| free_state::<M>(state);
+    /// serializedFMUStateSize.
+    serialized_fmu_state_size(state: StateHandle, size: *mut usize) => |_| serialized_size::<M>(state, size);
+    /// serializeFMUState into `buffer` of `size` bytes.
+    serialize_fmu_state(state: StateHandle, buffer: *mut u8, size: usize) => |_| serialize::<M>(state, buffer, size);
+    /// deserializeFMUState from `buffer` of `size` bytes.
+    deserialize_fmu_state(buffer: *const u8, size: usize, state: *mut StateHandle) =>
+        |i| deserialize::<M>(i, buffer, size, state);
 }
 
 /// A function of a capability the FMU does not declare: an error with the reason, in any state.
@@ -115,76 +105,6 @@ pub unsafe fn reset<M: Model, V: Api>(c: Handle) -> Status {
 pub unsafe fn unsupported<M: Model, V: Api>(c: Handle, function: &'static str, why: &str) -> Status {
     // SAFETY: as for `exit_initialization_mode`.
     unsafe { with_instance::<M>(c, calls::other(V::VERSION, function), |_| refuse!(Argument, "not supported: {why}")) }
-}
-
-/// getFMUState.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn get_fmu_state<M: Model, V: Api>(c: Handle, state: *mut StateHandle) -> Status {
-    // SAFETY: as for `exit_initialization_mode`; `state` is checked by `get_state`.
-    unsafe { with_instance::<M>(c, V::COMMON.get_fmu_state, |i| get_state(i, state)) }
-}
-
-/// setFMUState.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn set_fmu_state<M: Model, V: Api>(c: Handle, state: StateHandle) -> Status {
-    // SAFETY: as for `exit_initialization_mode`; `state` is checked against the registry.
-    unsafe { with_instance::<M>(c, V::COMMON.set_fmu_state, |i| set_state(i, state)) }
-}
-
-/// freeFMUState.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn free_fmu_state<M: Model, V: Api>(c: Handle, state: *mut StateHandle) -> Status {
-    // SAFETY: as for `exit_initialization_mode`; `state` is checked against the registry.
-    unsafe { with_instance::<M>(c, V::COMMON.free_fmu_state, |_| free_state::<M>(state)) }
-}
-
-/// serializedFMUStateSize.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn serialized_fmu_state_size<M: Model, V: Api>(c: Handle, state: StateHandle, size: *mut usize) -> Status {
-    // SAFETY: as for `exit_initialization_mode`; `state` is checked against the registry.
-    unsafe { with_instance::<M>(c, V::COMMON.serialized_fmu_state_size, |_| serialized_size::<M>(state, size)) }
-}
-
-/// serializeFMUState into `buffer` of `size` bytes.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn serialize_fmu_state<M: Model, V: Api>(
-    c: Handle,
-    state: StateHandle,
-    buffer: *mut u8,
-    size: usize,
-) -> Status {
-    // SAFETY: as for `exit_initialization_mode`; `state` is checked against the registry.
-    unsafe { with_instance::<M>(c, V::COMMON.serialize_fmu_state, |_| serialize::<M>(state, buffer, size)) }
-}
-
-/// deserializeFMUState from `buffer` of `size` bytes.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn deserialize_fmu_state<M: Model, V: Api>(
-    c: Handle,
-    buffer: *const u8,
-    size: usize,
-    state: *mut StateHandle,
-) -> Status {
-    // SAFETY: as for `exit_initialization_mode`; `buffer` and `state` are checked by `deserialize`.
-    unsafe { with_instance::<M>(c, V::COMMON.deserialize_fmu_state, |i| deserialize::<M>(i, buffer, size, state)) }
 }
 
 // The FMU states behind those functions: a registry of live ones, as of instances, so a NULL,
