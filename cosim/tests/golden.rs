@@ -139,3 +139,24 @@ fn a_bad_thrust_table_is_refused_and_nothing_is_written() {
     assert!(!out.exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Every variable's value reference, as the FMUs ship them. A value reference is the line's
+/// position in its model's table, so a line moved or put in the middle renumbers the ones
+/// after it, and a master that kept a reference would address another variable: a new
+/// variable goes at the end. `cargo xtask golden` rewrites the file with the others.
+#[test]
+fn the_value_references_are_the_shipped_ones() {
+    fn rows<M: fmu_export::Model>(text: &mut String) {
+        for (vr, v) in fmu_export::numbered::<M>() {
+            text.push_str(&format!("{},{},{vr},{}\n", M::INFO.model_identifier, v.name, v.causality()));
+        }
+    }
+    let mut text = String::from("model,variable,value_reference,causality\n");
+    rows::<fmu_plant::fmu::PlantFmu>(&mut text);
+    rows::<fmu_controller::fmu::ControllerFmu>(&mut text);
+    let file = "value_references.csv";
+    if std::env::var_os(REWRITE).is_some() {
+        std::fs::write(root().join("tests/golden").join(file), &text).unwrap();
+    }
+    assert_same(file, &text, &golden(file));
+}

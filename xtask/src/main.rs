@@ -223,8 +223,18 @@ fn paper(args: &[String]) -> Result {
 fn golden() -> Result {
     // The test then holds this host's FMUs to the new files: target/fmu gets this host's binary.
     fmus(&[Platform::Linux64])?;
-    let rewrite =
-        ["test", "--release", "-p", "cosim", "--test", "golden", "--", "--exact", "every_golden_file_in_process"];
+    let rewrite = [
+        "test",
+        "--release",
+        "-p",
+        "cosim",
+        "--test",
+        "golden",
+        "--",
+        "--exact",
+        "every_golden_file_in_process",
+        "the_value_references_are_the_shipped_ones",
+    ];
     let mut test = Command::new(cargo());
     test.args(rewrite).current_dir(root()).env("COSIM_REWRITE_GOLDEN", "1"); // golden.rs's REWRITE
     status(&mut test, "cargo", &rewrite)?;
