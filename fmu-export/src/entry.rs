@@ -149,6 +149,27 @@ pub unsafe fn with_instance<M: Model>(
     }
 }
 
+/// Writes entry-point bodies, each run by [`with_instance`] under its call:
+/// `name<generics>(arguments after the instance) in CALL => |instance| body;`. Each takes the
+/// instance first and returns a status; its safety contract is its module's.
+macro_rules! entry_points {
+    ($($(#[doc = $doc:literal])* $name:ident<$($g:ident $(: $b:path)?),*>($($arg:ident: $t:ty),* $(,)?)
+        in $call:expr => |$i:pat_param| $body:expr;)*) => { $(
+        $(#[doc = $doc])*
+        ///
+        /// # Safety
+        ///
+        /// See the module's safety section.
+        pub unsafe fn $name<$($g $(: $b)?),*>(c: $crate::entry::Handle $(, $arg: $t)*) -> $crate::error::Status {
+            // SAFETY: the arguments are this function's, under its # Safety contract; the
+            // instance is checked against the registry before use, every pointer where it is
+            // used.
+            unsafe { $crate::entry::with_instance::<M>(c, $call, |$i| $body) }
+        }
+    )* };
+}
+pub(crate) use entry_points;
+
 /// A call that failed: logged, and the instance enters the error state.
 #[cold]
 #[inline(never)]

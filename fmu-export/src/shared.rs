@@ -46,27 +46,11 @@ pub unsafe fn free_instance<M: Model, V: Api>(c: Handle) {
     })
 }
 
-/// Writes each entry point whose body both versions share: `name(arguments) => |instance| body`,
-/// run by `with_instance` under the version's call of the same name (`calls::Common`).
-macro_rules! shared_entry_points {
-    ($($(#[doc = $doc:literal])* $name:ident($($arg:ident: $t:ty),*) => |$i:pat_param| $body:expr;)*) => { $(
-        $(#[doc = $doc])*
-        ///
-        /// # Safety
-        ///
-        /// See the module's safety section.
-        pub unsafe fn $name<M: Model, V: Api>(c: Handle $(, $arg: $t)*) -> Status {
-            // SAFETY: the arguments are this function's, under its # Safety contract; the
-            // instance is checked against the registry before use, a state pointer where it is
-            // used.
-            unsafe { with_instance::<M>(c, V::COMMON.$name, |$i| $body) }
-        }
-    )* };
-}
-
-shared_entry_points! {
+crate::entry::entry_points! {
     /// setDebugLogging: `on` for the `n` categories named (all of them when `n` is 0).
-    set_debug_logging(on: bool, n: usize, categories: *const *const c_char) => |i| {
+    set_debug_logging<M: Model, V: Api>(
+        on: bool, n: usize, categories: *const *const c_char
+    ) in V::COMMON.set_debug_logging => |i| {
         let names: Vec<&str> = slice(categories, n, "categories")?
             .iter()
             .map(|&p| string(p).ok_or_else(|| ExportError::Argument("a category is NULL or not UTF-8".into())))
@@ -74,26 +58,38 @@ shared_entry_points! {
         i.set_debug_logging(on, &names).map(|_| OK)
     };
     /// exitInitializationMode: step mode follows (neither version's FMU has an event mode).
-    exit_initialization_mode() => |i| i.exit_initialization_mode().map(|_| OK);
+    exit_initialization_mode<M: Model, V: Api>(
+
+    ) in V::COMMON.exit_initialization_mode => |i| i.exit_initialization_mode().map(|_| OK);
     /// terminate.
-    terminate() => |i| i.terminate().map(|_| OK);
+    terminate<M: Model, V: Api>() in V::COMMON.terminate => |i| i.terminate().map(|_| OK);
     /// reset: back to the state right after instantiation, with default values.
-    reset() => |i| {
+    reset<M: Model, V: Api>() in V::COMMON.reset => |i| {
         i.reset();
         Ok(OK)
     };
     /// getFMUState.
-    get_fmu_state(state: *mut StateHandle) => |i| get_state(i, state);
+    get_fmu_state<M: Model, V: Api>(
+        state: *mut StateHandle
+    ) in V::COMMON.get_fmu_state => |i| get_state(i, state);
     /// setFMUState.
-    set_fmu_state(state: StateHandle) => |i| set_state(i, state);
+    set_fmu_state<M: Model, V: Api>(state: StateHandle) in V::COMMON.set_fmu_state => |i| set_state(i, state);
     /// freeFMUState.
-    free_fmu_state(state: *mut StateHandle) => |_| free_state::<M>(state);
+    free_fmu_state<M: Model, V: Api>(
+        state: *mut StateHandle
+    ) in V::COMMON.free_fmu_state => |_| free_state::<M>(state);
     /// serializedFMUStateSize.
-    serialized_fmu_state_size(state: StateHandle, size: *mut usize) => |_| serialized_size::<M>(state, size);
+    serialized_fmu_state_size<M: Model, V: Api>(
+        state: StateHandle, size: *mut usize
+    ) in V::COMMON.serialized_fmu_state_size => |_| serialized_size::<M>(state, size);
     /// serializeFMUState into `buffer` of `size` bytes.
-    serialize_fmu_state(state: StateHandle, buffer: *mut u8, size: usize) => |_| serialize::<M>(state, buffer, size);
+    serialize_fmu_state<M: Model, V: Api>(
+        state: StateHandle, buffer: *mut u8, size: usize
+    ) in V::COMMON.serialize_fmu_state => |_| serialize::<M>(state, buffer, size);
     /// deserializeFMUState from `buffer` of `size` bytes.
-    deserialize_fmu_state(buffer: *const u8, size: usize, state: *mut StateHandle) =>
+    deserialize_fmu_state<M: Model, V: Api>(
+        buffer: *const u8, size: usize, state: *mut StateHandle
+    ) in V::COMMON.deserialize_fmu_state =>
         |i| deserialize::<M>(i, buffer, size, state);
 }
 

@@ -13,7 +13,7 @@ use std::ffi::{c_char, CString};
 
 use super::sys::{self, fmi2Boolean, fmi2Component, fmi2Status, fmi2ValueReference};
 use crate::calls::{self, Api, Fmi2, InstanceState};
-use crate::entry::{self, guarded, slice, string, with_instance};
+use crate::entry::{self, guarded, slice, string};
 use crate::error::{refuse, ExportError};
 use crate::error::{DISCARD, ERROR, OK};
 use crate::instance::{Instance, LogCategory, Logger, Scalar};
@@ -82,63 +82,24 @@ pub unsafe fn instantiate<M: Model>(
     })
 }
 
-/// The body of the C entry point for `setup_experiment`.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn setup_experiment<M: Model>(
-    c: fmi2Component,
-    _tol_defined: fmi2Boolean,
-    _tol: f64,
-    start: f64,
-    stop_defined: fmi2Boolean,
-    stop: f64,
-) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe {
-        with_instance::<M>(c, calls::fmi2::SETUP_EXPERIMENT, |i| {
+crate::entry::entry_points! {
+    /// The body of the C entry point for `setup_experiment`.
+    setup_experiment<M: Model>(
+        _tol_defined: fmi2Boolean, _tol: f64, start: f64, stop_defined: fmi2Boolean, stop: f64
+    ) in calls::fmi2::SETUP_EXPERIMENT =>
+        |i| {
             i.setup_experiment(start, (stop_defined != 0).then_some(stop))?;
             Ok(OK)
-        })
-    }
-}
-
-/// The body of the C entry point for `enter_initialization_mode`.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn enter_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe {
-        with_instance::<M>(c, Fmi2::COMMON.enter_initialization_mode, |i| i.enter_initialization_mode().map(|_| OK))
-    }
-}
-
-/// The body of the C entry point for `do_step`.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn do_step<M: Model>(c: fmi2Component, t: f64, h: f64, _no_prior: fmi2Boolean) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe { with_instance::<M>(c, Fmi2::COMMON.do_step, |i| i.do_step(t, h).map(|_| OK)) }
-}
-
-/// The body of the C entry point for `get_status`.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, value: *mut fmi2Status) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe {
-        with_instance::<M>(c, calls::fmi2::GET_STATUS, |i| {
+        };
+    /// The body of the C entry point for `enter_initialization_mode`.
+    enter_initialization_mode<M: Model>() in Fmi2::COMMON.enter_initialization_mode =>
+        |i| i.enter_initialization_mode().map(|_| OK);
+    /// The body of the C entry point for `do_step`.
+    do_step<M: Model>(t: f64, h: f64, _no_prior: fmi2Boolean) in Fmi2::COMMON.do_step =>
+        |i| i.do_step(t, h).map(|_| OK);
+    /// The body of the C entry point for `get_status`.
+    get_status<M: Model>(kind: sys::fmi2StatusKind, value: *mut fmi2Status) in calls::fmi2::GET_STATUS =>
+        |i| {
             if kind == sys::fmi2StatusKind_fmi2DoStepStatus && !value.is_null() {
                 // Steps are synchronous: the last one has finished with its returned status.
                 *value = if i.core.state == InstanceState::Error { ERROR } else { OK };
@@ -150,44 +111,22 @@ pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, 
                 &format!("fmi2GetStatus: status kind {kind} is not available (no asynchronous steps)"),
             );
             Ok(DISCARD)
-        })
-    }
-}
-
-/// The body of the C entry point for `get_real_status`.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: sys::fmi2StatusKind, value: *mut f64) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe {
-        with_instance::<M>(c, calls::fmi2::GET_REAL_STATUS, |i| {
+        };
+    /// The body of the C entry point for `get_real_status`.
+    get_real_status<M: Model>(kind: sys::fmi2StatusKind, value: *mut f64) in calls::fmi2::GET_REAL_STATUS =>
+        |i| {
             if kind == sys::fmi2StatusKind_fmi2LastSuccessfulTime && !value.is_null() {
                 *value = i.core.time;
                 return Ok(OK);
             }
             i.log(DISCARD, LogCategory::Warning, &format!("fmi2GetRealStatus: status kind {kind} is not available"));
             Ok(DISCARD)
-        })
-    }
-}
-
-/// The body of the C entry point for `get_boolean_status`.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn get_boolean_status<M: Model>(
-    c: fmi2Component,
-    kind: sys::fmi2StatusKind,
-    value: *mut fmi2Boolean,
-) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe {
-        with_instance::<M>(c, calls::fmi2::GET_BOOLEAN_STATUS, |i| {
+        };
+    /// The body of the C entry point for `get_boolean_status`.
+    get_boolean_status<M: Model>(
+        kind: sys::fmi2StatusKind, value: *mut fmi2Boolean
+    ) in calls::fmi2::GET_BOOLEAN_STATUS =>
+        |i| {
             if kind == sys::fmi2StatusKind_fmi2Terminated && !value.is_null() {
                 // The models never ask the master to stop.
                 *value = 0;
@@ -195,22 +134,13 @@ pub unsafe fn get_boolean_status<M: Model>(
             }
             i.log(DISCARD, LogCategory::Warning, &format!("fmi2GetBooleanStatus: status kind {kind} is not available"));
             Ok(DISCARD)
-        })
-    }
-}
-
-/// The body of the C entry point for `no_status`.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn no_status<M: Model>(c: fmi2Component, function: &'static str, kind: sys::fmi2StatusKind) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe {
-        with_instance::<M>(c, calls::other(calls::Version::Fmi2, function), |i| {
+        };
+    /// The body of the C entry point for `no_status`.
+    no_status<M: Model>(
+        function: &'static str, kind: sys::fmi2StatusKind
+    ) in calls::other(calls::Version::Fmi2, function) =>
+        |i| {
             i.log(DISCARD, LogCategory::Warning, &format!("{function}: status kind {kind} is not available"));
             Ok(DISCARD)
-        })
-    }
+        };
 }

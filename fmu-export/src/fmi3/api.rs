@@ -116,28 +116,16 @@ pub unsafe fn instantiate_other<M: Model>(
     })
 }
 
-/// The body of fmi3EnterInitializationMode: the experiment's start (and stop) and then
-/// Initialization Mode, which FMI 2.0 splits into two calls.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn enter_initialization_mode<M: Model>(
-    c: fmi3Instance,
-    _tolerance_defined: fmi3Boolean,
-    _tolerance: f64,
-    start: f64,
-    stop_defined: fmi3Boolean,
-    stop: f64,
-) -> fmi3Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe {
-        with_instance::<M>(c, Fmi3::COMMON.enter_initialization_mode, |i| {
+crate::entry::entry_points! {
+    /// The body of fmi3EnterInitializationMode: the experiment's start (and stop) and then
+    /// Initialization Mode, which FMI 2.0 splits into two calls.
+    enter_initialization_mode<M: Model>(
+        _tolerance_defined: fmi3Boolean, _tolerance: f64, start: f64, stop_defined: fmi3Boolean, stop: f64
+    ) in Fmi3::COMMON.enter_initialization_mode =>
+        |i| {
             i.setup_experiment(start, stop_defined.then_some(stop))?;
             i.enter_initialization_mode().map(|_| OK)
-        })
-    }
+        };
 }
 
 /// The body of fmi3DoStep. The step always completes (no event mode, no early return), so

@@ -3,86 +3,46 @@
 
 use super::*;
 
-/// The body of the C entry point for `get_real`.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn get_real<M: Model>(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    n: usize,
-    values: *mut f64,
-) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe {
-        with_instance::<M>(c, calls::fmi2::GET_REAL, |i| {
+crate::entry::entry_points! {
+    /// The body of the C entry point for `get_real`.
+    get_real<M: Model>(vr: *const fmi2ValueReference, n: usize, values: *mut f64) in calls::fmi2::GET_REAL =>
+        |i| {
             entry::read_values(i, vr, n, values, Instance::read_float64s, read_real)
-        })
-    }
-}
-
-/// The body of the C entry point for `get_integer`: Integer, Enumeration (its index), the seed
-/// (at most 2³¹−1) and the flags (1, 0).
-///
-/// # Safety
-///
-/// As [`get_real`].
-pub unsafe fn get_integer<M: Model>(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    n: usize,
-    values: *mut i32,
-) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe {
-        with_instance::<M>(c, calls::fmi2::GET_INTEGER, |i| {
+        };
+    /// The body of the C entry point for `get_integer`: Integer, Enumeration (its index), the seed
+    /// (at most 2³¹−1) and the flags (1, 0).
+    ///
+    /// # Safety
+    ///
+    /// As [`get_real`].
+    get_integer<M: Model>(
+        vr: *const fmi2ValueReference, n: usize, values: *mut i32
+    ) in calls::fmi2::GET_INTEGER =>
+        |i| {
             entry::read_values(i, vr, n, values, |i, v, o| i.read_int32s(v, o, true), read_integer)
-        })
-    }
-}
-
-/// The body of the C entry point for `set_real`.
-///
-/// # Safety
-///
-/// As [`get_real`].
-pub unsafe fn set_real<M: Model>(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    n: usize,
-    values: *const f64,
-) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe {
-        with_instance::<M>(c, calls::fmi2::SET_REAL, |i| {
+        };
+    /// The body of the C entry point for `set_real`.
+    ///
+    /// # Safety
+    ///
+    /// As [`get_real`].
+    set_real<M: Model>(vr: *const fmi2ValueReference, n: usize, values: *const f64) in calls::fmi2::SET_REAL =>
+        |i| {
             entry::write_values(i, vr, n, values, Instance::write_float64_inputs, |i, v, x| {
                 expect(i, v, &[ValueType::Float64], "Real")?;
                 i.set(v, Scalar::Float64(x))
             })
-        })
-    }
-}
-
-/// The body of the C entry point for `set_integer`: Integer, Enumeration (by index) and the
-/// seed (not negative).
-///
-/// # Safety
-///
-/// As [`get_real`].
-pub unsafe fn set_integer<M: Model>(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    n: usize,
-    values: *const i32,
-) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe {
-        with_instance::<M>(c, calls::fmi2::SET_INTEGER, |i| {
+        };
+    /// The body of the C entry point for `set_integer`: Integer, Enumeration (by index) and the
+    /// seed (not negative).
+    ///
+    /// # Safety
+    ///
+    /// As [`get_real`].
+    set_integer<M: Model>(
+        vr: *const fmi2ValueReference, n: usize, values: *const i32
+    ) in calls::fmi2::SET_INTEGER =>
+        |i| {
             entry::write_values(
                 i,
                 vr,
@@ -103,8 +63,7 @@ pub unsafe fn set_integer<M: Model>(
                     i.set(v, value)
                 },
             )
-        })
-    }
+        };
 }
 
 fn mismatch(name: &str, vr: u32, t: ValueType, asked: &str) -> String {
@@ -141,26 +100,16 @@ fn read_integer<M: Model>(i: &mut Instance<M>, vr: u32) -> Result<i32, ExportErr
     })
 }
 
-/// Boolean and String access: the models have no such variables, so any reference is unknown.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn no_such_type<M: Model>(
-    c: fmi2Component,
-    function: &'static str,
-    vr: *const fmi2ValueReference,
-    n: usize,
-) -> fmi2Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe {
-        with_instance::<M>(c, calls::other(calls::Version::Fmi2, function), |_| {
+crate::entry::entry_points! {
+    /// Boolean and String access: the models have no such variables, so any reference is unknown.
+    no_such_type<M: Model>(
+        function: &'static str, vr: *const fmi2ValueReference, n: usize
+    ) in calls::other(calls::Version::Fmi2, function) =>
+        |_| {
             let vrs = slice(vr, n, "vr")?;
             match vrs.first() {
                 None => Ok(OK),
                 Some(v) => refuse!(Argument, "unknown value reference {v}: this FMU has no variables of that type"),
             }
-        })
-    }
+        };
 }

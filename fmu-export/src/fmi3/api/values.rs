@@ -86,24 +86,13 @@ fn scalars(n_vr: usize, n_values: usize) -> Result<(), ExportError> {
     }
 }
 
-/// The body of fmi3GetFloat64, fmi3GetInt32, fmi3GetInt64 (Enumerations), fmi3GetUInt64 and
-/// fmi3GetBoolean.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn get<M: Model, T: Fmi3Value>(
-    c: fmi3Instance,
-    function: &'static str,
-    vr: *const fmi3ValueReference,
-    n_vr: usize,
-    values: *mut T,
-    n_values: usize,
-) -> fmi3Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe {
-        with_instance::<M>(c, calls::fmi3::get(function), |i| {
+crate::entry::entry_points! {
+    /// The body of fmi3GetFloat64, fmi3GetInt32, fmi3GetInt64 (Enumerations), fmi3GetUInt64 and
+    /// fmi3GetBoolean.
+    get<M: Model, T: Fmi3Value>(
+        function: &'static str, vr: *const fmi3ValueReference, n_vr: usize, values: *mut T, n_values: usize
+    ) in calls::fmi3::get(function) =>
+        |i| {
             scalars(n_vr, n_values)?;
             entry::read_values(i, vr, n_vr, values, T::read_fast, |i, v| {
                 if v == TIME_VALUE_REFERENCE {
@@ -113,28 +102,13 @@ pub unsafe fn get<M: Model, T: Fmi3Value>(
                 expect::<M, T>(i, v, function)?;
                 Ok(T::from_scalar(i.get(v)?).expect("checked by `expect`"))
             })
-        })
-    }
-}
-
-/// The body of fmi3SetFloat64, fmi3SetInt32, fmi3SetInt64 (Enumerations), fmi3SetUInt64 and
-/// fmi3SetBoolean.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn set<M: Model, T: Fmi3Value>(
-    c: fmi3Instance,
-    function: &'static str,
-    vr: *const fmi3ValueReference,
-    n_vr: usize,
-    values: *const T,
-    n_values: usize,
-) -> fmi3Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe {
-        with_instance::<M>(c, calls::fmi3::set(function), |i| {
+        };
+    /// The body of fmi3SetFloat64, fmi3SetInt32, fmi3SetInt64 (Enumerations), fmi3SetUInt64 and
+    /// fmi3SetBoolean.
+    set<M: Model, T: Fmi3Value>(
+        function: &'static str, vr: *const fmi3ValueReference, n_vr: usize, values: *const T, n_values: usize
+    ) in calls::fmi3::set(function) =>
+        |i| {
             scalars(n_vr, n_values)?;
             entry::write_values(i, vr, n_vr, values, T::write_fast, |i, v, x: T| {
                 if v == TIME_VALUE_REFERENCE {
@@ -143,8 +117,7 @@ pub unsafe fn set<M: Model, T: Fmi3Value>(
                 expect::<M, T>(i, v, function)?;
                 i.set(v, x.to_scalar())
             })
-        })
-    }
+        };
 }
 
 /// Get or Set of a type the FMU has no variables of, with the arguments of `get` and `set`:
@@ -165,25 +138,15 @@ pub unsafe fn lacks<M: Model, T>(
     unsafe { no_such_type::<M>(c, function, vr, n_vr) }
 }
 
-/// Access to a type the FMU has no variables of: any reference is unknown.
-///
-/// # Safety
-///
-/// See the module's safety section.
-pub unsafe fn no_such_type<M: Model>(
-    c: fmi3Instance,
-    function: &'static str,
-    vr: *const fmi3ValueReference,
-    n_vr: usize,
-) -> fmi3Status {
-    // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
-    // checked against the registry before use.
-    unsafe {
-        with_instance::<M>(c, calls::other(calls::Version::Fmi3, function), |_| {
+crate::entry::entry_points! {
+    /// Access to a type the FMU has no variables of: any reference is unknown.
+    no_such_type<M: Model>(
+        function: &'static str, vr: *const fmi3ValueReference, n_vr: usize
+    ) in calls::other(calls::Version::Fmi3, function) =>
+        |_| {
             match slice(vr, n_vr, "valueReferences")?.first() {
                 None => Ok(OK),
                 Some(v) => refuse!(Argument, "unknown value reference {v}: this FMU has no variables of that type"),
             }
-        })
-    }
+        };
 }
