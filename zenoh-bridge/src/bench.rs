@@ -9,9 +9,9 @@ use serde::Serialize;
 use zenoh::Wait;
 
 use crate::error::{as_failed, failed, BridgeError};
+use crate::flown::Flown;
 use crate::system::{Mode, System};
 use crate::vehicle::Vehicle;
-use crate::Flown;
 
 #[derive(Debug, Serialize)]
 struct Bench {

@@ -19,7 +19,7 @@ use fmu_plant::PlantOutputs;
 use crate::error::{invalid, BridgeError};
 use crate::net::Payload;
 use crate::system::{Mode, NodeConfig, System, Wire};
-use crate::vehicle::{vehicles, Vehicle, VehicleNodes};
+use crate::vehicle::{Vehicle, VehicleNodes};
 
 /// The Delphin2 depth-and-pitch loop: the plant FMU and the MPC controller FMU.
 pub struct Delphin2;
@@ -77,7 +77,7 @@ impl Vehicle for Delphin2 {
     }
 
     fn check_parameters(system: &System) -> Result<(), BridgeError> {
-        for v in vehicles(system) {
+        for v in Self::vehicles(system) {
             let s = scenario_of_vehicle(system, &v.plant, &v.controller)?;
             s.validate().map_err(|e| invalid!("nodes.{} / nodes.{}: {e}", v.plant, v.controller))?;
         }

@@ -7,9 +7,9 @@
 use std::path::Path;
 
 use crate::error::{invalid, BridgeError};
+use crate::flown::Flown;
 use crate::system::{Source, System, Wire};
-use crate::vehicle::{vehicle_nodes, Vehicle};
-use crate::Flown;
+use crate::vehicle::Vehicle;
 
 /// Most vehicles a fleet takes: far beyond what one machine runs, a guard against a typo.
 pub const MAX_VEHICLES: usize = 10_000;
@@ -49,7 +49,7 @@ pub fn expand(system: &mut System) -> Result<(), BridgeError> {
         template.push(node);
     }
     for i in 0..fleet.count {
-        let (plant, controller) = vehicle_nodes(i);
+        let (plant, controller) = Flown::vehicle_nodes(i);
         let rename = |wire: &Wire| match wire {
             Wire::From(src) => {
                 let node = match src.node.as_str() {
@@ -145,7 +145,6 @@ pub fn matching(system: &System, pattern: &str) -> Result<Vec<String>, BridgeErr
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::vehicle::vehicles;
 
     fn fleet(extra: &str) -> Result<System, BridgeError> {
         let text = format!(
@@ -173,7 +172,7 @@ mod tests {
             s.nodes["controller0"].parameters["sigma_z_model"],
             toml::Value::Float(cosim::scenario::KALMAN_SIGMA_FLOOR)
         );
-        let v = vehicles(&s);
+        let v = Flown::vehicles(&s);
         assert_eq!(v.len(), 3);
         assert_eq!(
             (v[2].name.as_str(), v[2].plant.as_str(), v[2].controller.as_str()),

@@ -11,6 +11,7 @@ mod delphin2;
 mod error;
 mod fleet;
 mod fleet_bench;
+mod flown;
 mod net;
 mod node;
 mod run;
@@ -25,11 +26,9 @@ use clap::{Args, Parser, Subcommand};
 use cosim::cli;
 
 use crate::error::{invalid, BridgeError};
+use crate::flown::Flown;
 use crate::system::{Mode, System};
 use crate::vehicle::Vehicle;
-
-/// The vehicle this bridge flies: the one place that names it (see `vehicle.rs`).
-pub type Flown = delphin2::Delphin2;
 
 #[derive(Parser)]
 #[command(

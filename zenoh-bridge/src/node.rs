@@ -16,10 +16,10 @@ use serde::{Deserialize, Serialize};
 use zenoh::Wait;
 
 use crate::error::{failed, invalid, BridgeError};
+use crate::flown::Flown;
 use crate::net::{self, Out, Payload};
 use crate::system::{Mode, System, Wire};
 use crate::vehicle::Vehicle;
-use crate::Flown;
 
 mod lockstep;
 mod realtime;

@@ -12,11 +12,11 @@ use serde::Serialize;
 use zenoh::Wait;
 
 use crate::error::{as_failed, failed, BridgeError};
+use crate::flown::Flown;
 use crate::net::{self, Payload};
 use crate::node::NodeReport;
 use crate::system::{Mode, System, RECORDER};
 use crate::vehicle::Vehicle;
-use crate::Flown;
 
 mod files;
 mod recorder;

@@ -12,9 +12,9 @@ use serde::{Deserialize, Serialize};
 use cosim::network::{JitterKind, Network};
 
 use crate::error::{as_failed, failed, invalid, BridgeError};
+use crate::flown::Flown;
 use crate::system::{Mode, System};
 use crate::vehicle::Vehicle;
-use crate::Flown;
 
 mod validation;
 

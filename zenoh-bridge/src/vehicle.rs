@@ -1,7 +1,7 @@
 //! What the bridge knows of the vehicle it flies, as one trait. The rest of the bridge (nodes,
 //! recorder, runs, fleets, studies) works for any vehicle made of a plant FMU and a controller
-//! FMU. `delphin2.rs` implements the trait for this project's two models, and `main.rs` plugs
-//! it in as [`crate::Flown`]: the one place that names it.
+//! FMU. `delphin2.rs` implements the trait for this project's two models, and `flown.rs` plugs
+//! it in as [`crate::flown::Flown`]: the one place that names it.
 
 use std::path::Path;
 
@@ -11,7 +11,6 @@ use fmu_host::{FmuInstance, FmuLibrary, Value};
 use crate::error::BridgeError;
 use crate::net::Payload;
 use crate::system::System;
-use crate::Flown;
 
 /// A vehicle: what its two FMUs need from a system, and what its record amounts to.
 pub trait Vehicle {
@@ -62,6 +61,26 @@ pub trait Vehicle {
 
     /// What a study's title says the system flies.
     fn describe(system: &System) -> Result<String, BridgeError>;
+
+    /// Vehicle i's nodes in a fleet.
+    fn vehicle_nodes(i: usize) -> (String, String) {
+        (format!("{}{i}", Self::PLANT), format!("{}{i}", Self::CONTROLLER))
+    }
+
+    /// The vehicles of a system: the plant and controller nodes (one vehicle, its files at the
+    /// top of the run's folder: name ""), or each numbered pair of a fleet.
+    fn vehicles(system: &System) -> Vec<VehicleNodes> {
+        let (plant, controller) = (Self::PLANT, Self::CONTROLLER);
+        if system.nodes.contains_key(plant) && system.nodes.contains_key(controller) {
+            return vec![VehicleNodes { name: String::new(), plant: plant.into(), controller: controller.into() }];
+        }
+        (0..)
+            .map(Self::vehicle_nodes)
+            .take_while(|(p, c)| system.nodes.contains_key(p) && system.nodes.contains_key(c))
+            .enumerate()
+            .map(|(i, (plant, controller))| VehicleNodes { name: format!("vehicle{i}"), plant, controller })
+            .collect()
+    }
 }
 
 /// One vehicle of a system: its name (the folder of its files) and its two nodes.
@@ -70,24 +89,4 @@ pub struct VehicleNodes {
     pub name: String,
     pub plant: String,
     pub controller: String,
-}
-
-/// Vehicle i's nodes in a fleet.
-pub fn vehicle_nodes(i: usize) -> (String, String) {
-    (format!("{}{i}", Flown::PLANT), format!("{}{i}", Flown::CONTROLLER))
-}
-
-/// The vehicles of a system: the plant and controller nodes (one vehicle, its files at the top
-/// of the run's folder: name ""), or each numbered pair of a fleet.
-pub fn vehicles(system: &System) -> Vec<VehicleNodes> {
-    let (plant, controller) = (Flown::PLANT, Flown::CONTROLLER);
-    if system.nodes.contains_key(plant) && system.nodes.contains_key(controller) {
-        return vec![VehicleNodes { name: String::new(), plant: plant.into(), controller: controller.into() }];
-    }
-    (0..)
-        .map(vehicle_nodes)
-        .take_while(|(p, c)| system.nodes.contains_key(p) && system.nodes.contains_key(c))
-        .enumerate()
-        .map(|(i, (plant, controller))| VehicleNodes { name: format!("vehicle{i}"), plant, controller })
-        .collect()
 }

@@ -24,7 +24,7 @@ pub(super) fn write_files(system: &System, record: &Record, dir: &Path) -> Resul
     let find = |node: &str, seq: u64| index.get(&(node, seq)).copied();
     // A vehicle gets the files of `cosim run`, a fleet those of each vehicle under
     // vehicles/<name>/ and summary.csv; any other system its per-node records.
-    let vehicles = crate::vehicle::vehicles(system);
+    let vehicles = Flown::vehicles(system);
     let figures = |plants: &[&str]| vehicle_latency(record, plants, system.mode == Mode::Lockstep);
     let mut summary = None;
     let mut per_vehicle = BTreeMap::new();
