@@ -1,5 +1,5 @@
 //! The bodies of the C entry points whose rules FMI 2.0 and FMI 3.0 share, generic over the
-//! version's function table `C` (its state table and its names), so each is written once:
+//! version's API `V` (its calls and their names, `calls::Api`), so each is written once:
 //! freeing an instance, debug logging, leaving initialisation, terminating, resetting, a
 //! capability the FMU does not declare, and the FMU-state functions with the registry of the
 //! states they hand out. Both export macros call them.
@@ -47,7 +47,8 @@ pub unsafe fn free_instance<M: Model, V: Api>(c: Handle) {
 }
 
 crate::entry::entry_points! {
-    /// setDebugLogging: `on` for the `n` categories named (all of them when `n` is 0).
+    /// setDebugLogging: `on` for the `n` categories named (all of them when `n` is 0);
+    /// `categories` holds `n` C strings.
     set_debug_logging<M: Model, V: Api>(
         on: bool, n: usize, categories: *const *const c_char
     ) in V::COMMON.set_debug_logging => |i| {
@@ -144,15 +145,17 @@ fn states() -> MutexGuard<'static, States> {
 }
 
 impl States {
-    /// The next handle that no live state has (after `HANDLES` of them they come round).
-    fn hand_out(&mut self) -> usize {
-        loop {
+    /// The next handle that no live state has (after `HANDLES` of them they come round); None
+    /// when every handle is live.
+    fn hand_out(&mut self) -> Option<usize> {
+        for _ in 0..HANDLES {
             let handle = HANDLE_SPACE[self.handed_out % HANDLES].as_ptr() as usize;
             self.handed_out += 1;
             if !self.live.contains_key(&handle) {
-                return handle;
+                return Some(handle);
             }
         }
+        None
     }
 
     /// Why `state` is not a live state of `M`.
@@ -186,13 +189,14 @@ fn with_state<M: Model, T>(state: StateHandle, f: impl FnOnce(&mut Core<M>, &mut
 }
 
 /// A new state holding `core`, owned by `owner`.
-fn register_state<M: Model>(core: Core<M>, owner: &Instance<M>) -> StateHandle {
-    let core = Box::into_raw(Box::new(core)) as usize;
-    let held = Held { model: TypeId::of::<M>(), owner: owner as *const Instance<M> as usize, core };
+fn register_state<M: Model>(core: Core<M>, owner: &Instance<M>) -> Result<StateHandle, ExportError> {
     let mut registry = states();
-    let handle = registry.hand_out();
-    registry.live.insert(handle, held);
-    handle as StateHandle
+    let Some(handle) = registry.hand_out() else {
+        return refuse!(State, "{HANDLES} FMU states are live: free some before getting another");
+    };
+    let core = Box::into_raw(Box::new(core)) as usize;
+    registry.live.insert(handle, Held { model: TypeId::of::<M>(), owner: owner as *const Instance<M> as usize, core });
+    Ok(handle as StateHandle)
 }
 
 /// Frees the cores of `held`, each a `Box<Core<M>>` that has left the registry.
@@ -238,7 +242,7 @@ unsafe fn get_state<M: Model>(i: &mut Instance<M>, state: *mut StateHandle) -> R
     let existing = unsafe { *state };
     if existing.is_null() {
         // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
-        unsafe { *state = register_state(i.core.clone(), i) };
+        unsafe { *state = register_state(i.core.clone(), i)? };
     } else {
         let owner = &*i as *const Instance<M> as usize;
         with_state::<M, _>(existing, |core, held| {
@@ -346,7 +350,7 @@ unsafe fn deserialize<M: Model>(
     if !reused {
         // A NULL (or anything not ours, which is left untouched): a new state.
         // SAFETY: the pointer was checked non-NULL above and is valid for writing, as the standard requires.
-        unsafe { *state = register_state(core.take().expect("not written"), i) };
+        unsafe { *state = register_state(core.take().expect("not written"), i)? };
     }
     Ok(OK)
 }

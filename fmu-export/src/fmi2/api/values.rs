@@ -11,10 +11,6 @@ crate::entry::entry_points! {
         };
     /// The body of the C entry point for `get_integer`: Integer, Enumeration (its index), the seed
     /// (at most 2³¹−1) and the flags (1, 0).
-    ///
-    /// # Safety
-    ///
-    /// As [`get_real`].
     get_integer<M: Model>(
         vr: *const fmi2ValueReference, n: usize, values: *mut i32
     ) in calls::fmi2::GET_INTEGER =>
@@ -22,10 +18,6 @@ crate::entry::entry_points! {
             entry::read_values(i, vr, n, values, |i, v, o| i.read_int32s(v, o, true), read_integer)
         };
     /// The body of the C entry point for `set_real`.
-    ///
-    /// # Safety
-    ///
-    /// As [`get_real`].
     set_real<M: Model>(vr: *const fmi2ValueReference, n: usize, values: *const f64) in calls::fmi2::SET_REAL =>
         |i| {
             entry::write_values(i, vr, n, values, Instance::write_float64_inputs, |i, v, x| {
@@ -35,10 +27,6 @@ crate::entry::entry_points! {
         };
     /// The body of the C entry point for `set_integer`: Integer, Enumeration (by index) and the
     /// seed (not negative).
-    ///
-    /// # Safety
-    ///
-    /// As [`get_real`].
     set_integer<M: Model>(
         vr: *const fmi2ValueReference, n: usize, values: *const i32
     ) in calls::fmi2::SET_INTEGER =>
