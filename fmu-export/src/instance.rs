@@ -205,9 +205,15 @@ impl<M: Model> Instance<M> {
         // Checked inline: logging is off in nearly every run (a call tests `traces` before it
         // names itself for its trace).
         let fails = status >= crate::error::ERROR;
-        if if self.logging_on { self.categories[category as usize] } else { fails } {
+        if self.enabled(category) || (!self.logging_on && fails) {
             self.emit(status, category as usize, message);
         }
+    }
+
+    /// Whether debug logging is on with `category` enabled.
+    #[inline]
+    fn enabled(&self, category: LogCategory) -> bool {
+        self.logging_on && self.categories[category as usize]
     }
 
     #[cold]
@@ -246,7 +252,7 @@ impl<M: Model> Instance<M> {
     /// Whether calls are traced: debug logging on, with the `logAll` category enabled.
     #[inline]
     pub fn traces(&self) -> bool {
-        self.logging_on && self.categories[LogCategory::Calls as usize]
+        self.enabled(LogCategory::Calls)
     }
 
     #[inline]

@@ -115,6 +115,7 @@ pub unsafe fn unsupported<M: Model, V: Api>(c: Handle, function: &'static str, w
 
 /// A live FMU state: its model, its owner (an instance's address) and its core, a
 /// `Box<Core<M>>` held as its address.
+#[derive(Clone, Copy)]
 struct Held {
     model: TypeId,
     owner: usize,
@@ -215,7 +216,7 @@ fn free_states_of<M: Model>(c: Handle) {
     states().live.retain(|_, held| {
         let orphan = held.model == model && held.owner == owner;
         if orphan {
-            orphans.push(Held { ..*held });
+            orphans.push(*held);
         }
         !orphan
     });
