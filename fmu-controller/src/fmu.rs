@@ -26,14 +26,10 @@ pub struct ControllerFmu {
     /// Whether this run has warned about a QP stopped at its iteration limit (once a run).
     warned: bool,
     warning: Option<String>,
-    /// The sample and the inputs (bit patterns) of the controller's pending solve, made when
-    /// the outputs were read: doStep commits it as it is instead of solving the same QP again.
-    solved: Option<(u64, [u64; 6])>,
-}
-
-/// The bit patterns of the inputs: a solve is reused only for exactly the inputs it came from.
-fn input_bits(i: &ControllerInputs) -> [u64; 6] {
-    [i.z_meas, i.theta_meas, i.w_meas, i.q_meas, i.z_ref, i.theta_ref].map(f64::to_bits)
+    /// The sample and the inputs of the controller's pending solve, made when the outputs were
+    /// read: doStep commits it as it is instead of solving the same QP again, for exactly the
+    /// inputs it came from ([`fmu_export::same_inputs`]).
+    solved: Option<(u64, ControllerInputs)>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -72,60 +68,78 @@ impl ControllerFmu {
     }
 }
 
-/// The controller's variables; a line's position is its value reference, so new variables go
-/// at the end.
+/// The controller's variables, in the order of the model description. The number each line opens
+/// with is its value reference: a new variable takes the next number no variable has had
+/// (43 today), wherever its line goes. tests/golden/value_references.csv holds them.
 static VARIABLES: &[Variable<ControllerFmu>] = &[
-    count_parameter!(Np: usize, "Prediction horizon [samples]"),
-    count_parameter!(Nc: usize, "Control horizon [samples], at most Np"),
-    count_parameter!(constrained_moves: usize, "Number of leading moves of the control horizon the thrust constraints \
+    count_parameter!(0, Np: usize, "Prediction horizon [samples]"),
+    count_parameter!(1, Nc: usize, "Control horizon [samples], at most Np"),
+    count_parameter!(2, constrained_moves: usize, "Number of leading moves of the control horizon the thrust constraints \
         apply to (0: unconstrained, 1: as the vehicle code)"),
-    choice_parameter!(feedback: Feedback, "How the augmented state is built (the true state, difference derivatives, \
+    choice_parameter!(3, feedback: Feedback, "How the augmented state is built (the true state, difference derivatives, \
         the paper's polynomial filter of eq. 37, a steady-state Kalman filter, or that filter on the polynomial \
         filter's values)"),
-    real_parameter!(r_w, DIMENSIONLESS, "Weight on the thrust changes in the MPC cost"),
-    real_parameter!(dt, TIME, "Controller sample period"),
-    real_parameter!(du_min, FORCE, "Lower limit of the thrust change per sample and thruster"),
-    real_parameter!(du_max, FORCE, "Upper limit of the thrust change per sample and thruster"),
-    real_parameter!(u_min, FORCE, "Lower thrust limit per thruster"),
-    real_parameter!(u_max, FORCE, "Upper thrust limit per thruster"),
-    real_parameter!(u_start, FORCE, "Thrust on both thrusters before the first sample"),
-    count_parameter!(qp_max_iter: usize, "Largest number of Hildreth dual sweeps per sample"),
-    real_parameter!(qp_tol, DIMENSIONLESS, "Hildreth stops when the squared change of the multipliers is below this"),
-    count_parameter!(poly_len_z: usize, "Depth samples in the polynomial filter"),
-    count_parameter!(poly_len_theta: usize, "Pitch samples in the polynomial filter"),
-    count_parameter!(poly_order: usize, "Order of the least-squares polynomial of the filter"),
-    real_parameter!(m_z, MASS, "Controller model: heave mass including added mass"),
-    real_parameter!(I_y, INERTIA, "Controller model: pitch moment of inertia"),
-    real_parameter!(W, FORCE, "Controller model: weight (restoring moment z_g·W)"),
-    real_parameter!(k_z, LINEAR_DAMPING, "Controller model: linear heave damping"),
-    real_parameter!(k_q, ANGULAR_DAMPING, "Controller model: linear pitch damping"),
-    real_parameter!(x_Tvf, LENGTH, "Controller model: position of the front thruster"),
-    real_parameter!(x_Tvr, LENGTH, "Controller model: position of the rear thruster"),
-    real_parameter!(z_g, LENGTH, "Controller model: centre of gravity below centre of buoyancy"),
-    real_parameter!(sigma_z_model, DEPTH, "Kalman filter: assumed depth measurement noise (standard deviation)"),
-    real_parameter!(sigma_theta_model, ANGLE, "Kalman filter: assumed pitch measurement noise (standard deviation)"),
+    real_parameter!(4, r_w, DIMENSIONLESS, "Weight on the thrust changes in the MPC cost"),
+    real_parameter!(5, dt, TIME, "Controller sample period"),
+    real_parameter!(6, du_min, FORCE, "Lower limit of the thrust change per sample and thruster"),
+    real_parameter!(7, du_max, FORCE, "Upper limit of the thrust change per sample and thruster"),
+    real_parameter!(8, u_min, FORCE, "Lower thrust limit per thruster"),
+    real_parameter!(9, u_max, FORCE, "Upper thrust limit per thruster"),
+    real_parameter!(10, u_start, FORCE, "Thrust on both thrusters before the first sample"),
+    count_parameter!(11, qp_max_iter: usize, "Largest number of Hildreth dual sweeps per sample"),
     real_parameter!(
+        12,
+        qp_tol,
+        DIMENSIONLESS,
+        "Hildreth stops when the squared change of the multipliers is below this"
+    ),
+    count_parameter!(13, poly_len_z: usize, "Depth samples in the polynomial filter"),
+    count_parameter!(14, poly_len_theta: usize, "Pitch samples in the polynomial filter"),
+    count_parameter!(15, poly_order: usize, "Order of the least-squares polynomial of the filter"),
+    real_parameter!(16, m_z, MASS, "Controller model: heave mass including added mass"),
+    real_parameter!(17, I_y, INERTIA, "Controller model: pitch moment of inertia"),
+    real_parameter!(18, W, FORCE, "Controller model: weight (restoring moment z_g·W)"),
+    real_parameter!(19, k_z, LINEAR_DAMPING, "Controller model: linear heave damping"),
+    real_parameter!(20, k_q, ANGULAR_DAMPING, "Controller model: linear pitch damping"),
+    real_parameter!(21, x_Tvf, LENGTH, "Controller model: position of the front thruster"),
+    real_parameter!(22, x_Tvr, LENGTH, "Controller model: position of the rear thruster"),
+    real_parameter!(23, z_g, LENGTH, "Controller model: centre of gravity below centre of buoyancy"),
+    real_parameter!(24, sigma_z_model, DEPTH, "Kalman filter: assumed depth measurement noise (standard deviation)"),
+    real_parameter!(
+        25,
+        sigma_theta_model,
+        ANGLE,
+        "Kalman filter: assumed pitch measurement noise (standard deviation)"
+    ),
+    real_parameter!(
+        26,
         kalman_q_force,
         FORCE_VARIANCE,
         "Kalman filter: variance of thrust-like disturbance increments per sample"
     ),
-    real_parameter!(kalman_q_state, DIMENSIONLESS, "Kalman filter: variance floor on every augmented state per sample"),
-    real_input!(z_meas, DEPTH, "Measured depth (positive down); the true depth for full-state feedback"),
-    real_input!(theta_meas, ANGLE, "Measured pitch (positive nose up); the true pitch for full-state feedback"),
-    real_input!(w_meas, VELOCITY, "Heave velocity, used by full-state feedback only"),
-    real_input!(q_meas, ANGULAR_VELOCITY, "Pitch rate, used by full-state feedback only"),
-    real_input!(z_ref, DEPTH, "Depth set-point"),
-    real_input!(theta_ref, ANGLE, "Pitch set-point"),
-    real_output!(T_vf, FORCE, discrete = true, "Front thruster command (positive down)"),
-    real_output!(T_vr, FORCE, discrete = true, "Rear thruster command (positive down)"),
-    real_output!(dT_vf, FORCE, discrete = true, "Change of the front thruster command at this sample"),
-    real_output!(dT_vr, FORCE, discrete = true, "Change of the rear thruster command at this sample"),
-    count_output!(qp_iterations, "Hildreth dual sweeps at this sample (0: the unconstrained optimum was feasible)"),
-    count_output!(active_constraints, "Constraints with a positive multiplier at this sample"),
-    count_parameter!(delay_compensation: usize, "Known command delay in samples to compensate by predicting the state \
+    real_parameter!(
+        27,
+        kalman_q_state,
+        DIMENSIONLESS,
+        "Kalman filter: variance floor on every augmented state per sample"
+    ),
+    real_input!(28, z_meas, DEPTH, "Measured depth (positive down); the true depth for full-state feedback"),
+    real_input!(29, theta_meas, ANGLE, "Measured pitch (positive nose up); the true pitch for full-state feedback"),
+    real_input!(30, w_meas, VELOCITY, "Heave velocity, used by full-state feedback only"),
+    real_input!(31, q_meas, ANGULAR_VELOCITY, "Pitch rate, used by full-state feedback only"),
+    real_input!(32, z_ref, DEPTH, "Depth set-point"),
+    real_input!(33, theta_ref, ANGLE, "Pitch set-point"),
+    real_output!(34, T_vf, FORCE, discrete = true, "Front thruster command (positive down)"),
+    real_output!(35, T_vr, FORCE, discrete = true, "Rear thruster command (positive down)"),
+    real_output!(36, dT_vf, FORCE, discrete = true, "Change of the front thruster command at this sample"),
+    real_output!(37, dT_vr, FORCE, discrete = true, "Change of the rear thruster command at this sample"),
+    count_output!(38, qp_iterations, "Hildreth dual sweeps at this sample (0: the unconstrained optimum was feasible)"),
+    count_output!(39, active_constraints, "Constraints with a positive multiplier at this sample"),
+    count_parameter!(40, delay_compensation: usize, "Known command delay in samples to compensate by predicting the state \
                                                  over the commands in flight (0: off)"),
-    choice_parameter!(qp_solver: QpSolver, "QP solver for the thrust limits"),
+    choice_parameter!(41, qp_solver: QpSolver, "QP solver for the thrust limits"),
     flag_output!(
+        42,
         qp_converged,
         "1 when the QP met its stopping rule at this sample, 0 when it stopped at its iteration limit (the command is \
          then the best iterate, clipped onto the limits)"
@@ -188,7 +202,7 @@ impl Model for ControllerFmu {
             Some(k) if inputs_set && k == self.controller.samples() => {
                 self.solved = None;
                 let outputs = self.controller.evaluate(inputs)?;
-                self.solved = Some((k, input_bits(inputs)));
+                self.solved = Some((k, *inputs));
                 Ok(outputs)
             }
             _ => Ok(self.held),
@@ -205,7 +219,8 @@ impl Model for ControllerFmu {
         if let Some(k) = here {
             if k == self.controller.samples() {
                 // The solve behind the outputs a master read, if the inputs are still those.
-                let solved = self.solved.take() == Some((k, input_bits(inputs))) && self.controller.has_pending();
+                let solved = matches!(self.solved.take(), Some((s, i)) if s == k && fmu_export::same_inputs::<Self>(&i, inputs))
+                    && self.controller.has_pending();
                 if !solved {
                     self.controller.evaluate(inputs)?;
                 }

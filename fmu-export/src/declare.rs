@@ -1,7 +1,12 @@
-//! The declaration macros: one line per variable in a model's table gives its name (the Rust
-//! field's name), type, causality, declared type and description; its value reference is its
-//! position in the table and its start value comes from the `Default` of the struct that holds
-//! it. The C dispatch, `modelDescription.xml` and the host-side readers all come from that line.
+//! The declaration macros: one line per variable in a model's table gives its value reference
+//! (the number it opens with), its name (the Rust field's name), type, causality, declared type
+//! and description; its start value comes from the `Default` of the struct that holds it. The C
+//! dispatch, `modelDescription.xml` and the host-side readers all come from that line.
+//!
+//! A value reference is written, not counted: a line may go anywhere in the table (the model
+//! description lists the variables in the table's order) without renumbering the others. A new
+//! variable takes a number no other variable has had; [`check_table`](crate::check_table)
+//! refuses a number used twice.
 
 use crate::error::ExportError;
 
@@ -67,8 +72,14 @@ pub trait Choice: Copy + PartialEq + Sized + 'static {
 #[doc(hidden)]
 #[macro_export]
 macro_rules! __variable {
-    ($field:ident, $quantity:expr, $desc:literal, $access:expr) => {
-        $crate::Variable { name: stringify!($field), description: $desc, quantity: $quantity, access: $access }
+    ($vr:literal, $field:ident, $quantity:expr, $desc:literal, $access:expr) => {
+        $crate::Variable {
+            value_reference: $vr,
+            name: stringify!($field),
+            description: $desc,
+            quantity: $quantity,
+            access: $access,
+        }
     };
 }
 
@@ -77,8 +88,9 @@ macro_rules! __variable {
 #[doc(hidden)]
 #[macro_export]
 macro_rules! __stored_parameter {
-    ($field:ident, $quantity:expr, $desc:literal, $variant:ident) => {
+    ($vr:literal, $field:ident, $quantity:expr, $desc:literal, $variant:ident) => {
         $crate::__variable!(
+            $vr,
             $field,
             $quantity,
             $desc,
@@ -96,16 +108,17 @@ macro_rules! __stored_parameter {
 /// Declares a Real parameter backed by the field of `Params` of the same name.
 #[macro_export]
 macro_rules! real_parameter {
-    ($field:ident, $q:expr, $desc:literal) => {
-        $crate::__stored_parameter!($field, Some(&$q), $desc, RealParameter)
+    ($vr:literal, $field:ident, $q:expr, $desc:literal) => {
+        $crate::__stored_parameter!($vr, $field, Some(&$q), $desc, RealParameter)
     };
 }
 
 /// Declares an Integer parameter backed by the unsigned field of `Params` of the same name.
 #[macro_export]
 macro_rules! count_parameter {
-    ($field:ident : $t:ty, $desc:literal) => {
+    ($vr:literal, $field:ident : $t:ty, $desc:literal) => {
         $crate::__variable!(
+            $vr,
             $field,
             None,
             $desc,
@@ -126,8 +139,8 @@ macro_rules! count_parameter {
 /// same name.
 #[macro_export]
 macro_rules! uint64_parameter {
-    ($field:ident, $desc:literal) => {
-        $crate::__stored_parameter!($field, None, $desc, UInt64Parameter)
+    ($vr:literal, $field:ident, $desc:literal) => {
+        $crate::__stored_parameter!($vr, $field, None, $desc, UInt64Parameter)
     };
 }
 
@@ -206,8 +219,9 @@ macro_rules! deserialize_choice {
 /// Declares an Enumeration parameter backed by a field of `Params` whose type is a [`Choice`].
 #[macro_export]
 macro_rules! choice_parameter {
-    ($field:ident : $t:ty, $desc:literal) => {
+    ($vr:literal, $field:ident : $t:ty, $desc:literal) => {
         $crate::__variable!(
+            $vr,
             $field,
             None,
             $desc,
@@ -236,8 +250,9 @@ macro_rules! choice_parameter {
 /// Declares a Real input backed by the field of `Inputs` of the same name.
 #[macro_export]
 macro_rules! real_input {
-    ($field:ident, $q:expr, $desc:literal) => {
+    ($vr:literal, $field:ident, $q:expr, $desc:literal) => {
         $crate::__variable!(
+            $vr,
             $field,
             Some(&$q),
             $desc,
@@ -249,8 +264,9 @@ macro_rules! real_input {
 /// Declares a Real output backed by the field of `Outputs` of the same name.
 #[macro_export]
 macro_rules! real_output {
-    ($field:ident, $q:expr, discrete = $d:expr, $desc:literal) => {
+    ($vr:literal, $field:ident, $q:expr, discrete = $d:expr, $desc:literal) => {
         $crate::__variable!(
+            $vr,
             $field,
             Some(&$q),
             $desc,
@@ -263,8 +279,9 @@ macro_rules! real_output {
 /// host reading a negative value gets 0).
 #[macro_export]
 macro_rules! count_output {
-    ($field:ident, $desc:literal) => {
+    ($vr:literal, $field:ident, $desc:literal) => {
         $crate::__variable!(
+            $vr,
             $field,
             None,
             $desc,
@@ -280,8 +297,9 @@ macro_rules! count_output {
 /// field of `Outputs` of the same name.
 #[macro_export]
 macro_rules! flag_output {
-    ($field:ident, $desc:literal) => {
+    ($vr:literal, $field:ident, $desc:literal) => {
         $crate::__variable!(
+            $vr,
             $field,
             None,
             $desc,

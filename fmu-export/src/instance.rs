@@ -180,12 +180,15 @@ pub struct Instance<M: Model> {
     logging_on: bool,
     /// Which of [`LOG_CATEGORIES`] are enabled for non-error messages.
     categories: [bool; LOG_CATEGORIES.len()],
+    /// The model's variables by value reference ([`crate::reference_index`]).
+    by_reference: Box<[u16]>,
     pub core: Core<M>,
 }
 
 impl<M: Model> Instance<M> {
     pub fn new(name: CString, logger: Logger, logging_on: bool) -> Self {
-        Self { name, logger, logging_on, categories: [true; LOG_CATEGORIES.len()], core: Core::new() }
+        let by_reference = crate::reference_index(M::variables());
+        Self { name, logger, logging_on, categories: [true; LOG_CATEGORIES.len()], by_reference, core: Core::new() }
     }
 
     /// Which version's API made the instance.

@@ -2,8 +2,8 @@
 //!
 //! A model implements [`Model`] and declares each of its variables once, as one line of a
 //! static table of [`Variable`]s ([`real_parameter!`], [`real_input!`], [`real_output!`], …):
-//! the name is the Rust field's, the value reference is the line's position, the start value is
-//! the field's `Default`. From that one declaration this crate derives both versions'
+//! the value reference is the number the line opens with, the name is the Rust field's, the
+//! start value is the field's `Default`. From that one declaration this crate derives both versions'
 //! `modelDescription.xml` ([`fmi2::description`], [`fmi3::description`]), the get/set dispatch
 //! of both C APIs, and what a host needs to read and write the model's structs by name (the
 //! names, and the getters and setters of [`Access`]; [`numbered`] gives the value references).
@@ -151,6 +151,8 @@ pub enum ValueType {
 
 /// One variable of a model, declared once.
 pub struct Variable<M: Model> {
+    /// Written in the declaration, never derived from the line's position (see [`check_table`]).
+    pub value_reference: u32,
     pub name: &'static str,
     pub description: &'static str,
     /// Unit and declared type; None for dimensionless counts and Integer variables.
@@ -198,12 +200,6 @@ impl<M: Model> Variable<M> {
             _ => None,
         }
     }
-
-    /// The value reference: the variable's position in [`Model::variables`].
-    pub fn value_reference(&'static self) -> u32 {
-        let position = M::variables().iter().position(|v| std::ptr::eq(v, self));
-        position.expect("a variable of the model's own table") as u32
-    }
 }
 
 /// The shortest text that reads back to the same `f64` (Rust's `Display` of a float).
@@ -239,9 +235,55 @@ pub fn first_failing<'a, T: Copy>(values: &[(&'a str, T)], ok: impl Fn(T) -> boo
     values.iter().copied().find(|&(_, v)| !ok(v))
 }
 
-/// The model's variables with their value references.
+/// The model's variables with their value references, in the table's order.
 pub fn numbered<M: Model>() -> impl Iterator<Item = (u32, &'static Variable<M>)> {
-    M::variables().iter().enumerate().map(|(i, v)| (i as u32, v))
+    M::variables().iter().map(|v| (v.value_reference, v))
+}
+
+/// Whether two sets of a model's inputs are equal bit for bit, input by input as the table
+/// lists them: a model that reuses work done for some inputs must not take -0.0 for 0.0.
+pub fn same_inputs<M: Model>(a: &M::Inputs, b: &M::Inputs) -> bool {
+    M::variables().iter().all(|v| match v.access {
+        Access::RealInput { get, .. } => get(a).to_bits() == get(b).to_bits(),
+        _ => true,
+    })
+}
+
+/// The largest value reference a model's own variable may have. Below FMI 3.0's `time`
+/// ([`fmi3::description::TIME_VALUE_REFERENCE`]), and small enough for an instance to find a
+/// variable by a table indexed by value reference ([`reference_index`]).
+pub const MAX_VALUE_REFERENCE: u32 = 65_534;
+
+/// Whether a model's table can be exported: every value reference at most
+/// [`MAX_VALUE_REFERENCE`] and none used twice (a model crate's tests call it with
+/// `M::variables()`, and so does the describer program that packages the FMUs).
+pub fn check_table<M: Model>(variables: &[Variable<M>]) -> Result<(), String> {
+    let mut seen = std::collections::BTreeMap::new();
+    for v in variables {
+        let vr = v.value_reference;
+        if vr > MAX_VALUE_REFERENCE {
+            return Err(format!("`{}` has value reference {vr}, above {MAX_VALUE_REFERENCE}", v.name));
+        }
+        if let Some(first) = seen.insert(vr, v.name) {
+            return Err(format!("`{first}` and `{}` both have value reference {vr}", v.name));
+        }
+    }
+    Ok(())
+}
+
+/// `index[vr]` is the position in `variables` of the variable with value reference `vr`
+/// (`u16::MAX`: none), made once an instance so that each value of a get or set call is found
+/// in one step.
+pub fn reference_index<M: Model>(variables: &[Variable<M>]) -> Box<[u16]> {
+    let len = variables.iter().map(|v| v.value_reference.min(MAX_VALUE_REFERENCE) as usize + 1).max().unwrap_or(0);
+    let mut index = vec![u16::MAX; len];
+    // Reversed, so the first of two lines with one number wins (check_table refuses that).
+    for (position, v) in variables.iter().enumerate().rev() {
+        if let Some(slot) = index.get_mut(v.value_reference as usize) {
+            *slot = position as u16;
+        }
+    }
+    index.into_boxed_slice()
 }
 
 /// What the model description says about the FMU as a whole.
@@ -342,8 +384,12 @@ pub(crate) fn xml_escape(s: &str) -> String {
 
 /// The `main` of a model's describer program, which `cargo xtask fmus` runs to package the
 /// FMUs: prints `modelDescription.xml` for FMI 2.0, or with `--fmi 3` for FMI 3.0, or with
-/// `--html` the documentation page.
+/// `--html` the documentation page. A table that [`check_table`] refuses is packaged in no form.
 pub fn describe_main<M: Model>() -> std::process::ExitCode {
+    if let Err(e) = check_table(M::variables()) {
+        eprintln!("{}: {e}", M::INFO.model_identifier);
+        return std::process::ExitCode::FAILURE;
+    }
     let args: Vec<String> = std::env::args().skip(1).collect();
     let text = match args.iter().map(String::as_str).collect::<Vec<_>>().as_slice() {
         [] | ["--fmi", "2"] => fmi2::description::model_description_xml::<M>(),

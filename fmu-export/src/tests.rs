@@ -47,12 +47,12 @@ struct Outputs {
 }
 
 static VARIABLES: &[Variable<Integrator>] = &[
-    crate::real_parameter!(k, DIMENSIONLESS, "Gain"),
-    crate::real_input!(u, DIMENSIONLESS, "Input"),
-    crate::real_output!(y, DIMENSIONLESS, discrete = false, "The integral of k·u"),
-    crate::choice_parameter!(mode: Mode, "A mode"),
-    crate::uint64_parameter!(seed, "A seed"),
-    crate::flag_output!(positive, "y > 0"),
+    crate::real_parameter!(0, k, DIMENSIONLESS, "Gain"),
+    crate::real_input!(1, u, DIMENSIONLESS, "Input"),
+    crate::real_output!(2, y, DIMENSIONLESS, discrete = false, "The integral of k·u"),
+    crate::choice_parameter!(3, mode: Mode, "A mode"),
+    crate::uint64_parameter!(4, seed, "A seed"),
+    crate::flag_output!(5, positive, "y > 0"),
 ];
 
 impl Model for Integrator {
@@ -459,11 +459,40 @@ fn many_instances_are_each_reached_and_foreign_or_freed_handles_refused() {
     assert!(many.iter().all(|&c| get(c, 2).0 == ERROR), "freed");
 }
 
+/// Lines in any order, numbers with gaps: each number finds its own line.
+static SHUFFLED: &[Variable<Integrator>] = &[
+    crate::real_output!(2, y, DIMENSIONLESS, discrete = false, "The integral of k·u"),
+    crate::real_parameter!(7, k, DIMENSIONLESS, "Gain"),
+    crate::real_input!(0, u, DIMENSIONLESS, "Input"),
+];
+
 #[test]
-fn value_references_are_positions_and_names_are_the_fields() {
+fn a_value_reference_finds_its_line_wherever_it_stands() {
+    assert_eq!(crate::check_table(SHUFFLED), Ok(()));
+    let index = crate::reference_index(SHUFFLED);
+    let name = |vr: usize| index.get(vr).and_then(|&p| SHUFFLED.get(usize::from(p))).map(|v| v.name);
+    assert_eq!(
+        (0..9).map(name).collect::<Vec<_>>(),
+        [Some("u"), None, Some("y"), None, None, None, None, Some("k"), None]
+    );
+}
+
+static TWICE: &[Variable<Integrator>] =
+    &[crate::real_parameter!(3, k, DIMENSIONLESS, "Gain"), crate::real_input!(3, u, DIMENSIONLESS, "Input")];
+
+static TOO_HIGH: &[Variable<Integrator>] = &[crate::real_parameter!(65_535, k, DIMENSIONLESS, "Gain")];
+
+#[test]
+fn a_value_reference_used_twice_or_too_high_is_refused() {
+    assert_eq!(crate::check_table(TWICE), Err("`k` and `u` both have value reference 3".to_string()));
+    assert_eq!(crate::check_table(TOO_HIGH), Err("`k` has value reference 65535, above 65534".to_string()));
+}
+
+#[test]
+fn value_references_are_written_and_names_are_the_fields() {
     let numbered: Vec<(u32, &str)> = crate::numbered::<M>().map(|(vr, v)| (vr, v.name)).collect();
     assert_eq!(numbered, [(0, "k"), (1, "u"), (2, "y"), (3, "mode"), (4, "seed"), (5, "positive")]);
-    assert_eq!(VARIABLES[2].value_reference(), 2);
+    assert_eq!(crate::check_table(VARIABLES), Ok(()));
     // A host rebuilds the outputs through the declared setter.
     let mut o = Outputs { y: 0.0, positive: false };
     if let crate::Access::RealOutput { set, get, .. } = &VARIABLES[2].access {

@@ -18,48 +18,53 @@ pub struct PlantInputs {
 #[derive(Debug, Clone)]
 pub struct PlantFmu(pub Plant);
 
-/// The plant's variables; a line's position is its value reference, so new variables go at the
-/// end.
+/// The plant's variables, in the order of the model description. The number each line opens
+/// with is its value reference: a new variable takes the next number no variable has had
+/// (27 today), wherever its line goes. tests/golden/value_references.csv holds them.
 static VARIABLES: &[Variable<PlantFmu>] = &[
-    real_parameter!(rho, DENSITY, "Water density"),
-    real_parameter!(V, VOLUME, "Displaced volume"),
-    real_parameter!(m_z, MASS, "Heave mass including added mass"),
-    real_parameter!(I_y, INERTIA, "Pitch moment of inertia including added inertia"),
-    real_parameter!(W, FORCE, "Weight"),
-    real_parameter!(B, FORCE, "Buoyancy (the vehicle is positively buoyant when B > W)"),
-    real_parameter!(C_Dw, DIMENSIONLESS, "Heave drag coefficient"),
-    real_parameter!(C_Dq, DIMENSIONLESS, "Pitch drag coefficient"),
-    real_parameter!(x_Tvf, LENGTH, "Longitudinal position of the front vertical thruster (forward positive)"),
-    real_parameter!(x_Tvr, LENGTH, "Longitudinal position of the rear vertical thruster (forward positive)"),
-    real_parameter!(z_g, LENGTH, "Distance of the centre of gravity below the centre of buoyancy"),
-    real_parameter!(z_start, DEPTH, "Initial depth (positive down)"),
-    real_parameter!(w_start, VELOCITY, "Initial heave velocity (positive down)"),
-    real_parameter!(theta_start, ANGLE, "Initial pitch (positive nose up)"),
-    real_parameter!(q_start, ANGULAR_VELOCITY, "Initial pitch rate"),
-    real_parameter!(sigma_z, DEPTH, "Standard deviation of the Gaussian depth sensor noise"),
-    real_parameter!(sigma_theta, ANGLE, "Standard deviation of the Gaussian pitch sensor noise"),
+    real_parameter!(0, rho, DENSITY, "Water density"),
+    real_parameter!(1, V, VOLUME, "Displaced volume"),
+    real_parameter!(2, m_z, MASS, "Heave mass including added mass"),
+    real_parameter!(3, I_y, INERTIA, "Pitch moment of inertia including added inertia"),
+    real_parameter!(4, W, FORCE, "Weight"),
+    real_parameter!(5, B, FORCE, "Buoyancy (the vehicle is positively buoyant when B > W)"),
+    real_parameter!(6, C_Dw, DIMENSIONLESS, "Heave drag coefficient"),
+    real_parameter!(7, C_Dq, DIMENSIONLESS, "Pitch drag coefficient"),
+    real_parameter!(8, x_Tvf, LENGTH, "Longitudinal position of the front vertical thruster (forward positive)"),
+    real_parameter!(9, x_Tvr, LENGTH, "Longitudinal position of the rear vertical thruster (forward positive)"),
+    real_parameter!(10, z_g, LENGTH, "Distance of the centre of gravity below the centre of buoyancy"),
+    real_parameter!(11, z_start, DEPTH, "Initial depth (positive down)"),
+    real_parameter!(12, w_start, VELOCITY, "Initial heave velocity (positive down)"),
+    real_parameter!(13, theta_start, ANGLE, "Initial pitch (positive nose up)"),
+    real_parameter!(14, q_start, ANGULAR_VELOCITY, "Initial pitch rate"),
+    real_parameter!(15, sigma_z, DEPTH, "Standard deviation of the Gaussian depth sensor noise"),
+    real_parameter!(16, sigma_theta, ANGLE, "Standard deviation of the Gaussian pitch sensor noise"),
     uint64_parameter!(
+        17,
         seed,
         "Seed of the sensor noise generator (ChaCha8); FMI 2.0 takes 0 to 2147483647, FMI 3.0 every 64-bit value"
     ),
     real_parameter!(
+        18,
         max_step,
         TIME,
         "Largest internal RK4 step; a communication step is split into ceil(h/max_step) equal sub-steps"
     ),
-    real_input!(T_vf, FORCE, "Front vertical tunnel thruster force (positive down)"),
-    real_input!(T_vr, FORCE, "Rear vertical tunnel thruster force (positive down)"),
-    real_output!(z, DEPTH, discrete = false, "True depth (positive down)"),
-    real_output!(w, VELOCITY, discrete = false, "True heave velocity (positive down)"),
-    real_output!(theta, ANGLE, discrete = false, "True pitch (positive nose up)"),
-    real_output!(q, ANGULAR_VELOCITY, discrete = false, "True pitch rate"),
+    real_input!(19, T_vf, FORCE, "Front vertical tunnel thruster force (positive down)"),
+    real_input!(20, T_vr, FORCE, "Rear vertical tunnel thruster force (positive down)"),
+    real_output!(21, z, DEPTH, discrete = false, "True depth (positive down)"),
+    real_output!(22, w, VELOCITY, discrete = false, "True heave velocity (positive down)"),
+    real_output!(23, theta, ANGLE, discrete = false, "True pitch (positive nose up)"),
+    real_output!(24, q, ANGULAR_VELOCITY, discrete = false, "True pitch rate"),
     real_output!(
+        25,
         z_meas,
         DEPTH,
         discrete = false,
         "Measured depth: true depth plus sensor noise drawn at this communication point"
     ),
     real_output!(
+        26,
         theta_meas,
         ANGLE,
         discrete = false,

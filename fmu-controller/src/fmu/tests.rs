@@ -5,7 +5,8 @@ fn outputs_depend_on_every_input_and_variables_are_dense() {
     let xml = fmu_export::fmi2::description::model_description_xml::<ControllerFmu>();
     // Inputs are variables 29..=34 (1-based); every output lists them.
     assert_eq!(xml.matches("dependencies=\"29 30 31 32 33 34\"").count(), 7, "{xml}");
-    assert_eq!(VARIABLES.iter().find(|v| v.name == "qp_converged").unwrap().value_reference(), 42);
+    assert_eq!(VARIABLES.iter().find(|v| v.name == "qp_converged").unwrap().value_reference, 42);
+    assert_eq!(fmu_export::check_table(VARIABLES), Ok(()));
     // The choices are Enumerations whose items are the enums' own names, in index order.
     use fmu_export::Choice;
     for (variable, type_name, names) in [

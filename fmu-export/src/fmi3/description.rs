@@ -13,8 +13,8 @@ use crate::fmi2::description::{common_description, enumerations, quantities, uni
 use crate::{token, xml_escape, Access, Model};
 
 /// The value reference of `time`, the independent variable FMI 3.0 requires to be declared.
-/// The model's own variables are numbered from 0 by their position in the table, so this one
-/// sits far above them, where new variables at the end of a table never reach.
+/// It sits far above the model's own variables, which are at most
+/// [`MAX_VALUE_REFERENCE`](crate::MAX_VALUE_REFERENCE).
 pub const TIME_VALUE_REFERENCE: u32 = 1_000_000;
 
 fn type_definitions<M: Model>(qs: &[&'static crate::Quantity]) -> schema::TypeDefinitions {

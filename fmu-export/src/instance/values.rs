@@ -5,9 +5,15 @@ use super::*;
 use crate::calls;
 
 impl<M: Model> Instance<M> {
+    /// The variable with value reference `vr`, if the model has one.
+    #[inline(always)]
+    fn find(&self, vr: u32) -> Option<&'static Variable<M>> {
+        let position = *self.by_reference.get(vr as usize)?;
+        M::variables().get(usize::from(position))
+    }
+
     fn variable(&self, vr: u32) -> Result<&'static Variable<M>, ExportError> {
-        // A value reference is the variable's position in the table.
-        M::variables().get(vr as usize).ok_or_else(|| ExportError::Model(format!("unknown value reference {vr}")))
+        self.find(vr).ok_or_else(|| ExportError::Model(format!("unknown value reference {vr}")))
     }
 
     /// The outputs at the current point, evaluated once and kept until an input, a parameter
@@ -43,9 +49,8 @@ impl<M: Model> Instance<M> {
     /// type, FMI 3.0's `time`): the version's per-value path then answers the whole call, with
     /// its own message.
     pub fn read_float64s(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<bool, ExportError> {
-        let table = M::variables();
         for (i, (&vr, o)) in vrs.iter().zip(out.iter_mut()).enumerate() {
-            *o = match table.get(vr as usize).map(|v| &v.access) {
+            *o = match self.find(vr).map(|v| &v.access) {
                 // The outputs are evaluated at the first one read, once (see current_outputs).
                 Some(Access::RealOutput { get, .. }) => get(self.current_outputs()?),
                 Some(Access::RealInput { get, .. }) => get(&self.core.inputs),
@@ -59,9 +64,8 @@ impl<M: Model> Instance<M> {
     /// [`Instance::read_float64s`] for Int32 outputs and parameters, and with `flags` (FMI
     /// 2.0, whose flags are Integers) for Boolean outputs as 1 or 0.
     pub fn read_int32s(&mut self, vrs: &[u32], out: &mut [i32], flags: bool) -> Result<bool, ExportError> {
-        let table = M::variables();
         for (i, (&vr, o)) in vrs.iter().zip(out.iter_mut()).enumerate() {
-            *o = match table.get(vr as usize).map(|v| &v.access) {
+            *o = match self.find(vr).map(|v| &v.access) {
                 Some(Access::IntegerOutput { get, .. }) => get(self.current_outputs()?),
                 Some(Access::BooleanOutput { get, .. }) if flags => i32::from(get(self.current_outputs()?)),
                 Some(Access::IntegerParameter { get, .. }) => get(&self.core.params),
@@ -81,7 +85,7 @@ impl<M: Model> Instance<M> {
     /// error, as it did when every read evaluated them up front.
     #[cold]
     fn give_up(&mut self, rest: &[u32], is_output: impl Fn(&Access<M>) -> bool) -> Result<bool, ExportError> {
-        if rest.iter().any(|&vr| M::variables().get(vr as usize).is_some_and(|v| is_output(&v.access))) {
+        if rest.iter().any(|&vr| self.find(vr).is_some_and(|v| is_output(&v.access))) {
             self.current_outputs()?;
         }
         Ok(false)
@@ -92,7 +96,7 @@ impl<M: Model> Instance<M> {
     /// per-value path to answer the whole call (setting an input twice changes nothing).
     pub fn write_float64_inputs(&mut self, vrs: &[u32], values: &[f64]) -> Result<bool, ExportError> {
         for (&vr, &x) in vrs.iter().zip(values) {
-            match M::variables().get(vr as usize).map(|v| &v.access) {
+            match self.find(vr).map(|v| &v.access) {
                 Some(Access::RealInput { set, .. }) if x.is_finite() => set(&mut self.core.inputs, x),
                 _ => return Ok(false),
             }

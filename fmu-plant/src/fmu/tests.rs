@@ -23,7 +23,8 @@ fn model_description_declares_every_variable_with_unit_and_no_feedthrough() {
     assert!(xml.contains("displayUnit=\"deg\""));
     assert!(xml.contains("canHandleVariableCommunicationStepSize=\"true\""));
     assert!(xml.contains("dependencies=\"\""));
-    assert_eq!(VARIABLES.iter().find(|v| v.name == "theta_meas").unwrap().value_reference(), 26);
+    assert_eq!(VARIABLES.iter().find(|v| v.name == "theta_meas").unwrap().value_reference, 26);
+    assert_eq!(fmu_export::check_table(VARIABLES), Ok(()));
     if std::env::var_os("PRINT_XML").is_some() {
         println!("{xml}");
     }
