@@ -12,7 +12,7 @@ use std::time::Instant;
 
 use cosim::scenario::Scenario;
 use cosim::via_fmu::FmuPair;
-use fmu_controller::{Choice, Feedback};
+use delphin2_mpc::{Choice, Feedback};
 use fmu_host::FmiVersion;
 
 #[path = "via_fmu/layers.rs"]
@@ -187,7 +187,7 @@ fn one_sample_run(pair: &FmuPair, report: &mut serde_json::Map<String, serde_jso
 /// first hit the FMU's cache of its outputs, so they time the call, not the model).
 fn per_call(pair: &FmuPair) -> Vec<(String, f64)> {
     use cosim::closed_loop::{ControllerUnit, PlantUnit};
-    use fmu_plant::fmu::PlantFmu;
+    use delphin2_plant::fmu::PlantFmu;
     let n: usize = if full() { 200_000 } else { 1_000 };
     let s = Scenario::default();
     let mut plant = pair.start_plant("bench-plant", &s).expect("plant");
@@ -233,7 +233,7 @@ fn per_call(pair: &FmuPair) -> Vec<(String, f64)> {
             std::hint::black_box(controller.outputs().unwrap());
         }),
     ));
-    let mut c = fmu_controller::Controller::new(s.controller.clone()).expect("controller");
+    let mut c = delphin2_mpc::Controller::new(s.controller.clone()).expect("controller");
     out.push((
         "controller solve in process (evaluate)".into(),
         each(&mut || {

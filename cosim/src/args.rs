@@ -10,7 +10,7 @@ use cosim::interval;
 use cosim::scenario::Scenario;
 use cosim::via_fmu::FmuPair;
 use cosim::{run_in_process, Error};
-use fmu_controller::Feedback;
+use delphin2_mpc::Feedback;
 
 #[derive(Parser)]
 #[command(

@@ -8,8 +8,8 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-use fmu_controller::Choice;
-use fmu_controller::{Controller, ControllerInputs, ControllerOutputs, Feedback, QpSolver};
+use delphin2_mpc::Choice;
+use delphin2_mpc::{Controller, ControllerInputs, ControllerOutputs, Feedback, QpSolver};
 use serde::Serialize;
 
 use crate::closed_loop::{in_process_units, run_recorded, ControllerUnit, InProcessController, UnitError};
@@ -124,7 +124,7 @@ fn replay(
     let (mut max_active, mut constrained, mut unconverged) = (0, 0, 0);
     for pass in 0..passes {
         // The parameters were validated with the scenario: a failure here is the controller's.
-        let failed = |e: fmu_controller::ControllerError| {
+        let failed = |e: delphin2_mpc::ControllerError| {
             Error::Sim(crate::SimError { unit: "controller", t: 0.0, message: e.to_string() })
         };
         let mut c = Controller::new(params.clone()).map_err(failed)?;

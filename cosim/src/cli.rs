@@ -193,8 +193,8 @@ macro_rules! choice_item {
     };
 }
 
-choice_item!(fmu_controller::Feedback);
-choice_item!(fmu_controller::QpSolver);
+choice_item!(delphin2_mpc::Feedback);
+choice_item!(delphin2_mpc::QpSolver);
 choice_item!(JitterKind);
 
 /// The one list parser: comma-separated items, each a value or (numbers) a range.
@@ -418,8 +418,8 @@ pub struct ScenarioArgs {
     #[command(flatten)]
     pub file: ScenarioFile,
     /// QP solver for the thrust limits.
-    #[arg(long, value_name = "SOLVER", value_parser = named::<fmu_controller::QpSolver>())]
-    pub qp_solver: Option<fmu_controller::QpSolver>,
+    #[arg(long, value_name = "SOLVER", value_parser = named::<delphin2_mpc::QpSolver>())]
+    pub qp_solver: Option<delphin2_mpc::QpSolver>,
     /// Simulated time of each run in seconds (default: the scenario's).
     #[arg(long, allow_hyphen_values = true, value_name = "S", value_parser = Number(&interval::DURATION))]
     pub duration: Option<f64>,

@@ -2,8 +2,8 @@
 //! speak the FMI co-simulation vocabulary (outputs, inputs, doStep). The in-process units live
 //! here; the FMU-backed ones (`--via-fmu`) implement the same traits.
 
-use fmu_controller::{Controller, ControllerInputs, ControllerOutputs, Feedback};
-use fmu_plant::{Plant, PlantOutputs};
+use delphin2_mpc::{Controller, ControllerInputs, ControllerOutputs, Feedback};
+use delphin2_plant::{Plant, PlantOutputs};
 use serde::{Deserialize, Serialize};
 
 use crate::network::{Link, NetworkCounts};
@@ -22,9 +22,9 @@ pub struct SimError {
 #[derive(Debug, thiserror::Error)]
 pub enum UnitError {
     #[error(transparent)]
-    Plant(#[from] fmu_plant::PlantError),
+    Plant(#[from] delphin2_plant::PlantError),
     #[error(transparent)]
-    Controller(#[from] fmu_controller::ControllerError),
+    Controller(#[from] delphin2_mpc::ControllerError),
     #[error(transparent)]
     Fmu(#[from] fmu_host::HostError),
 }

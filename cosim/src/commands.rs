@@ -4,11 +4,11 @@ use cosim::output::{self, file};
 use cosim::paper;
 use cosim::sweep::{self, Grid};
 use cosim::{open_loop, plot, shard, summarize, Error};
-use fmu_controller::Choice;
+use delphin2_mpc::Choice;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use cosim::cli::Compensation;
-use fmu_controller::QpSolver;
+use delphin2_mpc::QpSolver;
 
 use crate::args::*;
 

@@ -12,7 +12,7 @@
 //! the margin to `resolution`. With compensation the controller is told the delay in whole
 //! samples, delay_steps + round(τ/dt), the resolution its predictor has.
 
-use fmu_controller::Feedback;
+use delphin2_mpc::Feedback;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 

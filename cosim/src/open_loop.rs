@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use fmu_plant::{Plant, PlantOutputs};
+use delphin2_plant::{Plant, PlantOutputs};
 use serde::{Deserialize, Serialize};
 
 use crate::closed_loop::{InProcessPlant, PlantUnit, SimError};

@@ -6,7 +6,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use fmu_controller::Feedback;
+use delphin2_mpc::Feedback;
 
 use crate::closed_loop::Row;
 use crate::output::{self, file};

@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use std::sync::Mutex;
 use std::time::Instant;
 
-use fmu_controller::{Choice, Feedback};
+use delphin2_mpc::{Choice, Feedback};
 
 use crate::closed_loop::{Row, Runner};
 use crate::scenario::Scenario;

@@ -15,8 +15,8 @@
 //!
 //! Unknown keys are errors, so a typo never silently falls back to a default.
 
-use fmu_controller::{ControllerParams, Feedback};
-use fmu_plant::PlantParams;
+use delphin2_mpc::{ControllerParams, Feedback};
+use delphin2_plant::PlantParams;
 use serde::{Deserialize, Serialize};
 
 use crate::network::Network;
@@ -65,9 +65,9 @@ pub struct Scenario {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ScenarioError {
     #[error(transparent)]
-    Plant(#[from] fmu_plant::PlantError),
+    Plant(#[from] delphin2_plant::PlantError),
     #[error(transparent)]
-    Controller(#[from] fmu_controller::ControllerError),
+    Controller(#[from] delphin2_mpc::ControllerError),
     #[error("run parameter `{name}` = {value} is invalid: {why}")]
     Run { name: &'static str, value: String, why: String },
     #[error("cannot read scenario {path}: {why}")]

@@ -1,7 +1,7 @@
 //! The study's statistics (docs/model.md §3): population standard deviations over the final 75% of a
 //! run, and the step-response figures of `summary.json`.
 
-use fmu_controller::{Feedback, QpSolver};
+use delphin2_mpc::{Feedback, QpSolver};
 use serde::{Deserialize, Serialize};
 
 use crate::closed_loop::Row;

@@ -1,7 +1,7 @@
 //! The σ-vs-noise study: one run per (feedback, σ_n, delay, seed), in parallel on all cores.
 
-use fmu_controller::Choice;
-use fmu_controller::Feedback;
+use delphin2_mpc::Choice;
+use delphin2_mpc::Feedback;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 

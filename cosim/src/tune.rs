@@ -7,8 +7,8 @@
 
 use std::path::Path;
 
-use fmu_controller::polynomial::PolyWeights;
-use fmu_controller::Feedback;
+use delphin2_mpc::polynomial::PolyWeights;
+use delphin2_mpc::Feedback;
 use serde::{Deserialize, Serialize};
 
 use crate::closed_loop::Row;
@@ -360,7 +360,7 @@ mod tests {
             .map(|k| {
                 let t = k as f64 * 0.1;
                 let z = 1.0 - (-t / 2.0).exp();
-                Row::new(t, &fmu_plant::PlantOutputs { z, ..Default::default() }, [1.0, 0.0], &Default::default())
+                Row::new(t, &delphin2_plant::PlantOutputs { z, ..Default::default() }, [1.0, 0.0], &Default::default())
             })
             .collect();
         let w = bandwidth(&rows, 1.0).unwrap();

@@ -5,11 +5,11 @@ use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
-use fmu_controller::fmu::ControllerFmu;
-use fmu_controller::{ControllerInputs, ControllerOutputs};
+use delphin2_mpc::fmu::ControllerFmu;
+use delphin2_mpc::{ControllerInputs, ControllerOutputs};
+use delphin2_plant::fmu::{PlantFmu, PlantInputs};
+use delphin2_plant::PlantOutputs;
 use fmu_host::{Binding, FmiVersion, FmuInstance, FmuLibrary, HostError};
-use fmu_plant::fmu::{PlantFmu, PlantInputs};
-use fmu_plant::PlantOutputs;
 
 use crate::closed_loop::{self, ControllerUnit, PlantUnit, Row, UnitError};
 use crate::open_loop::{self, PlantRow, ThrustPoint};

@@ -152,8 +152,8 @@ fn the_value_references_are_the_shipped_ones() {
         }
     }
     let mut text = String::from("model,variable,value_reference,causality\n");
-    rows::<fmu_plant::fmu::PlantFmu>(&mut text);
-    rows::<fmu_controller::fmu::ControllerFmu>(&mut text);
+    rows::<delphin2_plant::fmu::PlantFmu>(&mut text);
+    rows::<delphin2_mpc::fmu::ControllerFmu>(&mut text);
     let file = "value_references.csv";
     if std::env::var_os(REWRITE).is_some() {
         std::fs::write(root().join("tests/golden").join(file), &text).unwrap();

@@ -4,7 +4,7 @@ use super::*;
 
 /// The crates whose shared libraries are the FMUs' binaries, with their C API compiled in.
 const FMU_BUILD: [&str; 6] =
-    ["-p", "fmu-plant", "-p", "fmu-controller", "--features", "fmu-plant/fmi-export,fmu-controller/fmi-export"];
+    ["-p", "delphin2-plant", "-p", "delphin2-mpc", "--features", "delphin2-plant/c-api,delphin2-mpc/c-api"];
 
 /// Builds the FMU binaries for each platform. linux64 is always built: its small programs
 /// print the model descriptions, and this host runs them.
@@ -31,7 +31,7 @@ pub(crate) struct Fmu {
 pub(crate) const FMUS: [Fmu; 2] = [
     Fmu {
         identifier: "Delphin2DepthPitch",
-        library: "fmu_plant",
+        library: "delphin2_plant",
         describer: "plant-model-description",
         references: &["thrust_table.csv", "plant_thrust_table.csv"],
         reference_readme: "Reference results of Delphin2DepthPitch.\n\nplant_thrust_table.csv: the plant alone, \
@@ -43,7 +43,7 @@ pub(crate) const FMUS: [Fmu; 2] = [
     },
     Fmu {
         identifier: "MpcDepthPitch",
-        library: "fmu_controller",
+        library: "delphin2_mpc",
         describer: "controller-model-description",
         references: &["full_state_noise_free.csv", "polynomial_sigma_1e-3_seed_0.csv"],
         reference_readme: "Reference results of MpcDepthPitch in closed loop with Delphin2DepthPitch (default \

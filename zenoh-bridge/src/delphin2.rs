@@ -9,12 +9,12 @@ use std::path::Path;
 use cosim::closed_loop::Row;
 use cosim::output::{self, file};
 use cosim::scenario::Scenario;
-use fmu_controller::fmu::ControllerFmu;
-use fmu_controller::ControllerOutputs;
+use delphin2_mpc::fmu::ControllerFmu;
+use delphin2_mpc::ControllerOutputs;
+use delphin2_plant::fmu::PlantFmu;
+use delphin2_plant::PlantOutputs;
 use fmu_export::{Access, Model};
 use fmu_host::{FmuInstance, FmuLibrary, Kind, Value};
-use fmu_plant::fmu::PlantFmu;
-use fmu_plant::PlantOutputs;
 
 use crate::error::{invalid, BridgeError};
 use crate::net::Payload;
@@ -84,8 +84,10 @@ impl Vehicle for Delphin2 {
         Ok(())
     }
 
-    fn scenario_of(system: &System) -> Result<Scenario, BridgeError> {
-        scenario_of_vehicle(system, Self::PLANT, Self::CONTROLLER)
+    fn simulate(system: &System) -> Result<cosim::Summary, BridgeError> {
+        let scenario = scenario_of_vehicle(system, Self::PLANT, Self::CONTROLLER)?;
+        let rows = cosim::closed_loop::run_in_process(&scenario)?;
+        Ok(cosim::summarize(&scenario, &rows))
     }
 
     /// For one vehicle (a plant and a controller node): `trajectory.csv` and `summary.json` in the
@@ -172,7 +174,7 @@ impl Vehicle for Delphin2 {
             Mode::Lockstep => "lock-step (virtual time)",
             Mode::Realtime => "real time",
         };
-        Ok(format!("{} feedback, {time}", fmu_controller::Choice::name(feedback)))
+        Ok(format!("{} feedback, {time}", delphin2_mpc::Choice::name(feedback)))
     }
 }
 

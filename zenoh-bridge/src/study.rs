@@ -223,11 +223,7 @@ fn run_cell(s: &System, c: &Cell, run_dir: &Path) -> Result<StudyRow, BridgeErro
     let summary = r.summary.ok_or_else(|| invalid!("the study needs the plant and controller nodes"))?;
     let predicted = match s.mode {
         Mode::Lockstep => None,
-        Mode::Realtime => {
-            let scenario = Flown::scenario_of(s)?;
-            let rows = cosim::closed_loop::run_in_process(&scenario)?;
-            Some(cosim::summarize(&scenario, &rows))
-        }
+        Mode::Realtime => Some(Flown::simulate(s)?),
     };
     Ok(StudyRow {
         latency: c.latency,

@@ -5,7 +5,6 @@
 
 use std::path::Path;
 
-use cosim::scenario::Scenario;
 use fmu_host::{FmuInstance, FmuLibrary, Value};
 
 use crate::error::BridgeError;
@@ -34,8 +33,9 @@ pub trait Vehicle {
     /// node is started.
     fn check_parameters(system: &System) -> Result<(), BridgeError>;
 
-    /// The scenario of `cosim` that a system of one vehicle amounts to.
-    fn scenario_of(system: &System) -> Result<Scenario, BridgeError>;
+    /// The same system of one vehicle run in process, in virtual time: what a real-time run
+    /// is compared with (the same settings and noise draws).
+    fn simulate(system: &System) -> Result<cosim::Summary, BridgeError>;
 
     /// One vehicle's files in the formats of `cosim run`, in `dir`, from the recorded samples
     /// (`find(node, seq)`).

@@ -9,13 +9,13 @@ use std::ffi::CString;
 
 use cosim::closed_loop::{ControllerUnit, PlantUnit, Row, UnitError};
 use cosim::scenario::Scenario;
-use fmu_controller::fmu::ControllerFmu;
-use fmu_controller::{ControllerInputs, ControllerOutputs};
+use delphin2_mpc::fmu::ControllerFmu;
+use delphin2_mpc::{ControllerInputs, ControllerOutputs};
+use delphin2_plant::fmu::{PlantFmu, PlantInputs};
+use delphin2_plant::PlantOutputs;
 use fmu_export::instance::{Instance, Logger};
 use fmu_export::Model;
 use fmu_host::{HostError, Ports};
-use fmu_plant::fmu::{PlantFmu, PlantInputs};
-use fmu_plant::PlantOutputs;
 
 fn failed(e: impl std::fmt::Display) -> UnitError {
     UnitError::Fmu(HostError::Call(e.to_string()))

@@ -1,5 +1,5 @@
 use super::*;
-use fmu_controller::Feedback;
+use delphin2_mpc::Feedback;
 
 #[test]
 fn a_number_range_is_exact_decimals_and_mixes_with_values() {

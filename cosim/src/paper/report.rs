@@ -29,7 +29,7 @@ impl Paper {
         let mut r = String::new();
         let _ = writeln!(r, "# Effect of measurement noise on the Delphin2 depth and pitch MPC — reproduction\n");
         let (c, run) = (&self.base.controller, &self.base.run);
-        let solver = if c.qp_solver == fmu_controller::QpSolver::Hildreth {
+        let solver = if c.qp_solver == delphin2_mpc::QpSolver::Hildreth {
             String::new()
         } else {
             format!(", QP solver {}", c.qp_solver)

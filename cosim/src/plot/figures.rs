@@ -60,7 +60,7 @@ pub fn margin(path: &Path, title: &str, rows: &[crate::margin::MarginRow]) -> Re
             .label_style((FONT, 15))
             .axis_desc_style((FONT, 16))
             .draw()?;
-        let mut modes: Vec<fmu_controller::Feedback> = Vec::new();
+        let mut modes: Vec<delphin2_mpc::Feedback> = Vec::new();
         for r in rows {
             if !modes.contains(&r.feedback) {
                 modes.push(r.feedback);

@@ -2,16 +2,16 @@
 //! Target: under 5 µs median on the development machine (see README).
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use fmu_controller::Choice;
-use fmu_controller::{Controller, ControllerInputs, ControllerParams, Feedback};
-use fmu_plant::{Plant, PlantParams};
+use delphin2_mpc::Choice;
+use delphin2_mpc::{Controller, ControllerInputs, ControllerParams, Feedback};
+use delphin2_plant::{Plant, PlantParams};
 
 /// A controller that has flown `settle` samples of the closed loop, and the inputs of the
 /// next sample.
 fn flown(feedback: Feedback, settle: usize) -> (Controller, ControllerInputs) {
     let mut plant = Plant::new(PlantParams::default()).unwrap();
     let mut ctl = Controller::new(ControllerParams { feedback, ..Default::default() }).unwrap();
-    let inputs = |o: fmu_plant::PlantOutputs| ControllerInputs {
+    let inputs = |o: delphin2_plant::PlantOutputs| ControllerInputs {
         z_meas: o.z_meas,
         theta_meas: o.theta_meas,
         w_meas: o.w,

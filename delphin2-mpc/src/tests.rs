@@ -3,7 +3,7 @@ use crate::active_set::ActiveSet;
 use crate::constraints::constraint_matrix;
 use crate::model::N_U;
 use crate::qp::Hildreth;
-use fmu_plant::{Dynamics, Plant, PlantParams};
+use delphin2_plant::{Dynamics, Plant, PlantParams};
 use nalgebra::{DMatrix, DVector};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -31,7 +31,7 @@ fn allocations() -> usize {
     ALLOCS.with(|c| c.get())
 }
 
-fn inputs_from(o: &fmu_plant::PlantOutputs, feedback: Feedback) -> ControllerInputs {
+fn inputs_from(o: &delphin2_plant::PlantOutputs, feedback: Feedback) -> ControllerInputs {
     let (z, th) = if feedback == Feedback::FullState { (o.z, o.theta) } else { (o.z_meas, o.theta_meas) };
     ControllerInputs { z_meas: z, theta_meas: th, w_meas: o.w, q_meas: o.q, z_ref: 1.0, theta_ref: 0.0 }
 }

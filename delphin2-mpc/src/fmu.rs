@@ -1,5 +1,5 @@
 //! The controller as an FMI 2.0 and FMI 3.0 co-simulation model: its variables, declared once,
-//! and the glue to [`Controller`]. No FFI here; the `fmi-export` feature stamps out both C APIs.
+//! and the glue to [`Controller`]. No FFI here; the `c-api` feature stamps out both C APIs.
 //!
 //! The sampling rule that the code below keeps (the outputs hold the last committed command at a
 //! grid point until an input is set there, then are the solve that the next doStep commits) is
@@ -292,7 +292,7 @@ set all inputs; libcosim's fixed-step algorithm) reads the controller before its
 it flies the held command of the previous sample: the loop has exactly one sample of command delay, and never flies a \
 command computed from stale inputs.</p>";
 
-#[cfg(feature = "fmi-export")]
+#[cfg(feature = "c-api")]
 fmu_export::export_fmi!(ControllerFmu);
 
 #[cfg(test)]

@@ -137,7 +137,7 @@ first) is drawn from one ChaCha8 generator seeded with <code>seed</code> at init
 point, so equal parameters, seed and step sequence give bit-identical outputs. The outputs do not depend on the inputs \
 at the same communication point.</p>";
 
-#[cfg(feature = "fmi-export")]
+#[cfg(feature = "c-api")]
 fmu_export::export_fmi!(PlantFmu);
 
 #[cfg(test)]
