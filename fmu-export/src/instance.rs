@@ -12,7 +12,6 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{refuse, ExportError, Status, OK};
 use crate::LOG_CATEGORIES;
-use crate::{fmi2, fmi3};
 use crate::{Access, Model, ValueType, Variable};
 
 pub use crate::calls::InstanceState;
@@ -160,8 +159,8 @@ pub enum LogCategory {
 /// The environment's log callback, as each version passes it.
 #[derive(Clone, Copy)]
 pub enum Logger {
-    Fmi2 { callback: fmi2::sys::fmi2CallbackLogger, environment: fmi2::sys::fmi2ComponentEnvironment },
-    Fmi3 { callback: fmi3::sys::fmi3LogMessageCallback, environment: fmi3::sys::fmi3InstanceEnvironment },
+    Fmi2 { callback: fmi_sys::fmi2::fmi2CallbackLogger, environment: fmi_sys::fmi2::fmi2ComponentEnvironment },
+    Fmi3 { callback: fmi_sys::fmi3::fmi3LogMessageCallback, environment: fmi_sys::fmi3::fmi3InstanceEnvironment },
 }
 
 /// A value of a variable, of the variable's own type ([`ValueType`]).

@@ -169,7 +169,7 @@ impl Vehicle for Delphin2 {
 
     /// The controller's feedback mode and how time runs: "polynomial feedback, real time".
     fn describe(system: &System) -> Result<String, BridgeError> {
-        let feedback = Self::scenario_of(system)?.controller.feedback;
+        let feedback = scenario_of_vehicle(system, Self::PLANT, Self::CONTROLLER)?.controller.feedback;
         let time = match system.mode {
             Mode::Lockstep => "lock-step (virtual time)",
             Mode::Realtime => "real time",
