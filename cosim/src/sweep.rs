@@ -385,7 +385,7 @@ pub fn series<'a>(grid: &Grid, rows: &'a [SweepRow]) -> Vec<SweepSeries<'a>> {
                     if grid.compensation.len() > 1 {
                         label.push_str(if c { ", compensated" } else { ", uncompensated" });
                     }
-                    let mine: Vec<&SweepRow> = rows
+                    let in_series: Vec<&SweepRow> = rows
                         .iter()
                         .filter(|r| {
                             r.feedback == Series::Mode(*f)
@@ -394,8 +394,8 @@ pub fn series<'a>(grid: &Grid, rows: &'a [SweepRow]) -> Vec<SweepSeries<'a>> {
                                 && r.compensated == c
                         })
                         .collect();
-                    if !mine.is_empty() {
-                        series.push(SweepSeries { label, rows: mine });
+                    if !in_series.is_empty() {
+                        series.push(SweepSeries { label, rows: in_series });
                     }
                 }
             }

@@ -93,7 +93,7 @@ fn not_now(function: &str, state: &str) -> ExportError {
 /// versions share (`crate::shared`) take it as a type.
 pub trait Api {
     const VERSION: Version;
-    const COMMON: Common;
+    const SHARED: SharedCalls;
 }
 
 /// FMI 2.0's API.
@@ -102,24 +102,24 @@ pub struct Fmi2;
 pub struct Fmi3;
 
 /// The table of the calls both versions have: (FMI 2.0 name, FMI 3.0 name, states).
-macro_rules! common_calls {
+macro_rules! shared_calls {
     ($($call:ident: $fmi2:literal, $fmi3:literal, $allowed:expr;)*) => {
         /// The calls both versions have, in one version's names.
-        pub struct Common {
+        pub struct SharedCalls {
             $(pub $call: Call,)*
         }
         impl Api for Fmi2 {
             const VERSION: Version = Version::Fmi2;
-            const COMMON: Common = Common { $($call: Call::new(Version::Fmi2, $fmi2, $allowed),)* };
+            const SHARED: SharedCalls = SharedCalls { $($call: Call::new(Version::Fmi2, $fmi2, $allowed),)* };
         }
         impl Api for Fmi3 {
             const VERSION: Version = Version::Fmi3;
-            const COMMON: Common = Common { $($call: Call::new(Version::Fmi3, $fmi3, $allowed),)* };
+            const SHARED: SharedCalls = SharedCalls { $($call: Call::new(Version::Fmi3, $fmi3, $allowed),)* };
         }
     };
 }
 
-common_calls! {
+shared_calls! {
     set_debug_logging: "fmi2SetDebugLogging", "fmi3SetDebugLogging", ANY;
     // Here for its name (the log line of a free): it takes no state, so it is never checked.
     free_instance: "fmi2FreeInstance", "fmi3FreeInstance", ANY;
@@ -137,11 +137,11 @@ common_calls! {
     deserialize_fmu_state: "fmi2DeSerializeFMUstate", "fmi3DeserializeFMUState", ANY;
 }
 
-/// The common calls of `version`.
-pub fn common(version: Version) -> Common {
+/// The calls both versions have, in `version`'s names.
+pub fn shared(version: Version) -> SharedCalls {
     match version {
-        Version::Fmi2 => Fmi2::COMMON,
-        Version::Fmi3 => Fmi3::COMMON,
+        Version::Fmi2 => Fmi2::SHARED,
+        Version::Fmi3 => Fmi3::SHARED,
     }
 }
 
@@ -189,7 +189,7 @@ mod tests {
         // instantiated enters initialisation or sets up; inputs are set until stepping ends;
         // after an error only the functions that inspect or restore work; each version names a
         // function and a state its own way.
-        let v2 = Fmi2::COMMON;
+        let v2 = Fmi2::SHARED;
         assert!(v2.do_step.check(Stepping).is_ok() && v2.do_step.check(Initialization).is_err());
         assert!(v2.enter_initialization_mode.check(Initialization).is_err());
         for c in [v2.reset, v2.set_fmu_state, v2.get_fmu_state, v2.set_debug_logging] {
@@ -198,7 +198,7 @@ mod tests {
         let e = v2.terminate.check(Instantiated).unwrap_err();
         assert_eq!(e, ExportError::NotNow("fmi2Terminate is not allowed in state `instantiated`".into()));
         assert_eq!(
-            (Fmi2::COMMON.get_fmu_state.name, Fmi3::COMMON.get_fmu_state.name),
+            (Fmi2::SHARED.get_fmu_state.name, Fmi3::SHARED.get_fmu_state.name),
             ("fmi2GetFMUstate", "fmi3GetFMUState")
         );
         assert!(fmi2::SETUP_EXPERIMENT.check(Initialization).is_err());

@@ -370,7 +370,7 @@ impl<M: Model> Instance<M> {
             .ok_or_else(|| ExportError::NotNow("no model: initialisation did not complete".into()))?;
         model.do_step(&inputs, t, h).map_err(ExportError::model)?;
         if let Some(warning) = model.warning() {
-            let function = crate::calls::common(self.version()).do_step.name;
+            let function = crate::calls::shared(self.version()).do_step.name;
             self.log(crate::error::WARNING, LogCategory::Warning, &format!("{function}: {warning}"));
         }
         self.core.time = t + h;

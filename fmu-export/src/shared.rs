@@ -33,7 +33,7 @@ use crate::Model;
 ///
 /// See the module's safety section.
 pub unsafe fn free_instance<M: Model, V: Api>(c: Handle) {
-    let function = V::COMMON.free_instance.name;
+    let function = V::SHARED.free_instance.name;
     guarded((), || match entry::unregister_instance::<M>(c) {
         Some(instance) => {
             instance.trace(function);
@@ -51,7 +51,7 @@ crate::entry::entry_points! {
     /// `categories` holds `n` C strings.
     set_debug_logging<M: Model, V: Api>(
         on: bool, n: usize, categories: *const *const c_char
-    ) in V::COMMON.set_debug_logging => |i| {
+    ) in V::SHARED.set_debug_logging => |i| {
         let names: Vec<&str> = slice(categories, n, "categories")?
             .iter()
             .map(|&p| string(p).ok_or_else(|| ExportError::Argument("a category is NULL or not UTF-8".into())))
@@ -61,36 +61,36 @@ crate::entry::entry_points! {
     /// exitInitializationMode: step mode follows (neither version's FMU has an event mode).
     exit_initialization_mode<M: Model, V: Api>(
 
-    ) in V::COMMON.exit_initialization_mode => |i| i.exit_initialization_mode().map(|_| OK);
+    ) in V::SHARED.exit_initialization_mode => |i| i.exit_initialization_mode().map(|_| OK);
     /// terminate.
-    terminate<M: Model, V: Api>() in V::COMMON.terminate => |i| i.terminate().map(|_| OK);
+    terminate<M: Model, V: Api>() in V::SHARED.terminate => |i| i.terminate().map(|_| OK);
     /// reset: back to the state right after instantiation, with default values.
-    reset<M: Model, V: Api>() in V::COMMON.reset => |i| {
+    reset<M: Model, V: Api>() in V::SHARED.reset => |i| {
         i.reset();
         Ok(OK)
     };
     /// getFMUState.
     get_fmu_state<M: Model, V: Api>(
         state: *mut StateHandle
-    ) in V::COMMON.get_fmu_state => |i| get_state(i, state);
+    ) in V::SHARED.get_fmu_state => |i| get_state(i, state);
     /// setFMUState.
-    set_fmu_state<M: Model, V: Api>(state: StateHandle) in V::COMMON.set_fmu_state => |i| set_state(i, state);
+    set_fmu_state<M: Model, V: Api>(state: StateHandle) in V::SHARED.set_fmu_state => |i| set_state(i, state);
     /// freeFMUState.
     free_fmu_state<M: Model, V: Api>(
         state: *mut StateHandle
-    ) in V::COMMON.free_fmu_state => |_| free_state::<M>(state);
+    ) in V::SHARED.free_fmu_state => |_| free_state::<M>(state);
     /// serializedFMUStateSize.
     serialized_fmu_state_size<M: Model, V: Api>(
         state: StateHandle, size: *mut usize
-    ) in V::COMMON.serialized_fmu_state_size => |_| serialized_size::<M>(state, size);
+    ) in V::SHARED.serialized_fmu_state_size => |_| serialized_size::<M>(state, size);
     /// serializeFMUState into `buffer` of `size` bytes.
     serialize_fmu_state<M: Model, V: Api>(
         state: StateHandle, buffer: *mut u8, size: usize
-    ) in V::COMMON.serialize_fmu_state => |_| serialize::<M>(state, buffer, size);
+    ) in V::SHARED.serialize_fmu_state => |_| serialize::<M>(state, buffer, size);
     /// deserializeFMUState from `buffer` of `size` bytes.
     deserialize_fmu_state<M: Model, V: Api>(
         buffer: *const u8, size: usize, state: *mut StateHandle
-    ) in V::COMMON.deserialize_fmu_state =>
+    ) in V::SHARED.deserialize_fmu_state =>
         |i| deserialize::<M>(i, buffer, size, state);
 }
 

@@ -83,10 +83,10 @@ pub struct StudyRun<'a> {
     pub out: &'a Path,
 }
 
-/// `study`: the system `s` over the axes; `identity` is the system the grid is known by (the
+/// `study`: the system `s` over the axes; `grid_key` is the system the grid is known by (the
 /// ports left out, so shards run at different port offsets still merge).
-pub fn study(s: &System, identity: &System, axes: StudyAxes, how: StudyRun) -> Result<(), BridgeError> {
-    let text = toml::to_string(identity).map_err(|e| failed!("cannot write the study's system: {e}"))?;
+pub fn study(s: &System, grid_key: &System, axes: StudyAxes, how: StudyRun) -> Result<(), BridgeError> {
+    let text = toml::to_string(grid_key).map_err(|e| failed!("cannot write the study's system: {e}"))?;
     let grid = study::StudyGrid {
         system: text,
         latencies: axes.network.delay,

@@ -227,8 +227,8 @@ fn main() -> ExitCode {
             match network.law.network_seed {
                 Some(_) => Err(invalid!("--network-seed: a study seeds each run's network with the run's seed")),
                 None => system.load().and_then(|s| {
-                    let identity = Overrides { port_offset: 0, ..system.clone() }.load()?;
-                    commands::study(&s, &identity, axes, commands::StudyRun { shard, resume, keep_runs, out: &out })
+                    let grid_key = Overrides { port_offset: 0, ..system.clone() }.load()?;
+                    commands::study(&s, &grid_key, axes, commands::StudyRun { shard, resume, keep_runs, out: &out })
                 }),
             }
         }

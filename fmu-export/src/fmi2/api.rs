@@ -92,10 +92,10 @@ crate::entry::entry_points! {
             Ok(OK)
         };
     /// The body of the C entry point for `enter_initialization_mode`.
-    enter_initialization_mode<M: Model>() in Fmi2::COMMON.enter_initialization_mode =>
+    enter_initialization_mode<M: Model>() in Fmi2::SHARED.enter_initialization_mode =>
         |i| i.enter_initialization_mode().map(|_| OK);
     /// The body of the C entry point for `do_step`.
-    do_step<M: Model>(t: f64, h: f64, _no_prior: fmi2Boolean) in Fmi2::COMMON.do_step =>
+    do_step<M: Model>(t: f64, h: f64, _no_prior: fmi2Boolean) in Fmi2::SHARED.do_step =>
         |i| i.do_step(t, h).map(|_| OK);
     /// The body of the C entry point for `get_status`.
     get_status<M: Model>(kind: sys::fmi2StatusKind, value: *mut fmi2Status) in calls::fmi2::GET_STATUS =>

@@ -121,7 +121,7 @@ crate::entry::entry_points! {
     /// Initialization Mode, which FMI 2.0 splits into two calls.
     enter_initialization_mode<M: Model>(
         _tolerance_defined: fmi3Boolean, _tolerance: f64, start: f64, stop_defined: fmi3Boolean, stop: f64
-    ) in Fmi3::COMMON.enter_initialization_mode =>
+    ) in Fmi3::SHARED.enter_initialization_mode =>
         |i| {
             i.setup_experiment(start, stop_defined.then_some(stop))?;
             i.enter_initialization_mode().map(|_| OK)
@@ -149,7 +149,7 @@ pub unsafe fn do_step<M: Model>(
     // SAFETY: the arguments are this function's, under its # Safety contract; the instance is
     // checked against the registry before use.
     unsafe {
-        with_instance::<M>(c, Fmi3::COMMON.do_step, |i| {
+        with_instance::<M>(c, Fmi3::SHARED.do_step, |i| {
             let outs = [
                 (event_handling_needed, "eventHandlingNeeded"),
                 (terminate_simulation, "terminateSimulation"),

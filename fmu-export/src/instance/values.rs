@@ -134,7 +134,7 @@ impl<M: Model> Instance<M> {
             InstanceState::Instantiated | InstanceState::Initialization => Ok(()),
             s => {
                 let version = self.version();
-                let (exit, state) = (calls::common(version).exit_initialization_mode.name, s.name(version));
+                let (exit, state) = (calls::shared(version).exit_initialization_mode.name, s.name(version));
                 refuse!(NotNow, "parameter `{name}` is fixed: set it before {exit} (state is `{state}`)")
             }
         }
