@@ -46,6 +46,10 @@ pub(crate) enum Command {
     /// mean σ_z stays under a bound and the loop settles, with and without compensation,
     /// by bisection in virtual time: margin.csv, margin.png.
     Margin(MarginArgs),
+    /// The linear-theory answer beside the simulations: per feedback mode and σ_n, the noise's
+    /// share of σ_z, σ_θ and σ_Δu from the loop linearised at hover (a Lyapunov equation), and
+    /// the loop's spectral radius and linear delay margin: predict.csv, predict_delays.csv.
+    Predict(PredictArgs),
 }
 
 #[derive(Args)]
@@ -111,6 +115,39 @@ pub(crate) struct TuneArgs {
     #[arg(long, value_name = "N", default_value_t = 1, value_parser = cli::seeds())]
     pub(crate) seeds: u64,
 }
+
+/// `cosim predict`: the linear-theory answer.
+#[derive(Args)]
+pub(crate) struct PredictArgs {
+    /// Its plant and controller are the ones linearised.
+    #[command(flatten)]
+    pub(crate) scenario: cli::ScenarioFile,
+    /// Output directory.
+    #[arg(long, value_name = "DIR", default_value = "out/predict")]
+    pub(crate) out: PathBuf,
+    /// Feedback modes, comma-separated.
+    #[arg(long, value_name = "LIST", default_value = "full-state,difference,polynomial,kalman,poly-kalman",
+          value_parser = cli::list::<Feedback>())]
+    pub(crate) feedback: List<Feedback>,
+    /// Noise levels σ_n: a,b,c or start:stop:step.
+    #[arg(long, allow_hyphen_values = true, value_name = "LIST", default_value = "1e-4,3e-4,1e-3", value_parser = cli::list_in::<f64>(&interval::SIGMA))]
+    pub(crate) sigma: List<f64>,
+    /// Delays in whole samples whose spectral radius goes to predict_delays.csv.
+    #[arg(long, value_name = "LIST", default_value = "0:20", value_parser = cli::list_in::<usize>(&PREDICT_DELAY_STEPS))]
+    pub(crate) delay_steps: List<usize>,
+    /// Delays without compensation, with it (the controller told the delay), or both.
+    #[arg(long, default_value = "both", value_parser = cli::named::<Compensation>())]
+    pub(crate) compensation: Compensation,
+    /// Longest delay the linear delay margin is searched to, in samples.
+    #[arg(long, value_name = "N", default_value_t = 20, value_parser = RangedU64ValueParser::<usize>::new().range(0..=PREDICT_MAX_DELAY as u64))]
+    pub(crate) max_delay_steps: usize,
+}
+
+/// The longest delay `cosim predict` builds a loop for, in samples: each sample of delay adds
+/// two states (four with compensation), and the eigenvalues cost the cube of the states.
+const PREDICT_MAX_DELAY: usize = 200;
+/// `cosim predict --delay-steps`' range.
+const PREDICT_DELAY_STEPS: interval::Interval = interval::Interval::closed(0.0, PREDICT_MAX_DELAY as f64, "samples");
 
 #[derive(Args)]
 pub(crate) struct BenchArgs {

@@ -287,6 +287,42 @@ pub(crate) fn margin_cmd(args: MarginArgs) -> Result<(), Error> {
     Ok(())
 }
 
+pub(crate) fn predict_cmd(args: PredictArgs) -> Result<(), Error> {
+    let base = args.scenario.read()?;
+    let spec = cosim::predict::Prediction {
+        feedback: args.feedback.to_vec(),
+        sigma: args.sigma.to_vec(),
+        delay_steps: args.delay_steps.to_vec(),
+        compensation: args.compensation.runs(),
+        max_delay_steps: args.max_delay_steps,
+    };
+    let free = |s: &cosim::scenario::Scenario| {
+        let summary = summarize(s, &cosim::run_in_process(s)?);
+        Ok([summary.sigma_z, summary.sigma_theta, summary.sigma_du])
+    };
+    let (rows, delays) = cosim::predict::compute(&base, &spec, &free)?;
+    output::create_dir(&args.out)?;
+    output::write_csv(&args.out.join(file::PREDICT), &rows)?;
+    output::write_csv(&args.out.join(file::PREDICT_DELAYS), &delays)?;
+    let longest = args.max_delay_steps as f64 * base.controller.dt;
+    let margin = |d: Option<f64>| d.map_or_else(|| format!("> {longest} s"), |d| format!("{d} s"));
+    for r in &rows {
+        println!(
+            "{:<12} σ_n = {:<7e} σ_z = {:.3e} m (noise {:.3e}), σ_Δu = {:.3e} N, ρ = {:.4}, delay margin {} ({} compensated)",
+            r.feedback,
+            r.sigma_n,
+            r.sigma_z,
+            r.sigma_z_noise,
+            r.sigma_du,
+            r.spectral_radius,
+            margin(r.delay_margin),
+            margin(r.delay_margin_compensated)
+        );
+    }
+    println!("written to {}", args.out.join(file::PREDICT).display());
+    Ok(())
+}
+
 pub(crate) fn tune_cmd(args: TuneArgs) -> Result<(), Error> {
     let base = args.common.scenario.load()?;
     let grid = cosim::tune::TuneGrid {

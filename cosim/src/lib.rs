@@ -13,6 +13,7 @@ pub mod open_loop;
 pub mod output;
 pub mod paper;
 pub mod plot;
+pub mod predict;
 mod profile;
 pub mod scenario;
 pub mod shard;

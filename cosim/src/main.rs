@@ -26,6 +26,7 @@ fn main() -> ExitCode {
         Command::Merge(a) => merge_cmd(a),
         Command::TuneFilter(a) => tune_cmd(a),
         Command::Margin(a) => margin_cmd(a),
+        Command::Predict(a) => predict_cmd(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

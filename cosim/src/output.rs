@@ -35,6 +35,10 @@ pub mod file {
     pub const MARGIN: &str = "margin.csv";
     /// `cosim margin`: its plot.
     pub const MARGIN_PLOT: &str = "margin.png";
+    /// `cosim predict`: one row a feedback mode and noise level.
+    pub const PREDICT: &str = "predict.csv";
+    /// `cosim predict`: one row a feedback mode, noise level, delay and compensation.
+    pub const PREDICT_DELAYS: &str = "predict_delays.csv";
     /// `cosim tune-filter`: one row a design and noise level.
     pub const TUNE: &str = "tune.csv";
     /// `cosim tune-filter`: its heat maps.

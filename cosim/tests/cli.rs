@@ -407,12 +407,21 @@ fn a_bad_value_of_each_shared_flag_exits_2_with_the_flag_named_and_writes_nothin
     ];
     let margin_only =
         [("--seeds", "0"), ("--bound", "0"), ("--resolution", "-1"), ("--max-delay", "3601"), ("--compensation", "x")];
+    let predict_only = [
+        ("--sigma", "-1"),
+        ("--feedback", "magic"),
+        ("--delay-steps", "201"),
+        ("--max-delay-steps", "201"),
+        ("--compensation", "x"),
+        ("--out", ""),
+    ];
     let cases = shared
         .iter()
         .map(|f| ("run", f))
         .chain(shared.iter().map(|f| ("sweep", f)))
         .chain(sweep_only.iter().map(|f| ("sweep", f)))
         .chain(margin_only.iter().map(|f| ("margin", f)))
+        .chain(predict_only.iter().map(|f| ("predict", f)))
         .chain([("tune-filter", &("--len-z", "0:3")), ("bench", &("--passes", "0"))]);
     for (i, (command, (flag, value))) in cases.enumerate() {
         let out = temp_dir(&format!("bad-shared-{i}"));
@@ -534,4 +543,31 @@ fn a_sweep_over_network_delays_has_its_one_sample_row_equal_to_delay_steps_1() {
     // A sweep without a network keeps the columns it always had.
     let header = csv::Reader::from_path(steps.join("sweep.csv")).unwrap().headers().unwrap().clone();
     assert_eq!(header.len(), 9);
+}
+
+/// `cosim predict` writes both files, one row a mode and σ_n and one a delay, and refuses
+/// a scenario it cannot linearise the same way a run does.
+#[test]
+fn predict_writes_a_row_per_mode_and_noise_level_and_per_delay() {
+    let out = temp_dir("predict");
+    let o = cosim(&[
+        "predict",
+        "--feedback",
+        "difference,kalman",
+        "--sigma",
+        "1e-4,1e-3",
+        "--delay-steps",
+        "0,5",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows = std::fs::read_to_string(out.join("predict.csv")).unwrap();
+    let lines: Vec<&str> = rows.lines().collect();
+    assert_eq!(lines.len(), 1 + 2 * 2, "{rows}");
+    assert!(lines[0].starts_with("feedback,sigma_n,sigma_z,sigma_theta,sigma_du,sigma_z_noise,"), "{}", lines[0]);
+    assert!(lines[1].starts_with("difference,0.0001,"), "{}", lines[1]);
+    assert!(lines[4].starts_with("kalman,0.001,"), "{}", lines[4]);
+    let delays = std::fs::read_to_string(out.join("predict_delays.csv")).unwrap();
+    assert_eq!(delays.lines().count(), 1 + 2 * 2 * 2 * 2, "{delays}");
 }

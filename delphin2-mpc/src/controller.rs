@@ -148,6 +148,17 @@ impl Controller {
         &self.aug
     }
 
+    /// The first move of the unconstrained plan as a gain on the augmented state: while no
+    /// limit acts, Δu(k) = K·([0; r] − x̃(k)) (the first two rows of E⁻¹ΦᵀF).
+    pub fn first_move_gain(&self) -> model::Mat2x6 {
+        model::Mat2x6::from_fn(|i, j| self.g_x[(i, j)])
+    }
+
+    /// The Kalman observer's steady-state gain, in the feedback modes that have one.
+    pub fn observer_gain(&self) -> Option<&Mat6x2> {
+        self.kalman.as_ref()
+    }
+
     /// The command for the current sample from `inputs`. Nothing persistent changes: call
     /// [`commit`](Self::commit) once the sample is final. Allocation-free.
     pub fn evaluate(&mut self, inputs: &ControllerInputs) -> Result<ControllerOutputs, ControllerError> {
