@@ -14,7 +14,7 @@
 //! noise. The Kalman modes are the exception in principle, as their gain is tuned to σ_n; the
 //! loop is built for each σ_n, so that is covered.
 
-use delphin2_mpc::model::{self, Mat2x6, Mat6, Mat6x2};
+use delphin2_mpc::model::{self, Mat6, Mat6x2};
 use delphin2_mpc::polynomial::PolyWeights;
 use delphin2_mpc::{Controller, ControllerParams, Feedback};
 use delphin2_plant::PlantParams;
@@ -26,6 +26,8 @@ use crate::Error;
 
 /// The outputs the loop's statistics are taken of.
 const N_OUT: usize = 4;
+/// Draws of the plan's distribution behind [`LinearLoop::constrained_fraction`].
+const PLAN_DRAWS: usize = 20_000;
 
 /// The plant linearised at hover: z = z_ref, w = θ = q = 0, holding thrust. The quadratic drag
 /// has no slope at w = q = 0, so the linear plant is the controller's model without its linear
@@ -53,6 +55,21 @@ pub struct LinearLoop {
     pub b: DMatrix<f64>,
     pub c: DMatrix<f64>,
     pub d: DMatrix<f64>,
+    /// The unconstrained plan ΔU(k) (every move, thrusters inside) and the previous command
+    /// u(k−1), as `plan_c·s(k) + plan_d·n(k)`.
+    pub plan_c: DMatrix<f64>,
+    pub plan_d: DMatrix<f64>,
+    /// The limits the plan is held to, and the thrust that holds the vehicle.
+    limits: Limits,
+}
+
+/// The controller's limits on its first moves, and the operating point's thrust.
+#[derive(Debug, Clone, Copy)]
+struct Limits {
+    moves: usize,
+    du: (f64, f64),
+    u: (f64, f64),
+    hold: [f64; 2],
 }
 
 /// Where each part of the loop's state sits in the state vector.
@@ -79,7 +96,7 @@ impl Layout {
 struct Pieces {
     feedback: Feedback,
     dt: f64,
-    gain: Mat2x6,
+    gain: DMatrix<f64>,
     observer: Option<Mat6x2>,
     aug_a: Mat6,
     aug_b: Mat6x2,
@@ -104,7 +121,7 @@ impl LinearLoop {
         let pieces = Pieces {
             feedback: params.feedback,
             dt: params.dt,
-            gain: controller.first_move_gain(),
+            gain: controller.unconstrained_gain().clone(),
             observer: controller.observer_gain().copied(),
             aug_a: aug.a,
             aug_b: aug.b,
@@ -129,22 +146,33 @@ impl LinearLoop {
         let n = layout.len();
         let mut a = DMatrix::zeros(n, n);
         let mut b = DMatrix::zeros(n, 2);
+        let plan = pieces.gain.nrows() + 2;
         let mut c = DMatrix::zeros(N_OUT, n);
         let mut d = DMatrix::zeros(N_OUT, 2);
+        let mut plan_c = DMatrix::zeros(plan, n);
+        let mut plan_d = DMatrix::zeros(plan, 2);
         let mut unit = vec![0.0; n];
         for j in 0..n {
             unit[j] = 1.0;
             let (next, out) = pieces.sample(&layout, &unit, [0.0; 2]);
             a.set_column(j, &DVector::from_vec(next));
-            c.set_column(j, &DVector::from_row_slice(&out));
+            c.set_column(j, &DVector::from_row_slice(&out[..N_OUT]));
+            plan_c.set_column(j, &DVector::from_row_slice(&out[N_OUT..]));
             unit[j] = 0.0;
         }
         for (j, noise) in [[1.0, 0.0], [0.0, 1.0]].into_iter().enumerate() {
             let (next, out) = pieces.sample(&layout, &unit, noise);
             b.set_column(j, &DVector::from_vec(next));
-            d.set_column(j, &DVector::from_row_slice(&out));
+            d.set_column(j, &DVector::from_row_slice(&out[..N_OUT]));
+            plan_d.set_column(j, &DVector::from_row_slice(&out[N_OUT..]));
         }
-        Ok(Self { a, b, c, d })
+        let limits = Limits {
+            moves: params.constrained_moves.min(params.Nc),
+            du: (params.du_min, params.du_max),
+            u: (params.u_min, params.u_max),
+            hold: scenario.plant.equilibrium_thrust(0.0),
+        };
+        Ok(Self { a, b, c, d, plan_c, plan_d, limits })
     }
 
     /// The largest modulus of the loop's eigenvalues: below 1 the loop is stable.
@@ -152,20 +180,26 @@ impl LinearLoop {
         self.a.clone().complex_eigenvalues().iter().map(|e| libm::hypot(e.re, e.im)).fold(0.0, f64::max)
     }
 
-    /// The stationary state covariance P = A·P·Aᵀ + B·Bᵀ (by doubling: P = Σ Aᵏ·B·Bᵀ·Aᵏᵀ),
-    /// and its relative residual. None when the loop is unstable.
+    /// The stationary state covariance P = A·P·Aᵀ + B·Bᵀ (by doubling: P = Σ Aᵏ·B·Bᵀ·Aᵏᵀ, the
+    /// sum to 2^j terms after j steps), and its relative residual. None when the sum does not
+    /// converge in 64 steps: the loop is unstable, or too close to it to have a variance.
     pub fn stationary_covariance(&self) -> Option<(DMatrix<f64>, f64)> {
-        if self.spectral_radius() >= 1.0 {
-            return None;
-        }
         let mut p = &self.b * self.b.transpose();
         let mut power = self.a.clone();
+        let mut converged = false;
         for _ in 0..64 {
             p += &power * &p * power.transpose();
             power = &power * &power;
+            if !power.iter().all(|v| v.is_finite()) {
+                return None;
+            }
             if power.amax() < 1e-300 {
+                converged = true;
                 break;
             }
+        }
+        if !converged {
+            return None;
         }
         let scale = p.amax();
         let error = (&self.a * &p * self.a.transpose() + &self.b * self.b.transpose() - &p).amax();
@@ -174,11 +208,11 @@ impl LinearLoop {
         Some((p, residual))
     }
 
-    /// The stationary standard deviations of (z, θ, Δu_front, Δu_rear) per unit noise.
-    pub fn stationary_sigmas(&self) -> Option<[f64; N_OUT]> {
-        let (p, _) = self.stationary_covariance()?;
+    /// The stationary standard deviations of (z, θ, Δu_front, Δu_rear) per unit noise, from
+    /// the stationary covariance `p`.
+    pub fn stationary_sigmas(&self, p: &DMatrix<f64>) -> [f64; N_OUT] {
         let y = &self.c * p * self.c.transpose() + &self.d * self.d.transpose();
-        Some(std::array::from_fn(|i| libm::sqrt(y[(i, i)])))
+        std::array::from_fn(|i| libm::sqrt(y[(i, i)]))
     }
 
     /// The expected population variance over samples `first..=last` of a run whose noise starts
@@ -219,11 +253,59 @@ impl LinearLoop {
     }
 }
 
+impl LinearLoop {
+    /// The share of samples whose unconstrained plan breaks a limit (a rate limit or a thrust
+    /// limit on the first constrained moves), with the loop's stationary state: what the QP
+    /// would have to act on. It is counted over a fixed set of draws of the plan's Gaussian
+    /// distribution, so it is the same on every run. `p` is the stationary covariance.
+    pub fn constrained_fraction(&self, p: &DMatrix<f64>, sigma: f64) -> f64 {
+        let cov =
+            (&self.plan_c * p * self.plan_c.transpose() + &self.plan_d * self.plan_d.transpose()) * (sigma * sigma);
+        let eigen = cov.symmetric_eigen();
+        let root = &eigen.eigenvectors * DMatrix::from_diagonal(&eigen.eigenvalues.map(|v| libm::sqrt(v.max(0.0))));
+        let m = root.nrows();
+        let moves = (m - 2) / 2;
+        let mut rng = <rand_chacha::ChaCha8Rng as rand_core::SeedableRng>::seed_from_u64(0);
+        let mut draw = DVector::zeros(m);
+        let mut plan = DVector::zeros(m);
+        let mut broken = 0;
+        for _ in 0..PLAN_DRAWS {
+            for v in draw.iter_mut() {
+                *v = standard_normal(&mut rng);
+            }
+            plan.gemv(1.0, &root, &draw, 0.0);
+            let l = &self.limits;
+            let breaks = (0..N_U_THRUSTERS).any(|j| {
+                let mut u = l.hold[j] + plan[2 * moves + j];
+                (0..l.moves).any(|i| {
+                    let du = plan[2 * i + j];
+                    u += du;
+                    du < l.du.0 || du > l.du.1 || u < l.u.0 || u > l.u.1
+                })
+            });
+            broken += usize::from(breaks);
+        }
+        broken as f64 / PLAN_DRAWS as f64
+    }
+}
+
+/// Thrusters, the inputs of every move.
+const N_U_THRUSTERS: usize = 2;
+
+/// One standard normal draw (Box–Muller on two uniforms in (0, 1]), by libm: the same bits on
+/// every platform.
+fn standard_normal(rng: &mut rand_chacha::ChaCha8Rng) -> f64 {
+    use rand_core::RngCore;
+    let uniform = |rng: &mut rand_chacha::ChaCha8Rng| ((rng.next_u64() >> 11) + 1) as f64 / (1u64 << 53) as f64;
+    let (a, b) = (uniform(rng), uniform(rng));
+    libm::sqrt(-2.0 * libm::log(a)) * libm::cos(2.0 * core::f64::consts::PI * b)
+}
+
 impl Pieces {
     /// One sample of the linear loop from state `s` with measurement noise `noise`: the next
     /// state and the outputs (z, θ, Δu_front, Δu_rear) of this sample. The order is the
     /// simulation's: measure, estimate, move, send, step the plant, commit.
-    fn sample(&self, layout: &Layout, s: &[f64], noise: [f64; 2]) -> (Vec<f64>, [f64; N_OUT]) {
+    fn sample(&self, layout: &Layout, s: &[f64], noise: [f64; 2]) -> (Vec<f64>, Vec<f64>) {
         let plant = [s[0], s[1], s[2], s[3]];
         let before = [s[4], s[5], s[6], s[7]];
         let mut at = 8;
@@ -296,7 +378,8 @@ impl Pieces {
             predicted += push * self.aug_b * nalgebra::Vector2::new(moves[2 * j], moves[2 * j + 1]);
             push *= self.aug_a;
         }
-        let du = -(self.gain * predicted);
+        let plan = -(&self.gain * DVector::from_column_slice(predicted.as_slice()));
+        let du = [plan[0], plan[1]];
         let command = [commands[0] + du[0], commands[1] + du[1]];
         let applied = if self.delay == 0 {
             command
@@ -326,7 +409,10 @@ impl Pieces {
             next.extend([du[0], du[1]]);
             next.extend(&moves[..moves.len() - 2]);
         }
-        (next, [plant[0], plant[2], du[0], du[1]])
+        let mut out = vec![plant[0], plant[2], du[0], du[1]];
+        out.extend(plan.iter());
+        out.extend(&commands[..2]);
+        (next, out)
     }
 }
 
@@ -358,6 +444,8 @@ pub struct PredictRow {
     pub sigma_du_noise: f64,
     /// The same from the stationary covariance (an endless run).
     pub sigma_z_stationary: f64,
+    /// The linear estimate of the share of samples whose unconstrained plan breaks a limit.
+    pub constrained_fraction: f64,
     /// The noise-free simulated run's σ_z, σ_θ, σ_Δu (what is left of the step).
     pub sigma_z_free: f64,
     pub sigma_theta_free: f64,
@@ -410,76 +498,95 @@ pub fn delay_margin(s: &Scenario, compensated: bool, max: usize) -> Result<Optio
     Ok(None)
 }
 
-/// The prediction for every mode and noise level of `spec` on `base`. `free` flies the
-/// noise-free run of a scenario ([`without_noise`]) and returns its (σ_z, σ_θ, σ_Δu); the
-/// prediction adds it in quadrature.
+/// The prediction for every mode and noise level of `spec` on `base`, the cases in parallel.
+/// `free` flies the noise-free run of a scenario ([`without_noise`]) and returns its (σ_z, σ_θ,
+/// σ_Δu); the prediction adds it in quadrature.
 pub fn compute(
     base: &Scenario,
     spec: &Prediction,
-    free: &dyn Fn(&Scenario) -> Result<[f64; 3], Error>,
+    free: &(dyn Fn(&Scenario) -> Result<[f64; 3], Error> + Sync),
 ) -> Result<(Vec<PredictRow>, Vec<DelayRow>), Error> {
+    use rayon::prelude::*;
     base.validate()?;
+    let cases: Vec<(Feedback, f64)> =
+        spec.feedback.iter().flat_map(|&f| spec.sigma.iter().map(move |&sigma| (f, sigma))).collect();
+    let done: Vec<(PredictRow, Vec<DelayRow>)> =
+        cases.par_iter().map(|&(feedback, sigma)| case(base, spec, free, feedback, sigma)).collect::<Result<_, _>>()?;
+    let (rows, delays): (Vec<_>, Vec<_>) = done.into_iter().unzip();
+    Ok((rows, delays.into_iter().flatten().collect()))
+}
+
+/// One feedback mode at one noise level.
+fn case(
+    base: &Scenario,
+    spec: &Prediction,
+    free: &(dyn Fn(&Scenario) -> Result<[f64; 3], Error> + Sync),
+    feedback: Feedback,
+    sigma: f64,
+) -> Result<(PredictRow, Vec<DelayRow>), Error> {
     let samples = base.samples();
     let (first, last) = (samples.div_ceil(4), samples);
     let dt = base.controller.dt;
-    let mut rows = Vec::new();
-    let mut delays = Vec::new();
-    for &feedback in &spec.feedback {
-        for &sigma in &spec.sigma {
-            let mut s = base.clone();
-            s.set_feedback(feedback);
-            s.set_sigma(sigma);
-            s.run.delay_steps = 0;
-            s.controller.delay_compensation = 0;
-            let [free_z, free_theta, free_du] = free(&without_noise(&s))?;
-            let linear = LinearLoop::new(&s, 0, 0)?;
-            let (noise, stationary, residual) = match linear.stationary_covariance() {
-                Some((_, residual)) => {
-                    let w = linear.window_sigmas(first, last);
-                    let st = linear.stationary_sigmas().unwrap_or([f64::INFINITY; N_OUT]);
-                    (w, st, residual)
-                }
-                None => ([f64::INFINITY; N_OUT], [f64::INFINITY; N_OUT], f64::NAN),
-            };
-            let pooled = |v: [f64; N_OUT]| libm::sqrt((v[2] * v[2] + v[3] * v[3]) / 2.0);
-            let (z, theta, du) = (sigma * noise[0], sigma * noise[1], sigma * pooled(noise));
-            let margin = |compensated| delay_margin(&s, compensated, spec.max_delay_steps);
-            let (plain, told) = (margin(false)?, margin(true)?);
-            rows.push(PredictRow {
-                feedback,
-                sigma_n: sigma,
-                sigma_z: libm::hypot(z, free_z),
-                sigma_theta: libm::hypot(theta, free_theta),
-                sigma_du: libm::hypot(du, free_du),
-                sigma_z_noise: z,
-                sigma_theta_noise: theta,
-                sigma_du_noise: du,
-                sigma_z_stationary: sigma * stationary[0],
-                sigma_z_free: free_z,
-                sigma_theta_free: free_theta,
-                sigma_du_free: free_du,
-                spectral_radius: linear.spectral_radius(),
-                delay_margin_steps: plain,
-                delay_margin: plain.map(|d| seconds(d, dt)),
-                delay_margin_steps_compensated: told,
-                delay_margin_compensated: told.map(|d| seconds(d, dt)),
-                lyapunov_residual: residual,
-            });
-            for &d in &spec.delay_steps {
-                for &compensated in &spec.compensation {
-                    let radius = LinearLoop::new(&s, d, if compensated { d } else { 0 })?.spectral_radius();
-                    delays.push(DelayRow {
-                        feedback,
-                        sigma_n: sigma,
-                        delay_steps: d,
-                        compensated,
-                        spectral_radius: radius,
-                    });
-                }
-            }
-        }
-    }
-    Ok((rows, delays))
+    let mut s = base.clone();
+    s.set_feedback(feedback);
+    s.set_sigma(sigma);
+    s.run.delay_steps = 0;
+    s.controller.delay_compensation = 0;
+    let [free_z, free_theta, free_du] = free(&without_noise(&s))?;
+    let linear = LinearLoop::new(&s, 0, 0)?;
+    let (noise, stationary, residual, constrained) = match linear.stationary_covariance() {
+        Some((p, residual)) => (
+            linear.window_sigmas(first, last),
+            linear.stationary_sigmas(&p),
+            residual,
+            linear.constrained_fraction(&p, sigma),
+        ),
+        None => ([f64::INFINITY; N_OUT], [f64::INFINITY; N_OUT], f64::NAN, 1.0),
+    };
+    let pooled = |v: [f64; N_OUT]| libm::sqrt((v[2] * v[2] + v[3] * v[3]) / 2.0);
+    let (z, theta, du) = (sigma * noise[0], sigma * noise[1], sigma * pooled(noise));
+    // The spectral radius of every delay either list or search needs, once each.
+    let longest = spec.delay_steps.iter().copied().max().unwrap_or(0).max(spec.max_delay_steps);
+    let radii = |compensated: bool| -> Result<Vec<f64>, Error> {
+        (0..=longest).map(|d| Ok(LinearLoop::new(&s, d, if compensated { d } else { 0 })?.spectral_radius())).collect()
+    };
+    let (plain, told) = (radii(false)?, radii(true)?);
+    let margin = |r: &[f64]| r[..=spec.max_delay_steps].iter().position(|&r| r >= 1.0);
+    let (plain_margin, told_margin) = (margin(&plain), margin(&told));
+    let row = PredictRow {
+        feedback,
+        sigma_n: sigma,
+        sigma_z: libm::hypot(z, free_z),
+        sigma_theta: libm::hypot(theta, free_theta),
+        sigma_du: libm::hypot(du, free_du),
+        sigma_z_noise: z,
+        sigma_theta_noise: theta,
+        sigma_du_noise: du,
+        sigma_z_stationary: sigma * stationary[0],
+        constrained_fraction: constrained,
+        sigma_z_free: free_z,
+        sigma_theta_free: free_theta,
+        sigma_du_free: free_du,
+        spectral_radius: plain[0],
+        delay_margin_steps: plain_margin,
+        delay_margin: plain_margin.map(|d| seconds(d, dt)),
+        delay_margin_steps_compensated: told_margin,
+        delay_margin_compensated: told_margin.map(|d| seconds(d, dt)),
+        lyapunov_residual: residual,
+    };
+    let delays = spec
+        .delay_steps
+        .iter()
+        .flat_map(|&d| spec.compensation.iter().map(move |&compensated| (d, compensated)))
+        .map(|(d, compensated)| DelayRow {
+            feedback,
+            sigma_n: sigma,
+            delay_steps: d,
+            compensated,
+            spectral_radius: if compensated { told[d] } else { plain[d] },
+        })
+        .collect();
+    Ok((row, delays))
 }
 
 #[cfg(test)]
@@ -518,7 +625,7 @@ mod tests {
     #[test]
     fn a_long_window_approaches_the_stationary_value() {
         let linear = LinearLoop::new(&scenario(Feedback::Polynomial, 1e-4), 0, 0).unwrap();
-        let stationary = linear.stationary_sigmas().unwrap();
+        let stationary = linear.stationary_sigmas(&linear.stationary_covariance().unwrap().0);
         let window = linear.window_sigmas(20_000, 60_000);
         for (w, s) in window.iter().zip(stationary) {
             assert!((w / s - 1.0).abs() < 1e-3, "window {w} against stationary {s}");
@@ -618,5 +725,29 @@ mod tests {
         };
         assert!(band(margin) > 0.01, "a delay of {margin} samples stays within 1 cm");
         assert!(band(margin - 2) < 0.01, "a delay of {} samples leaves 1 cm", margin - 2);
+    }
+
+    #[test]
+    fn the_predicted_share_of_constrained_samples_follows_the_simulation() {
+        for (feedback, sigma) in [(Feedback::Difference, 1e-4), (Feedback::Polynomial, 3e-4), (Feedback::Kalman, 1e-3)]
+        {
+            let s = scenario(feedback, sigma);
+            let linear = LinearLoop::new(&s, 0, 0).unwrap();
+            let (p, _) = linear.stationary_covariance().unwrap();
+            let predicted = linear.constrained_fraction(&p, sigma);
+            let simulated = (0..8)
+                .map(|seed| {
+                    let mut run = s.clone();
+                    run.plant.seed = seed;
+                    summarize(&run, &run_in_process(&run).unwrap()).constrained_fraction
+                })
+                .sum::<f64>()
+                / 8.0;
+            eprintln!("{feedback} at {sigma}: predicted {predicted}, simulated {simulated}");
+            assert!(
+                (predicted - simulated).abs() < 0.05,
+                "{feedback} at {sigma}: predicted {predicted}, simulated {simulated}"
+            );
+        }
     }
 }

@@ -148,10 +148,10 @@ impl Controller {
         &self.aug
     }
 
-    /// The first move of the unconstrained plan as a gain on the augmented state: while no
-    /// limit acts, Δu(k) = K·([0; r] − x̃(k)) (the first two rows of E⁻¹ΦᵀF).
-    pub fn first_move_gain(&self) -> model::Mat2x6 {
-        model::Mat2x6::from_fn(|i, j| self.g_x[(i, j)])
+    /// The unconstrained plan as a gain on the augmented state, E⁻¹ΦᵀF: while no limit acts,
+    /// ΔU(k) = E⁻¹ΦᵀF·([0; r] − x̃(k)), the thrusters inside each move.
+    pub fn unconstrained_gain(&self) -> &DMatrix<f64> {
+        &self.g_x
     }
 
     /// The Kalman observer's steady-state gain, in the feedback modes that have one.
