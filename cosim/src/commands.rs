@@ -282,7 +282,8 @@ pub(crate) fn margin_cmd(args: MarginArgs) -> Result<(), Error> {
             (true, Some(f)) => format!("{:.3} s (fails at {f:.3} s)", r.margin),
         };
         let comp = if r.compensated { ", compensated" } else { "" };
-        println!("{:<12} σ_n = {:<7e}{comp}: {fate}", r.feedback, r.sigma_noise);
+        let linear = r.linear_margin.map_or_else(|| format!("> {} s", args.max_delay), |m| format!("{m} s"));
+        println!("{:<12} σ_n = {:<7e}{comp}: {fate}; linear {linear}", r.feedback, r.sigma_noise);
     }
     Ok(())
 }

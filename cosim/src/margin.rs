@@ -57,6 +57,11 @@ pub struct MarginRow {
     pub sigma_z_at_margin: f64,
     pub bound: f64,
     pub runs: usize,
+    /// The linear delay margin \[s\]: the first whole sample of network delay at which the
+    /// linearised loop's spectral radius reaches 1 ([`crate::predict`]); empty when none up to
+    /// `max_delay` does. It is the stability edge; `margin` is the σ_z bound's.
+    #[serde(default)]
+    pub linear_margin: Option<f64>,
 }
 
 /// Mean σ_z over the seeds at delay `tau`, and whether the delay passes.
@@ -88,8 +93,19 @@ fn trial(
     Ok((mean, settled && mean <= search.bound))
 }
 
+/// The first network delay, in whole samples up to `max_delay`, at which the linear loop is
+/// unstable, in seconds; 0 when it is unstable with the scenario's own `delay_steps` alone.
+fn linear_margin(base: &Scenario, search: &MarginSearch, compensate: bool) -> Result<Option<f64>, Error> {
+    let dt = base.controller.dt;
+    let own = base.run.delay_steps;
+    let longest = own + libm::floor(search.max_delay / dt + 1e-9) as usize;
+    let first = crate::predict::delay_margin(base, compensate, longest)?;
+    Ok(first.map(|d| d.saturating_sub(own) as f64 / (1.0 / dt)))
+}
+
 /// The margin of one (mode, σ_n, compensation) case.
 fn margin_of(base: &Scenario, search: &MarginSearch, compensate: bool, runner: Runner) -> Result<MarginRow, Error> {
+    let linear_margin = linear_margin(base, search, compensate)?;
     let mut runs = 0;
     let mut trial_at = |tau: f64| {
         runs += search.seeds.len();
@@ -105,6 +121,7 @@ fn margin_of(base: &Scenario, search: &MarginSearch, compensate: bool, runner: R
         sigma_z_at_margin,
         bound: search.bound,
         runs,
+        linear_margin,
     };
     let (at_zero, passes) = trial_at(0.0)?;
     if !passes {

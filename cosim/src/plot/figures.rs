@@ -47,7 +47,8 @@ pub fn fig5_fit(
 pub fn margin(path: &Path, title: &str, rows: &[crate::margin::MarginRow]) -> Result<(), Error> {
     figure(path, (1100, 700), title, |body| {
         let x_max = rows.iter().map(|r| r.sigma_noise).fold(0.0f64, f64::max).max(1e-12) * 1e3;
-        let y_max = rows.iter().map(|r| r.margin).fold(0.0f64, f64::max).max(0.1) * 1.35;
+        let y_max =
+            rows.iter().flat_map(|r| [r.margin, r.linear_margin.unwrap_or(0.0)]).fold(0.0f64, f64::max).max(0.1) * 1.35;
         let mut chart = ChartBuilder::on(body)
             .margin(16)
             .x_label_area_size(42)
@@ -89,6 +90,19 @@ pub fn margin(path: &Path, title: &str, rows: &[crate::margin::MarginRow]) -> Re
                 } else {
                     chart.draw_series(points.iter().map(|p| Circle::new(*p, 4, color.filled())))?;
                 }
+                // The linear margin, a triangle at each noise level (hollow when compensated).
+                let linear: Vec<(f64, f64)> = rows
+                    .iter()
+                    .filter(|r| r.feedback == *mode && r.compensated == compensated)
+                    .filter_map(|r| r.linear_margin.map(|m| (r.sigma_noise * 1e3, m)))
+                    .collect();
+                let style = if compensated { color.stroke_width(1) } else { color.filled() };
+                let series = chart.draw_series(linear.iter().map(|p| TriangleMarker::new(*p, 6, style)))?;
+                if !compensated && !linear.is_empty() {
+                    series
+                        .label(format!("{mode}, linear"))
+                        .legend(move |(x, y)| TriangleMarker::new((x + 11, y), 6, color.filled()));
+                }
             }
         }
         legend(&mut chart)?;
@@ -117,14 +131,14 @@ pub fn sweep_delay(path: &Path, title: &str, rows: &[crate::sweep::SweepRow]) ->
             let mut chart = log_sweep_panel!(area, name, x_max, (lo, hi), "network delay τ [s]", y_desc);
             for (i, (mode, sigma, compensated)) in keys.iter().enumerate() {
                 let color = COLORS[i % COLORS.len()];
-                let mine: Vec<&crate::sweep::SweepRow> = rows
+                let in_series: Vec<&crate::sweep::SweepRow> = rows
                     .iter()
                     .filter(|r| {
                         &r.feedback == mode && r.sigma_noise.to_bits() == *sigma && r.compensated == *compensated
                     })
                     .collect();
                 let mut by_delay: Vec<(f64, Vec<f64>)> = Vec::new();
-                for r in &mine {
+                for r in &in_series {
                     match by_delay.iter_mut().find(|(d, _)| *d == r.network().0) {
                         Some((_, vs)) => vs.push(metric(r)),
                         None => by_delay.push((r.network().0, vec![metric(r)])),
@@ -142,7 +156,9 @@ pub fn sweep_delay(path: &Path, title: &str, rows: &[crate::sweep::SweepRow]) ->
                     .label(label)
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(2)));
                 chart.draw_series(
-                    mine.iter().map(|r| Circle::new((r.network().0, metric(r).max(lo)), 3, color.mix(0.6).filled())),
+                    in_series
+                        .iter()
+                        .map(|r| Circle::new((r.network().0, metric(r).max(lo)), 3, color.mix(0.6).filled())),
                 )?;
             }
             legend(&mut chart)?;

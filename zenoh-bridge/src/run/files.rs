@@ -94,13 +94,14 @@ fn vehicle_latency(record: &Record, plants: &[&str], lockstep: bool) -> VehicleL
 /// `<node>.csv` for every node: seq, t, stamps and every output it published, one row a sample.
 fn write_node_records(samples: &[(String, Payload, u64)], system: &System, dir: &Path) -> Result<(), BridgeError> {
     for node in system.nodes.keys() {
-        let mine: Vec<&(String, Payload, u64)> = samples.iter().filter(|(n, _, _)| n == node).collect();
-        let names: Vec<String> = mine.first().map(|(_, p, _)| p.values.keys().cloned().collect()).unwrap_or_default();
+        let of_node: Vec<&(String, Payload, u64)> = samples.iter().filter(|(n, _, _)| n == node).collect();
+        let names: Vec<String> =
+            of_node.first().map(|(_, p, _)| p.values.keys().cloned().collect()).unwrap_or_default();
         let mut w = csv::Writer::from_writer(Vec::new());
         let mut header = vec!["seq".to_string(), "t".into(), "stamp_ns".into(), "received_ns".into()];
         header.extend(names.iter().cloned());
         w.write_record(&header).map_err(as_failed)?;
-        for (_, p, received) in &mine {
+        for (_, p, received) in &of_node {
             let mut record = vec![p.seq.to_string(), p.t.to_string(), p.stamp_ns.to_string(), received.to_string()];
             record.extend(names.iter().map(|k| p.values.get(k).map_or(String::new(), |v| v.to_string())));
             w.write_record(&record).map_err(as_failed)?;
