@@ -93,6 +93,8 @@ pub struct Paper {
     how: String,
     /// The scenario the study ran (its parameters head the report).
     base: Scenario,
+    /// The linear prediction of every mode of [`STUDY_MODES`] at every noise level of the study.
+    prediction: Vec<crate::predict::PredictRow>,
 }
 
 pub fn compute(base: &Scenario, runner: Runner, how: &str, tick: &(dyn Fn() + Sync)) -> Result<Paper, Error> {
@@ -136,6 +138,20 @@ pub fn compute(base: &Scenario, runner: Runner, how: &str, tick: &(dyn Fn() + Sy
     })?;
     let summaries = profile.phase("sweep (figs. 5, 6)", runner, |runner| sweep::run_all(&cases, runner, tick))?;
     let mut sweep: Vec<SweepRow> = summaries.iter().map(SweepRow::from).collect();
+    let spec = crate::predict::Prediction {
+        feedback: STUDY_MODES.to_vec(),
+        sigma: study_sigmas(),
+        delay_steps: vec![],
+        compensation: vec![],
+        max_delay_steps: 0,
+    };
+    let prediction = profile.phase("the linear prediction (fig6)", runner, |runner| {
+        let free = |s: &Scenario| {
+            let summary = summarize(s, &runner(s)?);
+            Ok([summary.sigma_z, summary.sigma_theta, summary.sigma_du])
+        };
+        crate::predict::compute(base, &spec, &free).map(|(rows, _)| rows)
+    })?;
     // The paper's open question: a better length and order, flown like the paper's design.
     let tune = profile
         .phase("filter design search", runner, |runner| crate::tune::compute(base, &paper_tune_grid(), runner, tick))?;
@@ -162,7 +178,7 @@ pub fn compute(base: &Scenario, runner: Runner, how: &str, tick: &(dyn Fn() + Sy
             Ok(())
         })?;
     }
-    Ok(Paper { figures, sweep, tune, profile, how: how.to_string(), base: base.clone() })
+    Ok(Paper { figures, sweep, tune, profile, how: how.to_string(), base: base.clone(), prediction })
 }
 
 impl Paper {
@@ -204,10 +220,19 @@ impl Paper {
         )?;
         let paper_rows: Vec<SweepRow> = self.sweep.iter().filter(|r| r.feedback != TUNED).cloned().collect();
         output::write_csv(&dir.join("fig6.csv"), &paper_rows)?;
-        plot::sweep(
+        output::write_csv(&dir.join("fig6_predicted.csv"), &self.prediction)?;
+        let predicted: Vec<plot::Predicted> = STUDY_MODES
+            .iter()
+            .map(|&f| {
+                let rows = self.prediction.iter().filter(|p| p.feedback == f);
+                rows.map(|p| (p.sigma_n, [p.sigma_z, p.sigma_theta, p.sigma_du])).collect()
+            })
+            .collect();
+        plot::sweep_with_prediction(
             &dir.join("fig6.png"),
             "fig6: difference feedback against the polynomial filter (and Kalman, poly-Kalman)",
             &series(&study),
+            &predicted,
         )?;
         output::write_csv(&dir.join("fig6_tuned.csv"), &self.sweep)?;
         plot::sweep(

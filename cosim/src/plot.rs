@@ -254,6 +254,19 @@ fn positive_span(values: impl Iterator<Item = f64>, up: f64) -> (f64, f64) {
 
 /// σ_z, σ_θ and σ_Δu against σ_n on log y axes.
 pub fn sweep(path: &Path, title: &str, series: &[SweepSeries]) -> Result<(), Error> {
+    sweep_with_prediction(path, title, series, &[])
+}
+
+/// A linear prediction of one sweep series: (σ_n, [σ_z, σ_θ, σ_Δu]) at each noise level.
+pub type Predicted = Vec<(f64, [f64; 3])>;
+
+/// [`sweep`], with `predicted[i]` drawn dashed in the colour of `series[i]`.
+pub fn sweep_with_prediction(
+    path: &Path,
+    title: &str,
+    series: &[SweepSeries],
+    predicted: &[Predicted],
+) -> Result<(), Error> {
     figure(path, (1100, 1200), title, |body| {
         let areas = body.split_evenly((3, 1));
         let metrics: [(&str, &str, crate::sweep::Metric); 3] = [
@@ -263,11 +276,12 @@ pub fn sweep(path: &Path, title: &str, series: &[SweepSeries]) -> Result<(), Err
         ];
         let all = || series.iter().flat_map(|s| s.rows.iter());
         let x_max = all().map(|r| r.sigma_noise).fold(0.0f64, f64::max).max(1e-12) * 1e3;
-        for (area, (name, y_desc, metric)) in areas.iter().zip(metrics) {
+        for (k, (area, (name, y_desc, metric))) in areas.iter().zip(metrics).enumerate() {
             let (lo, hi) = positive_span(all().map(|r| metric(r)), 2.0);
             // Headroom above the data for the legend (upper right), so it never hides a line:
             // the legend's share of the plot's height, added on top of the log span.
-            let legend_px = 22.0 * series.len() as f64 + 14.0;
+            let entries = series.len() + usize::from(!predicted.is_empty());
+            let legend_px = 22.0 * entries as f64 + 14.0;
             let plot_px = (area.dim_in_pixel().1 as f64 - 110.0).max(2.0 * legend_px);
             let hi = hi * (hi / lo).powf(legend_px / (plot_px - legend_px));
             let mut chart = log_sweep_panel!(area, name, x_max, (lo, hi), "σ_n, measurement noise [×10⁻³]", y_desc);
@@ -295,6 +309,16 @@ pub fn sweep(path: &Path, title: &str, series: &[SweepSeries]) -> Result<(), Err
                         .iter()
                         .map(|r| Circle::new((r.sigma_noise * 1e3, metric(r).max(lo)), 3, color.mix(0.6).filled())),
                 )?;
+            }
+            for (i, p) in predicted.iter().enumerate() {
+                let color = COLORS[i % COLORS.len()];
+                let points: Vec<(f64, f64)> = p.iter().map(|(s, v)| (s * 1e3, v[k].clamp(lo, hi))).collect();
+                let dashed = chart.draw_series(DashedLineSeries::new(points, 7, 5, color.stroke_width(2)))?;
+                if i == 0 {
+                    dashed.label("linear prediction (dashed)").legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 22, y)], BLACK.mix(0.7).stroke_width(2))
+                    });
+                }
             }
             legend(&mut chart)?;
         }

@@ -530,10 +530,11 @@ fn case(
     let mut s = base.clone();
     s.set_feedback(feedback);
     s.set_sigma(sigma);
-    s.run.delay_steps = 0;
-    s.controller.delay_compensation = 0;
+    s.run.network = crate::network::Network::default();
     let [free_z, free_theta, free_du] = free(&without_noise(&s))?;
-    let linear = LinearLoop::new(&s, 0, 0)?;
+    // The scenario's own delay, in whole samples (the network model's delay, jitter and loss
+    // are not part of the linear loop); the delay rows and margins set their own.
+    let linear = LinearLoop::new(&s, s.run.delay_steps, s.controller.delay_compensation)?;
     let (noise, stationary, residual, constrained) = match linear.stationary_covariance() {
         Some((p, residual)) => (
             linear.window_sigmas(first, last),

@@ -243,6 +243,11 @@ fn the_report_states_the_scenario_that_ran() {
     // In 12 s no filter design settles within the overshoot limit: said, not failed.
     assert!(report.contains("No design meets the smallest σ_z at σ_n = 1e-3"), "{report}");
     assert!(!out.join("fig7_tuned.csv").exists() && !out.join("tune/best.toml").exists());
+    // The linear prediction of every study mode at every noise level, in the report and beside Fig. 6.
+    assert!(report.contains("## The linear prediction (Fig. 6, dashed)"), "{report}");
+    assert!(report.contains("| §IV-B (linear theory; the paper only simulates) |"), "{report}");
+    let predicted = std::fs::read_to_string(out.join("fig6_predicted.csv")).unwrap();
+    assert_eq!(predicted.lines().count(), 1 + 4 * 11, "{predicted}");
 }
 
 #[test]

@@ -9,6 +9,10 @@ const SIGMA_DU: crate::sweep::Metric = |r| r.sigma_du;
 
 /// The noise levels at which the claims table gives the share of constrained samples.
 const CONSTRAINED_AT: [f64; 4] = [0.0, 0.3e-3, LINEAR_UP_TO, FIG_SIGMA];
+/// The noise levels of the table of predicted against simulated σ.
+const PREDICTED_AT: [f64; 3] = [0.1e-3, 0.3e-3, FIG_SIGMA];
+/// A mode has left the linear regime once its limits act in more than this share of samples.
+const LINEAR_REGIME: f64 = 0.01;
 
 /// A noise level as the paper writes it, in thousandths: "0.6e-3", "1e-3" ("0" for none).
 fn milli(sigma: f64) -> String {
@@ -52,6 +56,7 @@ impl Paper {
         self.step_responses(&mut r);
         self.sigma_tables(&mut r);
         self.at_fig_sigma(&mut r);
+        self.prediction_section(&mut r);
         self.tune_section(&mut r);
         self.claims(&mut r);
         let _ = writeln!(r, "\n## Where the time went\n\n{}", self.profile.markdown(&self.how));
@@ -147,6 +152,64 @@ impl Paper {
             m(pk, FIG_SIGMA, z) / m(k, FIG_SIGMA, z),
             m(pk, FIG_SIGMA, du) / m(k, FIG_SIGMA, du)
         );
+    }
+
+    /// The linear prediction beside the simulated means (Fig. 6's dashed lines).
+    fn prediction_section(&self, r: &mut String) {
+        let _ = writeln!(r, "\n## The linear prediction (Fig. 6, dashed)\n");
+        let _ = writeln!(
+            r,
+            "The loop linearised at hover (`cosim predict`): the noise part from a Lyapunov equation, added in \
+            quadrature to a noise-free run. Simulated figures are means of seeds 0–{}. The ratio is predicted over \
+            simulated.\n",
+            STUDY_SEEDS - 1
+        );
+        let _ = writeln!(
+            r,
+            "| feedback | σ_n | σ_z predicted | simulated | ratio | σ_Δu predicted | simulated | ratio | constrained, \
+            predicted | simulated |"
+        );
+        let _ = writeln!(r, "|---|---|---|---|---|---|---|---|---|---|");
+        for mode in STUDY_MODES {
+            for sigma in PREDICTED_AT {
+                let Some(p) = self.predicted(mode, sigma) else { continue };
+                let (z, du) = (self.mean(mode, sigma, SIGMA_Z), self.mean(mode, sigma, SIGMA_DU));
+                let _ = writeln!(
+                    r,
+                    "| {mode} | {} | {:.3e} | {z:.3e} | {:.2} | {:.3e} | {du:.3e} | {:.2} | {:.1}% | {:.1}% |",
+                    milli(sigma),
+                    p.sigma_z,
+                    p.sigma_z / z,
+                    p.sigma_du,
+                    p.sigma_du / du,
+                    100.0 * p.constrained_fraction,
+                    100.0 * self.mean(mode, sigma, |r| r.constrained_fraction)
+                );
+            }
+        }
+    }
+
+    /// The prediction of `mode` at `sigma`.
+    fn predicted(&self, mode: Feedback, sigma: f64) -> Option<&crate::predict::PredictRow> {
+        self.prediction.iter().find(|p| p.feedback == mode && (p.sigma_n - sigma).abs() < 1e-12)
+    }
+
+    /// Where each mode leaves the linear regime, predicted and simulated: the first noise level
+    /// of the study at which its limits act in more than [`LINEAR_REGIME`] of the samples.
+    fn linear_regime_ends(&self) -> String {
+        let first = |acts: &dyn Fn(f64) -> bool| {
+            study_sigmas().into_iter().find(|&s| acts(s)).map_or_else(|| format!("beyond {}", milli(FIG_SIGMA)), milli)
+        };
+        STUDY_MODES
+            .iter()
+            .map(|&mode| {
+                let predicted =
+                    first(&|s| self.predicted(mode, s).is_some_and(|p| p.constrained_fraction > LINEAR_REGIME));
+                let simulated = first(&|s| self.mean(mode, s, |r| r.constrained_fraction) > LINEAR_REGIME);
+                format!("{mode} {simulated} (predicted {predicted})")
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
     }
 
     /// The series of the σ tables: every study mode, then the tuned filter.
@@ -292,6 +355,13 @@ impl Paper {
             milli(LINEAR_UP_TO),
             slope,
             CONSTRAINED_AT.map(|s| format!("{:.0}% at {}", 100.0 * at(s), milli(s))).join(", ")
+        );
+        let _ = writeln!(
+            r,
+            "| §IV-B (linear theory; the paper only simulates) | \"Above this the constraints start to restrict\" | \
+            the limits act in more than {:.0}% of the samples from σ_n = {} |",
+            100.0 * LINEAR_REGIME,
+            self.linear_regime_ends()
         );
         self.claims_of_the_filter(r);
     }
