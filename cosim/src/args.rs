@@ -138,6 +138,10 @@ pub(crate) struct PredictArgs {
     /// Delays without compensation, with it (the controller told the delay), or both.
     #[arg(long, default_value = "both", value_parser = cli::named::<Compensation>())]
     pub(crate) compensation: Compensation,
+    /// Also tune the Kalman filter's noise weights by theory at this σ_n: kalman_tune.csv and
+    /// kalman_best.toml.
+    #[arg(long, allow_hyphen_values = true, value_name = "SIGMA", value_parser = cli::Number(&interval::POSITIVE))]
+    pub(crate) tune_kalman: Option<f64>,
     /// Longest delay the linear delay margin is searched to, in samples.
     #[arg(long, value_name = "N", default_value_t = 20, value_parser = RangedU64ValueParser::<usize>::new().range(0..=PREDICT_MAX_DELAY as u64))]
     pub(crate) max_delay_steps: usize,

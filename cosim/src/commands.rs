@@ -297,10 +297,7 @@ pub(crate) fn predict_cmd(args: PredictArgs) -> Result<(), Error> {
         compensation: args.compensation.runs(),
         max_delay_steps: args.max_delay_steps,
     };
-    let free = |s: &cosim::scenario::Scenario| {
-        let summary = summarize(s, &cosim::run_in_process(s)?);
-        Ok([summary.sigma_z, summary.sigma_theta, summary.sigma_du])
-    };
+    let free = |s: &cosim::scenario::Scenario| Ok(summarize(s, &cosim::run_in_process(s)?));
     let (rows, delays) = cosim::predict::compute(&base, &spec, &free)?;
     output::create_dir(&args.out)?;
     output::write_csv(&args.out.join(file::PREDICT), &rows)?;
@@ -319,6 +316,35 @@ pub(crate) fn predict_cmd(args: PredictArgs) -> Result<(), Error> {
             margin(r.delay_margin),
             margin(r.delay_margin_compensated)
         );
+    }
+    if let Some(sigma) = args.tune_kalman {
+        let grid = cosim::predict::KalmanGrid { sigma, ..Default::default() };
+        let (designs, best) = cosim::predict::tune_kalman(&base, &grid, &free)?;
+        output::write_csv(&args.out.join(file::KALMAN_TUNE), &designs)?;
+        let path = args.out.join(file::KALMAN_BEST);
+        match best {
+            Some(s) => {
+                let text = format!(
+                    "# The Kalman filter tuned by theory (`cosim predict --tune-kalman {sigma:e}`): the smallest \
+                     predicted σ_z at σ_n = {sigma:e}\n# with a noise-free overshoot of at most 10% and limits \
+                     acting in at most 1% of the samples.\n# kalman_q_force {:e}, kalman_q_state {:e}.\n\n{}",
+                    s.controller.kalman_q_force,
+                    s.controller.kalman_q_state,
+                    toml::to_string(&s).map_err(|e| Error::Argument(e.to_string()))?
+                );
+                output::write_bytes(&path, text.as_bytes())?;
+                println!(
+                    "Kalman tuned by theory at σ_n = {sigma:e}: kalman_q_force {:e}, kalman_q_state {:e} ({})",
+                    s.controller.kalman_q_force,
+                    s.controller.kalman_q_state,
+                    path.display()
+                );
+            }
+            None => {
+                let _ = std::fs::remove_file(&path);
+                println!("no Kalman design meets the criterion at σ_n = {sigma:e}");
+            }
+        }
     }
     println!("written to {}", args.out.join(file::PREDICT).display());
     Ok(())

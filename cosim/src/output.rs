@@ -39,6 +39,10 @@ pub mod file {
     pub const PREDICT: &str = "predict.csv";
     /// `cosim predict`: one row a feedback mode, noise level, delay and compensation.
     pub const PREDICT_DELAYS: &str = "predict_delays.csv";
+    /// `cosim predict --tune-kalman`: one row a Kalman design.
+    pub const KALMAN_TUNE: &str = "kalman_tune.csv";
+    /// `cosim predict --tune-kalman`: the best Kalman design as a scenario.
+    pub const KALMAN_BEST: &str = "kalman_best.toml";
     /// `cosim tune-filter`: one row a design and noise level.
     pub const TUNE: &str = "tune.csv";
     /// `cosim tune-filter`: its heat maps.

@@ -47,10 +47,20 @@ pub(crate) fn paper_tune_grid() -> crate::tune::TuneGrid {
     }
 }
 
-/// Runs `paper` makes (for a progress bar): the sweep, the tuner, the tuned design's sweep.
+/// Runs `paper` makes (for a progress bar): the sweep, the tuner, the tuned design's sweep, the
+/// Kalman filter tuned by theory flown at the figures' noise level.
 pub fn runs() -> usize {
     let sweep = study_sigmas().len() * STUDY_SEEDS as usize;
-    STUDY_MODES.len() * sweep + paper_tune_grid().runs() + sweep
+    STUDY_MODES.len() * sweep + paper_tune_grid().runs() + sweep + STUDY_SEEDS as usize
+}
+
+/// The Kalman filter tuned by theory ([`crate::predict::tune_kalman`]) and flown.
+#[derive(Debug, Clone)]
+pub(crate) struct KalmanByTheory {
+    pub(crate) design: crate::predict::KalmanDesign,
+    /// Mean of the study's seeds at the figures' noise level.
+    pub(crate) sigma_z: f64,
+    pub(crate) sigma_du: f64,
 }
 pub const STUDY_SEEDS: u64 = 5;
 pub(crate) const FIG_SIGMA: f64 = 1e-3;
@@ -95,6 +105,9 @@ pub struct Paper {
     base: Scenario,
     /// The linear prediction of every mode of [`STUDY_MODES`] at every noise level of the study.
     prediction: Vec<crate::predict::PredictRow>,
+    /// The tuned polynomial design's prediction at the figures' noise level.
+    tuned_prediction: Option<crate::predict::PredictRow>,
+    kalman_by_theory: Option<KalmanByTheory>,
 }
 
 pub fn compute(base: &Scenario, runner: Runner, how: &str, tick: &(dyn Fn() + Sync)) -> Result<Paper, Error> {
@@ -146,10 +159,7 @@ pub fn compute(base: &Scenario, runner: Runner, how: &str, tick: &(dyn Fn() + Sy
         max_delay_steps: 0,
     };
     let prediction = profile.phase("the linear prediction (fig6)", runner, |runner| {
-        let free = |s: &Scenario| {
-            let summary = summarize(s, &runner(s)?);
-            Ok([summary.sigma_z, summary.sigma_theta, summary.sigma_du])
-        };
+        let free = |s: &Scenario| Ok(summarize(s, &runner(s)?));
         crate::predict::compute(base, &spec, &free).map(|(rows, _)| rows)
     })?;
     // The paper's open question: a better length and order, flown like the paper's design.
@@ -157,10 +167,19 @@ pub fn compute(base: &Scenario, runner: Runner, how: &str, tick: &(dyn Fn() + Sy
         .phase("filter design search", runner, |runner| crate::tune::compute(base, &paper_tune_grid(), runner, tick))?;
     // No design may meet the criterion (a short run, another vehicle): the report says so and
     // the tuned series are left out.
+    let mut tuned_prediction = None;
+    let at_fig_sigma = |feedback| crate::predict::Prediction {
+        feedback: vec![feedback],
+        sigma: vec![FIG_SIGMA],
+        delay_steps: vec![],
+        compensation: vec![],
+        max_delay_steps: 0,
+    };
+    let kalman_grid = Grid { feedback: vec![Feedback::Kalman], sigma: vec![FIG_SIGMA], ..grid.clone() };
     if let (Some(tuned), Some(b)) = (tune.best_scenario(), tune.best.as_ref()) {
         let tuned_cases = Grid { feedback: vec![Feedback::Polynomial], ..grid }.scenarios(&tuned)?;
         let mut f = figure("fig7_tuned", Feedback::Polynomial, FIG_SIGMA, "measurement noise, tuned polynomial filter");
-        f.scenario = Scenario { plant: f.scenario.plant.clone(), ..tuned };
+        f.scenario = Scenario { plant: f.scenario.plant.clone(), ..tuned.clone() };
         f.scenario.set_sigma(FIG_SIGMA);
         f.scenario.plant.seed = 0;
         f.title = format!(
@@ -175,10 +194,37 @@ pub fn compute(base: &Scenario, runner: Runner, how: &str, tick: &(dyn Fn() + Sy
             let rows = runner(&f.scenario)?;
             let summary = summarize(&f.scenario, &rows);
             figures.push((f, rows, summary));
+            let free = |s: &Scenario| Ok(summarize(s, &runner(s)?));
+            let (mut rows, _) = crate::predict::compute(&tuned, &at_fig_sigma(Feedback::Polynomial), &free)?;
+            tuned_prediction = rows.pop();
             Ok(())
         })?;
     }
-    Ok(Paper { figures, sweep, tune, profile, how: how.to_string(), base: base.clone(), prediction })
+    let kalman_by_theory = profile.phase("the Kalman filter tuned by theory", runner, |runner| {
+        let free = |s: &Scenario| Ok(summarize(s, &runner(s)?));
+        let grid = crate::predict::KalmanGrid { sigma: FIG_SIGMA, ..Default::default() };
+        let (designs, best) = crate::predict::tune_kalman(base, &grid, &free)?;
+        let Some(best) = best else { return Ok(None) };
+        let (q_force, q_state) = (best.controller.kalman_q_force, best.controller.kalman_q_state);
+        let Some(design) = designs.into_iter().find(|d| d.kalman_q_force == q_force && d.kalman_q_state == q_state)
+        else {
+            return Ok(None);
+        };
+        let flown = sweep::run_all(&kalman_grid.scenarios(&best)?, runner, tick)?;
+        let mean = |m: fn(&Summary) -> f64| flown.iter().map(m).sum::<f64>() / flown.len().max(1) as f64;
+        Ok(Some(KalmanByTheory { design, sigma_z: mean(|s| s.sigma_z), sigma_du: mean(|s| s.sigma_du) }))
+    })?;
+    Ok(Paper {
+        figures,
+        sweep,
+        tune,
+        profile,
+        how: how.to_string(),
+        base: base.clone(),
+        prediction,
+        tuned_prediction,
+        kalman_by_theory,
+    })
 }
 
 impl Paper {

@@ -22,6 +22,7 @@ use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
 use crate::scenario::{Scenario, ScenarioError};
+use crate::stats::Summary;
 use crate::Error;
 
 /// The outputs the loop's statistics are taken of.
@@ -111,13 +112,23 @@ impl LinearLoop {
     /// The loop of `scenario` with the command `delay` samples late and the controller told
     /// `compensation` samples. The scenario's own delay settings are replaced by these.
     pub fn new(scenario: &Scenario, delay: usize, compensation: usize) -> Result<Self, Error> {
+        Self::with_plant(scenario, delay, compensation, linear_plant(&scenario.plant, scenario.controller.dt))
+    }
+
+    /// [`new`](Self::new) with another linear plant (x(k+1) = A·x(k) + B·u(k), x = (z, w, θ, q)):
+    /// the controller's own prediction model, say, to see what its mismatch costs.
+    pub fn with_plant(
+        scenario: &Scenario,
+        delay: usize,
+        compensation: usize,
+        (plant_a, plant_b): (model::Mat4, model::Mat4x2),
+    ) -> Result<Self, Error> {
         let mut params = scenario.controller.clone();
         params.delay_compensation = compensation;
         let controller = Controller::new(params.clone()).map_err(ScenarioError::from)?;
         let aug = controller.augmented_model();
         let poly = |len: usize| PolyWeights::new(len, params.poly_order, params.dt);
         let filtered = matches!(params.feedback, Feedback::Polynomial | Feedback::PolyKalman);
-        let (plant_a, plant_b) = linear_plant(&scenario.plant, params.dt);
         let pieces = Pieces {
             feedback: params.feedback,
             dt: params.dt,
@@ -429,6 +440,9 @@ pub struct Prediction {
     pub max_delay_steps: usize,
 }
 
+/// How the prediction flies a noise-free run: the scenario in, its summary out.
+pub type Free<'a> = &'a (dyn Fn(&Scenario) -> Result<Summary, Error> + Sync);
+
 /// One row of predict.csv: a feedback mode at one noise level.
 #[derive(Debug, Clone, Serialize)]
 pub struct PredictRow {
@@ -450,6 +464,8 @@ pub struct PredictRow {
     pub sigma_z_free: f64,
     pub sigma_theta_free: f64,
     pub sigma_du_free: f64,
+    /// The noise-free run's overshoot (a fraction of the step).
+    pub overshoot_noise_free: f64,
     /// The loop's spectral radius without delay.
     pub spectral_radius: f64,
     /// The first delay at which the spectral radius reaches 1, without compensation, in
@@ -499,13 +515,9 @@ pub fn delay_margin(s: &Scenario, compensated: bool, max: usize) -> Result<Optio
 }
 
 /// The prediction for every mode and noise level of `spec` on `base`, the cases in parallel.
-/// `free` flies the noise-free run of a scenario ([`without_noise`]) and returns its (σ_z, σ_θ,
-/// σ_Δu); the prediction adds it in quadrature.
-pub fn compute(
-    base: &Scenario,
-    spec: &Prediction,
-    free: &(dyn Fn(&Scenario) -> Result<[f64; 3], Error> + Sync),
-) -> Result<(Vec<PredictRow>, Vec<DelayRow>), Error> {
+/// `free` flies the noise-free run of a scenario ([`without_noise`]) and summarises it; the
+/// prediction adds its σ in quadrature.
+pub fn compute(base: &Scenario, spec: &Prediction, free: Free<'_>) -> Result<(Vec<PredictRow>, Vec<DelayRow>), Error> {
     use rayon::prelude::*;
     base.validate()?;
     let cases: Vec<(Feedback, f64)> =
@@ -520,7 +532,7 @@ pub fn compute(
 fn case(
     base: &Scenario,
     spec: &Prediction,
-    free: &(dyn Fn(&Scenario) -> Result<[f64; 3], Error> + Sync),
+    free: Free<'_>,
     feedback: Feedback,
     sigma: f64,
 ) -> Result<(PredictRow, Vec<DelayRow>), Error> {
@@ -531,7 +543,8 @@ fn case(
     s.set_feedback(feedback);
     s.set_sigma(sigma);
     s.run.network = crate::network::Network::default();
-    let [free_z, free_theta, free_du] = free(&without_noise(&s))?;
+    let quiet = free(&without_noise(&s))?;
+    let (free_z, free_theta, free_du) = (quiet.sigma_z, quiet.sigma_theta, quiet.sigma_du);
     // The scenario's own delay, in whole samples (the network model's delay, jitter and loss
     // are not part of the linear loop); the delay rows and margins set their own.
     let linear = LinearLoop::new(&s, s.run.delay_steps, s.controller.delay_compensation)?;
@@ -568,6 +581,7 @@ fn case(
         sigma_z_free: free_z,
         sigma_theta_free: free_theta,
         sigma_du_free: free_du,
+        overshoot_noise_free: quiet.overshoot,
         spectral_radius: plain[0],
         delay_margin_steps: plain_margin,
         delay_margin: plain_margin.map(|d| seconds(d, dt)),
@@ -588,6 +602,92 @@ fn case(
         })
         .collect();
     Ok((row, delays))
+}
+
+/// The Kalman filter's noise weights to try by theory, and the noise level they are tuned at.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KalmanGrid {
+    pub sigma: f64,
+    pub q_force: Vec<f64>,
+    pub q_state: Vec<f64>,
+}
+
+impl Default for KalmanGrid {
+    fn default() -> Self {
+        Self {
+            sigma: 1e-3,
+            q_force: vec![1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0, 10.0],
+            q_state: vec![1e-14, 1e-12, 1e-10, 1e-8],
+        }
+    }
+}
+
+/// One row of kalman_tune.csv: a design, its predicted σ at the grid's noise level and its
+/// noise-free overshoot.
+#[derive(Debug, Clone, Serialize)]
+pub struct KalmanDesign {
+    pub kalman_q_force: f64,
+    pub kalman_q_state: f64,
+    pub sigma_n: f64,
+    pub sigma_z: f64,
+    pub sigma_z_noise: f64,
+    pub sigma_du: f64,
+    pub overshoot_noise_free: f64,
+    pub constrained_fraction: f64,
+}
+
+/// The Kalman filter tuned by theory: every design of `grid` on `base` (Kalman feedback)
+/// predicted at the grid's σ_n, each with one noise-free run for its overshoot and what is
+/// left of its step. The best is the smallest predicted σ_z among the designs whose
+/// noise-free overshoot is at most the polynomial tuner's limit and whose limits the theory
+/// expects to act in no more than 1 % of the samples (beyond, the prediction does not hold).
+pub fn tune_kalman(
+    base: &Scenario,
+    grid: &KalmanGrid,
+    free: Free<'_>,
+) -> Result<(Vec<KalmanDesign>, Option<Scenario>), Error> {
+    use rayon::prelude::*;
+    let designs: Vec<(f64, f64)> =
+        grid.q_force.iter().flat_map(|&f| grid.q_state.iter().map(move |&q| (f, q))).collect();
+    let scenario = |(q_force, q_state): (f64, f64)| {
+        let mut s = base.clone();
+        s.set_feedback(Feedback::Kalman);
+        s.set_sigma(grid.sigma);
+        s.controller.kalman_q_force = q_force;
+        s.controller.kalman_q_state = q_state;
+        s
+    };
+    let spec = Prediction {
+        feedback: vec![Feedback::Kalman],
+        sigma: vec![grid.sigma],
+        delay_steps: vec![],
+        compensation: vec![],
+        max_delay_steps: 0,
+    };
+    let rows: Vec<KalmanDesign> = designs
+        .par_iter()
+        .map(|&design| {
+            let (mut rows, _) = compute(&scenario(design), &spec, free)?;
+            let p = rows.remove(0);
+            Ok(KalmanDesign {
+                kalman_q_force: design.0,
+                kalman_q_state: design.1,
+                sigma_n: grid.sigma,
+                sigma_z: p.sigma_z,
+                sigma_z_noise: p.sigma_z_noise,
+                sigma_du: p.sigma_du,
+                overshoot_noise_free: p.overshoot_noise_free,
+                constrained_fraction: p.constrained_fraction,
+            })
+        })
+        .collect::<Result<_, Error>>()?;
+    let best = rows
+        .iter()
+        .filter(|r| r.overshoot_noise_free <= crate::tune::MAX_OVERSHOOT && r.constrained_fraction <= 0.01)
+        .filter(|r| r.sigma_z.is_finite())
+        .min_by(|a, b| a.sigma_z.total_cmp(&b.sigma_z))
+        .map(|r| scenario((r.kalman_q_force, r.kalman_q_state)));
+    Ok((rows, best))
 }
 
 #[cfg(test)]
@@ -749,6 +849,63 @@ mod tests {
                 (predicted - simulated).abs() < 0.05,
                 "{feedback} at {sigma}: predicted {predicted}, simulated {simulated}"
             );
+        }
+    }
+
+    #[test]
+    fn the_kalman_filter_tuned_by_theory_flies_better_than_the_default() {
+        let base = Scenario::default();
+        let grid = KalmanGrid { sigma: 1e-3, q_force: vec![1e-2, 1e-1, 1.0, 10.0], q_state: vec![1e-12] };
+        let free = |s: &Scenario| Ok(summarize(s, &run_in_process(s)?));
+        let (designs, best) = tune_kalman(&base, &grid, &free).unwrap();
+        assert_eq!(designs.len(), 4);
+        let best = best.expect("a design meets the criterion");
+        let chosen = designs.iter().find(|d| d.kalman_q_force == best.controller.kalman_q_force).unwrap();
+        let allowed =
+            |d: &&KalmanDesign| d.overshoot_noise_free <= crate::tune::MAX_OVERSHOOT && d.constrained_fraction <= 0.01;
+        assert!(allowed(&chosen), "{chosen:?}");
+        assert!(designs.iter().filter(allowed).all(|d| d.sigma_z >= chosen.sigma_z), "{designs:?}");
+        // The theory's choice, flown, beats the shipped weights.
+        let flown = |s: &Scenario| {
+            (0..3)
+                .map(|seed| {
+                    let mut run = s.clone();
+                    run.plant.seed = seed;
+                    summarize(&run, &run_in_process(&run).unwrap()).sigma_z
+                })
+                .sum::<f64>()
+                / 3.0
+        };
+        let (tuned, default) = (flown(&best), flown(&scenario(Feedback::Kalman, 1e-3)));
+        eprintln!("σ_z tuned by theory {tuned:e}, default {default:e}");
+        assert!(tuned < default, "tuned {tuned} against default {default}");
+    }
+
+    #[test]
+    fn the_hover_linearisation_beats_the_controllers_model_as_the_plant() {
+        const SEEDS: u64 = 24;
+        for feedback in [Feedback::Kalman, Feedback::Polynomial] {
+            let s = scenario(feedback, 1e-4);
+            let (a, b) = model::continuous(&s.controller);
+            let own = LinearLoop::with_plant(&s, 0, 0, model::zoh(&a, &b, s.controller.dt)).unwrap();
+            let n = s.samples();
+            let own = own.window_sigmas(n.div_ceil(4), n);
+            let own_du = 1e-4 * libm::sqrt((own[2] * own[2] + own[3] * own[3]) / 2.0);
+            let hover = predicted(&s);
+            let sim = simulated_noise_part(&s, SEEDS);
+            let (sim_z, sim_du) = (libm::sqrt(sim[0].0), libm::sqrt(sim[2].0));
+            eprintln!(
+                "{feedback}: noise σ_z simulated {sim_z:.4e}, hover {:.4e} ({:+.1}%), controller model {:.4e} ({:+.1}%); \
+                 σ_Δu simulated {sim_du:.4e}, hover {:+.1}%, controller model {:+.1}%",
+                hover[0],
+                100.0 * (hover[0] / sim_z - 1.0),
+                1e-4 * own[0],
+                100.0 * (1e-4 * own[0] / sim_z - 1.0),
+                100.0 * (hover[2] / sim_du - 1.0),
+                100.0 * (own_du / sim_du - 1.0)
+            );
+            // σ_Δu is the noise passed straight through, the same for both plants; σ_z tells.
+            assert!((hover[0] - sim_z).abs() < (1e-4 * own[0] - sim_z).abs(), "{feedback}: σ_z");
         }
     }
 }

@@ -418,6 +418,7 @@ fn a_bad_value_of_each_shared_flag_exits_2_with_the_flag_named_and_writes_nothin
         ("--delay-steps", "201"),
         ("--max-delay-steps", "201"),
         ("--compensation", "x"),
+        ("--tune-kalman", "0"),
         ("--out", ""),
     ];
     let cases = shared

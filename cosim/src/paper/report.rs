@@ -310,6 +310,53 @@ impl Paper {
             self.mean(Feedback::Polynomial, FIG_SIGMA, SIGMA_Z) / tz,
             self.mean(TUNED, FIG_SIGMA, SIGMA_DU)
         );
+        self.tuned_by_theory(r);
+    }
+
+    /// The tuned polynomial design checked by linear theory, and the Kalman filter tuned by it.
+    fn tuned_by_theory(&self, r: &mut String) {
+        let _ = writeln!(r, "\n### By linear theory\n");
+        if let Some(p) = &self.tuned_prediction {
+            let flown = self.mean(TUNED, FIG_SIGMA, SIGMA_Z);
+            let _ = writeln!(
+                r,
+                "- The tuned polynomial design: predicted σ_z = {:.3e} m at σ_n = {}, flown {flown:.3e} m (ratio {:.2}); \
+                its limits act in {:.1}% of the samples by theory.",
+                p.sigma_z,
+                milli(FIG_SIGMA),
+                p.sigma_z / flown,
+                100.0 * p.constrained_fraction
+            );
+        }
+        match &self.kalman_by_theory {
+            Some(k) => {
+                let c = &self.base.controller;
+                let _ = writeln!(
+                    r,
+                    "- The Kalman filter tuned by theory (`cosim predict --tune-kalman {FIG_SIGMA:e}`: the smallest \
+                    predicted σ_z with a noise-free overshoot of at most {:.0}% and limits acting in at most 1% of \
+                    the samples): kalman_q_force = {:e}, kalman_q_state = {:e} (the defaults: {:e}, {:e}). Predicted \
+                    σ_z = {:.3e} m; flown with seeds 0–{}, σ_z = {:.3e} m and σ_Δu = {:.3e} N, against the default \
+                    Kalman filter's {:.3e} m and {:.3e} N and the tuned polynomial design's {:.3e} m and {:.3e} N.",
+                    100.0 * crate::tune::MAX_OVERSHOOT,
+                    k.design.kalman_q_force,
+                    k.design.kalman_q_state,
+                    c.kalman_q_force,
+                    c.kalman_q_state,
+                    k.design.sigma_z,
+                    STUDY_SEEDS - 1,
+                    k.sigma_z,
+                    k.sigma_du,
+                    self.mean(Feedback::Kalman, FIG_SIGMA, SIGMA_Z),
+                    self.mean(Feedback::Kalman, FIG_SIGMA, SIGMA_DU),
+                    self.mean(TUNED, FIG_SIGMA, SIGMA_Z),
+                    self.mean(TUNED, FIG_SIGMA, SIGMA_DU)
+                );
+            }
+            None => {
+                let _ = writeln!(r, "- No Kalman design meets the criterion at σ_n = {}.", milli(FIG_SIGMA));
+            }
+        }
     }
 
     /// "The paper says / we measure", one row per quantitative claim.
