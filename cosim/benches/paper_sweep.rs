@@ -1,6 +1,6 @@
 //! Wall time of `cosim paper`'s sweep: 4 feedback modes × 11 noise levels × 5 seeds × 1200
 //! samples, in process, on all cores. Target: under 10 s (see README). Also a 5 × 5 filter-design
-//! grid of `cosim tune-filter` (50 runs).
+//! grid of `cosim tune-filter` (50 runs), and `cosim predict` with its defaults.
 
 use cosim::paper::{study_sigmas, STUDY_MODES, STUDY_SEEDS};
 use cosim::scenario::Scenario;
@@ -32,6 +32,19 @@ fn bench(c: &mut Criterion) {
         orders: vec![2],
         seeds: 1,
     };
+    // `cosim predict` with its defaults: 5 modes × 3 noise levels, delays 0–20 both ways, and the
+    // 15 noise-free runs. Target: under 1 s.
+    let spec = cosim::predict::Prediction {
+        feedback: <delphin2_mpc::Feedback as delphin2_mpc::Choice>::ALL.to_vec(),
+        sigma: vec![1e-4, 3e-4, 1e-3],
+        delay_steps: (0..=20).collect(),
+        compensation: vec![false, true],
+        max_delay_steps: 20,
+    };
+    let free = |s: &Scenario| Ok(cosim::summarize(s, &cosim::run_in_process(s)?));
+    group.bench_function("predict_defaults", |b| {
+        b.iter(|| cosim::predict::compute(&Scenario::default(), &spec, &free).unwrap())
+    });
     group.bench_function("tune_filter_25_designs", |b| {
         b.iter(|| cosim::tune::compute(&Scenario::default(), &tune, &cosim::run_in_process, &|| {}).unwrap())
     });
