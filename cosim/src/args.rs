@@ -147,9 +147,8 @@ pub(crate) struct PredictArgs {
     pub(crate) max_delay_steps: usize,
 }
 
-/// The longest delay `cosim predict` builds a loop for, in samples: each sample of delay adds
-/// two states (four with compensation), and the eigenvalues cost the cube of the states.
-const PREDICT_MAX_DELAY: usize = 200;
+/// The longest delay `cosim predict` builds a loop for, in samples.
+const PREDICT_MAX_DELAY: usize = cosim::predict::MAX_LINEAR_DELAY;
 /// `cosim predict --delay-steps`' range.
 const PREDICT_DELAY_STEPS: interval::Interval = interval::Interval::closed(0.0, PREDICT_MAX_DELAY as f64, "samples");
 

@@ -302,7 +302,7 @@ pub(crate) fn predict_cmd(args: PredictArgs) -> Result<(), Error> {
     output::create_dir(&args.out)?;
     output::write_csv(&args.out.join(file::PREDICT), &rows)?;
     output::write_csv(&args.out.join(file::PREDICT_DELAYS), &delays)?;
-    let longest = args.max_delay_steps as f64 * base.controller.dt;
+    let longest = cosim::predict::seconds(args.max_delay_steps, base.controller.dt);
     let margin = |d: Option<f64>| d.map_or_else(|| format!("> {longest} s"), |d| format!("{d} s"));
     for r in &rows {
         println!(
@@ -317,6 +317,10 @@ pub(crate) fn predict_cmd(args: PredictArgs) -> Result<(), Error> {
             margin(r.delay_margin_compensated)
         );
     }
+    // A tuning of an earlier run must not be read as this run's.
+    for stale in [file::KALMAN_TUNE, file::KALMAN_BEST] {
+        let _ = std::fs::remove_file(args.out.join(stale));
+    }
     if let Some(sigma) = args.tune_kalman {
         let grid = cosim::predict::KalmanGrid { sigma, ..Default::default() };
         let (designs, best) = cosim::predict::tune_kalman(&base, &grid, &free)?;
@@ -326,8 +330,10 @@ pub(crate) fn predict_cmd(args: PredictArgs) -> Result<(), Error> {
             Some(s) => {
                 let text = format!(
                     "# The Kalman filter tuned by theory (`cosim predict --tune-kalman {sigma:e}`): the smallest \
-                     predicted σ_z at σ_n = {sigma:e}\n# with a noise-free overshoot of at most 10% and limits \
-                     acting in at most 1% of the samples.\n# kalman_q_force {:e}, kalman_q_state {:e}.\n\n{}",
+                     predicted σ_z at σ_n = {sigma:e}\n# with a noise-free overshoot of at most {:.0}% and limits \
+                     acting in at most {:.0}% of the samples.\n# kalman_q_force {:e}, kalman_q_state {:e}.\n\n{}",
+                    100.0 * cosim::tune::MAX_OVERSHOOT,
+                    100.0 * cosim::predict::LINEAR_REGIME,
                     s.controller.kalman_q_force,
                     s.controller.kalman_q_state,
                     toml::to_string(&s).map_err(|e| Error::Argument(e.to_string()))?
@@ -340,10 +346,7 @@ pub(crate) fn predict_cmd(args: PredictArgs) -> Result<(), Error> {
                     path.display()
                 );
             }
-            None => {
-                let _ = std::fs::remove_file(&path);
-                println!("no Kalman design meets the criterion at σ_n = {sigma:e}");
-            }
+            None => println!("no Kalman design meets the criterion at σ_n = {sigma:e}"),
         }
     }
     println!("written to {}", args.out.join(file::PREDICT).display());

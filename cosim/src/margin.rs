@@ -94,13 +94,18 @@ fn trial(
 }
 
 /// The first network delay, in whole samples up to `max_delay`, at which the linear loop is
-/// unstable, in seconds; 0 when it is unstable with the scenario's own `delay_steps` alone.
+/// unstable, in seconds; 0 when some delay up to the scenario's own `delay_steps` already is.
+/// Empty when the scenario cannot be linearised ([`crate::predict::linearisable`]) or no delay
+/// up to `max_delay` (and [`crate::predict::MAX_LINEAR_DELAY`]) is unstable.
 fn linear_margin(base: &Scenario, search: &MarginSearch, compensate: bool) -> Result<Option<f64>, Error> {
+    if crate::predict::linearisable(base).is_err() {
+        return Ok(None);
+    }
     let dt = base.controller.dt;
     let own = base.run.delay_steps;
-    let longest = own + libm::floor(search.max_delay / dt + 1e-9) as usize;
+    let longest = (own + libm::floor(search.max_delay / dt + 1e-9) as usize).min(crate::predict::MAX_LINEAR_DELAY);
     let first = crate::predict::delay_margin(base, compensate, longest)?;
-    Ok(first.map(|d| d.saturating_sub(own) as f64 / (1.0 / dt)))
+    Ok(first.map(|d| crate::predict::seconds(d.saturating_sub(own), dt)))
 }
 
 /// The margin of one (mode, σ_n, compensation) case.

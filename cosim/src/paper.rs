@@ -158,10 +158,16 @@ pub fn compute(base: &Scenario, runner: Runner, how: &str, tick: &(dyn Fn() + Sy
         compensation: vec![],
         max_delay_steps: 0,
     };
-    let prediction = profile.phase("the linear prediction (fig6)", runner, |runner| {
-        let free = |s: &Scenario| Ok(summarize(s, &runner(s)?));
-        crate::predict::compute(base, &spec, &free).map(|(rows, _)| rows)
-    })?;
+    // A scenario the linear loop cannot stand for (θ_ref ≠ 0, a long delay) gets no prediction:
+    // the report says why.
+    let linear = crate::predict::linearisable(base).is_ok();
+    let prediction = match linear {
+        true => profile.phase("the linear prediction (fig6)", runner, |runner| {
+            let free = |s: &Scenario| Ok(summarize(s, &runner(s)?));
+            crate::predict::compute(base, &spec, &free).map(|(rows, _)| rows)
+        })?,
+        false => Vec::new(),
+    };
     // The paper's open question: a better length and order, flown like the paper's design.
     let tune = profile
         .phase("filter design search", runner, |runner| crate::tune::compute(base, &paper_tune_grid(), runner, tick))?;
@@ -194,26 +200,31 @@ pub fn compute(base: &Scenario, runner: Runner, how: &str, tick: &(dyn Fn() + Sy
             let rows = runner(&f.scenario)?;
             let summary = summarize(&f.scenario, &rows);
             figures.push((f, rows, summary));
-            let free = |s: &Scenario| Ok(summarize(s, &runner(s)?));
-            let (mut rows, _) = crate::predict::compute(&tuned, &at_fig_sigma(Feedback::Polynomial), &free)?;
-            tuned_prediction = rows.pop();
+            if linear {
+                let free = |s: &Scenario| Ok(summarize(s, &runner(s)?));
+                let (mut rows, _) = crate::predict::compute(&tuned, &at_fig_sigma(Feedback::Polynomial), &free)?;
+                tuned_prediction = rows.pop();
+            }
             Ok(())
         })?;
     }
-    let kalman_by_theory = profile.phase("the Kalman filter tuned by theory", runner, |runner| {
-        let free = |s: &Scenario| Ok(summarize(s, &runner(s)?));
-        let grid = crate::predict::KalmanGrid { sigma: FIG_SIGMA, ..Default::default() };
-        let (designs, best) = crate::predict::tune_kalman(base, &grid, &free)?;
-        let Some(best) = best else { return Ok(None) };
-        let (q_force, q_state) = (best.controller.kalman_q_force, best.controller.kalman_q_state);
-        let Some(design) = designs.into_iter().find(|d| d.kalman_q_force == q_force && d.kalman_q_state == q_state)
-        else {
-            return Ok(None);
-        };
-        let flown = sweep::run_all(&kalman_grid.scenarios(&best)?, runner, tick)?;
-        let mean = |m: fn(&Summary) -> f64| flown.iter().map(m).sum::<f64>() / flown.len().max(1) as f64;
-        Ok(Some(KalmanByTheory { design, sigma_z: mean(|s| s.sigma_z), sigma_du: mean(|s| s.sigma_du) }))
-    })?;
+    let kalman_by_theory = match linear {
+        true => profile.phase("the Kalman filter tuned by theory", runner, |runner| {
+            let free = |s: &Scenario| Ok(summarize(s, &runner(s)?));
+            let grid = crate::predict::KalmanGrid { sigma: FIG_SIGMA, ..Default::default() };
+            let (designs, best) = crate::predict::tune_kalman(base, &grid, &free)?;
+            let Some(best) = best else { return Ok(None) };
+            let (q_force, q_state) = (best.controller.kalman_q_force, best.controller.kalman_q_state);
+            let Some(design) = designs.into_iter().find(|d| d.kalman_q_force == q_force && d.kalman_q_state == q_state)
+            else {
+                return Ok(None);
+            };
+            let flown = sweep::run_all(&kalman_grid.scenarios(&best)?, runner, tick)?;
+            let mean = |m: fn(&Summary) -> f64| flown.iter().map(m).sum::<f64>() / flown.len().max(1) as f64;
+            Ok(Some(KalmanByTheory { design, sigma_z: mean(|s| s.sigma_z), sigma_du: mean(|s| s.sigma_du) }))
+        })?,
+        false => None,
+    };
     Ok(Paper {
         figures,
         sweep,

@@ -277,7 +277,8 @@ pub fn sweep_with_prediction(
         let all = || series.iter().flat_map(|s| s.rows.iter());
         let x_max = all().map(|r| r.sigma_noise).fold(0.0f64, f64::max).max(1e-12) * 1e3;
         for (k, (area, (name, y_desc, metric))) in areas.iter().zip(metrics).enumerate() {
-            let (lo, hi) = positive_span(all().map(|r| metric(r)), 2.0);
+            let predictions = predicted.iter().flat_map(|p| p.iter().map(move |(_, v)| v[k]));
+            let (lo, hi) = positive_span(all().map(|r| metric(r)).chain(predictions), 2.0);
             // Headroom above the data for the legend (upper right), so it never hides a line:
             // the legend's share of the plot's height, added on top of the log span.
             let entries = series.len() + usize::from(!predicted.is_empty());

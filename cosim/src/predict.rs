@@ -29,6 +29,13 @@ use crate::Error;
 const N_OUT: usize = 4;
 /// Draws of the plan's distribution behind [`LinearLoop::constrained_fraction`].
 const PLAN_DRAWS: usize = 20_000;
+/// The longest delay a linear loop is built for, in samples: each sample adds two states (four
+/// with compensation), and the eigenvalues cost the cube of the states.
+pub const MAX_LINEAR_DELAY: usize = 200;
+/// The largest share of constrained samples at which the prediction still counts as holding.
+pub const LINEAR_REGIME: f64 = 0.01;
+/// Iterations the eigenvalue search may take before the loop is called unstable.
+const EIGEN_ITERATIONS: usize = 100_000;
 
 /// The plant linearised at hover: z = z_ref, w = θ = q = 0, holding thrust. The quadratic drag
 /// has no slope at w = q = 0, so the linear plant is the controller's model without its linear
@@ -186,9 +193,13 @@ impl LinearLoop {
         Ok(Self { a, b, c, d, plan_c, plan_d, limits })
     }
 
-    /// The largest modulus of the loop's eigenvalues: below 1 the loop is stable.
+    /// The largest modulus of the loop's eigenvalues: below 1 the loop is stable. Infinite when
+    /// the eigenvalue search does not converge (the loop is not shown stable).
     pub fn spectral_radius(&self) -> f64 {
-        self.a.clone().complex_eigenvalues().iter().map(|e| libm::hypot(e.re, e.im)).fold(0.0, f64::max)
+        match nalgebra::linalg::Schur::try_new(self.a.clone(), f64::EPSILON, EIGEN_ITERATIONS) {
+            Some(schur) => schur.complex_eigenvalues().iter().map(|e| libm::hypot(e.re, e.im)).fold(0.0, f64::max),
+            None => f64::INFINITY,
+        }
     }
 
     /// The stationary state covariance P = A·P·Aᵀ + B·Bᵀ (by doubling: P = Σ Aᵏ·B·Bᵀ·Aᵏᵀ, the
@@ -286,7 +297,7 @@ impl LinearLoop {
             }
             plan.gemv(1.0, &root, &draw, 0.0);
             let l = &self.limits;
-            let breaks = (0..N_U_THRUSTERS).any(|j| {
+            let breaks = (0..model::N_U).any(|j| {
                 let mut u = l.hold[j] + plan[2 * moves + j];
                 (0..l.moves).any(|i| {
                     let du = plan[2 * i + j];
@@ -299,9 +310,6 @@ impl LinearLoop {
         broken as f64 / PLAN_DRAWS as f64
     }
 }
-
-/// Thrusters, the inputs of every move.
-const N_U_THRUSTERS: usize = 2;
 
 /// One standard normal draw (Box–Muller on two uniforms in (0, 1]), by libm: the same bits on
 /// every platform.
@@ -369,8 +377,8 @@ impl Pieces {
             }
             Feedback::Polynomial => {
                 let (dz, rz, vz) = fit(self.weights_z.as_ref().expect("weights"), &sz);
-                let (dt, rt, vt) = fit(self.weights_theta.as_ref().expect("weights"), &st);
-                nalgebra::Vector6::from([dz, rz, dt, rt, vz, vt])
+                let (d_theta, r_theta, v_theta) = fit(self.weights_theta.as_ref().expect("weights"), &st);
+                nalgebra::Vector6::from([dz, rz, d_theta, r_theta, vz, v_theta])
             }
             Feedback::Kalman => observe(y),
             Feedback::PolyKalman => {
@@ -491,7 +499,7 @@ pub struct DelayRow {
 
 /// `steps` samples of `dt` in seconds, as a decimal reads them (12 samples of 0.1 s are 1.2 s,
 /// not 1.2000000000000002).
-fn seconds(steps: usize, dt: f64) -> f64 {
+pub fn seconds(steps: usize, dt: f64) -> f64 {
     steps as f64 / (1.0 / dt)
 }
 
@@ -502,6 +510,26 @@ pub fn without_noise(s: &Scenario) -> Scenario {
     quiet.plant.sigma_z = 0.0;
     quiet.plant.sigma_theta = 0.0;
     quiet
+}
+
+/// Refuses a scenario the linear loop cannot stand for: a pitch set-point other than 0 (the
+/// plant is linearised at θ = 0), or a delay beyond [`MAX_LINEAR_DELAY`]. The network model is
+/// left out: its delay, jitter and loss are not part of the linear loop.
+pub fn linearisable(s: &Scenario) -> Result<(), Error> {
+    if s.run.theta_ref != 0.0 {
+        return Err(Error::Argument(format!(
+            "the linear prediction holds at θ = 0; this scenario's theta_ref is {}",
+            s.run.theta_ref
+        )));
+    }
+    let delay = s.run.delay_steps + s.controller.delay_compensation;
+    if delay > MAX_LINEAR_DELAY {
+        return Err(Error::Argument(format!(
+            "the linear prediction builds loops of at most {MAX_LINEAR_DELAY} samples of delay; this scenario's \
+             delay_steps + delay_compensation is {delay}"
+        )));
+    }
+    Ok(())
 }
 
 /// The first delay from 0 to `max` whose loop has a spectral radius of 1 or more.
@@ -520,6 +548,7 @@ pub fn delay_margin(s: &Scenario, compensated: bool, max: usize) -> Result<Optio
 pub fn compute(base: &Scenario, spec: &Prediction, free: Free<'_>) -> Result<(Vec<PredictRow>, Vec<DelayRow>), Error> {
     use rayon::prelude::*;
     base.validate()?;
+    linearisable(base)?;
     let cases: Vec<(Feedback, f64)> =
         spec.feedback.iter().flat_map(|&f| spec.sigma.iter().map(move |&sigma| (f, sigma))).collect();
     let done: Vec<(PredictRow, Vec<DelayRow>)> =
@@ -560,13 +589,13 @@ fn case(
     let pooled = |v: [f64; N_OUT]| libm::sqrt((v[2] * v[2] + v[3] * v[3]) / 2.0);
     let (z, theta, du) = (sigma * noise[0], sigma * noise[1], sigma * pooled(noise));
     // The spectral radius of every delay either list or search needs, once each.
-    let longest = spec.delay_steps.iter().copied().max().unwrap_or(0).max(spec.max_delay_steps);
+    let longest = spec.delay_steps.iter().copied().max().unwrap_or(0).max(spec.max_delay_steps).min(MAX_LINEAR_DELAY);
     let radii = |compensated: bool| -> Result<Vec<f64>, Error> {
         (0..=longest).map(|d| Ok(LinearLoop::new(&s, d, if compensated { d } else { 0 })?.spectral_radius())).collect()
     };
-    let (plain, told) = (radii(false)?, radii(true)?);
-    let margin = |r: &[f64]| r[..=spec.max_delay_steps].iter().position(|&r| r >= 1.0);
-    let (plain_margin, told_margin) = (margin(&plain), margin(&told));
+    let (plain, compensated) = (radii(false)?, radii(true)?);
+    let margin = |r: &[f64]| r[..=spec.max_delay_steps.min(longest)].iter().position(|&r| r >= 1.0);
+    let (plain_margin, compensated_margin) = (margin(&plain), margin(&compensated));
     let row = PredictRow {
         feedback,
         sigma_n: sigma,
@@ -585,20 +614,20 @@ fn case(
         spectral_radius: plain[0],
         delay_margin_steps: plain_margin,
         delay_margin: plain_margin.map(|d| seconds(d, dt)),
-        delay_margin_steps_compensated: told_margin,
-        delay_margin_compensated: told_margin.map(|d| seconds(d, dt)),
+        delay_margin_steps_compensated: compensated_margin,
+        delay_margin_compensated: compensated_margin.map(|d| seconds(d, dt)),
         lyapunov_residual: residual,
     };
     let delays = spec
         .delay_steps
         .iter()
-        .flat_map(|&d| spec.compensation.iter().map(move |&compensated| (d, compensated)))
-        .map(|(d, compensated)| DelayRow {
+        .flat_map(|&d| spec.compensation.iter().map(move |&with_compensation| (d, with_compensation)))
+        .map(|(d, with_compensation)| DelayRow {
             feedback,
             sigma_n: sigma,
             delay_steps: d,
-            compensated,
-            spectral_radius: if compensated { told[d] } else { plain[d] },
+            compensated: with_compensation,
+            spectral_radius: if with_compensation { compensated[d] } else { plain[d] },
         })
         .collect();
     Ok((row, delays))
@@ -640,7 +669,8 @@ pub struct KalmanDesign {
 /// predicted at the grid's σ_n, each with one noise-free run for its overshoot and what is
 /// left of its step. The best is the smallest predicted σ_z among the designs whose
 /// noise-free overshoot is at most the polynomial tuner's limit and whose limits the theory
-/// expects to act in no more than 1 % of the samples (beyond, the prediction does not hold).
+/// expects to act in no more than [`LINEAR_REGIME`] of the samples (beyond, the prediction does
+/// not hold).
 pub fn tune_kalman(
     base: &Scenario,
     grid: &KalmanGrid,
@@ -664,12 +694,18 @@ pub fn tune_kalman(
         compensation: vec![],
         max_delay_steps: 0,
     };
-    let rows: Vec<KalmanDesign> = designs
+    // A design the controller refuses (its Riccati iteration does not settle, say) is left out;
+    // any other failure stops the tuning.
+    let tried: Vec<Option<KalmanDesign>> = designs
         .par_iter()
         .map(|&design| {
-            let (mut rows, _) = compute(&scenario(design), &spec, free)?;
+            let (mut rows, _) = match compute(&scenario(design), &spec, free) {
+                Ok(done) => done,
+                Err(Error::Invalid(_)) => return Ok(None),
+                Err(e) => return Err(e),
+            };
             let p = rows.remove(0);
-            Ok(KalmanDesign {
+            Ok(Some(KalmanDesign {
                 kalman_q_force: design.0,
                 kalman_q_state: design.1,
                 sigma_n: grid.sigma,
@@ -678,12 +714,13 @@ pub fn tune_kalman(
                 sigma_du: p.sigma_du,
                 overshoot_noise_free: p.overshoot_noise_free,
                 constrained_fraction: p.constrained_fraction,
-            })
+            }))
         })
         .collect::<Result<_, Error>>()?;
+    let rows: Vec<KalmanDesign> = tried.into_iter().flatten().collect();
     let best = rows
         .iter()
-        .filter(|r| r.overshoot_noise_free <= crate::tune::MAX_OVERSHOOT && r.constrained_fraction <= 0.01)
+        .filter(|r| r.overshoot_noise_free <= crate::tune::MAX_OVERSHOOT && r.constrained_fraction <= LINEAR_REGIME)
         .filter(|r| r.sigma_z.is_finite())
         .min_by(|a, b| a.sigma_z.total_cmp(&b.sigma_z))
         .map(|r| scenario((r.kalman_q_force, r.kalman_q_state)));
@@ -730,6 +767,17 @@ mod tests {
         let window = linear.window_sigmas(20_000, 60_000);
         for (w, s) in window.iter().zip(stationary) {
             assert!((w / s - 1.0).abs() < 1e-3, "window {w} against stationary {s}");
+        }
+        // The default run's window (t ≥ 30 s of 120 s) is within 1 % of the stationary value.
+        for feedback in &MODES[1..] {
+            let s = scenario(*feedback, 1e-4);
+            let linear = LinearLoop::new(&s, 0, 0).unwrap();
+            let stationary = linear.stationary_sigmas(&linear.stationary_covariance().unwrap().0);
+            let n = s.samples();
+            let window = linear.window_sigmas(n.div_ceil(4), n);
+            for (w, s) in window.iter().zip(stationary) {
+                assert!((w / s - 1.0).abs() < 0.01, "{feedback}: window {w} against stationary {s}");
+            }
         }
     }
 
@@ -861,8 +909,9 @@ mod tests {
         assert_eq!(designs.len(), 4);
         let best = best.expect("a design meets the criterion");
         let chosen = designs.iter().find(|d| d.kalman_q_force == best.controller.kalman_q_force).unwrap();
-        let allowed =
-            |d: &&KalmanDesign| d.overshoot_noise_free <= crate::tune::MAX_OVERSHOOT && d.constrained_fraction <= 0.01;
+        let allowed = |d: &&KalmanDesign| {
+            d.overshoot_noise_free <= crate::tune::MAX_OVERSHOOT && d.constrained_fraction <= LINEAR_REGIME
+        };
         assert!(allowed(&chosen), "{chosen:?}");
         assert!(designs.iter().filter(allowed).all(|d| d.sigma_z >= chosen.sigma_z), "{designs:?}");
         // The theory's choice, flown, beats the shipped weights.

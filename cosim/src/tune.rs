@@ -18,7 +18,7 @@ use crate::stats::{summarize, Summary};
 use crate::{plot, Error};
 
 /// The largest noise-free overshoot the best design may have.
-pub(crate) const MAX_OVERSHOOT: f64 = 0.10;
+pub const MAX_OVERSHOOT: f64 = 0.10;
 
 /// The designs to try, and the noise they are tried under.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -576,4 +576,19 @@ fn predict_writes_a_row_per_mode_and_noise_level_and_per_delay() {
     assert!(lines[4].starts_with("kalman,0.001,"), "{}", lines[4]);
     let delays = std::fs::read_to_string(out.join("predict_delays.csv")).unwrap();
     assert_eq!(delays.lines().count(), 1 + 2 * 2 * 2 * 2, "{delays}");
+    // A scenario the linear loop cannot stand for: exit 2, the setting named, nothing written.
+    for (i, (text, name)) in
+        [("[run]\ntheta_ref = 0.1\n", "theta_ref"), ("[run]\ndelay_steps = 300\n", "delay_steps")].iter().enumerate()
+    {
+        let dir = temp_dir(&format!("predict-refused-{i}"));
+        std::fs::create_dir_all(&dir).unwrap();
+        let scenario = dir.join("s.toml");
+        std::fs::write(&scenario, text).unwrap();
+        let out = dir.join("out");
+        let o = cosim(&["predict", "--scenario", scenario.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{text}: {err}");
+        assert!(err.contains(name), "{text}: {err}");
+        assert!(!out.exists(), "{text}: wrote {}", out.display());
+    }
 }

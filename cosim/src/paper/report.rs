@@ -12,7 +12,7 @@ const CONSTRAINED_AT: [f64; 4] = [0.0, 0.3e-3, LINEAR_UP_TO, FIG_SIGMA];
 /// The noise levels of the table of predicted against simulated σ.
 const PREDICTED_AT: [f64; 3] = [0.1e-3, 0.3e-3, FIG_SIGMA];
 /// A mode has left the linear regime once its limits act in more than this share of samples.
-const LINEAR_REGIME: f64 = 0.01;
+const LINEAR_REGIME: f64 = crate::predict::LINEAR_REGIME;
 
 /// A noise level as the paper writes it, in thousandths: "0.6e-3", "1e-3" ("0" for none).
 fn milli(sigma: f64) -> String {
@@ -58,6 +58,7 @@ impl Paper {
         self.at_fig_sigma(&mut r);
         self.prediction_section(&mut r);
         self.tune_section(&mut r);
+        self.tuned_by_theory(&mut r);
         self.claims(&mut r);
         let _ = writeln!(r, "\n## Where the time went\n\n{}", self.profile.markdown(&self.how));
         r
@@ -157,6 +158,10 @@ impl Paper {
     /// The linear prediction beside the simulated means (Fig. 6's dashed lines).
     fn prediction_section(&self, r: &mut String) {
         let _ = writeln!(r, "\n## The linear prediction (Fig. 6, dashed)\n");
+        if let Err(why) = crate::predict::linearisable(&self.base) {
+            let _ = writeln!(r, "No linear prediction: {why}.");
+            return;
+        }
         let _ = writeln!(
             r,
             "The loop linearised at hover (`cosim predict`): the noise part from a Lyapunov equation, added in \
@@ -198,7 +203,9 @@ impl Paper {
     /// of the study at which its limits act in more than [`LINEAR_REGIME`] of the samples.
     fn linear_regime_ends(&self) -> String {
         let first = |acts: &dyn Fn(f64) -> bool| {
-            study_sigmas().into_iter().find(|&s| acts(s)).map_or_else(|| format!("beyond {}", milli(FIG_SIGMA)), milli)
+            let sigmas = study_sigmas();
+            let last = sigmas.last().copied().unwrap_or(FIG_SIGMA);
+            sigmas.into_iter().find(|&s| acts(s)).map_or_else(|| format!("beyond {}", milli(last)), milli)
         };
         STUDY_MODES
             .iter()
@@ -310,12 +317,14 @@ impl Paper {
             self.mean(Feedback::Polynomial, FIG_SIGMA, SIGMA_Z) / tz,
             self.mean(TUNED, FIG_SIGMA, SIGMA_DU)
         );
-        self.tuned_by_theory(r);
     }
 
     /// The tuned polynomial design checked by linear theory, and the Kalman filter tuned by it.
     fn tuned_by_theory(&self, r: &mut String) {
-        let _ = writeln!(r, "\n### By linear theory\n");
+        if crate::predict::linearisable(&self.base).is_err() {
+            return;
+        }
+        let _ = writeln!(r, "\n### Tuning by linear theory\n");
         if let Some(p) = &self.tuned_prediction {
             let flown = self.mean(TUNED, FIG_SIGMA, SIGMA_Z);
             let _ = writeln!(
@@ -334,11 +343,12 @@ impl Paper {
                 let _ = writeln!(
                     r,
                     "- The Kalman filter tuned by theory (`cosim predict --tune-kalman {FIG_SIGMA:e}`: the smallest \
-                    predicted σ_z with a noise-free overshoot of at most {:.0}% and limits acting in at most 1% of \
-                    the samples): kalman_q_force = {:e}, kalman_q_state = {:e} (the defaults: {:e}, {:e}). Predicted \
+                    predicted σ_z with a noise-free overshoot of at most {:.0}% and limits acting in at most {:.0}% \
+                    of the samples): kalman_q_force = {:e}, kalman_q_state = {:e} (the defaults: {:e}, {:e}). Predicted \
                     σ_z = {:.3e} m; flown with seeds 0–{}, σ_z = {:.3e} m and σ_Δu = {:.3e} N, against the default \
                     Kalman filter's {:.3e} m and {:.3e} N and the tuned polynomial design's {:.3e} m and {:.3e} N.",
                     100.0 * crate::tune::MAX_OVERSHOOT,
+                    100.0 * LINEAR_REGIME,
                     k.design.kalman_q_force,
                     k.design.kalman_q_state,
                     c.kalman_q_force,
