@@ -83,6 +83,8 @@ struct Limits {
 /// Where each part of the loop's state sits in the state vector.
 #[derive(Debug, Clone, Copy)]
 struct Layout {
+    /// The command's delay d, in samples.
+    delay: usize,
     /// The commands u(k−1) … u(k−max(d, 1)), newest first.
     commands: usize,
     /// Raw measurements of depth y_z(k−1) …, newest first; then of pitch.
@@ -100,8 +102,9 @@ impl Layout {
     }
 }
 
-/// The pieces of the controller the loop needs, built once.
-struct Pieces {
+/// The pieces of the controller and the plant a linear loop is made of, built once for every
+/// delay: the controller's gains do not depend on the delay it is told.
+pub struct Linearised {
     feedback: Feedback,
     dt: f64,
     gain: DMatrix<f64>,
@@ -112,31 +115,32 @@ struct Pieces {
     weights_theta: Option<PolyWeights>,
     plant_a: model::Mat4,
     plant_b: model::Mat4x2,
-    delay: usize,
+    /// The states kept of past measurements, per channel.
+    history_z: usize,
+    history_theta: usize,
+    limits: Limits,
 }
 
-impl LinearLoop {
-    /// The loop of `scenario` with the command `delay` samples late and the controller told
-    /// `compensation` samples. The scenario's own delay settings are replaced by these.
-    pub fn new(scenario: &Scenario, delay: usize, compensation: usize) -> Result<Self, Error> {
-        Self::with_plant(scenario, delay, compensation, linear_plant(&scenario.plant, scenario.controller.dt))
+impl Linearised {
+    /// The pieces of `scenario`'s loop, with the plant linearised at hover ([`linear_plant`]).
+    pub fn new(scenario: &Scenario) -> Result<Self, Error> {
+        Self::with_plant(scenario, linear_plant(&scenario.plant, scenario.controller.dt))
     }
 
     /// [`new`](Self::new) with another linear plant (x(k+1) = A·x(k) + B·u(k), x = (z, w, θ, q)):
     /// the controller's own prediction model, say, to see what its mismatch costs.
-    pub fn with_plant(
-        scenario: &Scenario,
-        delay: usize,
-        compensation: usize,
-        (plant_a, plant_b): (model::Mat4, model::Mat4x2),
-    ) -> Result<Self, Error> {
-        let mut params = scenario.controller.clone();
-        params.delay_compensation = compensation;
+    pub fn with_plant(scenario: &Scenario, (plant_a, plant_b): (model::Mat4, model::Mat4x2)) -> Result<Self, Error> {
+        let params = &scenario.controller;
         let controller = Controller::new(params.clone()).map_err(ScenarioError::from)?;
         let aug = controller.augmented_model();
         let poly = |len: usize| PolyWeights::new(len, params.poly_order, params.dt);
         let filtered = matches!(params.feedback, Feedback::Polynomial | Feedback::PolyKalman);
-        let pieces = Pieces {
+        let history = |len: usize| match params.feedback {
+            Feedback::Difference => 2,
+            Feedback::Polynomial | Feedback::PolyKalman => len - 1,
+            _ => 0,
+        };
+        Ok(Self {
             feedback: params.feedback,
             dt: params.dt,
             gain: controller.unconstrained_gain().clone(),
@@ -147,24 +151,32 @@ impl LinearLoop {
             weights_theta: filtered.then(|| poly(params.poly_len_theta)),
             plant_a,
             plant_b,
-            delay,
-        };
-        let history = |len: usize| match params.feedback {
-            Feedback::Difference => 2,
-            Feedback::Polynomial | Feedback::PolyKalman => len - 1,
-            _ => 0,
-        };
-        let layout = Layout {
-            commands: delay.max(1),
             history_z: history(params.poly_len_z),
             history_theta: history(params.poly_len_theta),
-            observer: params.feedback.uses_observer(),
+            limits: Limits {
+                moves: params.constrained_moves.min(params.Nc),
+                du: (params.du_min, params.du_max),
+                u: (params.u_min, params.u_max),
+                hold: scenario.plant.equilibrium_thrust(0.0),
+            },
+        })
+    }
+
+    /// The loop with the command `delay` samples late and the controller told `compensation`
+    /// samples.
+    pub fn with_delay(&self, delay: usize, compensation: usize) -> LinearLoop {
+        let layout = Layout {
+            delay,
+            commands: delay.max(1),
+            history_z: self.history_z,
+            history_theta: self.history_theta,
+            observer: self.observer.is_some(),
             moves: compensation,
         };
         let n = layout.len();
         let mut a = DMatrix::zeros(n, n);
         let mut b = DMatrix::zeros(n, 2);
-        let plan = pieces.gain.nrows() + 2;
+        let plan = self.gain.nrows() + 2;
         let mut c = DMatrix::zeros(N_OUT, n);
         let mut d = DMatrix::zeros(N_OUT, 2);
         let mut plan_c = DMatrix::zeros(plan, n);
@@ -172,25 +184,27 @@ impl LinearLoop {
         let mut unit = vec![0.0; n];
         for j in 0..n {
             unit[j] = 1.0;
-            let (next, out) = pieces.sample(&layout, &unit, [0.0; 2]);
+            let (next, out) = self.sample(&layout, &unit, [0.0; 2]);
             a.set_column(j, &DVector::from_vec(next));
             c.set_column(j, &DVector::from_row_slice(&out[..N_OUT]));
             plan_c.set_column(j, &DVector::from_row_slice(&out[N_OUT..]));
             unit[j] = 0.0;
         }
         for (j, noise) in [[1.0, 0.0], [0.0, 1.0]].into_iter().enumerate() {
-            let (next, out) = pieces.sample(&layout, &unit, noise);
+            let (next, out) = self.sample(&layout, &unit, noise);
             b.set_column(j, &DVector::from_vec(next));
             d.set_column(j, &DVector::from_row_slice(&out[..N_OUT]));
             plan_d.set_column(j, &DVector::from_row_slice(&out[N_OUT..]));
         }
-        let limits = Limits {
-            moves: params.constrained_moves.min(params.Nc),
-            du: (params.du_min, params.du_max),
-            u: (params.u_min, params.u_max),
-            hold: scenario.plant.equilibrium_thrust(0.0),
-        };
-        Ok(Self { a, b, c, d, plan_c, plan_d, limits })
+        LinearLoop { a, b, c, d, plan_c, plan_d, limits: self.limits }
+    }
+}
+
+impl LinearLoop {
+    /// The loop of `scenario` with the command `delay` samples late and the controller told
+    /// `compensation` samples. The scenario's own delay settings are replaced by these.
+    pub fn new(scenario: &Scenario, delay: usize, compensation: usize) -> Result<Self, Error> {
+        Ok(Linearised::new(scenario)?.with_delay(delay, compensation))
     }
 
     /// The largest modulus of the loop's eigenvalues: below 1 the loop is stable. Infinite when
@@ -245,18 +259,18 @@ impl LinearLoop {
         let n = self.a.nrows();
         let m = n + N_OUT;
         let window = (last - first + 1) as f64;
-        let mut p = DMatrix::<f64>::zeros(m, m);
-        let mut with_sum = DMatrix::<f64>::identity(m, m);
-        with_sum.view_mut((0, 0), (n, n)).copy_from(&self.a);
-        let mut noise_in = DMatrix::<f64>::zeros(m, 2);
-        noise_in.view_mut((0, 0), (n, 2)).copy_from(&self.b);
-        let mut mean_square = [0.0; N_OUT];
-        let mut skip = with_sum.clone();
-        skip.view_mut((n, 0), (N_OUT, n)).fill(0.0);
+        // The state and the sum: before the window the sum stands still ([A 0; 0 I], [B; 0]);
+        // inside it the sum adds each sample's outputs ([A 0; C I], [B; D]).
+        let mut skip = DMatrix::<f64>::identity(m, m);
+        skip.view_mut((0, 0), (n, n)).copy_from(&self.a);
+        let mut skip_in = DMatrix::<f64>::zeros(m, 2);
+        skip_in.view_mut((0, 0), (n, 2)).copy_from(&self.b);
+        let mut with_sum = skip.clone();
         with_sum.view_mut((n, 0), (N_OUT, n)).copy_from(&self.c);
-        let mut skip_in = noise_in.clone();
+        let mut noise_in = skip_in.clone();
         noise_in.view_mut((n, 0), (N_OUT, 2)).copy_from(&self.d);
-        skip_in.view_mut((n, 0), (N_OUT, 2)).fill(0.0);
+        let mut p = DMatrix::<f64>::zeros(m, m);
+        let mut mean_square = [0.0; N_OUT];
         let dd = &self.d * self.d.transpose();
         for k in 0..=last {
             let (step, input) = if k >= first { (&with_sum, &noise_in) } else { (&skip, &skip_in) };
@@ -273,9 +287,7 @@ impl LinearLoop {
             libm::sqrt((mean_square[i] - mean).max(0.0))
         })
     }
-}
 
-impl LinearLoop {
     /// The share of samples whose unconstrained plan breaks a limit (a rate limit or a thrust
     /// limit on the first constrained moves), with the loop's stationary state: what the QP
     /// would have to act on. It is counted over a fixed set of draws of the plan's Gaussian
@@ -320,7 +332,7 @@ fn standard_normal(rng: &mut rand_chacha::ChaCha8Rng) -> f64 {
     libm::sqrt(-2.0 * libm::log(a)) * libm::cos(2.0 * core::f64::consts::PI * b)
 }
 
-impl Pieces {
+impl Linearised {
     /// One sample of the linear loop from state `s` with measurement noise `noise`: the next
     /// state and the outputs (z, θ, Δu_front, Δu_rear) of this sample. The order is the
     /// simulation's: measure, estimate, move, send, step the plant, commit.
@@ -400,10 +412,10 @@ impl Pieces {
         let plan = -(&self.gain * DVector::from_column_slice(predicted.as_slice()));
         let du = [plan[0], plan[1]];
         let command = [commands[0] + du[0], commands[1] + du[1]];
-        let applied = if self.delay == 0 {
+        let applied = if layout.delay == 0 {
             command
         } else {
-            [commands[2 * (self.delay - 1)], commands[2 * (self.delay - 1) + 1]]
+            [commands[2 * (layout.delay - 1)], commands[2 * (layout.delay - 1) + 1]]
         };
         let next_plant = self.plant_a * nalgebra::Vector4::from(plant)
             + self.plant_b * nalgebra::Vector2::new(applied[0], applied[1]);
@@ -534,12 +546,8 @@ pub fn linearisable(s: &Scenario) -> Result<(), Error> {
 
 /// The first delay from 0 to `max` whose loop has a spectral radius of 1 or more.
 pub fn delay_margin(s: &Scenario, compensated: bool, max: usize) -> Result<Option<usize>, Error> {
-    for d in 0..=max {
-        if LinearLoop::new(s, d, if compensated { d } else { 0 })?.spectral_radius() >= 1.0 {
-            return Ok(Some(d));
-        }
-    }
-    Ok(None)
+    let linearised = Linearised::new(s)?;
+    Ok((0..=max).find(|&d| linearised.with_delay(d, if compensated { d } else { 0 }).spectral_radius() >= 1.0))
 }
 
 /// The prediction for every mode and noise level of `spec` on `base`, the cases in parallel.
@@ -576,7 +584,8 @@ fn case(
     let (free_z, free_theta, free_du) = (quiet.sigma_z, quiet.sigma_theta, quiet.sigma_du);
     // The scenario's own delay, in whole samples (the network model's delay, jitter and loss
     // are not part of the linear loop); the delay rows and margins set their own.
-    let linear = LinearLoop::new(&s, s.run.delay_steps, s.controller.delay_compensation)?;
+    let linearised = Linearised::new(&s)?;
+    let linear = linearised.with_delay(s.run.delay_steps, s.controller.delay_compensation);
     let (noise, stationary, residual, constrained) = match linear.stationary_covariance() {
         Some((p, residual)) => (
             linear.window_sigmas(first, last),
@@ -590,10 +599,10 @@ fn case(
     let (z, theta, du) = (sigma * noise[0], sigma * noise[1], sigma * pooled(noise));
     // The spectral radius of every delay either list or search needs, once each.
     let longest = spec.delay_steps.iter().copied().max().unwrap_or(0).max(spec.max_delay_steps).min(MAX_LINEAR_DELAY);
-    let radii = |compensated: bool| -> Result<Vec<f64>, Error> {
-        (0..=longest).map(|d| Ok(LinearLoop::new(&s, d, if compensated { d } else { 0 })?.spectral_radius())).collect()
+    let radii = |compensated: bool| -> Vec<f64> {
+        (0..=longest).map(|d| linearised.with_delay(d, if compensated { d } else { 0 }).spectral_radius()).collect()
     };
-    let (plain, compensated) = (radii(false)?, radii(true)?);
+    let (plain, compensated) = (radii(false), radii(true));
     let margin = |r: &[f64]| r[..=spec.max_delay_steps.min(longest)].iter().position(|&r| r >= 1.0);
     let (plain_margin, compensated_margin) = (margin(&plain), margin(&compensated));
     let row = PredictRow {
@@ -936,7 +945,7 @@ mod tests {
         for feedback in [Feedback::Kalman, Feedback::Polynomial] {
             let s = scenario(feedback, 1e-4);
             let (a, b) = model::continuous(&s.controller);
-            let own = LinearLoop::with_plant(&s, 0, 0, model::zoh(&a, &b, s.controller.dt)).unwrap();
+            let own = Linearised::with_plant(&s, model::zoh(&a, &b, s.controller.dt)).unwrap().with_delay(0, 0);
             let n = s.samples();
             let own = own.window_sigmas(n.div_ceil(4), n);
             let own_du = 1e-4 * libm::sqrt((own[2] * own[2] + own[3] * own[3]) / 2.0);
