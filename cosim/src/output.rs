@@ -72,6 +72,9 @@ pub mod file {
     pub const REPORT: &str = "report.md";
     /// `zenoh-bridge run`: the system file the nodes were given (ports and fleet expanded).
     pub const SYSTEM: &str = "system.toml";
+    /// `zenoh-bridge run` of a secured system: the Zenoh config of each process, beside
+    /// system.toml (its files' paths, never a key).
+    pub const ZENOH_CONFIGS: &str = "zenoh";
     /// `cosim sweep`: the rows done so far, to resume from.
     pub const SWEEP_JOURNAL: &str = "sweep.journal";
     /// `zenoh-bridge study`: the rows done so far, to resume from.

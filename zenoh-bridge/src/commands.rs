@@ -8,7 +8,7 @@ use cosim::output::file;
 
 use crate::error::{failed, invalid, BridgeError};
 use crate::system::System;
-use crate::{fleet, fleet_bench, net, node, run, study};
+use crate::{fleet, fleet_bench, net, node, run, security, study};
 
 /// `node`: one node of the system in this process, or every node `pattern` matches on one
 /// session; each node's report goes to `report` (`{node}` standing for its name).
@@ -52,16 +52,78 @@ pub fn print_run(r: &run::RunResult) {
 }
 
 /// `router`: a Zenoh router from `config`, or listening on `listen`, for `duration` seconds
-/// (until killed without one).
-pub fn router(config: Option<&Path>, listen: &[String], duration: Option<f64>) -> Result<(), BridgeError> {
-    let session = match config {
-        Some(path) => net::open(net::Endpoints::File(path))?,
-        None => net::open(net::Endpoints::Serve { listen })?,
+/// (until killed without one). With a keystore (`--keystore`, or the system file's) it admits
+/// only TLS clients of that keystore, under the rules derived from `system`'s wiring, and says
+/// what it refused.
+pub fn router(
+    config: Option<&Path>,
+    listen: &[String],
+    system: Option<&Path>,
+    keystore: Option<&Path>,
+    duration: Option<f64>,
+) -> Result<(), BridgeError> {
+    let secured = match system {
+        Some(path) => {
+            let mut s = fleet::read(path)?;
+            if let Some(k) = keystore {
+                let keystore = std::path::absolute(k).map_err(|e| invalid!("--keystore {}: {e}", k.display()))?;
+                s.security = Some(crate::system::Security { keystore });
+            }
+            s.validate().map_err(|e| invalid!("invalid system: {e}"))?;
+            s.security.is_some().then_some(s)
+        }
+        None => None,
+    };
+    let default = |scheme: &str| vec![format!("{scheme}/0.0.0.0:7447")];
+    let (session, secure) = match (&secured, config) {
+        (Some(s), _) => {
+            let listen = if listen.is_empty() { default("tls") } else { listen.to_vec() };
+            let keystore = security::Keystore::of(s).expect("secured");
+            let router = security::SecureRouter::serve(s, &keystore, &listen, true)?;
+            eprintln!(
+                "zenoh-bridge router: {} identities, mutual TLS on {}",
+                security::identities(s).len(),
+                listen.join(", ")
+            );
+            (router.session.clone(), Some(router))
+        }
+        (None, Some(path)) => (net::open(net::Endpoints::File(path))?, None),
+        (None, None) => {
+            let listen = if listen.is_empty() { default("tcp") } else { listen.to_vec() };
+            (net::open(net::Endpoints::Serve { listen: &listen })?, None)
+        }
     };
     eprintln!("zenoh-bridge router {} is up", session.zid());
     let until = duration.map(|d| Instant::now() + Duration::from_secs_f64(d));
     while until.is_none_or(|u| Instant::now() < u) {
         std::thread::sleep(Duration::from_millis(100));
+    }
+    if secure.is_some() {
+        let refused = security::refusals::refusals();
+        eprintln!("[router] refused {} messages in all", refused.iter().map(|r| r.count).sum::<u64>());
+        for r in refused {
+            eprintln!("[router] {} × {}: {} on {}", r.count, r.from, r.message, r.key);
+        }
+    }
+    Ok(())
+}
+
+/// `keys`: the keystore of the system at `path` in `out`, and what each identity may do.
+pub fn keys(path: &Path, out: &Path, options: &security::KeyOptions) -> Result<(), BridgeError> {
+    let s = fleet::read(path)?;
+    s.validate().map_err(|e| invalid!("invalid system: {e}"))?;
+    let written = security::make_keystore(&s, out, options)?;
+    println!(
+        "{} files in {}: {}, and a key (mode 600) and a certificate for each of {} identities, valid {} days",
+        written.len(),
+        out.display(),
+        security::CA,
+        (written.len() - 1) / 2,
+        options.days
+    );
+    println!("the router's rules (derived from the wiring; everything else is denied):");
+    for line in security::describe_rules(&s) {
+        println!("  {line}");
     }
     Ok(())
 }

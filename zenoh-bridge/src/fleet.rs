@@ -93,7 +93,7 @@ pub fn phase(system: &System, node: &str) -> f64 {
 }
 
 /// `name` as a stem and its trailing number (`plant12` → `plant`), if it has both.
-fn numbered(name: &str) -> Option<&str> {
+pub fn numbered(name: &str) -> Option<&str> {
     let stem = name.trim_end_matches(|c: char| c.is_ascii_digit());
     (!stem.is_empty() && stem.len() < name.len()).then_some(stem)
 }

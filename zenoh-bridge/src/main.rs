@@ -15,6 +15,7 @@ mod flown;
 mod net;
 mod node;
 mod run;
+mod security;
 mod study;
 mod system;
 mod vehicle;
@@ -58,6 +59,11 @@ struct Overrides {
     /// Add this to every endpoint's port (several systems side by side on one machine).
     #[arg(long, value_name = "N", default_value_t = 0)]
     port_offset: u16,
+    /// Secure the system with this keystore (made by `zenoh-bridge keys`): every process a TLS
+    /// client of the router with its own certificate, and the router's access rules derived
+    /// from the wiring (default: the system file's `[security] keystore`).
+    #[arg(long, value_name = "DIR")]
+    keystore: Option<PathBuf>,
 }
 
 impl Overrides {
@@ -76,6 +82,9 @@ impl Overrides {
         s.mode = self.mode.unwrap_or(s.mode);
         s.speed = self.speed.unwrap_or(s.speed);
         s.duration = self.duration.unwrap_or(s.duration);
+        if let Some(k) = &self.keystore {
+            s.security = Some(system::Security { keystore: std::path::absolute(k).unwrap_or_else(|_| k.clone()) });
+        }
     }
 }
 
@@ -119,15 +128,41 @@ enum Cmd {
     },
     /// A Zenoh router, for set-ups across hosts.
     Router {
-        #[arg(long, value_name = "zenoh.json5")]
+        #[arg(long, value_name = "zenoh.json5", conflicts_with = "keystore")]
         config: Option<PathBuf>,
         /// Endpoints to listen on; `tcp/0.0.0.0:7447` listens on every address of this host
-        /// (the default), `tcp/127.0.0.1:7447` on loopback only.
-        #[arg(long, default_value = "tcp/0.0.0.0:7447")]
+        /// (the default; `tls/0.0.0.0:7447` with a keystore), `tcp/127.0.0.1:7447` on loopback
+        /// only.
+        #[arg(long)]
         listen: Vec<String>,
+        /// The system this router serves: with a keystore its rules come from the system's
+        /// wiring.
+        #[arg(long, value_name = "S.toml")]
+        system: Option<PathBuf>,
+        /// Admit only TLS clients with a certificate of this keystore, under the rules derived
+        /// from the system's wiring (default: the system file's `[security] keystore`).
+        #[arg(long, value_name = "DIR", requires = "system")]
+        keystore: Option<PathBuf>,
         /// Stop after this many seconds (default: run until killed).
         #[arg(long)]
         duration: Option<f64>,
+    },
+    /// Make the keystore of a system: a CA, and a key and a certificate for every node, every
+    /// group of nodes that shares a process, the recorder and the router.
+    Keys {
+        /// The system file (TOML).
+        #[arg(long, value_name = "S.toml")]
+        system: PathBuf,
+        /// A new folder for the keystore.
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Another name or address the router is reached by (repeat it for more). Its
+        /// certificate always holds the host of the system's `router` and loopback.
+        #[arg(long = "router-host", value_name = "HOST")]
+        router_hosts: Vec<String>,
+        /// Days the certificates are valid, from today.
+        #[arg(long, value_name = "N", default_value_t = 365)]
+        days: u32,
     },
     /// Real multi-process runs over network delay × jitter × loss × noise, with and without
     /// delay compensation: virtual time in lock-step, the wall clock (checked against the
@@ -209,7 +244,12 @@ fn main() -> ExitCode {
         Cmd::Record { system, config, out } => {
             system.load().and_then(|s| run::record(&s, config.as_deref(), &out)).map(|r| commands::print_run(&r))
         }
-        Cmd::Router { config, listen, duration } => commands::router(config.as_deref(), &listen, duration),
+        Cmd::Router { config, listen, system, keystore, duration } => {
+            commands::router(config.as_deref(), &listen, system.as_deref(), keystore.as_deref(), duration)
+        }
+        Cmd::Keys { system, out, router_hosts, days } => {
+            commands::keys(&system, &out, &security::KeyOptions { hosts: router_hosts, days })
+        }
         Cmd::Study { system, mut network, latency, sigma, seeds, compensation, shard, resume, keep_runs, out } => {
             if latency.is_some() {
                 cli::deprecated("--latency", "--delay");

@@ -38,6 +38,9 @@ pub enum Endpoints<'a> {
     Peer { listen: &'a [String], connect: &'a [String] },
     /// The system's router, listening on these endpoints.
     Serve { listen: &'a [String] },
+    /// A config made from the system's keystore (`security.rs`): a TLS client of the router
+    /// with its certificate, or the router with its rules. `endpoint` names it in errors.
+    Secure { config: serde_json::Value, endpoint: String },
 }
 
 /// Whether an endpoint (`tcp/HOST:PORT`) names a loopback host.
@@ -64,13 +67,22 @@ pub fn check_peer(who: &str, listen: &[String], connect: &[String]) -> Result<()
     Ok(())
 }
 
-/// The endpoints of a node's (or the recorder's) session: its json5 file if it names one
-/// (or `config` given on the command line), else the system's router, else its own
-/// listen/connect as a peer (refused when a peer would span hosts on loopback).
-pub fn endpoints_of<'a>(system: &'a System, who: &str, config: Option<&'a Path>) -> Result<Endpoints<'a>, BridgeError> {
+/// The endpoints of the session of a process that hosts `process` (nodes, or the recorder):
+/// with a keystore, a TLS client of the router with the process's certificate; else its json5
+/// file if it names one (or `config` given on the command line), else the system's router,
+/// else its own listen/connect as a peer (refused when a peer would span hosts on loopback).
+pub fn endpoints_of<'a>(
+    system: &'a System,
+    process: &[String],
+    config: Option<&'a Path>,
+) -> Result<Endpoints<'a>, BridgeError> {
+    if let Some(keystore) = crate::security::Keystore::of(system) {
+        return secure_client(system, &keystore, process, config);
+    }
     if let Some(c) = config {
         return Ok(Endpoints::File(c));
     }
+    let who = process.first().ok_or_else(|| invalid!("a session for no node"))?.as_str();
     let (listen, connect) = if who == RECORDER {
         (&system.recorder.listen, &system.recorder.connect)
     } else {
@@ -83,6 +95,33 @@ pub fn endpoints_of<'a>(system: &'a System, who: &str, config: Option<&'a Path>)
             Ok(Endpoints::Peer { listen, connect })
         }
     }
+}
+
+/// A secured process's session: a TLS client of the router, with its own certificate checked
+/// first.
+fn secure_client<'a>(
+    system: &System,
+    keystore: &crate::security::Keystore,
+    process: &[String],
+    config: Option<&Path>,
+) -> Result<Endpoints<'a>, BridgeError> {
+    if let Some(c) = config {
+        return Err(invalid!(
+            "--config {}: with a keystore every process's Zenoh config is made from the keystore",
+            c.display()
+        ));
+    }
+    let Some(router) = &system.router else {
+        return Err(invalid!(
+            "with a keystore every process is a TLS client of the system's router: give the system \
+             `router = \"tls/HOST:7447\"` and start `zenoh-bridge router --system … --keystore …` there \
+             (`zenoh-bridge run` starts one itself)"
+        ));
+    };
+    let id = crate::security::identity_of(system, process)?;
+    keystore.check(system, &id)?;
+    let config = keystore.client_config(router, system.input_timeout, &id);
+    Ok(Endpoints::Secure { config, endpoint: router.clone() })
 }
 
 /// Opens a session. With no config file, multicast scouting is off: nothing leaves the machine
@@ -114,6 +153,15 @@ pub fn open(endpoints: Endpoints) -> Result<Session, BridgeError> {
             set(&mut c, "scouting/multicast/enabled", "false".into())?;
             set(&mut c, "listen/endpoints", serde_json::to_string(listen).expect("strings serialise"))?;
             return zenoh::open(c).wait().map_err(|e| failed!("cannot start the router: {e}"));
+        }
+        Endpoints::Secure { config, endpoint } => {
+            let c = Config::from_json5(&config.to_string()).map_err(|e| failed!("zenoh config for {endpoint}: {e}"))?;
+            return zenoh::open(c).wait().map_err(|e| {
+                failed!(
+                    "cannot open a TLS session with {endpoint}: {e}; check that the router is up and that it and \
+                     this process have certificates of the same keystore"
+                )
+            });
         }
         Endpoints::Peer { listen, connect } => {
             let mut c = Config::default();

@@ -140,7 +140,7 @@ impl Node {
     /// A node with a Zenoh session of its own.
     pub fn new(system: System, name: &str, options: &NodeOptions) -> Result<Self, BridgeError> {
         let zenoh_config = options.zenoh_config.clone().or_else(|| system.zenoh_config(name));
-        let session = net::open(net::endpoints_of(&system, name, zenoh_config.as_deref())?)?;
+        let session = net::open(net::endpoints_of(&system, &[name.to_string()], zenoh_config.as_deref())?)?;
         Self::in_session(system, name, session, true)
     }
 
@@ -315,7 +315,7 @@ pub type NodeOutcome = (String, Result<NodeReport, BridgeError>);
 pub fn run_nodes(system: &System, names: &[String], options: &NodeOptions) -> Result<Vec<NodeOutcome>, BridgeError> {
     let first = names.first().ok_or_else(|| invalid!("no node to run"))?;
     let zenoh_config = options.zenoh_config.clone().or_else(|| system.zenoh_config(first));
-    let session = net::open(net::endpoints_of(system, first, zenoh_config.as_deref())?)?;
+    let session = net::open(net::endpoints_of(system, names, zenoh_config.as_deref())?)?;
     let nodes = names
         .iter()
         .map(|n| Node::in_session(system.clone(), n, session.clone(), false))

@@ -15,6 +15,7 @@ use crate::error::{as_failed, failed, BridgeError};
 use crate::flown::Flown;
 use crate::net::{self, Payload};
 use crate::node::NodeReport;
+use crate::security;
 use crate::system::{Mode, System, RECORDER};
 use crate::vehicle::Vehicle;
 
@@ -64,6 +65,10 @@ pub struct Latency {
     /// A fleet: each vehicle's own figures (the ones above pool every vehicle's).
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
     pub vehicles: BTreeMap<String, VehicleLatency>,
+    /// A secured system: what the router's rules refused, from whom, on which key (the
+    /// router's last count to reach the recorder).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub refused: Option<Vec<crate::security::refusals::Refusal>>,
 }
 
 /// One vehicle's sensor-to-actuation figures, from its plant's report.
@@ -142,6 +147,10 @@ fn write_effective(system: &System, dir: &Path) -> Result<PathBuf, BridgeError> 
             s.nodes.get_mut(name).expect("exists").zenoh_config = Some(std::path::absolute(&c).map_err(as_failed)?);
         }
     }
+    if let Some(keystore) = system.keystore() {
+        let keystore = std::path::absolute(&keystore).map_err(as_failed)?;
+        s.security = Some(crate::system::Security { keystore });
+    }
     let path = dir.join(file::SYSTEM);
     let text = toml::to_string(&s).map_err(|e| failed!("cannot write the effective system: {e}"))?;
     output::write_bytes(&path, text.as_bytes())?;
@@ -202,11 +211,69 @@ fn wire_locally(system: &mut System) -> Result<Option<String>, BridgeError> {
     Ok(Some(endpoint))
 }
 
+/// A secured system without a router: `run` serves one itself on a free loopback TLS port, with
+/// the rules derived from the wiring (none with `rules` false: for the benchmark only), and
+/// makes every node and the recorder its clients.
+fn secure_locally(system: &mut System, rules: bool) -> Result<Option<security::SecureRouter>, BridgeError> {
+    let Some(keystore) = security::Keystore::of(system) else { return Ok(None) };
+    if system.router.is_some() {
+        return Ok(None);
+    }
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map_err(|e| failed!("cannot find a free loopback port: {e}"))?
+        .port();
+    let endpoint = format!("tls/127.0.0.1:{port}");
+    for (listen, connect) in system
+        .nodes
+        .values_mut()
+        .map(|n| (&mut n.listen, &mut n.connect))
+        .chain(std::iter::once((&mut system.recorder.listen, &mut system.recorder.connect)))
+    {
+        listen.clear();
+        connect.clear();
+    }
+    system.router = Some(endpoint.clone());
+    let router = security::SecureRouter::serve(system, &keystore, std::slice::from_ref(&endpoint), rules)?;
+    eprintln!(
+        "[run] keystore {}: a router on {endpoint}{}; every node and the recorder are its TLS clients",
+        keystore.dir().display(),
+        if rules { " with the rules derived from the wiring" } else { " without rules" }
+    );
+    Ok(Some(router))
+}
+
+/// The Zenoh config of every process of a secured run, in `dir/zenoh/`: what each process made
+/// from the keystore (and the router's, if `run` serves it).
+fn write_configs(system: &System, router: Option<&security::SecureRouter>, dir: &Path) -> Result<(), BridgeError> {
+    let (Some(keystore), Some(endpoint)) = (security::Keystore::of(system), &system.router) else { return Ok(()) };
+    let configs = dir.join(file::ZENOH_CONFIGS);
+    output::create_dir(&configs)?;
+    let mut processes: Vec<Vec<String>> = crate::fleet::processes(system).into_iter().map(|(_, n)| n).collect();
+    processes.push(vec![RECORDER.to_string()]);
+    for nodes in processes {
+        let id = security::identity_of(system, &nodes)?;
+        let config = keystore.client_config(endpoint, system.input_timeout, &id);
+        security::write_config(&configs.join(format!("{}.json5", id.file_stem())), &config)?;
+    }
+    if let Some(router) = router {
+        security::write_config(&configs.join(format!("{}.json5", security::ROUTER)), &router.config)?;
+    }
+    Ok(())
+}
+
 /// Runs the system (every node, or every group of a fleet's numbered nodes, its own process)
 /// and writes the run's files into `dir`.
 pub fn run(system: &System, dir: &Path) -> Result<RunResult, BridgeError> {
+    run_with(system, dir, true)
+}
+
+/// [`run`]; a secured system's own router without its rules if `rules` is false (to measure
+/// what the rules cost).
+pub(crate) fn run_with(system: &System, dir: &Path, rules: bool) -> Result<RunResult, BridgeError> {
     output::create_dir(dir)?;
     let mut system = system.clone();
+    let router = secure_locally(&mut system, rules)?;
     if let Some(endpoint) = wire_locally(&mut system)? {
         eprintln!(
             "[run] the system file names no endpoints: the recorder listens on {endpoint} and every node \
@@ -215,6 +282,7 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, BridgeError> {
     }
     let system = &system;
     let system_file = write_effective(system, dir)?;
+    write_configs(system, router.as_ref(), dir)?;
     // The recorder subscribes before the nodes start, so it sees every sample.
     let recorder = Recorder::open(system, system.zenoh_config(RECORDER).as_deref())?;
     let mut processes: Vec<Process> = Vec::new();
@@ -277,6 +345,10 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, BridgeError> {
             return Err(failed!("node {names} failed ({status}): {}", log_tail(log)));
         }
     }
+    // The router is in this process: its count is exact, and complete once the nodes are done.
+    if router.is_some() {
+        record.refused = Some(security::refusals::refusals());
+    }
     // A report that did not come over the network is read from the node's file.
     for name in system.nodes.keys() {
         if !record.reports.contains_key(name) {
@@ -294,6 +366,13 @@ pub fn run(system: &System, dir: &Path) -> Result<RunResult, BridgeError> {
 pub fn record(system: &System, config: Option<&Path>, dir: &Path) -> Result<RunResult, BridgeError> {
     output::create_dir(dir)?;
     write_effective(system, dir)?;
+    if let (Some(keystore), Some(endpoint)) = (security::Keystore::of(system), &system.router) {
+        let id = security::identity_of(system, &[RECORDER.to_string()])?;
+        let configs = dir.join(file::ZENOH_CONFIGS);
+        output::create_dir(&configs)?;
+        let config = keystore.client_config(endpoint, system.input_timeout, &id);
+        security::write_config(&configs.join(format!("{RECORDER}.json5")), &config)?;
+    }
     let recorder =
         Recorder::open(system, config.map(Path::to_path_buf).or_else(|| system.zenoh_config(RECORDER)).as_deref())?;
     eprintln!("[recorder] {}", system.describe());

@@ -184,6 +184,9 @@ pub struct System {
     pub fleet: Option<Fleet>,
     #[serde(default)]
     pub recorder: RecorderConfig,
+    /// Mutual TLS and access rules derived from the wiring (`security.rs`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub security: Option<Security>,
     /// Where the file was read from; FMU paths are relative to it.
     #[serde(skip)]
     pub dir: PathBuf,
@@ -203,6 +206,15 @@ pub struct Fleet {
     /// model), spread evenly in between; absent: the template's own.
     #[serde(default)]
     pub sigma: Option<[f64; 2]>,
+}
+
+/// The `[security]` table (or `--keystore`): every process a TLS client of the router with its
+/// own certificate, and the router's rules derived from the wiring.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Security {
+    /// The folder `zenoh-bridge keys` wrote, relative to the system file.
+    pub keystore: PathBuf,
 }
 
 fn default_prefix() -> String {
@@ -301,6 +313,32 @@ impl System {
         for (name, n) in &self.nodes {
             self.validate_node(name, n)?;
         }
+        if self.security.is_some() {
+            self.validate_security()?;
+        }
+        Ok(())
+    }
+
+    /// What a keystore rules out: a router reached in plain TCP, and json5 files of one's own
+    /// (the keystore makes every process's Zenoh config).
+    fn validate_security(&self) -> Result<(), BridgeError> {
+        if let Some(router) = self.router.as_deref().filter(|r| !r.starts_with("tls/")) {
+            return Err(invalid!(
+                "`router` = {router:?}: with a keystore every process reaches the router over TLS; \
+                 write it as \"tls/HOST:PORT\""
+            ));
+        }
+        if self.nodes.contains_key(crate::security::ROUTER) {
+            return Err(invalid!("with a keystore `router` is the router's name: rename the node `router`"));
+        }
+        let configs = self.nodes.iter().map(|(n, c)| (n.as_str(), &c.zenoh_config));
+        for (name, config) in configs.chain(std::iter::once((RECORDER, &self.recorder.zenoh_config))) {
+            if config.is_some() {
+                return Err(invalid!(
+                    "{name}: with a keystore the Zenoh config of every process is made from it; drop `zenoh_config`"
+                ));
+            }
+        }
         Ok(())
     }
 
@@ -385,11 +423,18 @@ impl System {
         Some(if c.is_absolute() { c } else { self.dir.join(c) })
     }
 
+    /// The keystore's folder, relative to the system file, if the system is secured.
+    pub fn keystore(&self) -> Option<PathBuf> {
+        let k = &self.security.as_ref()?.keystore;
+        Some(if k.is_absolute() { k.clone() } else { self.dir.join(k) })
+    }
+
     /// One line saying what a process will run, for its log.
     pub fn describe(&self) -> String {
-        let net = match &self.router {
-            Some(r) => format!("clients of the router {r}"),
-            None => "peers".into(),
+        let net = match (&self.router, self.security.is_some()) {
+            (Some(r), false) => format!("clients of the router {r}"),
+            (Some(r), true) => format!("clients of the router {r}, mutual TLS and access rules"),
+            (None, _) => "peers".into(),
         };
         format!(
             "{:?}, step {} s, duration {} s, speed {}, prefix {}, nodes {}, {net}",

@@ -68,6 +68,7 @@ pub(super) fn write_files(system: &System, record: &Record, dir: &Path) -> Resul
         gaps,
         reports_missing: system.nodes.keys().filter(|k| !record.reports.contains_key(*k)).cloned().collect(),
         vehicles: per_vehicle,
+        refused: record.refused.clone(),
     };
     output::write_json(&dir.join(file::LATENCY), &latency)?;
     Ok(RunResult { summary, latency })

@@ -1,4 +1,5 @@
 use super::*;
+use crate::security::refusals::Refusal;
 
 /// Everything the recorder took in.
 #[derive(Default)]
@@ -7,11 +8,14 @@ pub struct Record {
     pub samples: Vec<(String, Payload, u64)>,
     pub reports: BTreeMap<String, NodeReport>,
     pub errors: Vec<String>,
+    /// A secured system: the router's newest count of what its rules refused.
+    pub refused: Option<Vec<Refusal>>,
 }
 
 enum Event {
     Sample(String, Payload, u64),
     Report(String, NodeReport),
+    Refused(Vec<Refusal>),
     Bad(String),
 }
 
@@ -19,12 +23,14 @@ enum Event {
 pub struct Recorder {
     session: zenoh::Session,
     events: std::sync::mpsc::Receiver<Event>,
+    /// Whether the system is secured: then the record says what the router refused.
+    secured: bool,
     _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
 }
 
 impl Recorder {
     pub fn open(system: &System, config: Option<&Path>) -> Result<Self, BridgeError> {
-        let session = net::open(net::endpoints_of(system, RECORDER, config)?)?;
+        let session = net::open(net::endpoints_of(system, &[RECORDER.to_string()], config)?)?;
         let (tx, events) = std::sync::mpsc::channel();
         let node_of = |key: &str| key.rsplit('/').nth(1).unwrap_or_default().to_string();
         let samples = {
@@ -41,17 +47,33 @@ impl Recorder {
                 .wait()
                 .map_err(as_failed)?
         };
-        let reports = session
-            .declare_subscriber(format!("{}/*/report", system.prefix))
-            .callback(move |s| {
-                let node = node_of(s.key_expr().as_str());
-                if let Ok(r) = serde_json::from_slice::<NodeReport>(&s.payload().to_bytes()) {
-                    let _ = tx.send(Event::Report(node, r));
-                }
-            })
-            .wait()
-            .map_err(as_failed)?;
-        Ok(Self { session, events, _subscribers: vec![samples, reports] })
+        let reports = {
+            let tx = tx.clone();
+            session
+                .declare_subscriber(format!("{}/*/report", system.prefix))
+                .callback(move |s| {
+                    let node = node_of(s.key_expr().as_str());
+                    if let Ok(r) = serde_json::from_slice::<NodeReport>(&s.payload().to_bytes()) {
+                        let _ = tx.send(Event::Report(node, r));
+                    }
+                })
+                .wait()
+                .map_err(as_failed)?
+        };
+        let mut subscribers = vec![samples, reports];
+        if system.security.is_some() {
+            let refused = session
+                .declare_subscriber(crate::security::refused_key(system))
+                .callback(move |s| {
+                    if let Ok(r) = serde_json::from_slice::<Vec<Refusal>>(&s.payload().to_bytes()) {
+                        let _ = tx.send(Event::Refused(r));
+                    }
+                })
+                .wait()
+                .map_err(as_failed)?;
+            subscribers.push(refused);
+        }
+        Ok(Self { session, events, secured: system.security.is_some(), _subscribers: subscribers })
     }
 
     pub fn handshake(&self, system: &System) -> Result<(), BridgeError> {
@@ -61,7 +83,7 @@ impl Recorder {
     /// Takes in events until every node has reported and `linger` passed, or nothing arrived
     /// for `idle`.
     pub fn collect(self, system: &System, idle: Duration) -> Record {
-        let mut record = Record::default();
+        let mut record = Record { refused: self.secured.then(Vec::new), ..Record::default() };
         let mut seen: std::collections::HashSet<(String, u64)> = std::collections::HashSet::new();
         let mut all_reported: Option<Instant> = None;
         let linger = Duration::from_millis(300);
@@ -80,6 +102,18 @@ impl Recorder {
                 }
                 Ok(Event::Report(node, r)) => {
                     record.reports.insert(node, r);
+                }
+                Ok(Event::Refused(r)) => {
+                    for new in r.iter().filter(|n| {
+                        !record
+                            .refused
+                            .iter()
+                            .flatten()
+                            .any(|o| o.message == n.message && o.from == n.from && o.key == n.key)
+                    }) {
+                        eprintln!("[recorder] the router refused {}: {} on {}", new.from, new.message, new.key);
+                    }
+                    record.refused = Some(r);
                 }
                 Ok(Event::Bad(e)) => record.errors.push(e),
                 Err(_) if all_reported.is_some() => break,
