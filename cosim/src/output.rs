@@ -49,6 +49,8 @@ pub mod file {
     pub const TUNE_PLOT: &str = "tune.png";
     /// `cosim bench`, `zenoh-bridge bench` and `fleet-bench`: the timings.
     pub const BENCH: &str = "bench.json";
+    /// `zenoh-bridge bench --keystore`: the latency with plain TCP, TLS, and TLS and the rules.
+    pub const SECURITY_BENCH: &str = "security_bench.json";
     /// `zenoh-bridge study`: one row a run.
     pub const STUDY: &str = "study.csv";
     /// `zenoh-bridge study`: its heat map.

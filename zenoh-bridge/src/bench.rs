@@ -151,3 +151,100 @@ pub fn bench(system: &System, dir: &Path) -> Result<(), BridgeError> {
     println!("{}", serde_json::to_string_pretty(&b).expect("serialises"));
     Ok(())
 }
+
+/// Rounds of `bench --keystore`: each round runs the three cases once, one after the other, so
+/// a slow spell of the machine falls on all three alike.
+const SECURITY_ROUNDS: usize = 5;
+
+#[derive(Debug, Serialize)]
+struct SecurityBench {
+    /// What each case ran: the lock-step closed loop, its nodes and recorder clients of one
+    /// router in the bench's process, on loopback.
+    #[serde(rename = "loop")]
+    loop_: &'static str,
+    rounds: usize,
+    cases: Vec<SecurityCase>,
+}
+
+#[derive(Debug, Serialize)]
+struct SecurityCase {
+    case: &'static str,
+    /// Sensor-to-actuation latency \[s\]: from the plant's publication of a sample to the
+    /// arrival of the command computed from it, pooled over the rounds.
+    p50_s: f64,
+    p99_s: f64,
+    max_s: f64,
+    samples: usize,
+    /// This case's p50 and p99 over plain TCP's.
+    p50_ratio: f64,
+    p99_ratio: f64,
+}
+
+/// `bench --keystore`: the closed loop's latency through a router in plain TCP, in mutual TLS
+/// over QUIC without rules, and with the rules derived from the wiring, side by side in one run.
+pub fn security(system: &System, dir: &Path) -> Result<(), BridgeError> {
+    cosim::output::create_dir(dir)?;
+    let mut secured = system.clone();
+    secured.mode = Mode::Lockstep;
+    secured.duration = 60.0;
+    // Every node and the recorder a client of the bench's own router.
+    secured.router = None;
+    for n in secured.nodes.values_mut() {
+        n.listen.clear();
+        n.connect.clear();
+    }
+    secured.recorder = Default::default();
+    let mut plain = secured.clone();
+    plain.security = None;
+    let names = ["plain TCP", "mutual TLS over QUIC", "mutual TLS over QUIC and the rules"];
+    let mut latencies: [Vec<f64>; 3] = Default::default();
+    for round in 0..SECURITY_ROUNDS {
+        for (case, pooled) in latencies.iter_mut().enumerate() {
+            let out = dir.join(format!("{}-{round}", ["tcp", "quic", "quic-rules"][case]));
+            match case {
+                0 => {
+                    let port = std::net::TcpListener::bind("127.0.0.1:0")
+                        .and_then(|l| l.local_addr())
+                        .map_err(as_failed)?
+                        .port();
+                    let endpoint = format!("tcp/127.0.0.1:{port}");
+                    plain.router = Some(endpoint.clone());
+                    let _router = crate::net::open(crate::net::Endpoints::Serve { listen: &[endpoint] })?;
+                    crate::run::run(&plain, &out)?;
+                }
+                _ => {
+                    crate::run::run_with(&secured, &out, case == 2)?;
+                }
+            }
+            let report = crate::run::read_report(&out.join(file::node_report(Flown::PLANT)))
+                .ok_or_else(|| failed!("{}: no report of the plant", out.display()))?;
+            pooled.extend(report.answered.iter().map(|(_, l)| *l));
+        }
+    }
+    let stats = |v: &[f64]| (quantile(v.to_vec(), 0.5), quantile(v.to_vec(), 0.99), quantile(v.to_vec(), 1.0));
+    let (base50, base99, _) = stats(&latencies[0]);
+    let cases = names
+        .iter()
+        .zip(&latencies)
+        .map(|(case, v)| {
+            let (p50, p99, max) = stats(v);
+            SecurityCase {
+                case,
+                p50_s: p50,
+                p99_s: p99,
+                max_s: max,
+                samples: v.len(),
+                p50_ratio: p50 / base50,
+                p99_ratio: p99 / base99,
+            }
+        })
+        .collect();
+    let b = SecurityBench {
+        loop_: "lock-step closed loop, 60 s (600 samples) a run, through one router on loopback",
+        rounds: SECURITY_ROUNDS,
+        cases,
+    };
+    cosim::output::write_json(&dir.join(file::SECURITY_BENCH), &b)?;
+    println!("{}", serde_json::to_string_pretty(&b).expect("serialises"));
+    Ok(())
+}

@@ -53,7 +53,7 @@ pub fn print_run(r: &run::RunResult) {
 
 /// `router`: a Zenoh router from `config`, or listening on `listen`, for `duration` seconds
 /// (until killed without one). With a keystore (`--keystore`, or the system file's) it admits
-/// only TLS clients of that keystore, under the rules derived from `system`'s wiring, and says
+/// only clients with a certificate of that keystore (QUIC or TLS), under the rules derived from `system`'s wiring, and says
 /// what it refused.
 pub fn router(
     config: Option<&Path>,
@@ -77,7 +77,7 @@ pub fn router(
     let default = |scheme: &str| vec![format!("{scheme}/0.0.0.0:7447")];
     let (session, secure) = match (&secured, config) {
         (Some(s), _) => {
-            let listen = if listen.is_empty() { default("tls") } else { listen.to_vec() };
+            let listen = if listen.is_empty() { default("quic") } else { listen.to_vec() };
             let keystore = security::Keystore::of(s).expect("secured");
             let router = security::SecureRouter::serve(s, &keystore, &listen, true)?;
             eprintln!(

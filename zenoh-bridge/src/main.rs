@@ -59,8 +59,8 @@ struct Overrides {
     /// Add this to every endpoint's port (several systems side by side on one machine).
     #[arg(long, value_name = "N", default_value_t = 0)]
     port_offset: u16,
-    /// Secure the system with this keystore (made by `zenoh-bridge keys`): every process a TLS
-    /// client of the router with its own certificate, and the router's access rules derived
+    /// Secure the system with this keystore (made by `zenoh-bridge keys`): every process a
+    /// client of the router with its own certificate (mutual TLS, over QUIC), and the router's access rules derived
     /// from the wiring (default: the system file's `[security] keystore`).
     #[arg(long, value_name = "DIR")]
     keystore: Option<PathBuf>,
@@ -131,7 +131,7 @@ enum Cmd {
         #[arg(long, value_name = "zenoh.json5", conflicts_with = "keystore")]
         config: Option<PathBuf>,
         /// Endpoints to listen on; `tcp/0.0.0.0:7447` listens on every address of this host
-        /// (the default; `tls/0.0.0.0:7447` with a keystore), `tcp/127.0.0.1:7447` on loopback
+        /// (the default; `quic/0.0.0.0:7447` with a keystore), `tcp/127.0.0.1:7447` on loopback
         /// only.
         #[arg(long)]
         listen: Vec<String>,
@@ -139,8 +139,8 @@ enum Cmd {
         /// wiring.
         #[arg(long, value_name = "S.toml")]
         system: Option<PathBuf>,
-        /// Admit only TLS clients with a certificate of this keystore, under the rules derived
-        /// from the system's wiring (default: the system file's `[security] keystore`).
+        /// Admit only clients with a certificate of this keystore (QUIC or TLS), under the rules
+        /// derived from the system's wiring (default: the system file's `[security] keystore`).
         #[arg(long, value_name = "DIR", requires = "system")]
         keystore: Option<PathBuf>,
         /// Stop after this many seconds (default: run until killed).
@@ -276,10 +276,20 @@ fn main() -> ExitCode {
         Cmd::Bench { system, fleet: Some(counts), rates, out } => {
             System::template(&system.system).and_then(|mut template| {
                 system.apply(&mut template);
-                commands::fleet_bench(&template, &counts, &rates, &out)
+                match template.security {
+                    // A keystore names the nodes of one fleet size; the fleets here are many.
+                    Some(_) => Err(invalid!(
+                        "--fleet with a keystore: the fleet bench runs plain TCP; `bench --keystore` (without \
+                         --fleet) measures what security costs"
+                    )),
+                    None => commands::fleet_bench(&template, &counts, &rates, &out),
+                }
             })
         }
-        Cmd::Bench { system, fleet: None, out, .. } => system.load().and_then(|s| bench::bench(&s, &out)),
+        Cmd::Bench { system, fleet: None, out, .. } => system.load().and_then(|s| match s.security {
+            Some(_) => bench::security(&s, &out),
+            None => bench::bench(&s, &out),
+        }),
         Cmd::Pong { listen, seconds } => bench::pong(&listen, seconds),
     };
     match result {

@@ -38,8 +38,8 @@ pub enum Endpoints<'a> {
     Peer { listen: &'a [String], connect: &'a [String] },
     /// The system's router, listening on these endpoints.
     Serve { listen: &'a [String] },
-    /// A config made from the system's keystore (`security.rs`): a TLS client of the router
-    /// with its certificate, or the router with its rules. `endpoint` names it in errors.
+    /// A config made from the system's keystore (`security.rs`): a client of the router with
+    /// its certificate, or the router with its rules. `endpoint` names it in errors.
     Secure { config: serde_json::Value, endpoint: String },
 }
 
@@ -68,7 +68,7 @@ pub fn check_peer(who: &str, listen: &[String], connect: &[String]) -> Result<()
 }
 
 /// The endpoints of the session of a process that hosts `process` (nodes, or the recorder):
-/// with a keystore, a TLS client of the router with the process's certificate; else its json5
+/// with a keystore, a client of the router with the process's certificate; else its json5
 /// file if it names one (or `config` given on the command line), else the system's router,
 /// else its own listen/connect as a peer (refused when a peer would span hosts on loopback).
 pub fn endpoints_of<'a>(
@@ -97,7 +97,7 @@ pub fn endpoints_of<'a>(
     }
 }
 
-/// A secured process's session: a TLS client of the router, with its own certificate checked
+/// A secured process's session: a client of the router, with its own certificate checked
 /// first.
 fn secure_client<'a>(
     system: &System,
@@ -113,11 +113,12 @@ fn secure_client<'a>(
     }
     let Some(router) = &system.router else {
         return Err(invalid!(
-            "with a keystore every process is a TLS client of the system's router: give the system \
-             `router = \"tls/HOST:7447\"` and start `zenoh-bridge router --system … --keystore …` there \
+            "with a keystore every process is a client of the system's router: give the system \
+             `router = \"quic/HOST:7447\"` and start `zenoh-bridge router --system … --keystore …` there \
              (`zenoh-bridge run` starts one itself)"
         ));
     };
+    crate::security::warn_tls(router);
     let id = crate::security::identity_of(system, process)?;
     keystore.check(system, &id)?;
     let config = keystore.client_config(router, system.input_timeout, &id);
@@ -158,7 +159,7 @@ pub fn open(endpoints: Endpoints) -> Result<Session, BridgeError> {
             let c = Config::from_json5(&config.to_string()).map_err(|e| failed!("zenoh config for {endpoint}: {e}"))?;
             return zenoh::open(c).wait().map_err(|e| {
                 failed!(
-                    "cannot open a TLS session with {endpoint}: {e}; check that the router is up and that it and \
+                    "cannot open a session with {endpoint}: {e}; check that the router is up and that it and \
                      this process have certificates of the same keystore"
                 )
             });

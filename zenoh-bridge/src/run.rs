@@ -21,7 +21,8 @@ use crate::vehicle::Vehicle;
 
 mod files;
 mod recorder;
-use files::{read_report, write_files};
+pub(crate) use files::read_report;
+use files::write_files;
 use recorder::gaps;
 pub use recorder::{Gap, Record, Recorder};
 
@@ -211,7 +212,7 @@ fn wire_locally(system: &mut System) -> Result<Option<String>, BridgeError> {
     Ok(Some(endpoint))
 }
 
-/// A secured system without a router: `run` serves one itself on a free loopback TLS port, with
+/// A secured system without a router: `run` serves one itself on a free loopback QUIC port, with
 /// the rules derived from the wiring (none with `rules` false: for the benchmark only), and
 /// makes every node and the recorder its clients.
 fn secure_locally(system: &mut System, rules: bool) -> Result<Option<security::SecureRouter>, BridgeError> {
@@ -219,11 +220,11 @@ fn secure_locally(system: &mut System, rules: bool) -> Result<Option<security::S
     if system.router.is_some() {
         return Ok(None);
     }
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
+    let port = std::net::UdpSocket::bind("127.0.0.1:0")
         .and_then(|l| l.local_addr())
         .map_err(|e| failed!("cannot find a free loopback port: {e}"))?
         .port();
-    let endpoint = format!("tls/127.0.0.1:{port}");
+    let endpoint = format!("quic/127.0.0.1:{port}");
     for (listen, connect) in system
         .nodes
         .values_mut()
@@ -236,7 +237,7 @@ fn secure_locally(system: &mut System, rules: bool) -> Result<Option<security::S
     system.router = Some(endpoint.clone());
     let router = security::SecureRouter::serve(system, &keystore, std::slice::from_ref(&endpoint), rules)?;
     eprintln!(
-        "[run] keystore {}: a router on {endpoint}{}; every node and the recorder are its TLS clients",
+        "[run] keystore {}: a router on {endpoint}{}; every node and the recorder are its clients",
         keystore.dir().display(),
         if rules { " with the rules derived from the wiring" } else { " without rules" }
     );

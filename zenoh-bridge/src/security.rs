@@ -4,8 +4,8 @@
 //! `zenoh-bridge keys` makes a keystore (`keys.rs`): a CA, and a key and a certificate for each
 //! process of a system. A certificate's common name is its process's identity: a node's name,
 //! `stem*` for the numbered nodes one process hosts together (`plant*` for a fleet's plants),
-//! `recorder` and `router`. The router admits only TLS sessions with a certificate its CA
-//! signed. Its rules let each identity publish only its own keys and subscribe only to the keys
+//! `recorder` and `router`. The router admits only QUIC or TLS sessions with a certificate its
+//! CA signed. Its rules let each identity publish only its own keys and subscribe only to the keys
 //! its inputs name; it denies everything else, and counts what it denies (`refusals.rs`).
 
 use std::path::{Path, PathBuf};
@@ -21,6 +21,25 @@ pub use keys::{make_keystore, KeyOptions};
 
 /// The router's identity.
 pub const ROUTER: &str = "router";
+/// The links a secured system may use: QUIC (TLS 1.3 over UDP), and TLS over TCP.
+pub const LINKS: [&str; 2] = ["quic", "tls"];
+
+/// Whether an endpoint is on a link that carries certificates (`quic/…` or `tls/…`).
+pub fn is_secure_endpoint(endpoint: &str) -> bool {
+    endpoint.split_once('/').is_some_and(|(scheme, _)| LINKS.contains(&scheme))
+}
+
+/// A note for `tls/` endpoints: Zenoh 1.10's TLS link reads and writes one TLS stream from two
+/// tasks at once (its issue 2557). We saw it lose samples in lock-step runs and crash a router
+/// with a corrupt allocation; QUIC keeps its two directions apart and did not.
+pub fn warn_tls(endpoint: &str) {
+    if endpoint.starts_with("tls/") {
+        eprintln!(
+            "warning: {endpoint}: Zenoh 1.10's TLS link can lose samples and crash under load (Zenoh issue 2557); \
+             quic/ carries the same certificates without that fault"
+        );
+    }
+}
 /// The CA's certificate, in the keystore.
 pub const CA: &str = "ca.pem";
 
@@ -115,7 +134,7 @@ fn reads(system: &System, id: &Identity) -> Vec<String> {
 }
 
 /// The router's `access_control`: one subject per identity (its certificate's common name, on
-/// TLS links only) and four rules each. Everything else is denied.
+/// QUIC and TLS links only) and four rules each. Everything else is denied.
 pub fn access_rules(system: &System) -> Value {
     let everything = format!("{}/**", system.prefix);
     let (mut rules, mut subjects, mut policies) = (Vec::new(), Vec::new(), Vec::new());
@@ -136,7 +155,7 @@ pub fn access_rules(system: &System) -> Value {
         // Who subscribes where reaches every client: a publisher learns that its samples have
         // readers. The rules above decide what the readers get.
         rule("learn-readers", "declare_subscriber", "egress", std::slice::from_ref(&everything));
-        subjects.push(json!({ "id": name, "cert_common_names": [name], "link_protocols": ["tls"] }));
+        subjects.push(json!({ "id": name, "cert_common_names": [name], "link_protocols": LINKS }));
         policies.push(json!({ "id": name, "rules": ids, "subjects": [name] }));
     }
     json!({
@@ -187,8 +206,8 @@ impl Keystore {
         self.dir.join(format!("{}.key", id.file_stem()))
     }
 
-    /// The Zenoh config of a node's (or the recorder's) process: a TLS client of `router` that
-    /// shows its certificate; at start it keeps trying for `timeout` seconds.
+    /// The Zenoh config of a node's (or the recorder's) process: a client of `router` (QUIC or
+    /// TLS) that shows its certificate; at start it keeps trying for `timeout` seconds.
     pub fn client_config(&self, router: &str, timeout: f64, id: &Identity) -> Value {
         let stem = id.file_stem();
         json!({
@@ -204,12 +223,15 @@ impl Keystore {
         })
     }
 
-    /// The router's Zenoh config: TLS listeners that ask each client for a certificate this CA
-    /// signed, and the rules of `system` (none with `rules` false: for the benchmark only).
+    /// The router's Zenoh config: QUIC or TLS listeners that ask each client for a certificate
+    /// this CA signed, and the rules of `system` (none with `rules` false: for the benchmark only).
     pub fn router_config(&self, system: &System, listen: &[String], rules: bool) -> Result<Value, BridgeError> {
-        if let Some(plain) = listen.iter().find(|e| !e.starts_with("tls/")) {
-            return Err(invalid!("--listen {plain}: with a keystore the router listens on tls/ endpoints only"));
+        if let Some(plain) = listen.iter().find(|e| !is_secure_endpoint(e)) {
+            return Err(invalid!(
+                "--listen {plain}: with a keystore the router listens on quic/ or tls/ endpoints only"
+            ));
         }
+        listen.iter().for_each(|e| warn_tls(e));
         self.check(system, &Identity::router())?;
         let access = if rules { access_rules(system) } else { json!({ "enabled": false }) };
         Ok(json!({
@@ -243,7 +265,8 @@ pub struct SecureRouter {
 }
 
 impl SecureRouter {
-    /// Serves `system` on the TLS endpoints `listen`, with its rules unless `rules` is false.
+    /// Serves `system` on the QUIC or TLS endpoints `listen`, with its rules unless `rules` is
+    /// false.
     pub fn serve(system: &System, keystore: &Keystore, listen: &[String], rules: bool) -> Result<Self, BridgeError> {
         let config = keystore.router_config(system, listen, rules)?;
         refusals::watch(identities(system).into_iter().map(|i| i.name).collect());

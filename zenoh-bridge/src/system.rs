@@ -319,13 +319,13 @@ impl System {
         Ok(())
     }
 
-    /// What a keystore rules out: a router reached in plain TCP, and json5 files of one's own
+    /// What a keystore rules out: a router reached without certificates (plain TCP or UDP), and json5 files of one's own
     /// (the keystore makes every process's Zenoh config).
     fn validate_security(&self) -> Result<(), BridgeError> {
-        if let Some(router) = self.router.as_deref().filter(|r| !r.starts_with("tls/")) {
+        if let Some(router) = self.router.as_deref().filter(|r| !crate::security::is_secure_endpoint(r)) {
             return Err(invalid!(
-                "`router` = {router:?}: with a keystore every process reaches the router over TLS; \
-                 write it as \"tls/HOST:PORT\""
+                "`router` = {router:?}: with a keystore every process reaches the router with its certificate; \
+                 write it as \"quic/HOST:PORT\" (or \"tls/HOST:PORT\")"
             ));
         }
         if self.nodes.contains_key(crate::security::ROUTER) {

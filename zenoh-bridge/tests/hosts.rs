@@ -139,25 +139,34 @@ fn json(path: &Path) -> serde_json::Value {
 }
 
 fn system() -> String {
+    example("system.toml")
+}
+
+fn example(name: &str) -> String {
     assert!(
         root().join("target/fmu/Delphin2DepthPitch.fmu").exists(),
         "run `cargo xtask fmus` first (cargo xtask test does)"
     );
-    root().join("examples/hosts/system.toml").to_str().unwrap().to_string()
+    root().join("examples/hosts").join(name).to_str().unwrap().to_string()
 }
 
-#[test]
-#[ignore = "needs root, iproute2 and the packaged FMUs (network namespaces): run `cargo xtask test`"]
-fn lockstep_across_four_hosts_equals_the_golden_run() {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let sys = system();
-    let out = temp("lockstep");
-    let mut hosts = Hosts::new("l");
-    hosts.start("router", &["router", "--listen", "tcp/0.0.0.0:7447", "--duration", "120"], &out.join("router.log"));
+/// Lock-step across the four hosts: a router, then the recorder, the plant and the controller,
+/// each with `extra` flags; the trajectory must equal the golden run. Returns latency.json.
+fn lockstep_across_hosts(tag: &str, sys: &str, router: &[&str], extra: &[&str]) -> serde_json::Value {
+    let out = temp(tag);
+    let mut hosts = Hosts::new(tag);
+    hosts.start("router", router, &out.join("router.log"));
     let o = out.join("run");
-    hosts.start("recorder", &["record", "--system", &sys, "--out", o.to_str().unwrap()], &out.join("recorder.log"));
-    hosts.start("plant", &["node", "--system", &sys, "--node", "plant"], &out.join("plant.log"));
-    hosts.start("controller", &["node", "--system", &sys, "--node", "controller"], &out.join("controller.log"));
+    let with = |args: &[&str]| -> Vec<String> { args.iter().chain(extra).map(|a| a.to_string()).collect() };
+    let (recorder, plant, controller) = (
+        with(&["record", "--system", sys, "--out", o.to_str().unwrap()]),
+        with(&["node", "--system", sys, "--node", "plant"]),
+        with(&["node", "--system", sys, "--node", "controller"]),
+    );
+    for (host, args) in [("recorder", recorder), ("plant", plant), ("controller", controller)] {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        hosts.start(host, &args, &out.join(format!("{host}.log")));
+    }
     for host in ["plant", "controller", "recorder"] {
         let status = hosts.wait(host, Duration::from_secs(90));
         assert!(
@@ -177,7 +186,34 @@ fn lockstep_across_four_hosts_equals_the_golden_run() {
     assert_eq!(lat["gaps"].as_array().unwrap().len(), 0, "{lat}");
     let figures: Vec<f64> = ["p50", "p90", "p99", "max"].iter().map(|k| lat[*k].as_f64().unwrap()).collect();
     assert!(figures[0] > 0.0 && figures.windows(2).all(|w| w[0] <= w[1]), "{lat}");
-    eprintln!("lock-step across namespaces: p50 {:.3} ms, p99 {:.3} ms", figures[0] * 1e3, figures[2] * 1e3);
+    eprintln!("lock-step across namespaces ({tag}): p50 {:.3} ms, p99 {:.3} ms", figures[0] * 1e3, figures[2] * 1e3);
+    lat
+}
+
+#[test]
+#[ignore = "needs root, iproute2 and the packaged FMUs (network namespaces): run `cargo xtask test`"]
+fn lockstep_across_four_hosts_equals_the_golden_run() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let router = ["router", "--listen", "tcp/0.0.0.0:7447", "--duration", "120"];
+    let lat = lockstep_across_hosts("l", &system(), &router, &[]);
+    assert!(lat.get("refused").is_none(), "a plain system has no rules: {lat}");
+}
+
+/// The same across hosts with mutual TLS (over QUIC) and the router's rules: still the golden run byte for
+/// byte, and nothing refused.
+#[test]
+#[ignore = "needs root, iproute2 and the packaged FMUs (network namespaces): run `cargo xtask test`"]
+fn a_secure_lockstep_across_four_hosts_equals_the_golden_run() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let sys = example("secure.toml");
+    let keystore = temp("keystore").join("keys");
+    let keystore = keystore.to_str().unwrap();
+    let o = Command::new(bridge()).args(["keys", "--system", &sys, "--out", keystore]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let router =
+        ["router", "--system", &sys, "--keystore", keystore, "--listen", "quic/0.0.0.0:7447", "--duration", "120"];
+    let lat = lockstep_across_hosts("s", &sys, &router, &["--keystore", keystore]);
+    assert_eq!(lat["refused"], serde_json::json!([]), "{lat}");
 }
 
 #[test]

@@ -70,8 +70,15 @@ fn mode(path: &Path) -> u32 {
     std::fs::metadata(path).unwrap().permissions().mode() & 0o777
 }
 
+/// A port free for both UDP (QUIC) and TCP on loopback.
 fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+    loop {
+        let udp = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+        let port = udp.local_addr().unwrap().port();
+        if std::net::TcpListener::bind(("127.0.0.1", port)).is_ok() {
+            return port;
+        }
+    }
 }
 
 fn golden() -> Vec<u8> {
@@ -114,7 +121,7 @@ fn a_keystore_has_a_certificate_per_process_and_owner_only_keys() {
     assert!(String::from_utf8_lossy(&again.stderr).contains("already holds a keystore"));
 }
 
-/// A secured lock-step run on loopback (`run` serves its own TLS router with the rules)
+/// A secured lock-step run on loopback (`run` serves its own router, QUIC, with the rules)
 /// equals the golden run byte for byte, refuses nothing, and writes each process's Zenoh
 /// config with the paths of its files and no key.
 #[test]
@@ -148,7 +155,7 @@ fn a_secure_run_equals_the_golden_run_and_refuses_nothing() {
     let router = json_file(&configs.join("router.json5"));
     assert_eq!(router["access_control"]["default_permission"], "deny");
     assert_eq!(router["listen"]["endpoints"].as_array().unwrap().len(), 1);
-    assert!(router["listen"]["endpoints"][0].as_str().unwrap().starts_with("tls/127.0.0.1:"));
+    assert!(router["listen"]["endpoints"][0].as_str().unwrap().starts_with("quic/127.0.0.1:"));
 }
 
 /// A node with the wrong files exits 2 before it connects, and says which file and why.
@@ -162,7 +169,7 @@ fn a_node_without_its_own_certificate_exits_2_and_says_which() {
             .replace("connect = [\"tcp/127.0.0.1:7447\"]\n", "")
             .replace(
                 "compensate_delay = false",
-                &format!("compensate_delay = false\nrouter = \"tls/127.0.0.1:{port}\""),
+                &format!("compensate_delay = false\nrouter = \"quic/127.0.0.1:{port}\""),
             )
     });
     let dir = temp("refusals");
@@ -257,8 +264,9 @@ impl Drop for Router {
     }
 }
 
-/// Intruders against a real secured router during a lock-step run: no certificate, another
-/// CA's certificate and plain TCP cannot open a session; the recorder's certificate can, and
+/// Intruders against a real secured router (QUIC, and TLS on the same port number) during a
+/// lock-step run: no certificate, another CA's certificate, plain TCP to the TLS endpoint or
+/// plain UDP to the QUIC one cannot open a session; the recorder's certificate can, and
 /// its forged commands (10 for each plant sample, with the sample's own sequence number) are
 /// refused and counted while the trajectory still equals the golden run byte for byte; a
 /// subscriber gets nothing from a key it has no rule for.
@@ -267,7 +275,7 @@ impl Drop for Router {
 fn an_intruder_gets_nothing_and_is_counted() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let port = free_port();
-    let endpoint = format!("tls/127.0.0.1:{port}");
+    let endpoint = format!("quic/127.0.0.1:{port}");
     let sys = system("closed_loop.toml", "intruder", |t| {
         t.replace("listen = [\"tcp/127.0.0.1:7447\"]\n", "")
             .replace("connect = [\"tcp/127.0.0.1:7447\"]\n", "")
@@ -281,7 +289,7 @@ fn an_intruder_gets_nothing_and_is_counted() {
     let _router = Router(
         bridge()
             .args(["router", "--system", sys.to_str().unwrap(), "--keystore", k.to_str().unwrap()])
-            .args(["--listen", &endpoint, "--duration", "120"])
+            .args(["--listen", &endpoint, "--listen", &format!("tls/127.0.0.1:{port}"), "--duration", "120"])
             .stdout(Stdio::null())
             .stderr(std::fs::File::create(&router_log).unwrap())
             .spawn()
@@ -306,8 +314,12 @@ fn an_intruder_gets_nothing_and_is_counted() {
     assert!(intruder(&endpoint, Some(&ca), Some((&pem, &key))).is_err(), "another CA's certificate was admitted");
     let (oca, pem, key) = (other.join("ca.pem"), other.join("recorder.pem"), other.join("recorder.key"));
     assert!(intruder(&endpoint, Some(&oca), Some((&pem, &key))).is_err(), "another keystore as a whole was admitted");
-    let plain = format!("tcp/127.0.0.1:{port}");
-    assert!(intruder(&plain, None, None).is_err(), "a plain TCP session to the TLS endpoint was admitted");
+    for plain in ["tcp", "udp"] {
+        let plain = format!("{plain}/127.0.0.1:{port}");
+        assert!(intruder(&plain, None, None).is_err(), "a session on {plain} was admitted");
+    }
+    let tls = format!("tls/127.0.0.1:{port}");
+    assert!(intruder(&tls, Some(&ca), None).is_err(), "a TLS session without a certificate was admitted");
 
     // The recorder's certificate: it may read everything, and publish nothing but its ready key.
     let publisher = forger.declare_publisher("auv/delphin2/controller/out").wait().unwrap();
@@ -387,4 +399,127 @@ fn an_intruder_gets_nothing_and_is_counted() {
     let log = std::fs::read_to_string(&router_log).unwrap();
     assert!(log.contains("refused: recorder may not Put (ingress) on auv/delphin2/controller/out"), "{log}");
     eprintln!("forged {sent} commands, the router counted {forged} refusals before the run ended");
+}
+
+/// A 4-vehicle lock-step fleet with and without security: the plants and the controllers each
+/// in one process, on one certificate per process (`plant*`, `controller*`); every vehicle's
+/// trajectory is the same byte for byte, and nothing is refused.
+#[test]
+#[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
+fn a_secure_fleet_equals_the_plain_one() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let sys = system("fleet.toml", "fleet-run", |t| {
+        t.replace("count = 8", "count = 4").replace("duration = 120.0", "duration = 30.0")
+    });
+    let dir = temp("fleet-run");
+    ok(keys(&sys, &dir.join("keystore")));
+    let run = |out: &Path, secure: bool| {
+        let mut c = bridge();
+        c.args(["run", "--system", sys.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        if secure {
+            c.args(["--keystore", dir.join("keystore").to_str().unwrap()]);
+        }
+        ok(c.output().unwrap())
+    };
+    let (plain, secure) = (dir.join("plain"), dir.join("secure"));
+    run(&plain, false);
+    let o = run(&secure, true);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("8 nodes in 2 processes"), "{}", text(&o));
+    for i in 0..4 {
+        let t = |d: &Path| std::fs::read(d.join(format!("vehicles/vehicle{i}/trajectory.csv"))).unwrap();
+        assert!(t(&plain) == t(&secure), "vehicle{i} differs with security on");
+    }
+    assert_eq!(json_file(&secure.join("latency.json"))["refused"], json!([]));
+    let configs: Vec<String> = std::fs::read_dir(secure.join("zenoh"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    for c in ["group.plant.json5", "group.controller.json5", "recorder.json5", "router.json5"] {
+        assert!(configs.iter().any(|n| n == c), "{c} in {configs:?}");
+    }
+}
+
+/// Misuse of a keystore is refused before anything connects or is written, exit 2 and why.
+#[test]
+fn misuse_of_a_keystore_exits_2_and_says_why() {
+    let dir = temp("misuse");
+    let k = dir.join("keystore");
+    let examples = root().join("examples");
+    let (plain, secure, hosts) =
+        (examples.join("closed_loop.toml"), examples.join("hosts/secure.toml"), examples.join("hosts/system.toml"));
+    ok(keys(&plain, &k));
+    let (k, plain, secure, hosts) =
+        (k.to_str().unwrap(), plain.to_str().unwrap(), secure.to_str().unwrap(), hosts.to_str().unwrap());
+    let fleet = examples.join("fleet.toml");
+    let x = dir.join("x");
+    let cases: [(&[&str], &str); 7] = [
+        (
+            &["node", "--system", plain, "--keystore", k, "--node", "plant"],
+            "give the system `router = \"quic/HOST:7447\"`",
+        ),
+        (&["router", "--keystore", k], "--system"),
+        (
+            &["router", "--system", plain, "--keystore", k, "--listen", "tcp/127.0.0.1:1"],
+            "listens on quic/ or tls/ endpoints only",
+        ),
+        (
+            &["record", "--system", hosts, "--keystore", k, "--out", x.to_str().unwrap()],
+            "write it as \"quic/HOST:PORT\"",
+        ),
+        (
+            &["node", "--system", secure, "--keystore", k, "--node", "plant", "--config", "z.json5"],
+            "made from the keystore",
+        ),
+        (
+            &[
+                "bench",
+                "--system",
+                fleet.to_str().unwrap(),
+                "--keystore",
+                k,
+                "--fleet",
+                "1",
+                "--out",
+                x.to_str().unwrap(),
+            ],
+            "--fleet with a keystore",
+        ),
+        (&["keys", "--system", plain, "--out", x.to_str().unwrap(), "--days", "0"], "never be valid"),
+    ];
+    for (args, why) in cases {
+        let o = bridge().args(args).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
+        assert!(String::from_utf8_lossy(&o.stderr).contains(why), "{args:?}: {why}: {}", text(&o));
+        assert!(!x.exists(), "{args:?} wrote {}", x.display());
+    }
+}
+
+/// A study with a keystore (each run its own secured router) writes the same study.csv as one
+/// without.
+#[test]
+#[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
+fn a_secure_study_equals_the_plain_one() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let sys = system("closed_loop.toml", "study", |t| t);
+    let dir = temp("study");
+    ok(keys(&sys, &dir.join("keystore")));
+    let study = |out: &Path, secure: bool| {
+        let mut c = bridge();
+        c.args(["study", "--system", sys.to_str().unwrap(), "--sigma", "0,1e-3", "--delay", "0,0.1"]).args([
+            "--duration",
+            "20",
+            "--compensation",
+            "off",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        if secure {
+            c.args(["--keystore", dir.join("keystore").to_str().unwrap()]);
+        }
+        ok(c.output().unwrap());
+        std::fs::read(out.join("study.csv")).unwrap()
+    };
+    let (plain, secure) = (study(&dir.join("plain"), false), study(&dir.join("secure"), true));
+    assert_eq!(String::from_utf8_lossy(&plain).lines().count(), 5, "a header and four runs");
+    assert!(plain == secure, "the secure study differs");
 }

@@ -113,6 +113,6 @@ fn write_node_records(samples: &[(String, Payload, u64)], system: &System, dir: 
     Ok(())
 }
 
-pub(super) fn read_report(path: &Path) -> Option<NodeReport> {
+pub(crate) fn read_report(path: &Path) -> Option<NodeReport> {
     serde_json::from_slice(&std::fs::read(path).ok()?).ok()
 }
