@@ -183,6 +183,12 @@ struct SecurityCase {
 /// `bench --keystore`: the closed loop's latency through a router in plain TCP, in mutual TLS
 /// over QUIC without rules, and with the rules derived from the wiring, side by side in one run.
 pub fn security(system: &System, dir: &Path) -> Result<(), BridgeError> {
+    if !system.nodes.contains_key(Flown::PLANT) {
+        return Err(crate::error::invalid!(
+            "bench --keystore measures the loop of one `{}` node: the system has none (a fleet?)",
+            Flown::PLANT
+        ));
+    }
     cosim::output::create_dir(dir)?;
     let mut secured = system.clone();
     secured.mode = Mode::Lockstep;

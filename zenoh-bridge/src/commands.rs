@@ -53,8 +53,8 @@ pub fn print_run(r: &run::RunResult) {
 
 /// `router`: a Zenoh router from `config`, or listening on `listen`, for `duration` seconds
 /// (until killed without one). With a keystore (`--keystore`, or the system file's) it admits
-/// only clients with a certificate of that keystore (QUIC or TLS), under the rules derived from `system`'s wiring, and says
-/// what it refused.
+/// only clients with a certificate of that keystore (QUIC or TLS), under the rules derived from
+/// `system`'s wiring, and says what it refused.
 pub fn router(
     config: Option<&Path>,
     listen: &[String],
@@ -74,10 +74,22 @@ pub fn router(
         }
         None => None,
     };
-    let default = |scheme: &str| vec![format!("{scheme}/0.0.0.0:7447")];
+    let default = |scheme: &str, port: u16| vec![format!("{scheme}/0.0.0.0:{port}")];
     let (session, secure) = match (&secured, config) {
-        (Some(s), _) => {
-            let listen = if listen.is_empty() { default("quic") } else { listen.to_vec() };
+        (Some(_), Some(path)) => {
+            return Err(invalid!(
+                "--config {}: the system has a keystore, which makes the router's config",
+                path.display()
+            ))
+        }
+        (Some(s), None) => {
+            // By default every address of this host, on the port and link of the system's `router`.
+            let (scheme, port) = s
+                .router
+                .as_deref()
+                .and_then(|r| Some((r.split_once('/')?.0, r.rsplit_once(':')?.1.parse().ok()?)))
+                .unwrap_or(("quic", 7447));
+            let listen = if listen.is_empty() { default(scheme, port) } else { listen.to_vec() };
             let keystore = security::Keystore::of(s).expect("secured");
             let router = security::SecureRouter::serve(s, &keystore, &listen, true)?;
             eprintln!(
@@ -89,7 +101,7 @@ pub fn router(
         }
         (None, Some(path)) => (net::open(net::Endpoints::File(path))?, None),
         (None, None) => {
-            let listen = if listen.is_empty() { default("tcp") } else { listen.to_vec() };
+            let listen = if listen.is_empty() { default("tcp", 7447) } else { listen.to_vec() };
             (net::open(net::Endpoints::Serve { listen: &listen })?, None)
         }
     };

@@ -60,8 +60,8 @@ struct Overrides {
     #[arg(long, value_name = "N", default_value_t = 0)]
     port_offset: u16,
     /// Secure the system with this keystore (made by `zenoh-bridge keys`): every process a
-    /// client of the router with its own certificate (mutual TLS, over QUIC), and the router's access rules derived
-    /// from the wiring (default: the system file's `[security] keystore`).
+    /// client of the router with its own certificate (mutual TLS), and the router's access
+    /// rules derived from the wiring (default: the system file's `[security] keystore`).
     #[arg(long, value_name = "DIR")]
     keystore: Option<PathBuf>,
 }

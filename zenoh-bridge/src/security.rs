@@ -75,7 +75,14 @@ impl Identity {
 pub fn identities(system: &System) -> Vec<Identity> {
     let mut out: Vec<Identity> =
         system.nodes.keys().map(|n| Identity { name: n.clone(), nodes: vec![n.clone()] }).collect();
-    for (_, nodes) in crate::fleet::processes(system) {
+    // With a keystore every process is a client of the router, so the nodes' own endpoints
+    // never split a group (`run` clears them): group as `run` will.
+    let mut clients = system.clone();
+    for n in clients.nodes.values_mut() {
+        n.listen.clear();
+        n.connect.clear();
+    }
+    for (_, nodes) in crate::fleet::processes(&clients) {
         if let (true, Some(stem)) = (nodes.len() > 1, crate::fleet::numbered(&nodes[0])) {
             out.push(Identity { name: format!("{stem}*"), nodes });
         }
@@ -212,7 +219,11 @@ impl Keystore {
         let stem = id.file_stem();
         json!({
             "mode": "client",
-            "connect": { "endpoints": [router], "timeout_ms": (timeout * 1000.0).round() as i64, "exit_on_failure": true },
+            "connect": {
+                "endpoints": [router],
+                "timeout_ms": (timeout * 1000.0).round() as i64,
+                "exit_on_failure": true,
+            },
             "scouting": { "multicast": { "enabled": false } },
             "transport": { "link": { "tls": {
                 "root_ca_certificate": self.path(CA),

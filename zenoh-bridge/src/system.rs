@@ -319,8 +319,8 @@ impl System {
         Ok(())
     }
 
-    /// What a keystore rules out: a router reached without certificates (plain TCP or UDP), and json5 files of one's own
-    /// (the keystore makes every process's Zenoh config).
+    /// What a keystore rules out: a router reached without certificates (plain TCP or UDP), and
+    /// json5 files of one's own (the keystore makes every process's Zenoh config).
     fn validate_security(&self) -> Result<(), BridgeError> {
         if let Some(router) = self.router.as_deref().filter(|r| !crate::security::is_secure_endpoint(r)) {
             return Err(invalid!(

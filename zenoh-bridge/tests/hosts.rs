@@ -210,8 +210,8 @@ fn a_secure_lockstep_across_four_hosts_equals_the_golden_run() {
     let keystore = keystore.to_str().unwrap();
     let o = Command::new(bridge()).args(["keys", "--system", &sys, "--out", keystore]).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let router =
-        ["router", "--system", &sys, "--keystore", keystore, "--listen", "quic/0.0.0.0:7447", "--duration", "120"];
+    // No --listen: the router takes the link and port of the system's `router`, on every address.
+    let router = ["router", "--system", &sys, "--keystore", keystore, "--duration", "120"];
     let lat = lockstep_across_hosts("s", &sys, &router, &["--keystore", keystore]);
     assert_eq!(lat["refused"], serde_json::json!([]), "{lat}");
 }

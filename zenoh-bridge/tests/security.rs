@@ -119,6 +119,15 @@ fn a_keystore_has_a_certificate_per_process_and_owner_only_keys() {
     let again = keys(&sys, &out);
     assert_eq!(again.status.code(), Some(2), "{}", text(&again));
     assert!(String::from_utf8_lossy(&again.stderr).contains("already holds a keystore"));
+    // A folder with other files in it is no keystore's: refused, and left as it was.
+    let busy = temp("busy-keys");
+    std::fs::write(busy.join("notes.txt"), "mine").unwrap();
+    std::fs::set_permissions(&busy, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let o = keys(&sys, &busy);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("is not empty"), "{}", text(&o));
+    assert_eq!(mode(&busy), 0o755);
+    assert_eq!(std::fs::read_dir(&busy).unwrap().count(), 1);
 }
 
 /// A secured lock-step run on loopback (`run` serves its own router, QUIC, with the rules)

@@ -80,12 +80,23 @@ pub fn make_keystore(system: &System, dir: &Path, options: &KeyOptions) -> Resul
             dir.display()
         ));
     }
+    if std::fs::read_dir(dir).is_ok_and(|mut entries| entries.next().is_some()) {
+        return Err(invalid!("{} is not empty: --out takes a new folder (or an empty one)", dir.display()));
+    }
     if options.days == 0 {
         return Err(invalid!("--days 0: the certificates would never be valid"));
     }
     std::fs::create_dir_all(dir).map_err(|e| failed!("cannot make {}: {e}", dir.display()))?;
     std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o700))
         .map_err(|e| failed!("cannot restrict {}: {e}", dir.display()))?;
+    // A keystore is whole or absent: half of one would block the next attempt.
+    write_all(system, dir, options).inspect_err(|_| {
+        let _ = std::fs::remove_dir_all(dir);
+    })
+}
+
+/// Writes the files of [`make_keystore`] into the empty folder `dir`.
+fn write_all(system: &System, dir: &Path, options: &KeyOptions) -> Result<Vec<PathBuf>, BridgeError> {
     let today = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_err(|e| failed!("the clock is before 1970: {e}"))?

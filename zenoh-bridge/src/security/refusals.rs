@@ -6,7 +6,10 @@
 //! it. A denial of a declared key reads "Using cached result: ZID is unauthorized to …", without
 //! the certificate's name, so names are learnt from the other lines, which carry it. And when a
 //! client declares a key, the router works out all nine permissions of it at once and logs them
-//! all, the ones no message will ever ask for included; those lines are not refusals.
+//! all, in a fixed order, the ones no message will ever ask for included; those lines are not
+//! refusals. Zenoh logs nothing of a message it refuses on an undeclared key from a session
+//! whose certificate names no identity; with a keystore's CA, whose key is not kept, there is
+//! no such certificate.
 
 use std::cell::RefCell;
 use std::collections::{BTreeMap, HashMap};
@@ -24,8 +27,18 @@ use crate::error::{as_failed, BridgeError};
 
 /// The module whose log tells what access control allows and denies.
 const ACL: &str = "zenoh::net::routing::interceptor::access_control";
-/// The last permission the router works out when a client declares a key.
-const LAST_CACHED: &str = "Declare Liveliness Subscriber";
+/// The permissions the router works out, in this order, when a client declares a key.
+const CACHED: [&str; 9] = [
+    "Query",
+    "Reply",
+    "Put",
+    "Delete",
+    "Declare/Undeclare Subscriber",
+    "Declare/Undeclare Queryable",
+    "Declare/Undeclare Liveliness Token",
+    "Liveliness Query",
+    "Declare Liveliness Subscriber",
+];
 
 /// One kind of refusal and how often it happened.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -56,8 +69,30 @@ fn book() -> std::sync::MutexGuard<'static, Book> {
 }
 
 thread_local! {
-    /// The key whose nine permissions this thread is working out, if it is.
-    static CACHING: RefCell<Option<String>> = const { RefCell::new(None) };
+    /// The key whose nine permissions this thread is working out, and how many it has logged.
+    static CACHING: RefCell<Option<(String, usize)>> = const { RefCell::new(None) };
+}
+
+/// Whether a line of `message` on `key` is the next of the nine permissions this thread is
+/// working out. A line out of that order ends the window: it is a message's own.
+fn working_out(message: &str, key: &str) -> bool {
+    CACHING.with(|c| {
+        let mut c = c.borrow_mut();
+        let next = match c.as_ref() {
+            Some((k, next)) if k == key => *next,
+            _ => {
+                *c = None;
+                return false;
+            }
+        };
+        let expected = CACHED[next];
+        let in_order = message.strip_prefix(expected).is_some_and(|flow| flow.starts_with(" ("));
+        *c = match (in_order, next + 1 < CACHED.len()) {
+            (true, true) => Some((key.to_string(), next + 1)),
+            _ => None,
+        };
+        in_order
+    })
 }
 
 /// Reads one line of the access-control log.
@@ -65,7 +100,7 @@ fn note(line: &str) {
     for flow in ["ACL (ingress): caching permissions for `", "ACL (egress): caching permissions for `"] {
         if let Some(rest) = line.strip_prefix(flow) {
             let key = rest.split('`').next().unwrap_or_default().to_string();
-            CACHING.with(|c| *c.borrow_mut() = Some(key));
+            CACHING.with(|c| *c.borrow_mut() = Some((key, 0)));
             return;
         }
     }
@@ -80,39 +115,24 @@ fn note(line: &str) {
         _ => return,
     };
     let Some((message, key)) = tail.rsplit_once(" on ") else { return };
-    let cached = head.strip_prefix("Using cached result: ");
-    let (zid, subject) = match cached {
+    let (zid, subject) = match head.strip_prefix("Using cached result: ") {
+        // A message on a declared key, allowed: the line of almost every sample.
+        Some(_) if !refused => return,
         Some(zid) => (zid, None),
         None => match head.split_once(" on ") {
             Some((zid, subject)) => (zid, Some(subject)),
             None => (head, None),
         },
     };
+    let working_out = subject.is_some() && working_out(message, key);
     let mut b = book();
     if let Some(subject) = subject {
-        // The subject reads like `Interface(lo)+CertCommonName(plant)+LinkProtocol(tls)+…`.
+        // The subject reads like `Interface(lo)+CertCommonName(plant)+Transport(Quic)+…`.
         if let Some(name) = b.identities.iter().find(|i| subject.contains(&format!("CertCommonName({i})"))) {
             let name = name.clone();
             b.names.insert(zid.to_string(), name);
         }
     }
-    // Within the nine permissions of a key being declared: not a refusal of a message.
-    let working_out = cached.is_none()
-        && CACHING.with(|c| {
-            let mut c = c.borrow_mut();
-            match c.as_deref() == Some(key) {
-                true => {
-                    if message.starts_with(LAST_CACHED) {
-                        *c = None;
-                    }
-                    true
-                }
-                false => {
-                    *c = None;
-                    false
-                }
-            }
-        });
     if refused && !working_out {
         let from = b.names.get(zid).cloned().unwrap_or_else(|| zid.to_string());
         let entry = (from, message.to_string(), key.to_string());
@@ -244,16 +264,23 @@ mod tests {
     fn denials_are_counted_by_name_and_the_permissions_of_a_declaration_are_not() {
         watch(vec!["plant".into(), "recorder".into()]);
         let k = "auv/delphin2/controller/out";
+        let subject = "a1b2 on Interface(lo)+CertCommonName(recorder)+Transport(Quic)+a1b2";
         note(&format!("ACL (ingress): caching permissions for `{k}` ..."));
-        note(&format!("a1b2 on Interface(lo)+CertCommonName(recorder)+LinkProtocol(tls)+a1b2 is unauthorized to Query (ingress) on {k}"));
-        note(&format!("a1b2 on Interface(lo)+CertCommonName(recorder)+LinkProtocol(tls)+a1b2 is unauthorized to Put (ingress) on {k}"));
-        note(&format!("a1b2 on Interface(lo)+CertCommonName(recorder)+LinkProtocol(tls)+a1b2 is unauthorized to Declare Liveliness Subscriber (ingress) on {k}"));
+        for (i, message) in CACHED.iter().enumerate() {
+            let verdict = if i == 4 { "is authorized to" } else { "is unauthorized to" };
+            note(&format!("{subject} {verdict} {message} (ingress) on {k}"));
+        }
         assert!(refusals().is_empty(), "working out a declaration's permissions refuses nothing");
+        // A session that matches no subject logs none of the nine: the window stays open, and
+        // the next message's own line, out of the nine's order, still counts.
+        note(&format!("ACL (ingress): caching permissions for `{k}` ..."));
+        note(&format!("{subject} is unauthorized to Put (ingress) on {k}"));
+        assert_eq!(refusals().len(), 1);
         for _ in 0..3 {
             note(&format!("Using cached result: a1b2 is unauthorized to Put (ingress) on {k}"));
         }
         note(&format!("Using cached result: a1b2 is authorized to Put (ingress) on {k}"));
-        note("a1b2 on Interface(lo)+CertCommonName(recorder)+LinkProtocol(tls)+a1b2 is unauthorized to Put (ingress) on auv/delphin2/plant/out");
+        note(&format!("{subject} is unauthorized to Put (ingress) on auv/delphin2/plant/out"));
         note("ffee did not match any configured ACL subject. Default permission `Deny` will be applied");
         note(&format!("Using cached result: ffee is unauthorized to Declare Subscriber (ingress) on {k}"));
         let r = refusals();
@@ -261,7 +288,7 @@ mod tests {
             r.iter().map(|r| (r.from.as_str(), r.message.as_str(), r.key.as_str(), r.count)).collect::<Vec<_>>(),
             [
                 ("ffee (no certificate of this system)", "Declare Subscriber (ingress)", k, 1),
-                ("recorder", "Put (ingress)", k, 3),
+                ("recorder", "Put (ingress)", k, 4),
                 ("recorder", "Put (ingress)", "auv/delphin2/plant/out", 1),
             ]
         );
