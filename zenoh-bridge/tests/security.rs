@@ -130,22 +130,23 @@ fn a_keystore_has_a_certificate_per_process_and_owner_only_keys() {
     assert_eq!(std::fs::read_dir(&busy).unwrap().count(), 1);
 }
 
-/// A secured lock-step run on loopback (`run` serves its own router, QUIC, with the rules)
+/// A lock-step run secured by its system file's `[security]` table, on loopback (`run` serves
+/// its own router, QUIC, with the rules)
 /// equals the golden run byte for byte, refuses nothing, and writes each process's Zenoh
 /// config with the paths of its files and no key.
 #[test]
 #[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
 fn a_secure_run_equals_the_golden_run_and_refuses_nothing() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let sys = system("closed_loop.toml", "run", |t| t);
+    // The system file names its keystore, relative to itself.
+    let name = format!("{}-run-keystore", std::process::id());
+    let sys = system("closed_loop.toml", "run", |t| format!("{t}\n[security]\nkeystore = \"{name}\"\n"));
     let dir = temp("run");
-    ok(keys(&sys, &dir.join("keystore")));
+    let _ = std::fs::remove_dir_all(sys.with_file_name(&name));
+    ok(keys(&sys, &sys.with_file_name(&name)));
     let out = dir.join("run");
-    let o = ok(bridge()
-        .args(["run", "--system", sys.to_str().unwrap(), "--keystore", dir.join("keystore").to_str().unwrap()])
-        .args(["--out", out.to_str().unwrap()])
-        .output()
-        .unwrap());
+    let o =
+        ok(bridge().args(["run", "--system", sys.to_str().unwrap(), "--out", out.to_str().unwrap()]).output().unwrap());
     assert!(String::from_utf8_lossy(&o.stderr).contains("with the rules derived from the wiring"), "{}", text(&o));
     assert!(
         std::fs::read(out.join("trajectory.csv")).unwrap() == golden(),
