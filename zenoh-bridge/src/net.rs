@@ -205,12 +205,33 @@ pub fn decode(bytes: &[u8]) -> Result<Payload, BridgeError> {
     serde_json::from_slice(bytes).map_err(|e| failed!("bad payload: {e}"))
 }
 
-/// The start handshake: announce `me` on its ready key until every participant has been
-/// heard, then keep announcing for `settle` so the last ones to start hear us too.
+/// The start handshake: announce `me` on its ready key until every participant `me` waits for
+/// has been heard, then keep announcing for 300 ms so the last ones to start hear us too. A
+/// node waits for the nodes it is wired with (the ones it reads and the ones that read it) and
+/// the recorder, and hears only their keys; the recorder waits for everyone. So a fleet's start
+/// costs each node a few messages, not one from every other node.
 pub fn handshake(session: &Session, system: &System, me: &str, timeout: Duration) -> Result<(), BridgeError> {
-    let sub = session.declare_subscriber(format!("{}/*/ready", system.prefix)).wait().map_err(as_failed)?;
+    let expected = system.waits_for(me);
+    let keys = match me == RECORDER {
+        true => vec![format!("{}/*/ready", system.prefix)],
+        false => expected.iter().filter(|p| *p != me).map(|p| system.ready_key(p)).collect(),
+    };
+    let (tx, heard_rx) = std::sync::mpsc::channel::<String>();
+    let mut subscribers = Vec::new();
+    for key in keys {
+        let tx = tx.clone();
+        let sub = session
+            .declare_subscriber(key)
+            .callback(move |s| {
+                if let Some(name) = s.key_expr().as_str().rsplit('/').nth(1) {
+                    let _ = tx.send(name.to_string());
+                }
+            })
+            .wait()
+            .map_err(as_failed)?;
+        subscribers.push(sub);
+    }
     let publisher = session.declare_publisher(system.ready_key(me)).wait().map_err(as_failed)?;
-    let expected = system.participants();
     let mut heard = std::collections::BTreeSet::new();
     heard.insert(me.to_string());
     let start = Instant::now();
@@ -218,10 +239,8 @@ pub fn handshake(session: &Session, system: &System, me: &str, timeout: Duration
     loop {
         publisher.put(me.as_bytes().to_vec()).wait().map_err(as_failed)?;
         let until = Instant::now() + Duration::from_millis(50);
-        while let Ok(Some(s)) = sub.recv_timeout(until.saturating_duration_since(Instant::now())) {
-            if let Some(name) = s.key_expr().as_str().rsplit('/').nth(1) {
-                heard.insert(name.to_string());
-            }
+        while let Ok(name) = heard_rx.recv_timeout(until.saturating_duration_since(Instant::now())) {
+            heard.insert(name);
         }
         if expected.iter().all(|p| heard.contains(p)) {
             let since = *all_since.get_or_insert_with(Instant::now);

@@ -79,6 +79,8 @@ pub struct Node {
     arrived_ns: u64,
     _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
     report: NodeReport,
+    /// The last sample this node published, to send again while a lock-step wait is silent.
+    last: Option<Payload>,
 }
 
 /// A node's parameters as its FMU declares them, with what the models of this project take
@@ -171,6 +173,7 @@ impl Node {
         Ok(Self {
             name: name.to_string(),
             report: NodeReport { node: name.to_string(), ..Default::default() },
+            last: None,
             system,
             library,
             parameters,
@@ -224,9 +227,31 @@ impl Node {
             values.insert(n.clone(), f64::from(u8::from(v)));
         }
         let stamp_ns = net::now_ns();
-        self.out.put(&Payload { t, seq, stamp_ns, values })?;
+        let payload = Payload { t, seq, stamp_ns, values };
+        self.out.put(&payload)?;
+        self.last = Some(payload);
         self.report.published += 1;
         Ok(stamp_ns)
+    }
+
+    /// Lock-step: the next sample from a wired source, sending this node's last sample again
+    /// every [`RESEND`] while none comes, until `timeout`. At start a reader's subscription can
+    /// reach this node's session after its first sample went out, and Zenoh sends a sample
+    /// only where it knows a subscriber. A copy does no harm: a reader takes each sequence
+    /// number once.
+    fn receive_or_resend(&mut self, timeout: Duration) -> Result<Option<(String, Payload)>, BridgeError> {
+        let start = Instant::now();
+        loop {
+            match self.receive(RESEND.min(timeout.saturating_sub(start.elapsed())))? {
+                Some(m) => return Ok(Some(m)),
+                None if start.elapsed() >= timeout => return Ok(None),
+                None => {
+                    if let Some(last) = &self.last {
+                        self.out.put(last)?;
+                    }
+                }
+            }
+        }
     }
 
     /// Sets the inputs wired from `source` to the values of its sample.
@@ -345,6 +370,8 @@ pub fn run_nodes(system: &System, names: &[String], options: &NodeOptions) -> Re
 
 /// How long `receive` polls before it blocks.
 const SPIN: Duration = Duration::from_micros(300);
+/// How long a lock-step wait stays silent before the node sends its last sample again.
+const RESEND: Duration = Duration::from_millis(100);
 
 /// A parameter from the system file: integers and floats as they are, a choice parameter (the
 /// controller's feedback mode) also by name.

@@ -387,6 +387,22 @@ impl System {
         self.nodes.keys().cloned().chain(std::iter::once(RECORDER.to_string())).collect()
     }
 
+    /// Whom `who` waits for in the start handshake, itself included: the recorder waits for
+    /// every node; a node for the nodes it reads, the nodes that read it, and the recorder.
+    pub fn waits_for(&self, who: &str) -> Vec<String> {
+        if who == RECORDER {
+            return self.participants();
+        }
+        let reads =
+            |n: &NodeConfig, source: &str| n.inputs.values().any(|w| matches!(w, Wire::From(s) if s.node == source));
+        let mut peers: std::collections::BTreeSet<String> = [who.to_string(), RECORDER.to_string()].into();
+        if let Some(me) = self.nodes.get(who) {
+            peers.extend(self.nodes.keys().filter(|n| reads(me, n)).cloned());
+        }
+        peers.extend(self.nodes.iter().filter(|(_, n)| reads(n, who)).map(|(name, _)| name.clone()));
+        peers.into_iter().collect()
+    }
+
     pub fn output_key(&self, node: &str) -> String {
         format!("{}/{node}/out", self.prefix)
     }

@@ -57,7 +57,7 @@ impl Node {
                                     later.1
                                 ));
                             }
-                            match self.receive(timeout)? {
+                            match self.receive_or_resend(timeout)? {
                                 Some((s, p)) if next.get(&s).is_some_and(|&first| p.seq >= first) => {
                                     self.note_answer(&stamps, &p);
                                     early.insert((s, p.seq), p);

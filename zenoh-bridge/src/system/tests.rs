@@ -47,3 +47,17 @@ fn lock_step_refuses_real_time_conditions() {
     });
     assert!(e.unwrap_err().to_string().contains("real-time conditions"));
 }
+
+#[test]
+fn a_node_waits_at_start_for_the_nodes_it_is_wired_with_and_the_recorder() {
+    let text = "[nodes.plant]\nfmu = \"p.fmu\"\ninputs = { T = \"controller.T\" }\n\
+                [nodes.controller]\nfmu = \"c.fmu\"\ninputs = { z = \"plant.z\" }\n\
+                [nodes.sensor]\nfmu = \"s.fmu\"\n\
+                [nodes.logger]\nfmu = \"l.fmu\"\ninputs = { x = \"sensor.x\", k = 1.0 }\n";
+    let s: System = toml::from_str(text).unwrap();
+    assert_eq!(s.waits_for("plant"), ["controller", "plant", "recorder"]);
+    // Nobody feeds the sensor, but the logger reads it: it must not start before its reader.
+    assert_eq!(s.waits_for("sensor"), ["logger", "recorder", "sensor"]);
+    assert_eq!(s.waits_for("logger"), ["logger", "recorder", "sensor"]);
+    assert_eq!(s.waits_for(RECORDER), ["controller", "logger", "plant", "sensor", "recorder"]);
+}

@@ -123,6 +123,46 @@ fn a_fleet_without_endpoints_meets_and_each_vehicle_is_its_own_cosim_run_bit_for
     assert_eq!(lat["samples"], 900);
 }
 
+/// A lock-step fleet of 256 vehicles (512 nodes in two processes) starts and finishes: each
+/// node waits at start only for the nodes it is wired with and the recorder, and a lock-step
+/// wait sends the node's last sample again while it is silent. Vehicle 0 is `cosim run` of its
+/// own parameters bit for bit; no sample is missing.
+#[test]
+#[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
+fn a_lockstep_fleet_of_256_vehicles_starts_and_finishes() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let sys = root().join(format!("target/test-systems/{}-fleet256.toml", std::process::id()));
+    let text = std::fs::read_to_string(root().join("examples/fleet.toml"))
+        .unwrap()
+        .replace("\"../target/fmu/", "\"../fmu/")
+        .replace("count = 8", "count = 256");
+    std::fs::write(&sys, text).unwrap();
+    let out = temp("fleet256");
+    let o = ok(bridge()
+        .args(["run", "--system", sys.to_str().unwrap(), "--duration", "5", "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap());
+    std::fs::remove_file(&sys).unwrap();
+    assert!(String::from_utf8_lossy(&o.stderr).contains("512 nodes in 2 processes"));
+    let lat = json(&out.join("latency.json"));
+    assert_eq!(lat["samples"], 256 * 50, "{lat}");
+    assert_eq!(lat["gaps"].as_array().unwrap().len(), 0);
+    assert_eq!(lat["reports_missing"].as_array().unwrap().len(), 0);
+    assert_eq!(lat["vehicles"].as_object().unwrap().len(), 256);
+    let c = temp("fleet256-cosim");
+    ok(cosim()
+        .args(["run", "--feedback", "kalman", "--sigma", "0", "--seed", "0", "--duration", "5"])
+        .args(["--out", c.to_str().unwrap()])
+        .output()
+        .unwrap());
+    for f in ["trajectory.csv", "summary.json"] {
+        assert!(
+            std::fs::read(c.join(f)).unwrap() == std::fs::read(out.join("vehicles/vehicle0").join(f)).unwrap(),
+            "vehicle0/{f} differs from cosim run"
+        );
+    }
+}
+
 /// (latency, compensated, sigma_z) of each study.csv row.
 fn csv_rows(path: &Path) -> Vec<(f64, bool, f64)> {
     let text = std::fs::read_to_string(path).unwrap();
