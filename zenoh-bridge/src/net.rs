@@ -211,6 +211,17 @@ pub fn decode(bytes: &[u8]) -> Result<Payload, BridgeError> {
 /// the recorder, and hears only their keys; the recorder waits for everyone. So a fleet's start
 /// costs each node a few messages, not one from every other node.
 pub fn handshake(session: &Session, system: &System, me: &str, timeout: Duration) -> Result<(), BridgeError> {
+    handshake_or_halt(session, system, me, timeout, &std::sync::atomic::AtomicBool::new(false))
+}
+
+/// [`handshake`], given up as soon as `halt` is set (a process of the run failed).
+pub fn handshake_or_halt(
+    session: &Session,
+    system: &System,
+    me: &str,
+    timeout: Duration,
+    halt: &std::sync::atomic::AtomicBool,
+) -> Result<(), BridgeError> {
     let expected = system.waits_for(me);
     let keys = match me == RECORDER {
         true => vec![format!("{}/*/ready", system.prefix)],
@@ -241,6 +252,9 @@ pub fn handshake(session: &Session, system: &System, me: &str, timeout: Duration
         let until = Instant::now() + Duration::from_millis(50);
         while let Ok(name) = heard_rx.recv_timeout(until.saturating_duration_since(Instant::now())) {
             heard.insert(name);
+        }
+        if halt.load(std::sync::atomic::Ordering::Relaxed) && !expected.iter().all(|p| heard.contains(p)) {
+            return Err(failed!("{me}: the start was given up: a process of the run failed"));
         }
         if expected.iter().all(|p| heard.contains(p)) {
             let since = *all_since.get_or_insert_with(Instant::now);

@@ -263,6 +263,44 @@ fn write_configs(system: &System, router: Option<&security::SecureRouter>, dir: 
     Ok(())
 }
 
+/// Whether a process's end stops the run: any failure in lock-step (its readers would wait for
+/// it), a plant's in real time (a controller killed in real time is reported, not fatal: the
+/// plant flies its safe inputs).
+fn fatal(mode: Mode, p: &Process, status: &std::process::ExitStatus) -> bool {
+    !status.success() && (mode == Mode::Lockstep || p.nodes.iter().any(|n| n.starts_with(Flown::PLANT)))
+}
+
+/// Waits for every process. The first whose end is [`fatal`] halts the others (killed, then
+/// reaped) and `halted` is set. Each process's index and exit status, in the order they ended.
+fn supervise(
+    processes: &mut [Process],
+    mode: Mode,
+    halted: &std::sync::atomic::AtomicBool,
+) -> Result<Vec<(usize, std::process::ExitStatus)>, BridgeError> {
+    use std::sync::atomic::Ordering;
+    let mut ended: Vec<(usize, std::process::ExitStatus)> = Vec::new();
+    while ended.len() < processes.len() {
+        for i in 0..processes.len() {
+            if ended.iter().any(|(j, _)| *j == i) {
+                continue;
+            }
+            if let Some(status) = processes[i].child.try_wait().map_err(as_failed)? {
+                ended.push((i, status));
+                if fatal(mode, &processes[i], &status) && !halted.swap(true, Ordering::Relaxed) {
+                    for (j, p) in processes.iter_mut().enumerate() {
+                        if j != i && !ended.iter().any(|(k, _)| *k == j) {
+                            let _ = p.child.kill();
+                        }
+                    }
+                }
+            }
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    halted.store(true, Ordering::Relaxed);
+    Ok(ended)
+}
+
 /// Runs the system (every node, or every group of a fleet's numbered nodes, its own process)
 /// and writes the run's files into `dir`.
 pub fn run(system: &System, dir: &Path) -> Result<RunResult, BridgeError> {
@@ -313,16 +351,37 @@ pub(crate) fn run_with(system: &System, dir: &Path, rules: bool) -> Result<RunRe
     if processes.len() < system.nodes.len() {
         eprintln!("[run] {} nodes in {} processes", system.nodes.len(), processes.len());
     }
-    let handshake = recorder.handshake(system);
-    // Wait for the nodes; in real time a node that was killed is reported, not fatal, as long
-    // as the plants finish.
+    // The handshake and the watch over the processes go on together: a process that fails
+    // where the run cannot go on stops the others and ends the handshake at once.
+    let halted = std::sync::atomic::AtomicBool::new(false);
+    let session = recorder.session();
+    let (handshake, statuses) = std::thread::scope(|scope| {
+        let handshake = scope.spawn(|| {
+            let timeout = Duration::from_secs_f64(system.input_timeout);
+            net::handshake_or_halt(&session, system, RECORDER, timeout, &halted)
+        });
+        let statuses = supervise(&mut processes, system.mode, &halted);
+        let handshake = handshake.join().unwrap_or_else(|_| Err(failed!("the recorder's handshake panicked")));
+        (handshake, statuses)
+    });
     let mut failures = Vec::new();
-    let statuses: Vec<std::io::Result<std::process::ExitStatus>> =
-        processes.iter_mut().map(|p| p.child.wait()).collect();
-    if let Some(e) = statuses.iter().find_map(|s| s.as_ref().err().map(as_failed)) {
-        return Err(stop(&mut processes, e));
+    let statuses = match statuses {
+        Ok(s) => s,
+        Err(e) => return Err(stop(&mut processes, e)),
+    };
+    if let Some(first) = statuses.iter().position(|s| fatal(system.mode, &processes[s.0], &s.1)) {
+        let (i, status) = &statuses[first];
+        let p = &processes[*i];
+        let tail: String =
+            std::fs::read_to_string(&p.log).unwrap_or_default().lines().rev().take(3).collect::<Vec<_>>().join(" | ");
+        let others = processes.len() - 1;
+        return Err(failed!(
+            "node {} failed ({status}): {tail}{}",
+            p.nodes.join(", "),
+            if others > 0 { format!("; stopped the other {others} process(es) of the run") } else { String::new() }
+        ));
     }
-    for (p, status) in processes.iter().zip(statuses.into_iter().flatten()) {
+    for (p, (_, status)) in processes.iter().zip(statuses) {
         if !status.success() {
             failures.push((
                 p.nodes.join(", "),

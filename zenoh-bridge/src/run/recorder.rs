@@ -76,6 +76,11 @@ impl Recorder {
         Ok(Self { session, events, secured: system.security.is_some(), _subscribers: subscribers })
     }
 
+    /// Its session, for a handshake on another thread.
+    pub fn session(&self) -> zenoh::Session {
+        self.session.clone()
+    }
+
     pub fn handshake(&self, system: &System) -> Result<(), BridgeError> {
         net::handshake(&self.session, system, RECORDER, Duration::from_secs_f64(system.input_timeout))
     }

@@ -414,3 +414,50 @@ fn a_choice_is_taken_by_name_or_index_and_the_run_records() {
 }
 
 mod studies;
+
+/// A lock-step run whose controller is killed during start stops the plant and fails with the
+/// controller named, long before the plant's input timeout (60 s here) would have ended it.
+#[test]
+#[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
+fn a_run_whose_node_dies_at_start_stops_the_others_and_fails() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let sys = system("killed", |t| t.replace("input_timeout = 20.0", "input_timeout = 60.0"));
+    let out = temp("killed");
+    let mut run = bridge()
+        .args(["run", "--system", sys.to_str().unwrap(), "--port-offset", "37", "--out", out.to_str().unwrap()])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // As soon as the run has started its nodes: kill the controller.
+    let pids = out.join("pids.json");
+    let started = Instant::now();
+    let pids: Vec<(String, u32)> = loop {
+        if let Ok(Ok(p)) = std::fs::read_to_string(&pids).map(|t| serde_json::from_str(&t)) {
+            break p;
+        }
+        assert!(started.elapsed() < Duration::from_secs(30), "the run started no node");
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let pid = |node: &str| pids.iter().find(|(n, _)| n == node).unwrap().1;
+    assert!(Command::new("kill").args(["-9", &pid("controller").to_string()]).status().unwrap().success());
+    // A hang guard below the input timeout: without the stop the plant would wait 60 s.
+    let limit = Instant::now() + Duration::from_secs(45);
+    let status = loop {
+        if let Some(s) = run.try_wait().unwrap() {
+            break s;
+        }
+        if Instant::now() > limit {
+            let _ = run.kill();
+            panic!("the run did not stop within 45 s of a node's death");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(run.stderr.as_mut().unwrap(), &mut err).unwrap();
+    assert_eq!(status.code(), Some(1), "{err}");
+    assert!(err.contains("node controller failed") && err.contains("stopped the other 1 process"), "{err}");
+    // The plant's process is gone too (killed and reaped by the run).
+    assert!(!Path::new(&format!("/proc/{}", pid("plant"))).exists(), "the plant's process is still there");
+    std::fs::remove_file(sys).unwrap();
+}
