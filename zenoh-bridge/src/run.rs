@@ -270,35 +270,44 @@ fn fatal(mode: Mode, p: &Process, status: &std::process::ExitStatus) -> bool {
     !status.success() && (mode == Mode::Lockstep || p.nodes.iter().any(|n| n.starts_with(Flown::PLANT)))
 }
 
+/// What [`supervise`] saw: each process's exit status (in the processes' order), the one whose
+/// end stopped the run, and how many it stopped.
+struct Ended {
+    statuses: Vec<std::process::ExitStatus>,
+    first_fatal: Option<usize>,
+    stopped: usize,
+}
+
 /// Waits for every process. The first whose end is [`fatal`] halts the others (killed, then
-/// reaped) and `halted` is set. Each process's index and exit status, in the order they ended.
+/// reaped). `halted` is set then, and once every process has ended.
 fn supervise(
     processes: &mut [Process],
     mode: Mode,
     halted: &std::sync::atomic::AtomicBool,
-) -> Result<Vec<(usize, std::process::ExitStatus)>, BridgeError> {
+) -> Result<Ended, BridgeError> {
     use std::sync::atomic::Ordering;
-    let mut ended: Vec<(usize, std::process::ExitStatus)> = Vec::new();
-    while ended.len() < processes.len() {
+    let mut statuses: Vec<Option<std::process::ExitStatus>> = vec![None; processes.len()];
+    let (mut first_fatal, mut stopped) = (None, 0);
+    while statuses.iter().any(Option::is_none) {
         for i in 0..processes.len() {
-            if ended.iter().any(|(j, _)| *j == i) {
+            if statuses[i].is_some() {
                 continue;
             }
-            if let Some(status) = processes[i].child.try_wait().map_err(as_failed)? {
-                ended.push((i, status));
-                if fatal(mode, &processes[i], &status) && !halted.swap(true, Ordering::Relaxed) {
-                    for (j, p) in processes.iter_mut().enumerate() {
-                        if j != i && !ended.iter().any(|(k, _)| *k == j) {
-                            let _ = p.child.kill();
-                        }
-                    }
+            let Some(status) = processes[i].child.try_wait().map_err(as_failed)? else { continue };
+            statuses[i] = Some(status);
+            if first_fatal.is_none() && fatal(mode, &processes[i], &status) {
+                first_fatal = Some(i);
+                halted.store(true, Ordering::Relaxed);
+                for (p, _) in processes.iter_mut().zip(&statuses).filter(|(_, s)| s.is_none()) {
+                    let _ = p.child.kill();
+                    stopped += 1;
                 }
             }
         }
         std::thread::sleep(Duration::from_millis(20));
     }
     halted.store(true, Ordering::Relaxed);
-    Ok(ended)
+    Ok(Ended { statuses: statuses.into_iter().flatten().collect(), first_fatal, stopped })
 }
 
 /// Runs the system (every node, or every group of a fleet's numbered nodes, its own process)
@@ -365,23 +374,25 @@ pub(crate) fn run_with(system: &System, dir: &Path, rules: bool) -> Result<RunRe
         (handshake, statuses)
     });
     let mut failures = Vec::new();
-    let statuses = match statuses {
+    let ended = match statuses {
         Ok(s) => s,
         Err(e) => return Err(stop(&mut processes, e)),
     };
-    if let Some(first) = statuses.iter().position(|s| fatal(system.mode, &processes[s.0], &s.1)) {
-        let (i, status) = &statuses[first];
-        let p = &processes[*i];
+    if let Some(i) = ended.first_fatal {
+        let p = &processes[i];
         let tail: String =
             std::fs::read_to_string(&p.log).unwrap_or_default().lines().rev().take(3).collect::<Vec<_>>().join(" | ");
-        let others = processes.len() - 1;
         return Err(failed!(
-            "node {} failed ({status}): {tail}{}",
+            "node {} failed ({}): {tail}{}",
             p.nodes.join(", "),
-            if others > 0 { format!("; stopped the other {others} process(es) of the run") } else { String::new() }
+            ended.statuses[i],
+            match ended.stopped {
+                0 => String::new(),
+                n => format!("; stopped the other {n} process(es) of the run"),
+            }
         ));
     }
-    for (p, (_, status)) in processes.iter().zip(statuses) {
+    for (p, status) in processes.iter().zip(ended.statuses) {
         if !status.success() {
             failures.push((
                 p.nodes.join(", "),
