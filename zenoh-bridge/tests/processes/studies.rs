@@ -76,22 +76,29 @@ fn a_lock_step_study_with_fractional_delay_jitter_and_bursts_is_cosim_bit_for_bi
     assert!(!out.join("validation.csv").exists());
 }
 
+/// `zenoh-bridge run` of `examples/fleet.toml` with `count` vehicles for `duration` seconds,
+/// into a folder of its own: the folder and the run's output.
+fn run_fleet(count: usize, tag: &str, duration: &str) -> (PathBuf, std::process::Output) {
+    let sys = root().join(format!("target/test-systems/{}-{tag}.toml", std::process::id()));
+    let text = std::fs::read_to_string(root().join("examples/fleet.toml"))
+        .unwrap()
+        .replace("\"../target/fmu/", "\"../fmu/")
+        .replace("count = 8", &format!("count = {count}"));
+    std::fs::write(&sys, text).unwrap();
+    let out = temp(tag);
+    let o = ok(bridge()
+        .args(["run", "--system", sys.to_str().unwrap(), "--duration", duration, "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap());
+    std::fs::remove_file(&sys).unwrap();
+    (out, o)
+}
+
 #[test]
 #[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
 fn a_fleet_without_endpoints_meets_and_each_vehicle_is_its_own_cosim_run_bit_for_bit() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let sys = root().join(format!("target/test-systems/{}-fleet.toml", std::process::id()));
-    let text = std::fs::read_to_string(root().join("examples/fleet.toml"))
-        .unwrap()
-        .replace("\"../target/fmu/", "\"../fmu/")
-        .replace("count = 8", "count = 3");
-    std::fs::write(&sys, text).unwrap();
-    let out = temp("fleet");
-    let o = ok(bridge()
-        .args(["run", "--system", sys.to_str().unwrap(), "--duration", "30", "--out", out.to_str().unwrap()])
-        .output()
-        .unwrap());
-    std::fs::remove_file(&sys).unwrap();
+    let (out, o) = run_fleet(3, "fleet", "30");
     let said = String::from_utf8_lossy(&o.stderr);
     assert!(said.contains("the system file names no endpoints") && said.contains("6 nodes in 2 processes"), "{said}");
     // Six nodes, two processes (the plants in one, the controllers in the other).
@@ -131,18 +138,7 @@ fn a_fleet_without_endpoints_meets_and_each_vehicle_is_its_own_cosim_run_bit_for
 #[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
 fn a_lockstep_fleet_of_256_vehicles_starts_and_finishes() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let sys = root().join(format!("target/test-systems/{}-fleet256.toml", std::process::id()));
-    let text = std::fs::read_to_string(root().join("examples/fleet.toml"))
-        .unwrap()
-        .replace("\"../target/fmu/", "\"../fmu/")
-        .replace("count = 8", "count = 256");
-    std::fs::write(&sys, text).unwrap();
-    let out = temp("fleet256");
-    let o = ok(bridge()
-        .args(["run", "--system", sys.to_str().unwrap(), "--duration", "5", "--out", out.to_str().unwrap()])
-        .output()
-        .unwrap());
-    std::fs::remove_file(&sys).unwrap();
+    let (out, o) = run_fleet(256, "fleet256", "5");
     assert!(String::from_utf8_lossy(&o.stderr).contains("512 nodes in 2 processes"));
     let lat = json(&out.join("latency.json"));
     assert_eq!(lat["samples"], 256 * 50, "{lat}");
