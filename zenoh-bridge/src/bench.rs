@@ -209,11 +209,7 @@ pub fn security(system: &System, dir: &Path) -> Result<(), BridgeError> {
             let out = dir.join(format!("{}-{round}", ["tcp", "quic", "quic-rules"][case]));
             match case {
                 0 => {
-                    let port = std::net::TcpListener::bind("127.0.0.1:0")
-                        .and_then(|l| l.local_addr())
-                        .map_err(as_failed)?
-                        .port();
-                    let endpoint = format!("tcp/127.0.0.1:{port}");
+                    let endpoint = crate::net::free_loopback_endpoint("tcp")?;
                     plain.router = Some(endpoint.clone());
                     let _router = crate::net::open(crate::net::Endpoints::Serve { listen: &[endpoint] })?;
                     crate::run::run(&plain, &out)?;

@@ -79,11 +79,7 @@ pub fn fleet_bench(
     dir: &Path,
 ) -> Result<Vec<FleetFigures>, BridgeError> {
     cosim::output::create_dir(dir)?;
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map_err(|e| failed!("cannot find a free loopback port: {e}"))?
-        .port();
-    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let endpoint = crate::net::free_loopback_endpoint("tcp")?;
     let wall = template.duration / (rates.iter().copied().fold(f64::INFINITY, f64::min) * template.step);
     let runs = (counts.len() * rates.len()) as f64;
     let mut router = std::process::Command::new(std::env::current_exe().map_err(as_failed)?)

@@ -43,6 +43,18 @@ pub enum Endpoints<'a> {
     Secure { config: serde_json::Value, endpoint: String },
 }
 
+/// An endpoint on a loopback port free at this moment, for `scheme` (`tcp`, or `quic` on UDP):
+/// `tcp/127.0.0.1:PORT`. The port is free when asked; the caller binds it next.
+pub fn free_loopback_endpoint(scheme: &str) -> Result<String, BridgeError> {
+    let address = "127.0.0.1:0";
+    let bound = match scheme {
+        "quic" | "udp" => std::net::UdpSocket::bind(address).and_then(|s| s.local_addr()),
+        _ => std::net::TcpListener::bind(address).and_then(|l| l.local_addr()),
+    };
+    let port = bound.map_err(|e| failed!("cannot find a free loopback port: {e}"))?.port();
+    Ok(format!("{scheme}/127.0.0.1:{port}"))
+}
+
 /// Whether an endpoint (`tcp/HOST:PORT`) names a loopback host.
 pub fn is_loopback(endpoint: &str) -> bool {
     let host = endpoint.split_once('/').map_or(endpoint, |(_, rest)| rest);

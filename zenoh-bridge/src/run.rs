@@ -200,11 +200,7 @@ fn wire_locally(system: &mut System) -> Result<Option<String>, BridgeError> {
     {
         return Ok(None);
     }
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map_err(|e| failed!("cannot find a free loopback port: {e}"))?
-        .port();
-    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let endpoint = net::free_loopback_endpoint("tcp")?;
     system.recorder.listen = vec![endpoint.clone()];
     for n in system.nodes.values_mut() {
         n.connect = vec![endpoint.clone()];
@@ -220,11 +216,7 @@ fn secure_locally(system: &mut System, rules: bool) -> Result<Option<security::S
     if system.router.is_some() {
         return Ok(None);
     }
-    let port = std::net::UdpSocket::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map_err(|e| failed!("cannot find a free loopback port: {e}"))?
-        .port();
-    let endpoint = format!("quic/127.0.0.1:{port}");
+    let endpoint = net::free_loopback_endpoint("quic")?;
     for (listen, connect) in system
         .nodes
         .values_mut()
