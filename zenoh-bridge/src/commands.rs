@@ -18,12 +18,10 @@ pub fn node(s: System, pattern: &str, options: &node::NodeOptions, report: Optio
         return Err(invalid!("--node {pattern} runs {} nodes: give --report a path with {{node}} in it", names.len()));
     }
     eprintln!("[{pattern}] {}", s.describe());
-    let results = if names.len() == 1 {
-        vec![(names[0].clone(), node::Node::new(s, &names[0], options)?.run(options))]
-    } else {
+    if names.len() > 1 {
         eprintln!("[{pattern}] {} nodes in this process on one session: {}", names.len(), names.join(", "));
-        node::run_nodes(&s, &names, options)?
-    };
+    }
+    let results = node::run_nodes(&s, &names, options)?;
     let mut failures = Vec::new();
     for (name, r) in results {
         match r {
@@ -187,10 +185,12 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(), BridgeError> {
 /// `bench --fleet`: fleets of `counts` vehicles at each of `rates`, the system file a template.
 pub fn fleet_bench(template: &System, counts: &[usize], rates: &[f64], out: &Path) -> Result<(), BridgeError> {
     let figures = fleet_bench::fleet_bench(template, counts, rates, out)?;
-    println!("vehicles  rate   p50 [ms]  p99 [ms]  max [ms]  p99/first  late  lost  CPU/vehicle");
+    println!(
+        "vehicles  rate   p50 [ms]  p99 [ms]  max [ms]  p99/first  late  lost  CPU/vehicle  CPU/sample  threads  RSS/vehicle"
+    );
     for f in &figures {
         println!(
-            "{:>8}  {:>4}  {:>8.2}  {:>8.2}  {:>8.2}  {:>9.2}  {:>4}  {:>4}  {:>9.2}%",
+            "{:>8}  {:>4}  {:>8.2}  {:>8.2}  {:>8.2}  {:>9.2}  {:>4}  {:>4}  {:>10.2}%  {:>7.1} µs  {:>7}  {:>7.2} MB",
             f.vehicles,
             f.rate_hz,
             f.p50_s * 1e3,
@@ -199,8 +199,20 @@ pub fn fleet_bench(template: &System, counts: &[usize], rates: &[f64], out: &Pat
             f.p99_over_first,
             f.late,
             f.lost,
-            f.cpu_per_vehicle_percent
+            f.cpu_per_vehicle_percent,
+            f.cpu_per_vehicle_sample_us,
+            f.threads_per_process,
+            f.rss_per_vehicle as f64 / 1e6
         );
+    }
+    for k in fleet_bench::knees(&figures) {
+        let at = format!("at {} Hz", k.rate_hz);
+        match (k.held, k.broke) {
+            (Some(h), Some(b)) => println!("knee {at}: between {h} and {b} vehicles (p99 over 2x the first, or late)"),
+            (None, Some(b)) => println!("knee {at}: before {b} vehicles, the first fleet"),
+            (Some(h), None) => println!("knee {at}: none up to {h} vehicles"),
+            (None, None) => {}
+        }
     }
     println!("written to {}", out.join(file::BENCH).display());
     Ok(())

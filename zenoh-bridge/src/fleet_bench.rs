@@ -1,7 +1,8 @@
 //! `zenoh-bridge bench --fleet 1,8,32,64 [--rates 10,100]`: fleets of N vehicles in real time
 //! through one router on this machine (a `zenoh-bridge router` process on loopback, every node
 //! its client), one run per N and rate; the pooled sensor-to-actuation latency, the late and
-//! lost commands, and the CPU the nodes took per vehicle, in `bench.json`. A benchmark, not a
+//! lost commands, the CPU the nodes took per vehicle and per vehicle-sample, the threads and
+//! the memory of the node processes, and the knee at each rate, in `bench.json`. A benchmark, not a
 //! test: its figures depend on the machine and its load.
 
 use std::path::Path;
@@ -17,6 +18,7 @@ use crate::system::{Fleet, Mode, System};
 #[derive(Serialize)]
 struct FleetReport<'a> {
     fleet: &'a [FleetFigures],
+    knees: Vec<Knee>,
 }
 
 /// One fleet run of the benchmark.
@@ -38,18 +40,53 @@ pub struct FleetFigures {
     pub missed_deadlines: u64,
     /// CPU time of the node processes over the run's wall time, per vehicle [% of one core].
     pub cpu_per_vehicle_percent: f64,
+    /// CPU time of the node processes per vehicle-sample \[µs\]: one plant's and one
+    /// controller's step, their samples and their share of the sessions.
+    pub cpu_per_vehicle_sample_us: f64,
+    /// Threads of the busiest node process at their most, and of those Zenoh's runtime's.
+    pub threads_per_process: usize,
+    pub zenoh_threads_per_process: usize,
+    /// The node processes' peak resident memory, summed, per vehicle \[bytes\].
+    pub rss_per_vehicle: u64,
 }
 
-/// Children's CPU time so far \[s\] (user + system of the waited-for children), from
-/// /proc/self/stat (fields 16 and 17, in clock ticks of 1/100 s on Linux).
-fn children_cpu() -> f64 {
-    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    // The command name (field 2) may hold spaces: count from the closing parenthesis.
-    let rest = stat.rsplit_once(')').map_or("", |(_, r)| r);
-    let fields: Vec<&str> = rest.split_whitespace().collect();
-    let tick = |i: usize| fields.get(i).and_then(|f| f.parse::<f64>().ok()).unwrap_or(0.0);
-    // Fields 16 and 17 of the whole line are 13 and 14 after the command name.
-    (tick(13) + tick(14)) / 100.0
+/// Where the latency stops holding at one rate: the first fleet whose p99 is over twice the
+/// first fleet's, or that was late, and the last one before it that held.
+#[derive(Debug, Clone, Serialize)]
+pub struct Knee {
+    pub rate_hz: f64,
+    /// The largest fleet that held (None: not even the first).
+    pub held: Option<usize>,
+    /// The smallest fleet that did not (None: every fleet held).
+    pub broke: Option<usize>,
+}
+
+/// The knee at each rate, from the figures in bench order.
+pub fn knees(figures: &[FleetFigures]) -> Vec<Knee> {
+    let mut rates: Vec<f64> = figures.iter().map(|f| f.rate_hz).collect();
+    rates.dedup();
+    rates
+        .into_iter()
+        .map(|rate| {
+            let at: Vec<&FleetFigures> = figures.iter().filter(|f| f.rate_hz == rate).collect();
+            let broke = at.iter().position(|f| f.p99_over_first > 2.0 || f.late > 0 || f.lost > 0);
+            let held = match broke {
+                Some(0) => None,
+                Some(i) => Some(at[i - 1].vehicles),
+                None => at.last().map(|f| f.vehicles),
+            };
+            Knee { rate_hz: rate, held, broke: broke.map(|i| at[i].vehicles) }
+        })
+        .collect()
+}
+
+/// What each node process of a run used, from the report of its first node.
+fn processes_used(system: &System, dir: &Path) -> Vec<crate::node::ProcessUse> {
+    crate::fleet::processes(system)
+        .iter()
+        .filter_map(|(_, nodes)| crate::run::read_report(&dir.join(file::node_report(nodes.first()?))))
+        .map(|r| r.process)
+        .collect()
 }
 
 /// The template of the fleets: the system file as written (a `[fleet]` table or the plain
@@ -97,10 +134,12 @@ pub fn fleet_bench(
             for &count in counts {
                 let s = fleet_system(template, count, rate, &endpoint)?;
                 eprintln!("bench: {count} vehicles at {rate} Hz for {} s of simulated time", s.duration);
-                let cpu = children_cpu();
+                let cpu = crate::node::children_cpu_seconds();
                 let start = std::time::Instant::now();
-                let r = crate::run::run(&s, &dir.join(format!("fleet-{count}-{rate}hz")))?;
-                let (cpu, wall) = (children_cpu() - cpu, start.elapsed().as_secs_f64());
+                let run_dir = dir.join(format!("fleet-{count}-{rate}hz"));
+                let r = crate::run::run(&s, &run_dir)?;
+                let (cpu, wall) = (crate::node::children_cpu_seconds() - cpu, start.elapsed().as_secs_f64());
+                let used = processes_used(&s, &run_dir);
                 let l = r.latency;
                 let base = *one_p99.get_or_insert(l.p99);
                 out.push(FleetFigures {
@@ -116,6 +155,10 @@ pub fn fleet_bench(
                     lost: l.lost,
                     missed_deadlines: l.missed_deadlines,
                     cpu_per_vehicle_percent: 100.0 * cpu / wall / count as f64,
+                    cpu_per_vehicle_sample_us: 1e6 * cpu / l.samples.max(1) as f64,
+                    threads_per_process: used.iter().map(|u| u.threads).max().unwrap_or(0),
+                    zenoh_threads_per_process: used.iter().map(|u| u.zenoh_threads).max().unwrap_or(0),
+                    rss_per_vehicle: used.iter().map(|u| u.peak_rss).sum::<u64>() / count as u64,
                 });
                 eprintln!("bench: {:?}", out.last().expect("pushed"));
             }
@@ -125,6 +168,7 @@ pub fn fleet_bench(
     let _ = router.kill();
     let _ = router.wait();
     let figures = result?;
-    cosim::output::write_json(&dir.join(file::BENCH), &FleetReport { fleet: &figures }).map_err(as_failed)?;
+    let report = FleetReport { fleet: &figures, knees: knees(&figures) };
+    cosim::output::write_json(&dir.join(file::BENCH), &report).map_err(as_failed)?;
     Ok(figures)
 }

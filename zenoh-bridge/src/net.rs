@@ -3,6 +3,7 @@
 
 use std::collections::BTreeMap;
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use rand_chacha::ChaCha8Rng;
@@ -223,7 +224,7 @@ pub fn decode(bytes: &[u8]) -> Result<Payload, BridgeError> {
 /// the recorder, and hears only their keys; the recorder waits for everyone. So a fleet's start
 /// costs each node a few messages, not one from every other node.
 pub fn handshake(session: &Session, system: &System, me: &str, timeout: Duration) -> Result<(), BridgeError> {
-    handshake_or_halt(session, system, me, timeout, &std::sync::atomic::AtomicBool::new(false))
+    handshake_or_halt(session, system, me, timeout, &AtomicBool::new(false))
 }
 
 /// [`handshake`], given up as soon as `halt` is set (a process of the run failed).
@@ -232,14 +233,32 @@ pub fn handshake_or_halt(
     system: &System,
     me: &str,
     timeout: Duration,
-    halt: &std::sync::atomic::AtomicBool,
+    halt: &AtomicBool,
+) -> Result<(), BridgeError> {
+    // The recorder's own thread waits here: a runtime of one worker carries its timers.
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
+        .thread_name("handshake")
+        .enable_time()
+        .build()
+        .map_err(|e| failed!("cannot start the handshake's runtime: {e}"))?;
+    runtime.block_on(handshake_async(session, system, me, timeout, halt))
+}
+
+/// [`handshake_or_halt`] as a task: a process's nodes shake hands together on its pool.
+pub async fn handshake_async(
+    session: &Session,
+    system: &System,
+    me: &str,
+    timeout: Duration,
+    halt: &AtomicBool,
 ) -> Result<(), BridgeError> {
     let expected = system.waits_for(me);
     let keys = match me == RECORDER {
         true => vec![format!("{}/*/ready", system.prefix)],
         false => expected.iter().filter(|p| *p != me).map(|p| system.ready_key(p)).collect(),
     };
-    let (tx, heard_rx) = std::sync::mpsc::channel::<String>();
+    let (tx, mut heard_rx) = tokio::sync::mpsc::unbounded_channel::<String>();
     let mut subscribers = Vec::new();
     for key in keys {
         let tx = tx.clone();
@@ -250,22 +269,22 @@ pub fn handshake_or_halt(
                     let _ = tx.send(name.to_string());
                 }
             })
-            .wait()
+            .await
             .map_err(as_failed)?;
         subscribers.push(sub);
     }
-    let publisher = session.declare_publisher(system.ready_key(me)).wait().map_err(as_failed)?;
+    let publisher = session.declare_publisher(system.ready_key(me)).await.map_err(as_failed)?;
     let mut heard = std::collections::BTreeSet::new();
     heard.insert(me.to_string());
     let start = Instant::now();
     let mut all_since: Option<Instant> = None;
     loop {
-        publisher.put(me.as_bytes().to_vec()).wait().map_err(as_failed)?;
-        let until = Instant::now() + Duration::from_millis(50);
-        while let Ok(name) = heard_rx.recv_timeout(until.saturating_duration_since(Instant::now())) {
+        publisher.put(me.as_bytes().to_vec()).await.map_err(as_failed)?;
+        let until = tokio::time::Instant::now() + Duration::from_millis(50);
+        while let Ok(Some(name)) = tokio::time::timeout_at(until, heard_rx.recv()).await {
             heard.insert(name);
         }
-        if halt.load(std::sync::atomic::Ordering::Relaxed) && !expected.iter().all(|p| heard.contains(p)) {
+        if halt.load(Ordering::Relaxed) && !expected.iter().all(|p| heard.contains(p)) {
             return Err(failed!("{me}: the start was given up: a process of the run failed"));
         }
         if expected.iter().all(|p| heard.contains(p)) {

@@ -15,6 +15,8 @@ use fmu_host::{FmuInstance, FmuLibrary, Kind, Value};
 use serde::{Deserialize, Serialize};
 use zenoh::Wait;
 
+pub use pool::{children_cpu_seconds, ProcessUse};
+
 use crate::error::{failed, invalid, BridgeError};
 use crate::flown::Flown;
 use crate::net::{self, Out, Payload};
@@ -22,6 +24,7 @@ use crate::system::{Mode, System, Wire};
 use crate::vehicle::Vehicle;
 
 mod lockstep;
+mod pool;
 mod realtime;
 
 #[derive(Debug, Default, Clone)]
@@ -49,6 +52,9 @@ pub struct NodeReport {
     /// Ticks that started more than one period after their deadline (real-time).
     pub missed_deadlines: u64,
     pub log: Vec<String>,
+    /// What the process this node ran in used: the same in every report of one process.
+    #[serde(default)]
+    pub process: ProcessUse,
 }
 
 struct Wiring {
@@ -57,9 +63,11 @@ struct Wiring {
     constants: Vec<(String, f64)>,
 }
 
+/// One node: its FMU, its wiring and its inbox. A node is a task, not a thread: it waits for
+/// its inputs without holding a thread, so a process's nodes share one pool (see [`run_nodes`]).
 pub struct Node {
     name: String,
-    system: System,
+    system: Arc<System>,
     library: Arc<FmuLibrary>,
     parameters: Vec<(String, Value)>,
     wiring: Wiring,
@@ -69,12 +77,11 @@ pub struct Node {
     /// FMI 3.0 Boolean outputs.
     boolean_outputs: Outputs,
     session: zenoh::Session,
-    /// Whether this node closes the session at its end (not when it shares its process's).
-    owns_session: bool,
     out: Out,
     /// Samples of the wired sources, by source name (one subscriber per source key, so a
-    /// node never receives its own samples or those it does not read).
-    inbox: std::sync::mpsc::Receiver<(String, Vec<u8>, u64)>,
+    /// node never receives its own samples or those it does not read). The subscriber's
+    /// callback fills it and wakes the node's task.
+    inbox: tokio::sync::mpsc::UnboundedReceiver<(String, Vec<u8>, u64)>,
     /// When the last sample `receive` returned arrived [ns, this host's clock].
     arrived_ns: u64,
     _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
@@ -139,23 +146,20 @@ fn outputs_of(library: &FmuLibrary) -> Result<(Outputs, Outputs, Outputs), Bridg
 }
 
 impl Node {
-    /// A node with a Zenoh session of its own.
-    pub fn new(system: System, name: &str, options: &NodeOptions) -> Result<Self, BridgeError> {
-        let zenoh_config = options.zenoh_config.clone().or_else(|| system.zenoh_config(name));
-        let session = net::open(net::endpoints_of(&system, &[name.to_string()], zenoh_config.as_deref())?)?;
-        Self::in_session(system, name, session, true)
-    }
-
-    /// A node on `session` (one session can carry every node of a process); `owned`: the node
-    /// closes it when its run ends.
-    pub fn in_session(system: System, name: &str, session: zenoh::Session, owned: bool) -> Result<Self, BridgeError> {
+    /// A node on `session` (one session carries every node of a process), its FMU from
+    /// `library` (one load serves every node of a process that flies the same FMU).
+    fn in_session(
+        system: Arc<System>,
+        name: &str,
+        session: zenoh::Session,
+        library: Arc<FmuLibrary>,
+    ) -> Result<Self, BridgeError> {
         let config = system.node(name)?.clone();
-        let library = FmuLibrary::load(&system.fmu_path(name)?)?;
         let parameters = parameters_of(&system, name, &config, &library)?;
         let wiring = wiring_of(name, &config, &library)?;
         let (real_outputs, integer_outputs, boolean_outputs) = outputs_of(&library)?;
         let feedthrough = library.has_feedthrough();
-        let (tx, inbox) = std::sync::mpsc::channel();
+        let (tx, inbox) = tokio::sync::mpsc::unbounded_channel();
         let mut subscribers = Vec::new();
         for source in wiring.from.keys() {
             let (tx, source_name) = (tx.clone(), source.clone());
@@ -183,7 +187,6 @@ impl Node {
             integer_outputs,
             boolean_outputs,
             session,
-            owns_session: owned,
             out,
             inbox,
             arrived_ns: 0,
@@ -239,10 +242,10 @@ impl Node {
     /// reach this node's session after its first sample went out, and Zenoh sends a sample
     /// only where it knows a subscriber. A copy does no harm: a reader takes each sequence
     /// number once.
-    fn receive_or_resend(&mut self, timeout: Duration) -> Result<Option<(String, Payload)>, BridgeError> {
+    async fn receive_or_resend(&mut self, timeout: Duration) -> Result<Option<(String, Payload)>, BridgeError> {
         let start = Instant::now();
         loop {
-            match self.receive(RESEND.min(timeout.saturating_sub(start.elapsed())))? {
+            match self.receive(RESEND.min(timeout.saturating_sub(start.elapsed()))).await? {
                 Some(m) => return Ok(Some(m)),
                 None if start.elapsed() >= timeout => return Ok(None),
                 None => {
@@ -267,46 +270,39 @@ impl Node {
         Ok(fmu.set_reals(&vrs, &values)?)
     }
 
-    /// The next sample from a wired source, with its source's name.
-    fn receive(&mut self, timeout: Duration) -> Result<Option<(String, Payload)>, BridgeError> {
-        // In lock-step the answer usually comes within a couple of hundred microseconds:
-        // poll briefly before sleeping, which saves the wake-up of a blocked thread per hop.
-        // (Not in real time, where the nodes mostly wait for the clock.)
-        let spin = if self.system.mode == Mode::Lockstep { SPIN.min(timeout) } else { Duration::ZERO };
-        let spin_until = Instant::now() + spin;
-        let mut next = None;
-        while Instant::now() < spin_until {
-            if let Ok(m) = self.inbox.try_recv() {
-                next = Some(m);
-                break;
+    /// The next sample from a wired source, with its source's name, or None after `timeout`.
+    /// The task sleeps while it waits: the subscriber's callback wakes it.
+    async fn receive(&mut self, timeout: Duration) -> Result<Option<(String, Payload)>, BridgeError> {
+        let got = match self.inbox.try_recv() {
+            Ok(m) => Some(m),
+            Err(tokio::sync::mpsc::error::TryRecvError::Empty) => {
+                match tokio::time::timeout(timeout, self.inbox.recv()).await {
+                    Ok(Some(m)) => Some(m),
+                    Ok(None) => return Err(failed!("the subscribers are gone")),
+                    Err(_) => None,
+                }
             }
-            std::thread::yield_now();
-        }
-        let got = match next {
-            Some(m) => Ok(m),
-            None => self.inbox.recv_timeout(timeout.saturating_sub(spin)),
+            Err(tokio::sync::mpsc::error::TryRecvError::Disconnected) => {
+                return Err(failed!("the subscribers are gone"))
+            }
         };
-        match got {
-            Ok((source, bytes, arrived_ns)) => {
-                self.report.received += 1;
-                self.arrived_ns = arrived_ns;
-                let p = net::decode(&bytes).map_err(|e| failed!("bad sample from {source}: {e}"))?;
-                Ok(Some((source, p)))
-            }
-            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => Ok(None),
-            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => Err(failed!("the subscribers are gone")),
-        }
+        let Some((source, bytes, arrived_ns)) = got else { return Ok(None) };
+        self.report.received += 1;
+        self.arrived_ns = arrived_ns;
+        let p = net::decode(&bytes).map_err(|e| failed!("bad sample from {source}: {e}"))?;
+        Ok(Some((source, p)))
     }
 
-    pub fn run(mut self, options: &NodeOptions) -> Result<NodeReport, BridgeError> {
+    async fn run(mut self, options: &NodeOptions) -> Result<NodeReport, BridgeError> {
         let timeout = Duration::from_secs_f64(self.system.input_timeout);
         if !options.join {
-            net::handshake(&self.session, &self.system, &self.name, timeout)?;
+            let halt = std::sync::atomic::AtomicBool::new(false);
+            net::handshake_async(&self.session, &self.system, &self.name, timeout, &halt).await?;
         }
         let result = match self.system.mode {
-            Mode::Lockstep => self.lockstep(),
-            Mode::Realtime if self.feedthrough => self.realtime_driven(),
-            Mode::Realtime => self.realtime_clocked(),
+            Mode::Lockstep => self.lockstep().await,
+            Mode::Realtime if self.feedthrough => self.realtime_driven().await,
+            Mode::Realtime => self.realtime_clocked().await,
         };
         let report = std::mem::take(&mut self.report);
         // The report goes to the recorder too (it may run on another host), once the run ended.
@@ -319,12 +315,9 @@ impl Node {
             {
                 for _ in 0..3 {
                     let _ = p.put(bytes.clone()).wait();
-                    std::thread::sleep(Duration::from_millis(100));
+                    tokio::time::sleep(Duration::from_millis(100)).await;
                 }
             }
-        }
-        if self.owns_session {
-            let _ = self.session.close().wait();
         }
         result.map(|_| report)
     }
@@ -333,43 +326,45 @@ impl Node {
 /// A node's name and its report, or why it failed.
 pub type NodeOutcome = (String, Result<NodeReport, BridgeError>);
 
-/// Several nodes in this process on one Zenoh session (a fleet's plants, say), each on a thread
-/// of its own: a node blocks while it waits for its inputs, so a pool smaller than the nodes
-/// would stall them. The session's endpoints are those of the first node (a fleet's nodes share
-/// them). Each node's report, or why it failed, by name.
+/// The nodes `names` in this process on one Zenoh session (a fleet's plants, say): each node a
+/// task on one pool of as many threads as the machine has cores, with one timer wheel for the
+/// whole process. A node's FMU instance is only ever called from its own task, one call at a
+/// time (FMI's rule). Nodes that fly the same FMU share one load of it. The session's
+/// endpoints are those of the first node (a fleet's nodes share them). Each node's report, or
+/// why it failed, by name.
 pub fn run_nodes(system: &System, names: &[String], options: &NodeOptions) -> Result<Vec<NodeOutcome>, BridgeError> {
     let first = names.first().ok_or_else(|| invalid!("no node to run"))?;
     let zenoh_config = options.zenoh_config.clone().or_else(|| system.zenoh_config(first));
     let session = net::open(net::endpoints_of(system, names, zenoh_config.as_deref())?)?;
-    let nodes = names
-        .iter()
-        .map(|n| Node::in_session(system.clone(), n, session.clone(), false))
-        .collect::<Result<Vec<_>, _>>()?;
-    let reports = std::thread::scope(|scope| {
-        let running: Vec<_> = nodes
-            .into_iter()
-            .map(|node| {
-                let name = node.name.clone();
-                std::thread::Builder::new()
-                    .name(name.clone())
-                    .spawn_scoped(scope, move || node.run(options))
-                    .map(|h| (name, h))
-            })
-            .collect();
-        running
-            .into_iter()
-            .map(|r| match r {
-                Ok((name, h)) => (name, h.join().unwrap_or_else(|_| Err(failed!("the node's thread panicked")))),
-                Err(e) => ("?".into(), Err(failed!("cannot start a node's thread: {e}"))),
-            })
-            .collect()
-    });
+    let system = Arc::new(system.clone());
+    let mut libraries: BTreeMap<PathBuf, Arc<FmuLibrary>> = BTreeMap::new();
+    let mut nodes = Vec::with_capacity(names.len());
+    for name in names {
+        let path = system.fmu_path(name)?;
+        let library = match libraries.get(&path) {
+            Some(l) => l.clone(),
+            None => {
+                let l = FmuLibrary::load(&path)?;
+                libraries.insert(path, l.clone());
+                l
+            }
+        };
+        nodes.push(Node::in_session(system.clone(), name, session.clone(), library)?);
+    }
+    let pool = pool::Pool::new()?;
+    let (mut reports, usage) = pool.run(nodes.into_iter().map(|node| {
+        let (name, options) = (node.name.clone(), options.clone());
+        (name, async move { node.run(&options).await })
+    }));
+    for (_, report) in &mut reports {
+        if let Ok(r) = report {
+            r.process = usage;
+        }
+    }
     let _ = session.close().wait();
     Ok(reports)
 }
 
-/// How long `receive` polls before it blocks.
-const SPIN: Duration = Duration::from_micros(300);
 /// How long a lock-step wait stays silent before the node sends its last sample again.
 const RESEND: Duration = Duration::from_millis(100);
 

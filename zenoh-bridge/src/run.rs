@@ -23,7 +23,7 @@ mod files;
 mod recorder;
 pub(crate) use files::read_report;
 use files::write_files;
-use recorder::gaps;
+use recorder::{gaps, SamplesByNode};
 pub use recorder::{Gap, Record, Recorder};
 
 /// One recorded sample.

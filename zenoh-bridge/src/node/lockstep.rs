@@ -18,7 +18,7 @@ use crate::error::{failed, BridgeError};
 impl Node {
     /// Virtual time: step k waits for the source samples that can arrive in it (sent at most
     /// k − ⌊delay_steps + delay/step⌋) and is split at each arrival inside it.
-    pub(super) fn lockstep(&mut self) -> Result<(), BridgeError> {
+    pub(super) async fn lockstep(&mut self) -> Result<(), BridgeError> {
         let receive = self.system.node(&self.name)?.receive.clone();
         let (network, delay_steps) = (receive.network, receive.delay_steps);
         let (n, dt) = (self.system.samples() as u64, self.system.step);
@@ -57,7 +57,7 @@ impl Node {
                                     later.1
                                 ));
                             }
-                            match self.receive_or_resend(timeout)? {
+                            match self.receive_or_resend(timeout).await? {
                                 Some((s, p)) if next.get(&s).is_some_and(|&first| p.seq >= first) => {
                                     self.note_answer(&stamps, &p);
                                     early.insert((s, p.seq), p);

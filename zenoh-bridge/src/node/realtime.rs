@@ -106,7 +106,7 @@ impl Node {
     /// time; an answer is applied where it arrives inside the step (the FMU integrated up to
     /// that instant), a stale one dropped; without answers for `hold_timeout` the safe inputs
     /// are applied until answers return.
-    pub(super) fn realtime_clocked(&mut self) -> Result<(), BridgeError> {
+    pub(super) async fn realtime_clocked(&mut self) -> Result<(), BridgeError> {
         let (n, dt, speed) = (self.system.samples() as u64, self.system.step, self.system.speed);
         let config = self.system.node(&self.name)?.clone();
         let mut conditions =
@@ -118,7 +118,7 @@ impl Node {
         // meeting after the handshake) never trips the fail-safe. Sample 0 is published again
         // every 100 ms until then, in case a copy was lost (the controller answers the first
         // it gets and steps over the rest; the recorder keeps the first).
-        let first_answer = self.first_answer(&mut fmu, &mut answers)?;
+        let first_answer = self.first_answer(&mut fmu, &mut answers).await?;
         // A fleet's clocks are spread over the period (vehicle i of N ticks i/N of a period
         // later): ticking together, N plants' samples would queue behind each other in the
         // sessions at every tick. Each vehicle's loop is the same; only its phase differs.
@@ -159,7 +159,7 @@ impl Node {
                     break;
                 }
                 let until = conditions.next_release().map_or(deadline, |r| r.min(deadline));
-                if let Some((source, p)) = self.receive(until.saturating_duration_since(now))? {
+                if let Some((source, p)) = self.receive(until.saturating_duration_since(now)).await? {
                     conditions.arrive(source, p, Instant::now());
                 }
             }
@@ -172,7 +172,7 @@ impl Node {
             t_fmu = t + dt;
             answers.stamps.push(self.publish(&mut fmu, k + 1, t + dt)?);
         }
-        self.count_in_flight(&config, &mut conditions, &mut answers)?;
+        self.count_in_flight(&config, &mut conditions, &mut answers).await?;
         self.report.lost = answers.answered[..n as usize].iter().filter(|a| !**a).count() as u64;
         self.report.dropped = conditions.dropped.clone();
         Ok(())
@@ -181,7 +181,7 @@ impl Node {
     /// Publishes sample 0 and waits for its answer (none for a node without inputs),
     /// publishing it again every 100 ms in case a copy was lost (the controller answers the
     /// first it gets and steps over the rest; the recorder keeps the first).
-    fn first_answer(
+    async fn first_answer(
         &mut self,
         fmu: &mut FmuInstance,
         answers: &mut Answers,
@@ -196,7 +196,7 @@ impl Node {
             if waited.elapsed() > timeout {
                 return Err(failed!("no answer to sample 0 within {:.0} s: is every node up?", timeout.as_secs_f64()));
             }
-            match self.receive(Duration::from_millis(100))? {
+            match self.receive(Duration::from_millis(100)).await? {
                 Some((source, p)) if p.seq == 0 => return Ok(Some((source, p))),
                 Some(_) => {}
                 None => answers.stamps[0] = self.publish(fmu, 0, 0.0)?,
@@ -206,7 +206,7 @@ impl Node {
 
     /// After the last tick: the answers still in flight (delay, jitter and the wall clock's
     /// slack) are counted, not applied.
-    fn count_in_flight(
+    async fn count_in_flight(
         &mut self,
         config: &NodeConfig,
         conditions: &mut Conditions,
@@ -221,7 +221,7 @@ impl Node {
             for (source, p) in conditions.release(now) {
                 let _ = answers.take(&mut self.report, source, p, n + 1);
             }
-            if let Some((source, p)) = self.receive(Duration::from_millis(10))? {
+            if let Some((source, p)) = self.receive(Duration::from_millis(10)).await? {
                 conditions.arrive(source, p, Instant::now());
             }
         }
@@ -231,7 +231,7 @@ impl Node {
     /// Real time, for a node with feedthrough (the controller): driven by its inputs. Each
     /// sample that arrives is answered at once; samples that never came are stepped over with
     /// the inputs held. Starts at the first sample it sees, so it can join a running system.
-    pub(super) fn realtime_driven(&mut self) -> Result<(), BridgeError> {
+    pub(super) async fn realtime_driven(&mut self) -> Result<(), BridgeError> {
         let (n, dt) = (self.system.samples() as u64, self.system.step);
         let config = self.system.node(&self.name)?.clone();
         let mut conditions = Conditions::new(
@@ -271,7 +271,7 @@ impl Node {
                 next = p.seq + 1;
             }
             let until = conditions.next_release().unwrap_or(now + Duration::from_millis(100));
-            match self.receive(until.saturating_duration_since(Instant::now()))? {
+            match self.receive(until.saturating_duration_since(Instant::now())).await? {
                 Some((source, p)) => {
                     last_input = Instant::now();
                     conditions.arrive(source, p, last_input);

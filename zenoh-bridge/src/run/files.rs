@@ -12,8 +12,9 @@ pub(super) fn write_files(system: &System, record: &Record, dir: &Path) -> Resul
         .map(|(n, p, r)| Recorded { node: n.clone(), seq: p.seq, t: p.t, stamp_ns: p.stamp_ns, received_ns: *r })
         .collect();
     output::write_csv(&dir.join(file::SAMPLES), &recorded)?;
-    write_node_records(samples, system, dir)?;
-    let gaps = gaps(system, record);
+    let by_node = record.by_node();
+    write_node_records(&by_node, system, dir)?;
+    let gaps = gaps(system, &by_node);
     for g in &gaps {
         eprintln!("[recorder] gap: {} samples {}..={} are missing from the record", g.node, g.first, g.last);
     }
@@ -93,16 +94,16 @@ fn vehicle_latency(record: &Record, plants: &[&str], lockstep: bool) -> VehicleL
 }
 
 /// `<node>.csv` for every node: seq, t, stamps and every output it published, one row a sample.
-fn write_node_records(samples: &[(String, Payload, u64)], system: &System, dir: &Path) -> Result<(), BridgeError> {
+fn write_node_records(by_node: &SamplesByNode, system: &System, dir: &Path) -> Result<(), BridgeError> {
     for node in system.nodes.keys() {
-        let of_node: Vec<&(String, Payload, u64)> = samples.iter().filter(|(n, _, _)| n == node).collect();
+        let of_node = by_node.get(node.as_str()).map_or(&[][..], Vec::as_slice);
         let names: Vec<String> =
             of_node.first().map(|(_, p, _)| p.values.keys().cloned().collect()).unwrap_or_default();
         let mut w = csv::Writer::from_writer(Vec::new());
         let mut header = vec!["seq".to_string(), "t".into(), "stamp_ns".into(), "received_ns".into()];
         header.extend(names.iter().cloned());
         w.write_record(&header).map_err(as_failed)?;
-        for (_, p, received) in &of_node {
+        for (_, p, received) in of_node {
             let mut record = vec![p.seq.to_string(), p.t.to_string(), p.stamp_ns.to_string(), received.to_string()];
             record.extend(names.iter().map(|k| p.values.get(k).map_or(String::new(), |v| v.to_string())));
             w.write_record(&record).map_err(as_failed)?;

@@ -12,6 +12,20 @@ pub struct Record {
     pub refused: Option<Vec<Refusal>>,
 }
 
+/// A record's samples by node, each node's in the order they came.
+pub(super) type SamplesByNode<'a> = std::collections::HashMap<&'a str, Vec<&'a (String, Payload, u64)>>;
+
+impl Record {
+    /// The samples by node: one pass over the record, however many nodes.
+    pub(super) fn by_node(&self) -> SamplesByNode<'_> {
+        let mut out = SamplesByNode::new();
+        for sample in &self.samples {
+            out.entry(sample.0.as_str()).or_default().push(sample);
+        }
+        out
+    }
+}
+
 enum Event {
     Sample(String, Payload, u64),
     Report(String, NodeReport),
@@ -150,12 +164,12 @@ pub struct Gap {
 }
 
 /// The missing samples of every node, as ranges.
-pub(super) fn gaps(system: &System, record: &Record) -> Vec<Gap> {
+pub(super) fn gaps(system: &System, by_node: &SamplesByNode) -> Vec<Gap> {
     let n = system.samples() as u64;
     let mut out = Vec::new();
     for node in system.nodes.keys() {
-        let seen: std::collections::BTreeSet<u64> =
-            record.samples.iter().filter(|(m, _, _)| m == node).map(|(_, p, _)| p.seq).collect();
+        let of_node = by_node.get(node.as_str()).map_or(&[][..], Vec::as_slice);
+        let seen: std::collections::BTreeSet<u64> = of_node.iter().map(|(_, p, _)| p.seq).collect();
         let mut k = 0;
         while k <= n {
             if seen.contains(&k) {

@@ -159,6 +159,31 @@ fn a_lockstep_fleet_of_256_vehicles_starts_and_finishes() {
     }
 }
 
+/// A process that hosts 64 nodes runs them as tasks on one pool of a thread a core: its
+/// threads at their most, counted by the process from /proc/self/task while its nodes ran, are
+/// the pool's, Zenoh's runtime's and the main thread, however many nodes.
+#[test]
+#[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
+fn a_process_of_64_nodes_has_a_thread_a_core_besides_zenoh() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let (out, _) = run_fleet(64, "fleet64", "3");
+    let cores = std::thread::available_parallelism().unwrap().get() as u64;
+    for node in ["plant0", "controller0"] {
+        let report = json(&out.join(format!("{node}.report.json")));
+        let used = &report["process"];
+        assert_eq!(used["cores"], cores, "{used}");
+        assert_eq!(used["pool_threads"], cores, "{node}: {used}");
+        let zenoh = used["zenoh_threads"].as_u64().unwrap();
+        assert!(zenoh > 0, "{node}: no Zenoh runtime thread seen: {used}");
+        let threads = used["threads"].as_u64().unwrap();
+        assert!(threads <= cores + zenoh + 1, "{node}: {threads} threads for 64 nodes: {used}");
+        assert!(used["peak_rss"].as_u64().unwrap() > 0, "{used}");
+    }
+    let lat = json(&out.join("latency.json"));
+    assert_eq!(lat["samples"], 64 * 30, "{lat}");
+    assert_eq!(lat["gaps"].as_array().unwrap().len(), 0);
+}
+
 /// (latency, compensated, sigma_z) of each study.csv row.
 fn csv_rows(path: &Path) -> Vec<(f64, bool, f64)> {
     let text = std::fs::read_to_string(path).unwrap();
