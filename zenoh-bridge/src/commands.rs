@@ -186,11 +186,13 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(), BridgeError> {
 pub fn fleet_bench(template: &System, counts: &[usize], rates: &[f64], out: &Path) -> Result<(), BridgeError> {
     let figures = fleet_bench::fleet_bench(template, counts, rates, out)?;
     println!(
-        "vehicles  rate   p50 [ms]  p99 [ms]  max [ms]  p99/first  late  lost  CPU/vehicle  CPU/sample  threads  RSS/vehicle"
+        "vehicles  rate   p50 [ms]  p99 [ms]  max [ms]  p99/first  late  lost  CPU/vehicle  \
+         CPU/sample: nodes router recorder  load  threads  RSS/vehicle"
     );
     for f in &figures {
         println!(
-            "{:>8}  {:>4}  {:>8.2}  {:>8.2}  {:>8.2}  {:>9.2}  {:>4}  {:>4}  {:>10.2}%  {:>7.1} µs  {:>7}  {:>7.2} MB",
+            "{:>8}  {:>4}  {:>8.2}  {:>8.2}  {:>8.2}  {:>9.2}  {:>4}  {:>4}  {:>10.2}%  \
+             {:>11.1} µs {:>6.1} {:>8.1}  {:>4.2}  {:>7}  {:>8.2} MB",
             f.vehicles,
             f.rate_hz,
             f.p50_s * 1e3,
@@ -201,6 +203,9 @@ pub fn fleet_bench(template: &System, counts: &[usize], rates: &[f64], out: &Pat
             f.lost,
             f.cpu_per_vehicle_percent,
             f.cpu_per_vehicle_sample_us,
+            f.router_cpu_per_vehicle_sample_us,
+            f.recorder_cpu_per_vehicle_sample_us,
+            f.machine_load,
             f.threads_per_process,
             f.rss_per_vehicle as f64 / 1e6
         );

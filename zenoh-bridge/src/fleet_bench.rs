@@ -43,6 +43,15 @@ pub struct FleetFigures {
     /// CPU time of the node processes per vehicle-sample \[µs\]: one plant's and one
     /// controller's step, their samples and their share of the sessions.
     pub cpu_per_vehicle_sample_us: f64,
+    /// CPU time of the router per vehicle-sample \[µs\]: it forwards every sample to its
+    /// reader and to the recorder.
+    pub router_cpu_per_vehicle_sample_us: f64,
+    /// CPU time of the bench's own process per vehicle-sample \[µs\]: the recorder, which
+    /// takes in every sample, and the files it writes at the end.
+    pub recorder_cpu_per_vehicle_sample_us: f64,
+    /// The CPU time of the node processes, the router and the recorder over the run's wall
+    /// time, as a share of the machine's cores: near 1, samples queue for a core.
+    pub machine_load: f64,
     /// Threads of the busiest node process at their most, and of those Zenoh's runtime's.
     pub threads_per_process: usize,
     pub zenoh_threads_per_process: usize,
@@ -78,6 +87,21 @@ pub fn knees(figures: &[FleetFigures]) -> Vec<Knee> {
             Knee { rate_hz: rate, held, broke: broke.map(|i| at[i].vehicles) }
         })
         .collect()
+}
+
+/// CPU time so far \[s\] of the node processes (this process's children that ended), the
+/// router and this process (the recorder).
+#[derive(Clone, Copy)]
+struct CpuNow([f64; 3]);
+
+fn cpu_now(router: u32) -> CpuNow {
+    CpuNow([crate::node::children_cpu_seconds(), crate::node::cpu_seconds_of(router), crate::node::cpu_seconds()])
+}
+
+impl CpuNow {
+    fn sub(self, before: CpuNow) -> [f64; 3] {
+        std::array::from_fn(|i| self.0[i] - before.0[i])
+    }
 }
 
 /// What each node process of a run used, from the report of its first node.
@@ -119,6 +143,7 @@ pub fn fleet_bench(
     let endpoint = crate::net::free_loopback_endpoint("tcp")?;
     let wall = template.duration / (rates.iter().copied().fold(f64::INFINITY, f64::min) * template.step);
     let runs = (counts.len() * rates.len()) as f64;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let mut router = std::process::Command::new(std::env::current_exe().map_err(as_failed)?)
         .args(["router", "--listen", &endpoint, "--duration"])
         .arg(format!("{}", (wall + 30.0) * runs + 30.0))
@@ -134,11 +159,12 @@ pub fn fleet_bench(
             for &count in counts {
                 let s = fleet_system(template, count, rate, &endpoint)?;
                 eprintln!("bench: {count} vehicles at {rate} Hz for {} s of simulated time", s.duration);
-                let cpu = crate::node::children_cpu_seconds();
+                let cpu_before = cpu_now(router.id());
                 let start = std::time::Instant::now();
                 let run_dir = dir.join(format!("fleet-{count}-{rate}hz"));
                 let r = crate::run::run(&s, &run_dir)?;
-                let (cpu, wall) = (crate::node::children_cpu_seconds() - cpu, start.elapsed().as_secs_f64());
+                let wall = start.elapsed().as_secs_f64();
+                let [cpu, router_cpu, recorder_cpu] = cpu_now(router.id()).sub(cpu_before);
                 let used = processes_used(&s, &run_dir);
                 let l = r.latency;
                 let base = *one_p99.get_or_insert(l.p99);
@@ -156,6 +182,9 @@ pub fn fleet_bench(
                     missed_deadlines: l.missed_deadlines,
                     cpu_per_vehicle_percent: 100.0 * cpu / wall / count as f64,
                     cpu_per_vehicle_sample_us: 1e6 * cpu / l.samples.max(1) as f64,
+                    router_cpu_per_vehicle_sample_us: 1e6 * router_cpu / l.samples.max(1) as f64,
+                    recorder_cpu_per_vehicle_sample_us: 1e6 * recorder_cpu / l.samples.max(1) as f64,
+                    machine_load: (cpu + router_cpu + recorder_cpu) / wall / cores as f64,
                     threads_per_process: used.iter().map(|u| u.threads).max().unwrap_or(0),
                     zenoh_threads_per_process: used.iter().map(|u| u.zenoh_threads).max().unwrap_or(0),
                     rss_per_vehicle: used.iter().map(|u| u.peak_rss).sum::<u64>() / count as u64,

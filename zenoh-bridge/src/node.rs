@@ -15,7 +15,7 @@ use fmu_host::{FmuInstance, FmuLibrary, Kind, Value};
 use serde::{Deserialize, Serialize};
 use zenoh::Wait;
 
-pub use pool::{children_cpu_seconds, ProcessUse};
+pub use pool::{children_cpu_seconds, cpu_seconds, cpu_seconds_of, ProcessUse};
 
 use crate::error::{failed, invalid, BridgeError};
 use crate::flown::Flown;

@@ -67,19 +67,24 @@ fn is_zenoh_thread(name: &str) -> bool {
 }
 
 /// CPU time of this process so far \[s\], user and system.
-fn cpu_seconds() -> f64 {
-    proc_stat_seconds(11)
+pub fn cpu_seconds() -> f64 {
+    proc_stat_seconds("self", 11)
 }
 
 /// CPU time of this process's children that ended and were waited for \[s\], user and system.
 pub fn children_cpu_seconds() -> f64 {
-    proc_stat_seconds(13)
+    proc_stat_seconds("self", 13)
 }
 
-/// Fields `first` and `first + 1` of /proc/self/stat after the command's name, in seconds:
+/// CPU time of the running process `pid` so far \[s\], user and system.
+pub fn cpu_seconds_of(pid: u32) -> f64 {
+    proc_stat_seconds(&pid.to_string(), 11)
+}
+
+/// Fields `first` and `first + 1` of /proc/PROCESS/stat after the command's name, in seconds:
 /// Linux counts them in ticks of 1/100 s.
-fn proc_stat_seconds(first: usize) -> f64 {
-    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+fn proc_stat_seconds(process: &str, first: usize) -> f64 {
+    let stat = std::fs::read_to_string(format!("/proc/{process}/stat")).unwrap_or_default();
     // The command's name is in parentheses and may hold spaces: count from the last one.
     let fields: Vec<&str> = stat.rsplit_once(')').map_or(vec![], |(_, rest)| rest.split_whitespace().collect());
     let ticks = |i: usize| fields.get(i).and_then(|f| f.parse::<u64>().ok()).unwrap_or(0);
