@@ -79,14 +79,21 @@ pub fn expand(system: &mut System) -> Result<(), BridgeError> {
     Ok(())
 }
 
-/// Where in the period a fleet vehicle's real-time clock ticks, in [0, 1): i/N for node
-/// `stemI` of N nodes `stem0` … `stem(N-1)`; 0 for any other node.
+/// How many instants of a period a fleet's real-time clocks tick at, at most. Vehicles that
+/// tick together send their samples together, and Zenoh carries them in one batch: ten
+/// slots keep a tick's queue short and save most of the wake-ups of one slot a vehicle.
+pub const PHASE_SLOTS: usize = 10;
+
+/// Where in the period a fleet vehicle's real-time clock ticks, in [0, 1): node `stemI` of N
+/// nodes `stem0` … `stem(N-1)` ticks in slot ⌊i·S/N⌋ of S = min(N, [`PHASE_SLOTS`]) slots
+/// (i/N for N ≤ 10); 0 for any other node.
 pub fn phase(system: &System, node: &str) -> f64 {
     let stem = node.trim_end_matches(|c: char| c.is_ascii_digit());
     let (Ok(i), false) = (node[stem.len()..].parse::<usize>(), stem.is_empty()) else { return 0.0 };
     let n = (0..).take_while(|k| system.nodes.contains_key(&format!("{stem}{k}"))).count();
+    let slots = n.min(PHASE_SLOTS);
     if i < n {
-        i as f64 / n as f64
+        (i * slots / n) as f64 / slots as f64
     } else {
         0.0
     }
@@ -194,6 +201,16 @@ mod tests {
         assert_eq!([phase(&s, "plant0"), phase(&s, "plant2"), phase(&s, "controller1")], [0.0, 2.0 / 3.0, 1.0 / 3.0]);
         assert_eq!(matching(&s, "plant1").unwrap(), ["plant1"]);
         assert!(matching(&s, "plnt*").unwrap_err().to_string().contains("no node `plnt*`"));
+    }
+
+    #[test]
+    fn a_large_fleet_ticks_in_ten_slots_of_the_period() {
+        let s = fleet("count = 25").unwrap();
+        let phases: Vec<f64> = (0..25).map(|i| phase(&s, &format!("plant{i}"))).collect();
+        let mut slots = phases.clone();
+        slots.dedup();
+        assert_eq!(slots, (0..PHASE_SLOTS).map(|k| k as f64 / PHASE_SLOTS as f64).collect::<Vec<_>>());
+        assert_eq!([phases[2], phases[3], phases[24]], [0.0, 0.1, 0.9]);
     }
 
     #[test]

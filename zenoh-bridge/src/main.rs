@@ -220,7 +220,8 @@ enum Cmd {
         #[command(flatten)]
         system: Overrides,
         /// Fleets of these many vehicles instead, in real time through one router: latency,
-        /// late and lost commands and CPU per vehicle for each (the system file is the template).
+        /// late and lost commands, CPU per vehicle-sample, threads and memory for each, and the
+        /// knee at each rate (the system file is the template).
         #[arg(long, value_name = "LIST", value_parser = cli::list_in::<usize>(&FLEET))]
         fleet: Option<cli::List<usize>>,
         /// With --fleet: the sample rates in Hz (the wall-clock speed is rate × step).

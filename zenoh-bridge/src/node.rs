@@ -13,6 +13,7 @@ use std::time::{Duration, Instant};
 
 use fmu_host::{FmuInstance, FmuLibrary, Kind, Value};
 use serde::{Deserialize, Serialize};
+use tokio::sync::mpsc::error::TryRecvError;
 use zenoh::Wait;
 
 pub use pool::{children_cpu_seconds, cpu_seconds, cpu_seconds_of, ProcessUse};
@@ -23,6 +24,7 @@ use crate::net::{self, Out, Payload};
 use crate::system::{Mode, System, Wire};
 use crate::vehicle::Vehicle;
 
+mod clock;
 mod lockstep;
 mod pool;
 mod realtime;
@@ -270,23 +272,36 @@ impl Node {
         Ok(fmu.set_reals(&vrs, &values)?)
     }
 
-    /// The next sample from a wired source, with its source's name, or None after `timeout`.
-    /// The task sleeps while it waits: the subscriber's callback wakes it.
+    /// The next sample from a wired source, with its source's name, or None after `timeout`
+    /// (to the millisecond). The task sleeps while it waits: the subscriber's callback wakes it.
     async fn receive(&mut self, timeout: Duration) -> Result<Option<(String, Payload)>, BridgeError> {
         let got = match self.inbox.try_recv() {
-            Ok(m) => Some(m),
-            Err(tokio::sync::mpsc::error::TryRecvError::Empty) => {
-                match tokio::time::timeout(timeout, self.inbox.recv()).await {
-                    Ok(Some(m)) => Some(m),
-                    Ok(None) => return Err(failed!("the subscribers are gone")),
-                    Err(_) => None,
-                }
-            }
-            Err(tokio::sync::mpsc::error::TryRecvError::Disconnected) => {
-                return Err(failed!("the subscribers are gone"))
-            }
+            Ok(m) => Some(Some(m)),
+            Err(TryRecvError::Empty) => tokio::time::timeout(timeout, self.inbox.recv()).await.ok(),
+            Err(TryRecvError::Disconnected) => Some(None),
         };
-        let Some((source, bytes, arrived_ns)) = got else { return Ok(None) };
+        self.received(got)
+    }
+
+    /// [`Node::receive`] until the instant `at`, to the microsecond: a real-time node's tick.
+    async fn receive_by(&mut self, at: Instant) -> Result<Option<(String, Payload)>, BridgeError> {
+        let got = match self.inbox.try_recv() {
+            Ok(m) => Some(Some(m)),
+            Err(TryRecvError::Empty) => clock::by(at, self.inbox.recv()).await,
+            Err(TryRecvError::Disconnected) => Some(None),
+        };
+        self.received(got)
+    }
+
+    /// What a wait for the inbox got: None (the wait ended first), the inbox closed, or a
+    /// sample to decode.
+    #[allow(clippy::type_complexity)]
+    fn received(
+        &mut self,
+        got: Option<Option<(String, Vec<u8>, u64)>>,
+    ) -> Result<Option<(String, Payload)>, BridgeError> {
+        let Some(got) = got else { return Ok(None) };
+        let (source, bytes, arrived_ns) = got.ok_or_else(|| failed!("the subscribers are gone"))?;
         self.report.received += 1;
         self.arrived_ns = arrived_ns;
         let p = net::decode(&bytes).map_err(|e| failed!("bad sample from {source}: {e}"))?;

@@ -1,13 +1,16 @@
-//! The pool a process's nodes run on, and what the process used while they ran: its threads
-//! at their most, its CPU time and its peak memory. The figures come from /proc (Linux); they
+//! The pool a process's nodes run on, its main thread keeping their precise clock
+//! (`clock.rs`), and what the process used while they ran: its threads at their most, its CPU
+//! time and its peak memory. The figures come from /proc (Linux); they
 //! are zero where there is none.
 
 use std::future::Future;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
 
+use super::clock::clock;
 use super::{NodeOutcome, NodeReport};
 use crate::error::{failed, BridgeError};
 
@@ -98,6 +101,16 @@ fn peak_rss() -> u64 {
     kb.and_then(|k| k.parse::<u64>().ok()).map_or(0, |k| k * 1024)
 }
 
+/// Tells the main thread, when dropped, that the nodes are done.
+struct Done(Arc<AtomicBool>);
+
+impl Drop for Done {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Release);
+        clock().stop();
+    }
+}
+
 /// A fixed pool of one thread a core, with one timer wheel, that runs a process's nodes.
 pub struct Pool {
     runtime: tokio::runtime::Runtime,
@@ -123,10 +136,14 @@ impl Pool {
         F: Future<Output = Result<NodeReport, BridgeError>> + Send + 'static,
     {
         let peak = Arc::new(Mutex::new(ThreadCount::default()));
-        let outcomes = self.runtime.block_on(async {
-            let sampler = {
-                let peak = peak.clone();
-                tokio::spawn(async move {
+        let done = Arc::new(AtomicBool::new(false));
+        let tasks: Vec<(String, F)> = tasks.into_iter().collect();
+        let all = {
+            let (peak, done) = (peak.clone(), done.clone());
+            self.runtime.spawn(async move {
+                // Set however this task ends, a panic included: the main thread stops then.
+                let _done = Done(done);
+                let sampler = tokio::spawn(async move {
                     loop {
                         let now = ThreadCount::now();
                         if let Ok(mut p) = peak.lock() {
@@ -136,17 +153,23 @@ impl Pool {
                         }
                         tokio::time::sleep(SAMPLE).await;
                     }
-                })
-            };
-            let running: Vec<_> = tasks.into_iter().map(|(name, task)| (name, tokio::spawn(task))).collect();
-            let mut outcomes = Vec::with_capacity(running.len());
-            for (name, task) in running {
-                let outcome = task.await.unwrap_or_else(|e| Err(failed!("the node's task failed: {e}")));
-                outcomes.push((name, outcome));
-            }
-            sampler.abort();
-            outcomes
-        });
+                });
+                let running: Vec<_> = tasks.into_iter().map(|(name, task)| (name, tokio::spawn(task))).collect();
+                let mut outcomes = Vec::with_capacity(running.len());
+                for (name, task) in running {
+                    let outcome = task.await.unwrap_or_else(|e| Err(failed!("the node's task failed: {e}")));
+                    outcomes.push((name, outcome));
+                }
+                sampler.abort();
+                outcomes
+            })
+        };
+        // The main thread keeps the real-time nodes' clock meanwhile.
+        clock().drive(&done);
+        let outcomes = self
+            .runtime
+            .block_on(all)
+            .unwrap_or_else(|e| vec![("?".into(), Err(failed!("the nodes' pool failed: {e}")))]);
         let threads = peak.lock().map_or_else(|p| *p.into_inner(), |p| *p);
         let usage = ProcessUse {
             threads: threads.total,

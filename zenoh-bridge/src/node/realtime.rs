@@ -171,7 +171,7 @@ impl Node {
                     break;
                 }
                 let until = conditions.next_release().map_or(deadline, |r| r.min(deadline));
-                if let Some((source, p)) = self.receive(until.saturating_duration_since(now)).await? {
+                if let Some((source, p)) = self.receive_by(until).await? {
                     conditions.arrive(source, p, Instant::now());
                 }
             }
