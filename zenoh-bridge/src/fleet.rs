@@ -79,19 +79,22 @@ pub fn expand(system: &mut System) -> Result<(), BridgeError> {
     Ok(())
 }
 
-/// How many instants of a period a fleet's real-time clocks tick at, at most. Vehicles that
-/// tick together send their samples together, and Zenoh carries them in one batch: ten
-/// slots keep a tick's queue short and save most of the wake-ups of one slot a vehicle.
-pub const PHASE_SLOTS: usize = 10;
+/// The wall time between the instants a fleet's real-time clocks tick at. Vehicles that tick
+/// together send their samples together, and Zenoh carries them in one batch; a millisecond
+/// keeps a tick's queue short (at 100 Hz, ten instants a period) and saves most of the
+/// wake-ups of an instant a vehicle.
+pub const PHASE_SLOT: f64 = 1e-3;
 
 /// Where in the period a fleet vehicle's real-time clock ticks, in [0, 1): node `stemI` of N
-/// nodes `stem0` … `stem(N-1)` ticks in slot ⌊i·S/N⌋ of S = min(N, [`PHASE_SLOTS`]) slots
-/// (i/N for N ≤ 10); 0 for any other node.
+/// nodes `stem0` … `stem(N-1)` ticks in slot ⌊i·S/N⌋ of the period's S slots, S = min(N,
+/// period / [`PHASE_SLOT`]); 0 for any other node.
 pub fn phase(system: &System, node: &str) -> f64 {
     let stem = node.trim_end_matches(|c: char| c.is_ascii_digit());
     let (Ok(i), false) = (node[stem.len()..].parse::<usize>(), stem.is_empty()) else { return 0.0 };
     let n = (0..).take_while(|k| system.nodes.contains_key(&format!("{stem}{k}"))).count();
-    let slots = n.min(PHASE_SLOTS);
+    let period = system.step / system.speed;
+    // (A hair over the quotient: 0.1 s / 10.000000000000002 is still ten slots.)
+    let slots = n.min(((period / PHASE_SLOT + 1e-6).floor() as usize).max(1));
     if i < n {
         (i * slots / n) as f64 / slots as f64
     } else {
@@ -204,13 +207,21 @@ mod tests {
     }
 
     #[test]
-    fn a_large_fleet_ticks_in_ten_slots_of_the_period() {
-        let s = fleet("count = 25").unwrap();
-        let phases: Vec<f64> = (0..25).map(|i| phase(&s, &format!("plant{i}"))).collect();
-        let mut slots = phases.clone();
+    fn a_large_fleet_ticks_a_millisecond_apart() {
+        let mut s = fleet("count = 25").unwrap();
+        let phases = |s: &System| (0..25).map(|i| phase(s, &format!("plant{i}"))).collect::<Vec<f64>>();
+        // 10 ms a period (100 Hz as the bench sets it): ten instants, 1 ms apart.
+        s.speed = 100.0 * s.step;
+        let at_100_hz = phases(&s);
+        let mut slots = at_100_hz.clone();
         slots.dedup();
-        assert_eq!(slots, (0..PHASE_SLOTS).map(|k| k as f64 / PHASE_SLOTS as f64).collect::<Vec<_>>());
-        assert_eq!([phases[2], phases[3], phases[24]], [0.0, 0.1, 0.9]);
+        assert_eq!(slots, (0..10).map(|k| k as f64 / 10.0).collect::<Vec<_>>());
+        assert_eq!([at_100_hz[2], at_100_hz[3], at_100_hz[24]], [0.0, 0.1, 0.9]);
+        // 100 ms a period: a slot a vehicle; 1 ms a period: all together.
+        s.speed = s.step / 0.1;
+        assert_eq!(phases(&s)[24], 24.0 / 25.0);
+        s.speed = s.step / 0.001;
+        assert!(phases(&s).iter().all(|p| *p == 0.0));
     }
 
     #[test]
