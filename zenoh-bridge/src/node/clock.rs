@@ -48,7 +48,11 @@ pub struct Clock {
 /// This process's clock.
 pub fn clock() -> &'static Clock {
     static CLOCK: OnceLock<Clock> = OnceLock::new();
-    CLOCK.get_or_init(|| Clock { waiting: Mutex::new(BinaryHeap::new()), changed: Condvar::new(), order: AtomicU64::new(0) })
+    CLOCK.get_or_init(|| Clock {
+        waiting: Mutex::new(BinaryHeap::new()),
+        changed: Condvar::new(),
+        order: AtomicU64::new(0),
+    })
 }
 
 /// The longest the driving thread sleeps without looking whether the nodes are done.
