@@ -51,6 +51,8 @@ pub struct FmuLibrary {
     /// (value reference, kind, causality) by name.
     variables: HashMap<String, (u32, Kind, String)>,
     feedthrough: bool,
+    /// canBeInstantiatedOnlyOncePerProcess: the FMU keeps state of its own beyond its instances.
+    once_per_process: bool,
 }
 
 // SAFETY: the FMI 3.0 binding is a table of function pointers into a loaded library; the
@@ -123,6 +125,7 @@ impl FmuLibrary {
         let cannot = |e: &dyn std::fmt::Display| HostError::Load(format!("cannot load FMU {}: {e}", path.display()));
         let not_cs = || HostError::Load(format!("{} is not a co-simulation FMU", path.display()));
         let mut variables = HashMap::new();
+        let once_per_process;
         let (import, model_identifier) = match version {
             FmiVersion::V2 => {
                 let import: Fmi2Import = fmi::import::new(std::io::Cursor::new(archive)).map_err(|e| cannot(&e))?;
@@ -138,6 +141,7 @@ impl FmuLibrary {
                     variables.insert(v.name.clone(), (v.value_reference, kind, v.causality.to_string()));
                 }
                 let id = cs.model_identifier.clone();
+                once_per_process = cs.can_be_instantiated_only_once_per_process.unwrap_or(false);
                 // The importer binds each function lazily and panics on the first call of one
                 // the binary lacks: a broken FMU is refused here instead, naming them.
                 let binding = import.binding(&id).map_err(|e| cannot(&e))?;
@@ -173,13 +177,21 @@ impl FmuLibrary {
                 resources.push(std::path::MAIN_SEPARATOR);
                 let resources = CString::new(resources).map_err(|e| cannot(&e))?;
                 let id = cs.model_identifier.clone();
+                once_per_process = cs.can_be_instantiated_only_once_per_process.unwrap_or(false);
                 (Import::V3 { _unpacked: Box::new(import), binding, token, resources }, id)
             }
         };
         // `fmi-schema` reads an absent and an empty `dependencies` alike, so the attribute is
         // looked up in the XML itself.
         let feedthrough = outputs_depend_on_inputs(&xml);
-        Ok(Arc::new(Self { path: path.to_path_buf(), import, model_identifier, variables, feedthrough }))
+        Ok(Arc::new(Self {
+            path: path.to_path_buf(),
+            import,
+            model_identifier,
+            variables,
+            feedthrough,
+            once_per_process,
+        }))
     }
 
     pub fn version(&self) -> FmiVersion {
@@ -223,5 +235,57 @@ impl FmuLibrary {
     /// (FMI 2.0 §2.2.8, FMI 3.0 §2.4.8); `dependencies=""` means none.
     pub fn has_feedthrough(&self) -> bool {
         self.feedthrough
+    }
+
+    /// Whether the FMU says it can be instantiated only once per process
+    /// (`canBeInstantiatedOnlyOncePerProcess`): then each instance needs a load of its own.
+    pub fn once_per_process(&self) -> bool {
+        self.once_per_process
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::{Read, Write};
+
+    /// A copy of the packaged controller FMU at `out` with `canBeInstantiatedOnlyOncePerProcess`
+    /// set to `flag`.
+    fn controller_with_flag(flag: &str, out: &Path) {
+        let packaged = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/fmu/MpcDepthPitch.fmu");
+        let mut archive = zip::ZipArchive::new(std::fs::File::open(packaged).unwrap()).unwrap();
+        let mut copy = zip::ZipWriter::new(std::fs::File::create(out).unwrap());
+        for i in 0..archive.len() {
+            let mut entry = archive.by_index(i).unwrap();
+            let name = entry.name().to_string();
+            if entry.is_dir() {
+                copy.add_directory(name, zip::write::SimpleFileOptions::default()).unwrap();
+                continue;
+            }
+            let mut bytes = Vec::new();
+            entry.read_to_end(&mut bytes).unwrap();
+            if name == "modelDescription.xml" {
+                let xml = String::from_utf8(bytes).unwrap();
+                let attribute = "canBeInstantiatedOnlyOncePerProcess=\"false\"";
+                assert!(xml.contains(attribute));
+                bytes = xml.replace(attribute, &format!("canBeInstantiatedOnlyOncePerProcess=\"{flag}\"")).into_bytes();
+            }
+            copy.start_file(name, zip::write::SimpleFileOptions::default()).unwrap();
+            copy.write_all(&bytes).unwrap();
+        }
+        copy.finish().unwrap();
+    }
+
+    #[test]
+    #[ignore = "needs the packaged FMUs: run `cargo xtask test`"]
+    fn an_fmu_says_whether_it_can_be_instantiated_only_once_per_process() {
+        let dir = std::env::temp_dir().join(format!("fmu-host-once-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for (flag, once) in [("false", false), ("true", true)] {
+            let path = dir.join(format!("Mpc-{flag}.fmu"));
+            controller_with_flag(flag, &path);
+            assert_eq!(FmuLibrary::load(&path).unwrap().once_per_process(), once, "{flag}");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

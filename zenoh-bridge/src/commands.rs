@@ -213,7 +213,9 @@ pub fn fleet_bench(template: &System, counts: &[usize], rates: &[f64], out: &Pat
     for k in fleet_bench::knees(&figures) {
         let at = format!("at {} Hz", k.rate_hz);
         match (k.held, k.broke) {
-            (Some(h), Some(b)) => println!("knee {at}: between {h} and {b} vehicles (p99 over 2x the first, or late)"),
+            (Some(h), Some(b)) => {
+                println!("knee {at}: between {h} and {b} vehicles (p99 over 2x the first, or late or lost)")
+            }
             (None, Some(b)) => println!("knee {at}: before {b} vehicles, the first fleet"),
             (Some(h), None) => println!("knee {at}: none up to {h} vehicles"),
             (None, None) => {}

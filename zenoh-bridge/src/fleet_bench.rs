@@ -60,7 +60,7 @@ pub struct FleetFigures {
 }
 
 /// Where the latency stops holding at one rate: the first fleet whose p99 is over twice the
-/// first fleet's, or that was late, and the last one before it that held.
+/// first fleet's, or that had a late or lost command, and the last one before it that held.
 #[derive(Debug, Clone, Serialize)]
 pub struct Knee {
     pub rate_hz: f64,
@@ -72,8 +72,12 @@ pub struct Knee {
 
 /// The knee at each rate, from the figures in bench order.
 pub fn knees(figures: &[FleetFigures]) -> Vec<Knee> {
-    let mut rates: Vec<f64> = figures.iter().map(|f| f.rate_hz).collect();
-    rates.dedup();
+    let mut rates: Vec<f64> = Vec::new();
+    for f in figures {
+        if !rates.contains(&f.rate_hz) {
+            rates.push(f.rate_hz);
+        }
+    }
     rates
         .into_iter()
         .map(|rate| {

@@ -344,7 +344,10 @@ pub type NodeOutcome = (String, Result<NodeReport, BridgeError>);
 /// The nodes `names` in this process on one Zenoh session (a fleet's plants, say): each node a
 /// task on one pool of as many threads as the machine has cores, with one timer wheel for the
 /// whole process. A node's FMU instance is only ever called from its own task, one call at a
-/// time (FMI's rule). Nodes that fly the same FMU share one load of it. The session's
+/// time (FMI's rule). Nodes that fly the same FMU share one load of it, unless it can be
+/// instantiated only once per process. A publication that finds the session's send queue full
+/// holds its pool thread until the queue drains (Zenoh's `Block`): back-pressure for the whole
+/// process, as the network is one for all its nodes. The session's
 /// endpoints are those of the first node (a fleet's nodes share them). Each node's report, or
 /// why it failed, by name.
 pub fn run_nodes(system: &System, names: &[String], options: &NodeOptions) -> Result<Vec<NodeOutcome>, BridgeError> {
@@ -356,11 +359,15 @@ pub fn run_nodes(system: &System, names: &[String], options: &NodeOptions) -> Re
     let mut nodes = Vec::with_capacity(names.len());
     for name in names {
         let path = system.fmu_path(name)?;
+        // An FMU that can be instantiated only once per process gets a load of its own for
+        // each node: its own unpacked copy, so its own globals, as in a process of its own.
         let library = match libraries.get(&path) {
             Some(l) => l.clone(),
             None => {
                 let l = FmuLibrary::load(&path)?;
-                libraries.insert(path, l.clone());
+                if !l.once_per_process() {
+                    libraries.insert(path, l.clone());
+                }
                 l
             }
         };

@@ -282,8 +282,13 @@ impl Node {
                 f.do_step(p.t, dt)?;
                 next = p.seq + 1;
             }
-            let until = conditions.next_release().unwrap_or(now + Duration::from_millis(100));
-            match self.receive(until.saturating_duration_since(Instant::now())).await? {
+            // A held sample (injected delay) is released to the microsecond; otherwise the wait
+            // only looks at the input timeout, and tokio's millisecond timer is enough.
+            let got = match conditions.next_release() {
+                Some(release) => self.receive_by(release).await?,
+                None => self.receive(Duration::from_millis(100)).await?,
+            };
+            match got {
                 Some((source, p)) => {
                     last_input = Instant::now();
                     conditions.arrive(source, p, last_input);
