@@ -342,14 +342,14 @@ impl Node {
 pub type NodeOutcome = (String, Result<NodeReport, BridgeError>);
 
 /// The nodes `names` in this process on one Zenoh session (a fleet's plants, say): each node a
-/// task on one pool of as many threads as the machine has cores, with one timer wheel for the
-/// whole process. A node's FMU instance is only ever called from its own task, one call at a
-/// time (FMI's rule). Nodes that fly the same FMU share one load of it, unless it can be
-/// instantiated only once per process. A publication that finds the session's send queue full
-/// holds its pool thread until the queue drains (Zenoh's `Block`): back-pressure for the whole
-/// process, as the network is one for all its nodes. The session's
-/// endpoints are those of the first node (a fleet's nodes share them). Each node's report, or
-/// why it failed, by name.
+/// task on one pool of as many threads as the machine has cores. The main thread keeps the
+/// real-time ticks (`clock.rs`); timeouts use tokio's timer. A node's FMU instance is only ever
+/// called from its own task, one call at a time (FMI's rule). Nodes that fly the same FMU share
+/// one load of it, unless it can be instantiated only once per process. A publication that finds
+/// the session's send queue full holds its pool thread until the queue drains (Zenoh's
+/// `Block`): back-pressure for the whole process, as the network is one for all its nodes. The
+/// session's endpoints are those of the first node (a fleet's nodes share them). Each node's
+/// report, or why it failed, by name.
 pub fn run_nodes(system: &System, names: &[String], options: &NodeOptions) -> Result<Vec<NodeOutcome>, BridgeError> {
     let first = names.first().ok_or_else(|| invalid!("no node to run"))?;
     let zenoh_config = options.zenoh_config.clone().or_else(|| system.zenoh_config(first));

@@ -23,7 +23,7 @@ mod files;
 mod recorder;
 pub(crate) use files::read_report;
 use files::write_files;
-use recorder::{gaps, SamplesByNode};
+use recorder::{gaps, samples_of, SamplesByNode};
 pub use recorder::{Gap, Record, Recorder};
 
 /// One recorded sample.

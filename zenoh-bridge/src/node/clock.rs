@@ -1,6 +1,6 @@
-//! The precise clock of a process's real-time nodes: a clocked node (the plant) waits here for
-//! its ticks, and the process's main thread wakes it at its deadline, to the microsecond (the
-//! kernel's futex timeout). Tokio's own timer rounds every wait up to the next millisecond:
+//! The precise clock of a process's real-time nodes, and the grid their ticks fall on: a
+//! clocked node (the plant) waits here for its ticks, and the process's main thread wakes it at
+//! its deadline, to the microsecond (the kernel's futex timeout). Tokio's own timer rounds every wait up to the next millisecond:
 //! enough for the timeouts, not for a 1 kHz loop's ticks.
 
 use std::cmp::Ordering;
@@ -95,6 +95,15 @@ impl Clock {
     pub fn stop(&self) {
         self.changed.notify_all();
     }
+}
+
+/// The first tick at or after `now` of a grid of `period` that started with this process's
+/// first real-time node: the nodes of one process tick on one grid.
+pub fn next_tick(now: Instant, period: Duration) -> Instant {
+    static GRID: OnceLock<Instant> = OnceLock::new();
+    let epoch = *GRID.get_or_init(|| now);
+    let periods = (now.saturating_duration_since(epoch).as_secs_f64() / period.as_secs_f64()).ceil();
+    epoch + period.mul_f64(periods)
 }
 
 /// Ready at `at`. It asks the clock once: a node's task keeps its waker.

@@ -10,7 +10,7 @@ use fmu_host::{FmuInstance, Value};
 
 use crate::net::{self, Conditions, Payload};
 
-use super::{Node, NodeReport};
+use super::{clock, Node, NodeReport};
 use crate::error::{failed, BridgeError};
 use crate::system::NodeConfig;
 
@@ -101,15 +101,6 @@ impl FailSafe {
     }
 }
 
-/// The first tick at or after `now` of a clock of `period` that started with this process's
-/// first real-time node: the nodes of one process tick on one grid.
-fn next_tick(now: Instant, period: Duration) -> Instant {
-    static PROCESS_CLOCK: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
-    let epoch = *PROCESS_CLOCK.get_or_init(|| now);
-    let periods = (now.saturating_duration_since(epoch).as_secs_f64() / period.as_secs_f64()).ceil();
-    epoch + period.mul_f64(periods)
-}
-
 impl Node {
     /// Real time, for a node without feedthrough (the plant): a tick every dt/speed of wall
     /// time; an answer is applied where it arrives inside the step (the FMU integrated up to
@@ -128,13 +119,13 @@ impl Node {
         // every 100 ms until then, in case a copy was lost (the controller answers the first
         // it gets and steps over the rest; the recorder keeps the first).
         let first_answer = self.first_answer(&mut fmu, &mut answers).await?;
-        // A fleet's clocks are spread evenly over the period (vehicle i of N ticks i/N of a
-        // period later): ticking together, N plants' samples would queue behind each other in
-        // the sessions at every tick. The phases count from one clock of the process, the
-        // first tick after this node's start, so the spread is even whenever each node
-        // started. Each vehicle's loop is the same; only its phase differs.
+        // A fleet's clocks are spread over the period in slots 1 ms apart (`fleet::phase`):
+        // ticking together, N plants' samples would queue behind each other in the sessions
+        // at every tick. The phases count from one grid of the process, from the first tick
+        // after this node's start, so the spread holds whenever each node started. Each
+        // vehicle's loop is the same; only its phase differs.
         let phase = crate::fleet::phase(&self.system, &self.name);
-        let start = next_tick(Instant::now(), period) + period.mul_f64(phase);
+        let start = clock::next_tick(Instant::now(), period) + period.mul_f64(phase);
         // Sample 0's answer goes through the injected network like every answer, counted from
         // the clock's start: it takes effect where it arrives in the first step.
         if let Some((source, p)) = first_answer {

@@ -96,7 +96,7 @@ fn vehicle_latency(record: &Record, plants: &[&str], lockstep: bool) -> VehicleL
 /// `<node>.csv` for every node: seq, t, stamps and every output it published, one row a sample.
 fn write_node_records(by_node: &SamplesByNode, system: &System, dir: &Path) -> Result<(), BridgeError> {
     for node in system.nodes.keys() {
-        let of_node = by_node.get(node.as_str()).map_or(&[][..], Vec::as_slice);
+        let of_node = samples_of(by_node, node);
         let names: Vec<String> =
             of_node.first().map(|(_, p, _)| p.values.keys().cloned().collect()).unwrap_or_default();
         let mut w = csv::Writer::from_writer(Vec::new());

@@ -26,6 +26,11 @@ impl Record {
     }
 }
 
+/// The samples of `node` in `by_node`, in the order they came (none if it sent none).
+pub(super) fn samples_of<'a>(by_node: &'a SamplesByNode, node: &str) -> &'a [&'a (String, Payload, u64)] {
+    by_node.get(node).map_or(&[], Vec::as_slice)
+}
+
 enum Event {
     Sample(String, Payload, u64),
     Report(String, NodeReport),
@@ -168,7 +173,7 @@ pub(super) fn gaps(system: &System, by_node: &SamplesByNode) -> Vec<Gap> {
     let n = system.samples() as u64;
     let mut out = Vec::new();
     for node in system.nodes.keys() {
-        let of_node = by_node.get(node.as_str()).map_or(&[][..], Vec::as_slice);
+        let of_node = samples_of(by_node, node);
         let seen: std::collections::BTreeSet<u64> = of_node.iter().map(|(_, p, _)| p.seq).collect();
         let mut k = 0;
         while k <= n {
